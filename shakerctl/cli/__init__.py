@@ -1,0 +1,1 @@
+"""The command-line interface (typer + rich): thin commands over the library."""
