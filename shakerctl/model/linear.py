@@ -49,10 +49,10 @@ def frf_constant(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, k: ArrayLike,
     At undamped resonance the result is ``inf`` (see :func:`is_resonance`).
     """
     s = 1j * np.asarray(omega, dtype=float)
-    m1 = np.asarray(m1, dtype=float)
-    den = (m1 + m2) * s**2 + np.asarray(c_beam) * s + k
+    m1_, m2_, k_, cb_ = (np.asarray(v, dtype=float) for v in (m1, m2, k, c_beam))
+    den = (m1_ + m2_) * s**2 + cb_ * s + k_
     with np.errstate(divide="ignore", invalid="ignore"):
-        return m1 * s**2 / den
+        return np.asarray(m1_ * s**2 / den)
 
 
 def frf_variable(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, m3: ArrayLike, k: ArrayLike,
@@ -66,20 +66,21 @@ def frf_variable(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, m3: ArrayLike, 
     """
     s = 1j * np.asarray(omega, dtype=float)
     c = np.asarray(damping_lb_s_in, dtype=float)
-    mt = np.asarray(m1, dtype=float) + m2
-    den = (mt * s + c) * (m3 * s**2 + (c + c_beam) * s + k) - c**2 * s
+    m1_, m2_, m3_, k_, cb_ = (np.asarray(v, dtype=float) for v in (m1, m2, m3, k, c_beam))
+    mt = m1_ + m2_
+    den = (mt * s + c) * (m3_ * s**2 + (c + cb_) * s + k_) - c**2 * s
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.asarray(m1) * c * s**2 / den
+        return np.asarray(m1_ * c * s**2 / den)
 
 
 def is_resonance(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, k: ArrayLike,
                  c_beam: ArrayLike = 0.0) -> NDArray[np.bool_]:
     """True where the undamped constant machine sits on its resonance ``K = (M1+M2) w^2``."""
     w2 = np.asarray(omega, dtype=float) ** 2
-    mt = np.asarray(m1, dtype=float) + m2
-    c_beam = np.asarray(c_beam, dtype=float)
-    den = np.abs(k - mt * w2)
-    return (c_beam == 0) & (den <= _RESONANCE_RTOL * (np.abs(k) + mt * w2))
+    m1_, m2_, k_, cb_ = (np.asarray(v, dtype=float) for v in (m1, m2, k, c_beam))
+    mt = m1_ + m2_
+    den = np.abs(k_ - mt * w2)
+    return np.asarray((cb_ == 0) & (den <= _RESONANCE_RTOL * (np.abs(k_) + mt * w2)))
 
 
 def plant_frf(plant: Plant, omega: ArrayLike,
