@@ -1,0 +1,173 @@
+"""Measured test data: loading and validating the CSV of laboratory readings.
+
+Format (Kramer (1967) Tables 1, 3, 8, 11, 12 as transcribed in ``scenarios/data``)::
+
+    machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,stroke_pp_in,accel_0p_in_s2
+
+Extra columns (e.g. ``source``) are ignored; a blank cell is a value not recorded.
+``machine`` is ``constant`` or ``variable``; ``valve_deg`` is blank for the constant machine and
+required for the variable one.  ``stroke_pp_in`` is the peak-to-peak beam stroke, ``accel_0p_in_s2``
+the zero-to-peak beam acceleration.  Bad input raises :class:`~shakerctl.errors.InputError`
+naming the file, the line and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shakerctl.errors import InputError
+
+COLUMNS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg", "stroke_pp_in",
+           "accel_0p_in_s2")
+MACHINES = ("constant", "variable")
+_REQUIRED_VALUE = ("freq_cpm", "spring_lb_in", "added_weight_lb")
+_POSITIVE = ("freq_cpm", "spring_lb_in")
+
+
+@dataclass(frozen=True)
+class MachineData:
+    """The readings of one machine (arrays of equal length, NaN = not recorded)."""
+
+    machine: str
+    freq_cpm: NDArray[np.float64]
+    spring_lb_in: NDArray[np.float64]
+    added_weight_lb: NDArray[np.float64]
+    valve_deg: NDArray[np.float64]  # NaN for the constant machine
+    stroke_pp_in: NDArray[np.float64]
+    accel_0p_in_s2: NDArray[np.float64]
+    line: NDArray[np.int64]  # 1-based line number in the source file
+    source: str = ""
+
+    def __len__(self) -> int:
+        return len(self.freq_cpm)
+
+    @property
+    def has_stroke(self) -> NDArray[np.bool_]:
+        return np.asarray(np.isfinite(self.stroke_pp_in))
+
+    @property
+    def has_accel(self) -> NDArray[np.bool_]:
+        return np.asarray(np.isfinite(self.accel_0p_in_s2))
+
+    def select(self, mask: NDArray[np.bool_]) -> MachineData:
+        """The subset of rows where ``mask`` is true."""
+        m = np.asarray(mask, dtype=bool)
+        return MachineData(self.machine, self.freq_cpm[m], self.spring_lb_in[m],
+                           self.added_weight_lb[m], self.valve_deg[m], self.stroke_pp_in[m],
+                           self.accel_0p_in_s2[m], self.line[m], self.source)
+
+    def informative(self) -> MachineData:
+        """Rows with at least one reading (stroke or acceleration)."""
+        return self.select(self.has_stroke | self.has_accel)
+
+
+@dataclass(frozen=True)
+class MeasuredData:
+    """All readings of one file, split by machine (only machines present are keys)."""
+
+    path: str
+    machines: dict[str, MachineData] = field(default_factory=dict)
+
+    def __contains__(self, machine: object) -> bool:
+        return machine in self.machines
+
+    def __getitem__(self, machine: str) -> MachineData:
+        return self.machines[machine]
+
+
+def _fail(path: str, line: int, column: str | None, message: str) -> InputError:
+    where = f"column {column!r}: " if column is not None else ""
+    return InputError(f"{where}{message}", path=path, line=line)
+
+
+def _number(text: str, path: str, line: int, column: str) -> float:
+    t = text.strip()
+    if t == "":
+        return math.nan
+    try:
+        v = float(t)
+    except ValueError:
+        raise _fail(path, line, column, f"not a number: {text!r}") from None
+    if not math.isfinite(v):
+        raise _fail(path, line, column, f"not a finite number: {text!r}")
+    if v < 0:
+        raise _fail(path, line, column, f"must not be negative, got {text.strip()}")
+    return v
+
+
+def parse_measured(text: str, path: str = "<data>") -> MeasuredData:
+    """Parse measured CSV text; ``path`` is only used in error messages."""
+    reader = csv.reader(io.StringIO(text))
+    try:
+        header = next(reader)
+    except StopIteration:
+        raise _fail(path, 1, None, "empty file; expected a header with the columns "
+                    + ",".join(COLUMNS)) from None
+    names = [h.strip() for h in header]
+    for col in COLUMNS:
+        if col not in names:
+            raise _fail(path, 1, col, "missing column (the header must hold "
+                        + ",".join(COLUMNS) + ")")
+    dup = sorted({n for n in names if n in COLUMNS and names.count(n) > 1})
+    if dup:
+        raise _fail(path, 1, dup[0], "column given twice")
+    idx = {c: names.index(c) for c in COLUMNS}
+    rows: dict[str, list[tuple[float, ...]]] = {m: [] for m in MACHINES}
+    lines: dict[str, list[int]] = {m: [] for m in MACHINES}
+    for cells in reader:
+        line = reader.line_num
+        if not cells or all(c.strip() == "" for c in cells):
+            continue
+        if len(cells) < len(names):
+            cells = cells + [""] * (len(names) - len(cells))
+        elif len(cells) > len(names) and any(c.strip() for c in cells[len(names):]):
+            raise _fail(path, line, None,
+                        f"{len(cells)} fields, but the header has {len(names)}")
+        machine = cells[idx["machine"]].strip()
+        if machine not in MACHINES:
+            raise _fail(path, line, "machine",
+                        f"unknown machine {machine!r} (expected 'constant' or 'variable')")
+        vals = {c: _number(cells[idx[c]], path, line, c) for c in COLUMNS[1:]}
+        for col in _REQUIRED_VALUE:
+            if math.isnan(vals[col]):
+                raise _fail(path, line, col, "a value is required")
+        for col in _POSITIVE:
+            if vals[col] <= 0:
+                raise _fail(path, line, col, f"must be positive, got {cells[idx[col]].strip()}")
+        if machine == "constant" and not math.isnan(vals["valve_deg"]):
+            raise _fail(path, line, "valve_deg",
+                        "the constant-stroke machine has no valve; leave valve_deg blank")
+        if machine == "variable" and math.isnan(vals["valve_deg"]):
+            raise _fail(path, line, "valve_deg",
+                        "the variable-stroke machine needs a valve angle")
+        rows[machine].append(tuple(vals[c] for c in COLUMNS[1:]))
+        lines[machine].append(line)
+    out: dict[str, MachineData] = {}
+    for m in MACHINES:
+        if not rows[m]:
+            continue
+        a = np.array(rows[m], dtype=float)
+        out[m] = MachineData(m, a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], a[:, 5],
+                             np.array(lines[m], dtype=np.int64), path)
+    if not out:
+        raise _fail(path, 2, None, "no data rows")
+    return MeasuredData(path, out)
+
+
+def load_measured(path: str | Path) -> MeasuredData:
+    """Read and validate a measured-data CSV file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise InputError("data file not found", path=str(p)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read data file: {exc}", path=str(p)) from None
+    return parse_measured(text, str(p))
