@@ -1,0 +1,274 @@
+"""Frequency sweeps over a grid of frequency x damping (or valve angle) x added weight x spring.
+
+The whole grid is one numpy broadcast of the closed-form beam FRF
+(:func:`shakerctl.model.linear.frf_constant`, Kramer (1967) Eq. 3/8, and
+:func:`shakerctl.model.linear.frf_variable`, the steady state of Eq. 14-15): arrays are laid
+out ``(spring, added weight, damping, frequency)`` and no Python loop runs per grid point
+(only one per spring x weight configuration, to build the plant parameters).
+
+Outputs per point: peak-to-peak beam stroke ``2 R |H|``, zero-to-peak beam acceleration
+``w^2 R |H|`` (Eq. 4 and 11) and the phase of the beam displacement relative to the crank
+displacement ``u`` (degrees, in (-180, 180]).  At the undamped resonance of the constant machine
+``K = (M1 + M2) w^2`` the response is unbounded: those points are flagged (``resonance``) and
+their stroke, acceleration and phase are NaN (``null`` in JSON, empty in CSV), never inf.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from shakerctl.errors import InputError
+from shakerctl.io import write_atomic
+from shakerctl.model.linear import frf_constant, frf_variable, is_resonance
+from shakerctl.model.params import ConstantMachine, MachineName, VariableMachine
+from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.model.valve import damping_lb_s_in as valve_damping
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: Keys of one sweep record, in order (the ``--json`` contract of ``shakerctl sweep``).
+RECORD_KEYS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
+               "damping_lb_s_in", "stroke_pp_in", "accel_0p_in_s2", "phase_deg")
+
+
+def _vec(values: ArrayLike, what: str, *, positive: bool = False) -> NDArray[np.float64]:
+    a = np.atleast_1d(np.asarray(values, dtype=float)).ravel()
+    if a.size == 0:
+        raise InputError(f"{what}: needs at least one value")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{what}: values must be finite, got {a.tolist()!r}")
+    if positive and np.any(a <= 0):
+        raise InputError(f"{what}: values must be positive, got {a.tolist()!r}")
+    if not positive and np.any(a < 0):
+        raise InputError(f"{what}: values must be zero or positive, got {a.tolist()!r}")
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class SweepResult:
+    """A frequency sweep over a grid; arrays have shape ``(spring, weight, damping, freq)``.
+
+    ``valve_deg`` is ``None`` unless the damping came from valve angles (then
+    ``damping_lb_s_in`` holds the valve law's coefficients); both are ``None`` for the
+    constant machine, whose damping axis has length 1.
+    """
+
+    machine: MachineName
+    freq_cpm: NDArray[np.float64]
+    spring_lb_in: NDArray[np.float64]
+    added_weight_lb: NDArray[np.float64]
+    valve_deg: NDArray[np.float64] | None
+    damping_lb_s_in: NDArray[np.float64] | None
+    stroke_pp_in: NDArray[np.float64]
+    accel_0p_in_s2: NDArray[np.float64]
+    phase_deg: NDArray[np.float64]
+    resonance: NDArray[np.bool_]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(self.stroke_pp_in.shape)
+
+    @property
+    def size(self) -> int:
+        return int(self.stroke_pp_in.size)
+
+    @property
+    def n_resonant(self) -> int:
+        return int(np.count_nonzero(self.resonance))
+
+    def records(self) -> list[dict[str, Any]]:
+        """One dict per grid point with exactly :data:`RECORD_KEYS` (+ ``resonance: True``).
+
+        Order: spring, then added weight, then damping / valve, then frequency (fastest).
+        """
+        k_n, w_n, d_n, f_n = self.shape
+        out: list[dict[str, Any]] = []
+        freqs = self.freq_cpm.tolist()
+        stroke = self.stroke_pp_in.tolist()
+        accel = self.accel_0p_in_s2.tolist()
+        phase = self.phase_deg.tolist()
+        res = self.resonance.tolist()
+        valves = self.valve_deg.tolist() if self.valve_deg is not None else [None] * d_n
+        damps = self.damping_lb_s_in.tolist() if self.damping_lb_s_in is not None else [None] * d_n
+        for i, k in enumerate(self.spring_lb_in.tolist()):
+            for j, w in enumerate(self.added_weight_lb.tolist()):
+                for m in range(d_n):
+                    for n in range(f_n):
+                        r = res[i][j][m][n]
+                        rec: dict[str, Any] = {
+                            "machine": self.machine, "freq_cpm": freqs[n], "spring_lb_in": k,
+                            "added_weight_lb": w, "valve_deg": valves[m],
+                            "damping_lb_s_in": damps[m],
+                            "stroke_pp_in": None if r else stroke[i][j][m][n],
+                            "accel_0p_in_s2": None if r else accel[i][j][m][n],
+                            "phase_deg": None if r else phase[i][j][m][n],
+                        }
+                        if r:
+                            rec["resonance"] = True
+                        out.append(rec)
+        return out
+
+    def summary(self) -> list[dict[str, Any]]:
+        """The ``--json`` document: :meth:`records` (a list, one object per grid point)."""
+        return self.records()
+
+    def to_csv(self) -> str:
+        """CSV text: the record keys plus a ``resonance`` column; null cells are empty."""
+        buf = io.StringIO()
+        wr = csv.writer(buf, lineterminator="\n")
+        wr.writerow([*RECORD_KEYS, "resonance"])
+        for rec in self.records():
+            wr.writerow(["" if rec[k] is None else (f"{rec[k]:.10g}" if isinstance(rec[k], float)
+                                                    else rec[k]) for k in RECORD_KEYS]
+                        + ["true" if rec.get("resonance") else "false"])
+        return buf.getvalue()
+
+    def write_csv(self, path: str | Path) -> Path:
+        """Write :meth:`to_csv` atomically."""
+        return write_atomic(path, self.to_csv())
+
+    def plot(self, spring_index: int = 0, weight_index: int = 0,
+             title: str | None = None) -> Figure:
+        """Bode family: stroke (log scale) and phase against frequency.
+
+        Variable machine: one curve per damping value (or valve angle, labelled with the valve
+        law's coefficient) at one spring / added weight.  Constant machine: one curve per
+        spring x added weight configuration.
+        """
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(7.5, 6.0), layout="constrained")
+        ax_m, ax_p = fig.subplots(2, 1, sharex=True)
+        curves: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]] = []
+        if self.machine == "constant":
+            for i, k in enumerate(self.spring_lb_in):
+                for j, w in enumerate(self.added_weight_lb):
+                    curves.append((f"K = {k:g} lb/in, W = {w:g} lb",
+                                   self.stroke_pp_in[i, j, 0], self.phase_deg[i, j, 0]))
+            where = "constant-stroke machine"
+        else:
+            assert self.damping_lb_s_in is not None
+            for m, c in enumerate(self.damping_lb_s_in):
+                if self.valve_deg is not None:
+                    label = f"valve {self.valve_deg[m]:g} deg (C = {c:.3g} lb-s/in)"
+                else:
+                    label = f"C = {c:g} lb-s/in"
+                curves.append((label, self.stroke_pp_in[spring_index, weight_index, m],
+                               self.phase_deg[spring_index, weight_index, m]))
+            where = (f"variable-stroke machine, K = {self.spring_lb_in[spring_index]:g} lb/in, "
+                     f"W = {self.added_weight_lb[weight_index]:g} lb")
+        cmap = _colormap(len(curves))
+        for n, (label, mag, ph) in enumerate(curves):
+            ax_m.plot(self.freq_cpm, mag, color=cmap[n], label=label, lw=1.4)
+            ax_p.plot(self.freq_cpm, ph, color=cmap[n], lw=1.4)
+        ax_m.set_yscale("log")
+        ax_m.set_ylabel("stroke, peak-to-peak (in)")
+        ax_p.set_ylabel("phase of beam vs crank (deg)")
+        ax_p.set_xlabel("crank speed (cpm)")
+        ax_p.set_yticks([-180, -90, 0, 90, 180])
+        for ax in (ax_m, ax_p):
+            ax.grid(True, which="both", alpha=0.3)
+        ax_m.legend(fontsize=7, loc="best")
+        fig.suptitle(title or f"Bode family, {where}", fontsize=10)
+        return fig
+
+    def save_plot(self, path: str | Path, **kwargs: Any) -> Path:
+        """Render :meth:`plot` to ``path`` (format from the suffix: .svg, .png, .pdf)."""
+        return save_figure(self.plot(**kwargs), path)
+
+
+def _colormap(n: int) -> list[Any]:
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    return [cmap(x) for x in np.linspace(0.0, 0.9, max(n, 1))]
+
+
+def save_figure(fig: Figure, path: str | Path) -> Path:
+    """Save a matplotlib Figure atomically; the format follows the file suffix."""
+    p = Path(path)
+    fmt = p.suffix.lstrip(".").lower() or "svg"
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=150)
+    return write_atomic(p, buf.getvalue())
+
+
+def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
+              spring_lb_in: ArrayLike, added_weight_lb: ArrayLike = (0.0,), *,
+              damping_lb_s_in: ArrayLike | None = None,
+              valve_deg: ArrayLike | None = None) -> SweepResult:
+    """Sweep one machine over ``freq x (damping | valve) x added weight x spring``.
+
+    Parameters
+    ----------
+    machine
+        ``scenario.constant`` or ``scenario.variable``.
+    freq_cpm
+        Crank speeds, cpm (positive).
+    spring_lb_in, added_weight_lb
+        Beam spring constants (lb/in, positive) and added weights (lb, >= 0).
+    damping_lb_s_in, valve_deg
+        Variable machine only, exactly one of them: damping coefficients (lb-s/in, >= 0) or
+        valve angles (deg, mapped through :func:`shakerctl.model.valve.damping_lb_s_in`).
+
+    Returns
+    -------
+    SweepResult
+        Arrays of shape ``(n_spring, n_weight, n_damping, n_freq)``.
+    """
+    f = _vec(freq_cpm, "--freq", positive=True)
+    ks = _vec(spring_lb_in, "--spring", positive=True)
+    ws = _vec(added_weight_lb, "--weight")
+    omega = cpm_to_rad_s(f)
+    nk, nw = ks.size, ws.size
+    plants = [[machine.plant(float(k), float(w)) for w in ws] for k in ks]
+    m1 = np.array([[p.m1 for p in row] for row in plants])[:, :, None, None]
+    m2 = np.array([[p.m2 for p in row] for row in plants])[:, :, None, None]
+    cb = np.array([[p.c_beam for p in row] for row in plants])[:, :, None, None]
+    k4 = ks[:, None, None, None]
+    r = machine.crank_throw_in
+    valves: NDArray[np.float64] | None = None
+    damps: NDArray[np.float64] | None = None
+    if isinstance(machine, ConstantMachine):
+        if damping_lb_s_in is not None or valve_deg is not None:
+            raise InputError("--damping / --valve apply to the variable machine only")
+        h = frf_constant(omega, m1, m2, k4, cb)
+        res = is_resonance(omega, m1, m2, k4, cb)
+    else:
+        if (damping_lb_s_in is None) == (valve_deg is None):
+            raise InputError("the variable machine needs either --damping or --valve (not both)")
+        if valve_deg is not None:
+            valves = _vec(valve_deg, "--valve")
+            if np.any(valves > machine.valve.max_deg):
+                raise InputError(f"--valve: angles run from 0 to {machine.valve.max_deg:g} deg, "
+                                 f"got {valves.tolist()!r}")
+            damps = np.asarray(valve_damping(valves, machine.valve), dtype=float)
+        else:
+            damps = _vec(damping_lb_s_in, "--damping")
+        m3 = np.array([[p.m3 for p in row] for row in plants])[:, :, None, None]
+        h = frf_variable(omega, m1, m2, m3, k4, damps[None, None, :, None], cb)
+        res = np.zeros(h.shape, dtype=bool)
+    mag = np.abs(h)
+    bad = ~np.isfinite(mag)
+    res = np.broadcast_to(res, h.shape) | bad
+    mag = np.where(res, np.nan, mag)
+    phase = np.angle(h, deg=True)
+    phase = np.where(res, np.nan, np.where(phase <= -180.0 + 1e-9, 180.0, phase) + 0.0)
+    shape = (nk, nw, 1 if damps is None else damps.size, f.size)
+    stroke = np.broadcast_to(2.0 * r * mag, shape)
+    accel = np.broadcast_to(r * omega**2 * mag, shape)
+    return SweepResult(
+        machine=machine.name, freq_cpm=f, spring_lb_in=ks, added_weight_lb=ws,
+        valve_deg=valves, damping_lb_s_in=damps,
+        stroke_pp_in=np.ascontiguousarray(stroke), accel_0p_in_s2=np.ascontiguousarray(accel),
+        phase_deg=np.ascontiguousarray(np.broadcast_to(phase, shape)),
+        resonance=np.ascontiguousarray(np.broadcast_to(res, shape)),
+    )
