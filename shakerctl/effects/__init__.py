@@ -1,0 +1,18 @@
+"""Physical effects that extend the baseline model (see :mod:`shakerctl.effects.base`)."""
+
+from shakerctl.effects import (  # noqa: F401  (importing registers them)
+    clearance,
+    coulomb_friction,
+    fluid_compliance,
+    orifice_quadratic,
+    rod_kinematics,
+)
+from shakerctl.effects.base import EFFECTS, Effect, effects_for
+from shakerctl.effects.clearance import Clearance
+from shakerctl.effects.coulomb_friction import CoulombFriction
+from shakerctl.effects.fluid_compliance import FluidCompliance
+from shakerctl.effects.orifice_quadratic import OrificeQuadratic
+from shakerctl.effects.rod_kinematics import RodKinematics
+
+__all__ = ["EFFECTS", "Clearance", "CoulombFriction", "Effect", "FluidCompliance",
+           "OrificeQuadratic", "RodKinematics", "effects_for"]

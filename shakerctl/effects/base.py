@@ -1,0 +1,148 @@
+"""The effects catalogue: physical extensions of the baseline (linear) model of Kramer (1967).
+
+Every effect is a frozen dataclass whose fields are its *global* parameters (inch-pound-second
+units, names fixed by the diagnosis issue).  The per-point quantity that every variable-machine
+model carries -- one damper coefficient per valve angle -- is NOT an effect parameter: it is
+the ``damping_lb_s_in`` argument of :mod:`shakerctl.analysis.steady`.  Its meaning depends on
+the effect (see :attr:`Effect.damping_meaning`):
+
+* baseline, ``clearance``, ``rod_kinematics``, ``coulomb_friction``, ``fluid_compliance``:
+  the viscous coefficient ``C`` (lb-s/in) of the valve, damper force ``C v``;
+* ``orifice_quadratic``: the quadratic coefficient ``c2`` (lb-s^2/in^2), damper force
+  ``c2 v |v|`` (no viscous part).
+
+``v = x2' - x3'`` is the piston's velocity relative to the cylinder (slide M2 minus rod M3).
+The constant machine has no damper: its ``damping_lb_s_in`` is ignored (pass ``None``).
+
+Registry: :data:`EFFECTS` maps the five fixed names to the classes (filled when the package
+``shakerctl.effects`` is imported, which importing this module already does)::
+
+    from shakerctl.effects import EFFECTS
+    eff = EFFECTS["clearance"](gap_in=0.05, contact_stiffness_lb_in=3e4)
+    eff.params()              # {"gap_in": 0.05, "contact_stiffness_lb_in": 30000.0}
+    type(eff).param_bounds    # fitting bounds per parameter
+    type(eff).from_params({"gap_in": ..., ...})   # or EFFECTS[name](**params)
+
+How the dynamics use an effect: the model has three slots, each filled by the baseline unless an
+effect overrides it -- the crank *kinematics* ``u(t)`` (:meth:`Effect.crank`), the crank
+*link* between housing M1 and boom/slide M2 (rigid, or a contact law, :meth:`Effect.link_force`),
+and the *damper* law between M2 and M3 (:meth:`Effect.damper_force`).  A combination of two
+effects (e.g. ``(Clearance(...), RodKinematics(...))``) is accepted by the analysis functions as
+a tuple, as long as they fill different slots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import ClassVar, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Slot = Literal["kinematics", "link", "damper"]
+FArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One physical effect: a frozen dataclass of its global parameters.
+
+    Class attributes (read them on the class or the instance):
+
+    name
+        the fixed catalogue name (``"clearance"``, ...).
+    machines
+        the machines it applies to (``("constant", "variable")`` or ``("variable",)``).
+    slot
+        which part of the model it replaces: ``"kinematics"``, ``"link"`` or ``"damper"``.
+    linear
+        True when the extended model is still linear (exact frequency-domain steady state).
+    param_ranges
+        the issue's "ranges of interest" per parameter (where hidden effects are drawn).
+    param_bounds
+        fitting bounds per parameter (the ranges widened; all parameters are positive and are
+        best fitted in log space).
+    initial
+        a starting value per parameter (geometric mean of the range).
+    damping_meaning
+        what ``damping_lb_s_in`` means under this effect (variable machine).
+    """
+
+    name: ClassVar[str] = ""
+    machines: ClassVar[tuple[str, ...]] = ()
+    slot: ClassVar[Slot] = "damper"
+    linear: ClassVar[bool] = True
+    param_ranges: ClassVar[dict[str, tuple[float, float]]] = {}
+    param_bounds: ClassVar[dict[str, tuple[float, float]]] = {}
+    initial: ClassVar[dict[str, float]] = {}
+    damping_meaning: ClassVar[str] = "viscous coefficient C (lb-s/in), damper force C v"
+
+    def params(self) -> dict[str, float]:
+        """The global parameters as a plain dict (JSON-ready), in declaration order."""
+        return {k: float(v) for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_params(cls, params: dict[str, float]) -> Effect:
+        """Build from a params dict (the inverse of :meth:`params`)."""
+        return cls(**{k: float(v) for k, v in params.items()})
+
+    @classmethod
+    def default(cls) -> Effect:
+        """The effect at its :attr:`initial` parameter values."""
+        return cls(**cls.initial)
+
+    def applies_to(self, machine: str) -> bool:
+        return machine in self.machines
+
+    def is_off(self) -> bool:
+        """True when the parameters put the effect in its exact linear/baseline limit."""
+        return False
+
+    # --- slot hooks (vectorised: every argument broadcasts) -------------------------------
+    def crank(self, phase: ArrayLike, crank_throw_in: float) -> tuple[FArray, FArray, FArray]:
+        """Crank displacement ``u`` and its derivatives with respect to the phase ``wt``.
+
+        Returns ``(u, du/dphi, d2u/dphi2)``; multiply by ``w`` and ``w^2`` for time
+        derivatives.  Baseline: ``u = R sin(wt)`` (Kramer (1967), Eq. 1).
+        """
+        return sinusoidal_crank(phase, crank_throw_in)
+
+    def damper_force(self, v_rel: ArrayLike, coeff: ArrayLike) -> FArray:
+        """Damper force on the rod M3 (minus on the slide M2) at relative velocity ``v_rel``.
+
+        Baseline: ``C v`` (Kramer (1967), Eq. 12-13).
+        """
+        return np.asarray(np.asarray(coeff) * np.asarray(v_rel), dtype=float)
+
+    def damper_slope(self, v_rel: ArrayLike, coeff: ArrayLike) -> FArray:
+        """``d(damper_force)/d(v_rel)`` (used for stiffness / step-size estimates)."""
+        return np.asarray(np.broadcast_to(np.asarray(coeff, dtype=float),
+                                          np.broadcast(v_rel, coeff).shape), dtype=float)
+
+
+def sinusoidal_crank(phase: ArrayLike, crank_throw_in: float) -> tuple[FArray, FArray, FArray]:
+    """``u = R sin(phi)`` and its first two phase derivatives (Kramer (1967), Eq. 1)."""
+    ph = np.asarray(phase, dtype=float)
+    s, c = np.sin(ph), np.cos(ph)
+    r = float(crank_throw_in)
+    return r * s, r * c, -r * s
+
+
+EFFECTS: dict[str, type[Effect]] = {}
+"""Registry: fixed effect name -> class (filled by ``shakerctl.effects``)."""
+
+
+def register(cls: type[Effect]) -> type[Effect]:
+    """Class decorator adding an effect to :data:`EFFECTS`."""
+    EFFECTS[cls.name] = cls
+    return cls
+
+
+def effects_for(machine: str) -> list[type[Effect]]:
+    """The registered effects that apply to ``machine`` (``"constant"`` or ``"variable"``)."""
+    return [cls for cls in EFFECTS.values() if machine in cls.machines]
+
+
+def geometric_mid(lo: float, hi: float) -> float:
+    return math.sqrt(lo * hi)

@@ -1,0 +1,72 @@
+"""Clearance (dead zone) in the crank link between the housing M1 and the boom/slide M2.
+
+Kramer (1967) blames the constant machine's high accelerations on "clearance at the wrist pin
+and/or main bearing".  With a total gap ``g`` the rigid constraint ``x2 - x1 = u`` of the
+baseline (Kramer (1967), Eq. 1) becomes a contact law on the link error
+``d = x2 - x1 - u``::
+
+    p = d - g/2   (d >  g/2)        f = k_c p + c_c d'   while in contact (p != 0)
+    p = d + g/2   (d < -g/2)        f = 0                 inside the gap
+    p = 0         otherwise
+
+``f`` acts on M1 as ``+f`` and on M2 as ``-f``; ``k_c`` is ``contact_stiffness_lb_in`` and the
+contact damping ``c_c = 2 zeta_c sqrt(k_c m_r)`` with ``zeta_c = 0.05`` on the reduced mass
+``m_r = M1 M2 / (M1 + M2)`` of the two bodies in contact (housing and boom/slide).  The law is
+Kelvin-Voigt (linear spring-damper while in contact): piecewise linear, so that with ``g = 0``
+the link is a linear spring-damper and the model is linear; ``g -> 0, k_c -> inf`` is the
+rigid baseline.  The housing becomes a separate degree of freedom.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from shakerctl.effects.base import Effect, FArray, Slot, register
+
+CONTACT_DAMPING_RATIO = 0.05
+
+
+@register
+@dataclass(frozen=True)
+class Clearance(Effect):
+    """Dead zone of total gap ``gap_in`` with contact stiffness ``contact_stiffness_lb_in``."""
+
+    gap_in: float = 0.03
+    contact_stiffness_lb_in: float = 3.0e4
+
+    name: ClassVar[str] = "clearance"
+    machines: ClassVar[tuple[str, ...]] = ("constant", "variable")
+    slot: ClassVar[Slot] = "link"
+    linear: ClassVar[bool] = False
+    param_ranges: ClassVar[dict[str, tuple[float, float]]] = {
+        "gap_in": (0.01, 0.10), "contact_stiffness_lb_in": (1.0e4, 1.0e5)}
+    param_bounds: ClassVar[dict[str, tuple[float, float]]] = {
+        "gap_in": (0.002, 0.25), "contact_stiffness_lb_in": (3.0e3, 3.0e5)}
+    initial: ClassVar[dict[str, float]] = {"gap_in": 0.0316, "contact_stiffness_lb_in": 3.16e4}
+    contact_damping_ratio: ClassVar[float] = CONTACT_DAMPING_RATIO
+
+    def is_off(self) -> bool:
+        return self.gap_in == 0.0 and math.isinf(self.contact_stiffness_lb_in)
+
+    def contact_damping(self, m1: float, m2: float) -> float:
+        """``c_c = 2 zeta_c sqrt(k_c m1 m2 / (m1 + m2))`` (lb-s/in)."""
+        return 2.0 * CONTACT_DAMPING_RATIO * math.sqrt(
+            self.contact_stiffness_lb_in * m1 * m2 / (m1 + m2))
+
+    def link_force(self, d: ArrayLike, d_dot: ArrayLike, c_contact: ArrayLike) -> FArray:
+        """Contact force ``f`` (on M1; ``-f`` on M2) for link error ``d`` and its rate."""
+        return link_force(d, d_dot, self.gap_in, self.contact_stiffness_lb_in, c_contact)
+
+
+def link_force(d: ArrayLike, d_dot: ArrayLike, gap_in: ArrayLike, k_c: ArrayLike,
+               c_c: ArrayLike) -> FArray:
+    """Vectorised Kelvin-Voigt dead-zone law (see the module docstring)."""
+    d = np.asarray(d, dtype=float)
+    h = 0.5 * np.asarray(gap_in, dtype=float)
+    p = np.where(d > h, d - h, np.where(d < -h, d + h, 0.0))
+    return np.asarray(np.where(p != 0.0, np.asarray(k_c) * p + np.asarray(c_c) * d_dot, 0.0))
