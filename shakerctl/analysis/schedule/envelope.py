@@ -1,0 +1,160 @@
+"""The stroke envelope of the variable machine under a time-varying valve (the optimiser's model).
+
+The damper law is Kramer (1967) Eq. 14-15 with a damping coefficient that changes in time,
+``C(t) = damping_lb_s_in(theta(t))``::
+
+    Mt x2'' + C(t) (x2' - x3') = M1 u''
+    M3 x3'' + C(t) (x3' - x2') + c_b x3' + K x3 = 0
+
+The shared realisation (:func:`shakerctl.model.linear.statespace`) uses a state that contains
+``C`` (``y = M3 x3' + c_b x3 - C (x2 - x3)``), which is exact for a constant ``C`` only.  For a
+moving valve this module uses the velocity-level realisation, states
+``q = [pi, x3, v3]`` with ``pi = Mt x2' - M1 u'`` (no state depends on ``C``), input ``u'``::
+
+    pi' = -C (v2 - v3),   v2 = (pi + M1 u') / Mt
+    x3' = v3
+    v3' = (C (v2 - v3) - c_b v3 - K x3) / M3
+
+It has the same poles and, for a constant ``C``, the same beam response as the shared model
+(checked against :func:`shakerctl.model.linear.frf_variable` in the tests).
+
+Envelope (complex amplitude).  For the crank ``u = R sin(wt)``, ``u' = Im(jwR e^{jwt})``; with
+``q = Im(Q(t) e^{jwt})`` the real system is *exactly* equivalent to
+``Q' = (A(C(t)) - jw I) Q + B(C(t)) jwR`` (``A``, ``B`` real), so the beam's instantaneous
+amplitude ``|Q_x3|`` carries the whole transient: the slow pole of the boom, and the lightly
+damped beam mode (time constant ``1 / |Re(lambda)|``, up to about 2 s with the valve closed)
+that appears as a beat.  ``2 |Q_x3|`` is the predicted peak-to-peak stroke.  The optimiser
+discretises it with ``C`` constant on each interval between knots (exact matrix exponential).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import expm
+
+from shakerctl.model import linear
+from shakerctl.model.params import Plant, ValveParams
+from shakerctl.model.valve import damping_lb_s_in
+
+_DEG_STEP = 1e-3  # central-difference step of the valve law, deg
+
+
+def damping_and_slope(valve_deg: ArrayLike, valve: ValveParams
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``C(theta)`` and ``dC/dtheta`` (lb-s/in per deg) from the one valve law."""
+    th = np.asarray(valve_deg, dtype=float)
+    c = damping_lb_s_in(th, valve)
+    hi = damping_lb_s_in(th + _DEG_STEP, valve)
+    lo = damping_lb_s_in(np.maximum(th - _DEG_STEP, 0.0), valve)
+    width = th + _DEG_STEP - np.maximum(th - _DEG_STEP, 0.0)
+    return np.asarray(c), np.asarray((hi - lo) / width)
+
+
+@dataclass(frozen=True)
+class VelocityModel:
+    """Affine-in-C matrices of the velocity-level realisation: ``A = A0 + C A1``, ``B = C B1``."""
+
+    a0: NDArray[np.float64]
+    a1: NDArray[np.float64]
+    b1: NDArray[np.float64]
+    omega: float
+    crank_throw_in: float
+
+    @classmethod
+    def of(cls, plant: Plant, omega_rad_s: float) -> VelocityModel:
+        if plant.m3 is None:
+            raise ValueError("the valve schedule needs the variable machine")
+        mt = plant.m1 + plant.m2
+        m3, k, cb, m1 = plant.m3, plant.k, plant.c_beam, plant.m1
+        a0 = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -k / m3, -cb / m3]])
+        a1 = np.array([[-1.0 / mt, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0 / (mt * m3), 0.0, -1.0 / m3]])
+        b1 = np.array([-m1 / mt, 0.0, m1 / (mt * m3)])
+        return cls(a0, a1, b1, float(omega_rad_s), float(plant.crank_throw_in))
+
+    @property
+    def u_env(self) -> complex:
+        """Envelope of the input ``u' = R w cos(wt)``: ``jwR``."""
+        return 1j * self.omega * self.crank_throw_in
+
+    def steady(self, damping: ArrayLike) -> NDArray[np.complex128]:
+        """Steady complex amplitudes ``Q = (jw - A)^-1 B jwR`` (shape ``(..., 3)``)."""
+        c = np.asarray(damping, dtype=float)[..., None, None]
+        m = 1j * self.omega * np.eye(3) - (self.a0 + c * self.a1)
+        rhs = (c[..., 0] * self.b1) * self.u_env
+        return np.linalg.solve(m, rhs[..., None])[..., 0]
+
+    def steady_pp_in(self, damping: ArrayLike) -> NDArray[np.float64]:
+        return np.asarray(2.0 * np.abs(self.steady(damping)[..., 1]))
+
+    def step_maps(self, damping: NDArray[np.float64], h: float
+                  ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+        """Per-interval ``Phi = e^{Mh}``, ``Gam = int_0^h e^{Ms} ds B jwR`` with C constant."""
+        n = damping.shape[0]
+        aug = np.zeros((n, 4, 4), dtype=complex)
+        c = damping[:, None, None]
+        aug[:, :3, :3] = (self.a0 + c * self.a1 - 1j * self.omega * np.eye(3)) * h
+        aug[:, :3, 3] = (damping[:, None] * self.b1) * self.u_env * h
+        e = expm(aug)
+        return e[:, :3, :3], e[:, :3, 3]
+
+
+@dataclass(frozen=True)
+class EnvelopeRun:
+    """Predicted stroke at the knots and (optionally) its Jacobian w.r.t. the knot angles."""
+
+    pp_in: NDArray[np.float64]  # (N+1,)
+    jac: NDArray[np.float64] | None  # (N+1, N+1): d pp_k / d theta_j
+
+
+def predict(model: VelocityModel, valve: ValveParams, theta: NDArray[np.float64], h: float,
+            with_jac: bool = False) -> EnvelopeRun:
+    """Envelope stroke at knots ``t_k = k h`` for a piecewise-linear angle through ``theta``.
+
+    The machine starts in the periodic steady state of ``theta[0]``; on interval ``k`` the
+    damping is ``C((theta_k + theta_{k+1}) / 2)``.
+    """
+    n = theta.shape[0] - 1
+    mid = 0.5 * (theta[:-1] + theta[1:])
+    c_mid, dc_mid = damping_and_slope(mid, valve)
+    c0, dc0 = damping_and_slope(theta[:1], valve)
+    phi, gam = model.step_maps(c_mid, h)
+    q = np.empty((n + 1, 3), dtype=complex)
+    q[0] = model.steady(c0)[0]
+    for k in range(n):
+        q[k + 1] = phi[k] @ q[k] + gam[k]
+    amp = np.abs(q[:, 1])
+    pp = 2.0 * amp
+    if not with_jac:
+        return EnvelopeRun(pp, None)
+    # sensitivities: forward differences in C of the step maps and the start state
+    eps = 1e-6 * np.maximum(c_mid, 1.0)
+    phi_p, gam_p = model.step_maps(c_mid + eps, h)
+    e0 = 1e-6 * max(float(c0[0]), 1.0)
+    dq0 = (model.steady(c0 + e0)[0] - q[0]) / e0 * dc0[0]  # d q0 / d theta0
+    # g[k] = d q_{k+1} / d C_k (holding q_k)
+    g = ((phi_p - phi) @ q[:-1, :, None])[..., 0] + (gam_p - gam)
+    g = g / eps[:, None] * (0.5 * dc_mid)[:, None]  # per unit of theta_k (and theta_{k+1})
+    sens = np.zeros((3, n + 1), dtype=complex)  # d q_k / d theta_j
+    sens[:, 0] = dq0
+    jac = np.zeros((n + 1, n + 1))
+    unit = np.conj(q[:, 1]) / np.maximum(amp, 1e-12)
+    jac[0] = 2.0 * np.real(unit[0] * sens[1])
+    for k in range(n):
+        sens = phi[k] @ sens
+        sens[:, k] += g[k]
+        sens[:, k + 1] += g[k]
+        jac[k + 1] = 2.0 * np.real(unit[k + 1] * sens[1])
+    return EnvelopeRun(pp, jac)
+
+
+def steady_map(plant: Plant, valve: ValveParams, omega_rad_s: float, n: int = 2001
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Steady stroke against angle on ``[0, closed_deg]`` (the shared closed form, Eq. 10)."""
+    grid = np.linspace(0.0, valve.closed_deg, n)
+    assert plant.m3 is not None
+    h = linear.frf_variable(omega_rad_s, plant.m1, plant.m2, plant.m3, plant.k,
+                            damping_lb_s_in(grid, valve), plant.c_beam)
+    return grid, linear.stroke_pp_in(h, plant.crank_throw_in)

@@ -1,0 +1,130 @@
+"""The valve programs: the convex (sequential convex programming) schedule and the naive one.
+
+Decision variable: the valve angle at knots ``t_k = k h`` (``h`` half a crank revolution),
+piecewise linear in between, so the slew limit ``|theta_{k+1} - theta_k| <= rate h`` holds at
+every instant.  Each iteration linearises the envelope model (:mod:`.envelope`) around the
+current schedule, ``pp ~ pp_i + J (theta - theta_i)``, and solves the DCP quadratic program
+
+    minimise   mean(((pp_i + J d - r) / r_end)^2)
+               + mu1 mean((D1 theta / (rate h))^2) + mu2 mean((D2 theta / (rate h))^2)
+    subject to 0 <= theta <= max_deg,  |D1 theta| <= rate h,  |theta - theta_i| <= Delta
+
+in cvxpy (Clarabel by default); the step is accepted when the true (envelope) cost drops,
+and the trust region ``Delta`` grows or shrinks as in standard SCP.  The start is the naive
+program, so the result is never worse than it in the model's cost.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+from numpy.typing import NDArray
+
+from shakerctl.analysis.schedule.envelope import VelocityModel, predict
+from shakerctl.model.params import ValveParams
+
+MU_RATE = 1e-5  #: weight of the first-difference (rate) penalty
+MU_SMOOTH = 1e-3  #: weight of the second-difference (smoothness) penalty
+
+
+def naive_program(target_pp: NDArray[np.float64], map_deg: NDArray[np.float64],
+                  map_pp: NDArray[np.float64], step_deg: float) -> NDArray[np.float64]:
+    """Invert the steady-state stroke(angle) map point by point, then clip to the slew limit."""
+    want = np.interp(target_pp, map_pp, map_deg)
+    out = np.empty_like(want)
+    out[0] = want[0]
+    for k in range(1, want.shape[0]):
+        out[k] = out[k - 1] + np.clip(want[k] - out[k - 1], -step_deg, step_deg)
+    return out
+
+
+@dataclass(frozen=True)
+class ScpResult:
+    theta: NDArray[np.float64]
+    predicted_pp: NDArray[np.float64]
+    iterations: int
+    cost: float
+    cost_start: float
+    solver: str
+    status: str
+
+
+def _cost(pp: NDArray[np.float64], theta: NDArray[np.float64], target: NDArray[np.float64],
+          scale: float, step_deg: float) -> float:
+    e = (pp - target) / scale
+    d1 = np.diff(theta) / step_deg
+    d2 = np.diff(theta, 2) / step_deg
+    return float(np.mean(e**2) + MU_RATE * np.mean(d1**2)
+                 + MU_SMOOTH * (np.mean(d2**2) if d2.size else 0.0))
+
+
+def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.float64],
+                h: float, step_deg: float, theta_start: NDArray[np.float64],
+                solver: str = "CLARABEL", max_iter: int = 15, tol: float = 1e-4,
+                time_budget_s: float = 5.0) -> ScpResult:
+    """Sequential convex programming from ``theta_start`` (see the module docstring)."""
+    n = target.shape[0]
+    scale = float(max(abs(target[-1]), 1e-6))
+    hi = float(valve.max_deg)
+
+    th_var = cp.Variable(n)
+    jac = cp.Parameter((n, n))
+    offset = cp.Parameter(n)  # pp_i - J theta_i - r, scaled
+    center = cp.Parameter(n)
+    radius = cp.Parameter(nonneg=True)
+    track = (jac @ th_var + offset) / np.sqrt(n)
+    d1 = cp.diff(th_var) / step_deg
+    d2 = cp.diff(th_var, 2) / step_deg
+    objective = cp.sum_squares(track) + MU_RATE * cp.sum_squares(d1) / max(n - 1, 1)
+    if n > 2:
+        objective = objective + MU_SMOOTH * cp.sum_squares(d2) / (n - 2)
+    cons = [th_var >= 0.0, th_var <= hi, cp.abs(cp.diff(th_var)) <= step_deg,
+            cp.abs(th_var - center) <= radius]
+    prob = cp.Problem(cp.Minimize(objective), cons)
+
+    theta = np.clip(theta_start.astype(float), 0.0, hi)
+    run = predict(model, valve, theta, h, with_jac=True)
+    cost = _cost(run.pp_in, theta, target, scale, step_deg)
+    cost0 = cost
+    delta = 8.0
+    it = 0
+    status = "optimal"
+    t0 = time.perf_counter()
+    for it in range(1, max_iter + 1):  # noqa: B007
+        assert run.jac is not None
+        jac.value = run.jac / scale
+        offset.value = (run.pp_in - run.jac @ theta - target) / scale
+        center.value = theta
+        radius.value = delta
+        try:
+            prob.solve(solver=solver, warm_start=True)
+        except cp.error.SolverError:
+            status = "solver_error"
+            break
+        if th_var.value is None or prob.status not in ("optimal", "optimal_inaccurate"):
+            status = str(prob.status)
+            break
+        cand = np.clip(np.asarray(th_var.value, dtype=float), 0.0, hi)
+        # re-impose the slew limit exactly (the solver's tolerance may exceed it by ~1e-8)
+        for k in range(1, n):
+            cand[k] = cand[k - 1] + np.clip(cand[k] - cand[k - 1], -step_deg, step_deg)
+        new = predict(model, valve, cand, h, with_jac=True)
+        new_cost = _cost(new.pp_in, cand, target, scale, step_deg)
+        predicted_drop = cost - float(prob.value)
+        actual_drop = cost - new_cost
+        if actual_drop > 0.0:
+            ratio = actual_drop / max(predicted_drop, 1e-300)
+            theta, run, old, cost = cand, new, cost, new_cost
+            delta = min(delta * 2.0, hi) if ratio > 0.5 else delta
+            if old - cost < tol * old:
+                break
+        else:
+            delta /= 4.0
+            if delta < 1e-3:
+                break
+        if time.perf_counter() - t0 > time_budget_s:
+            break
+    return ScpResult(theta, run.pp_in, it, cost, cost0, solver, status)

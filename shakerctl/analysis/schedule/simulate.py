@@ -1,0 +1,135 @@
+"""Verification: play a valve schedule into a time-domain simulation of the shared model.
+
+The simulation is the shared state space (:func:`shakerctl.model.linear.statespace`, states
+``[z, x3, y]``) with a time-varying damping ``C(t) = damping_lb_s_in(theta(t))``: its matrices
+are affine in ``C`` (``A = A0 + C A1``, ``B = C B1``, read off the shared model at two values of
+``C`` and checked at a third).  That realisation is exact for a constant ``C``; for a moving
+valve, Kramer (1967) Eq. 14-15 with ``C(t)`` add two terms, since ``y`` contains ``C`` and the
+conserved drift ``D = z' + C (x2 - x3)`` is no longer conserved::
+
+    y' = -K x3 - C'(t) (x2 - x3),      D' = C'(t) (x2 - x3),      z' = -C (x2 - x3) + D
+
+(``D = 0`` and ``C' = 0`` give the shared model back).  The crank is ``u = R sin(wt)``; the
+machine starts in the periodic steady state of the first valve angle.  The achieved stroke is
+the peak-to-peak beam displacement ``max - min`` over each crank revolution, as the thesis's
+bolt-head gauge read it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from shakerctl.analysis.schedule.envelope import damping_and_slope
+from shakerctl.model import linear
+from shakerctl.model.params import Plant, ValveParams
+
+SAMPLES_PER_CYCLE = 128
+
+Rhs = Callable[[float, NDArray[np.float64]], NDArray[np.float64]]
+
+
+@dataclass(frozen=True)
+class LpvShared:
+    """The shared state space as a linear parameter-varying system in ``C``."""
+
+    a0: NDArray[np.float64]
+    a1: NDArray[np.float64]
+    b1: NDArray[np.float64]
+    m1: float
+    mt: float
+
+    @classmethod
+    def of(cls, plant: Plant) -> LpvShared:
+        s0 = linear.statespace(plant, 0.0)
+        s1 = linear.statespace(plant, 1.0)
+        a0, a1 = np.asarray(s0.A), np.asarray(s1.A) - np.asarray(s0.A)
+        b1 = (np.asarray(s1.B) - np.asarray(s0.B))[:, 0]
+        s3 = linear.statespace(plant, 3.7)
+        if not (np.allclose(s3.A, a0 + 3.7 * a1) and np.allclose(np.asarray(s3.B)[:, 0],
+                                                                  3.7 * b1)
+                and np.allclose(s0.B, 0.0)):
+            raise ValueError("the shared state space is not affine in the damping")
+        return cls(a0, a1, b1, plant.m1, plant.m1 + plant.m2)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Time-domain run: per-cycle achieved stroke and the raw beam trace."""
+
+    cycle_mid_s: NDArray[np.float64]
+    pp_in: NDArray[np.float64]
+    t_s: NDArray[np.float64]
+    x_beam_in: NDArray[np.float64]
+    seconds: float
+
+
+def angle_path(t_knots: NDArray[np.float64], theta: NDArray[np.float64]
+               ) -> Callable[[float], tuple[float, float]]:
+    """Piecewise-linear angle through the knots: returns ``(theta(t), theta'(t))``."""
+    h = float(t_knots[1] - t_knots[0])
+    slope = np.diff(theta) / h
+    n = theta.shape[0] - 1
+
+    def path(t: float) -> tuple[float, float]:
+        k = min(max(int(t / h), 0), n - 1)
+        return float(theta[k] + slope[k] * (t - t_knots[k])), float(slope[k])
+
+    return path
+
+
+def simulate_linear(plant: Plant, valve: ValveParams, omega_rad_s: float,
+                    t_knots: NDArray[np.float64], theta: NDArray[np.float64],
+                    rtol: float = 1e-8) -> Simulation:
+    """Simulate the shared model with ``C(t)`` from the piecewise-linear schedule."""
+    lpv = LpvShared.of(plant)
+    r = plant.crank_throw_in
+    path = angle_path(t_knots, theta)
+    a0, a1, b1, m1, mt = lpv.a0, lpv.a1, lpv.b1, lpv.m1, lpv.mt
+
+    def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        th, thdot = path(t)
+        c_arr, dc_arr = damping_and_slope(th, valve)
+        c = float(c_arr)
+        cdot = float(dc_arr) * thdot
+        u = r * np.sin(omega_rad_s * t)
+        rel = (x[0] + m1 * u) / mt - x[1]
+        dx = np.empty(4)
+        dx[:3] = (a0 + c * a1) @ x[:3] + (c * b1) * u
+        dx[0] += x[3]
+        dx[2] -= cdot * rel
+        dx[3] = cdot * rel
+        return dx
+
+    c0 = float(damping_and_slope(theta[0], valve)[0])
+    a = a0 + c0 * a1
+    xs = np.linalg.solve(1j * omega_rad_s * np.eye(3) - a, c0 * b1 * r)
+    x0 = np.r_[np.imag(xs), 0.0]  # u = Im(R e^{jwt}): x(0) = Im(X)
+    return run(rhs, x0, omega_rad_s, float(t_knots[-1]), beam_index=1, rtol=rtol)
+
+
+def run(rhs: Rhs, x0: NDArray[np.float64], omega_rad_s: float, t_end: float,
+        beam_index: int, rtol: float = 1e-8) -> Simulation:
+    """Integrate ``rhs`` (RK45) and read the peak-to-peak beam stroke of every revolution."""
+    import time
+
+    period = 2.0 * np.pi / omega_rad_s
+    n_cyc = int(np.floor(t_end / period + 1e-9))
+    t_eval = np.linspace(0.0, n_cyc * period, n_cyc * SAMPLES_PER_CYCLE + 1)
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, float(t_eval[-1])), x0, t_eval=t_eval, rtol=rtol,
+                    atol=1e-10, method="RK45")
+    if not sol.success:
+        raise RuntimeError(f"time-domain simulation failed: {sol.message}")
+    xb = sol.y[beam_index]
+    cyc = xb[: n_cyc * SAMPLES_PER_CYCLE].reshape(n_cyc, SAMPLES_PER_CYCLE)
+    # close each revolution with its end sample, so a full period is seen
+    ends = xb[SAMPLES_PER_CYCLE::SAMPLES_PER_CYCLE][:n_cyc, None]
+    full = np.concatenate([cyc, ends], axis=1)
+    pp = full.max(axis=1) - full.min(axis=1)
+    mids = (np.arange(n_cyc) + 0.5) * period
+    return Simulation(mids, pp, sol.t, xb, time.perf_counter() - t0)
