@@ -9,7 +9,8 @@ out ``(spring, added weight, damping, frequency)`` and no Python loop runs per g
 Outputs per point: peak-to-peak beam stroke ``2 R |H|``, zero-to-peak beam acceleration
 ``w^2 R |H|`` (Eq. 4 and 11) and the phase of the beam displacement relative to the crank
 displacement ``u`` (degrees, in (-180, 180]).  At the undamped resonance of the constant machine
-``K = (M1 + M2) w^2`` the response is unbounded: those points are flagged (``resonance``) and
+``K = (M1 + M2) w^2`` the response is unbounded: points within :data:`RESONANCE_RTOL` of it
+are flagged (``resonance``) and
 their stroke, acceleration and phase are NaN (``null`` in JSON, empty in CSV), never inf.
 """
 
@@ -35,6 +36,10 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 #: Keys of one sweep record, in order (the ``--json`` contract of ``shakerctl sweep``).
+#: Relative distance ``|K - (M1+M2) w^2| / (K + (M1+M2) w^2)`` within which an undamped
+#: constant-machine grid point counts as resonant (its linear stroke would exceed ~1e5 in).
+RESONANCE_RTOL = 1e-6
+
 RECORD_KEYS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
                "damping_lb_s_in", "stroke_pp_in", "accel_0p_in_s2", "phase_deg")
 
@@ -241,7 +246,9 @@ def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
         if damping_lb_s_in is not None or valve_deg is not None:
             raise InputError("--damping / --valve apply to the variable machine only")
         h = frf_constant(omega, m1, m2, k4, cb)
-        res = is_resonance(omega, m1, m2, k4, cb)
+        mt_w2 = (m1 + m2) * omega**2
+        near = (cb == 0) & (np.abs(k4 - mt_w2) <= RESONANCE_RTOL * (k4 + mt_w2))
+        res = is_resonance(omega, m1, m2, k4, cb) | near
     else:
         if (damping_lb_s_in is None) == (valve_deg is None):
             raise InputError("the variable machine needs either --damping or --valve (not both)")

@@ -1,11 +1,130 @@
-"""`shakerctl sweep` (being built; see the issue tracker)."""
+"""``shakerctl sweep``: frequency sweeps, a table of stroke / acceleration / phase, Bode families.
+
+Thin: options are parsed here, the numbers come from :func:`shakerctl.analysis.sweep.run_sweep`.
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
 import typer
+from rich.console import Console
+from rich.table import Table
+
+from shakerctl.analysis.sweep import SweepResult, run_sweep
+from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors
+from shakerctl.errors import InputError
+from shakerctl.io import dumps
+from shakerctl.model.scenario import load_scenario
+from shakerctl.model.units import parse_freq, parse_grid
+
+DEFAULT_FREQ = "100:800:701"
+DEFAULT_DAMPING = "0.5,1,2,4,8,16,32"
+_MAX_ROWS = 40
 
 
-def sweep() -> None:
-    """Not built yet."""
-    typer.echo("shakerctl sweep: not built yet", err=True)
-    raise typer.Exit(code=1)
+def _shown_freq_indices(res: SweepResult) -> list[int]:
+    """A few frequencies for the screen table (all of them when the grid is small)."""
+    n_f = res.shape[3]
+    per_f = res.size // n_f
+    n_show = max(4, _MAX_ROWS // max(per_f, 1))
+    if n_f <= n_show:
+        return list(range(n_f))
+    return sorted({int(round(i)) for i in np.linspace(0, n_f - 1, n_show)})
+
+
+def _table(res: SweepResult) -> Table:
+    title = (f"{res.machine}-stroke machine: {res.size} grid points"
+             + (f", {res.n_resonant} at undamped resonance" if res.n_resonant else ""))
+    table = Table(title=title)
+    for name in ("freq", "K", "W", "valve", "C", "stroke p-p", "accel 0-p", "phase"):
+        table.add_column(name, justify="right")
+    fi = _shown_freq_indices(res)
+    n_f = res.shape[3]
+    recs = res.records()
+    shown = [r for n, r in enumerate(recs) if n % n_f in fi]
+    for r in shown[: _MAX_ROWS * 4]:
+        def fmt(v: float | None, spec: str) -> str:
+            return "-" if v is None else format(v, spec)
+        stroke = "RESONANCE" if r.get("resonance") else fmt(r["stroke_pp_in"], ".4f")
+        table.add_row(fmt(r["freq_cpm"], ".1f"), fmt(r["spring_lb_in"], "g"),
+                      fmt(r["added_weight_lb"], "g"), fmt(r["valve_deg"], "g"),
+                      fmt(r["damping_lb_s_in"], ".4g"), stroke,
+                      fmt(r["accel_0p_in_s2"], ".1f"), fmt(r["phase_deg"], ".1f"))
+    caption = ("units: freq cpm, K lb/in, W lb (added), valve deg, C lb-s/in, stroke in, "
+               "accel in/s^2, phase deg (beam vs crank)")
+    if len(shown) < len(recs):
+        caption += (f"; {min(len(shown), _MAX_ROWS * 4)} of {len(recs)} rows shown "
+                    "(--json or --out DIR gives them all)")
+    table.caption = caption
+    return table
+
+
+@handle_input_errors
+def sweep(
+    machine: Annotated[str, typer.Option("--machine", help="constant or variable.")] = "variable",
+    freq: Annotated[str, typer.Option(
+        "--freq", help="Frequencies: comma list or start:stop:count; cpm by default, suffix "
+                       "hz or rad/s converts (e.g. 5:13:81hz).")] = DEFAULT_FREQ,
+    spring: Annotated[str | None, typer.Option(
+        "--spring", help="Beam spring constants, lb/in (default: the scenario's).")] = None,
+    weight: Annotated[str | None, typer.Option(
+        "--weight", help="Added beam weights, lb (default: the scenario's).")] = None,
+    damping: Annotated[str | None, typer.Option(
+        "--damping", help="Variable machine: damping coefficients, lb-s/in "
+                          f"(default {DEFAULT_DAMPING}).")] = None,
+    valve: Annotated[str | None, typer.Option(
+        "--valve", help="Variable machine: valve angles, deg (0 = open), through the "
+                        "scenario's valve law.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="Directory for sweep CSV and Bode plots.")] = None,
+    fig_format: Annotated[str, typer.Option(
+        "--fig-format", help="Plot formats written to --out: svg, png or svg,png.")] = "svg",
+    json_out: JsonOpt = False,
+    scenario: ScenarioOpt = None,
+) -> None:
+    """Frequency sweep: stroke (p-p), acceleration (0-p) and phase over a grid; Bode families."""
+    if machine not in ("constant", "variable"):
+        raise InputError(f"--machine: expected 'constant' or 'variable', got {machine!r}")
+    sc = load_scenario(scenario)
+    grid = sc.grid(machine)
+    freqs = parse_freq(freq)
+    springs = parse_grid(spring, "--spring") if spring is not None else np.array(grid.spring_lb_in)
+    weights = (parse_grid(weight, "--weight") if weight is not None
+               else np.array(grid.added_weight_lb))
+    formats = [f.strip().lower() for f in fig_format.split(",") if f.strip()]
+    for f in formats:
+        if f not in ("svg", "png", "pdf"):
+            raise InputError(f"--fig-format: expected svg, png or pdf, got {f!r}")
+    kwargs: dict[str, np.ndarray] = {}
+    if machine == "variable":
+        if damping is not None and valve is not None:
+            raise InputError("give either --damping or --valve, not both")
+        if valve is not None:
+            kwargs["valve_deg"] = parse_grid(valve, "--valve")
+        else:
+            kwargs["damping_lb_s_in"] = parse_grid(damping or DEFAULT_DAMPING, "--damping")
+    elif damping is not None or valve is not None:
+        raise InputError("--damping and --valve apply to the variable machine only")
+    res = run_sweep(sc.machine(machine), freqs, springs, weights, **kwargs)
+    written: list[Path] = []
+    if out is not None:
+        family = "valve" if "valve_deg" in kwargs else ("damping" if machine == "variable"
+                                                        else "configs")
+        written.append(res.write_csv(out / f"sweep_{machine}.csv"))
+        for f in formats:
+            for i in range(res.shape[0] if machine == "variable" else 1):
+                for j in range(res.shape[1] if machine == "variable" else 1):
+                    tag = ("" if machine == "constant" else
+                           f"_K{res.spring_lb_in[i]:g}_W{res.added_weight_lb[j]:g}")
+                    written.append(res.save_plot(out / f"bode_{machine}_{family}{tag}.{f}",
+                                                 spring_index=i, weight_index=j))
+    if json_out:
+        echo_json(dumps(res.summary()))
+        return
+    console = Console(highlight=False)
+    console.print(_table(res))
+    for p in written:
+        console.print(f"wrote {p}")
