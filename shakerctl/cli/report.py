@@ -1,11 +1,48 @@
-"""`shakerctl report` (being built; see the issue tracker)."""
+"""`shakerctl report`: one self-contained HTML report of the whole study."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Annotated
+
 import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from shakerctl.cli.common import ScenarioOpt, err_console, handle_input_errors
+from shakerctl.errors import InputError
 
 
-def report() -> None:
-    """Not built yet."""
-    typer.echo("shakerctl report: not built yet", err=True)
-    raise typer.Exit(code=1)
+@handle_input_errors
+def report(
+    scenario: ScenarioOpt = None,
+    data: Annotated[Path | None, typer.Option(
+        "--data", help="Measured CSV (default: the scenario's [data] measured file).")] = None,
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="HTML file to write (default: reports/<scenario>.html, "
+                      "reports/kramer1967.html for the embedded default).")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+) -> None:
+    """Write one self-contained HTML report: machines and models, frequency sweeps, the
+    thesis reproduced, measured vs model, the diagnosis and the valve schedule."""
+    from shakerctl.model.scenario import load_scenario
+    from shakerctl.report import build_report
+
+    scn = load_scenario(scenario)
+    if data is not None and not data.is_file():
+        raise InputError("data file not found", path=str(data))
+    target = out if out is not None else Path("reports") / f"{scn.source.stem}.html"
+    if target.exists() and target.is_dir():
+        raise InputError("--out is a directory; give a file name", path=str(target))
+    with Progress(TextColumn("[bold]{task.description:<22}"), BarColumn(),
+                  TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                  console=err_console, transient=False, disable=quiet) as bar:
+        task = bar.add_task("Report", total=1)
+
+        def progress(label: str, done: int, total: int) -> None:
+            bar.update(task, description=label, completed=done, total=total)
+
+        result = build_report(scn, data, target, progress)
+    for w in result.warnings:
+        err_console.print(f"shakerctl: warning: {w}", markup=False)
+    err_console.print(f"wrote {result.path} ({result.size_bytes / 1e6:.2f} MB, "
+                      f"{result.build_s:.1f} s)", markup=False)

@@ -1,0 +1,203 @@
+"""Build the one-file HTML report of the whole study.
+
+API::
+
+    from shakerctl.report import build_report
+    result = build_report(scenario=None, data_path=None, out_path="reports/kramer1967.html",
+                          progress=lambda label, done, total: ...)
+
+The report runs each analysis once through its own entry point (the same call the CLI makes),
+keeps the result object and renders its ``summary()`` and ``plot()``; it recomputes nothing.
+A section whose analysis is not importable (not built yet) or fails says so in the report
+rather than showing numbers from elsewhere.
+
+Output is one self-contained HTML file: inline CSS, figures as ``data:`` SVG images, no
+scripts, a Content-Security-Policy that forbids any fetch; every piece of text from user
+files is escaped by jinja2's autoescape.  The build is deterministic except for the one
+timestamp (``<meta name="generated">`` and the footer's ``span.timestamp``), which honours
+``SOURCE_DATE_EPOCH``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import jinja2
+
+from shakerctl.io import write_atomic
+from shakerctl.model.scenario import Scenario, default_scenario_path, load_scenario
+from shakerctl.report import analyses
+from shakerctl.report.sections import Para, Section, model_section
+
+Progress = Callable[[str, int, int], None]
+"""``progress(label, done, total)``: called before each step (``done`` steps finished) and
+once at the end with ``done == total``."""
+
+
+@dataclass
+class Context:
+    """What the section builders share: the scenario, the data file, and result objects
+    already computed (so that two sections reading one analysis run it once)."""
+
+    scenario: Scenario
+    data_path: Path | None
+    results: dict[str, Any] = field(default_factory=dict)
+
+    def get(self, key: str, make: Callable[[], Any]) -> Any:
+        if key not in self.results:
+            self.results[key] = make()
+        return self.results[key]
+
+
+@dataclass(frozen=True)
+class SectionStatus:
+    id: str
+    title: str
+    status: str
+    sources: tuple[str, ...]
+    missing: tuple[str, ...]
+    seconds: float
+
+
+@dataclass(frozen=True)
+class ReportResult:
+    """The written report: where, how big, how long it took, what each section read."""
+
+    path: Path
+    size_bytes: int
+    build_s: float
+    sections: tuple[SectionStatus, ...]
+    warnings: tuple[str, ...]
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "path": str(self.path), "size_bytes": self.size_bytes, "build_s": self.build_s,
+            "sections": [{"id": s.id, "title": s.title, "status": s.status,
+                          "sources": list(s.sources), "missing": list(s.missing),
+                          "seconds": s.seconds} for s in self.sections],
+            "warnings": list(self.warnings),
+        }
+
+
+Step = tuple[str, Callable[[Context], Section]]
+
+STEPS: tuple[Step, ...] = (
+    ("Machines and models", lambda ctx: model_section(ctx.scenario)),
+    ("Frequency sweeps", analyses.sweep_section),
+    ("Thesis reproduced", analyses.thesis_section),
+    ("Measured vs model", analyses.measured_section),
+    ("Diagnosis", analyses.diagnosis_section),
+    ("Valve schedule", analyses.schedule_section),
+)
+SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule")
+
+
+def _timestamp() -> str:
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    when = (_dt.datetime.fromtimestamp(int(epoch), _dt.UTC) if epoch
+            else _dt.datetime.now(_dt.UTC).replace(microsecond=0))
+    return when.strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _template() -> jinja2.Template:
+    """The packaged template, autoescape on (every ``{{ }}`` is HTML-escaped)."""
+    text = (resources.files("shakerctl.report") / "templates" / "report.html.j2").read_text(
+        encoding="utf-8")
+    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined,
+                             keep_trailing_newline=True)
+    env.tests["numeric_text"] = _numeric_text
+    return env.from_string(text)
+
+
+def _numeric_text(cell: object) -> bool:
+    """A table cell that holds one number (right-aligned)."""
+    try:
+        float(str(cell))
+    except ValueError:
+        return False
+    return True
+
+
+def render(sections: Sequence[Section], scenario: Scenario, data_path: Path | None,
+           generated: str) -> str:
+    """The HTML text of the report (autoescaped)."""
+    from shakerctl import __version__
+
+    template = _template()
+    default = scenario.source == default_scenario_path().resolve()
+    scenario_file = (f"{scenario.source.name} (embedded default)" if default
+                     else scenario.source.name)
+    return template.render(
+        sections=sections, scenario_name=scenario.name, scenario_file=scenario_file,
+        data_file=data_path.name if data_path is not None else "(none)",
+        generated=generated, version=__version__,
+    )
+
+
+def build_report(scenario: Scenario | str | Path | None = None,
+                 data_path: str | Path | None = None,
+                 out_path: str | Path = "reports/kramer1967.html",
+                 progress: Progress | None = None,
+                 sections: Sequence[str] | None = None,
+                 strict: bool = False) -> ReportResult:
+    """Run the analyses, render the report and write it atomically to ``out_path``.
+
+    Parameters
+    ----------
+    scenario
+        A loaded :class:`Scenario`, a scenario file, or None for the embedded default.
+    data_path
+        Measured CSV (default: the scenario's ``[data] measured``).
+    out_path
+        The HTML file to write (parent folders are created).
+    progress
+        ``progress(label, done, total)``, see :data:`Progress`.
+    sections
+        Section ids to build (default all, :data:`SECTION_IDS`); the others are left out.
+    strict
+        Re-raise an analysis's exception instead of reporting the section as failed
+        (a module that is not importable is still reported as missing).
+    """
+    t0 = time.perf_counter()
+    scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    data = Path(data_path) if data_path is not None else scn.data.get("measured")
+    ctx = Context(scn, data.resolve() if data is not None else None)
+    chosen = [(sid, step) for sid, step in zip(SECTION_IDS, STEPS, strict=True)
+              if sections is None or sid in sections]
+    built: list[Section] = []
+    statuses: list[SectionStatus] = []
+    warnings: list[str] = []
+    total = len(chosen) + 1
+    for i, (sid, (label, make)) in enumerate(chosen):
+        if progress is not None:
+            progress(label, i, total)
+        ts = time.perf_counter()
+        try:
+            sec = make(ctx)
+        except Exception as exc:  # a failing analysis must not take the report down
+            if strict:
+                raise
+            sec = Section(sid, label, missing=[f"failed: {type(exc).__name__}"])
+            sec.add(Para(f"{label}: the analysis failed ({type(exc).__name__}: {exc}); "
+                         "this section is left out.", "missing"))
+        for m in sec.missing:
+            warnings.append(f"{sec.title}: {m}")
+        built.append(sec)
+        statuses.append(SectionStatus(sec.id, sec.title, sec.status(), tuple(sec.sources),
+                                      tuple(sec.missing), time.perf_counter() - ts))
+    if progress is not None:
+        progress("Writing HTML", total - 1, total)
+    html = render(built, scn, ctx.data_path, _timestamp())
+    path = write_atomic(out_path, html)
+    if progress is not None:
+        progress("Done", total, total)
+    return ReportResult(path=path, size_bytes=len(html.encode("utf-8")),
+                        build_s=time.perf_counter() - t0, sections=tuple(statuses),
+                        warnings=tuple(warnings))

@@ -1,0 +1,212 @@
+"""Figures for the HTML report: matplotlib -> deterministic SVG -> ``data:`` URI, and the schematic.
+
+Every figure is embedded as ``<img src="data:image/svg+xml;base64,...">``:
+
+* self-contained (no file, no network), and an ``<img>`` lets a browser say whether it decoded;
+* an SVG inside ``<img>`` runs no script and its element ids cannot collide with another figure's;
+* deterministic: a fixed ``svg.hashsalt`` and no ``Date`` in the metadata, so that the same
+  results give byte-identical SVG (the committed report can be checked for being current).
+
+The figures plotted here draw only numbers taken from the analyses' result objects (their
+``summary()``) or from the model core; they compute nothing of their own.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from collections.abc import Sequence
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+SVG_HASHSALT = "shakerctl-report"
+
+_RC: dict[str, Any] = {
+    "svg.hashsalt": SVG_HASHSALT,
+    "svg.fonttype": "path",  # glyphs as paths: no font needed where the report is opened
+    "path.simplify": True,
+}
+
+
+def figure_svg(fig: Figure) -> str:
+    """The figure as SVG text, deterministic (fixed hash salt, no date, no version stamp)."""
+    buf = io.StringIO()
+    with matplotlib.rc_context(_RC):
+        fig.savefig(buf, format="svg", bbox_inches="tight",
+                    metadata={"Date": None, "Creator": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def svg_data_uri(svg: str) -> str:
+    return "data:image/svg+xml;base64," + base64.b64encode(svg.encode("utf-8")).decode("ascii")
+
+
+def figure_uri(fig: Figure) -> str:
+    """``data:`` URI of a matplotlib figure (closes the figure)."""
+    return svg_data_uri(figure_svg(fig))
+
+
+def new_figure(ncols: int = 1, nrows: int = 1, width: float = 7.0,
+               height: float = 3.6) -> tuple[Figure, Any]:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    return fig, axes
+
+
+def residual_figure(panels: Sequence[dict[str, Any]], title: str) -> Figure:
+    """Residual scatter panels with the measurement resolution drawn as a band.
+
+    Each panel: ``x`` (values), ``y`` (residuals), ``xlabel``, ``ylabel``, optional
+    ``band`` (half-width of the resolution band, same unit as ``y``), ``groups`` (a label
+    per point, one colour per label).
+    """
+    fig, axes = new_figure(ncols=len(panels), width=3.6 * len(panels), height=3.2)
+    for ax, panel in zip(axes[0], panels, strict=True):
+        xs, ys = list(panel["x"]), list(panel["y"])
+        groups = list(panel.get("groups") or ["" for _ in xs])
+        labels = sorted(set(groups), key=str)
+        for lab in labels:
+            px = [x for x, g, y in zip(xs, groups, ys, strict=True) if g == lab and y is not None]
+            py = [y for g, y in zip(groups, ys, strict=True) if g == lab and y is not None]
+            ax.plot(px, py, "o", ms=4, label=str(lab) if lab != "" else None)
+        band = panel.get("band")
+        if band:
+            ax.axhspan(-band, band, color="0.85", zorder=0,
+                       label=panel.get("band_label", "measurement resolution"))
+        ax.axhline(0.0, color="0.3", lw=0.8)
+        ax.set_xlabel(panel["xlabel"])
+        ax.set_ylabel(panel["ylabel"])
+        ax.grid(True, alpha=0.3)
+        if labels != [""] or band:
+            ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def line_figure(series: Sequence[dict[str, Any]], xlabel: str, ylabel: str, title: str,
+                secondary: Sequence[dict[str, Any]] = (), ylabel2: str = "") -> Figure:
+    """Lines against a common x; optional second y axis (e.g. valve angle against time)."""
+    fig, axes = new_figure(width=7.0, height=3.6)
+    ax = axes[0][0]
+    for s in series:
+        ax.plot(s["x"], s["y"], s.get("style", "-"), label=s["label"], lw=s.get("lw", 1.4))
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    handles, labels = ax.get_legend_handles_labels()
+    if secondary:
+        ax2 = ax.twinx()
+        for s in secondary:
+            ax2.plot(s["x"], s["y"], s.get("style", "--"), color=s.get("color", "tab:gray"),
+                     label=s["label"], lw=1.2)
+        ax2.set_ylabel(ylabel2)
+        h2, l2 = ax2.get_legend_handles_labels()
+        handles, labels = handles + h2, labels + l2
+    ax.legend(handles, labels, fontsize=7, loc="best")
+    ax.set_title(title, fontsize=10)
+    return fig
+
+
+# --- the schematic ---------------------------------------------------------------------------
+
+def _spring(x: float, y0: float, y1: float, n: int = 6, w: float = 10.0) -> str:
+    """Zig-zag spring from (x, y0) down to (x, y1)."""
+    pts = [(x, y0), (x, y0 + 6)]
+    seg = (y1 - y0 - 12) / (2 * n)
+    for i in range(2 * n):
+        pts.append((x + (w if i % 2 == 0 else -w), y0 + 6 + seg * (i + 0.5)))
+    pts += [(x, y1 - 6), (x, y1)]
+    d = " ".join(f"{px:.1f},{py:.1f}" for px, py in pts)
+    return f'<polyline points="{d}" fill="none" stroke="#333" stroke-width="1.5"/>'
+
+
+def _damper(x: float, y0: float, y1: float) -> str:
+    """Dashpot from (x, y0) to (x, y1): a cup and a piston."""
+    ym = (y0 + y1) / 2
+    return (f'<line x1="{x}" y1="{y0}" x2="{x}" y2="{ym - 4}" stroke="#333" stroke-width="1.5"/>'
+            f'<polyline points="{x - 12},{ym - 12} {x - 12},{ym + 8} {x + 12},{ym + 8} '
+            f'{x + 12},{ym - 12}" fill="none" stroke="#333" stroke-width="1.5"/>'
+            f'<line x1="{x - 9}" y1="{ym - 4}" x2="{x + 9}" y2="{ym - 4}" stroke="#333" '
+            f'stroke-width="2.5"/>'
+            f'<line x1="{x}" y1="{ym + 8}" x2="{x}" y2="{y1}" stroke="#333" stroke-width="1.5"/>')
+
+
+def _mass(x: float, y: float, w: float, h: float, label: str, sub: str) -> str:
+    return (f'<rect x="{x}" y="{y}" width="{w}" height="{h}" rx="3" fill="#dbe8f5" '
+            f'stroke="#245" stroke-width="1.5"/>'
+            f'<text x="{x + w / 2}" y="{y + h / 2 - 2}" text-anchor="middle" '
+            f'font-size="13" font-weight="bold">{label}</text>'
+            f'<text x="{x + w / 2}" y="{y + h / 2 + 13}" text-anchor="middle" '
+            f'font-size="10">{sub}</text>')
+
+
+def _crank(x0: float, y: float, x1: float, label: str) -> str:
+    """Crank link between two masses side by side: u = x_boom - x_housing."""
+    xm = (x0 + x1) / 2
+    return (f'<line x1="{x0}" y1="{y}" x2="{x1}" y2="{y}" stroke="#a33" stroke-width="2"/>'
+            f'<circle cx="{xm}" cy="{y}" r="9" fill="#fff" stroke="#a33" stroke-width="2"/>'
+            f'<circle cx="{xm}" cy="{y}" r="2" fill="#a33"/>'
+            f'<text x="{xm}" y="{y - 14}" text-anchor="middle" font-size="10" '
+            f'fill="#a33">{label}</text>')
+
+
+def _ground(x: float, y: float, w: float = 60.0) -> str:
+    hatch = "".join(f'<line x1="{x - w / 2 + i * 10}" y1="{y}" x2="{x - w / 2 + i * 10 - 8}" '
+                    f'y2="{y + 8}" stroke="#333" stroke-width="1"/>'
+                    for i in range(int(w / 10) + 1))
+    return (f'<line x1="{x - w / 2}" y1="{y}" x2="{x + w / 2}" y2="{y}" stroke="#333" '
+            f'stroke-width="2"/>{hatch}')
+
+
+def schematic_svg(machine: str) -> str:
+    """Lumped-mass schematic (Kramer (1967) Fig. 11 and 14) as SVG text.
+
+    Constant: housing M1 -crank- boom M2, beam spring K (and beam damping c_b) to ground.
+    Variable: housing M1 -crank- slide M2 -dashpot C(valve)- rod M3, beam spring K to ground.
+    All text here is fixed (no user input).
+    """
+    parts: list[str] = []
+    if machine == "constant":
+        width, height = 330, 250
+        parts.append(_mass(20, 30, 110, 60, "M1", "housing, crank"))
+        parts.append(_mass(200, 30, 110, 60, "M2", "boom + beam"))
+        parts.append(_crank(130, 60, 200, "u = R sin(wt)"))
+        parts.append(_spring(235, 90, 200))
+        parts.append(_damper(280, 90, 200))
+        parts.append('<text x="205" y="150" font-size="12" text-anchor="end">K</text>')
+        parts.append('<text x="300" y="150" font-size="12">c_b</text>')
+        parts.append(_ground(257, 200, 90))
+        parts.append('<text x="255" y="20" font-size="11" text-anchor="middle">x2 = x_beam'
+                     '</text><text x="75" y="20" font-size="11" text-anchor="middle">x1</text>')
+        parts.append('<text x="20" y="240" font-size="10">(M1+M2) x2\'\' + c_b x2\' + K x2 '
+                     '= M1 u\'\'</text>')
+    else:
+        width, height = 330, 380
+        parts.append(_mass(20, 30, 110, 60, "M1", "housing, crank"))
+        parts.append(_mass(200, 30, 110, 60, "M2", "slide + barrel"))
+        parts.append(_crank(130, 60, 200, "u = R sin(wt)"))
+        parts.append(_damper(255, 90, 170))
+        parts.append('<text x="275" y="134" font-size="12">C(valve)</text>')
+        parts.append(_mass(200, 170, 110, 60, "M3", "rod + beam"))
+        parts.append(_spring(235, 230, 330))
+        parts.append(_damper(280, 230, 330))
+        parts.append('<text x="205" y="285" font-size="12" text-anchor="end">K</text>')
+        parts.append('<text x="300" y="285" font-size="12">c_b</text>')
+        parts.append(_ground(257, 330, 90))
+        parts.append('<text x="75" y="20" font-size="11" text-anchor="middle">x1</text>'
+                     '<text x="255" y="20" font-size="11" text-anchor="middle">x2</text>'
+                     '<text x="150" y="205" font-size="11" text-anchor="middle">'
+                     'x3 = x_beam</text>')
+        parts.append('<text x="10" y="362" font-size="10">valve angle 0 deg = open '
+                     '(C small, no stroke) ... closed (C large, rigid boom)</text>')
+    body = "".join(parts)
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+            f'viewBox="0 0 {width} {height}" font-family="sans-serif">'
+            f'<rect width="{width}" height="{height}" fill="#fff"/>{body}</svg>')

@@ -1,0 +1,300 @@
+"""The report's building blocks and the machines-and-models section (from the model core).
+
+A section is a list of blocks (paragraphs, tables, figures, preformatted equations); the
+template renders them, escaping every piece of text.  Numbers are formatted by :func:`fmt`
+(4 significant digits), the one formatter of the report; tests compare report cells with
+``fmt(value)`` of the CLI's JSON.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from shakerctl.model.linear import statespace
+from shakerctl.model.scenario import Scenario
+from shakerctl.model.valve import damping_lb_s_in, open_area_fraction
+from shakerctl.report import figures
+
+SIG = 4
+
+
+def fmt(value: Any, sig: int = SIG) -> str:
+    """One number as report text: ``sig`` significant digits, no exponent between 1e-3 and 1e6.
+
+    ``None`` and non-finite values show as an em dash; booleans as yes/no; strings as is.
+    """
+    if value is None:
+        return "\u2014"
+    if isinstance(value, bool | np.bool_):
+        return "yes" if value else "no"
+    if isinstance(value, str):
+        return value
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    v = float(value)
+    if not math.isfinite(v):
+        return "\u2014"
+    if v == 0.0:
+        return "0"
+    a = abs(v)
+    if 1e-3 <= a < 1e6:
+        decimals = max(sig - 1 - math.floor(math.log10(a)), 0)
+        text = f"{v:.{decimals}f}"
+        return "0" if float(text) == 0.0 else text
+    return f"{v:.{sig - 1}e}"
+
+
+# --- blocks ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Para:
+    text: str
+    kind: str = "p"  # "p", "note", "missing", "finding"
+
+
+@dataclass(frozen=True)
+class Table:
+    caption: str
+    headers: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    note: str = ""
+    key: str = ""  # stable id (``data-key``) for tests and links
+
+
+@dataclass(frozen=True)
+class Fig:
+    uri: str
+    caption: str
+    alt: str = ""
+
+
+@dataclass(frozen=True)
+class Pre:
+    text: str
+    caption: str = ""
+
+
+Block = Para | Table | Fig | Pre
+
+
+@dataclass
+class Section:
+    """One section of the report; ``sources`` names the result objects it reads."""
+
+    id: str
+    title: str
+    blocks: list[Block] = field(default_factory=list)
+    sources: list[str] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
+    subsections: list[Section] = field(default_factory=list)
+
+    def add(self, *blocks: Block) -> Section:
+        self.blocks.extend(blocks)
+        return self
+
+    def status(self) -> str:
+        if not self.missing:
+            return "complete"
+        return "partial" if self.sources else "missing"
+
+
+def table(caption: str, headers: Sequence[str], rows: Iterable[Sequence[Any]], note: str = "",
+          key: str = "") -> Table:
+    """A table with every cell formatted by :func:`fmt`."""
+    body = tuple(tuple(fmt(c) for c in r) for r in rows)
+    return Table(caption, tuple(headers), body, note, key)
+
+
+def figure(fig: Any, caption: str, alt: str = "") -> Fig:
+    return Fig(figures.figure_uri(fig), caption, alt or caption)
+
+
+def missing_para(what: str, module: str) -> Para:
+    return Para(f"{what}: the result object is not available in this build "
+                f"({module} is missing or failed); this part is left out rather than "
+                "filled with numbers computed elsewhere.", "missing")
+
+
+# --- generic rendering of a summary() dict --------------------------------------------------
+
+def _scalar(v: Any) -> bool:
+    return v is None or isinstance(v, str | int | float | bool | np.generic)
+
+
+def summary_blocks(summary: Mapping[str, Any], caption: str, key: str = "",
+                   skip: Iterable[str] = (), max_rows: int = 200) -> list[Block]:
+    """Render a JSON-ready summary as tables: scalars in one key/value table, each list of
+    records as its own table, nested mappings recursively.  Nothing is computed."""
+    skip = set(skip)
+    blocks: list[Block] = []
+    scalars: list[tuple[str, str]] = []
+    for k, v in summary.items():
+        if k in skip:
+            continue
+        if _scalar(v):
+            scalars.append((k, fmt(v)))
+        elif isinstance(v, Mapping):
+            blocks.extend(summary_blocks(v, f"{caption}: {k}", f"{key}.{k}" if key else k,
+                                         max_rows=max_rows))
+        elif isinstance(v, list | tuple) and v and all(isinstance(r, Mapping) for r in v):
+            cols: list[str] = []
+            for r in v:
+                for c, cv in r.items():
+                    if c not in cols and _scalar(cv):
+                        cols.append(c)
+            rows = [[r.get(c) for c in cols] for r in v[:max_rows]]
+            note = f"first {max_rows} of {len(v)} rows" if len(v) > max_rows else ""
+            if cols:
+                blocks.append(table(f"{caption}: {k}", cols, rows, note,
+                                    f"{key}.{k}" if key else k))
+        elif isinstance(v, list | tuple) and all(_scalar(x) for x in v):
+            text = ", ".join(fmt(x) for x in v) if len(v) <= 16 else f"{len(v)} values"
+            scalars.append((k, text or "(none)"))
+    if scalars:
+        blocks.insert(0, Table(caption, ("quantity", "value"),
+                               tuple((k, v) for k, v in scalars), "", key or "summary"))
+    return blocks
+
+
+# --- the machines and their models ---------------------------------------------------------
+
+EQUATIONS = """\
+Input: crank displacement u(t) = x_boom - x_housing = R sin(wt)      (Kramer (1967), Eq. 1)
+
+Constant stroke (Wagco), Eq. 6 with beam damping c_b:
+    (M1 + M2) x2'' + c_b x2' + K x2 = M1 u''
+    H(jw) = X2/U = M1 (jw)^2 / ((M1 + M2)(jw)^2 + c_b jw + K)          (Eq. 3, 8)
+
+Variable stroke, Eq. 14-15 with beam damping c_b:
+    (M1 + M2) x2'' + C (x2' - x3') = M1 u''
+    M3 x3'' + C (x3' - x2') + c_b x3' + K x3 = 0
+    H(jw) = X3/U = M1 C s^2 / ((Mt s + C)(M3 s^2 + (C + c_b) s + K) - C^2 s),
+            s = jw, Mt = M1 + M2                                        (Eq. 10)
+
+Stroke (peak to peak)       = 2 R |H(jw)|
+Acceleration (zero to peak) = w^2 R |H(jw)|                              (Eq. 4, 11)
+Valve law (this project's, calibrated to Tables 5-6):
+    C(theta) = c_floor + c_orifice / (a(theta) + a_leak)^n,  a = open-area fraction
+"""
+
+
+def _param_rows(scn: Scenario) -> tuple[list[list[Any]], list[list[Any]]]:
+    c, v, cg, vg = scn.constant, scn.variable, scn.constant_grid, scn.variable_grid
+
+    def lst(xs: Sequence[float]) -> str:
+        return ", ".join(fmt(x) for x in xs)
+
+    const = [
+        ["M1", "housing mass", c.housing_mass_lb_s2_in, "lb-s^2/in"],
+        ["M2", "boom + beam mass (no added weight)", c.boom_mass_lb_s2_in, "lb-s^2/in"],
+        ["R", "crank throw", c.crank_throw_in, "in"],
+        ["zeta_b", "beam damping ratio", c.beam_damping_ratio, "-"],
+        ["K", "beam spring constants tested", lst(cg.spring_lb_in), "lb/in"],
+        ["W", "added weights tested", lst(cg.added_weight_lb), "lb"],
+        ["f", "test frequencies", lst(cg.freq_cpm), "cpm"],
+    ]
+    var = [
+        ["M1", "housing mass", v.housing_mass_lb_s2_in, "lb-s^2/in"],
+        ["M2", "slide + cylinder barrel mass", v.slide_mass_lb_s2_in, "lb-s^2/in"],
+        ["M3", "piston rod + beam mass (no added weight)", v.rod_mass_lb_s2_in, "lb-s^2/in"],
+        ["R", "crank throw", v.crank_throw_in, "in"],
+        ["zeta_b", "beam damping ratio", v.beam_damping_ratio, "-"],
+        ["K", "beam spring constants tested", lst(vg.spring_lb_in), "lb/in"],
+        ["W", "added weights tested", lst(vg.added_weight_lb), "lb"],
+        ["f", "test frequencies", lst(vg.freq_cpm), "cpm"],
+        ["theta", "valve angles tested", lst(vg.valve_deg), "deg"],
+        ["d", "valve passage diameter", v.valve.passage_diameter_in, "in"],
+        ["theta_c", "valve closing angle", v.valve.closed_deg, "deg"],
+        ["c_floor", "open-valve damping", v.valve.c_floor_lb_s_in, "lb-s/in"],
+        ["c_orifice", "orifice damping coefficient", v.valve.c_orifice_lb_s_in, "lb-s/in"],
+        ["a_leak", "closed-valve leak area fraction", v.valve.leak_area_frac, "-"],
+        ["n", "area exponent", v.valve.area_exponent, "-"],
+    ]
+    return const, var
+
+
+def _matrix_table(caption: str, m: np.ndarray, rows: Sequence[str], cols: Sequence[str],
+                  key: str) -> Table:
+    return table(caption, ["", *cols], [[r, *map(float, m[i])] for i, r in enumerate(rows)],
+                 key=key)
+
+
+def _statespace_blocks(scn: Scenario) -> list[Block]:
+    blocks: list[Block] = []
+    k_c = scn.constant_grid.spring_lb_in[0]
+    pc = scn.constant.plant(k_c, 0.0)
+    sc = statespace(pc)
+    states, outs = ["z", "p"], ["x_beam", "x_housing"]
+    blocks.append(Para(f"Constant machine, K = {fmt(k_c)} lb/in, no added weight: states "
+                       "z = M1 x1 + M2 x2 (momentum-like), p = z' + c_b x2; input u (in)."))
+    for name, m, r, cl in (("A", sc.A, states, states), ("B", sc.B, states, ["u"]),
+                           ("C", sc.C, outs, states), ("D", sc.D, outs, ["u"])):
+        blocks.append(_matrix_table(f"Constant machine: {name}", np.asarray(m), r, cl,
+                                    f"ss.constant.{name}"))
+    k_v = scn.variable_grid.spring_lb_in[0]
+    theta = 50.0 if 50.0 in scn.variable_grid.valve_deg else scn.variable_grid.valve_deg[0]
+    cdamp = float(damping_lb_s_in(theta, scn.variable.valve))
+    pv = scn.variable.plant(k_v, 0.0)
+    sv = statespace(pv, cdamp)
+    states, outs = ["z", "x3", "y"], ["x_beam", "x_slide", "x_housing", "x_piston"]
+    blocks.append(Para(f"Variable machine, K = {fmt(k_v)} lb/in, no added weight, valve "
+                       f"{fmt(theta)} deg (C = {fmt(cdamp)} lb-s/in from the valve law): states "
+                       "z, x3 (beam), y = M3 x3' + c_b x3 - C (x2 - x3)."))
+    for name, m, r, cl in (("A", sv.A, states, states), ("B", sv.B, states, ["u"]),
+                           ("C", sv.C, outs, states), ("D", sv.D, outs, ["u"])):
+        blocks.append(_matrix_table(f"Variable machine: {name}", np.asarray(m), r, cl,
+                                    f"ss.variable.{name}"))
+    return blocks
+
+
+def _valve_figure(scn: Scenario) -> Fig:
+    valve = scn.variable.valve
+    theta = np.linspace(0.0, valve.max_deg, 181)
+    fig, axes = figures.new_figure(ncols=2, width=8.0, height=3.2)
+    axes[0][0].plot(theta, open_area_fraction(theta, valve.closed_deg))
+    axes[0][0].set_xlabel("valve angle (deg)")
+    axes[0][0].set_ylabel("open area fraction a")
+    axes[0][1].semilogy(theta, damping_lb_s_in(theta, valve))
+    for th in scn.variable_grid.valve_deg:
+        axes[0][1].plot([th], [float(damping_lb_s_in(th, valve))], "o", color="tab:red", ms=4)
+    axes[0][1].set_xlabel("valve angle (deg)")
+    axes[0][1].set_ylabel("damping C (lb-s/in)")
+    for ax in axes[0]:
+        ax.axvline(valve.closed_deg, color="0.5", ls=":", lw=1)
+        ax.grid(True, alpha=0.3)
+    fig.suptitle("Valve law (dots: the tested angles)", fontsize=10)
+    return figure(fig, "Valve: open area and damping coefficient against spool angle "
+                       f"(closes at {fmt(valve.closed_deg)} deg).")
+
+
+def model_section(scn: Scenario) -> Section:
+    sec = Section("models", "Machines and models", sources=["shakerctl.model (scenario, "
+                                                             "linear.statespace, valve)"])
+    const, var = _param_rows(scn)
+    sec.add(Para(scn.notes) if scn.notes else Para("(no notes in the scenario)", "note"))
+    sec.add(Fig(figures.svg_data_uri(figures.schematic_svg("constant")),
+                "Constant-stroke machine (Kramer (1967) Fig. 11): housing and boom joined by "
+                "the crank, the beam spring to ground.", "schematic of the constant machine"),
+            Fig(figures.svg_data_uri(figures.schematic_svg("variable")),
+                "Variable-stroke machine (Fig. 14): the cylinder-valve dashpot C between "
+                "slide and piston rod.", "schematic of the variable machine"))
+    sec.add(table("Constant-stroke machine parameters", ["symbol", "parameter", "value",
+                                                         "unit"], const, key="params.constant"),
+            table("Variable-stroke machine parameters", ["symbol", "parameter", "value",
+                                                         "unit"], var, key="params.variable"))
+    m = scn.measurement
+    sec.add(table("Measurement model", ["quantity", "value", "unit"], [
+        ["stroke resolution (bolt-head gauge)", m.stroke_resolution_in, "in"],
+        ["acceleration resolution (Visicorder chart)", m.accel_resolution_in_s2, "in/s^2"],
+        ["acceleration recording low-pass", m.accel_lowpass_hz, "Hz"],
+        ["low-pass damping ratio", m.accel_lowpass_damping_ratio, "-"],
+    ], key="params.measurement"))
+    sec.add(Pre(EQUATIONS, "Equations of motion and frequency response"))
+    sec.add(*_statespace_blocks(scn))
+    sec.add(_valve_figure(scn))
+    return sec
