@@ -185,7 +185,8 @@ def solve_damping(plant: Plant, freq_cpm: ArrayLike, stroke_pp_in: ArrayLike) ->
     bb = np.abs(b_c) ** 2
     beta = np.real(a_c * np.conj(b_c))
     num = 2.0 * plant.crank_throw_in * plant.m1 * omega**2  # stroke = num / sqrt(q(t))
-    scale = (plant.m1 + plant.m2) * omega * (plant.m3 * omega**2 + plant.k)
+    m3 = float(plant.m3) if plant.m3 is not None else 0.0
+    scale = (plant.m1 + plant.m2) * omega * (m3 * omega**2 + plant.k)
     flat = np.abs(a_c) <= _FLAT_RTOL * scale
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         rigid = num / np.sqrt(bb)

@@ -259,6 +259,7 @@ def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
                                  f"got {valves.tolist()!r}")
             damps = np.asarray(valve_damping(valves, machine.valve), dtype=float)
         else:
+            assert damping_lb_s_in is not None
             damps = _vec(damping_lb_s_in, "--damping")
         m3 = np.array([[p.m3 for p in row] for row in plants])[:, :, None, None]
         h = frf_variable(omega, m1, m2, m3, k4, damps[None, None, :, None], cb)
