@@ -1,0 +1,224 @@
+"""`schedule()`: a valve program for a target stroke ramp (Kramer (1967), recommendation 5).
+
+"The rotation of the metering valve could be programmed to give a controlled rate of change of
+stroke."  Given a ramp of peak-to-peak strokes, this computes the valve angle against time by
+sequential convex programming on the envelope model (:mod:`.program`, :mod:`.envelope`),
+compares it with the naive program, and verifies both in a time-domain simulation of the shared
+model with a time-varying damping (:mod:`.simulate`).
+
+Default slew limit, :data:`DEFAULT_RATE_DEG_S` = 30 deg/s (a quarter turn in 3 s).  The thesis's
+spool was turned by hand; a programmed valve needs an actuator, and small electric quarter-turn
+valve actuators move 90 deg in roughly 3 to 15 s (6 to 30 deg/s), so 30 deg/s is the fast end of
+that class and also a steady, deliberate turn of a handle.  It binds only on ramps faster than
+about 1-2 s (the useful range of the valve, about 40 to 69 deg, is 30 deg wide).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shakerctl.analysis.schedule.envelope import VelocityModel, predict, steady_map
+from shakerctl.analysis.schedule.program import naive_program, scp_program
+from shakerctl.analysis.schedule.result import ProgramStats, ValveSchedule
+from shakerctl.analysis.schedule.simulate import Simulation, simulate_linear
+from shakerctl.errors import InputError
+from shakerctl.model.scenario import Scenario, load_scenario
+from shakerctl.model.units import cpm_to_rad_s
+
+DEFAULT_RATE_DEG_S = 30.0
+DEFAULT_FREQ_CPM = 408.0
+DEFAULT_HOLD_S = 1.0
+KNOTS_PER_CYCLE = 2
+MAX_KNOTS = 4000
+SKIP_CYCLES = 2  #: tracking error is measured after the first two shaking cycles
+
+Profile = Literal["linear", "smoothstep"]
+
+
+def ramp_profile(t: NDArray[np.float64], start: float, end: float, seconds: float,
+                 profile: str) -> NDArray[np.float64]:
+    """Target stroke: ``linear`` or ``smoothstep`` (3s^2 - 2s^3) from start to end, then hold."""
+    s = np.clip(t / seconds, 0.0, 1.0)
+    if profile == "smoothstep":
+        s = s * s * (3.0 - 2.0 * s)
+    return np.asarray(start + (end - start) * s)
+
+
+def _unreachable(requested: NDArray[np.float64], t: NDArray[np.float64], lo: float, hi: float,
+                 freq_cpm: float, weight: float) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    for side, mask, limit, what in (
+            ("below_open_valve", requested < lo * (1 - 1e-9), lo, "open-valve (0 deg)"),
+            ("above_closed_valve", requested > hi * (1 + 1e-9), hi, "closed-valve")):
+        if np.any(mask):
+            idx = np.flatnonzero(mask)
+            worst = float(requested[idx].min() if side.startswith("below")
+                          else requested[idx].max())
+            out.append({
+                "part": side, "t_from_s": float(t[idx[0]]), "t_to_s": float(t[idx[-1]]),
+                "requested_pp_in": worst, "limit_pp_in": limit,
+                "message": (f"target {worst:.3f} in is {'below' if side.startswith('below') else 'above'}"
+                            f" the {what} stroke {limit:.3f} in at {freq_cpm:g} cpm, "
+                            f"{weight:g} lb added, from t = {t[idx[0]]:.2f} s to "
+                            f"{t[idx[-1]]:.2f} s; scheduling the closest reachable stroke"),
+            })
+    return out
+
+
+def _stats(sim: Simulation, target_cycles: NDArray[np.float64], theta: NDArray[np.float64],
+           h: float, end_pp: float, solve_s: float) -> ProgramStats:
+    e = (sim.pp_in - target_cycles)[SKIP_CYCLES:]
+    if e.size == 0:
+        e = sim.pp_in - target_cycles
+    rms = float(np.sqrt(np.mean(e**2)))
+    rate = float(np.max(np.abs(np.diff(theta))) / h) if theta.size > 1 else 0.0
+    return ProgramStats(rms, rms / max(abs(end_pp), 1e-12), float(np.max(np.abs(e))), rate,
+                        solve_s)
+
+
+def _validate(ramp: tuple[float, float, float], freq_cpm: float, added_weight_lb: float,
+              hold_s: float, profile: str, max_rate_deg_s: float, model: str) -> None:
+    start, end, seconds = ramp
+    if not all(np.isfinite(v) for v in ramp):
+        raise InputError(f"--ramp: values must be finite, got {ramp!r}")
+    if start <= 0 or end <= 0:
+        raise InputError(f"--ramp: strokes must be positive (peak-to-peak, in), got {ramp!r}")
+    if seconds <= 0:
+        raise InputError(f"--ramp: the ramp time must be positive, got {seconds!r} s")
+    if not freq_cpm > 0:
+        raise InputError(f"--freq: must be positive, got {freq_cpm!r} cpm")
+    if not added_weight_lb >= 0:
+        raise InputError(f"--weight: must be zero or positive, got {added_weight_lb!r} lb")
+    if not hold_s >= 0:
+        raise InputError(f"--hold: must be zero or positive, got {hold_s!r} s")
+    if not max_rate_deg_s > 0:
+        raise InputError(f"--max-rate: must be positive, got {max_rate_deg_s!r} deg/s")
+    if profile not in ("linear", "smoothstep"):
+        raise InputError(f"--profile: must be linear or smoothstep, got {profile!r}")
+    if model not in ("linear", "extended"):
+        raise InputError(f"--model: must be linear or extended, got {model!r}")
+
+
+def _extended_unavailable() -> InputError:
+    return InputError(
+        "--model extended: a time-varying-valve simulation of the extended model (the one "
+        "`shakerctl diagnose` chooses) is not available yet in shakerctl.analysis.steady; "
+        "use --model linear (the shared linear model)")
+
+
+def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ_CPM,
+             added_weight_lb: float = 0.0, spring_lb_in: float | None = None,
+             hold_s: float = DEFAULT_HOLD_S, profile: str = "linear",
+             max_rate_deg_s: float = DEFAULT_RATE_DEG_S, model: str = "linear",
+             scenario: Scenario | None = None, solver: str = "CLARABEL",
+             max_iter: int = 15) -> ValveSchedule:
+    """Valve schedule for the stroke ramp ``(start_pp_in, end_pp_in, seconds)``.
+
+    Parameters
+    ----------
+    ramp
+        Target peak-to-peak strokes at the start and end (in) and the ramp time (s).
+    freq_cpm, added_weight_lb, spring_lb_in
+        Operating point of the variable machine (spring: the scenario's first, 68 lb/in).
+    hold_s
+        Time held at the end stroke after the ramp (included in the tracking error).
+    profile
+        ``linear`` or ``smoothstep``.
+    max_rate_deg_s
+        Valve slew limit; see the module docstring for the default.
+    model
+        ``linear`` (the shared model) or ``extended``.
+    """
+    _validate(ramp, freq_cpm, added_weight_lb, hold_s, profile, max_rate_deg_s, model)
+    if model == "extended":
+        raise _extended_unavailable()
+    sc = scenario if scenario is not None else load_scenario()
+    machine = sc.variable
+    valve = machine.valve
+    spring = float(spring_lb_in) if spring_lb_in is not None else sc.variable_grid.spring_lb_in[0]
+    if not spring > 0:
+        raise InputError(f"--spring: must be positive, got {spring!r} lb/in")
+    plant = machine.plant(spring, added_weight_lb)
+    omega = float(cpm_to_rad_s(freq_cpm))
+    period = 2.0 * np.pi / omega
+    start, end, seconds = (float(v) for v in ramp)
+    total = seconds + hold_s
+    if total < (SKIP_CYCLES + 2) * period:
+        raise InputError(f"--ramp/--hold: {total:g} s is shorter than {SKIP_CYCLES + 2} shaking "
+                         f"cycles ({(SKIP_CYCLES + 2) * period:.2f} s at {freq_cpm:g} cpm)")
+    h = period / KNOTS_PER_CYCLE
+    n = int(np.ceil(total / h - 1e-9))
+    if n + 1 > MAX_KNOTS:
+        raise InputError(f"--ramp/--hold: {total:g} s is too long (at most "
+                         f"{MAX_KNOTS * h:.0f} s at {freq_cpm:g} cpm)")
+    t = np.arange(n + 1) * h
+    step = max_rate_deg_s * h
+
+    map_deg, map_pp = steady_map(plant, valve, omega)
+    if np.any(np.diff(map_pp) < 0):
+        raise InputError(f"the steady stroke is not monotone in the valve angle at "
+                         f"{freq_cpm:g} cpm (near a beam resonance); no schedule")
+    lo, hi = float(map_pp[0]), float(map_pp[-1])
+    requested = ramp_profile(t, start, end, seconds, profile)
+    target = np.clip(requested, lo, hi)
+    unreachable = _unreachable(requested, t, lo, hi, freq_cpm, added_weight_lb)
+    status = "clipped_to_reachable" if unreachable else "optimal"
+
+    env = VelocityModel.of(plant, omega)
+    t0 = time.perf_counter()
+    naive = naive_program(target, map_deg, map_pp, step)
+    naive_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    res = scp_program(env, valve, target, h, step, naive, solver=solver, max_iter=max_iter)
+    solve_s = naive_s + (time.perf_counter() - t0)  # the SCP starts from the naive program
+
+    t0 = time.perf_counter()
+    sim = simulate_linear(plant, valve, omega, t, res.theta)
+    sim_naive = simulate_linear(plant, valve, omega, t, naive)
+    sim_s = time.perf_counter() - t0
+    tc = sim.cycle_mid_s
+    target_c = np.clip(ramp_profile(tc, start, end, seconds, profile), lo, hi)
+    end_pp = float(np.clip(end, lo, hi))
+    notes = [
+        "machine starts in the periodic steady state of the first valve angle",
+        f"decision grid: {n + 1} knots, {h * 1e3:.1f} ms apart (half a crank revolution)",
+        "predicted = envelope model 2|Q_x3| (exact complex amplitude of the LPV model)",
+        "simulated = max - min of the beam displacement over each crank revolution",
+    ]
+    if res.status != "optimal":
+        notes.append(f"SCP stopped early ({res.status}); best iterate kept")
+    return ValveSchedule(
+        freq_cpm=float(freq_cpm), added_weight_lb=float(added_weight_lb), spring_lb_in=spring,
+        model=model, profile=profile,
+        requested_start_pp_in=start, requested_end_pp_in=end,
+        start_pp_in=float(np.clip(start, lo, hi)), end_pp_in=end_pp,
+        ramp_s=seconds, hold_s=float(hold_s), reachable_pp_in=(lo, hi),
+        rate_limit_deg_s=float(max_rate_deg_s),
+        t_knots_s=t, valve_deg=res.theta, target_knots_pp_in=target,
+        predicted_knots_pp_in=res.predicted_pp, naive_valve_deg=naive,
+        cycle_t_s=tc, cycle_valve_deg=np.interp(tc, t, res.theta),
+        cycle_target_pp_in=target_c,
+        cycle_predicted_pp_in=np.interp(tc, t, res.predicted_pp),
+        cycle_simulated_pp_in=sim.pp_in,
+        cycle_naive_valve_deg=np.interp(tc, t, naive),
+        cycle_naive_simulated_pp_in=sim_naive.pp_in,
+        stats=_stats(sim, target_c, res.theta, h, end_pp, solve_s),
+        naive_stats=_stats(sim_naive, target_c, naive, h, end_pp, naive_s),
+        solver=res.solver, solver_status=res.status, scp_iterations=res.iterations,
+        status=status, unreachable=tuple(unreachable), simulate_s=sim_s, notes=tuple(notes),
+    )
+
+
+def naive_predicted(result: ValveSchedule, scenario: Scenario | None = None
+                    ) -> NDArray[np.float64]:
+    """Envelope-model stroke of the naive program (for plots and checks)."""
+    sc = scenario if scenario is not None else load_scenario()
+    plant = sc.variable.plant(result.spring_lb_in, result.added_weight_lb)
+    omega = float(cpm_to_rad_s(result.freq_cpm))
+    h = float(result.t_knots_s[1] - result.t_knots_s[0])
+    return predict(VelocityModel.of(plant, omega), sc.variable.valve, result.naive_valve_deg,
+                   h).pp_in
