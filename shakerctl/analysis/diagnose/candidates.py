@@ -1,0 +1,202 @@
+"""The catalogue of candidate causes: parameters, ranges, and how each one is evaluated.
+
+Every candidate is a physical extension of the shared model (``shakerctl.model``) and the
+effects of ``shakerctl.effects``; the names and global parameter names are fixed by the issue.
+A candidate has
+
+* ``params``: its *global* parameters (shared by every test point), bounded to the ranges of
+  interest; they are fitted in a unit coordinate ``phi in [0, 1]`` (log-spaced where the range
+  spans a decade);
+* ``local``: the per-valve-angle parameter of the variable machine (the damping coefficient
+  ``C`` of the valve, or ``c2`` for the turbulent orifice), shared by every frequency and added
+  weight at that angle; the constant machine has none;
+* ``evaluate``: stroke p-p (in) and filtered acceleration 0-p (in/s^2) at a batch of points.
+
+The linear candidates (baseline, ``rod_kinematics``, ``fluid_compliance``) are evaluated exactly
+by harmonic superposition (:mod:`.harmonic`); the others through the fast nonlinear periodic
+steady state (:mod:`shakerctl.analysis.steady`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shakerctl.analysis.diagnose import harmonic
+from shakerctl.effects import EFFECTS
+from shakerctl.model.params import ConstantMachine, VariableMachine
+from shakerctl.model.scenario import MeasurementModel
+
+Arr = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """A fitted parameter: name (with units), bounds, scale and the number of table nodes."""
+
+    name: str
+    lo: float
+    hi: float
+    log: bool = True
+    nodes: int = 6
+
+    def to_phys(self, phi: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        p = np.asarray(phi, dtype=float)
+        if self.log:
+            return np.asarray(self.lo * (self.hi / self.lo) ** p)
+        return np.asarray(self.lo + (self.hi - self.lo) * p)
+
+    def to_phi(self, value: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        v = np.asarray(value, dtype=float)
+        if self.log:
+            return np.asarray(np.log(v / self.lo) / np.log(self.hi / self.lo))
+        return np.asarray((v - self.lo) / (self.hi - self.lo))
+
+    def dphys_dphi(self, phi: float) -> float:
+        """Derivative of the physical value with respect to the unit coordinate."""
+        if self.log:
+            return float(self.to_phys(phi)) * float(np.log(self.hi / self.lo))
+        return self.hi - self.lo
+
+
+@dataclass(frozen=True)
+class Context:
+    """What every evaluation needs besides the parameters."""
+
+    machine: ConstantMachine | VariableMachine
+    beam_damping_ratio: float
+    measurement: MeasurementModel
+
+
+# evaluate(ctx, freq_cpm, spring_lb_in, added_weight_lb, local (n,) or None, theta (n, d))
+Evaluator = Callable[[Context, Arr, Arr, Arr, Arr | None, Arr], tuple[Arr, Arr]]
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One model: the baseline or the baseline extended by one effect."""
+
+    name: str
+    machine: str
+    params: tuple[ParamSpec, ...]
+    local: ParamSpec | None
+    evaluate: Evaluator
+    physics: str
+    signature: str  # which measured quantities can show the effect (for the report)
+
+    @property
+    def n_global(self) -> int:
+        return len(self.params)
+
+
+DAMPING = ParamSpec("damping_lb_s_in", 0.2, 300.0, log=True, nodes=18)
+DAMPING_NL = ParamSpec("damping_lb_s_in", 0.2, 300.0, log=True, nodes=14)
+C2 = ParamSpec("c2_lb_s2_in2", 0.004, 8.0, log=True, nodes=14)
+
+
+
+def _range(effect: str, name: str, log: bool, nodes: int) -> ParamSpec:
+    """The issue's range of interest for a global parameter (from the effect class)."""
+    lo, hi = EFFECTS[effect].param_ranges[name]
+    return ParamSpec(name, lo, hi, log=log, nodes=nodes)
+
+
+GAP = _range("clearance", "gap_in", True, 6)
+CONTACT = _range("clearance", "contact_stiffness_lb_in", True, 4)
+ROD = _range("rod_kinematics", "rod_length_in", True, 8)
+FRICTION = _range("coulomb_friction", "friction_lb", False, 6)
+HYDRAULIC = _range("fluid_compliance", "hydraulic_stiffness_lb_in", True, 8)
+
+
+# --- linear evaluators (exact) ---------------------------------------------------------------
+
+def _const_baseline(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+                    th: Arr) -> tuple[Arr, Arr]:
+    assert isinstance(ctx.machine, ConstantMachine)
+    return harmonic.constant_response(ctx.machine, f, k, w, ctx.beam_damping_ratio,
+                                      ctx.measurement)
+
+
+def _const_rod(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+               th: Arr) -> tuple[Arr, Arr]:
+    assert isinstance(ctx.machine, ConstantMachine)
+    return harmonic.constant_response(ctx.machine, f, k, w, ctx.beam_damping_ratio,
+                                      ctx.measurement, rod_length_in=th[:, 0])
+
+
+def _var_baseline(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+                  th: Arr) -> tuple[Arr, Arr]:
+    assert isinstance(ctx.machine, VariableMachine) and local is not None
+    return harmonic.variable_response(ctx.machine, f, k, w, local, ctx.beam_damping_ratio,
+                                      ctx.measurement)
+
+
+def _var_rod(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+             th: Arr) -> tuple[Arr, Arr]:
+    assert isinstance(ctx.machine, VariableMachine) and local is not None
+    return harmonic.variable_response(ctx.machine, f, k, w, local, ctx.beam_damping_ratio,
+                                      ctx.measurement, rod_length_in=th[:, 0])
+
+
+def _var_fluid(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+               th: Arr) -> tuple[Arr, Arr]:
+    assert isinstance(ctx.machine, VariableMachine) and local is not None
+    return harmonic.variable_response(ctx.machine, f, k, w, local, ctx.beam_damping_ratio,
+                                      ctx.measurement, hydraulic_stiffness_lb_in=th[:, 0])
+
+
+# --- nonlinear evaluators (fast periodic steady state) ----------------------------------------
+
+def _nonlinear(effect: str) -> Evaluator:
+    def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+           th: Arr) -> tuple[Arr, Arr]:
+        from shakerctl.analysis.diagnose import nonlinear
+
+        return nonlinear.evaluate(effect, ctx, f, k, w, local, th)
+
+    return ev
+
+
+_CLEARANCE = ("gap (dead zone) in the crank link with a contact spring and contact damping "
+              "(damping ratio 0.05)")
+
+
+def catalogue(machine: str) -> tuple[Candidate, ...]:
+    """Baseline first, then every effect that applies to ``machine``."""
+    if machine == "constant":
+        return (
+            Candidate("baseline", machine, (), None, _const_baseline,
+                      "linear two-mass model, Kramer (1967) Eq. 6, with structural beam damping",
+                      "-"),
+            Candidate("clearance", machine, (GAP, CONTACT), None, _nonlinear("clearance"),
+                      _CLEARANCE,
+                      "impacts: acceleration peaks (through the 500 Hz recording), little stroke"),
+            Candidate("rod_kinematics", machine, (ROD,), None, _const_rod,
+                      "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
+                      "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
+        )
+    if machine == "variable":
+        return (
+            Candidate("baseline", machine, (), DAMPING, _var_baseline,
+                      "linear three-mass model, Kramer (1967) Eq. 14-15, one viscous damping "
+                      "coefficient per valve angle, structural beam damping", "-"),
+            Candidate("clearance", machine, (GAP, CONTACT), DAMPING_NL, _nonlinear("clearance"),
+                      _CLEARANCE, "impacts: acceleration peaks, strokes at closed valve"),
+            Candidate("rod_kinematics", machine, (ROD,), DAMPING, _var_rod,
+                      "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
+                      "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
+            Candidate("coulomb_friction", machine, (FRICTION,), DAMPING_NL,
+                      _nonlinear("coulomb_friction"),
+                      "dry seal friction on the piston in addition to the valve's viscous damping",
+                      "stroke vs frequency and weight at one angle (partly absorbed by C)"),
+            Candidate("orifice_quadratic", machine, (), C2, _nonlinear("orifice_quadratic"),
+                      "turbulent valve flow: damper force c2 v|v| (c2 per valve angle)",
+                      "apparent damping that changes with frequency and weight at one angle"),
+            Candidate("fluid_compliance", machine, (HYDRAULIC,), DAMPING, _var_fluid,
+                      "hydraulic spring in series with the valve's damping (Maxwell element)",
+                      "strokes at closed valve (a resonance of the boom on the oil spring)"),
+        )
+    raise ValueError(f"unknown machine {machine!r}")

@@ -1,0 +1,158 @@
+"""``diagnose()``: fit the baseline and every candidate, cross-validate, score, choose.
+
+Score (lower is better), on residuals normalised by the measurement resolution
+(:mod:`.fit`): for ``n_s`` strokes and ``n_a`` accelerations with chi-squares ``X_s, X_a``::
+
+    score = n_s ln max(X_s / n_s, 1) + n_a ln max(X_a / n_a, 1) + k ln(n_s + n_a)
+
+the Gaussian log-likelihood with an unknown noise level that cannot be *smaller* than the
+resolution (a fit inside the noise earns nothing more), plus the BIC penalty for the ``k``
+fitted parameters (per-angle damping included).  A candidate is named only if its score beats
+the baseline's by more than :data:`MARGIN` (strong evidence on the BIC scale); otherwise the
+diagnosis is ``none``.  Candidates within :data:`MARGIN` of the best are reported as not
+separable by the data.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shakerctl.analysis.diagnose.candidates import Candidate, Context, catalogue
+from shakerctl.analysis.diagnose.fit import (
+    Problem,
+    build_table,
+    cross_validate,
+    estimates,
+    exact_predict,
+    fit_candidate,
+    make_problem,
+    surrogate_predict,
+)
+from shakerctl.analysis.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
+from shakerctl.analysis.measured import MeasuredData, load_measured
+from shakerctl.errors import InputError
+from shakerctl.model.scenario import Scenario, load_scenario
+
+Arr = NDArray[np.float64]
+MARGIN = 6.0  #: score difference counted as strong evidence
+DEFAULT_BEAM_DAMPING_RATIO = 0.02  #: structural damping of the 2x4 beam when the scenario has 0
+
+
+def _chi2(prob: Problem, s: Arr, a: Arr) -> tuple[float, float, int, int]:
+    hs, ha = prob.has_s, prob.has_a
+    rs = (prob.stroke[hs] - s[hs]) / prob.sig_s
+    ra = (np.log(prob.accel[ha]) - np.log(np.maximum(a[ha], 1e-9))) / prob.sig_a[ha]
+    return float(rs @ rs), float(ra @ ra), int(hs.sum()), int(ha.sum())
+
+
+def score(chi2_s: float, chi2_a: float, n_s: int, n_a: int, k: int) -> float:
+    """Resolution-floored log-likelihood plus BIC penalty (see the module docstring)."""
+    out = 0.0
+    if n_s:
+        out += n_s * np.log(max(chi2_s / n_s, 1.0))
+    if n_a:
+        out += n_a * np.log(max(chi2_a / n_a, 1.0))
+    return float(out + k * np.log(max(n_s + n_a, 1)))
+
+
+def _sensitivity(cand: Candidate, tab, prob: Problem, fit) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """Largest change of stroke (in) and ln(accel) over the parameter range at the fitted
+    per-angle parameters (how visible the effect can be in each quantity)."""
+    if not cand.params:
+        return float("nan"), float("nan")
+    idx = np.arange(prob.n)
+    ds, da = 0.0, 0.0
+    for q in range(cand.n_global):
+        lo = fit.phi.copy()
+        hi = fit.phi.copy()
+        lo[q], hi[q] = 0.0, 1.0
+        s0, a0 = surrogate_predict(tab, prob, idx, lo, fit.lnlocal)
+        s1, a1 = surrogate_predict(tab, prob, idx, hi, fit.lnlocal)
+        ds = max(ds, float(np.nanmax(np.abs(s1 - s0))))
+        da = max(da, float(np.nanmax(np.abs(a1 - a0))))
+    return ds, da
+
+
+def _evaluate(cand: Candidate, prob: Problem, ctx: Context, cv: bool) -> CandidateResult:
+    tab = build_table(cand, prob, ctx)
+    fit = fit_candidate(tab, prob)
+    s, a = exact_predict(cand, prob, ctx, fit)
+    x_s, x_a, n_s, n_a = _chi2(prob, s, a)
+    k = cand.n_global + (int(np.isfinite(fit.lnlocal).sum()) if cand.local is not None else 0)
+    hs, ha = prob.has_s, prob.has_a
+    srms = float(np.sqrt(np.mean((prob.stroke[hs] - s[hs]) ** 2))) if n_s else float("nan")
+    arms = (float(np.sqrt(np.mean(np.log(prob.accel[ha] / np.maximum(a[ha], 1e-9)) ** 2)))
+            if n_a else None)
+    if cv:
+        cvr = cross_validate(tab, prob, fit)
+        cv_s = cvr.stroke_rms(prob)
+        cv_lna = cvr.lna_pred
+    else:
+        cv_s, cv_lna = srms, np.log(np.maximum(a, 1e-9))
+    cv_a = (float(np.sqrt(np.mean((np.log(prob.accel[ha]) - cv_lna[ha]) ** 2)))
+            if n_a else None)
+    ests = estimates(tab, prob, fit)
+    ds, da = _sensitivity(cand, tab, prob, fit)
+    return CandidateResult(
+        effect=cand.name, physics=cand.physics, signature=cand.signature,
+        params={e.name: e.value for e in ests if e.group is None},
+        estimates=tuple(ests), stroke_model=s, accel_model=a,
+        stroke_rms_in=srms, accel_log_rms=arms, cv_stroke_rms_in=cv_s, cv_accel_log_rms=cv_a,
+        chi2_stroke=x_s, chi2_accel=x_a, n_stroke=n_s, n_accel=n_a, n_params=k,
+        score=score(x_s, x_a, n_s, n_a, k), stroke_span_in=ds, accel_log_span=da)
+
+
+def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: float,
+                     effects: Sequence[str] | None = None, cv: bool = True) -> MachineDiagnosis:
+    """Diagnose one machine's readings (see :func:`diagnose`)."""
+    machine = scenario.machine(prob.machine)
+    ctx = Context(dataclasses.replace(machine, beam_damping_ratio=beam_damping_ratio),
+                  beam_damping_ratio, scenario.measurement)
+    cands = catalogue(prob.machine)
+    base = _evaluate(cands[0], prob, ctx, cv)
+    results = [_evaluate(c, prob, ctx, cv) for c in cands[1:]
+               if effects is None or c.name in effects]
+    results.sort(key=lambda r: r.score)
+    best = "none"
+    if results and results[0].score < base.score - MARGIN:
+        best = results[0].effect
+    return MachineDiagnosis(prob.machine, prob, base, tuple(results), best, MARGIN,
+                            beam_damping_ratio)
+
+
+def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | None = None,
+             *, beam_damping_ratio: float | None = None,
+             effects: Sequence[str] | None = None, cv: bool = True) -> Diagnosis:
+    """Find what the baseline model gets wrong in measured data and name the cause.
+
+    Parameters
+    ----------
+    data
+        measured readings (:func:`shakerctl.analysis.measured.load_measured` or a path).
+    scenario
+        the machines and the measurement model (default: the embedded Kramer (1967) one).
+    beam_damping_ratio
+        structural damping of the beam in every model; default the scenario's, or
+        :data:`DEFAULT_BEAM_DAMPING_RATIO` where the scenario has 0 (a few percent).
+    effects
+        restrict the candidates (default: every effect that applies to the machine).
+    cv
+        run leave-one-frequency-out cross-validation (otherwise ``cv_*`` are in-sample).
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    md = data if isinstance(data, MeasuredData) else load_measured(data)
+    out: dict[str, MachineDiagnosis] = {}
+    for name, mdata in md.machines.items():
+        prob = make_problem(mdata, sc.measurement)
+        if prob.n == 0 or not (prob.has_s.any() or prob.has_a.any()):
+            raise InputError(f"no readings for the {name} machine", path=md.path)
+        zeta = beam_damping_ratio
+        if zeta is None:
+            zeta = sc.machine(name).beam_damping_ratio or DEFAULT_BEAM_DAMPING_RATIO
+        out[name] = diagnose_machine(prob, sc, beam_damping_ratio=zeta, effects=effects, cv=cv)
+    return Diagnosis(md.path, str(sc.source), out)

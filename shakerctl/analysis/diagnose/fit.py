@@ -1,0 +1,365 @@
+"""Fitting a candidate to one machine's readings: tables, surrogate, profile, refinement, CV.
+
+Strategy (argued here because fitting needs thousands of steady states):
+
+1. *Table.*  The response at a test point depends on the point's configuration (frequency,
+   spring, added weight), on the local parameter of its valve angle (variable machine) and on
+   the candidate's global parameters.  The candidate is evaluated once on the tensor grid
+   ``configurations x local nodes x global nodes`` (one batch of steady states).
+2. *Surrogate.*  A tensor-product cubic spline (``RegularGridInterpolator(method="cubic")``) in
+   ``(ln local, phi_1, phi_2)`` per configuration interpolates stroke and ln(acceleration).
+3. *Profile.*  At every global node the per-angle parameters are fitted independently (each
+   angle's points depend on its own parameter only) on a dense 1-D grid; the best global nodes
+   start a bounded least-squares refinement of all parameters jointly on the surrogate.  This is
+   a global search (no local minimum of the impact models traps it) at almost no cost.
+4. The chosen parameters are evaluated once more with the exact model (``exact_predict``), and
+   leave-one-frequency-out cross-validation refits on the surrogate without each frequency.
+
+Residuals are normalised by the measurement resolution (:class:`Problem`): a stroke residual by
+``sigma_s = sqrt(q^2/12 + (q/2)^2)`` (quantisation to ``q`` = 1/32 in plus a reading error of
+half a division), an acceleration by the relative error ``sqrt((q_a / sqrt(12) a)^2 + 0.05^2)``
+of ``ln a`` (quantisation to 0.25 g plus 5 % reading error).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import RegularGridInterpolator, make_interp_spline
+from scipy.optimize import least_squares
+
+from shakerctl.analysis.diagnose.candidates import Candidate, Context
+from shakerctl.analysis.measured import MachineData
+from shakerctl.model.scenario import MeasurementModel
+
+Arr = NDArray[np.float64]
+ACCEL_READING_REL = 0.05
+N_DENSE = 64
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One machine's readings, indexed for fitting."""
+
+    machine: str
+    cfg_freq: Arr
+    cfg_spring: Arr
+    cfg_weight: Arr
+    cfg: NDArray[np.int64]  # per point: index of its configuration
+    group: NDArray[np.int64]  # per point: index of its valve angle (0 for constant)
+    groups: Arr  # valve angles (NaN for the constant machine)
+    freq: Arr
+    spring: Arr
+    weight: Arr
+    valve: Arr
+    stroke: Arr
+    accel: Arr
+    sig_s: float
+    sig_a: Arr
+    stroke_res: float
+    accel_res: float
+
+    @property
+    def n(self) -> int:
+        return len(self.freq)
+
+    @property
+    def has_s(self) -> NDArray[np.bool_]:
+        return np.asarray(np.isfinite(self.stroke))
+
+    @property
+    def has_a(self) -> NDArray[np.bool_]:
+        return np.asarray(np.isfinite(self.accel))
+
+    @property
+    def n_groups(self) -> int:
+        return len(self.groups)
+
+
+def make_problem(data: MachineData, meas: MeasurementModel) -> Problem:
+    d = data.informative()
+    keys = np.column_stack([d.freq_cpm, d.spring_lb_in, d.added_weight_lb])
+    uniq, cfg = np.unique(keys, axis=0, return_inverse=True)
+    if d.machine == "variable":
+        groups, group = np.unique(d.valve_deg, return_inverse=True)
+    else:
+        groups, group = np.array([np.nan]), np.zeros(len(d), dtype=np.int64)
+    qs, qa = meas.stroke_resolution_in, meas.accel_resolution_in_s2
+    sig_s = float(np.sqrt(qs**2 / 12.0 + (qs / 2.0) ** 2))
+    a = np.where(np.isfinite(d.accel_0p_in_s2), np.maximum(d.accel_0p_in_s2, qa / 2.0), np.nan)
+    sig_a = np.sqrt((qa / np.sqrt(12.0) / np.where(np.isfinite(a), a, 1.0)) ** 2
+                    + ACCEL_READING_REL**2)
+    return Problem(d.machine, uniq[:, 0], uniq[:, 1], uniq[:, 2], cfg.ravel().astype(np.int64),
+                   group.ravel().astype(np.int64), groups, d.freq_cpm, d.spring_lb_in,
+                   d.added_weight_lb, d.valve_deg, d.stroke_pp_in, a, sig_s, sig_a, qs, qa)
+
+
+@dataclass(frozen=True)
+class Table:
+    """The candidate on the grid: ``s[cfg, (local,) global...]`` and ``lna`` likewise."""
+
+    cand: Candidate
+    axes: tuple[Arr, ...]  # ln(local) nodes (if any), then phi nodes per global parameter
+    s: Arr
+    lna: Arr
+    interp_s: RegularGridInterpolator | None
+    interp_a: RegularGridInterpolator | None
+
+
+def _grid_axes(cand: Candidate) -> list[Arr]:
+    axes: list[Arr] = []
+    if cand.local is not None:
+        axes.append(np.linspace(np.log(cand.local.lo), np.log(cand.local.hi), cand.local.nodes))
+    for p in cand.params:
+        axes.append(np.linspace(0.0, 1.0, max(p.nodes, 4)))
+    return axes
+
+
+def build_table(cand: Candidate, prob: Problem, ctx: Context) -> Table:
+    """Evaluate the candidate on ``configurations x nodes`` (one batch)."""
+    axes = _grid_axes(cand)
+    shape = (len(prob.cfg_freq),) + tuple(len(a) for a in axes)
+    idx = np.indices(shape).reshape(len(shape), -1)
+    j = idx[0]
+    local = None
+    pos = 1
+    if cand.local is not None:
+        local = np.exp(axes[0][idx[1]])
+        pos = 2
+    theta = np.zeros((idx.shape[1], cand.n_global))
+    for q, p in enumerate(cand.params):
+        theta[:, q] = p.to_phys(axes[q + (pos - 1)][idx[pos + q]])
+    s, a = cand.evaluate(ctx, prob.cfg_freq[j], prob.cfg_spring[j], prob.cfg_weight[j], local,
+                         theta)
+    s = np.asarray(s, dtype=float).reshape(shape)
+    lna = np.log(np.maximum(np.asarray(a, dtype=float), 1e-9)).reshape(shape)
+    if not axes:
+        return Table(cand, (), s, lna, None, None)
+    n_cfg = shape[0]
+    pad = max(0, 4 - n_cfg)  # the cubic spline needs 4 nodes on every axis
+    sp = np.concatenate([s] + [s[-1:]] * pad) if pad else s
+    ap = np.concatenate([lna] + [lna[-1:]] * pad) if pad else lna
+    pts = (np.arange(n_cfg + pad, dtype=float), *axes)
+    return Table(cand, tuple(axes), s, lna,
+                 RegularGridInterpolator(pts, sp, method="cubic"),
+                 RegularGridInterpolator(pts, ap, method="cubic"))
+
+
+@dataclass(frozen=True)
+class Fit:
+    """Fitted parameters of one candidate (on a training subset)."""
+
+    phi: Arr  # unit coordinates of the global parameters
+    lnlocal: Arr  # ln of the per-angle parameter (NaN where an angle had no training point)
+    cost: float  # sum of squared normalised residuals (training points)
+    jac: Arr | None
+    n_res: int
+
+
+def _residuals(prob: Problem, idx: NDArray[np.int64], s_mod: Arr, lna_mod: Arr) -> Arr:
+    hs, ha = prob.has_s[idx], prob.has_a[idx]
+    rs = (prob.stroke[idx][hs] - s_mod[hs]) / prob.sig_s
+    ra = (np.log(prob.accel[idx][ha]) - lna_mod[ha]) / prob.sig_a[idx][ha]
+    return np.concatenate([rs, ra])
+
+
+def surrogate_predict(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: Arr,
+                      lnlocal: Arr) -> tuple[Arr, Arr]:
+    """Stroke and ln(accel) at points ``idx`` from the surrogate."""
+    if tab.interp_s is None or tab.interp_a is None:
+        return tab.s[prob.cfg[idx]], tab.lna[prob.cfg[idx]]
+    cols = [prob.cfg[idx].astype(float)]
+    if tab.cand.local is not None:
+        lo, hi = tab.axes[0][0], tab.axes[0][-1]
+        cols.append(np.clip(lnlocal[prob.group[idx]], lo, hi))
+    for q in range(len(phi)):
+        cols.append(np.full(len(idx), np.clip(phi[q], 0.0, 1.0)))
+    pts = np.column_stack(cols)
+    return tab.interp_s(pts), tab.interp_a(pts)
+
+
+def _profile_start(tab: Table, prob: Problem, train: NDArray[np.int64]
+                   ) -> list[tuple[Arr, Arr, float]]:
+    """Best per-angle local parameters at every global node; the few best nodes."""
+    cand = tab.cand
+    nglob = cand.n_global
+    gshape = tab.s.shape[1 + (cand.local is not None):]
+    nodes = [np.array(ix) for ix in np.ndindex(*gshape)] if nglob else [np.zeros(0, int)]
+    phis = [np.array([tab.axes[(cand.local is not None) + q][ix[q]] for q in range(nglob)])
+            for ix in nodes]
+    hs, ha = prob.has_s[train], prob.has_a[train]
+    cfg = prob.cfg[train]
+    out: list[tuple[Arr, Arr, float]] = []
+    if cand.local is None:
+        for ix, phi in zip(nodes, phis, strict=True):
+            sl = (slice(None),) + tuple(int(i) for i in ix)
+            r = _residuals(prob, train, tab.s[sl][cfg], tab.lna[sl][cfg])
+            out.append((phi, np.zeros(0), float(r @ r)))
+    else:
+        ln_axis = tab.axes[0]
+        dense = np.linspace(ln_axis[0], ln_axis[-1], N_DENSE)
+        s_d = make_interp_spline(ln_axis, tab.s, k=3, axis=1)(dense)
+        a_d = make_interp_spline(ln_axis, tab.lna, k=3, axis=1)(dense)
+        grp = prob.group[train]
+        for ix, phi in zip(nodes, phis, strict=True):
+            sl = (slice(None), slice(None)) + tuple(int(i) for i in ix)
+            sm, am = s_d[sl][cfg], a_d[sl][cfg]  # (n_train, N_DENSE)
+            r2 = np.zeros_like(sm)
+            r2[hs] = ((prob.stroke[train][hs, None] - sm[hs]) / prob.sig_s) ** 2
+            r2[ha] += ((np.log(prob.accel[train][ha])[:, None] - am[ha])
+                       / prob.sig_a[train][ha, None]) ** 2
+            per = np.zeros((prob.n_groups, N_DENSE))
+            np.add.at(per, grp, r2)
+            best = np.argmin(per, axis=1)
+            present = np.bincount(grp, minlength=prob.n_groups) > 0
+            lnl = np.where(present, dense[best], np.nan)
+            out.append((phi, lnl, float(per[np.arange(prob.n_groups), best].sum())))
+    out.sort(key=lambda t: t[2])
+    return out
+
+
+def fit_candidate(tab: Table, prob: Problem, train: NDArray[np.int64] | None = None,
+                  n_starts: int = 3) -> Fit:
+    """Fit on the training points (all points when ``train`` is None)."""
+    tr = np.arange(prob.n) if train is None else np.asarray(train)
+    cand = tab.cand
+    starts = _profile_start(tab, prob, tr)
+    nglob = cand.n_global
+    if nglob == 0 and cand.local is None:
+        phi, lnl, cost = starts[0]
+        return Fit(phi, lnl, cost, None, len(_residuals(prob, tr, *surrogate_predict(
+            tab, prob, tr, phi, lnl))))
+    best: Fit | None = None
+    lo_l = tab.axes[0][0] if cand.local is not None else 0.0
+    hi_l = tab.axes[0][-1] if cand.local is not None else 0.0
+    seen: list[Arr] = []
+    for phi0, lnl0, _ in starts:
+        if len(seen) >= n_starts:
+            break
+        if any(np.allclose(phi0, p, atol=0.2) for p in seen) and nglob:
+            continue
+        seen.append(phi0)
+        present = np.isfinite(lnl0) if cand.local is not None else np.zeros(0, bool)
+        x0 = np.concatenate([phi0, lnl0[present]])
+        lo = np.concatenate([np.zeros(nglob), np.full(int(present.sum()), lo_l)])
+        hi = np.concatenate([np.ones(nglob), np.full(int(present.sum()), hi_l)])
+
+        def unpack(x: Arr, present: NDArray[np.bool_] = present,
+                   lnl0: Arr = lnl0) -> tuple[Arr, Arr]:
+            lnl = lnl0.copy()
+            if cand.local is not None:
+                lnl[present] = x[nglob:]
+            return x[:nglob], lnl
+
+        def fun(x: Arr, unpack=unpack) -> Arr:  # type: ignore[no-untyped-def]
+            phi, lnl = unpack(x)
+            return _residuals(prob, tr, *surrogate_predict(tab, prob, tr, phi, lnl))
+
+        x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+        sol = least_squares(fun, x0, bounds=(lo, hi), method="trf", x_scale=1.0,
+                            diff_step=1e-6, max_nfev=200)
+        phi, lnl = unpack(sol.x)
+        cost = float(sol.fun @ sol.fun)
+        if best is None or cost < best.cost:
+            best = Fit(phi, lnl, cost, np.asarray(sol.jac), len(sol.fun))
+    assert best is not None
+    return best
+
+
+@dataclass(frozen=True)
+class ParamEstimate:
+    """A fitted parameter in the lmfit manner."""
+
+    name: str
+    value: float
+    stderr: float | None
+    min: float
+    max: float
+    group: float | None = None  # valve angle for per-angle parameters
+
+    @property
+    def at_bound(self) -> bool:
+        span = self.max - self.min
+        return bool(min(abs(self.value - self.min), abs(self.max - self.value)) < 1e-3 * span)
+
+
+def estimates(tab: Table, prob: Problem, fit: Fit) -> list[ParamEstimate]:
+    """Parameter values and standard errors (covariance scaled by the reduced chi-square)."""
+    cand = tab.cand
+    nglob = cand.n_global
+    present = np.isfinite(fit.lnlocal) if cand.local is not None else np.zeros(0, bool)
+    npar = nglob + int(present.sum())
+    errs: list[float | None] = [None] * npar
+    if fit.jac is not None and npar:
+        jac = fit.jac
+        dof = max(fit.n_res - npar, 1)
+        redchi = fit.cost / dof
+        jtj = jac.T @ jac
+        try:
+            if np.linalg.cond(jtj) < 1e12:
+                cov = np.linalg.inv(jtj) * redchi
+                errs = [float(np.sqrt(v)) if v > 0 else None for v in np.diag(cov)]
+        except np.linalg.LinAlgError:
+            pass
+    out: list[ParamEstimate] = []
+    for q, p in enumerate(cand.params):
+        e = errs[q]
+        d = p.dphys_dphi(float(fit.phi[q]))
+        out.append(ParamEstimate(p.name, float(p.to_phys(fit.phi[q])),
+                                 None if e is None else e * d, p.lo, p.hi))
+    if cand.local is not None:
+        k = nglob
+        for g, ang in enumerate(prob.groups):
+            if not present[g]:
+                continue
+            val = float(np.exp(fit.lnlocal[g]))
+            e = errs[k]
+            out.append(ParamEstimate(cand.local.name, val, None if e is None else e * val,
+                                     cand.local.lo, cand.local.hi, float(ang)))
+            k += 1
+    return out
+
+
+def exact_predict(cand: Candidate, prob: Problem, ctx: Context, fit: Fit) -> tuple[Arr, Arr]:
+    """Stroke and acceleration at every point with the exact model at the fitted parameters."""
+    theta = np.tile(np.array([p.to_phys(fit.phi[q]) for q, p in enumerate(cand.params)],
+                             dtype=float), (prob.n, 1))
+    local = None
+    if cand.local is not None:
+        lnl = np.where(np.isfinite(fit.lnlocal), fit.lnlocal, np.nanmedian(fit.lnlocal))
+        local = np.exp(lnl[prob.group])
+    s, a = cand.evaluate(ctx, prob.freq, prob.spring, prob.weight, local, theta)
+    return np.asarray(s, dtype=float), np.asarray(a, dtype=float)
+
+
+@dataclass(frozen=True)
+class CrossValidation:
+    """Leave-one-frequency-out: held-out predictions at every point."""
+
+    stroke_pred: Arr
+    lna_pred: Arr
+
+    def stroke_rms(self, prob: Problem) -> float:
+        r = prob.stroke - self.stroke_pred
+        return float(np.sqrt(np.nanmean(r[prob.has_s] ** 2))) if prob.has_s.any() else np.nan
+
+
+def cross_validate(tab: Table, prob: Problem, full: Fit) -> CrossValidation:
+    sp = np.full(prob.n, np.nan)
+    ap = np.full(prob.n, np.nan)
+    for f in np.unique(prob.freq):
+        test = np.flatnonzero(prob.freq == f)
+        train = np.flatnonzero(prob.freq != f)
+        if len(train) == 0:
+            fit = full
+        else:
+            fit = fit_candidate(tab, prob, train, n_starts=2)
+        lnl = fit.lnlocal
+        if tab.cand.local is not None:
+            # an angle measured only at the held-out frequency keeps its full-data value
+            lnl = np.where(np.isfinite(lnl), lnl, full.lnlocal)
+        s, a = surrogate_predict(tab, prob, test, fit.phi, lnl)
+        sp[test], ap[test] = s, a
+    return CrossValidation(sp, ap)
