@@ -1,11 +1,129 @@
-"""`shakerctl schedule` (being built; see the issue tracker)."""
+"""``shakerctl schedule --ramp START:END:SECONDS``: a programmed valve for a stroke ramp.
+
+Thin: options are parsed here, the numbers come from
+:func:`shakerctl.analysis.schedule.schedule` (Kramer (1967), recommendation 5).
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Annotated
+
 import typer
+from rich.console import Console
+from rich.table import Table
+
+from shakerctl.analysis.schedule import (
+    DEFAULT_FREQ_CPM,
+    DEFAULT_HOLD_S,
+    DEFAULT_RATE_DEG_S,
+    ValveSchedule,
+)
+from shakerctl.analysis.schedule import schedule as run_schedule
+from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors
+from shakerctl.errors import InputError
+from shakerctl.io import dumps, write_atomic
+from shakerctl.model.scenario import load_scenario
+
+_MAX_ROWS = 30
 
 
-def schedule() -> None:
-    """Not built yet."""
-    typer.echo("shakerctl schedule: not built yet", err=True)
-    raise typer.Exit(code=1)
+def parse_ramp(text: str) -> tuple[float, float, float]:
+    """``START:END:SECONDS`` (strokes peak-to-peak in inches, time in seconds)."""
+    parts = text.strip().split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        start, end, seconds = (float(p) for p in parts)
+    except ValueError:
+        raise InputError(f"--ramp: cannot read {text!r}; give the start and end strokes "
+                         "(peak-to-peak, in) and the ramp time (s) separated by colons, "
+                         "e.g. 0.3:1.4:8") from None
+    return start, end, seconds
+
+
+def _tables(res: ValveSchedule) -> tuple[Table, Table]:
+    lo, hi = res.reachable_pp_in
+    head = Table(title=(f"Valve schedule: {res.start_pp_in:.3f} -> {res.end_pp_in:.3f} in p-p "
+                        f"in {res.ramp_s:g} s ({res.profile}), hold {res.hold_s:g} s; "
+                        f"{res.freq_cpm:g} cpm, {res.added_weight_lb:g} lb added, "
+                        f"K {res.spring_lb_in:g} lb/in"))
+    for name in ("program", "rms error (in)", "rms / end", "max error (in)",
+                 "max rate (deg/s)", "solve (s)"):
+        head.add_column(name, justify="right")
+    for label, st in (("convex (SCP)", res.stats), ("naive", res.naive_stats)):
+        head.add_row(label, f"{st.rms_error_in:.4f}", f"{100 * st.rms_error_rel:.2f} %",
+                     f"{st.max_error_in:.4f}", f"{st.max_rate_deg_s:.2f}", f"{st.solve_s:.3f}")
+    head.caption = (f"status {res.status}; reachable {lo:.3f} to {hi:.3f} in; rate limit "
+                    f"{res.rate_limit_deg_s:g} deg/s; solver {res.solver} "
+                    f"({res.scp_iterations} SCP iterations); errors: simulated vs target "
+                    "after the first two shaking cycles")
+    rows = Table(title="Per shaking cycle (simulated = max - min of the beam displacement)")
+    for name in ("t (s)", "valve (deg)", "target (in)", "predicted (in)", "simulated (in)"):
+        rows.add_column(name, justify="right")
+    samples = res.samples()
+    stride = max(1, -(-len(samples) // _MAX_ROWS))
+    shown = samples[::stride]
+    if samples and shown[-1] is not samples[-1]:
+        shown.append(samples[-1])
+    for s in shown:
+        rows.add_row(f"{s['t_s']:.2f}", f"{s['valve_deg']:.2f}", f"{s['target_pp_in']:.4f}",
+                     f"{s['predicted_pp_in']:.4f}", f"{s['simulated_pp_in']:.4f}")
+    if len(shown) < len(samples):
+        rows.caption = f"{len(shown)} of {len(samples)} cycles shown (--json or --out DIR: all)"
+    return head, rows
+
+
+@handle_input_errors
+def schedule(
+    ramp: Annotated[str, typer.Option(
+        "--ramp", help="Target stroke ramp START:END:SECONDS (peak-to-peak in, s), "
+                       "e.g. 0.3:1.4:8.")],
+    freq: Annotated[float, typer.Option("--freq", help="Crank speed, cpm.")] = DEFAULT_FREQ_CPM,
+    weight: Annotated[float, typer.Option("--weight", help="Added beam weight, lb.")] = 0.0,
+    spring: Annotated[float | None, typer.Option(
+        "--spring", help="Beam spring, lb/in (default: the scenario's first).")] = None,
+    hold: Annotated[float, typer.Option(
+        "--hold", help="Seconds held at the end stroke after the ramp.")] = DEFAULT_HOLD_S,
+    profile: Annotated[str, typer.Option(
+        "--profile", help="Ramp shape: linear or smoothstep.")] = "linear",
+    max_rate: Annotated[float, typer.Option(
+        "--max-rate", help="Valve slew limit, deg/s (default: a small electric quarter-turn "
+                           "actuator, 90 deg in 3 s).")] = DEFAULT_RATE_DEG_S,
+    model: Annotated[str, typer.Option(
+        "--model", help="Verification model: linear (shared model) or extended.")] = "linear",
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="Directory for schedule.csv, schedule.json and schedule.svg.")] = None,
+    json_out: JsonOpt = False,
+    scenario: ScenarioOpt = None,
+) -> None:
+    """Valve program for a target stroke ramp (convex, verified in a time-domain simulation)."""
+    r = parse_ramp(ramp)
+    if profile not in ("linear", "smoothstep"):
+        raise InputError(f"--profile: expected linear or smoothstep, got {profile!r}")
+    if model not in ("linear", "extended"):
+        raise InputError(f"--model: expected linear or extended, got {model!r}")
+    sc = load_scenario(scenario)
+    res = run_schedule(r, freq_cpm=freq, added_weight_lb=weight, spring_lb_in=spring,
+                       hold_s=hold, profile=profile, max_rate_deg_s=max_rate, model=model,
+                       scenario=sc)
+    written: list[Path] = []
+    if out is not None:
+        written.append(res.write_csv(out / "schedule.csv"))
+        written.append(write_atomic(out / "schedule.json", dumps(res.summary()) + "\n"))
+        import io
+
+        buf = io.StringIO()
+        res.plot().savefig(buf, format="svg")
+        written.append(write_atomic(out / "schedule.svg", buf.getvalue()))
+    if json_out:
+        echo_json(dumps(res.summary()))
+        return
+    console = Console(highlight=False, emoji=False)
+    for u in res.unreachable:
+        console.print(f"[yellow]unreachable:[/] {u['message']}")
+    head, rows = _tables(res)
+    console.print(head)
+    console.print(rows)
+    for p in written:
+        console.print(f"wrote {p}")

@@ -51,9 +51,9 @@ def ramp_profile(t: NDArray[np.float64], start: float, end: float, seconds: floa
 def _unreachable(requested: NDArray[np.float64], t: NDArray[np.float64], lo: float, hi: float,
                  freq_cpm: float, weight: float) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
-    for side, mask, limit, what in (
-            ("below_open_valve", requested < lo * (1 - 1e-9), lo, "open-valve (0 deg)"),
-            ("above_closed_valve", requested > hi * (1 + 1e-9), hi, "closed-valve")):
+    for side, mask, limit, what, word in (
+            ("below_open_valve", requested < lo * (1 - 1e-9), lo, "open-valve (0 deg)", "below"),
+            ("above_closed_valve", requested > hi * (1 + 1e-9), hi, "closed-valve", "above")):
         if np.any(mask):
             idx = np.flatnonzero(mask)
             worst = float(requested[idx].min() if side.startswith("below")
@@ -61,10 +61,9 @@ def _unreachable(requested: NDArray[np.float64], t: NDArray[np.float64], lo: flo
             out.append({
                 "part": side, "t_from_s": float(t[idx[0]]), "t_to_s": float(t[idx[-1]]),
                 "requested_pp_in": worst, "limit_pp_in": limit,
-                "message": (f"target {worst:.3f} in is {'below' if side.startswith('below') else 'above'}"
-                            f" the {what} stroke {limit:.3f} in at {freq_cpm:g} cpm, "
-                            f"{weight:g} lb added, from t = {t[idx[0]]:.2f} s to "
-                            f"{t[idx[-1]]:.2f} s; scheduling the closest reachable stroke"),
+                "message": (f"target {worst:.3f} in is {word} the {what} stroke {limit:.3f} in "
+                            f"at {freq_cpm:g} cpm, {weight:g} lb added, from t = {t[idx[0]]:.2f} s "
+                            f"to {t[idx[-1]]:.2f} s; scheduling the closest reachable stroke"),
             })
     return out
 
@@ -155,7 +154,7 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     if n + 1 > MAX_KNOTS:
         raise InputError(f"--ramp/--hold: {total:g} s is too long (at most "
                          f"{MAX_KNOTS * h:.0f} s at {freq_cpm:g} cpm)")
-    t = np.arange(n + 1) * h
+    t: NDArray[np.float64] = np.arange(n + 1, dtype=float) * h
     step = max_rate_deg_s * h
 
     map_deg, map_pp = steady_map(plant, valve, omega)

@@ -84,7 +84,7 @@ class VelocityModel:
         c = np.asarray(damping, dtype=float)[..., None, None]
         m = 1j * self.omega * np.eye(3) - (self.a0 + c * self.a1)
         rhs = (c[..., 0] * self.b1) * self.u_env
-        return np.linalg.solve(m, rhs[..., None])[..., 0]
+        return np.asarray(np.linalg.solve(m, rhs[..., None])[..., 0], dtype=complex)
 
     def steady_pp_in(self, damping: ArrayLike) -> NDArray[np.float64]:
         return np.asarray(2.0 * np.abs(self.steady(damping)[..., 1]))

@@ -10,8 +10,9 @@ current schedule, ``pp ~ pp_i + J (theta - theta_i)``, and solves the DCP quadra
     subject to 0 <= theta <= max_deg,  |D1 theta| <= rate h,  |theta - theta_i| <= Delta
 
 in cvxpy (Clarabel by default); the step is accepted when the true (envelope) cost drops,
-and the trust region ``Delta`` grows or shrinks as in standard SCP.  The start is the naive
-program, so the result is never worse than it in the model's cost.
+and the trust region ``Delta`` grows or shrinks as in standard SCP.  Angles past full closure
+(``closed_deg``, where the damping no longer changes) are parked at closure at the end.  The
+start is the naive program, so the result is never worse than it in the model's cost.
 """
 
 from __future__ import annotations
@@ -127,4 +128,7 @@ def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.flo
                 break
         if time.perf_counter() - t0 > time_budget_s:
             break
+    # past full closure the angle has no effect (C is flat): park it at closure (clipping is
+    # 1-Lipschitz, so the slew limit still holds and the damping is unchanged)
+    theta = np.minimum(theta, valve.closed_deg)
     return ScpResult(theta, run.pp_in, it, cost, cost0, solver, status)

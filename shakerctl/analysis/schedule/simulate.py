@@ -131,5 +131,5 @@ def run(rhs: Rhs, x0: NDArray[np.float64], omega_rad_s: float, t_end: float,
     ends = xb[SAMPLES_PER_CYCLE::SAMPLES_PER_CYCLE][:n_cyc, None]
     full = np.concatenate([cyc, ends], axis=1)
     pp = full.max(axis=1) - full.min(axis=1)
-    mids = (np.arange(n_cyc) + 0.5) * period
+    mids: NDArray[np.float64] = (np.arange(n_cyc, dtype=float) + 0.5) * period
     return Simulation(mids, pp, sol.t, xb, time.perf_counter() - t0)
