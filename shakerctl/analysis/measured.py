@@ -113,8 +113,7 @@ def parse_measured(text: str, path: str = "<data>") -> MeasuredData:
     names = [h.strip() for h in header]
     for col in COLUMNS:
         if col not in names:
-            raise _fail(path, 1, col, "missing column (the header must hold "
-                        + ",".join(COLUMNS) + ")")
+            raise _fail(path, 1, col, "missing column")
     dup = sorted({n for n in names if n in COLUMNS and names.count(n) > 1})
     if dup:
         raise _fail(path, 1, dup[0], "column given twice")

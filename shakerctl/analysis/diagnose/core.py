@@ -115,14 +115,21 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
                   beam_damping_ratio, scenario.measurement)
     cands = catalogue(prob.machine)
     base = _evaluate(cands[0], prob, ctx, cv)
-    results = [_evaluate(c, prob, ctx, cv) for c in cands[1:]
-               if effects is None or c.name in effects]
+    results = []
+    unavailable = []
+    for c in cands[1:]:
+        if effects is not None and c.name not in effects:
+            continue
+        try:
+            results.append(_evaluate(c, prob, ctx, cv))
+        except NotImplementedError:  # the fast nonlinear solver is not there (yet)
+            unavailable.append(c.name)
     results.sort(key=lambda r: r.score)
     best = "none"
     if results and results[0].score < base.score - MARGIN:
         best = results[0].effect
     return MachineDiagnosis(prob.machine, prob, base, tuple(results), best, MARGIN,
-                            beam_damping_ratio)
+                            beam_damping_ratio, tuple(unavailable))
 
 
 def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | None = None,

@@ -293,16 +293,29 @@ def estimates(tab: Table, prob: Problem, fit: Fit) -> list[ParamEstimate]:
     npar = nglob + int(present.sum())
     errs: list[float | None] = [None] * npar
     if fit.jac is not None and npar:
-        jac = fit.jac
+        # lmfit manner: covariance (J^T J)^-1 scaled by the reduced chi-square, over the
+        # parameters not pinned at a bound (those get no stderr)
+        x = np.concatenate([fit.phi, fit.lnlocal[present]]) if npar else np.zeros(0)
+        lo = np.concatenate([np.zeros(nglob), np.full(npar - nglob, tab.axes[0][0]
+                                                      if cand.local is not None else 0.0)])
+        hi = np.concatenate([np.ones(nglob), np.full(npar - nglob, tab.axes[0][-1]
+                                                     if cand.local is not None else 0.0)])
+        span = np.maximum(hi - lo, 1e-12)
+        free = (np.minimum(x - lo, hi - x) > 1e-3 * span) & (np.linalg.norm(fit.jac, axis=0)
+                                                              > 1e-9)
         dof = max(fit.n_res - npar, 1)
         redchi = fit.cost / dof
-        jtj = jac.T @ jac
-        try:
-            if np.linalg.cond(jtj) < 1e12:
-                cov = np.linalg.inv(jtj) * redchi
-                errs = [float(np.sqrt(v)) if v > 0 else None for v in np.diag(cov)]
-        except np.linalg.LinAlgError:
-            pass
+        if free.any():
+            jac = fit.jac[:, free]
+            jtj = jac.T @ jac
+            try:
+                if np.linalg.cond(jtj) < 1e14:
+                    cov = np.linalg.inv(jtj) * redchi
+                    fe = [float(np.sqrt(v)) if v > 0 else None for v in np.diag(cov)]
+                    for i, e in zip(np.flatnonzero(free), fe, strict=True):
+                        errs[int(i)] = e
+            except np.linalg.LinAlgError:
+                pass
     out: list[ParamEstimate] = []
     for q, p in enumerate(cand.params):
         e = errs[q]

@@ -159,6 +159,8 @@ def render_machine(md: MachineDiagnosis) -> str:
         out.append(f"  {c.effect:<18} {c.score - b.score:8.1f} {c.stroke_rms_in:10.3f} "
                    f"{_f(c.accel_log_rms, '.3f'):>12} {c.cv_stroke_rms_in:10.3f}  {par}")
         out += _evidence(md, c)
+    if md.unavailable:
+        out.append(f"  not evaluated (no steady-state solver): {', '.join(md.unavailable)}")
     out.append("")
     if md.best_effect == "none":
         out.append(f"Diagnosis: none -- no candidate improves the score by more than "
