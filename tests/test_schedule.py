@@ -1,0 +1,248 @@
+"""The convex valve schedule (issue 4): envelope model, verification sim, tracking, CLI."""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from typer.testing import CliRunner
+
+from shakerctl.analysis.schedule import ValveSchedule, ramp_profile, schedule
+from shakerctl.analysis.schedule.envelope import VelocityModel, predict, steady_map
+from shakerctl.analysis.schedule.simulate import LpvShared, angle_path, simulate_linear
+from shakerctl.cli.app import app
+from shakerctl.errors import InputError
+from shakerctl.io import dumps
+from shakerctl.model import linear
+from shakerctl.model.scenario import load_scenario
+from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.model.valve import damping_lb_s_in
+
+SC = load_scenario()
+VALVE = SC.variable.valve
+ISSUE_KEYS = {"freq_cpm", "added_weight_lb", "target", "reachable_pp_in", "rms_error_in",
+              "rms_error_rel", "max_rate_deg_s", "rate_limit_deg_s", "solve_s", "solver",
+              "status", "samples"}
+SAMPLE_KEYS = {"t_s", "valve_deg", "target_pp_in", "predicted_pp_in", "simulated_pp_in"}
+
+
+def _plant(weight: float = 0.0):  # noqa: ANN202
+    return SC.variable.plant(68.0, weight)
+
+
+def _reachable(freq: float, weight: float) -> tuple[float, float]:
+    _, pp = steady_map(_plant(weight), VALVE, float(cpm_to_rad_s(freq)))
+    return float(pp[0]), float(pp[-1])
+
+
+@cache
+def _inside_ramp(freq: float, weight: float) -> ValveSchedule:
+    lo, hi = _reachable(freq, weight)
+    ramp = (lo + 0.1 * (hi - lo), lo + 0.9 * (hi - lo), 4.0)
+    return schedule(ramp, freq_cpm=freq, added_weight_lb=weight, hold_s=1.0, scenario=SC)
+
+
+def _slew_ok(res: ValveSchedule) -> bool:
+    h = float(res.t_knots_s[1] - res.t_knots_s[0])
+    return bool(np.all(np.abs(np.diff(res.valve_deg)) <= res.rate_limit_deg_s * h * (1 + 1e-9)))
+
+
+# --- the envelope model ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("weight", [0.0, 35.0])
+def test_velocity_realisation_matches_shared_model(weight: float) -> None:
+    plant = _plant(weight)
+    om = float(cpm_to_rad_s(457.0))
+    env = VelocityModel.of(plant, om)
+    c = damping_lb_s_in(np.array([0.0, 30.0, 55.0, 62.0, 69.0]), VALVE)
+    assert plant.m3 is not None
+    h = linear.frf_variable(om, plant.m1, plant.m2, plant.m3, plant.k, c, plant.c_beam)
+    np.testing.assert_allclose(env.steady_pp_in(c), linear.stroke_pp_in(h, 2.0), rtol=1e-10)
+    for cc in c:
+        ev = np.sort_complex(np.linalg.eigvals(env.a0 + cc * env.a1))
+        es = np.sort_complex(np.linalg.eigvals(linear.statespace(plant, float(cc)).A))
+        np.testing.assert_allclose(ev, es, rtol=1e-8, atol=1e-9)
+
+
+def test_envelope_jacobian_matches_finite_differences() -> None:
+    om = float(cpm_to_rad_s(408.0))
+    env = VelocityModel.of(_plant(35.0), om)
+    h = np.pi / om
+    theta = np.linspace(45.0, 70.0, 25)
+    run = predict(env, VALVE, theta, h, with_jac=True)
+    assert run.jac is not None
+    fd = np.empty_like(run.jac)
+    for j in range(theta.size):
+        d = np.zeros_like(theta)
+        d[j] = 1e-4
+        fd[:, j] = (predict(env, VALVE, theta + d, h).pp_in
+                    - predict(env, VALVE, theta - d, h).pp_in) / 2e-4
+    np.testing.assert_allclose(run.jac, fd, atol=1e-6 * np.abs(fd).max())
+
+
+def test_shared_model_is_affine_in_damping_and_holds_steady_state() -> None:
+    plant = _plant(0.0)
+    om = float(cpm_to_rad_s(325.0))
+    LpvShared.of(plant)  # raises if not affine
+    t = np.arange(0, 13) * (np.pi / om)
+    theta = np.full(t.size, 58.0)
+    sim = simulate_linear(plant, VALVE, om, t, theta)
+    c = damping_lb_s_in(58.0, VALVE)
+    assert plant.m3 is not None
+    want = linear.stroke_pp_in(linear.frf_variable(om, plant.m1, plant.m2, plant.m3, plant.k,
+                                                   c, plant.c_beam), 2.0)
+    np.testing.assert_allclose(sim.pp_in, want, rtol=2e-3)
+
+
+def test_lpv_correction_matches_independent_velocity_realisation() -> None:
+    """Shared realisation + C'(t) terms == velocity-level realisation, for a fast valve ramp."""
+    plant = _plant(0.0)
+    om = float(cpm_to_rad_s(325.0))
+    h = np.pi / om
+    t = np.arange(0, 16) * h
+    theta = np.clip(np.linspace(40.0, 75.0, t.size), 0, 90)
+    sim = simulate_linear(plant, VALVE, om, t, theta)
+    env = VelocityModel.of(plant, om)
+    path = angle_path(t, theta)
+
+    def rhs(tt: float, q: np.ndarray) -> np.ndarray:
+        c = float(damping_lb_s_in(path(tt)[0], VALVE))
+        return (env.a0 + c * env.a1) @ q + c * env.b1 * (2.0 * om * np.cos(om * tt))
+
+    q0 = np.imag(env.steady(damping_lb_s_in(theta[0], VALVE)))
+    sol = solve_ivp(rhs, (0, sim.t_s[-1]), q0, t_eval=sim.t_s, rtol=1e-9, atol=1e-11)
+    np.testing.assert_allclose(sim.x_beam_in, sol.y[1], atol=2e-4)
+
+
+# --- tracking (issue 4 quality targets) -------------------------------------------------------
+
+@pytest.mark.parametrize("freq", [325.0, 408.0, 535.0])
+@pytest.mark.parametrize("weight", [0.0, 35.0])
+def test_tracking_inside_reachable_range(freq: float, weight: float) -> None:
+    res = _inside_ramp(freq, weight)
+    assert res.status == "optimal"
+    assert res.rms_error_rel <= 0.03
+    assert _slew_ok(res)
+    assert res.max_rate_deg_s <= res.rate_limit_deg_s * (1 + 1e-9)
+    assert np.all((res.valve_deg >= 0.0) & (res.valve_deg <= 90.0))
+    # the envelope model predicts the simulation
+    e = (res.cycle_predicted_pp_in - res.cycle_simulated_pp_in)[2:]
+    assert np.sqrt(np.mean(e**2)) <= 0.01 * res.end_pp_in
+
+
+@pytest.mark.parametrize("freq,weight", [(325.0, 0.0), (535.0, 35.0)])
+def test_beats_naive_when_slew_limit_binds(freq: float, weight: float) -> None:
+    lo, hi = _reachable(freq, weight)
+    res = schedule((lo + 0.1 * (hi - lo), lo + 0.9 * (hi - lo), 0.6), freq_cpm=freq,
+                   added_weight_lb=weight, hold_s=1.0, max_rate_deg_s=30.0, scenario=SC)
+    assert res.naive_stats.max_rate_deg_s == pytest.approx(30.0, rel=1e-6)  # binds
+    assert _slew_ok(res)
+    assert res.rms_error_in < 0.5 * res.naive_stats.rms_error_in
+    assert np.all(np.abs(np.diff(res.naive_valve_deg)) <= 30.0 * np.diff(res.t_knots_s)[0]
+                  * (1 + 1e-9))
+
+
+def test_smoothstep_profile() -> None:
+    t = np.linspace(0, 2, 5)
+    np.testing.assert_allclose(ramp_profile(t, 0.5, 1.5, 2.0, "smoothstep"),
+                               [0.5, 0.65625, 1.0, 1.34375, 1.5])
+    lo, hi = _reachable(408.0, 0.0)
+    res = schedule((0.4, 1.2, 2.0), freq_cpm=408.0, profile="smoothstep", hold_s=0.5,
+                   scenario=SC)
+    assert res.rms_error_rel <= 0.03 and res.status == "optimal"
+
+
+# --- unreachable targets ----------------------------------------------------------------------
+
+def test_unreachable_targets_are_clipped() -> None:
+    lo, hi = _reachable(325.0, 35.0)
+    res = schedule((0.05, 3.0, 3.0), freq_cpm=325.0, added_weight_lb=35.0, hold_s=0.5,
+                   scenario=SC)
+    assert res.status == "clipped_to_reachable"
+    assert res.reachable_pp_in == pytest.approx((lo, hi))
+    parts = {u["part"]: u for u in res.unreachable}
+    assert set(parts) == {"below_open_valve", "above_closed_valve"}
+    assert parts["below_open_valve"]["limit_pp_in"] == pytest.approx(lo)
+    assert parts["above_closed_valve"]["limit_pp_in"] == pytest.approx(hi)
+    assert "reachable" in parts["above_closed_valve"]["message"]
+    assert res.start_pp_in == pytest.approx(lo) and res.end_pp_in == pytest.approx(hi)
+    assert np.all(res.target_knots_pp_in >= lo - 1e-12)
+    assert np.all(res.target_knots_pp_in <= hi + 1e-12)
+    assert _slew_ok(res)
+    assert res.rms_error_rel <= 0.03  # the closest feasible ramp is tracked
+    s = res.summary()
+    assert s["status"] == "clipped_to_reachable"
+    assert s["target"]["requested_end"] == 3.0
+
+
+def test_only_end_unreachable() -> None:
+    res = schedule((0.5, 5.0, 2.0), freq_cpm=535.0, hold_s=0.5, scenario=SC)
+    assert res.status == "clipped_to_reachable"
+    assert [u["part"] for u in res.unreachable] == ["above_closed_valve"]
+    assert res.start_pp_in == 0.5
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"ramp": (-0.1, 1.0, 4.0)}, {"ramp": (0.3, 1.0, 0.0)}, {"ramp": (0.3, 1.0, 4.0), "freq_cpm": 0},
+    {"ramp": (0.3, 1.0, 4.0), "max_rate_deg_s": 0.0}, {"ramp": (0.3, 1.0, 4.0), "hold_s": -1},
+    {"ramp": (0.3, 1.0, 4.0), "profile": "cubic"}, {"ramp": (0.3, 1.0, 0.1), "hold_s": 0.0},
+    {"ramp": (0.3, 1.0, 4.0), "model": "extended"},
+])
+def test_bad_input_raises_input_error(kwargs: dict) -> None:
+    with pytest.raises(InputError):
+        schedule(scenario=SC, **kwargs)
+
+
+# --- result object and CLI --------------------------------------------------------------------
+
+def test_summary_csv_plot(tmp_path) -> None:  # noqa: ANN001
+    res = _inside_ramp(408.0, 0.0)
+    s = json.loads(dumps(res.summary()))
+    assert ISSUE_KEYS <= set(s)
+    assert set(s["target"]) >= {"start", "end", "seconds"}
+    assert set(s["samples"][0]) == SAMPLE_KEYS
+    assert set(s["naive"]) >= {"rms_error_in", "rms_error_rel", "max_rate_deg_s", "solve_s"}
+    assert len(s["samples"]) == res.cycle_t_s.size
+    p = res.write_csv(tmp_path / "sub" / "s.csv")
+    lines = p.read_text().splitlines()
+    assert lines[0].startswith("t_s,valve_deg,target_pp_in,predicted_pp_in,simulated_pp_in")
+    assert len(lines) == res.cycle_t_s.size + 1
+    assert not list((tmp_path / "sub").glob(".*tmp"))
+    fig = res.plot()
+    assert len(fig.axes) == 2
+
+
+runner = CliRunner()
+
+
+def test_cli_default_only_ramp() -> None:
+    r = runner.invoke(app, ["schedule", "--ramp", "0.3:1.2:1", "--hold", "0.5"],
+                      env={"COLUMNS": "200"})
+    assert r.exit_code == 0, r.output
+    assert "convex (SCP)" in r.output and "naive" in r.output
+
+
+def test_cli_json_and_out(tmp_path) -> None:  # noqa: ANN001
+    r = runner.invoke(app, ["schedule", "--ramp", "0.1:3:1", "--freq", "535", "--weight", "35",
+                            "--hold", "0.5", "--json", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    s = json.loads(r.stdout)
+    assert ISSUE_KEYS <= set(s)
+    assert s["status"] == "clipped_to_reachable"
+    assert s["freq_cpm"] == 535.0 and s["added_weight_lb"] == 35.0
+    assert (tmp_path / "schedule.csv").is_file() and (tmp_path / "schedule.svg").is_file()
+    assert json.loads((tmp_path / "schedule.json").read_text())["status"] == s["status"]
+
+
+@pytest.mark.parametrize("args", [
+    ["--ramp", "0.3:1.4"], ["--ramp", "a:b:c"], ["--ramp", "0.3:1.4:-2"],
+    ["--ramp", "0.3:1.4:2", "--profile", "cubic"], ["--ramp", "0.3:1.4:2", "--model", "extended"],
+    ["--ramp", "0.3:1.4:2", "--max-rate", "0"], ["--ramp", "0.3:1.4:2", "--scenario", "/no/x.toml"],
+])
+def test_cli_bad_input_exit_2(args: list[str]) -> None:
+    r = runner.invoke(app, ["schedule", *args])
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output
