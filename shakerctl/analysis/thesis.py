@@ -225,7 +225,7 @@ class ThesisComparison:
         am.legend(fontsize=7)
         for ax in (a4, ac, ad, am):
             ax.grid(True, which="both", alpha=0.3)
-        fig.suptitle(f"Kramer (1967) reproduced ({self.scenario_name})", fontsize=11)
+        fig.suptitle(f"Thesis reproduced, scenario: {self.scenario_name}", fontsize=11)
         return fig
 
 
