@@ -265,14 +265,16 @@ def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
         h = frf_variable(omega, m1, m2, m3, k4, damps[None, None, :, None], cb)
         res = np.zeros(h.shape, dtype=bool)
     mag = np.abs(h)
-    bad = ~np.isfinite(mag)
-    res = np.broadcast_to(res, h.shape) | bad
-    mag = np.where(res, np.nan, mag)
+    res = np.broadcast_to(res, h.shape) | ~np.isfinite(mag)
     phase = np.angle(h, deg=True)
-    phase = np.where(res, np.nan, np.where(phase <= -180.0 + 1e-9, 180.0, phase) + 0.0)
+    phase[phase <= -180.0 + 1e-9] = 180.0  # one branch for the real negative axis
+    phase += 0.0  # no -0.0
+    if res.any():
+        mag[res] = np.nan
+        phase[res] = np.nan
     shape = (nk, nw, 1 if damps is None else damps.size, f.size)
-    stroke = np.broadcast_to(2.0 * r * mag, shape)
-    accel = np.broadcast_to(r * omega**2 * mag, shape)
+    stroke = np.broadcast_to(np.multiply(mag, 2.0 * r), shape)
+    accel = np.broadcast_to(np.multiply(mag, r * omega**2, out=mag), shape)  # reuses mag
     return SweepResult(
         machine=machine.name, freq_cpm=f, spring_lb_in=ks, added_weight_lb=ws,
         valve_deg=valves, damping_lb_s_in=damps,
