@@ -33,13 +33,33 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import expm
 
 from shakerctl.model import linear
 from shakerctl.model.params import Plant, ValveParams
 from shakerctl.model.valve import damping_lb_s_in
 
 _DEG_STEP = 1e-3  # central-difference step of the valve law, deg
+_TAYLOR_ORDER = 18
+
+
+def expm_batch(x: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """Matrix exponential of a stack ``(n, m, m)``: scaling and squaring with a Taylor series.
+
+    Vectorised over the stack (scipy's ``expm`` loops over it); with ``||X / 2^s|| <= 1/2``
+    and order 18 the truncation error is below 1e-22 relative, i.e. round-off limited.
+    """
+    norm = float(np.max(np.sum(np.abs(x), axis=-1))) if x.size else 0.0
+    s = max(0, int(np.ceil(np.log2(max(norm, 1e-300) / 0.5))))
+    y = x / (2.0**s)
+    eye = np.broadcast_to(np.eye(x.shape[-1], dtype=complex), x.shape)
+    out = eye + y
+    term = y
+    for k in range(2, _TAYLOR_ORDER + 1):
+        term = term @ y / k
+        out = out + term
+    for _ in range(s):
+        out = out @ out
+    return out
 
 
 def damping_and_slope(valve_deg: ArrayLike, valve: ValveParams
@@ -97,7 +117,7 @@ class VelocityModel:
         c = damping[:, None, None]
         aug[:, :3, :3] = (self.a0 + c * self.a1 - 1j * self.omega * np.eye(3)) * h
         aug[:, :3, 3] = (damping[:, None] * self.b1) * self.u_env * h
-        e = expm(aug)
+        e = expm_batch(aug)
         return e[:, :3, :3], e[:, :3, 3]
 
 

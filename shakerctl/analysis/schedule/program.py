@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
+from scipy import sparse
 
 from shakerctl.analysis.schedule.envelope import VelocityModel, predict
 from shakerctl.model.params import ValveParams
@@ -71,20 +72,21 @@ def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.flo
     scale = float(max(abs(target[-1]), 1e-6))
     hi = float(valve.max_deg)
 
-    th_var = cp.Variable(n)
-    jac = cp.Parameter((n, n))
-    offset = cp.Parameter(n)  # pp_i - J theta_i - r, scaled
-    center = cp.Parameter(n)
-    radius = cp.Parameter(nonneg=True)
-    track = (jac @ th_var + offset) / np.sqrt(n)
-    d1 = cp.diff(th_var) / step_deg
-    d2 = cp.diff(th_var, 2) / step_deg
-    objective = cp.sum_squares(track) + MU_RATE * cp.sum_squares(d1) / max(n - 1, 1)
-    if n > 2:
-        objective = objective + MU_SMOOTH * cp.sum_squares(d2) / (n - 2)
-    cons = [th_var >= 0.0, th_var <= hi, cp.abs(cp.diff(th_var)) <= step_deg,
-            cp.abs(th_var - center) <= radius]
-    prob = cp.Problem(cp.Minimize(objective), cons)
+    def qp(jac: NDArray[np.float64], offset: NDArray[np.float64], center: NDArray[np.float64],
+           radius: float) -> tuple[cp.Problem, cp.Variable]:
+        # a fresh problem per iteration with the (causal, lower-triangular) Jacobian as a sparse
+        # constant: faster to canonicalise and solve than a dense DPP parameter
+        th_var = cp.Variable(n)
+        jac_sp = sparse.csr_matrix(np.where(np.abs(jac) > 1e-12 * np.abs(jac).max(), jac, 0.0))
+        d1 = cp.diff(th_var) / step_deg
+        objective = (cp.sum_squares(jac_sp @ th_var + offset) / n
+                     + MU_RATE * cp.sum_squares(d1) / max(n - 1, 1))
+        if n > 2:
+            d2 = cp.diff(th_var, 2) / step_deg
+            objective = objective + MU_SMOOTH * cp.sum_squares(d2) / (n - 2)
+        cons = [th_var >= 0.0, th_var <= hi, cp.abs(cp.diff(th_var)) <= step_deg,
+                cp.abs(th_var - center) <= radius]
+        return cp.Problem(cp.Minimize(objective), cons), th_var
 
     theta = np.clip(theta_start.astype(float), 0.0, hi)
     run = predict(model, valve, theta, h, with_jac=True)
@@ -96,12 +98,10 @@ def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.flo
     t0 = time.perf_counter()
     for it in range(1, max_iter + 1):  # noqa: B007
         assert run.jac is not None
-        jac.value = run.jac / scale
-        offset.value = (run.pp_in - run.jac @ theta - target) / scale
-        center.value = theta
-        radius.value = delta
+        prob, th_var = qp(run.jac / scale, (run.pp_in - run.jac @ theta - target) / scale,
+                          theta, delta)
         try:
-            prob.solve(solver=solver, warm_start=True)
+            prob.solve(solver=solver)
         except cp.error.SolverError:
             status = "solver_error"
             break

@@ -12,11 +12,13 @@ conserved drift ``D = z' + C (x2 - x3)`` is no longer conserved::
 (``D = 0`` and ``C' = 0`` give the shared model back).  The crank is ``u = R sin(wt)``; the
 machine starts in the periodic steady state of the first valve angle.  The achieved stroke is
 the peak-to-peak beam displacement ``max - min`` over each crank revolution, as the thesis's
-bolt-head gauge read it.
+bolt-head gauge read it.  The valve law is evaluated through
+:func:`shakerctl.model.valve.damping_lb_s_in`, tabulated every 0.005 deg with its slope.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -88,22 +90,41 @@ def simulate_linear(plant: Plant, valve: ValveParams, omega_rad_s: float,
     """Simulate the shared model with ``C(t)`` from the piecewise-linear schedule."""
     lpv = LpvShared.of(plant)
     r = plant.crank_throw_in
-    path = angle_path(t_knots, theta)
     a0, a1, b1, m1, mt = lpv.a0, lpv.a1, lpv.b1, lpv.m1, lpv.mt
+    # the valve law and its slope tabulated finely (0.005 deg), both interpolated linearly (a
+    # continuous slope keeps the integrator's steps long)
+    d_deg = 0.005
+    grid = np.arange(0.0, valve.max_deg + 2 * d_deg, d_deg)
+    c_arr, dc_arr = damping_and_slope(grid, valve)
+    c_tab, dc_tab = c_arr.tolist(), dc_arr.tolist()
+    n_tab = len(c_tab) - 2
+    h = float(t_knots[1] - t_knots[0])
+    th_k = [float(v) for v in theta]
+    sl_k = (np.diff(theta) / h).tolist()
+    n_k = len(sl_k)
+    a0l, a1l, b1l = a0.tolist(), a1.tolist(), b1.tolist()
 
     def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        th, thdot = path(t)
-        c_arr, dc_arr = damping_and_slope(th, valve)
-        c = float(c_arr)
-        cdot = float(dc_arr) * thdot
-        u = r * np.sin(omega_rad_s * t)
-        rel = (x[0] + m1 * u) / mt - x[1]
-        dx = np.empty(4)
-        dx[:3] = (a0 + c * a1) @ x[:3] + (c * b1) * u
-        dx[0] += x[3]
-        dx[2] -= cdot * rel
-        dx[3] = cdot * rel
-        return dx
+        k = min(max(int(t / h), 0), n_k - 1)
+        thdot = sl_k[k]
+        th = th_k[k] + thdot * (t - k * h)
+        pos = min(max(th / d_deg, 0.0), float(n_tab))
+        i = int(pos)
+        f = pos - i
+        c = c_tab[i] + (c_tab[i + 1] - c_tab[i]) * f
+        cdot = (dc_tab[i] + (dc_tab[i + 1] - dc_tab[i]) * f) * thdot
+        u = r * math.sin(omega_rad_s * t)
+        x0, x1, x2, x3 = float(x[0]), float(x[1]), float(x[2]), float(x[3])
+        rel = (x0 + m1 * u) / mt - x1
+        out = np.empty(4)
+        for row in range(3):
+            p0, p1 = a0l[row], a1l[row]
+            out[row] = ((p0[0] + c * p1[0]) * x0 + (p0[1] + c * p1[1]) * x1
+                        + (p0[2] + c * p1[2]) * x2 + c * b1l[row] * u)
+        out[0] += x3
+        out[2] -= cdot * rel
+        out[3] = cdot * rel
+        return out
 
     c0 = float(damping_and_slope(theta[0], valve)[0])
     a = a0 + c0 * a1
