@@ -150,7 +150,7 @@ class SweepResult:
         """
         from matplotlib.figure import Figure
 
-        fig = Figure(figsize=(7.5, 6.0), layout="constrained")
+        fig = Figure(figsize=(9.5, 6.0), layout="constrained")
         ax_m, ax_p = fig.subplots(2, 1, sharex=True)
         curves: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]] = []
         if self.machine == "constant":
@@ -181,7 +181,7 @@ class SweepResult:
         ax_p.set_yticks([-180, -90, 0, 90, 180])
         for ax in (ax_m, ax_p):
             ax.grid(True, which="both", alpha=0.3)
-        ax_m.legend(fontsize=7, loc="best")
+        ax_m.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         fig.suptitle(title or f"Bode family, {where}", fontsize=10)
         return fig
 
@@ -198,11 +198,18 @@ def _colormap(n: int) -> list[Any]:
 
 
 def save_figure(fig: Figure, path: str | Path) -> Path:
-    """Save a matplotlib Figure atomically; the format follows the file suffix."""
+    """Save a matplotlib Figure atomically; the format follows the file suffix.
+
+    SVG and PDF output carry no date and fixed element ids, so re-running gives the same file.
+    """
     p = Path(path)
     fmt = p.suffix.lstrip(".").lower() or "svg"
+    import matplotlib
+
+    meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt, {})
     buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=150)
+    with matplotlib.rc_context({"svg.hashsalt": "shakerctl"}):  # reproducible SVG ids
+        fig.savefig(buf, format=fmt, dpi=150, metadata=meta)
     return write_atomic(p, buf.getvalue())
 
 
