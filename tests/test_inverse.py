@@ -154,3 +154,9 @@ def test_bad_input() -> None:
         solve_damping(p, 0.0, 0.1)
     with pytest.raises(ValueError):
         solve_damping(SC.constant.plant(68.0, 0.0), 325.0, 0.3)
+
+
+def test_plot() -> None:
+    p = SC.variable.plant(68.0, 0.0)
+    fig = solve_damping(p, [325.0, 325.0], [0.31, 2.25]).plot()
+    assert len(fig.axes) == 1 and len(fig.axes[0].lines) >= 6

@@ -173,3 +173,22 @@ def test_summary_is_json_and_plot(thesis: ThesisComparison) -> None:
     assert doc["headline"]["table4_worst_stroke_error_in"] < 0.01
     fig = thesis.plot()
     assert len(fig.axes) == 4
+
+
+def test_compare_cli(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from shakerctl.cli.app import app
+
+    res = CliRunner().invoke(app, ["compare", "--json", "--section", "table7",
+                                   "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["table"] == "Table 7" and doc["worst_stroke_td_vs_thesis_in"] <= 0.03
+    assert (tmp_path / "thesis_comparison.svg").is_file()
+    rows = list(csv.DictReader((tmp_path / "measured_comparison.csv").open()))
+    with (DATA / "kramer1967_measured.csv").open() as fh:
+        assert len(rows) == sum(1 for _ in csv.DictReader(fh))
+    full = json.loads((tmp_path / "thesis_comparison.json").read_text())
+    assert full["table7"] == doc
+    assert CliRunner().invoke(app, ["compare", "--section", "nope"]).exit_code == 2

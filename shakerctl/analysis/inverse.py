@@ -28,7 +28,7 @@ coefficient: nothing is clipped.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -37,6 +37,9 @@ from shakerctl.errors import InputError
 from shakerctl.model.linear import frf_variable, stroke_pp_in
 from shakerctl.model.params import Plant
 from shakerctl.model.units import cpm_to_rad_s
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Status values of :class:`InverseResult`.
 STATUS_OK = "ok"  #: exactly one coefficient reproduces the stroke
@@ -142,6 +145,34 @@ class InverseResult:
                     f"largest stroke any C gives here is {d['bound_pp_in']:.4g} in")
             out.append(d)
         return out
+
+    def plot(self, max_curves: int = 8) -> Figure:
+        """Stroke against C (log axis) for up to ``max_curves`` points: the target stroke, the
+        coefficient(s) found, and the bound (dashed)."""
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(8.0, 5.0), layout="constrained")
+        ax = fig.subplots()
+        c = np.logspace(-2, 3, 600)
+        for n, idx in enumerate(np.ndindex(self.status.shape)):
+            if n >= max_curves:
+                break
+            f = float(self.freq_cpm[idx])
+            line, = ax.plot(c, stroke_vs_damping(self.plant, f, c), lw=1.3,
+                            label=f"{f:g} cpm, target {float(self.stroke_target_pp_in[idx]):.3g}"
+                                  f" in: {self.status[idx]}")
+            col = line.get_color()
+            ax.axhline(float(self.stroke_target_pp_in[idx]), color=col, lw=0.7, ls=":")
+            ax.axhline(float(self.bound_pp_in[idx]), color=col, lw=0.7, ls="--")
+            for r in self.roots(idx):
+                ax.plot([r], [float(self.stroke_target_pp_in[idx])], "o", color=col)
+        ax.set_xscale("log")
+        ax.set(xlabel="damping coefficient C (lb-s/in)", ylabel="stroke, peak-to-peak (in)",
+               title=f"Inverse: K = {self.plant.k:g} lb/in, W = {self.plant.added_weight_lb:g} "
+                     "lb (dashed: supremum over C)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+        return fig
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: counts by status and every point."""
