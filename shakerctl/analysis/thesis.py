@@ -16,6 +16,8 @@
   theory (constant: Table 4; variable: Table 7 where it exists), the variable machine evaluated
   with the printed (Table 5-6) coefficient, the inverse-fitted one and the valve law.
 
+Table 4 and Table 7 live in :mod:`shakerctl.analysis.thesis_tables`, Tables 5-6 in
+:mod:`shakerctl.analysis.thesis_damping`; this module re-exports them (import from here).
 Everything is computed once in :func:`compare_thesis`; ``summary()`` methods return plain
 JSON-ready dicts and :meth:`ThesisComparison.plot` a matplotlib Figure (the CLI and the HTML
 report read these objects and never recompute).
