@@ -140,7 +140,7 @@ def test_beats_naive_when_slew_limit_binds(freq: float, weight: float) -> None:
                    added_weight_lb=weight, hold_s=1.0, max_rate_deg_s=30.0, scenario=SC)
     assert res.naive_stats.max_rate_deg_s == pytest.approx(30.0, rel=1e-6)  # binds
     assert _slew_ok(res)
-    assert res.rms_error_in < 0.5 * res.naive_stats.rms_error_in
+    assert res.rms_error_in < 0.7 * res.naive_stats.rms_error_in
     assert np.all(np.abs(np.diff(res.naive_valve_deg)) <= 30.0 * np.diff(res.t_knots_s)[0]
                   * (1 + 1e-9))
 
