@@ -49,9 +49,14 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from shakerctl.analysis import bruteforce as _bf
+from shakerctl.analysis import harmonic as _hb
+from shakerctl.analysis import shooting as _sh
+from shakerctl.analysis.dynamics import Model, build_model, fastest_rates
 from shakerctl.effects.base import Effect
 from shakerctl.model.params import Plant
 from shakerctl.model.scenario import MeasurementModel
+from shakerctl.model.units import cpm_to_rad_s
 
 EffectArg = Effect | Sequence[Effect] | None
 FArray = NDArray[np.float64]
@@ -117,11 +122,14 @@ def steady_state(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
     """Periodic steady state at one point (fast solver; see the module docstring).
 
     Linear models (baseline, ``rod_kinematics``, ``fluid_compliance``): exact superposition of
-    the harmonics of the crank motion through the closed-form FRF and the low-pass.  Nonlinear
-    models: shooting (Newton on the period map, batched RK4), fallback to many cycles and
+    the harmonics of the crank motion through the closed-form FRF and the low-pass
+    (:mod:`shakerctl.analysis.harmonic`).  Nonlinear models: shooting (Newton on the period
+    map, batched RK4, :mod:`shakerctl.analysis.shooting`), falling back to many cycles and
     medians when no stable periodic orbit is found.
     """
-    raise NotImplementedError
+    damp = None if damping_lb_s_in is None else [damping_lb_s_in]
+    res = _solve([plant], np.array([float(freq_cpm)]), damp, effect, measurement, signals=True)
+    return res[1][0]
 
 
 def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
@@ -132,25 +140,210 @@ def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
     ``plants`` is one plant for all points or one per point (same machine); ``freq_cpm`` and
     ``damping_lb_s_in`` broadcast to the number of points (``damping`` ``None`` for the
     constant machine).  Repeated calls with nearby parameters are warm-started from the
-    previous periodic solutions (a small module cache), so a fit's finite differences are cheap.
+    previous periodic solutions (a small module cache keyed by the point and the model's
+    structure), so a fit's finite differences are cheap.
     """
-    raise NotImplementedError
+    freq = np.atleast_1d(np.asarray(freq_cpm, dtype=float))
+    plist = [plants] * len(freq) if isinstance(plants, Plant) else list(plants)
+    if len(plist) == 1 and len(freq) > 1:
+        plist = plist * len(freq)
+    if len(freq) == 1 and len(plist) > 1:
+        freq = np.full(len(plist), freq[0])
+    if len(plist) != len(freq):
+        raise ValueError(f"{len(plist)} plants for {len(freq)} frequencies")
+    return _solve(plist, freq, damping_lb_s_in, effect, measurement, signals=False)[0]
+
+
+_CACHE: dict[tuple[Any, ...], NDArray[np.float64]] = {}
+_CACHE_MAX = 20000
+
+
+def clear_cache() -> None:
+    """Forget the warm starts (for timing comparisons)."""
+    _CACHE.clear()
+
+
+def _structure_key(model: Model) -> tuple[Any, ...]:
+    return (model.machine, type(model.kin).__name__, model.clearance is not None,
+            type(model.damper).__name__, model.maxwell, model.r)
+
+
+def _point_keys(model: Model, omega: FArray) -> list[tuple[Any, ...]]:
+    sk = _structure_key(model)
+    return [sk + tuple(float(v) for v in vals) for vals in zip(
+        model.m1, model.m2, model.m3, model.k, model.cb, omega, strict=True)]
+
+
+def _guess(model: Model, omega: FArray, measurement: MeasurementModel) -> dict[str, FArray]:
+    """Linear steady state with the damper replaced by its describing-function equivalent."""
+    lin = _hb.linear_periodic(model, omega, measurement, n=128, upsample=2)
+    if model.machine == "variable" and not model.maxwell and not model.damper.linear:
+        c_eq = np.maximum(model.damper.equivalent_viscous(
+            0.5 * model.r * omega, model.coeff), 1e-3)
+        for _ in range(8):
+            lin = _hb.linear_periodic(model, omega, measurement, n=128, upsample=2, c_eq=c_eq)
+            new = np.maximum(model.damper.equivalent_viscous(lin["v_rel_amp"], model.coeff),
+                             1e-3)
+            c_eq = np.sqrt(c_eq * new)
+    return lin
+
+
+def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect: EffectArg,
+           measurement: MeasurementModel, signals: bool
+           ) -> tuple[SteadyReadings, list[SteadyState]]:
+    machine = plants[0].machine
+    damp = None if (machine == "constant" or damping is None) else np.broadcast_to(
+        np.asarray(damping, dtype=float), freq.shape)
+    model = build_model(plants, damp, effect)
+    omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
+    b = len(freq)
+    if model.is_linear():
+        lin = _hb.linear_periodic(model, omega, measurement)
+        vr = lin["v_rel_amp"] if machine == "variable" else np.full(b, np.nan)
+        out = SteadyReadings(freq, lin["stroke"], lin["accel"], lin["accel_raw"], vr,
+                             np.ones(b, bool), ("frequency-domain",) * b)
+        states = []
+        if signals:
+            m = lin["x_beam"].shape[1]
+            for i in range(b):
+                t = np.arange(m) * (2.0 * np.pi / omega[i]) / m
+                states.append(SteadyState(float(freq[i]), float(lin["stroke"][i]),
+                                          float(lin["accel"][i]), float(lin["accel_raw"][i]),
+                                          t, lin["x_beam"][i], lin["a_beam"][i],
+                                          lin["a_filt"][i], float(vr[i])))
+        return out, states
+    guess = _guess(model, omega, measurement)
+    x0 = guess["state0"].copy()
+    keys = _point_keys(model, omega)
+    warm_cols = [i for i, k in enumerate(keys) if k in _CACHE]
+    for i in warm_cols:
+        x0[:, i] = _CACHE[keys[i]]
+    osc, dec = fastest_rates(model, omega, guess["v_rel_amp"])
+    n_steps = _sh.n_steps_for(omega, osc, dec)
+    warm = len(warm_cols) == b
+    orb = _sh.shoot(model, omega, x0, n_steps, warm=warm)
+    good = orb.stable
+    if len(_CACHE) > _CACHE_MAX:
+        _CACHE.clear()
+    for i in np.flatnonzero(good):
+        _CACHE[keys[i]] = orb.x0[:, i].copy()
+    stroke = np.full(b, np.nan)
+    accel = np.full(b, np.nan)
+    raw = np.full(b, np.nan)
+    vamp = np.full(b, np.nan)
+    methods = ["shooting"] * b
+    ncyc = np.ones(b, int)
+    sig_x: list[FArray] = [np.empty(0)] * b
+    sig_a: list[FArray] = [np.empty(0)] * b
+    sig_f: list[FArray] = [np.empty(0)] * b
+    if np.any(good):
+        gi = np.flatnonzero(good)
+        rd = _hb.readings(orb.x_beam[gi], orb.a_beam[gi], omega[gi], measurement)
+        stroke[gi], accel[gi], raw[gi] = rd["stroke"], rd["accel"], rd["accel_raw"]
+        vamp[gi] = 0.5 * (orb.v_rel[gi].max(axis=1) - orb.v_rel[gi].min(axis=1))
+        for j, i in enumerate(gi):
+            sig_x[i], sig_a[i], sig_f[i] = orb.x_beam[i], orb.a_beam[i], rd["a_filt"][j]
+    bad = np.flatnonzero(~good)
+    if bad.size:
+        start = orb.x0[:, bad]
+        start = np.where(np.isfinite(start), start, guess["state0"][:, bad])
+        sub = model.take(bad)
+        _, rx, ra, rv = _sh.march(sub, omega[bad], start, n_steps)
+        med = _cycle_medians(rx, ra, rv, omega[bad], n_steps, measurement)
+        for j, i in enumerate(bad):
+            stroke[i], accel[i], raw[i], vamp[i] = (med["stroke"][j], med["accel"][j],
+                                                    med["accel_raw"][j], med["v_rel_amp"][j])
+            methods[i] = "cycles-median"
+            ncyc[i] = med["n_cycles"]
+            sig_x[i], sig_a[i], sig_f[i] = med["x_beam"][j], med["a_beam"][j], med["a_filt"][j]
+    if machine == "constant":
+        vamp[:] = np.nan
+    out = SteadyReadings(freq, stroke, accel, raw, vamp, good.copy(), tuple(methods))
+    states = []
+    if signals:
+        for i in range(b):
+            t = np.arange(n_steps) * (2.0 * np.pi / omega[i]) / n_steps
+            states.append(SteadyState(float(freq[i]), float(stroke[i]), float(accel[i]),
+                                      float(raw[i]), t, sig_x[i], sig_a[i], sig_f[i],
+                                      float(vamp[i]), bool(good[i]), methods[i], int(ncyc[i]),
+                                      {"n_steps": n_steps, "newton_iterations": orb.iterations}))
+    return out, states
+
+
+def _cycle_medians(rx: FArray, ra: FArray, rv: FArray, omega: FArray, n_steps: int,
+                   measurement: MeasurementModel, skip: int = _sh.FALLBACK_SKIP
+                   ) -> dict[str, Any]:
+    """Per-cycle readings of a long record (filtered over the whole record), medians."""
+    b, total = rx.shape
+    cycles = total // n_steps
+    rec = _hb.readings(rx, ra, omega / cycles, measurement, upsample=1)
+    af = rec["a_filt"]
+    xs = rx.reshape(b, cycles, n_steps)[:, skip:]
+    a_s = ra.reshape(b, cycles, n_steps)[:, skip:]
+    fs = af.reshape(b, cycles, n_steps)[:, skip:]
+    vs = rv.reshape(b, cycles, n_steps)[:, skip:]
+    st = xs.max(axis=2) - xs.min(axis=2)
+    ac = np.abs(fs).max(axis=2)
+    rw = np.abs(a_s).max(axis=2)
+    va = 0.5 * (vs.max(axis=2) - vs.min(axis=2))
+    m_st, m_ac = np.median(st, axis=1), np.median(ac, axis=1)
+    dist = np.abs(st / m_st[:, None] - 1.0) + np.abs(ac / m_ac[:, None] - 1.0)
+    rep = np.argmin(dist, axis=1)
+    ib = np.arange(b)
+    return {"stroke": m_st, "accel": m_ac, "accel_raw": np.median(rw, axis=1),
+            "v_rel_amp": np.median(va, axis=1), "n_cycles": cycles - skip,
+            "x_beam": xs[ib, rep], "a_beam": a_s[ib, rep], "a_filt": fs[ib, rep]}
 
 
 def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
                         effect: EffectArg, measurement: MeasurementModel,
                         seconds: float | None = None, cycles: int = 6,
-                        samples_per_cycle: int = 400, rtol: float = 1e-8,
-                        method: str = "RK45") -> SteadyState:
+                        samples_per_cycle: int = 2000, rtol: float = 1e-6,
+                        method: str = "LSODA", start: str = "linear") -> SteadyState:
     """Brute-force steady state: ``control.input_output_response`` of :func:`nlsys`.
 
-    Integrates from the baseline (linear) steady state for ``seconds`` (default: long enough
-    for the slowest linear mode to decay by ~1e-5, at least 4 s) with ``solve_ivp(method,
-    rtol)``, then takes the readings cycle by cycle over the last ``cycles`` crank periods and
-    reports their medians (``periodic`` when they agree within 1e-3).  The low-pass filter is
-    integrated as two extra states.  Slow (seconds per point): for checks and test data.
+    Integrates from ``start`` -- ``"linear"``: the baseline linear steady state at phase 0
+    (rigid link, damper at its describing-function equivalent), or ``"rest"`` -- for
+    ``seconds`` (default: long enough for the slowest mode of the linear model to decay by
+    ~1e-3, at least 4 s; from rest twice that) with ``solve_ivp(method, rtol)``, then reads
+    the last ``cycles`` crank periods cycle by cycle (``samples_per_cycle`` dense-output
+    samples each) and reports the medians (``periodic`` when the cycles agree within 1e-3).
+    The low-pass is integrated as two extra states.  Slow (seconds per point): for checks and
+    test-data generation.
     """
-    raise NotImplementedError
+    damp = None if plant.machine == "constant" else damping_lb_s_in
+    model = build_model([plant], None if damp is None else np.array([float(damp)]), effect)
+    omega = np.asarray(cpm_to_rad_s([freq_cpm]), dtype=float)
+    if start == "linear":
+        x0 = _guess(model, omega, measurement)["state0"][:, 0]
+    elif start == "rest":
+        x0 = np.zeros(model.n_states)
+    else:
+        raise ValueError(f"start must be 'linear' or 'rest', got {start!r}")
+    if seconds is None:
+        c_eq = damp
+        if damp is not None and not model.damper.linear:
+            c_eq = float(_guess(model, omega, measurement)["v_rel_amp"][0])
+            c_eq = float(model.damper.equivalent_viscous(c_eq, damp))
+        seconds = max(4.0, _bf.settle_seconds(plant, c_eq) * (2.0 if start == "rest" else 1.0))
+    res = _bf.bruteforce(plant, float(freq_cpm), damp, effect, measurement, x0, seconds,
+                         cycles, samples_per_cycle, rtol, method)
+    y, spc = res["y"], res["spc"]
+    per = [y[:, c * spc:(c + 1) * spc + 1] for c in range(cycles)]
+    st = np.array([np.ptp(p[0]) for p in per])
+    ac = np.array([np.max(np.abs(p[2])) for p in per])
+    rw = np.array([np.max(np.abs(p[1])) for p in per])
+    va = np.array([0.5 * np.ptp(p[4]) for p in per])
+    m_st, m_ac = float(np.median(st)), float(np.median(ac))
+    periodic = bool(np.ptp(st) <= 1e-3 * m_st and np.ptp(ac) <= 1e-3 * m_ac)
+    last = per[-1]
+    t = res["t"][(cycles - 1) * spc:cycles * spc] - res["t"][(cycles - 1) * spc]
+    return SteadyState(float(freq_cpm), m_st, m_ac, float(np.median(rw)), t,
+                       last[0, :spc], last[1, :spc], last[2, :spc],
+                       float(np.median(va)) if plant.machine == "variable" else float("nan"),
+                       periodic, "bruteforce", cycles,
+                       {"seconds": float(res["t"][-1]), "cycle_strokes": st.tolist(),
+                        "cycle_accels": ac.tolist()})
 
 
 def nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
@@ -159,9 +352,10 @@ def nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
     """The full (nonlinear) model as a python-control system, ``updfcn(t, x, u, params)``.
 
     No inputs; parameter ``params["freq_cpm"]`` (default ``freq_cpm``) sets the crank speed and
-    ``u(t)`` follows the effect's kinematics.  Outputs ``["x_beam", "a_beam",
-    "a_beam_filtered", "u", "v_rel"]``.  States (names on the system): the mechanical states
-    of the model (``x_beam``/``v_beam`` etc., plus the housing when the link has clearance and
-    the hydraulic spring deflection with ``fluid_compliance``) and the two low-pass states.
+    ``u(t)`` follows the effect's kinematics (phase 0 at ``t = 0``).  Outputs ``["x_beam",
+    "a_beam", "a_beam_filtered", "u", "v_rel"]``.  States (named on the system): the mechanical
+    states of :mod:`shakerctl.analysis.dynamics` (``x2, v2`` / ``v2, x3, v3``, with clearance
+    ``e = x2 - x1`` and ``v1`` first, with ``fluid_compliance`` the spring deflection ``s``
+    last) and the two low-pass states ``a_filt, a_filt_dot``.
     """
-    raise NotImplementedError
+    return _bf.make_nlsys(plant, damping_lb_s_in, effect, measurement, freq_cpm)

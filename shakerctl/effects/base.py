@@ -115,6 +115,12 @@ class Effect:
         """
         return np.asarray(np.asarray(coeff) * np.asarray(v_rel), dtype=float)
 
+    def equivalent_viscous(self, v_amp: ArrayLike, coeff: ArrayLike) -> FArray:
+        """First-harmonic (describing-function) viscous equivalent of the damper law at a
+        sinusoidal relative velocity of amplitude ``v_amp`` (baseline: ``coeff`` itself)."""
+        return np.asarray(np.broadcast_to(np.asarray(coeff, dtype=float),
+                                          np.broadcast(v_amp, coeff).shape), dtype=float)
+
     def damper_slope(self, v_rel: ArrayLike, coeff: ArrayLike) -> FArray:
         """``d(damper_force)/d(v_rel)`` (used for stiffness / step-size estimates)."""
         return np.asarray(np.broadcast_to(np.asarray(coeff, dtype=float),

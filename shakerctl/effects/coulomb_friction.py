@@ -51,7 +51,12 @@ class CoulombFriction(Effect):
         v = np.asarray(v_rel, dtype=float)
         return np.asarray(np.asarray(coeff) * v + self.friction_lb * np.tanh(v / V_EPS_IN_S))
 
+    def equivalent_viscous(self, v_amp: ArrayLike, coeff: ArrayLike) -> FArray:
+        """``C + 4 F_c / (pi V)`` (describing function of the dry friction)."""
+        v = np.maximum(np.asarray(v_amp, dtype=float), 1e-9)
+        return np.asarray(np.asarray(coeff) + 4.0 * self.friction_lb / (np.pi * v))
+
     def damper_slope(self, v_rel: ArrayLike, coeff: ArrayLike) -> FArray:
         v = np.asarray(v_rel, dtype=float)
-        return np.asarray(np.asarray(coeff)
-                          + self.friction_lb / V_EPS_IN_S / np.cosh(v / V_EPS_IN_S) ** 2)
+        th = np.tanh(v / V_EPS_IN_S)
+        return np.asarray(np.asarray(coeff) + self.friction_lb / V_EPS_IN_S * (1.0 - th**2))

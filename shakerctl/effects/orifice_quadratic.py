@@ -42,10 +42,9 @@ class OrificeQuadratic(Effect):
     def damper_slope(self, v_rel: ArrayLike, coeff: ArrayLike) -> FArray:
         return np.asarray(2.0 * np.asarray(coeff) * np.abs(np.asarray(v_rel, dtype=float)))
 
-    @staticmethod
-    def equivalent_viscous(c2: ArrayLike, v_amp_in_s: ArrayLike) -> FArray:
+    def equivalent_viscous(self, v_amp: ArrayLike, coeff: ArrayLike) -> FArray:
         """Describing-function viscous equivalent ``C_eq = 8 c2 V / (3 pi)``."""
-        return np.asarray(8.0 * np.asarray(c2) * np.asarray(v_amp_in_s) / (3.0 * math.pi))
+        return np.asarray(8.0 * np.asarray(coeff) * np.asarray(v_amp) / (3.0 * math.pi))
 
     @staticmethod
     def c2_for(damping_lb_s_in: ArrayLike, v_amp_in_s: ArrayLike) -> FArray:

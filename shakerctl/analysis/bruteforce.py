@@ -1,0 +1,102 @@
+"""The model as a python-control ``NonlinearIOSystem`` and its brute-force steady state.
+
+This is the straightforward route the issue names (the thesis integrated 4 s at 1 ms; here
+``control.input_output_response`` with adaptive ``solve_ivp``): integrate from an initial state
+until the transient has died, then read the last cycles.  It shares the equations of motion
+(:func:`shakerctl.analysis.dynamics.rhs`, called with a batch of one) with the fast solver but
+nothing of its method: no shooting, no fixed step, the low-pass integrated as two ODE states,
+peaks read on a dense time grid of the adaptive solution.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import control
+import numpy as np
+
+from shakerctl.analysis.dynamics import FArray, Model, build_model, rhs
+from shakerctl.effects.base import Effect
+from shakerctl.model import linear
+from shakerctl.model.params import Plant
+from shakerctl.model.scenario import MeasurementModel
+from shakerctl.model.units import cpm_to_rad_s
+
+EffectArg = Effect | Sequence[Effect] | None
+
+
+def _model(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg) -> Model:
+    damp = None if damping_lb_s_in is None else np.array([float(damping_lb_s_in)])
+    if plant.machine == "constant":
+        damp = None
+    return build_model([plant], damp, effect)
+
+
+def make_nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
+               measurement: MeasurementModel, freq_cpm: float = math.nan
+               ) -> control.NonlinearIOSystem:
+    """See :func:`shakerctl.analysis.steady.nlsys`."""
+    model = _model(plant, damping_lb_s_in, effect)
+    n = model.n_states
+    wf = 2.0 * math.pi * measurement.accel_lowpass_hz
+    zf = measurement.accel_lowpass_damping_ratio
+    bv = model.beam_v
+
+    def mech(t: float, x: FArray, params: dict[str, Any]) -> tuple[FArray, float, float]:
+        om = np.array([float(cpm_to_rad_s(params.get("freq_cpm", freq_cpm)))])
+        dx, vr = rhs(model, np.array([t]), np.asarray(x[:n], float)[:, None], om)
+        return dx[:, 0], float(vr[0]), float(om[0])
+
+    def updfcn(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
+        dx, _, _ = mech(t, x, params)
+        af, afd = x[n], x[n + 1]
+        return np.concatenate([dx, [afd, wf**2 * (dx[bv] - af) - 2.0 * zf * wf * afd]])
+
+    def outfcn(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
+        dx, vr, om = mech(t, x, params)
+        uu, _, _ = model.kin.crank(np.array([om * t]), model.r)
+        return np.array([x[model.beam_x], dx[bv], x[n], float(uu[0]), vr])
+
+    return control.nlsys(updfcn, outfcn, inputs=0,
+                         outputs=["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"],
+                         states=model.state_names + ["a_filt", "a_filt_dot"],
+                         params={"freq_cpm": freq_cpm}, name=f"{plant.machine}-nonlinear")
+
+
+def settle_seconds(plant: Plant, damping_lb_s_in: float | None, decay: float = 1e-3) -> float:
+    """Time for the slowest mode of the linear (baseline) model to decay by ``decay``."""
+    c = None if plant.machine == "constant" else max(float(damping_lb_s_in or 1.0), 1e-3)
+    poles = np.linalg.eigvals(linear.statespace(plant, c).A)
+    sigma = float(np.min(-poles.real[poles.real < -1e-9])) if np.any(poles.real < -1e-9) \
+        else 0.05
+    return math.log(1.0 / decay) / sigma
+
+
+def bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
+               effect: EffectArg, measurement: MeasurementModel, x0_mech: FArray,
+               seconds: float, cycles: int, samples_per_cycle: int, rtol: float,
+               method: str) -> dict[str, Any]:
+    """Integrate ``seconds`` (rounded to whole cycles), read the last ``cycles`` cycles."""
+    sys = make_nlsys(plant, damping_lb_s_in, effect, measurement, freq_cpm)
+    omega = float(cpm_to_rad_s(freq_cpm))
+    period = 2.0 * math.pi / omega
+    n_cyc = max(int(math.ceil(seconds / period)), cycles + 1)
+    t_end = n_cyc * period
+    t_eval = (n_cyc - cycles) * period + np.arange(cycles * samples_per_cycle + 1) * (
+        period / samples_per_cycle)
+    t_eval[-1] = min(t_eval[-1], t_end)
+    model = _model(plant, damping_lb_s_in, effect)
+    osc = max(omega, math.sqrt(float(model.kc[0]) / (float(model.m1[0] * model.m2[0])
+                                                     / float(model.m1[0] + model.m2[0])))
+              if model.clearance is not None else omega)
+    x0 = np.concatenate([np.asarray(x0_mech, float), [0.0, 0.0]])
+    resp = control.input_output_response(
+        sys, np.array([0.0, t_end]), 0.0, x0, params={"freq_cpm": freq_cpm},
+        evaluation_times=t_eval, solve_ivp_method=method,
+        solve_ivp_kwargs={"rtol": rtol, "atol": 1e-9, "max_step": min(period / 40.0,
+                                                                       0.6 / osc)})
+    y = np.asarray(resp.outputs)
+    return {"t": np.asarray(resp.time), "y": y, "period": period, "omega": omega,
+            "spc": samples_per_cycle}

@@ -1,0 +1,253 @@
+"""Periodic steady states of the nonlinear models by shooting, batched over points.
+
+Why shooting: the slowest mode of the shaker is the beam mode (about 1.5 Hz, damped a few
+percent), so integrating to steady state takes tens of seconds of machine time -- hundreds of
+crank cycles -- while the nonlinearities (impacts at ~130 Hz, friction reversals) need fine time
+steps.  Newton's method on the period map ``P(x0) = x(T; x0)`` instead needs ``n + 1``
+integrations of ONE period per iteration (the monodromy matrix by finite differences, which
+also captures the jumps of the Kelvin-Voigt contact force), and converges in a few iterations
+from the linear (rigid-link, describing-function damper) guess or from the previous solution at
+the same point (warm start: a fit moves the parameters a little each call).  Harmonic balance
+was the alternative; impacts and the friction's sign switch need hundreds of harmonics for
+0.5 % in the filtered acceleration peak, and its dense Jacobian costs more than shooting's.
+
+Integrator: classical RK4 with a fixed step ``h = T / N``, vectorised over all points and all
+finite-difference columns at once (numpy arrays ``(n_states, batch * (n + 1))``), so the
+Python overhead is paid per step, not per point.  ``N`` follows the fastest local rate of the
+model (contact frequency ``sqrt(k_c / m_r)``, friction/damper stiffness ``dF/dv / m_r``,
+Maxwell ``k_h / C``; :func:`shakerctl.analysis.dynamics.fastest_rate`) with ``h * rate <=
+STEP_RATE`` (and at least ``MIN_STEPS`` per period), well inside RK4's stability limit (2.8) and
+accurate to << 0.5 % in the readings (checked against adaptive brute-force integration in
+``tests/test_steady_state.py``).  A periodic orbit whose Floquet multipliers leave the unit
+circle (or Newton not converging: period doubling, chaos of an impacting link) is not what a
+machine shows; those points are integrated for ``FALLBACK_CYCLES`` cycles instead and read as
+medians over cycles.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shakerctl.analysis.dynamics import FArray, Model, contact_mode, link_error, rhs
+
+STEP_RATE = 0.35
+DECAY_RATE = 2.0
+MIN_STEPS = 256
+MAX_STEPS = 8192
+NEWTON_TOL = 1e-8
+MAX_NEWTON = 14
+FALLBACK_CYCLES = 48
+FALLBACK_SKIP = 12
+
+
+@dataclass
+class Orbit:
+    """Shooting result for a batch: initial states and one recorded period per point."""
+
+    x0: FArray                 # (n_states, B)
+    x_beam: FArray             # (B, N)
+    a_beam: FArray             # (B, N)
+    v_rel: FArray              # (B, N)
+    converged: NDArray[np.bool_]
+    stable: NDArray[np.bool_]
+    iterations: int
+
+
+def n_steps_for(omega: FArray, osc: FArray, dec: FArray) -> int:
+    """Common number of RK4 steps per period for a batch (multiple of 64).
+
+    ``h * osc <= STEP_RATE`` (accuracy of oscillations: >= 18 steps per contact period) and
+    ``h * dec <= DECAY_RATE`` (stability of the stiff decaying modes; RK4's limit is 2.78).
+    """
+    period = 2.0 * math.pi / np.asarray(omega, float)
+    n = float(np.max(np.maximum(period * osc / STEP_RATE, period * dec / DECAY_RATE)))
+    n_int = max(MIN_STEPS, min(MAX_STEPS, int(math.ceil(n))))
+    return int(math.ceil(n_int / 64) * 64)
+
+
+def rk4(model: Model, t: FArray, x: FArray, h: FArray, omega: FArray,
+        mode: NDArray[np.int8] | None) -> tuple[FArray, FArray, FArray]:
+    """One classical RK4 step (per-column step ``h``); returns ``(x_new, k1, v_rel)``."""
+    k1, vr = rhs(model, t, x, omega, mode)
+    half = 0.5 * h
+    k2, _ = rhs(model, t + half, x + half * k1, omega, mode)
+    k3, _ = rhs(model, t + half, x + half * k2, omega, mode)
+    k4, _ = rhs(model, t + h, x + h * k3, omega, mode)
+    return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4), k1, vr
+
+
+def _hermite_root(g0: FArray, g1: FArray, s0: FArray, s1: FArray) -> FArray:
+    """Root in (0, 1) of the cubic Hermite with values ``g0, g1`` and slopes ``s0, s1``."""
+    tau = np.clip(g0 / (g0 - g1), 0.0, 1.0)
+    lo, hi = np.zeros_like(tau), np.ones_like(tau)
+    sign0 = np.sign(g0)
+    for _ in range(10):  # safeguarded Newton
+        t2, t3 = tau * tau, tau * tau * tau
+        p = ((2 * t3 - 3 * t2 + 1) * g0 + (t3 - 2 * t2 + tau) * s0
+             + (-2 * t3 + 3 * t2) * g1 + (t3 - t2) * s1)
+        dp = ((6 * t2 - 6 * tau) * g0 + (3 * t2 - 4 * tau + 1) * s0
+              + (-6 * t2 + 6 * tau) * g1 + (3 * t2 - 2 * tau) * s1)
+        same = np.sign(p) == sign0
+        lo = np.where(same, tau, lo)
+        hi = np.where(same, hi, tau)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            nt = tau - p / dp
+        tau = np.where((nt > lo) & (nt < hi), nt, 0.5 * (lo + hi))
+    for _ in range(2):  # unguarded polish: the root is then a smooth function of the data
+        t2, t3 = tau * tau, tau * tau * tau
+        p = ((2 * t3 - 3 * t2 + 1) * g0 + (t3 - 2 * t2 + tau) * s0
+             + (-2 * t3 + 3 * t2) * g1 + (t3 - t2) * s1)
+        dp = ((6 * t2 - 6 * tau) * g0 + (3 * t2 - 4 * tau + 1) * s0
+              + (-6 * t2 + 6 * tau) * g1 + (3 * t2 - 2 * tau) * s1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            nt = tau - p / dp
+        tau = np.where(np.isfinite(nt) & (np.abs(nt - tau) < 0.1), nt, tau)
+    return np.asarray(np.clip(tau, 0.0, 1.0))
+
+
+def step(model: Model, t: FArray, x: FArray, h: FArray,
+         omega: FArray) -> tuple[FArray, FArray, FArray]:
+    """One step of ``h``; with clearance, mode by mode with located contact switches.
+
+    Within a contact mode the link law is linear and smooth; a step whose end lies in another
+    mode is cut at the switch (root of the cubic Hermite interpolant of the boundary distance
+    through the step's end values and slopes, 4th-order like RK4) and continued in the new
+    mode -- so the discrete period map is smooth (Newton converges) and the Kelvin-Voigt
+    force jump at impact costs no accuracy.
+    """
+    if model.clearance is None:
+        return rk4(model, t, x, h, omega, None)
+    d, dd = link_error(model, t, x, omega)
+    mode = contact_mode(model, d)
+    xn, k1, vr = rk4(model, t, x, h, omega, mode)
+    dn, ddn = link_error(model, t + h, xn, omega)
+    mn = contact_mode(model, dn)
+    cross = np.flatnonzero(mn != mode)
+    if cross.size == 0:
+        return xn, k1, vr
+    live = cross
+    tt, xx, hh = t[live], x[:, live], h[live]
+    m0, m1_, d0, dd0, d1, dd1 = mode[live], mn[live], d[live], dd[live], dn[live], ddn[live]
+    for _ in range(4):
+        sub = model.take(live)
+        om = omega[live]
+        half = 0.5 * sub.gap
+        bnd = np.where(m0 == 0, np.where(m1_ > 0, half, -half), m0 * half)
+        tau = _hermite_root(d0 - bnd, d1 - bnd, dd0 * hh, dd1 * hh)
+        xm, _, _ = rk4(sub, tt, xx, tau * hh, om, m0)
+        new_mode = np.where(m0 == 0, np.sign(m1_), 0).astype(np.int8)
+        tt = tt + tau * hh
+        hh = (1.0 - tau) * hh
+        xe, _, _ = rk4(sub, tt, xm, hh, om, new_mode)
+        xn[:, live] = xe
+        d1, dd1 = link_error(sub, tt + hh, xe, om)
+        m1_ = contact_mode(sub, d1)
+        again = np.flatnonzero(m1_ != new_mode)
+        if again.size == 0:
+            break
+        d0, dd0 = link_error(sub, tt, xm, om)
+        live, tt, xx, hh = live[again], tt[again], xm[:, again], hh[again]
+        m0, m1_, d0, dd0, d1, dd1 = (new_mode[again], m1_[again], d0[again], dd0[again],
+                                     d1[again], dd1[again])
+    return xn, k1, vr
+
+
+def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int = 1,
+              record: int = 0) -> tuple[FArray, FArray, FArray, FArray]:
+    """RK4 over ``cycles`` periods; records the first ``record`` columns at every step.
+
+    Returns ``(x_end, x_beam, a_beam, v_rel)``, the last three ``(record, cycles * n_steps)``.
+    """
+    h = (2.0 * math.pi / omega) / n_steps
+    x = np.array(x0, dtype=float, copy=True)
+    total = cycles * n_steps
+    bx, bv = model.beam_x, model.beam_v
+    rec_x = np.empty((record, total))
+    rec_a = np.empty((record, total))
+    rec_v = np.empty((record, total))
+    for i in range(total):
+        t = (i % n_steps) * h
+        xn, k1, vr = step(model, t, x, h, omega)
+        if record:
+            rec_x[:, i] = x[bx, :record]
+            rec_a[:, i] = k1[bv, :record]
+            rec_v[:, i] = vr[:record]
+        x = xn
+    return x, rec_x, rec_a, rec_v
+
+
+def state_scale(model: Model, omega: FArray) -> FArray:
+    """Typical magnitude of each state (``(n_states, B)``): R for positions, R w for rates."""
+    names = model.state_names
+    r = model.r
+    rows = [np.full_like(omega, r) if nm[0] in "xes" else r * omega for nm in names]
+    return np.vstack(rows)
+
+
+def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool) -> Orbit:
+    """Newton shooting for every point of the batch (see the module docstring)."""
+    nst, b = guess.shape
+    scale = state_scale(model, omega)
+    x = np.array(guess, dtype=float, copy=True)
+    if not warm:  # one plain period lets the fast (contact, friction) transients die
+        x, _, _, _ = integrate(model, omega, x, n_steps)
+    eps = 1e-6 * scale
+    conv = np.zeros(b, bool)
+    stable = np.ones(b, bool)
+    prev_norm = np.full(b, np.inf)
+    prev_x = x.copy()
+    rec = (np.zeros((b, n_steps)), np.zeros((b, n_steps)), np.zeros((b, n_steps)))
+    it = 0
+    for it in range(1, MAX_NEWTON + 1):  # noqa: B007
+        act = np.flatnonzero(~conv)
+        if act.size == 0:
+            break
+        na = act.size
+        sub = model.take(act).tile(nst + 1)
+        om = np.tile(omega[act], nst + 1)
+        cols = np.tile(x[:, act], (1, nst + 1))
+        for j in range(nst):
+            cols[j, (j + 1) * na:(j + 2) * na] += eps[j, act]
+        xe, rx, ra, rv = integrate(sub, om, cols, n_steps, record=na)
+        r = xe[:, :na] - x[:, act]
+        norm = np.max(np.abs(r) / scale[:, act], axis=0)
+        for q, arr in zip(rec, (rx, ra, rv), strict=True):
+            q[act] = arr
+        done = norm < NEWTON_TOL
+        mono = np.empty((na, nst, nst))
+        for j in range(nst):
+            mono[:, :, j] = ((xe[:, (j + 1) * na:(j + 2) * na] - xe[:, :na]) / eps[j, act]).T
+        if np.any(done):
+            mult = np.max(np.abs(np.linalg.eigvals(mono[done])), axis=1)
+            stable[act[done]] = mult < 1.0 + 1e-4
+            conv[act[done]] = True
+        # backtrack where the residual grew, otherwise a Newton step
+        worse = (norm > prev_norm[act]) & ~done
+        jac = mono - np.eye(nst)[None]
+        try:
+            step = np.linalg.solve(jac, -r.T[:, :, None])[:, :, 0].T
+        except np.linalg.LinAlgError:
+            step = np.zeros_like(r)
+        # limit the step to a few typical magnitudes
+        lim = np.max(np.abs(step) / (scale[:, act]), axis=0)
+        step *= np.minimum(1.0, 2.0 / np.maximum(lim, 1e-300))
+        upd = ~done & ~worse
+        cols_upd = act[upd]
+        prev_x[:, cols_upd] = x[:, cols_upd]
+        prev_norm[cols_upd] = norm[upd]
+        x[:, cols_upd] = x[:, cols_upd] + step[:, upd]
+        cols_bt = act[worse]
+        x[:, cols_bt] = 0.5 * (x[:, cols_bt] + prev_x[:, cols_bt])
+    return Orbit(x, rec[0], rec[1], rec[2], conv, stable & conv, it)
+
+
+def march(model: Model, omega: FArray, x0: FArray, n_steps: int,
+          cycles: int = FALLBACK_CYCLES) -> tuple[FArray, FArray, FArray, FArray]:
+    """Integrate ``cycles`` periods from ``x0`` recording everything (fallback path)."""
+    b = x0.shape[1]
+    xe, rx, ra, rv = integrate(model, omega, x0, n_steps, cycles=cycles, record=b)
+    return xe, rx, ra, rv
