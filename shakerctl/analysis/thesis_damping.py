@@ -239,7 +239,8 @@ def check_damping(sc: Scenario) -> DampingCheck:
             "apparent_freq_max": float(np.max(cols["fa"][g])),
             "common_freq_lo": g_lo, "common_freq_hi": g_hi, "common_freq_exists": g_lo <= g_hi,
             "nominal_in_common_band": g_lo <= f0 <= g_hi})
-    finding = _finding(groups, d["freq_cpm"], dev, s_meas, cols, res)
+    finding = _finding(groups, d["freq_cpm"], dev, s_meas, cols, res,
+                       _table7_evidence(sc, d, cols))
     return DampingCheck(
         d["freq_cpm"], d["added_weight_lb"], d["valve_deg"], d["damping_lb_s_in"], s_meas,
         cols["s_print"], cols["c_inv"], status, cols["b_lo"], cols["b_hi"], cols["fa"],
@@ -247,8 +248,44 @@ def check_damping(sc: Scenario) -> DampingCheck:
         tuple(explanations), tuple(groups), finding)
 
 
+def _table7_evidence(sc: Scenario, d: dict[str, F], cols: dict[str, F]) -> str:
+    """Table 7 above the lowest frequency: printed vs this model at the nominal and at the
+    apparent frequency (where the printed C fits the measured stroke)."""
+    if "theory_variable" not in sc.data:
+        return ""
+    t7 = read_table(data_path(sc, "theory_variable"),
+                    ("freq_cpm", "added_weight_lb", "valve_deg", "stroke_pp_in"))
+    items: list[str] = []
+    short_nom: list[float] = []
+    short_app: list[float] = []
+    for f, w, a, s7 in zip(t7["freq_cpm"], t7["added_weight_lb"], t7["valve_deg"],
+                           t7["stroke_pp_in"], strict=True):
+        hit = np.flatnonzero((d["freq_cpm"] == f) & (d["added_weight_lb"] == w)
+                             & (d["valve_deg"] == a))
+        if f == np.min(d["freq_cpm"]) or hit.size == 0 or not np.isfinite(cols["fa"][hit[0]]):
+            continue
+        i = hit[0]
+        plant = sc.variable.plant(K_VARIABLE, float(w))
+        c = float(d["damping_lb_s_in"][i])
+        s_nom = float(stroke_vs_damping(plant, f, c))
+        s_app = float(stroke_vs_damping(plant, cols["fa"][i], c))
+        short_nom.append(s_nom - s7)
+        short_app.append(s_app - s7)
+        items.append(f"{f:g} cpm/{w:g} lb/{a:g} deg: printed {s7:.2f} in, this model "
+                     f"{s_nom:.3f} in at {f:g} cpm ({s7 - s_nom:+.3f}) and {s_app:.3f} in at "
+                     f"{cols['fa'][i]:.1f} cpm ({s7 - s_app:+.3f})")
+    if not items:
+        return ""
+    verdict = (" Its shortfall is the usual one at the nominal speed "
+               f"({min(short_nom):.3f}-{max(short_nom):.3f} in) and larger at the apparent one "
+               f"({min(short_app):.3f}-{max(short_app):.3f} in), so the integration most likely "
+               "ran at the nominal speed." if max(short_nom) <= 0.021 < max(short_app) else "")
+    return ("Table 7 (the thesis's own integration, which runs about 0.02 in below the exact "
+            "steady state at 325 cpm): " + "; ".join(items) + "." + verdict)
+
+
 def _finding(groups: list[dict[str, Any]], freq: F, dev: F, s_meas: F, cols: dict[str, F],
-             res: float) -> str:
+             res: float, t7_evidence: str = "") -> str:
     """The Tables 5-6 discrepancy in words, with this run's numbers."""
     m = np.isfinite(s_meas)
     low = m & (freq == np.min(freq))
@@ -257,8 +294,8 @@ def _finding(groups: list[dict[str, Any]], freq: F, dev: F, s_meas: F, cols: dic
     parts = [
         f"At {np.min(freq):g} cpm the printed coefficients reproduce the measured strokes "
         f"within {np.max(np.abs(dev[low])):.4f} in (the thesis's stopping tolerance is 0.001 in; "
-        f"rounding the printed masses to 3 decimals is worth up to "
-        f"{np.max(cols['mr'][low]):.4f} in). At {np.min(freq[high]):g}-"
+        f"rounding the printed masses to 3 decimals is worth {np.min(cols['mr'][low]):.4f}-"
+        f"{np.max(cols['mr'][low]):.4f} in at these points). At {np.min(freq[high]):g}-"
         f"{np.max(freq[high]):g} cpm they give strokes {np.min(-rel[high]):.1%} to "
         f"{np.max(-rel[high]):.1%} low"
         + (", every one of them low, never high: a systematic bias, not reading noise."
@@ -285,9 +322,12 @@ def _finding(groups: list[dict[str, Any]], freq: F, dev: F, s_meas: F, cols: dic
         f"coefficients fit ranges {np.nanmin(cols['m1'][m]):.3f}-{np.nanmax(cols['m1'][m]):.3f}, "
         f"on M3 {np.nanmin(cols['m3'][m]):.3f}-{np.nanmax(cols['m3'][m]):.3f}, on K "
         f"{np.nanmin(cols['k'][m]):.2f}-{np.nanmax(cols['k'][m]):.2f}, against 1.00 at "
-        f"{np.min(freq):g} cpm. The thesis's own Table 7 integration at 457 cpm agrees with this "
-        "model at the nominal 457 cpm (it runs 0.01-0.02 in low, as at 325 cpm), so the "
-        "mismatch sits in the Eq. 10 fitting program's inputs, most likely the crank speed: "
+        f"{np.min(freq):g} cpm.")
+    if t7_evidence:
+        parts.append(t7_evidence)
+    parts.append(
+        "The mismatch therefore sits in the Eq. 10 fitting program's inputs, most likely the "
+        "crank speed: "
         "either a slip in what that program was given, or the tests at 408-535 cpm really ran "
         "some 2-5 % below the speeds the tables print (the tractor engine set the speed) and "
         "the program used the actual speeds. The data cannot tell these apart.")
