@@ -32,7 +32,7 @@ def handle_input_errors(func: F) -> F:
         try:
             return func(*args, **kwargs)
         except InputError as exc:
-            err_console.print(f"shakerctl: error: {exc}", markup=False)
+            err_console.print(f"shakerctl: error: {exc}", markup=False, soft_wrap=True)
             raise typer.Exit(code=2) from None
 
     return wrapper  # type: ignore[return-value]
