@@ -39,9 +39,14 @@ DECAY_RATE = 2.0
 MIN_STEPS = 256
 MAX_STEPS = 8192
 NEWTON_TOL = 1e-8
-MAX_NEWTON = 14
-FALLBACK_CYCLES = 48
-FALLBACK_SKIP = 12
+MAX_NEWTON = 12
+STAGNATION_ITER = 5
+STAGNATION_TOL = 1e-5
+FALLBACK_CYCLES = 32
+FALLBACK_SKIP = 10
+WARM_FALLBACK_CYCLES = 22
+WARM_FALLBACK_SKIP = 2
+WARM_CHAOTIC_BUDGET = 0
 
 
 @dataclass
@@ -81,31 +86,31 @@ def rk4(model: Model, t: FArray, x: FArray, h: FArray, omega: FArray,
 
 
 def _hermite_root(g0: FArray, g1: FArray, s0: FArray, s1: FArray) -> FArray:
-    """Root in (0, 1) of the cubic Hermite with values ``g0, g1`` and slopes ``s0, s1``."""
-    tau = np.clip(g0 / (g0 - g1), 0.0, 1.0)
-    lo, hi = np.zeros_like(tau), np.ones_like(tau)
-    sign0 = np.sign(g0)
-    for _ in range(10):  # safeguarded Newton
-        t2, t3 = tau * tau, tau * tau * tau
-        p = ((2 * t3 - 3 * t2 + 1) * g0 + (t3 - 2 * t2 + tau) * s0
-             + (-2 * t3 + 3 * t2) * g1 + (t3 - t2) * s1)
-        dp = ((6 * t2 - 6 * tau) * g0 + (3 * t2 - 4 * tau + 1) * s0
-              + (-6 * t2 + 6 * tau) * g1 + (3 * t2 - 2 * tau) * s1)
-        same = np.sign(p) == sign0
-        lo = np.where(same, tau, lo)
-        hi = np.where(same, hi, tau)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            nt = tau - p / dp
-        tau = np.where((nt > lo) & (nt < hi), nt, 0.5 * (lo + hi))
-    for _ in range(2):  # unguarded polish: the root is then a smooth function of the data
-        t2, t3 = tau * tau, tau * tau * tau
-        p = ((2 * t3 - 3 * t2 + 1) * g0 + (t3 - 2 * t2 + tau) * s0
-             + (-2 * t3 + 3 * t2) * g1 + (t3 - t2) * s1)
-        dp = ((6 * t2 - 6 * tau) * g0 + (3 * t2 - 4 * tau + 1) * s0
-              + (-6 * t2 + 6 * tau) * g1 + (3 * t2 - 2 * tau) * s1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            nt = tau - p / dp
-        tau = np.where(np.isfinite(nt) & (np.abs(nt - tau) < 0.1), nt, tau)
+    """Root in [0, 1] of the cubic Hermite with values ``g0, g1`` and slopes ``s0, s1``.
+
+    Newton from the secant root (converges in 2-3 iterations for a step-sized interval); the
+    rare misses are solved by bisection.  A converged Newton root is a smooth function of the
+    data, which keeps the period map smooth.
+    """
+    ca = 2.0 * g0 + s0 - 2.0 * g1 + s1
+    cb = -3.0 * g0 - 2.0 * s0 + 3.0 * g1 - s1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = g0 / (g0 - g1)
+        for _ in range(4):
+            p = ((ca * tau + cb) * tau + s0) * tau + g0
+            dp = (3.0 * ca * tau + 2.0 * cb) * tau + s0
+            tau = tau - p / dp
+    bad = ~np.isfinite(tau) | (tau < 0.0) | (tau > 1.0) | (np.abs(p) > 1e-9 * np.abs(g0 - g1))
+    if np.any(bad):
+        i = np.flatnonzero(bad)
+        lo, hi = np.zeros(i.size), np.ones(i.size)
+        sg = np.sign(g0[i])
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            pm = ((ca[i] * mid + cb[i]) * mid + s0[i]) * mid + g0[i]
+            same = np.sign(pm) == sg
+            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+        tau[i] = 0.5 * (lo + hi)
     return np.asarray(np.clip(tau, 0.0, 1.0))
 
 
@@ -188,9 +193,17 @@ def state_scale(model: Model, omega: FArray) -> FArray:
     return np.vstack(rows)
 
 
-def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool) -> Orbit:
-    """Newton shooting for every point of the batch (see the module docstring)."""
+def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
+          budget: NDArray[np.intp] | None = None) -> Orbit:
+    """Newton shooting for every point of the batch (see the module docstring).
+
+    ``budget`` caps the Newton iterations per point; a point also gives up when it has not
+    converged after ``STAGNATION_ITER`` iterations to better than ``STAGNATION_TOL`` (no
+    quadratic convergence: no isolated stable orbit nearby).  Non-converged points return the
+    iterate with the smallest residual.
+    """
     nst, b = guess.shape
+    cap = np.full(b, MAX_NEWTON) if budget is None else np.asarray(budget)
     scale = state_scale(model, omega)
     x = np.array(guess, dtype=float, copy=True)
     if not warm:  # one plain period lets the fast (contact, friction) transients die
@@ -200,10 +213,14 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool) 
     stable = np.ones(b, bool)
     prev_norm = np.full(b, np.inf)
     prev_x = x.copy()
+    best_x = x.copy()
+    best_norm = np.full(b, np.inf)
+    gave_up = np.zeros(b, bool)
     rec = (np.zeros((b, n_steps)), np.zeros((b, n_steps)), np.zeros((b, n_steps)))
     it = 0
     for it in range(1, MAX_NEWTON + 1):  # noqa: B007
-        act = np.flatnonzero(~conv)
+        gave_up |= (it > cap) | ((it > STAGNATION_ITER) & (best_norm > STAGNATION_TOL))
+        act = np.flatnonzero(~conv & ~gave_up)
         if act.size == 0:
             break
         na = act.size
@@ -218,6 +235,9 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool) 
         for q, arr in zip(rec, (rx, ra, rv), strict=True):
             q[act] = arr
         done = norm < NEWTON_TOL
+        better = norm < best_norm[act]
+        best_norm[act[better]] = norm[better]
+        best_x[:, act[better]] = x[:, act[better]]
         mono = np.empty((na, nst, nst))
         for j in range(nst):
             mono[:, :, j] = ((xe[:, (j + 1) * na:(j + 2) * na] - xe[:, :na]) / eps[j, act]).T
@@ -242,6 +262,7 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool) 
         x[:, cols_upd] = x[:, cols_upd] + step[:, upd]
         cols_bt = act[worse]
         x[:, cols_bt] = 0.5 * (x[:, cols_bt] + prev_x[:, cols_bt])
+    x = np.where(conv[None, :], x, best_x)
     return Orbit(x, rec[0], rec[1], rec[2], conv, stable & conv, it)
 
 

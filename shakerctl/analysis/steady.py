@@ -42,6 +42,7 @@ Readings are NOT quantised or noised here (that is the data generator's job).
 from __future__ import annotations
 
 from collections.abc import Sequence
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -154,8 +155,32 @@ def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
     return _solve(plist, freq, damping_lb_s_in, effect, measurement, signals=False)[0]
 
 
-_CACHE: dict[tuple[Any, ...], NDArray[np.float64]] = {}
+# point key -> [(log damper coefficient, state at phase 0, periodic)], most recent last
+_CACHE: dict[tuple[Any, ...], list[tuple[float, NDArray[np.float64], bool]]] = {}
 _CACHE_MAX = 20000
+_CACHE_PER_POINT = 12
+
+
+def _cache_get(key: tuple[Any, ...], coeff: float) -> tuple[NDArray[np.float64], bool] | None:
+    """The cached start whose damper coefficient is nearest (in log) to ``coeff``."""
+    entries = _CACHE.get(key)
+    if not entries:
+        return None
+    lc = math.log(coeff) if coeff > 0 else 0.0
+    best = min(entries, key=lambda e: abs(e[0] - lc))
+    if abs(best[0] - lc) > 0.3:
+        return None
+    return best[1], best[2]
+
+
+def _cache_put(key: tuple[Any, ...], coeff: float, x0: NDArray[np.float64],
+               periodic: bool) -> None:
+    if len(_CACHE) > _CACHE_MAX:
+        _CACHE.clear()
+    lc = math.log(coeff) if coeff > 0 else 0.0
+    entries = [e for e in _CACHE.get(key, []) if abs(e[0] - lc) > 1e-9]
+    entries.append((lc, x0.copy(), periodic))
+    _CACHE[key] = entries[-_CACHE_PER_POINT:]
 
 
 def clear_cache() -> None:
@@ -215,18 +240,27 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     guess = _guess(model, omega, measurement)
     x0 = guess["state0"].copy()
     keys = _point_keys(model, omega)
-    warm_cols = [i for i, k in enumerate(keys) if k in _CACHE]
+    coeffs = np.where(np.isfinite(model.coeff), model.coeff, 1.0)
+    hits = [_cache_get(k, float(c)) for k, c in zip(keys, coeffs, strict=True)]
+    warm_cols = [i for i, h in enumerate(hits) if h is not None]
+    budget = np.full(b, _sh.MAX_NEWTON)
+    was_chaotic = np.zeros(b, bool)
+    chaotic_start = x0.copy()
     for i in warm_cols:
-        x0[:, i] = _CACHE[keys[i]]
+        hit = hits[i]
+        assert hit is not None
+        x0[:, i] = hit[0]
+        if not hit[1]:
+            budget[i] = _sh.WARM_CHAOTIC_BUDGET
+            was_chaotic[i] = True
+            chaotic_start[:, i] = hit[0]
     osc, dec = fastest_rates(model, omega, guess["v_rel_amp"])
     n_steps = _sh.n_steps_for(omega, osc, dec)
     warm = len(warm_cols) == b
-    orb = _sh.shoot(model, omega, x0, n_steps, warm=warm)
+    orb = _sh.shoot(model, omega, x0, n_steps, warm=warm, budget=budget)
     good = orb.stable
-    if len(_CACHE) > _CACHE_MAX:
-        _CACHE.clear()
     for i in np.flatnonzero(good):
-        _CACHE[keys[i]] = orb.x0[:, i].copy()
+        _cache_put(keys[i], float(coeffs[i]), orb.x0[:, i], True)
     stroke = np.full(b, np.nan)
     accel = np.full(b, np.nan)
     raw = np.full(b, np.nan)
@@ -247,9 +281,19 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     if bad.size:
         start = orb.x0[:, bad]
         start = np.where(np.isfinite(start), start, guess["state0"][:, bad])
+        # points that were already non-periodic at the last call start on their attractor
+        rewarm = bool(np.all(was_chaotic[bad]))
+        cycles = _sh.WARM_FALLBACK_CYCLES if rewarm else _sh.FALLBACK_CYCLES
+        skip = _sh.WARM_FALLBACK_SKIP if rewarm else _sh.FALLBACK_SKIP
+        if rewarm:
+            start = chaotic_start[:, bad]
         sub = model.take(bad)
-        _, rx, ra, rv = _sh.march(sub, omega[bad], start, n_steps)
-        med = _cycle_medians(rx, ra, rv, omega[bad], n_steps, measurement)
+        xend, rx, ra, rv = _sh.march(sub, omega[bad], start, n_steps, cycles)
+        med = _cycle_medians(rx, ra, rv, omega[bad], n_steps, measurement, skip)
+        for j, i in enumerate(bad):
+            if np.all(np.isfinite(xend[:, j])):
+                # settled onto a periodic orbit after all: next time try Newton again
+                _cache_put(keys[i], float(coeffs[i]), xend[:, j], bool(med["settled"][j]))
         for j, i in enumerate(bad):
             stroke[i], accel[i], raw[i], vamp[i] = (med["stroke"][j], med["accel"][j],
                                                     med["accel_raw"][j], med["v_rel_amp"][j])
@@ -290,7 +334,9 @@ def _cycle_medians(rx: FArray, ra: FArray, rv: FArray, omega: FArray, n_steps: i
     dist = np.abs(st / m_st[:, None] - 1.0) + np.abs(ac / m_ac[:, None] - 1.0)
     rep = np.argmin(dist, axis=1)
     ib = np.arange(b)
+    settled = (np.ptp(st, axis=1) < 1e-5 * m_st) & (np.ptp(ac, axis=1) < 1e-5 * m_ac)
     return {"stroke": m_st, "accel": m_ac, "accel_raw": np.median(rw, axis=1),
+            "settled": settled,
             "v_rel_amp": np.median(va, axis=1), "n_cycles": cycles - skip,
             "x_beam": xs[ib, rep], "a_beam": a_s[ib, rep], "a_filt": fs[ib, rep]}
 

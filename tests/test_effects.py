@@ -1,0 +1,165 @@
+"""The effects catalogue: parameters, force laws, and exact reduction to the baseline."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from shakerctl.analysis.steady import steady_state, steady_states
+from shakerctl.effects import (
+    EFFECTS,
+    Clearance,
+    CoulombFriction,
+    FluidCompliance,
+    OrificeQuadratic,
+    RodKinematics,
+    effects_for,
+)
+from shakerctl.effects.clearance import link_force
+from shakerctl.effects.rod_kinematics import rod_crank
+from shakerctl.model import linear
+from shakerctl.model.scenario import load_scenario
+from shakerctl.model.units import cpm_to_rad_s
+
+SC = load_scenario()
+MEAS = SC.measurement
+CON = dataclasses.replace(SC.constant, beam_damping_ratio=0.03)
+VAR = dataclasses.replace(SC.variable, beam_damping_ratio=0.03)
+FREQ = np.array([325.0, 408.0, 457.0, 498.0, 535.0])
+
+
+def baseline(plant, freq, damping):
+    w = cpm_to_rad_s(freq)
+    h = linear.plant_frf(plant, w, damping)
+    stroke = linear.stroke_pp_in(h, plant.crank_throw_in)
+    raw = linear.accel_0p_in_s2(h, w, plant.crank_throw_in)
+    f = np.asarray(freq) / 60.0
+    wf = 2 * math.pi * MEAS.accel_lowpass_hz
+    s = 2j * math.pi * f
+    lp = np.abs(wf**2 / (s**2 + 2 * MEAS.accel_lowpass_damping_ratio * wf * s + wf**2))
+    return stroke, raw * lp, raw
+
+
+def test_registry_names_machines_params():
+    assert set(EFFECTS) == {"clearance", "rod_kinematics", "coulomb_friction",
+                            "orifice_quadratic", "fluid_compliance"}
+    assert {c.name for c in effects_for("constant")} == {"clearance", "rod_kinematics"}
+    assert len(effects_for("variable")) == 5
+    names = {"clearance": ["gap_in", "contact_stiffness_lb_in"],
+             "rod_kinematics": ["rod_length_in"], "coulomb_friction": ["friction_lb"],
+             "orifice_quadratic": [], "fluid_compliance": ["hydraulic_stiffness_lb_in"]}
+    for name, cls in EFFECTS.items():
+        eff = cls.default()
+        assert list(eff.params()) == names[name]
+        assert cls.from_params(eff.params()) == eff
+        for p, (lo, hi) in cls.param_ranges.items():
+            blo, bhi = cls.param_bounds[p]
+            assert blo < lo < cls.initial[p] < hi < bhi
+        assert cls.damping_meaning
+
+
+def test_clearance_dead_zone_law():
+    d = np.array([-0.1, -0.03, -0.02, 0.0, 0.02, 0.03, 0.1])
+    f = link_force(d, 0.0, 0.05, 1e4, 0.0)
+    np.testing.assert_allclose(f, [-750.0, -50.0, 0.0, 0.0, 0.0, 50.0, 750.0])
+    # damping acts only in contact
+    f = link_force(d, 2.0, 0.05, 1e4, 3.0)
+    np.testing.assert_allclose(f, [-744.0, -44.0, 0.0, 0.0, 0.0, 56.0, 756.0])
+    c = Clearance(0.05, 4e4)
+    m1, m2 = 0.268, 0.445
+    assert c.contact_damping(m1, m2) == pytest.approx(2 * 0.05 * math.sqrt(4e4 * m1 * m2
+                                                                         / (m1 + m2)))
+
+
+def test_rod_kinematics_formula_and_limit():
+    ph = np.linspace(0, 2 * math.pi, 721)
+    r, length = 2.0, 6.0
+    u, du, d2u = rod_crank(ph, r, length)
+    np.testing.assert_allclose(u, r * np.sin(ph) + np.sqrt(length**2 - r**2 * np.cos(ph)**2)
+                               - length)
+    dph = ph[1] - ph[0]
+    np.testing.assert_allclose(np.gradient(u, dph)[2:-2], du[2:-2], atol=2e-4)
+    np.testing.assert_allclose(np.gradient(du, dph)[2:-2], d2u[2:-2], atol=2e-4)
+    assert np.ptp(u) == pytest.approx(2 * r, rel=1e-6)
+    u_inf, _, _ = rod_crank(ph, r, math.inf)
+    np.testing.assert_allclose(u_inf, r * np.sin(ph))
+    u_long, _, _ = rod_crank(ph, r, 1e6)
+    np.testing.assert_allclose(u_long, r * np.sin(ph), atol=1e-5)
+    with pytest.raises(ValueError):
+        rod_crank(ph, r, 1.5)
+
+
+def test_damper_laws():
+    v = np.array([-50.0, -1.0, 0.0, 1.0, 50.0])
+    cf = CoulombFriction(60.0)
+    np.testing.assert_allclose(cf.damper_force(v, 2.0), 2.0 * v + 60.0 * np.tanh(v / 0.05))
+    oq = OrificeQuadratic()
+    np.testing.assert_allclose(oq.damper_force(v, 0.1), 0.1 * v * np.abs(v))
+    c2 = oq.c2_for(5.0, 40.0)
+    assert oq.equivalent_viscous(40.0, c2) == pytest.approx(5.0)
+    fc = FluidCompliance(2000.0)
+    z = fc.impedance(50.0, 4.0)
+    assert z == pytest.approx(4.0 * 2000.0 / (2000.0 + 200j))
+    assert FluidCompliance(math.inf).impedance(50.0, 4.0) == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize("effect", [None, Clearance(0.0, math.inf), RodKinematics(math.inf),
+                                    CoulombFriction(0.0), FluidCompliance(math.inf)])
+@pytest.mark.parametrize("machine", ["constant", "variable"])
+def test_switched_off_is_exactly_the_baseline(effect, machine):
+    if effect is not None and machine not in effect.machines:
+        pytest.skip("effect does not apply")
+    mach = CON if machine == "constant" else VAR
+    plant = mach.plant(68.0, 35.0)
+    damping = None if machine == "constant" else 4.0
+    r = steady_states(plant, FREQ, damping, effect, MEAS)
+    stroke, accel, raw = baseline(plant, FREQ, damping)
+    np.testing.assert_allclose(r.stroke_pp_in, stroke, rtol=1e-5)
+    np.testing.assert_allclose(r.accel_0p_in_s2, accel, rtol=1e-5)
+    np.testing.assert_allclose(r.accel_0p_raw_in_s2, raw, rtol=1e-5)
+    assert set(r.method) == {"frequency-domain"}
+
+
+@pytest.mark.parametrize("effect,rtol", [
+    (Clearance(0.0, 1e8), 2e-3),          # gap closed, contact nearly rigid (shooting path)
+    (RodKinematics(2e4), 1e-4),           # very long rod
+    (CoulombFriction(1e-6), 1e-5),        # negligible friction (shooting path)
+    (FluidCompliance(1e8), 1e-4),         # nearly rigid oil
+])
+@pytest.mark.parametrize("machine", ["constant", "variable"])
+def test_effect_limit_approaches_the_baseline(effect, rtol, machine):
+    if machine not in effect.machines:
+        pytest.skip("effect does not apply")
+    mach = CON if machine == "constant" else VAR
+    plant = mach.plant(52.0 if machine == "constant" else 68.0, 0.0)
+    damping = None if machine == "constant" else 3.0
+    freq = FREQ[[0, 2, 4]]
+    r = steady_states(plant, freq, damping, effect, MEAS)
+    stroke, accel, _ = baseline(plant, freq, damping)
+    np.testing.assert_allclose(r.stroke_pp_in, stroke, rtol=rtol)
+    np.testing.assert_allclose(r.accel_0p_in_s2, accel, rtol=rtol)
+
+
+def test_orifice_describing_function_limit():
+    """``c2 v|v|`` behaves like its describing-function viscous equivalent ``8 c2 V/(3 pi)``:
+    for a damper that barely moves (closed valve) the stroke is the rigid boom's."""
+    plant = VAR.plant(68.0, 0.0)
+    freq = FREQ[[0, 4]]
+    lin = steady_states(plant, freq, 4.0, None, MEAS)
+    c2 = OrificeQuadratic.c2_for(4.0, lin.v_rel_amp_in_s)
+    quad = steady_states(plant, freq, c2, OrificeQuadratic(), MEAS)
+    np.testing.assert_allclose(quad.stroke_pp_in, lin.stroke_pp_in, rtol=0.05)
+    stiff = steady_states(plant, freq, 1e3, OrificeQuadratic(), MEAS)
+    rigid = steady_states(plant, freq, 1e7, None, MEAS)
+    np.testing.assert_allclose(stiff.stroke_pp_in, rigid.stroke_pp_in, rtol=2e-3)
+
+
+def test_effect_on_wrong_machine_is_rejected():
+    with pytest.raises(ValueError, match="does not apply"):
+        steady_state(CON.plant(38.0), 325.0, None, CoulombFriction(50.0), MEAS)
+    with pytest.raises(ValueError, match="both fill"):
+        steady_state(VAR.plant(68.0), 325.0, 2.0,
+                     (CoulombFriction(50.0), FluidCompliance(1e3)), MEAS)
