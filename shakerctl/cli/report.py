@@ -20,13 +20,20 @@ def report(
     out: Annotated[Path | None, typer.Option(
         "--out", help="HTML file to write (default: reports/<scenario>.html, "
                       "reports/kramer1967.html for the embedded default).")] = None,
+    section: Annotated[list[str] | None, typer.Option(
+        "--section", help="Build only these sections (repeatable): models, sweeps, thesis, "
+                          "measured, diagnosis, schedule.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Write one self-contained HTML report: machines and models, frequency sweeps, the
     thesis reproduced, measured vs model, the diagnosis and the valve schedule."""
     from shakerctl.model.scenario import load_scenario
-    from shakerctl.report import build_report
+    from shakerctl.report import SECTION_IDS, build_report
 
+    for sid in section or ():
+        if sid not in SECTION_IDS:
+            raise InputError(f"--section: unknown section {sid!r} (known: "
+                             + ", ".join(SECTION_IDS) + ")")
     scn = load_scenario(scenario)
     if data is not None and not data.is_file():
         raise InputError("data file not found", path=str(data))
@@ -41,7 +48,7 @@ def report(
         def progress(label: str, done: int, total: int) -> None:
             bar.update(task, description=label, completed=done, total=total)
 
-        result = build_report(scn, data, target, progress)
+        result = build_report(scn, data, target, progress, sections=section or None)
     for w in result.warnings:
         err_console.print(f"shakerctl: warning: {w}", markup=False)
     err_console.print(f"wrote {result.path} ({result.size_bytes / 1e6:.2f} MB, "

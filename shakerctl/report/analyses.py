@@ -12,7 +12,18 @@ import importlib
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
-from shakerctl.report.sections import Para, Section, figure, missing_para, summary_blocks
+from shakerctl.report import figures
+from shakerctl.report.sections import (
+    Para,
+    Pre,
+    Section,
+    Table,
+    figure,
+    fmt,
+    missing_para,
+    summary_blocks,
+    table,
+)
 
 if TYPE_CHECKING:
     from shakerctl.report.build import Context
@@ -42,60 +53,423 @@ def _generic(sec: Section, result: Any, caption: str, key: str, plot_caption: st
     sec.add(figure(fig, plot_caption))
 
 
+def _records_table(records: list[dict[str, Any]], caption: str, key: str,
+                   cols: tuple[str, ...], note: str = "") -> Table:
+    return table(caption, cols, [[r.get(c) for c in cols] for r in records], note, key)
+
+
+SWEEP_COLS = ("freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg", "damping_lb_s_in",
+              "stroke_pp_in", "accel_0p_in_s2", "phase_deg")
+BODE_FREQ = "100:800:351"
+
+
+def _cli_list(values: Any) -> str:
+    return ",".join(fmt(float(v)) for v in values)
+
+
 def sweep_section(ctx: Context) -> Section:
     sec = Section("sweeps", "Frequency sweeps")
     mod = _module("shakerctl.analysis.sweep")
-    run = _entry(mod, "run_sweep", "sweep")
+    run = _entry(mod, "run_sweep")
     if run is None:
         sec.missing.append("shakerctl.analysis.sweep")
         sec.add(missing_para("Frequency sweeps and Bode families", "shakerctl.analysis.sweep"))
         return sec
-    sec.sources.append("shakerctl.analysis.sweep")
+    sec.sources.append("shakerctl.analysis.sweep.run_sweep -> SweepResult")
+    from shakerctl.model.units import parse_freq, parse_grid
+
+    scn = ctx.scenario
+    cli = _module("shakerctl.cli.sweep")
+    default_damping = getattr(cli, "DEFAULT_DAMPING", "0.5,1,2,4,8,16,32")
+    damp = parse_grid(default_damping, "--damping")
+    freq = parse_freq(BODE_FREQ)
+    vg, cg = scn.variable_grid, scn.constant_grid
+    sec.add(Para("Closed-form steady-state response of the shared model over a grid of "
+                 "frequency x damping (or valve angle) x added weight x spring; stroke "
+                 "peak-to-peak, acceleration zero-to-peak, phase of the beam against the "
+                 "crank.  Each family is one SweepResult and its plot()."))
+    by_damping = run(scn.variable, freq, vg.spring_lb_in, vg.added_weight_lb,
+                     damping_lb_s_in=damp)
+    by_valve = run(scn.variable, freq, vg.spring_lb_in, vg.added_weight_lb,
+                   valve_deg=vg.valve_deg)
+    for j, w in enumerate(vg.added_weight_lb):
+        sec.add(figure(by_damping.plot(spring_index=0, weight_index=j),
+                       f"Bode family against damping: variable machine, K = "
+                       f"{fmt(vg.spring_lb_in[0])} lb/in, added weight {fmt(w)} lb "
+                       f"(shakerctl sweep --damping {default_damping})."))
+    for j, w in enumerate(vg.added_weight_lb):
+        sec.add(figure(by_valve.plot(spring_index=0, weight_index=j),
+                       f"Bode family against valve angle (through the valve law): variable "
+                       f"machine, K = {fmt(vg.spring_lb_in[0])} lb/in, added weight {fmt(w)} lb."))
+    const = run(scn.constant, freq, cg.spring_lb_in, cg.added_weight_lb)
+    sec.add(figure(const.plot(), "Constant-stroke machine: one curve per spring constant and "
+                                 "added weight (undamped beam: unbounded at resonance)."))
+    ctx.results["sweep.bode"] = (by_damping, by_valve, const)
+    at_valves = run(scn.variable, vg.freq_cpm, vg.spring_lb_in, vg.added_weight_lb,
+                    valve_deg=vg.valve_deg)
+    cmd_v = (f"shakerctl sweep --machine variable --freq {_cli_list(vg.freq_cpm)} "
+             f"--spring {_cli_list(vg.spring_lb_in)} --weight {_cli_list(vg.added_weight_lb)} "
+             f"--valve {_cli_list(vg.valve_deg)} --json")
+    sec.add(_records_table(at_valves.summary(), "Variable machine at the test points "
+                           "(valve angles through the valve law)", "sweep.variable.valve",
+                           SWEEP_COLS, f"same numbers: {cmd_v}"))
+    at_tests = run(scn.constant, cg.freq_cpm, cg.spring_lb_in, cg.added_weight_lb)
+    cmd_c = (f"shakerctl sweep --machine constant --freq {_cli_list(cg.freq_cpm)} "
+             f"--spring {_cli_list(cg.spring_lb_in)} --weight {_cli_list(cg.added_weight_lb)} "
+             "--json")
+    sec.add(_records_table(at_tests.summary(), "Constant machine at the test points",
+                           "sweep.constant", SWEEP_COLS[:3] + SWEEP_COLS[5:],
+                           f"same numbers: {cmd_c}"))
+    ctx.results["sweep.tables"] = (at_valves, at_tests)
     return sec
+
+
+def _thesis(ctx: Context) -> Any:
+    mod = _module("shakerctl.analysis.thesis")
+    run = _entry(mod, "compare_thesis")
+    if run is None:
+        return None
+    return ctx.get("thesis", lambda: run(ctx.scenario))
+
+
+THESIS_SOURCE = "shakerctl.analysis.thesis.compare_thesis -> ThesisComparison"
 
 
 def thesis_section(ctx: Context) -> Section:
     sec = Section("thesis", "The thesis reproduced")
-    mod = _module("shakerctl.analysis.thesis")
-    if mod is None:
+    res = _thesis(ctx)
+    if res is None:
         sec.missing.append("shakerctl.analysis.thesis")
         sec.add(missing_para("Thesis Tables 4-7 beside this model", "shakerctl.analysis.thesis"))
         return sec
-    sec.sources.append("shakerctl.analysis.thesis")
+    sec.sources.append(THESIS_SOURCE)
+    sm = res.summary()
+    sec.add(Para("Each thesis table beside this project's model, with the errors.  Table 4: the "
+                 "constant machine's closed form; Tables 5-6: the damping coefficients the "
+                 "thesis fitted, against the inverse applied to the measured strokes; Table 7: "
+                 "a python-control time-domain simulation to steady state."))
+    head = sm.get("headline") or {}
+    sec.add(table("Worst errors against each thesis table", ["quantity", "value"],
+                  list(head.items()), "same numbers: shakerctl compare --json (headline)",
+                  "thesis.headline"))
+    sec.add(figure(res.plot(), "Table 4 (model vs thesis), Tables 5-6 (inverse vs printed "
+                               "coefficients; stroke deviations) and the measured points."))
+    t4 = sm.get("table4") or {}
+    sec.add(table("Table 4 (constant machine): thesis vs this model",
+                  T4_COLS, [[r.get(c) for c in T4_COLS] for r in t4.get("rows", [])],
+                  f"{t4.get('points')} points; worst stroke error "
+                  f"{fmt(t4.get('worst_stroke_error_in'))} in, worst acceleration error "
+                  f"{fmt(t4.get('worst_accel_rel_error'))} (relative)", "thesis.table4"))
+    t56 = sm.get("tables5_6") or {}
+    if t56.get("finding"):
+        sec.add(Para(str(t56["finding"]), "finding"))
+    rows56 = t56.get("rows", [])
+    sec.add(table("Tables 5-6 (variable machine): printed damping coefficients vs the inverse "
+                  "of the measured strokes", T56_COLS,
+                  [[r.get(c) for c in T56_COLS] for r in rows56],
+                  f"{t56.get('points')} points, {t56.get('points_with_measured_stroke')} with a "
+                  f"measured stroke; {t56.get('inconsistent_with_printed_precision')} "
+                  "inconsistent with the printed precision, "
+                  f"{t56.get('inconsistent_with_gauge_resolution')} with the gauge resolution",
+                  "thesis.tables5_6"))
+    expl = [[r.get("freq_cpm"), r.get("added_weight_lb"), r.get("valve_deg"),
+             r.get("explanation")] for r in rows56 if r.get("explanation")]
+    if expl:
+        sec.add(table("Tables 5-6: explanation of every disagreeing point",
+                      ["freq_cpm", "added_weight_lb", "valve_deg", "explanation"], expl,
+                      key="thesis.tables5_6.explanations"))
+    groups = t56.get("groups") or []
+    if groups:
+        sec.blocks.extend(summary_blocks({"groups": groups}, "Tables 5-6", "thesis.groups"))
+    t7 = sm.get("table7") or {}
+    cols7 = [c for c in T7_COLS if any(c in r for r in t7.get("rows", []))]
+    sec.add(table("Table 7 (variable machine): thesis's integration vs this project's "
+                  "simulation and FRF", cols7, [[r.get(c) for c in cols7]
+                                                for r in t7.get("rows", [])],
+                  f"worst stroke vs thesis {fmt(t7.get('worst_stroke_td_vs_thesis_in'))} in; "
+                  f"simulation vs FRF: stroke {fmt(t7.get('worst_stroke_td_vs_frf_rel'))}, "
+                  f"acceleration {fmt(t7.get('worst_accel_td_vs_frf_rel'))} (relative)",
+                  "thesis.table7"))
     return sec
+
+
+T4_COLS = ("freq_cpm", "spring_lb_in", "added_weight_lb", "stroke_thesis_pp_in",
+           "stroke_model_pp_in", "stroke_error_in", "accel_thesis_0p_in_s2",
+           "accel_model_0p_in_s2", "accel_rel_error")
+T56_COLS = ("freq_cpm", "added_weight_lb", "valve_deg", "damping_thesis_lb_s_in",
+            "stroke_measured_pp_in", "stroke_from_printed_pp_in", "deviation_in",
+            "deviation_32nds", "damping_inverse_lb_s_in", "damping_rel_deviation",
+            "inverse_status", "consistent_printed", "apparent_freq_cpm")
+T7_COLS = ("freq_cpm", "added_weight_lb", "valve_deg", "damping_lb_s_in",
+           "stroke_thesis_pp_in", "stroke_td_pp_in", "stroke_frf_pp_in",
+           "accel_thesis_0p_in_s2", "accel_td_0p_in_s2", "accel_frf_0p_in_s2")
+MC_COLS = ("freq_cpm", "spring_lb_in", "added_weight_lb", "stroke_measured_pp_in",
+           "stroke_model_pp_in", "stroke_thesis_pp_in", "stroke_model_error_in",
+           "stroke_thesis_error_in", "accel_measured_0p_in_s2", "accel_model_0p_in_s2",
+           "accel_thesis_0p_in_s2", "accel_model_rel_error", "accel_thesis_rel_error")
+MV_COLS = ("freq_cpm", "added_weight_lb", "valve_deg", "stroke_measured_pp_in",
+           "damping_thesis_lb_s_in", "stroke_model_pp_in", "stroke_model_error_in",
+           "damping_valve_lb_s_in", "stroke_valve_pp_in", "stroke_thesis_pp_in",
+           "damping_inverse_lb_s_in", "inverse_status", "stroke_bound_pp_in",
+           "accel_measured_0p_in_s2", "accel_model_0p_in_s2", "accel_valve_0p_in_s2",
+           "accel_thesis_0p_in_s2")
+
+
+def _diff(rows: list[dict[str, Any]], a: str, b: str) -> list[float | None]:
+    """``a - b`` per row for plotting (None where either is missing)."""
+    out: list[float | None] = []
+    for r in rows:
+        x, y = r.get(a), r.get(b)
+        ok = isinstance(x, int | float) and isinstance(y, int | float)
+        out.append(float(x) - float(y) if ok and x == x and y == y else None)
+    return out
 
 
 def measured_section(ctx: Context) -> Section:
     sec = Section("measured", "Measured vs model")
-    mod = _module("shakerctl.analysis.thesis")
-    if mod is None:
-        sec.missing.append("shakerctl.analysis.thesis (compare)")
+    res = _thesis(ctx)
+    if res is None:
+        sec.missing.append("shakerctl.analysis.thesis (measured comparison)")
         sec.add(missing_para("Measured vs model", "shakerctl.analysis.thesis"))
         return sec
-    sec.sources.append("shakerctl.analysis.thesis (compare)")
+    sec.sources.append(THESIS_SOURCE + " .measured (MeasuredComparison)")
+    meas = ctx.scenario.measurement
+    rows = list(res.measured.summary().get("rows", []))
+    sec.add(Para(f"Every measured point (Kramer (1967) Tables 1, 3, 8, 11, 12) against this "
+                 f"model and the thesis's theory.  Readings are quantised: strokes to "
+                 f"{fmt(meas.stroke_resolution_in)} in (bolt-head gauge), accelerations to "
+                 f"{fmt(meas.accel_resolution_in_s2)} in/s^2 (0.25 g, Visicorder chart); the "
+                 "grey bands in the residual plots are +/- one resolution step."))
+    const = [r for r in rows if r.get("machine") == "constant"]
+    var = [r for r in rows if r.get("machine") == "variable"]
+    if const:
+        sec.add(table("Constant machine: measured vs this model vs the thesis's theory "
+                      "(Table 4)", MC_COLS, [[r.get(c) for c in MC_COLS] for r in const],
+                      "errors are predicted minus measured; accelerations relative",
+                      "measured.constant"))
+        sec.add(figure(figures.residual_figure([
+            {"x": [r["freq_cpm"] for r in const],
+             "y": [r.get("stroke_model_error_in") for r in const],
+             "groups": [f"K {fmt(r['spring_lb_in'])}, W {fmt(r['added_weight_lb'])}"
+                        for r in const],
+             "band": meas.stroke_resolution_in, "xlabel": "crank speed (cpm)",
+             "ylabel": "stroke: model - measured (in)"},
+            {"x": [r["freq_cpm"] for r in const],
+             "y": _diff(const, "accel_model_0p_in_s2", "accel_measured_0p_in_s2"),
+             "groups": [f"K {fmt(r['spring_lb_in'])}, W {fmt(r['added_weight_lb'])}"
+                        for r in const],
+             "band": meas.accel_resolution_in_s2, "xlabel": "crank speed (cpm)",
+             "ylabel": "acceleration: model - measured (in/s^2)"},
+        ], "Constant machine: residuals against frequency (band: one resolution step)"),
+            "Constant machine residuals against frequency; the measured accelerations are "
+            "2-3 times the linear model's."))
+    if var:
+        sec.add(table("Variable machine: measured vs this model (printed Tables 5-6 "
+                      "coefficient, and the valve law) vs the thesis's theory (Table 7)",
+                      MV_COLS, [[r.get(c) for c in MV_COLS] for r in var],
+                      "stroke_model: with the thesis's fitted C; stroke_valve: with the valve "
+                      "law C(angle); inverse: the C that reproduces the measured stroke "
+                      "(above_bound: none can)", "measured.variable"))
+        notes = [[r.get("freq_cpm"), r.get("added_weight_lb"), r.get("valve_deg"), r["note"]]
+                 for r in var if r.get("note")]
+        if notes:
+            sec.add(table("Variable machine: strokes no viscous damper can give",
+                          ["freq_cpm", "added_weight_lb", "valve_deg", "note"], notes,
+                          key="measured.variable.notes"))
+        grp = [f"W {fmt(r['added_weight_lb'])} lb" for r in var]
+        panels = []
+        for xkey, xlabel in (("freq_cpm", "crank speed (cpm)"), ("valve_deg",
+                                                                  "valve angle (deg)")):
+            panels.append({"x": [r[xkey] for r in var],
+                           "y": _diff(var, "stroke_valve_pp_in", "stroke_measured_pp_in"),
+                           "groups": grp, "band": meas.stroke_resolution_in,
+                           "xlabel": xlabel, "ylabel": "stroke: valve-law model - measured (in)"})
+        sec.add(figure(figures.residual_figure(panels, "Variable machine: stroke residuals of "
+                                                       "the valve-law model"),
+                       "Variable machine: stroke residuals (valve-law damping) against "
+                       "frequency and valve angle; band: one resolution step (1/32 in)."))
+        panels = []
+        for xkey, xlabel in (("freq_cpm", "crank speed (cpm)"), ("valve_deg",
+                                                                  "valve angle (deg)")):
+            panels.append({"x": [r[xkey] for r in var],
+                           "y": [r.get("stroke_model_error_in") for r in var],
+                           "groups": grp, "band": meas.stroke_resolution_in,
+                           "xlabel": xlabel,
+                           "ylabel": "stroke: model (printed C) - measured (in)"})
+        sec.add(figure(figures.residual_figure(panels, "Variable machine: stroke residuals "
+                                                       "with the thesis's fitted coefficients"),
+                       "Variable machine: stroke residuals with the printed Tables 5-6 "
+                       "coefficients (where the thesis printed one)."))
     return sec
+
+
+def _params_text(params: dict[str, Any]) -> str:
+    return ", ".join(f"{k} = {fmt(v)}" for k, v in params.items()) or "(none)"
 
 
 def diagnosis_section(ctx: Context) -> Section:
     sec = Section("diagnosis", "Diagnosis")
     mod = _module("shakerctl.analysis.diagnose")
-    run = _entry(mod, "diagnose", "run_diagnose")
-    if run is None:
+    run = _entry(mod, "diagnose")
+    if run is None or ctx.data_path is None:
         sec.missing.append("shakerctl.analysis.diagnose")
         sec.add(missing_para("The diagnosis", "shakerctl.analysis.diagnose"))
         return sec
-    sec.sources.append("shakerctl.analysis.diagnose")
+    sec.sources.append("shakerctl.analysis.diagnose.diagnose -> Diagnosis")
+    res = ctx.get("diagnose", lambda: run(ctx.data_path, ctx.scenario))
+    sm = res.summary()
+    sec.add(Para("The baseline is the shared linear model with light beam damping (and, for "
+                 "the variable machine, one damping coefficient per valve angle); each effect "
+                 "of the catalogue is fitted on top of it, scored against the measurement "
+                 "resolution with a penalty for extra parameters, and cross-validated leaving "
+                 "one frequency out."))
+    for machine, msum in sm.items():
+        md = res.machines[machine]
+        sub = Section(f"diagnosis-{machine}", f"{machine.capitalize()}-stroke machine")
+        best = msum["best_effect"]
+        chosen = md.chosen
+        if best == "none":
+            sub.add(Para("Named cause: none - no candidate improves the fit by more than its "
+                         "extra parameters and the measurement noise explain.", "finding"))
+        else:
+            sub.add(Para(f"Named cause: {best} ({chosen.physics}); fitted "
+                         f"{_params_text(chosen.params)}.", "finding"))
+        und = [e for e in md.undecided if e != best]
+        if und:
+            sub.add(Para("Not separable from it by these data (score within the margin): "
+                         + ", ".join(und) + ".", "note"))
+        b = msum["baseline"]
+        g = msum["gain"]
+        chosen_m = chosen.metrics()
+        sub.add(table("Baseline vs the extended model", ["model", "stroke_rms_in",
+                                                         "accel_log_rms", "cv_stroke_rms_in"],
+                      [["baseline", b["stroke_rms_in"], b["accel_log_rms"],
+                        b["cv_stroke_rms_in"]],
+                       [f"extended: {best}", chosen_m["stroke_rms_in"],
+                        chosen_m["accel_log_rms"], chosen_m["cv_stroke_rms_in"]]],
+                      f"same numbers: shakerctl diagnose DATA --json ({machine})",
+                      f"diagnosis.{machine}.baseline"))
+        sub.add(table("Gain (baseline over extended)", ["quantity", "value"],
+                      list(g.items()), key=f"diagnosis.{machine}.gain"))
+        sub.add(table("Candidate causes, best first", ["effect", "params", "stroke_rms_in",
+                                                       "accel_log_rms", "cv_stroke_rms_in",
+                                                       "score"],
+                      [[c["effect"], _params_text(c["params"]), c["stroke_rms_in"],
+                        c["accel_log_rms"], c["cv_stroke_rms_in"], c["score"]]
+                       for c in msum["candidates"]], key=f"diagnosis.{machine}.candidates"))
+        if chosen.estimates:
+            sub.add(table(f"Fitted parameters of the chosen model ({best})",
+                          ["parameter", "valve_deg", "value", "stderr", "min", "max"],
+                          [[e.name, e.group, e.value, e.stderr, e.min, e.max]
+                           for e in chosen.estimates], key=f"diagnosis.{machine}.estimates"))
+        p = md.problem
+        sub.add(table("Per point: measured, baseline and extended model",
+                      ["freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
+                       "stroke_measured", "stroke_baseline", "stroke_extended",
+                       "accel_measured", "accel_baseline", "accel_extended"],
+                      [[p.freq[i], p.spring[i], p.weight[i], p.valve[i], p.stroke[i],
+                        md.baseline.stroke_model[i], chosen.stroke_model[i], p.accel[i],
+                        md.baseline.accel_model[i], chosen.accel_model[i]]
+                       for i in range(p.n)], "strokes in p-p, accelerations in/s^2 0-p",
+                      f"diagnosis.{machine}.points"))
+        sec.subsections.append(sub)
+    sec.add(figure(res.plot(), "Before/after: residuals of the baseline and of the chosen "
+                               "model (stroke in units of the 1/32 in resolution; "
+                               "acceleration as ln(measured/model))."))
+    report = getattr(res, "report", None)
+    if callable(report):
+        text = str(report())
+        # file names only: the report must not depend on where the repository lives
+        for path in (ctx.data_path, ctx.scenario.source):
+            if path is not None:
+                text = text.replace(str(path), path.name)
+        sec.add(Pre(text, "The diagnosis, as `shakerctl diagnose` prints it"))
     return sec
+
+
+SCHEDULE_RAMPS = ((0.3, 1.4, 8.0), (0.3, 1.4, 1.0))
+"""Ramps scheduled in the report: the issue's example, and a fast one where the slew limit binds."""
+
+
+def _timing(what: str, seconds: dict[str, Any]) -> Para:
+    """Wall-clock timings: shown, but not part of the deterministic content."""
+    parts = ", ".join(f"{k} {float(v):.3g} s" for k, v in seconds.items() if v is not None)
+    return Para(f"{what}: {parts} (this build's wall clock).", "timing")
 
 
 def schedule_section(ctx: Context) -> Section:
     sec = Section("schedule", "Valve schedule")
     mod = _module("shakerctl.analysis.schedule")
-    run = _entry(mod, "schedule", "run_schedule", "solve_schedule")
+    run = _entry(mod, "schedule")
     if run is None:
         sec.missing.append("shakerctl.analysis.schedule")
         sec.add(missing_para("The valve schedule", "shakerctl.analysis.schedule"))
         return sec
-    sec.sources.append("shakerctl.analysis.schedule")
-    sec.add(Para("(wiring pending)", "note"))
+    sec.sources.append("shakerctl.analysis.schedule.schedule -> ValveSchedule")
+    freq = float(getattr(mod, "DEFAULT_FREQ_CPM", 408.0))
+    sec.add(Para("A valve program for a target stroke ramp (Kramer (1967), recommendation 5): "
+                 "a convex program (cvxpy, sequential convex programming) on an envelope model "
+                 "of the shared state-space model, played into a time-domain simulation; "
+                 "compared with the naive program (invert the steady-state stroke-valve map "
+                 "point by point, clip to the slew limit)."))
+    compare_rows = []
+    for n, ramp in enumerate(SCHEDULE_RAMPS):
+        res = run(ramp, freq_cpm=freq, added_weight_lb=0.0, scenario=ctx.scenario)
+        ctx.results[f"schedule.{n}"] = res
+        sm = res.summary()
+        tgt = sm["target"]
+        ramp_txt = f"{fmt(ramp[0])}:{fmt(ramp[1])}:{fmt(ramp[2])}"
+        cmd = (f"shakerctl schedule --ramp {ramp_txt} --freq {fmt(freq)} --weight 0 --json")
+        sub = Section(f"schedule-{n + 1}", f"Ramp {fmt(tgt['start'])} to {fmt(tgt['end'])} in "
+                      f"p-p in {fmt(tgt['seconds'])} s at {fmt(sm['freq_cpm'])} cpm, "
+                      f"{fmt(sm['added_weight_lb'])} lb added")
+        rows = [
+            ["frequency (cpm)", sm["freq_cpm"]], ["added weight (lb)", sm["added_weight_lb"]],
+            ["spring (lb/in)", sm["spring_lb_in"]], ["model", sm["model"]],
+            ["profile", sm["profile"]], ["target start (in p-p)", tgt["start"]],
+            ["target end (in p-p)", tgt["end"]], ["ramp (s)", tgt["seconds"]],
+            ["hold (s)", tgt.get("hold_s")],
+            ["reachable, lowest (in p-p)", sm["reachable_pp_in"][0]],
+            ["reachable, highest (in p-p)", sm["reachable_pp_in"][1]],
+            ["RMS tracking error (in)", sm["rms_error_in"]],
+            ["RMS tracking error / end stroke", sm["rms_error_rel"]],
+            ["largest error (in)", sm.get("max_error_in")],
+            ["largest slew rate used (deg/s)", sm["max_rate_deg_s"]],
+            ["slew limit (deg/s)", sm["rate_limit_deg_s"]],
+            ["solver", sm["solver"]], ["SCP iterations", sm.get("scp_iterations")],
+            ["status", sm["status"]],
+        ]
+        sub.add(table("Schedule summary (simulated against target, after the first two "
+                      "shaking cycles)", ["quantity", "value"], rows,
+                      f"same numbers: {cmd}", f"schedule.{n}.summary"))
+        naive = sm.get("naive") or {}
+        if naive:
+            sub.add(table("Convex schedule vs the naive program (both simulated)",
+                          ["program", "rms_error_in", "rms_error_rel", "max_error_in",
+                           "max_rate_deg_s"],
+                          [["convex (SCP)", sm["rms_error_in"], sm["rms_error_rel"],
+                            sm.get("max_error_in"), sm["max_rate_deg_s"]],
+                           ["naive", naive.get("rms_error_in"), naive.get("rms_error_rel"),
+                            naive.get("max_error_in"), naive.get("max_rate_deg_s")]],
+                          key=f"schedule.{n}.naive"))
+            compare_rows.append([ramp_txt, sm["rms_error_in"], naive.get("rms_error_in"),
+                                 sm["max_rate_deg_s"], sm["status"]])
+        for u in sm.get("unreachable") or []:
+            sub.add(Para("Unreachable: " + "; ".join(f"{k} {fmt(v)}" for k, v in u.items()),
+                         "finding"))
+        sub.add(figure(res.plot(), "Target, predicted (envelope model) and simulated stroke, "
+                                   "and the valve angle, against time."))
+        samples = sm.get("samples") or []
+        if samples:
+            cols = tuple(samples[0].keys())
+            sub.add(_records_table(samples, "Per shaking cycle", f"schedule.{n}.samples", cols))
+        for note in sm.get("notes") or []:
+            sub.add(Para(str(note), "note"))
+        sub.add(_timing("Timings", {"solve": sm.get("solve_s"),
+                                    "simulation": sm.get("simulate_s")}))
+        sec.subsections.append(sub)
+    if compare_rows:
+        sec.add(table("Ramps scheduled", ["ramp start:end:seconds", "RMS error convex (in)",
+                                          "RMS error naive (in)", "largest rate (deg/s)",
+                                          "status"], compare_rows, key="schedule.ramps"))
     return sec

@@ -20,6 +20,7 @@ timestamp (``<meta name="generated">`` and the footer's ``span.timestamp``), whi
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import os
 import time
@@ -167,7 +168,10 @@ def build_report(scenario: Scenario | str | Path | None = None,
     """
     t0 = time.perf_counter()
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    data = Path(data_path) if data_path is not None else scn.data.get("measured")
+    if data_path is not None:
+        # every analysis reads the measured data through the scenario: point it at the file
+        scn = dataclasses.replace(scn, data={**scn.data, "measured": Path(data_path).resolve()})
+    data = scn.data.get("measured")
     ctx = Context(scn, data.resolve() if data is not None else None)
     chosen = [(sid, step) for sid, step in zip(SECTION_IDS, STEPS, strict=True)
               if sections is None or sid in sections]

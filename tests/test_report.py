@@ -1,0 +1,413 @@
+"""The HTML report: structure, self-containment, escaping, numbers equal to the CLI's JSON,
+determinism, and that the committed ``reports/kramer1967.html`` is current.
+
+The default report is built once per module (``strict=True``: an analysis that raises fails
+these tests instead of being reported as a missing section).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shlex
+from html.parser import HTMLParser
+from pathlib import Path
+from typing import Any
+
+import pytest
+from typer.testing import CliRunner
+
+from shakerctl.cli.app import app
+from shakerctl.report import SECTION_IDS, build_report
+from shakerctl.report.sections import fmt
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMITTED = ROOT / "reports" / "kramer1967.html"
+HOSTILE = "<script>alert(1)</script>"
+
+
+class ReportParser(HTMLParser):
+    """Collects sections, tables (caption, data-key, header, rows, note), attributes."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.tags: list[tuple[str, dict[str, str | None]]] = []
+        self.sections: dict[str, dict[str, Any]] = {}
+        self.tables: list[dict[str, Any]] = []
+        self._stack_section: list[str] = []
+        self._table: dict[str, Any] | None = None
+        self._row: list[str] | None = None
+        self._cell: list[str] | None = None
+        self._caption: list[str] | None = None
+        self._in_head = False
+        self._after_table: dict[str, Any] | None = None
+        self._note: list[str] | None = None
+        self.text: list[str] = []
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        a = dict(attrs)
+        self.tags.append((tag, a))
+        if tag == "section":
+            sid = a.get("id") or ""
+            self._stack_section.append(sid)
+            if "report" in (a.get("class") or ""):
+                self.sections[sid] = {"status": a.get("data-status"), "tables": 0, "imgs": 0}
+        elif tag == "table":
+            self._table = {"key": a.get("data-key", ""), "caption": "", "header": [],
+                           "rows": [], "note": "", "section": self._top_section()}
+        elif tag == "caption":
+            self._caption = []
+        elif tag == "thead":
+            self._in_head = True
+        elif tag == "tr":
+            self._row = []
+        elif tag in ("td", "th"):
+            self._cell = []
+        elif tag == "img":
+            sec = self._top_section()
+            if sec in self.sections:
+                self.sections[sec]["imgs"] += 1
+        elif tag == "p" and "tnote" in (a.get("class") or "") and self._after_table:
+            self._note = []
+
+    def _top_section(self) -> str:
+        for sid in reversed(self._stack_section):
+            if sid in self.sections:
+                return sid
+        return ""
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "section" and self._stack_section:
+            self._stack_section.pop()
+        elif tag == "caption" and self._caption is not None and self._table is not None:
+            self._table["caption"] = "".join(self._caption).strip()
+            self._caption = None
+        elif tag == "thead":
+            self._in_head = False
+        elif tag in ("td", "th") and self._cell is not None and self._row is not None:
+            self._row.append("".join(self._cell).strip())
+            self._cell = None
+        elif tag == "tr" and self._row is not None and self._table is not None:
+            (self._table["header"] if self._in_head else self._table["rows"]).append(self._row)
+            self._row = None
+        elif tag == "table" and self._table is not None:
+            self.tables.append(self._table)
+            sec = self._table["section"]
+            if sec in self.sections:
+                self.sections[sec]["tables"] += 1
+            self._after_table = self._table
+            self._table = None
+        elif tag == "p" and self._note is not None and self._after_table is not None:
+            self._after_table["note"] = "".join(self._note).strip()
+            self._note = None
+            self._after_table = None
+        elif tag == "div" and self._after_table is not None and self._note is None:
+            pass
+
+    def handle_data(self, data: str) -> None:
+        self.text.append(data)
+        for buf in (self._cell, self._caption, self._note):
+            if buf is not None:
+                buf.append(data)
+
+
+def parse(html: str) -> ReportParser:
+    p = ReportParser()
+    p.feed(html)
+    p.close()
+    return p
+
+
+def table_by_key(p: ReportParser, key: str) -> dict[str, Any]:
+    found = [t for t in p.tables if t["key"] == key]
+    assert found, f"no table {key!r}; tables: {[t['key'] for t in p.tables]}"
+    return found[0]
+
+
+def cli_json(args: list[str]) -> Any:
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, f"{args}: exit {res.exit_code}\n{res.output}"
+    return json.loads(res.stdout)
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, str, ReportParser]:
+    out = tmp_path_factory.mktemp("report") / "kramer1967.html"
+    result = build_report(None, None, out, strict=True)
+    html = out.read_text(encoding="utf-8")
+    return result, html, parse(html)
+
+
+def hostile_scenario(tmp_path: Path) -> Path:
+    src = (ROOT / "scenarios" / "kramer1967.toml").read_text(encoding="utf-8")
+    text = re.sub(r'^name = ".*"$', f'name = "{HOSTILE}"', src, count=1, flags=re.M)
+    text = re.sub(r'^notes = ".*"$', 'notes = "<img src=x onerror=alert(2)> & <b>bold</b>"',
+                  text, count=1, flags=re.M)
+    text = text.replace('"data/', f'"{(ROOT / "scenarios" / "data").as_posix()}/')
+    path = tmp_path / "hostile.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+# --- structure ------------------------------------------------------------------------------
+
+def test_every_section_present(built: tuple[Any, str, ReportParser]) -> None:
+    result, html, p = built
+    assert list(p.sections) == ["contents-status", *SECTION_IDS]
+    assert [s.id for s in result.sections] == list(SECTION_IDS)
+    for sid in SECTION_IDS:
+        sec = p.sections[sid]
+        assert sec["status"] in ("complete", "partial", "missing")
+        if sec["status"] != "missing":
+            assert sec["tables"] + sec["imgs"] > 0, f"section {sid} shows nothing"
+    assert p.sections["models"]["status"] == "complete"
+    assert p.sections["models"]["imgs"] >= 3  # two schematics and the valve law
+    assert html.startswith("<!DOCTYPE html>")
+
+
+def test_no_empty_tables(built: tuple[Any, str, ReportParser]) -> None:
+    _, _, p = built
+    assert len(p.tables) > 10
+    for t in p.tables:
+        assert t["caption"], f"table {t['key']!r} has no caption"
+        assert t["header"] and t["header"][0], f"table {t['caption']!r} has no header"
+        assert t["rows"], f"table {t['caption']!r} has no rows"
+        width = len(t["header"][0])
+        for row in t["rows"]:
+            assert len(row) == width, f"table {t['caption']!r}: ragged row {row}"
+            # a matrix table has an empty corner header, never an empty body cell
+            assert all(c != "" for c in row), f"table {t['caption']!r}: empty cell in {row}"
+
+
+def test_self_contained(built: tuple[Any, str, ReportParser]) -> None:
+    _, html, p = built
+    names = {tag for tag, _ in p.tags}
+    assert not names & {"script", "link", "iframe", "object", "embed", "base", "form"}
+    for tag, attrs in p.tags:
+        for attr in ("src", "href", "srcset", "action", "poster", "data"):
+            v = attrs.get(attr)
+            if v is None:
+                continue
+            if attr == "href":
+                assert v.startswith("#"), f"<{tag} href={v[:60]!r}> leaves the page"
+            else:
+                assert v.startswith("data:"), f"<{tag} {attr}={v[:60]!r}> is not inline"
+        assert not any(k.startswith("on") for k in attrs), f"event handler on <{tag}>"
+    style = re.findall(r"<style>(.*?)</style>", html, flags=re.S)
+    assert len(style) == 1
+    assert "@import" not in style[0] and "url(" not in style[0]
+    csp = [a for t, a in p.tags if t == "meta" and a.get("http-equiv") ==
+           "Content-Security-Policy"]
+    assert csp and "default-src 'none'" in (csp[0]["content"] or "")
+
+
+def test_figures_are_svg_data_uris(built: tuple[Any, str, ReportParser]) -> None:
+    import base64
+
+    _, _, p = built
+    imgs = [a for t, a in p.tags if t == "img"]
+    assert imgs
+    for a in imgs:
+        src = a["src"] or ""
+        assert src.startswith("data:image/svg+xml;base64,")
+        svg = base64.b64decode(src.split(",", 1)[1]).decode("utf-8")
+        assert "<svg" in svg and "</svg>" in svg
+        assert "<script" not in svg
+        assert a.get("alt")
+
+
+# --- escaping -------------------------------------------------------------------------------
+
+def test_hostile_scenario_text_is_escaped(tmp_path: Path) -> None:
+    scn = hostile_scenario(tmp_path)
+    data = tmp_path / "<b>measured.csv"
+    data.write_text((ROOT / "scenarios/data/kramer1967_measured.csv").read_text("utf-8"),
+                    encoding="utf-8")
+    out = tmp_path / "hostile.html"
+    build_report(scn, data, out, sections=["models"], strict=True)
+    html = out.read_text(encoding="utf-8")
+    assert HOSTILE not in html
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    assert "<img src=x" not in html and "&lt;img src=x onerror=alert(2)&gt;" in html
+    assert "<b>bold</b>" not in html and "&amp;" in html
+    assert "<b>measured" not in html and "&lt;b&gt;measured.csv" in html
+    p = parse(html)
+    assert "script" not in {t for t, _ in p.tags}
+    assert HOSTILE in "".join(p.text)  # shown as text
+
+
+# --- numbers equal the CLI's JSON ---------------------------------------------------------
+
+def _check_records_table(t: dict[str, Any], records: list[dict[str, Any]]) -> None:
+    header = t["header"][0]
+    assert len(t["rows"]) == len(records)
+    for row, rec in zip(t["rows"], records, strict=True):
+        for col, cell in zip(header, row, strict=True):
+            assert cell == fmt(rec[col]), f"{t['key']}: {col} {cell!r} != {rec[col]!r}"
+
+
+@pytest.mark.parametrize("key", ["sweep.variable.valve", "sweep.constant"])
+def test_sweep_tables_match_cli_json(built: tuple[Any, str, ReportParser], key: str) -> None:
+    _, _, p = built
+    if p.sections["sweeps"]["status"] == "missing":
+        pytest.skip("sweep analysis not available")
+    t = table_by_key(p, key)
+    m = re.search(r"same numbers: (shakerctl sweep .*--json)", t["note"])
+    assert m, f"table {key} does not say which command gives its numbers: {t['note']!r}"
+    args = shlex.split(m.group(1))[1:]
+    _check_records_table(t, cli_json(args))
+
+
+def _cli_or_skip(args: list[str]) -> Any:
+    res = CliRunner().invoke(app, args)
+    if res.exit_code == 1 and "not built yet" in res.output:
+        pytest.skip(f"`shakerctl {args[0]}` is not built yet")
+    assert res.exit_code == 0, f"{args}: exit {res.exit_code}\n{res.output}"
+    return json.loads(res.stdout)
+
+
+def _kv(t: dict[str, Any]) -> dict[str, str]:
+    return {row[0]: row[1] for row in t["rows"]}
+
+
+def test_schedule_matches_cli_json(built: tuple[Any, str, ReportParser]) -> None:
+    _, _, p = built
+    if p.sections["schedule"]["status"] == "missing":
+        pytest.skip("schedule analysis not available")
+    t = table_by_key(p, "schedule.1.summary")  # the fast ramp (quicker to re-run)
+    m = re.search(r"same numbers: (shakerctl schedule .*--json)", t["note"])
+    assert m, t["note"]
+    js = _cli_or_skip(shlex.split(m.group(1))[1:])
+    kv = _kv(t)
+    assert kv["RMS tracking error (in)"] == fmt(js["rms_error_in"])
+    assert kv["RMS tracking error / end stroke"] == fmt(js["rms_error_rel"])
+    assert kv["largest slew rate used (deg/s)"] == fmt(js["max_rate_deg_s"])
+    assert kv["slew limit (deg/s)"] == fmt(js["rate_limit_deg_s"])
+    assert kv["reachable, lowest (in p-p)"] == fmt(js["reachable_pp_in"][0])
+    assert kv["reachable, highest (in p-p)"] == fmt(js["reachable_pp_in"][1])
+    assert kv["status"] == js["status"]
+    samples = table_by_key(p, "schedule.1.samples")
+    _check_records_table(samples, js["samples"])
+
+
+def _check_columns(t: dict[str, Any], records: list[dict[str, Any]]) -> int:
+    """Every cell of ``t`` whose column is a key of the records equals ``fmt`` of it."""
+    header = t["header"][0]
+    assert len(t["rows"]) == len(records), f"{t['key']}: {len(t['rows'])} != {len(records)}"
+    n = 0
+    for row, rec in zip(t["rows"], records, strict=True):
+        for col, cell in zip(header, row, strict=True):
+            if col in rec:
+                assert cell == fmt(rec[col]), f"{t['key']}: {col} {cell!r} != {rec[col]!r}"
+                n += 1
+    return n
+
+
+def test_thesis_and_measured_match_cli_json(built: tuple[Any, str, ReportParser]) -> None:
+    _, _, p = built
+    if p.sections["thesis"]["status"] == "missing":
+        pytest.skip("thesis comparison not available")
+    js = _cli_or_skip(["compare", "--json"])
+    head = _kv(table_by_key(p, "thesis.headline"))
+    assert head == {k: fmt(v) for k, v in js["headline"].items()}
+    assert _check_columns(table_by_key(p, "thesis.table4"), js["table4"]["rows"]) > 100
+    assert _check_columns(table_by_key(p, "thesis.tables5_6"), js["tables5_6"]["rows"]) > 100
+    assert _check_columns(table_by_key(p, "thesis.table7"), js["table7"]["rows"]) > 10
+    rows = js["measured"]["rows"]
+    for machine in ("constant", "variable"):
+        recs = [r for r in rows if r["machine"] == machine]
+        assert _check_columns(table_by_key(p, f"measured.{machine}"), recs) > 50
+
+
+@pytest.mark.slow
+def test_diagnosis_matches_cli_json(built: tuple[Any, str, ReportParser]) -> None:
+    _, _, p = built
+    if p.sections["diagnosis"]["status"] == "missing":
+        pytest.skip("diagnosis not available")
+    js = _cli_or_skip(["diagnose", "--json"])
+    assert js, "diagnose printed no machine"
+    for machine, d in js.items():
+        base = table_by_key(p, f"diagnosis.{machine}.baseline")
+        header = base["header"][0]
+        b = dict(zip(header, base["rows"][0], strict=True))
+        for k in ("stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in"):
+            assert b[k] == fmt(d["baseline"][k]), (machine, k)
+        assert base["rows"][1][0] == f"extended: {d['best_effect']}"
+        gain = _kv(table_by_key(p, f"diagnosis.{machine}.gain"))
+        assert gain == {k: fmt(v) for k, v in d["gain"].items()}
+        cands = table_by_key(p, f"diagnosis.{machine}.candidates")
+        assert [r[0] for r in cands["rows"]] == [c["effect"] for c in d["candidates"]]
+        header = cands["header"][0]
+        for row, c in zip(cands["rows"], d["candidates"], strict=True):
+            cells = dict(zip(header, row, strict=True))
+            for k in ("stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in", "score"):
+                assert cells[k] == fmt(c[k]), (machine, c["effect"], k)
+
+
+# --- determinism and the committed report ---------------------------------------------------
+
+def normalise(html: str) -> str:
+    """Drop the timestamp (meta and footer) and the wall-clock timings."""
+    html = re.sub(r'<meta name="generated" content="[^"]*">', "", html)
+    html = re.sub(r'<p class="timing">[^<]*</p>', "", html)
+    return re.sub(r'<span class="timestamp">[^<]*</span>', "", html)
+
+
+def test_build_is_deterministic(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+    a = build_report(None, None, tmp_path / "a.html", sections=["models", "sweeps"])
+    b = build_report(None, None, tmp_path / "b.html", sections=["models", "sweeps"])
+    ta, tb = a.path.read_text("utf-8"), b.path.read_text("utf-8")
+    assert ta == tb
+    assert "1970-01-01T00:00:00Z" in ta
+
+
+@pytest.mark.slow
+def test_committed_report_is_current(built: tuple[Any, str, ReportParser]) -> None:
+    """``reports/kramer1967.html`` equals a fresh build, timestamps aside.
+
+    Regenerate with ``shakerctl report`` from the repository root.
+    """
+    _, html, _ = built
+    assert COMMITTED.is_file(), "reports/kramer1967.html is missing: run `shakerctl report`"
+    old = normalise(COMMITTED.read_text(encoding="utf-8"))
+    new = normalise(html)
+    if old != new:
+        # show the first differing line, not the whole file
+        for n, (lo, ln) in enumerate(zip(old.splitlines(), new.splitlines(), strict=False)):
+            if lo != ln:
+                pytest.fail(f"reports/kramer1967.html is stale (line {n + 1}): run "
+                            f"`shakerctl report`\ncommitted: {lo[:200]}\nfresh:     {ln[:200]}")
+        pytest.fail("reports/kramer1967.html is stale (length differs): run `shakerctl report`")
+
+
+# --- the command ----------------------------------------------------------------------------
+
+def test_cli_writes_report(tmp_path: Path) -> None:
+    out = tmp_path / "sub" / "r.html"
+    res = CliRunner().invoke(app, ["report", "--out", str(out), "--section", "models",
+                                   "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert out.is_file() and out.stat().st_size > 10_000
+    assert "wrote" in res.output
+    assert not list(out.parent.glob(".*.tmp"))  # atomic write left nothing behind
+
+
+def test_cli_default_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, ["report", "--section", "models", "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "reports" / "kramer1967.html").is_file()
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--scenario", "/nonexistent/s.toml"], "scenario file not found"),
+    (["--data", "/nonexistent/d.csv"], "data file not found"),
+    (["--section", "nosuch"], "unknown section"),
+])
+def test_cli_bad_input(tmp_path: Path, args: list[str], needle: str) -> None:
+    res = CliRunner().invoke(app, ["report", "--out", str(tmp_path / "x.html"), *args])
+    assert res.exit_code == 2, res.output
+    assert needle in res.output
+    assert "Traceback" not in res.output
+    assert not (tmp_path / "x.html").exists()
