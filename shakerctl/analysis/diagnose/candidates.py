@@ -93,8 +93,8 @@ class Candidate:
 
 
 DAMPING = ParamSpec("damping_lb_s_in", 0.2, 300.0, log=True, nodes=18)
-DAMPING_NL = ParamSpec("damping_lb_s_in", 0.2, 300.0, log=True, nodes=14)
-C2 = ParamSpec("c2_lb_s2_in2", 0.004, 8.0, log=True, nodes=14)
+DAMPING_NL = ParamSpec("damping_lb_s_in", 0.4, 150.0, log=True, nodes=10)
+C2 = ParamSpec("c2_lb_s2_in2", 0.004, 8.0, log=True, nodes=12)
 
 
 
@@ -104,7 +104,7 @@ def _range(effect: str, name: str, log: bool, nodes: int) -> ParamSpec:
     return ParamSpec(name, lo, hi, log=log, nodes=nodes)
 
 
-GAP = _range("clearance", "gap_in", True, 6)
+GAP = _range("clearance", "gap_in", True, 5)
 CONTACT = _range("clearance", "contact_stiffness_lb_in", True, 4)
 ROD = _range("rod_kinematics", "rod_length_in", True, 8)
 FRICTION = _range("coulomb_friction", "friction_lb", False, 6)
@@ -155,7 +155,7 @@ def _nonlinear(effect: str) -> Evaluator:
            th: Arr) -> tuple[Arr, Arr]:
         from shakerctl.analysis.diagnose import nonlinear
 
-        return nonlinear.evaluate(effect, ctx, f, k, w, local, th)
+        return nonlinear.evaluate_parallel(effect, ctx, f, k, w, local, th)
 
     return ev
 

@@ -79,9 +79,14 @@ class Problem:
 
 
 def make_problem(data: MachineData, meas: MeasurementModel) -> Problem:
+    # configurations of every row (also the blank ones): the tables of one test grid are the
+    # same for every dataset taken on it (see _TABLE_CACHE)
+    all_keys = np.column_stack([data.freq_cpm, data.spring_lb_in, data.added_weight_lb])
+    uniq = np.unique(all_keys, axis=0)
     d = data.informative()
     keys = np.column_stack([d.freq_cpm, d.spring_lb_in, d.added_weight_lb])
-    uniq, cfg = np.unique(keys, axis=0, return_inverse=True)
+    cfg = np.array([int(np.flatnonzero((uniq == row).all(axis=1))[0]) for row in keys],
+                   dtype=np.int64)
     if d.machine == "variable":
         groups, group = np.unique(d.valve_deg, return_inverse=True)
     else:
@@ -117,8 +122,33 @@ def _grid_axes(cand: Candidate) -> list[Arr]:
     return axes
 
 
+_TABLE_CACHE: dict[tuple[object, ...], Table] = {}
+_TABLE_CACHE_MAX = 64
+
+
 def build_table(cand: Candidate, prob: Problem, ctx: Context) -> Table:
-    """Evaluate the candidate on ``configurations x nodes`` (one batch)."""
+    """Evaluate the candidate on ``configurations x nodes`` (one batch).
+
+    Tables depend on the test grid, the scenario and the candidate only, not on the readings:
+    they are kept in memory (per process) and reused for another dataset on the same grid.
+    """
+    key = (cand, ctx, prob.machine, prob.cfg_freq.tobytes(), prob.cfg_spring.tobytes(),
+           prob.cfg_weight.tobytes())
+    hit = _TABLE_CACHE.get(key)
+    if hit is not None:
+        return hit
+    tab = _build_table(cand, prob, ctx)
+    if len(_TABLE_CACHE) >= _TABLE_CACHE_MAX:
+        _TABLE_CACHE.clear()
+    _TABLE_CACHE[key] = tab
+    return tab
+
+
+def clear_table_cache() -> None:
+    _TABLE_CACHE.clear()
+
+
+def _build_table(cand: Candidate, prob: Problem, ctx: Context) -> Table:
     axes = _grid_axes(cand)
     shape = (len(prob.cfg_freq),) + tuple(len(a) for a in axes)
     idx = np.indices(shape).reshape(len(shape), -1)

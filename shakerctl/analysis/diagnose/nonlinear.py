@@ -1,13 +1,25 @@
 """Nonlinear candidates through the fast periodic steady state of :mod:`shakerctl.analysis.steady`.
 
-A batch of points (one table of the fit) holds several global-parameter sets; the points are
-grouped by parameter set and each group is one :func:`~shakerctl.analysis.steady.steady_states`
-call with one effect instance (that function takes one effect for all its points).
+:func:`~shakerctl.analysis.steady.steady_states` takes ONE effect instance for a whole batch,
+while a fit's table holds many global-parameter sets.  The points are therefore grouped by
+parameter set, one call per set -- except for ``clearance``, whose per-point parameters already
+live in the solver's batch model (``Model.gap``, ``kc``, ``cc``): there the whole table is one
+batch (about 3x faster, the shooting is vectorised over points), by building the batch model
+with per-point gap and contact stiffness.
+
+TODO(steady, for the diagnosis): ``steady_states`` should accept per-point effect parameters
+(e.g. a sequence of effects of one type, one per point, or parameter arrays), so that this
+module needs no knowledge of :func:`shakerctl.analysis.dynamics.build_model`.  Until then the
+per-point clearance batch patches ``steady.build_model`` for the duration of one call and falls
+back to one call per parameter set if that internal changes.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,6 +28,25 @@ from shakerctl.analysis.diagnose.candidates import Context
 from shakerctl.effects import EFFECTS
 
 Arr = NDArray[np.float64]
+
+
+@contextlib.contextmanager
+def _per_point_clearance(gap: Arr, kc: Arr) -> Iterator[None]:
+    from shakerctl.analysis import steady
+    from shakerctl.effects.clearance import CONTACT_DAMPING_RATIO
+
+    orig = steady.build_model
+
+    def patched(plants: Any, damping: Any, effect: Any) -> Any:
+        mod = orig(plants, damping, effect)
+        cc = 2.0 * CONTACT_DAMPING_RATIO * np.sqrt(kc * mod.m1 * mod.m2 / (mod.m1 + mod.m2))
+        return dataclasses.replace(mod, gap=np.array(gap, float), kc=np.array(kc, float), cc=cc)
+
+    steady.build_model = patched  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        steady.build_model = orig  # type: ignore[assignment]
 
 
 def evaluate(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
@@ -27,9 +58,19 @@ def evaluate(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | Non
     names = list(cls.param_ranges)
     machine = dataclasses.replace(ctx.machine, beam_damping_ratio=ctx.beam_damping_ratio)
     n = len(f)
+    th = np.asarray(theta, dtype=float).reshape(n, len(names))
+    damping_all = None if local is None else np.asarray(local, dtype=float)
+    plants_all = [machine.plant(float(k[i]), float(w[i])) for i in range(n)]
+    if effect == "clearance":
+        try:
+            eff = cls(**{nm: float(np.median(th[:, q])) for q, nm in enumerate(names)})
+            with _per_point_clearance(th[:, 0], th[:, 1]):
+                r = steady_states(plants_all, f, damping_all, eff, ctx.measurement)
+            return np.asarray(r.stroke_pp_in), np.asarray(r.accel_0p_in_s2)
+        except (AttributeError, TypeError, ValueError):  # the internal changed: one call per set
+            pass
     stroke = np.full(n, np.nan)
     accel = np.full(n, np.nan)
-    th = np.asarray(theta, dtype=float).reshape(n, len(names))
     if len(names):
         uniq, inv = np.unique(th, axis=0, return_inverse=True)
         inv = inv.ravel()
@@ -38,9 +79,58 @@ def evaluate(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | Non
     for u in range(len(uniq)):
         sel = np.flatnonzero(inv == u)
         eff = cls(**{nm: float(v) for nm, v in zip(names, uniq[u], strict=True)})
-        plants = [machine.plant(float(k[i]), float(w[i])) for i in sel]
-        damping = None if local is None else np.asarray(local, dtype=float)[sel]
-        r = steady_states(plants, f[sel], damping, eff, ctx.measurement)
+        damping = None if damping_all is None else damping_all[sel]
+        r = steady_states([plants_all[i] for i in sel], f[sel], damping, eff, ctx.measurement)
         stroke[sel] = r.stroke_pp_in
         accel[sel] = r.accel_0p_in_s2
+    return stroke, accel
+
+
+def _job(args: tuple[Any, ...]) -> tuple[Arr, Arr]:
+    return evaluate(*args)
+
+
+def workers() -> int:
+    """Processes for table building: ``SHAKERCTL_WORKERS`` or the CPUs (at most 2 by default)."""
+    import os
+
+    env = os.environ.get("SHAKERCTL_WORKERS")
+    if env:
+        return max(1, int(env))
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def evaluate_parallel(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+                      theta: Arr) -> tuple[Arr, Arr]:
+    """:func:`evaluate` split over worker processes by global-parameter set.
+
+    Chunks hold whole parameter sets, largest stiffness first (the solver's step is set by the
+    stiffest point of a batch, so a chunk of equal stiffness wastes no steps).
+    """
+    n_work = workers()
+    th = np.asarray(theta, dtype=float).reshape(len(f), -1)
+    if n_work <= 1 or len(f) < 200 or th.shape[1] == 0:
+        return evaluate(effect, ctx, f, k, w, local, th)
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    key = th[:, -1]  # contact stiffness (clearance) or the only parameter
+    groups = [np.flatnonzero(key == v) for v in np.unique(key)[::-1]]
+    if len(groups) < 2 * n_work:  # split further, keeping whole parameter sets together
+        uniq, inv = np.unique(th, axis=0, return_inverse=True)
+        inv = inv.ravel()
+        order = np.argsort(-uniq[:, -1], kind="stable")
+        chunks = np.array_split(order, min(len(order), 2 * n_work))
+        groups = [np.flatnonzero(np.isin(inv, c)) for c in chunks if len(c)]
+    stroke = np.full(len(f), np.nan)
+    accel = np.full(len(f), np.nan)
+    jobs = [(effect, ctx, f[g], k[g], w[g], None if local is None else local[g], th[g])
+            for g in groups]
+    try:
+        ctx_mp = mp.get_context("fork")
+    except ValueError:  # no fork on this platform
+        return evaluate(effect, ctx, f, k, w, local, th)
+    with ProcessPoolExecutor(max_workers=n_work, mp_context=ctx_mp) as pool:
+        for g, (s, a) in zip(groups, pool.map(_job, jobs), strict=True):
+            stroke[g], accel[g] = s, a
     return stroke, accel

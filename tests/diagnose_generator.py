@@ -1,0 +1,323 @@
+"""Test-data generator for the diagnosis: a hidden effect, brute-force physics, the measurement.
+
+``generate(machine, effect, seed)`` makes a dataset on the thesis's test grid (the points of
+``scenarios/data/kramer1967_measured.csv`` for that machine) with one hidden effect whose global
+parameters are drawn at random inside the issue's ranges (or none), by plain time integration
+of the full nonlinear equations (:func:`shakerctl.analysis.steady.simulate_bruteforce`:
+python-control's ``input_output_response``, independent of the fast periodic solver the
+diagnosis uses), followed by the measurement model:
+
+* stroke: reading error N(0, 0.008 in), then quantised to 1/32 in (bolt-head gauge);
+* acceleration: relative reading error N(0, 3 %), then quantised to 0.25 g = 96.5 in/s^2;
+* about 10 % of the cells blank (each stroke/acceleration cell independently, p = 0.1).
+
+Per-angle damping of the variable machine: the scenario's calibrated valve law at each angle
+(for ``orifice_quadratic``: ``c2 = 3 pi C / (8 V)`` with ``V`` the relative piston velocity
+amplitude of the linear machine at 408 cpm, so that the quadratic damper matches the valve law
+there and departs from it elsewhere).  The structural beam damping ratio is 0.05 ("a few
+percent"); the returned scenario carries it so the diagnosis uses the same.
+
+Nothing is cached outside the caller's directory; a dataset is a function of its seed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from shakerctl.analysis.measured import COLUMNS, load_measured
+from shakerctl.effects import EFFECTS
+from shakerctl.model.linear import plant_frf
+from shakerctl.model.params import VariableMachine
+from shakerctl.model.scenario import Scenario, default_scenario_path, load_scenario
+from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.model.valve import damping_lb_s_in
+
+BEAM_DAMPING_RATIO = 0.05
+STROKE_NOISE_IN = 0.008
+ACCEL_NOISE_REL = 0.03
+BLANK_P = 0.10
+LOG_PARAMS = {"gap_in", "contact_stiffness_lb_in", "rod_length_in", "hydraulic_stiffness_lb_in"}
+
+EFFECTS_BY_MACHINE = {
+    "constant": ("clearance", "rod_kinematics"),
+    "variable": ("clearance", "rod_kinematics", "coulomb_friction", "orifice_quadratic",
+                 "fluid_compliance"),
+}
+
+
+@dataclass(frozen=True)
+class Dataset:
+    machine: str
+    effect: str  # "none" or the effect name
+    params: dict[str, float]  # hidden global parameters
+    seed: int
+    csv_text: str
+    scenario: Scenario
+    stroke_true: np.ndarray
+    accel_true: np.ndarray
+
+    def write(self, directory: Path) -> Path:
+        p = Path(directory) / f"gen_{self.machine}_{self.effect}_{self.seed}.csv"
+        p.write_text(self.csv_text, encoding="utf-8")
+        return p
+
+
+def test_scenario() -> Scenario:
+    sc = load_scenario()
+    return dataclasses.replace(
+        sc,
+        constant=dataclasses.replace(sc.constant, beam_damping_ratio=BEAM_DAMPING_RATIO),
+        variable=dataclasses.replace(sc.variable, beam_damping_ratio=BEAM_DAMPING_RATIO))
+
+
+def grid_points(machine: str) -> list[tuple[float, float, float, float]]:
+    """(freq, spring, weight, valve) of the thesis's test points for ``machine``."""
+    path = default_scenario_path().parent / "data" / "kramer1967_measured.csv"
+    d = load_measured(path)[machine]
+    return [(float(f), float(k), float(w), float(v)) for f, k, w, v in
+            zip(d.freq_cpm, d.spring_lb_in, d.added_weight_lb, d.valve_deg, strict=True)]
+
+
+def draw_params(effect: str, rng: np.random.Generator) -> dict[str, float]:
+    """Global parameters drawn inside the issue's ranges (log-uniform for scale parameters)."""
+    if effect == "none":
+        return {}
+    out = {}
+    for name, (lo, hi) in EFFECTS[effect].param_ranges.items():
+        if name in LOG_PARAMS:
+            out[name] = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+        else:
+            out[name] = float(rng.uniform(lo, hi))
+    return out
+
+
+def relative_velocity_amp(machine: VariableMachine, spring: float, weight: float,
+                          freq_cpm: float, c: float) -> float:
+    """``|V|`` of the piston relative to the cylinder, linear machine (Kramer (1967) Eq. 14-15)."""
+    p = machine.plant(spring, weight)
+    w = float(cpm_to_rad_s(freq_cpm))
+    s = 1j * w
+    x3 = complex(plant_frf(p, w, c)) * machine.crank_throw_in
+    assert p.m3 is not None
+    rel = x3 * (p.m3 * s**2 + p.c_beam * s + p.k) / (c * s)
+    return abs(s * rel)
+
+
+def per_angle_damping(sc: Scenario, effect: str, valve_deg: float, spring: float,
+                      weight: float) -> float:
+    c = float(damping_lb_s_in(valve_deg, sc.variable.valve))
+    if effect != "orifice_quadratic":
+        return c
+    v = relative_velocity_amp(sc.variable, spring, 0.0, 408.0, c)
+    return 3.0 * math.pi * c / (8.0 * v)
+
+
+def simulate(machine: str, effect: str, params: dict[str, float], sc: Scenario,
+             points: list[tuple[float, float, float, float]], **kw: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Brute-force readings (no noise) at every point: :func:`bruteforce_batch`."""
+    eff = None if effect == "none" else EFFECTS[effect](**params)
+    m = sc.machine(machine)
+    plants = [m.plant(k, w) for (_, k, w, _) in points]
+    freq = np.array([p[0] for p in points])
+    damping = None if machine == "constant" else np.array(
+        [per_angle_damping(sc, effect, v, k, w) for (_, k, w, v) in points])
+    return bruteforce_batch(plants, freq, damping, eff, sc.measurement, **kw)
+
+
+def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,  # type: ignore[type-arg]
+                     effect: object, meas: object, seconds: float | None = None,
+                     cycles: int = 6, samples_per_cycle: int = 400, rtol: float = 1e-6
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Plain time integration of the full equations for a batch of points at once.
+
+    The same brute-force principle as :func:`shakerctl.analysis.steady.simulate_bruteforce`
+    (adaptive ``solve_ivp`` from the linear steady state for the settling time of the slowest
+    linear mode, the 2nd-order low-pass integrated as two more states, readings = medians over
+    the last ``cycles`` crank cycles read on a dense grid), but one ODE system for all points
+    of a dataset (the per-point python-control route takes 4-300 s per point).  Equations:
+    :func:`shakerctl.analysis.dynamics.rhs`, the shared model's; nothing of the fast solver
+    (no shooting, no Newton, no fixed step).  Checked against ``simulate_bruteforce`` in
+    ``tests/test_diagnose.py``.
+    """
+    from scipy.integrate import solve_ivp
+
+    from shakerctl.analysis import bruteforce as bf
+    from shakerctl.analysis.dynamics import build_model, rhs
+    from shakerctl.analysis.steady import _guess
+
+    model = build_model(plants, damping, effect)  # type: ignore[arg-type]
+    omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
+    n, b = model.n_states, len(freq)
+    x0 = _guess(model, omega, meas)["state0"]  # type: ignore[arg-type]
+    if seconds is None:
+        secs = []
+        for i, p in enumerate(plants):
+            c = None if damping is None else float(damping[i])
+            if c is not None and not model.damper.linear:
+                c = float(model.damper.equivalent_viscous(
+                    _guess(model.take(np.array([i])), omega[i:i + 1], meas)["v_rel_amp"][0], c))
+            secs.append(bf.settle_seconds(p, c))
+        seconds = max(4.0, float(np.max(secs)))
+    period = 2.0 * np.pi / omega
+    t_end = float(np.max(np.ceil(seconds / period + cycles) * period))
+    wf = 2.0 * np.pi * meas.accel_lowpass_hz  # type: ignore[attr-defined]
+    zf = meas.accel_lowpass_damping_ratio  # type: ignore[attr-defined]
+    bv, bx = model.beam_v, model.beam_x
+    osc = float(np.max(omega))
+    if model.clearance is not None:
+        osc = max(osc, float(np.max(np.sqrt(model.kc * (model.m1 + model.m2)
+                                            / (model.m1 * model.m2)))))
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        x = y.reshape(n + 2, b)
+        dx, _ = rhs(model, np.full(b, t), x[:n], omega)
+        af, afd = x[n], x[n + 1]
+        return np.concatenate([dx, [afd], [wf**2 * (dx[bv] - af) - 2.0 * zf * wf * afd]]).ravel()
+
+    y0 = np.concatenate([x0, np.zeros((2, b))]).ravel()
+    sol = solve_ivp(f, (0.0, t_end), y0, method="RK45", rtol=rtol, atol=1e-9, dense_output=True,
+                    max_step=min(float(np.min(period)) / 40.0, 0.6 / osc))
+    stroke = np.zeros(b)
+    accel = np.zeros(b)
+    for i in range(b):
+        tt = t_end - cycles * period[i] + np.arange(cycles * samples_per_cycle + 1) * (
+            period[i] / samples_per_cycle)
+        y = sol.sol(np.minimum(tt, t_end)).reshape(n + 2, b, -1)[:, i]
+        xs = [y[bx, c * samples_per_cycle:(c + 1) * samples_per_cycle + 1] for c in range(cycles)]
+        fs = [y[n, c * samples_per_cycle:(c + 1) * samples_per_cycle + 1] for c in range(cycles)]
+        stroke[i] = np.median([np.ptp(x) for x in xs])
+        accel[i] = np.median([np.max(np.abs(a)) for a in fs])
+    return stroke, accel
+
+
+def measure(stroke: np.ndarray, accel: np.ndarray, sc: Scenario,
+            rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The measurement model: reading error, quantisation, blanks (NaN)."""
+    qs, qa = sc.measurement.stroke_resolution_in, sc.measurement.accel_resolution_in_s2
+    s = np.round((stroke + rng.normal(0.0, STROKE_NOISE_IN, stroke.shape)) / qs) * qs
+    a = np.round(accel * (1.0 + rng.normal(0.0, ACCEL_NOISE_REL, accel.shape)) / qa) * qa
+    s = np.where(rng.random(s.shape) < BLANK_P, np.nan, np.maximum(s, 0.0))
+    a = np.where(rng.random(a.shape) < BLANK_P, np.nan, np.maximum(a, 0.0))
+    return s, a
+
+
+def to_csv(machine: str, points: list[tuple[float, float, float, float]], s: np.ndarray,
+           a: np.ndarray) -> str:
+    def cell(x: float, fmt: str) -> str:
+        return "" if not np.isfinite(x) else format(x, fmt)
+
+    lines = [",".join(COLUMNS) + ",source"]
+    for (f, k, w, v), si, ai in zip(points, s, a, strict=True):
+        valve = "" if machine == "constant" else f"{v:g}"
+        lines.append(f"{machine},{f:g},{k:g},{w:g},{valve},{cell(si, '.5f')},{cell(ai, '.1f')},"
+                     "generated")
+    return "\n".join(lines) + "\n"
+
+
+def generate(machine: str, effect: str, seed: int, **kw: float) -> Dataset:
+    """One dataset: hidden ``effect`` ("none" for none) with parameters drawn from ``seed``."""
+    rng = np.random.default_rng([seed, sum(map(ord, machine + effect))])
+    sc = test_scenario()
+    params = draw_params(effect, rng)
+    pts = grid_points(machine)
+    s_true, a_true = simulate(machine, effect, params, sc, pts, **kw)
+    s, a = measure(s_true, a_true, sc, rng)
+    return Dataset(machine, effect, params, seed, to_csv(machine, pts, s, a), sc, s_true, a_true)
+
+
+# --- committed truth tables -------------------------------------------------------------------
+# Brute-force integration takes seconds per point; the noise-free readings of every hidden-effect
+# case are therefore computed once by ``python -m tests.diagnose_generator`` (this module) and
+# committed under ``tests/data/diagnose/``; the measurement model (noise, quantisation, blanks)
+# is applied at test time from the seed.  ``test_generator_reproduces_committed_truth``
+# re-integrates a sample of points and checks the files.
+
+TRUTH_DIR = Path(__file__).resolve().parent / "data" / "diagnose"
+
+
+def truth_path(machine: str, effect: str, seed: int, directory: Path = TRUTH_DIR) -> Path:
+    return Path(directory) / f"{machine}_{effect}_{seed}.json"
+
+
+def write_truth(machine: str, effect: str, seed: int, directory: Path = TRUTH_DIR,
+                **kw: float) -> Path:
+    import json
+
+    rng = np.random.default_rng([seed, sum(map(ord, machine + effect))])
+    sc = test_scenario()
+    params = draw_params(effect, rng)
+    pts = grid_points(machine)
+    s, a = simulate(machine, effect, params, sc, pts, **kw)
+    p = truth_path(machine, effect, seed, directory)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps({"machine": machine, "effect": effect, "seed": seed,
+                             "params": params, "beam_damping_ratio": BEAM_DAMPING_RATIO,
+                             "points": pts, "stroke_pp_in": s.tolist(),
+                             "accel_0p_in_s2": a.tolist(), "simulator": "simulate_bruteforce",
+                             "options": kw}, indent=1))
+    return p
+
+
+def from_truth(machine: str, effect: str, seed: int, directory: Path = TRUTH_DIR) -> Dataset:
+    """The dataset of a committed truth table, with the measurement model applied (seeded)."""
+    import json
+
+    t = json.loads(truth_path(machine, effect, seed, directory).read_text())
+    rng = np.random.default_rng([seed, sum(map(ord, machine + effect))])
+    draw_params(effect, rng)  # advance the stream exactly as generate() does
+    sc = test_scenario()
+    pts = [tuple(p) for p in t["points"]]
+    s_true = np.array(t["stroke_pp_in"], dtype=float)
+    a_true = np.array(t["accel_0p_in_s2"], dtype=float)
+    s, a = measure(s_true, a_true, sc, rng)
+    return Dataset(machine, effect, dict(t["params"]), seed, to_csv(machine, pts, s, a),  # type: ignore[arg-type]
+                   sc, s_true, a_true)
+
+
+def cases(seeds: tuple[int, ...]) -> list[tuple[str, str, int]]:
+    out = []
+    for machine, effects in EFFECTS_BY_MACHINE.items():
+        for eff in ("none", *effects):
+            out += [(machine, eff, s) for s in seeds]
+    return out
+
+
+def main() -> None:
+    import argparse
+    import time
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", type=Path, default=TRUTH_DIR)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--only", nargs="*", default=None, help="machine:effect filters")
+    ap.add_argument("--seconds", type=float, default=None)
+    ap.add_argument("--force", action="store_true")
+    args = ap.parse_args()
+    kw = {} if args.seconds is None else {"seconds": args.seconds}
+    for machine, eff, seed in cases(tuple(args.seeds)):
+        if args.only and f"{machine}:{eff}" not in args.only:
+            continue
+        if truth_path(machine, eff, seed, args.out).exists() and not args.force:
+            continue
+        t0 = time.perf_counter()
+        first = truth_path(machine, eff, args.seeds[0], args.out)
+        if eff == "none" and first.exists():
+            # no hidden parameters: the noise-free readings do not depend on the seed
+            import json
+
+            doc = json.loads(first.read_text())
+            doc["seed"] = seed
+            truth_path(machine, eff, seed, args.out).write_text(json.dumps(doc, indent=1))
+            continue
+        write_truth(machine, eff, seed, args.out, **kw)
+        print(f"{machine} {eff} {seed}: {time.perf_counter() - t0:.1f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
