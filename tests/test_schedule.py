@@ -189,7 +189,8 @@ def test_only_end_unreachable() -> None:
     {"ramp": (-0.1, 1.0, 4.0)}, {"ramp": (0.3, 1.0, 0.0)}, {"ramp": (0.3, 1.0, 4.0), "freq_cpm": 0},
     {"ramp": (0.3, 1.0, 4.0), "max_rate_deg_s": 0.0}, {"ramp": (0.3, 1.0, 4.0), "hold_s": -1},
     {"ramp": (0.3, 1.0, 4.0), "profile": "cubic"}, {"ramp": (0.3, 1.0, 0.1), "hold_s": 0.0},
-    {"ramp": (0.3, 1.0, 4.0), "model": "extended"},
+    {"ramp": (0.3, 1.0, 4.0), "model": "extended", "effect": "bogus"},
+    {"ramp": (0.3, 1.0, 4.0), "model": "nonlinear"},
 ])
 def test_bad_input_raises_input_error(kwargs: dict) -> None:
     with pytest.raises(InputError):
@@ -239,10 +240,60 @@ def test_cli_json_and_out(tmp_path) -> None:  # noqa: ANN001
 
 @pytest.mark.parametrize("args", [
     ["--ramp", "0.3:1.4"], ["--ramp", "a:b:c"], ["--ramp", "0.3:1.4:-2"],
-    ["--ramp", "0.3:1.4:2", "--profile", "cubic"], ["--ramp", "0.3:1.4:2", "--model", "extended"],
+    ["--ramp", "0.3:1.4:2", "--profile", "cubic"], ["--ramp", "0.3:1.4:2", "--model", "x"],
     ["--ramp", "0.3:1.4:2", "--max-rate", "0"], ["--ramp", "0.3:1.4:2", "--scenario", "/no/x.toml"],
 ])
 def test_cli_bad_input_exit_2(args: list[str]) -> None:
     r = runner.invoke(app, ["schedule", *args])
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output
+
+
+# --- extended model (verification only) --------------------------------------------------
+
+def test_extended_baseline_matches_linear() -> None:
+    lin = schedule((0.4, 1.1, 1.5), freq_cpm=408.0, hold_s=0.5, scenario=SC)
+    ext = schedule((0.4, 1.1, 1.5), freq_cpm=408.0, hold_s=0.5, scenario=SC, model="extended",
+                   effect=None)
+    np.testing.assert_allclose(ext.valve_deg, lin.valve_deg)
+    np.testing.assert_allclose(ext.cycle_simulated_pp_in, lin.cycle_simulated_pp_in,
+                               atol=3e-3)
+    assert ext.summary()["model_detail"]["effect"] == "none"
+
+
+def test_extended_effect_is_reported() -> None:
+    from shakerctl.effects import EFFECTS
+
+    res = schedule((0.4, 1.1, 1.5), freq_cpm=408.0, hold_s=0.5, scenario=SC, model="extended",
+                   effect=EFFECTS["rod_kinematics"].default())
+    s = res.summary()
+    assert s["model"] == "extended" and s["model_detail"]["effect"] == "rod_kinematics"
+    assert _slew_ok(res) and np.isfinite(s["rms_error_rel"])
+
+
+def test_cli_extended_uses_the_diagnosis(monkeypatch: pytest.MonkeyPatch) -> None:
+    from shakerctl.analysis.schedule import core
+    from shakerctl.effects import EFFECTS
+
+    monkeypatch.setattr(core, "chosen_effect", lambda sc: (
+        EFFECTS["rod_kinematics"].default(), 0.02, "rod_kinematics"))
+    r = runner.invoke(app, ["schedule", "--ramp", "0.4:1.1:1", "--hold", "0.5", "--model",
+                            "extended", "--json"])
+    assert r.exit_code == 0, r.output
+    s = json.loads(r.stdout)
+    assert s["model_detail"] == {"effect": "rod_kinematics",
+                                 "params": {"rod_kinematics": {"rod_length_in": 6.93}},
+                                 "beam_damping_ratio": 0.02}
+
+
+def test_cli_extended_unavailable_exit_2(monkeypatch: pytest.MonkeyPatch) -> None:
+    from shakerctl.analysis.schedule import core
+
+    def fail(sc):  # noqa: ANN001, ANN202
+        raise InputError("--model extended: the extended model chosen by `shakerctl "
+                         "diagnose` is not available (test)")
+
+    monkeypatch.setattr(core, "chosen_effect", fail)
+    r = runner.invoke(app, ["schedule", "--ramp", "0.4:1.1:1", "--model", "extended"])
+    assert r.exit_code == 2
+    assert "not available" in r.output

@@ -44,6 +44,14 @@ def parse_ramp(text: str) -> tuple[float, float, float]:
 
 def _tables(res: ValveSchedule) -> tuple[Table, Table]:
     lo, hi = res.reachable_pp_in
+    if res.model == "extended":
+        d = res.model_detail
+        params = ", ".join(f"{k} = {v:.4g}" for p in d.get("params", {}).values()
+                           for k, v in p.items())
+        model_txt = (f"extended model ({d.get('effect')}" + (f": {params}" if params else "")
+                     + f", beam damping ratio {d.get('beam_damping_ratio', 0.0):g})")
+    else:
+        model_txt = "shared linear model"
     head = Table(title=(f"Valve schedule: {res.start_pp_in:.3f} -> {res.end_pp_in:.3f} in p-p "
                         f"in {res.ramp_s:g} s ({res.profile}), hold {res.hold_s:g} s; "
                         f"{res.freq_cpm:g} cpm, {res.added_weight_lb:g} lb added, "
@@ -56,8 +64,8 @@ def _tables(res: ValveSchedule) -> tuple[Table, Table]:
                      f"{st.max_error_in:.4f}", f"{st.max_rate_deg_s:.2f}", f"{st.solve_s:.3f}")
     head.caption = (f"status {res.status}; reachable {lo:.3f} to {hi:.3f} in; rate limit "
                     f"{res.rate_limit_deg_s:g} deg/s; solver {res.solver} "
-                    f"({res.scp_iterations} SCP iterations); errors: simulated vs target "
-                    "after the first two shaking cycles")
+                    f"({res.scp_iterations} SCP iterations); verified in the {model_txt}; "
+                    "errors: simulated vs target after the first two shaking cycles")
     rows = Table(title="Per shaking cycle (simulated = max - min of the beam displacement)")
     for name in ("t (s)", "valve (deg)", "target (in)", "predicted (in)", "simulated (in)"):
         rows.add_column(name, justify="right")
@@ -91,7 +99,9 @@ def schedule(
         "--max-rate", help="Valve slew limit, deg/s (default: a small electric quarter-turn "
                            "actuator, 90 deg in 3 s).")] = DEFAULT_RATE_DEG_S,
     model: Annotated[str, typer.Option(
-        "--model", help="Verification model: linear (shared model) or extended.")] = "linear",
+        "--model", help="Verification model: linear (shared model) or extended (the model "
+                        "`shakerctl diagnose` chooses for the scenario's measured data; runs "
+                        "the diagnosis, which takes a minute or two).")] = "linear",
     out: Annotated[Path | None, typer.Option(
         "--out", help="Directory for schedule.csv, schedule.json and schedule.svg.")] = None,
     json_out: JsonOpt = False,

@@ -16,12 +16,14 @@ about 1-2 s (the useful range of the valve, about 40 to 69 deg, is 30 deg wide).
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.analysis.schedule.envelope import VelocityModel, predict, steady_map
+from shakerctl.analysis.schedule.extended import chosen_effect, simulate_extended
 from shakerctl.analysis.schedule.program import naive_program, scp_program
 from shakerctl.analysis.schedule.result import ProgramStats, ValveSchedule
 from shakerctl.analysis.schedule.simulate import Simulation, simulate_linear
@@ -102,19 +104,12 @@ def _validate(ramp: tuple[float, float, float], freq_cpm: float, added_weight_lb
         raise InputError(f"--model: must be linear or extended, got {model!r}")
 
 
-def _extended_unavailable() -> InputError:
-    return InputError(
-        "--model extended: a time-varying-valve simulation of the extended model (the one "
-        "`shakerctl diagnose` chooses) is not available yet in shakerctl.analysis.steady; "
-        "use --model linear (the shared linear model)")
-
-
 def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ_CPM,
              added_weight_lb: float = 0.0, spring_lb_in: float | None = None,
              hold_s: float = DEFAULT_HOLD_S, profile: str = "linear",
              max_rate_deg_s: float = DEFAULT_RATE_DEG_S, model: str = "linear",
              scenario: Scenario | None = None, solver: str = "CLARABEL",
-             max_iter: int = 15) -> ValveSchedule:
+             max_iter: int = 15, effect: Any = "diagnose") -> ValveSchedule:
     """Valve schedule for the stroke ramp ``(start_pp_in, end_pp_in, seconds)``.
 
     Parameters
@@ -130,12 +125,33 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     max_rate_deg_s
         Valve slew limit; see the module docstring for the default.
     model
-        ``linear`` (the shared model) or ``extended``.
+        Verification model: ``linear`` (the shared model) or ``extended`` (the equations of
+        motion of :mod:`shakerctl.analysis.dynamics` with ``effect``); the schedule itself is
+        always planned on the linear envelope model.
+    effect
+        With ``model="extended"``: an effect of the catalogue (or a tuple of them, or None for
+        the baseline), or ``"diagnose"`` for the one ``diagnose`` chooses for the scenario's
+        measured data (then also its beam damping ratio).
     """
     _validate(ramp, freq_cpm, added_weight_lb, hold_s, profile, max_rate_deg_s, model)
-    if model == "extended":
-        raise _extended_unavailable()
     sc = scenario if scenario is not None else load_scenario()
+    detail: dict[str, Any] = {}
+    ext_effect: Any = None
+    ext_zeta: float | None = None
+    if model == "extended":
+        if isinstance(effect, str):
+            if effect != "diagnose":
+                raise InputError(f"effect: expected an Effect or 'diagnose', got {effect!r}")
+            ext_effect, ext_zeta, name = chosen_effect(sc)
+        else:
+            ext_effect = effect
+            name = "none" if effect is None else "+".join(
+                e.name for e in (effect if isinstance(effect, tuple | list) else (effect,)))
+        effs = () if ext_effect is None else (
+            ext_effect if isinstance(ext_effect, tuple | list) else (ext_effect,))
+        detail = {"effect": name, "params": {e.name: e.params() for e in effs},
+                  "beam_damping_ratio": (ext_zeta if ext_zeta is not None
+                                         else sc.variable.beam_damping_ratio)}
     machine = sc.variable
     valve = machine.valve
     spring = float(spring_lb_in) if spring_lb_in is not None else sc.variable_grid.spring_lb_in[0]
@@ -176,18 +192,29 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     solve_s = naive_s + (time.perf_counter() - t0)  # the SCP starts from the naive program
 
     t0 = time.perf_counter()
-    sim = simulate_linear(plant, valve, omega, t, res.theta)
-    sim_naive = simulate_linear(plant, valve, omega, t, naive)
+    if model == "extended":
+        ext_plant = plant if ext_zeta is None else replace(
+            machine, beam_damping_ratio=ext_zeta).plant(spring, added_weight_lb)
+        sim = simulate_extended(ext_plant, valve, omega, t, res.theta, ext_effect)
+        sim_naive = simulate_extended(ext_plant, valve, omega, t, naive, ext_effect)
+    else:
+        sim = simulate_linear(plant, valve, omega, t, res.theta)
+        sim_naive = simulate_linear(plant, valve, omega, t, naive)
     sim_s = time.perf_counter() - t0
     tc = sim.cycle_mid_s
     target_c = np.clip(ramp_profile(tc, start, end, seconds, profile), lo, hi)
     end_pp = float(np.clip(end, lo, hi))
     notes = [
-        "machine starts in the periodic steady state of the first valve angle",
+        ("machine starts in the periodic steady state of the first valve angle" if
+         model == "linear" else "machine settled at the first valve angle before t = 0 "
+         "(pre-roll from rest)"),
         f"decision grid: {n + 1} knots, {h * 1e3:.1f} ms apart (half a crank revolution)",
         "predicted = envelope model 2|Q_x3| (exact complex amplitude of the LPV model)",
         "simulated = max - min of the beam displacement over each crank revolution",
     ]
+    if model == "extended":
+        notes.append(f"verified open loop in the extended model ({detail['effect']}); "
+                     "planned on the linear envelope model")
     if res.status != "optimal":
         notes.append(f"SCP stopped early ({res.status}); best iterate kept")
     return ValveSchedule(
@@ -209,6 +236,7 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         naive_stats=_stats(sim_naive, target_c, naive, h, end_pp, naive_s),
         solver=res.solver, solver_status=res.status, scp_iterations=res.iterations,
         status=status, unreachable=tuple(unreachable), simulate_s=sim_s, notes=tuple(notes),
+        model_detail=detail,
     )
 
 

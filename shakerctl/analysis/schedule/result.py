@@ -77,6 +77,7 @@ class ValveSchedule:
     unreachable: tuple[dict[str, Any], ...] = ()
     simulate_s: float = 0.0
     notes: tuple[str, ...] = field(default_factory=tuple)
+    model_detail: dict[str, Any] = field(default_factory=dict)  # extended: effect, params
 
     # the flat keys
     @property
@@ -109,6 +110,7 @@ class ValveSchedule:
             "added_weight_lb": self.added_weight_lb,
             "spring_lb_in": self.spring_lb_in,
             "model": self.model,
+            "model_detail": dict(self.model_detail),
             "profile": self.profile,
             "target": {"start": self.start_pp_in, "end": self.end_pp_in,
                        "seconds": self.ramp_s, "hold_s": self.hold_s,

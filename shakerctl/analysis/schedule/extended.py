@@ -1,0 +1,125 @@
+"""Verification in the extended model (``--model extended``): the schedule played open loop.
+
+The schedule is planned on the linear envelope model; here it is played into the equations of
+motion of :mod:`shakerctl.analysis.dynamics` with an effect of the catalogue (the one
+``shakerctl diagnose`` chooses for the scenario's measured data, or one given explicitly), so
+the achieved stroke shows what the model mismatch costs.  Those equations use velocity-level
+states (no state contains the damper coefficient), so a time-varying coefficient is exact: the
+coefficient of the one-point batch model is updated at every evaluation.
+
+Angle -> damper coefficient: the valve law (:func:`shakerctl.model.valve.damping_lb_s_in`);
+under ``orifice_quadratic`` (force ``c2 v|v|``) the viscous ``C`` is converted with the
+describing-function inverse ``c2 = 3 pi C / (8 V)`` (:meth:`OrificeQuadratic.c2_for`) at the
+relative-velocity amplitude ``V`` of the linear steady state at that angle.  The machine is
+settled at the first angle before ``t = 0`` (pre-roll from rest, at most :data:`MAX_PREROLL_S`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shakerctl.analysis.schedule.envelope import VelocityModel, damping_and_slope
+from shakerctl.analysis.schedule.simulate import SAMPLES_PER_CYCLE, Simulation
+from shakerctl.errors import InputError
+from shakerctl.model.params import Plant, ValveParams
+from shakerctl.model.scenario import Scenario
+
+MAX_PREROLL_S = 6.0
+
+
+def chosen_effect(scenario: Scenario) -> tuple[Any, float, str]:
+    """The extended model ``diagnose`` chooses for the scenario's measured data.
+
+    Returns ``(effect or None, beam_damping_ratio, name)``; raises :class:`InputError` when the
+    diagnosis is not available or fails.
+    """
+    path = scenario.data.get("measured")
+    if path is None:
+        raise InputError("--model extended: the scenario names no measured data "
+                         "(data.measured) to diagnose", path=str(scenario.source))
+    try:
+        from shakerctl.analysis.diagnose import diagnose
+        from shakerctl.effects import EFFECTS
+
+        md = diagnose(path, scenario, cv=False)["variable"]
+        chosen = md.chosen
+        effect = (None if md.best_effect == "none"
+                  else EFFECTS[chosen.effect].from_params(dict(chosen.params)))
+        return effect, float(md.beam_damping_ratio), str(md.best_effect)
+    except InputError:
+        raise
+    except Exception as exc:  # the diagnosis is another module's work in progress
+        raise InputError(
+            "--model extended: the extended model chosen by `shakerctl diagnose` is not "
+            f"available ({type(exc).__name__}: {exc}); use --model linear") from None
+
+
+def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
+                      t_knots: NDArray[np.float64], theta: NDArray[np.float64],
+                      effect: Any, rtol: float = 1e-7) -> Simulation:
+    """Play the piecewise-linear schedule into the extended equations of motion."""
+    import time
+
+    from scipy.integrate import solve_ivp
+
+    from shakerctl.analysis import dynamics
+    from shakerctl.analysis.bruteforce import settle_seconds
+
+    c0 = float(damping_and_slope(theta[0], valve)[0])
+    model = dynamics.build_model([plant], np.array([c0]), effect)
+    quadratic = getattr(model.damper, "name", "") == "orifice_quadratic"
+    grid = np.linspace(0.0, valve.max_deg, 9001)
+    c_grid = damping_and_slope(grid, valve)[0]
+    if quadratic:
+        env = VelocityModel.of(plant, omega_rad_s)
+        q = env.steady(c_grid)
+        v2 = (q[:, 0] + plant.m1 * env.u_env) / (plant.m1 + plant.m2)
+        v_amp = np.abs(v2 - q[:, 2])
+        c_grid = np.asarray(model.damper.c2_for(c_grid, v_amp))  # type: ignore[attr-defined]
+    coeff_tab = c_grid.tolist()
+    d_deg = float(grid[1] - grid[0])
+    h = float(t_knots[1] - t_knots[0])
+    th_k = [float(v) for v in theta]
+    sl_k = (np.diff(theta) / h).tolist()
+    n_k = len(sl_k)
+    n_tab = len(coeff_tab) - 1
+    om = np.array([omega_rad_s])
+    coeff = model.coeff  # the batch's (1,) array, updated in place
+
+    def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        if t <= 0.0:
+            th = th_k[0]
+        else:
+            k = min(int(t / h), n_k - 1)
+            th = th_k[k] + sl_k[k] * (t - k * h)
+        pos = min(max(th / d_deg, 0.0), n_tab - 1e-9)
+        i = int(pos)
+        coeff[0] = coeff_tab[i] + (coeff_tab[i + 1] - coeff_tab[i]) * (pos - i)
+        dx, _ = dynamics.rhs(model, np.array([t]), x[:, None], om)
+        return np.asarray(dx[:, 0])
+
+    t_pre = min(settle_seconds(plant, c0, 1e-3), MAX_PREROLL_S)
+    period = 2.0 * math.pi / omega_rad_s
+    t_pre = math.ceil(t_pre / period) * period
+    n_cyc = int(np.floor(float(t_knots[-1]) / period + 1e-9))
+    t_eval = np.linspace(0.0, n_cyc * period, n_cyc * SAMPLES_PER_CYCLE + 1)
+    t0 = time.perf_counter()
+    x0 = np.zeros(model.n_states)
+    pre = solve_ivp(rhs, (-t_pre, 0.0), x0, rtol=rtol, atol=1e-9, method="LSODA")
+    if not pre.success:
+        raise RuntimeError(f"extended pre-roll failed: {pre.message}")
+    sol = solve_ivp(rhs, (0.0, float(t_eval[-1])), pre.y[:, -1], t_eval=t_eval, rtol=rtol,
+                    atol=1e-9, method="LSODA")
+    if not sol.success:
+        raise RuntimeError(f"extended simulation failed: {sol.message}")
+    xb = sol.y[model.beam_x]
+    cyc = xb[: n_cyc * SAMPLES_PER_CYCLE].reshape(n_cyc, SAMPLES_PER_CYCLE)
+    ends = xb[SAMPLES_PER_CYCLE::SAMPLES_PER_CYCLE][:n_cyc, None]
+    full = np.concatenate([cyc, ends], axis=1)
+    pp = full.max(axis=1) - full.min(axis=1)
+    mids: NDArray[np.float64] = (np.arange(n_cyc, dtype=float) + 0.5) * period
+    return Simulation(mids, pp, sol.t, xb, time.perf_counter() - t0)
