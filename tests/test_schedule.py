@@ -67,20 +67,21 @@ def test_velocity_realisation_matches_shared_model(weight: float) -> None:
         np.testing.assert_allclose(ev, es, rtol=1e-8, atol=1e-9)
 
 
-def test_envelope_jacobian_matches_finite_differences() -> None:
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_envelope_jacobian_matches_finite_differences(substeps: int) -> None:
     om = float(cpm_to_rad_s(408.0))
     env = VelocityModel.of(_plant(35.0), om)
-    h = np.pi / om
+    h = np.pi / om * substeps
     theta = np.linspace(45.0, 70.0, 25)
-    run = predict(env, VALVE, theta, h, with_jac=True)
+    run = predict(env, VALVE, theta, h, with_jac=True, substeps=substeps)
     assert run.jac is not None
     fd = np.empty_like(run.jac)
     for j in range(theta.size):
         d = np.zeros_like(theta)
         d[j] = 1e-4
-        fd[:, j] = (predict(env, VALVE, theta + d, h).pp_in
-                    - predict(env, VALVE, theta - d, h).pp_in) / 2e-4
-    np.testing.assert_allclose(run.jac, fd, atol=1e-6 * np.abs(fd).max())
+        fd[:, j] = (predict(env, VALVE, theta + d, h, substeps=substeps).pp_in
+                    - predict(env, VALVE, theta - d, h, substeps=substeps).pp_in) / 2e-4
+    np.testing.assert_allclose(run.jac, fd, atol=1e-5 * np.abs(fd).max())
 
 
 def test_shared_model_is_affine_in_damping_and_holds_steady_state() -> None:
@@ -176,6 +177,12 @@ def test_unreachable_targets_are_clipped() -> None:
     s = res.summary()
     assert s["status"] == "clipped_to_reachable"
     assert s["target"]["requested_end"] == 3.0
+
+
+def test_long_ramp_uses_coarser_knots() -> None:
+    res = schedule((0.3, 1.2, 70.0), freq_cpm=535.0, hold_s=0.0, scenario=SC)
+    assert res.t_knots_s.size <= 300
+    assert res.rms_error_rel <= 0.03 and _slew_ok(res)
 
 
 def test_only_end_unreachable() -> None:

@@ -34,8 +34,9 @@ from shakerctl.model.units import cpm_to_rad_s
 DEFAULT_RATE_DEG_S = 30.0
 DEFAULT_FREQ_CPM = 408.0
 DEFAULT_HOLD_S = 1.0
-KNOTS_PER_CYCLE = 2
-MAX_KNOTS = 4000
+KNOTS_PER_CYCLE = 2  #: decision knots per crank revolution (short programs)
+MAX_KNOTS = 300  #: more knots than this: the knot spacing grows (long, hence slow, ramps)
+MAX_SECONDS = 600.0
 SKIP_CYCLES = 2  #: tracking error is measured after the first two shaking cycles
 
 Profile = Literal["linear", "smoothstep"]
@@ -165,11 +166,13 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     if total < (SKIP_CYCLES + 2) * period:
         raise InputError(f"--ramp/--hold: {total:g} s is shorter than {SKIP_CYCLES + 2} shaking "
                          f"cycles ({(SKIP_CYCLES + 2) * period:.2f} s at {freq_cpm:g} cpm)")
+    if total > MAX_SECONDS:
+        raise InputError(f"--ramp/--hold: {total:g} s is too long (at most {MAX_SECONDS:g} s)")
     h = period / KNOTS_PER_CYCLE
     n = int(np.ceil(total / h - 1e-9))
-    if n + 1 > MAX_KNOTS:
-        raise InputError(f"--ramp/--hold: {total:g} s is too long (at most "
-                         f"{MAX_KNOTS * h:.0f} s at {freq_cpm:g} cpm)")
+    if n + 1 > MAX_KNOTS:  # long ramp: coarser knots keep the QP small (the angle moves slowly)
+        n = MAX_KNOTS - 1
+        h = total / n
     t: NDArray[np.float64] = np.arange(n + 1, dtype=float) * h
     step = max_rate_deg_s * h
 
@@ -188,7 +191,9 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     naive = naive_program(target, map_deg, map_pp, step)
     naive_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    res = scp_program(env, valve, target, h, step, naive, solver=solver, max_iter=max_iter)
+    substeps = max(1, int(np.ceil(h / (period / KNOTS_PER_CYCLE) - 1e-9)))
+    res = scp_program(env, valve, target, h, step, naive, solver=solver, max_iter=max_iter,
+                      substeps=substeps)
     solve_s = naive_s + (time.perf_counter() - t0)  # the SCP starts from the naive program
 
     t0 = time.perf_counter()
@@ -208,7 +213,8 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         ("machine starts in the periodic steady state of the first valve angle" if
          model == "linear" else "machine settled at the first valve angle before t = 0 "
          "(pre-roll from rest)"),
-        f"decision grid: {n + 1} knots, {h * 1e3:.1f} ms apart (half a crank revolution)",
+        f"decision grid: {n + 1} knots, {h * 1e3:.1f} ms apart ({h / period:.2f} crank "
+        "revolutions)",
         "predicted = envelope model 2|Q_x3| (exact complex amplitude of the LPV model)",
         "simulated = max - min of the beam displacement over each crank revolution",
     ]
@@ -247,5 +253,7 @@ def naive_predicted(result: ValveSchedule, scenario: Scenario | None = None
     plant = sc.variable.plant(result.spring_lb_in, result.added_weight_lb)
     omega = float(cpm_to_rad_s(result.freq_cpm))
     h = float(result.t_knots_s[1] - result.t_knots_s[0])
+    period = 2.0 * np.pi / omega
+    substeps = max(1, int(np.ceil(h / (period / KNOTS_PER_CYCLE) - 1e-9)))
     return predict(VelocityModel.of(plant, omega), sc.variable.valve, result.naive_valve_deg,
-                   h).pp_in
+                   h, substeps=substeps).pp_in

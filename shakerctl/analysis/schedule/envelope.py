@@ -130,43 +130,55 @@ class EnvelopeRun:
 
 
 def predict(model: VelocityModel, valve: ValveParams, theta: NDArray[np.float64], h: float,
-            with_jac: bool = False) -> EnvelopeRun:
+            with_jac: bool = False, substeps: int = 1) -> EnvelopeRun:
     """Envelope stroke at knots ``t_k = k h`` for a piecewise-linear angle through ``theta``.
 
-    The machine starts in the periodic steady state of ``theta[0]``; on interval ``k`` the
-    damping is ``C((theta_k + theta_{k+1}) / 2)``.
+    The machine starts in the periodic steady state of ``theta[0]``.  Each interval is split
+    into ``substeps`` equal steps; on each the damping is held at ``C`` of the linearly
+    interpolated angle at the step's midpoint (``C((theta_k + theta_{k+1}) / 2)`` for one).
     """
     n = theta.shape[0] - 1
-    mid = 0.5 * (theta[:-1] + theta[1:])
-    c_mid, dc_mid = damping_and_slope(mid, valve)
+    m = max(int(substeps), 1)
+    frac = (np.arange(m) + 0.5) / m  # position of each sub-step midpoint in its interval
+    th_sub = (theta[:-1, None] * (1.0 - frac) + theta[1:, None] * frac).ravel()
+    c_sub, dc_sub = damping_and_slope(th_sub, valve)
     c0, dc0 = damping_and_slope(theta[:1], valve)
-    phi, gam = model.step_maps(c_mid, h)
-    q = np.empty((n + 1, 3), dtype=complex)
-    q[0] = model.steady(c0)[0]
-    for k in range(n):
-        q[k + 1] = phi[k] @ q[k] + gam[k]
+    hs = h / m
+    phi, gam = model.step_maps(c_sub, hs)
+    ns = n * m
+    qs = np.empty((ns + 1, 3), dtype=complex)
+    qs[0] = model.steady(c0)[0]
+    for k in range(ns):
+        qs[k + 1] = phi[k] @ qs[k] + gam[k]
+    q = qs[::m]
     amp = np.abs(q[:, 1])
     pp = 2.0 * amp
     if not with_jac:
         return EnvelopeRun(pp, None)
     # sensitivities: forward differences in C of the step maps and the start state
-    eps = 1e-6 * np.maximum(c_mid, 1.0)
-    phi_p, gam_p = model.step_maps(c_mid + eps, h)
+    eps = 1e-6 * np.maximum(c_sub, 1.0)
+    phi_p, gam_p = model.step_maps(c_sub + eps, hs)
     e0 = 1e-6 * max(float(c0[0]), 1.0)
     dq0 = (model.steady(c0 + e0)[0] - q[0]) / e0 * dc0[0]  # d q0 / d theta0
-    # g[k] = d q_{k+1} / d C_k (holding q_k)
-    g = ((phi_p - phi) @ q[:-1, :, None])[..., 0] + (gam_p - gam)
-    g = g / eps[:, None] * (0.5 * dc_mid)[:, None]  # per unit of theta_k (and theta_{k+1})
-    sens = np.zeros((3, n + 1), dtype=complex)  # d q_k / d theta_j
+    # g[k] = d q_{k+1} / d theta_sub_k (holding q_k), split onto the interval's two knots
+    g = ((phi_p - phi) @ qs[:-1, :, None])[..., 0] + (gam_p - gam)
+    g = g / eps[:, None] * dc_sub[:, None]
+    w_lo = np.tile(1.0 - frac, n)
+    w_hi = np.tile(frac, n)
+    sens = np.zeros((3, n + 1), dtype=complex)  # d q / d theta_j
     sens[:, 0] = dq0
     jac = np.zeros((n + 1, n + 1))
     unit = np.conj(q[:, 1]) / np.maximum(amp, 1e-12)
     jac[0] = 2.0 * np.real(unit[0] * sens[1])
-    for k in range(n):
-        sens = phi[k] @ sens
-        sens[:, k] += g[k]
-        sens[:, k + 1] += g[k]
-        jac[k + 1] = 2.0 * np.real(unit[k + 1] * sens[1])
+    for k in range(ns):
+        knot = k // m
+        # only columns <= knot + 1 are non-zero (causality): propagate just those
+        cols = knot + 2
+        sens[:, :cols] = phi[k] @ sens[:, :cols]
+        sens[:, knot] += w_lo[k] * g[k]
+        sens[:, knot + 1] += w_hi[k] * g[k]
+        if (k + 1) % m == 0:
+            jac[knot + 1] = 2.0 * np.real(unit[knot + 1] * sens[1])
     return EnvelopeRun(pp, jac)
 
 

@@ -66,7 +66,7 @@ def _cost(pp: NDArray[np.float64], theta: NDArray[np.float64], target: NDArray[n
 def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.float64],
                 h: float, step_deg: float, theta_start: NDArray[np.float64],
                 solver: str = "CLARABEL", max_iter: int = 15, tol: float = 1e-4,
-                time_budget_s: float = 5.0) -> ScpResult:
+                time_budget_s: float = 5.0, substeps: int = 1) -> ScpResult:
     """Sequential convex programming from ``theta_start`` (see the module docstring)."""
     n = target.shape[0]
     scale = float(max(abs(target[-1]), 1e-6))
@@ -89,7 +89,7 @@ def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.flo
         return cp.Problem(cp.Minimize(objective), cons), th_var
 
     theta = np.clip(theta_start.astype(float), 0.0, hi)
-    run = predict(model, valve, theta, h, with_jac=True)
+    run = predict(model, valve, theta, h, with_jac=True, substeps=substeps)
     cost = _cost(run.pp_in, theta, target, scale, step_deg)
     cost0 = cost
     delta = 8.0
@@ -112,7 +112,7 @@ def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.flo
         # re-impose the slew limit exactly (the solver's tolerance may exceed it by ~1e-8)
         for k in range(1, n):
             cand[k] = cand[k - 1] + np.clip(cand[k] - cand[k - 1], -step_deg, step_deg)
-        new = predict(model, valve, cand, h, with_jac=True)
+        new = predict(model, valve, cand, h, with_jac=True, substeps=substeps)
         new_cost = _cost(new.pp_in, cand, target, scale, step_deg)
         predicted_drop = cost - float(prob.value)
         actual_drop = cost - new_cost
