@@ -43,7 +43,8 @@ MAX_NEWTON = 12
 STAGNATION_ITER = 5
 STAGNATION_TOL = 1e-5
 FALLBACK_CYCLES = 32
-FALLBACK_SKIP = 10
+FALLBACK_SKIP = 12
+UNSTABLE_KICK = 0.02
 WARM_FALLBACK_CYCLES = 22
 WARM_FALLBACK_SKIP = 2
 WARM_CHAOTIC_BUDGET = 0
@@ -60,6 +61,7 @@ class Orbit:
     converged: NDArray[np.bool_]
     stable: NDArray[np.bool_]
     iterations: int
+    unstable_dir: FArray       # (n_states, B): leading Floquet vector of converged orbits
 
 
 def n_steps_for(omega: FArray, osc: FArray, dec: FArray) -> int:
@@ -216,6 +218,7 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
     best_x = x.copy()
     best_norm = np.full(b, np.inf)
     gave_up = np.zeros(b, bool)
+    unstable_dir = np.zeros((nst, b))
     rec = (np.zeros((b, n_steps)), np.zeros((b, n_steps)), np.zeros((b, n_steps)))
     it = 0
     for it in range(1, MAX_NEWTON + 1):  # noqa: B007
@@ -242,8 +245,11 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
         for j in range(nst):
             mono[:, :, j] = ((xe[:, (j + 1) * na:(j + 2) * na] - xe[:, :na]) / eps[j, act]).T
         if np.any(done):
-            mult = np.max(np.abs(np.linalg.eigvals(mono[done])), axis=1)
-            stable[act[done]] = mult < 1.0 + 1e-4
+            lam, vec = np.linalg.eig(mono[done])
+            top = np.argmax(np.abs(lam), axis=1)
+            idx = np.arange(lam.shape[0])
+            stable[act[done]] = np.abs(lam[idx, top]) < 1.0 + 1e-4
+            unstable_dir[:, act[done]] = vec[idx, :, top].real.T
             conv[act[done]] = True
         # backtrack where the residual grew, otherwise a Newton step
         worse = (norm > prev_norm[act]) & ~done
@@ -263,7 +269,10 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
         cols_bt = act[worse]
         x[:, cols_bt] = 0.5 * (x[:, cols_bt] + prev_x[:, cols_bt])
     x = np.where(conv[None, :], x, best_x)
-    return Orbit(x, rec[0], rec[1], rec[2], conv, stable & conv, it)
+    # the unstable Floquet direction in state units (scaled to unit size in scale units)
+    size = np.max(np.abs(unstable_dir) / scale, axis=0)
+    unstable_dir = unstable_dir / np.where(size > 0, size, 1.0) * scale
+    return Orbit(x, rec[0], rec[1], rec[2], conv, stable & conv, it, unstable_dir)
 
 
 def march(model: Model, omega: FArray, x0: FArray, n_steps: int,

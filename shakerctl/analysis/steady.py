@@ -280,6 +280,10 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     bad = np.flatnonzero(~good)
     if bad.size:
         start = orb.x0[:, bad]
+        # an unstable periodic orbit (period doubling, chaos): leave it along its unstable
+        # Floquet direction, else the march lingers near it and reads the wrong cycle
+        start = start + np.where(orb.converged[bad], _sh.UNSTABLE_KICK, 0.0) * \
+            orb.unstable_dir[:, bad]
         start = np.where(np.isfinite(start), start, guess["state0"][:, bad])
         # points that were already non-periodic at the last call start on their attractor
         rewarm = bool(np.all(was_chaotic[bad]))

@@ -1,0 +1,125 @@
+"""Benchmark: fast steady state vs the straightforward python-control integration.
+
+Run: ``python -m pytest tests/benchmarks/test_bench_steady.py -s``.
+
+For one point per effect, the brute force (``simulate_bruteforce``: ``input_output_response``
+of ``nlsys`` from the linear steady state until the slowest mode has decayed, LSODA, rtol
+1e-6) is timed against the fast solver on the same point, cold (no warm start), and the
+readings are compared (must agree to 0.5 %).  Then the fast solver's batched throughput on the
+thesis's test grids (36 constant-machine points, 80 variable-machine points), cold and warm
+(a fit's next call with the damping moved by 0.1 %).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import time
+
+import numpy as np
+import pytest
+
+from shakerctl.analysis.steady import (
+    clear_cache,
+    simulate_bruteforce,
+    steady_state,
+    steady_states,
+)
+from shakerctl.effects import (
+    Clearance,
+    CoulombFriction,
+    FluidCompliance,
+    OrificeQuadratic,
+    RodKinematics,
+)
+from shakerctl.model.scenario import load_scenario
+from shakerctl.model.valve import damping_lb_s_in
+
+SC = load_scenario()
+MEAS = SC.measurement
+CON = dataclasses.replace(SC.constant, beam_damping_ratio=0.03)
+VAR = dataclasses.replace(SC.variable, beam_damping_ratio=0.03)
+
+POINTS = [
+    ("clearance/constant", CON.plant(52.0, 0.0), 457.0, None, Clearance(0.03, 3e4)),
+    ("clearance/variable", VAR.plant(68.0, 0.0), 408.0, 3.0, Clearance(0.05, 3e4)),
+    ("coulomb_friction", VAR.plant(68.0, 35.0), 457.0, 4.0, CoulombFriction(70.0)),
+    ("orifice_quadratic", VAR.plant(68.0, 0.0), 408.0, 0.08, OrificeQuadratic()),
+    ("rod_kinematics", VAR.plant(68.0, 0.0), 498.0, 3.0, RodKinematics(6.0)),
+    ("fluid_compliance", VAR.plant(68.0, 35.0), 325.0, 6.0, FluidCompliance(1500.0)),
+]
+
+
+def _best_of(fn, n=3):
+    best = np.inf
+    out = None
+    for _ in range(n):
+        clear_cache()
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+@pytest.mark.parametrize("case", POINTS, ids=[p[0] for p in POINTS])
+def test_fast_vs_bruteforce(case):
+    name, plant, freq, damping, eff = case
+    t0 = time.perf_counter()
+    brute = simulate_bruteforce(plant, freq, damping, eff, MEAS)
+    t_brute = time.perf_counter() - t0
+    t_fast, fast = _best_of(lambda: steady_state(plant, freq, damping, eff, MEAS))
+    e_s = fast.stroke_pp_in / brute.stroke_pp_in - 1.0
+    e_a = fast.accel_0p_in_s2 / brute.accel_0p_in_s2 - 1.0
+    ratio = t_brute / t_fast
+    print(f"\n[{name}] brute force (python-control, {brute.extra['seconds']:.1f} s simulated) "
+          f"{t_brute:.2f} s; fast ({fast.method}) {1e3 * t_fast:.1f} ms; ratio {ratio:.0f}x; "
+          f"stroke err {e_s:+.2e}, accel err {e_a:+.2e}")
+    assert abs(e_s) < 5e-3 and abs(e_a) < 5e-3
+    assert ratio >= 100.0
+
+
+def _grid(machine):
+    if machine == "constant":
+        g = SC.constant_grid
+        pts = list(itertools.product(g.spring_lb_in, g.added_weight_lb, g.freq_cpm))
+        return [CON.plant(k, w) for k, w, _ in pts], np.array([f for *_, f in pts]), None
+    g = SC.variable_grid
+    pts = list(itertools.product(g.added_weight_lb, g.freq_cpm, g.valve_deg))
+    plants = [VAR.plant(68.0, w) for w, _, _ in pts]
+    c = damping_lb_s_in([a for *_, a in pts], VAR.valve)
+    return plants, np.array([f for _, f, _ in pts]), c
+
+
+GRID_CASES = [
+    ("constant", Clearance(0.03, 3e4)),
+    ("constant", RodKinematics(6.0)),
+    ("variable", Clearance(0.03, 3e4)),
+    ("variable", CoulombFriction(70.0)),
+    ("variable", OrificeQuadratic()),
+    ("variable", FluidCompliance(1500.0)),
+    ("variable", None),
+]
+
+
+@pytest.mark.parametrize("case", GRID_CASES, ids=[f"{m}-{e.name if e else 'baseline'}"
+                                                  for m, e in GRID_CASES])
+def test_batched_grid_throughput(case):
+    machine, eff = case
+    plants, freq, c = _grid(machine)
+    if isinstance(eff, OrificeQuadratic):
+        lin = steady_states(plants, freq, c, None, MEAS)
+        c = OrificeQuadratic.c2_for(c, lin.v_rel_amp_in_s)
+    clear_cache()
+    t0 = time.perf_counter()
+    r = steady_states(plants, freq, c, eff, MEAS)
+    t_cold = time.perf_counter() - t0
+    c2 = None if c is None else c * 1.001
+    t0 = time.perf_counter()
+    steady_states(plants, freq, c2, eff, MEAS)
+    t_warm = time.perf_counter() - t0
+    n = len(freq)
+    nonper = sum(m == "cycles-median" for m in r.method)
+    print(f"\n[{machine} grid, {eff.name if eff else 'baseline'}] {n} points: cold "
+          f"{t_cold:.2f} s ({1e3 * t_cold / n:.1f} ms/point), warm {t_warm:.2f} s "
+          f"({1e3 * t_warm / n:.1f} ms/point); {nonper} non-periodic (median over cycles)")
+    assert np.all(np.isfinite(r.stroke_pp_in)) and np.all(np.isfinite(r.accel_0p_in_s2))

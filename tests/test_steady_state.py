@@ -1,0 +1,157 @@
+"""Fast steady-state solver vs brute-force python-control integration, every effect.
+
+The fast solver (frequency-domain superposition for the linear models, batched RK4 shooting
+for the nonlinear ones) must agree with ``simulate_bruteforce`` (``input_output_response`` of
+``nlsys`` until the transient has died) to 0.5 % in stroke and in filtered zero-to-peak
+acceleration, at points spanning the issue's parameter ranges.  Where the impacting link is
+chaotic both report medians over cycles; those agree to the statistical scatter (1.5 %).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from shakerctl.analysis import shooting
+from shakerctl.analysis.steady import (
+    SteadyState,
+    clear_cache,
+    nlsys,
+    simulate_bruteforce,
+    steady_state,
+    steady_states,
+)
+from shakerctl.effects import (
+    Clearance,
+    CoulombFriction,
+    FluidCompliance,
+    OrificeQuadratic,
+    RodKinematics,
+)
+from shakerctl.model import linear
+from shakerctl.model.scenario import load_scenario
+from shakerctl.model.units import cpm_to_rad_s
+
+SC = load_scenario()
+MEAS = SC.measurement
+ZETA = 0.05  # "a few percent" of structural damping (shorter brute-force transients)
+CON = dataclasses.replace(SC.constant, beam_damping_ratio=ZETA)
+VAR = dataclasses.replace(SC.variable, beam_damping_ratio=ZETA)
+TOL = 5e-3
+TOL_CHAOTIC = 1.5e-2
+
+
+def test_baseline_equals_linear_frf():
+    for mach, damping in ((CON, None), (VAR, 2.5)):
+        plant = mach.plant(52.0 if damping is None else 68.0, 35.0)
+        freq = np.array([325.0, 457.0, 600.0])
+        w = cpm_to_rad_s(freq)
+        h = linear.plant_frf(plant, w, damping)
+        r = steady_states(plant, freq, damping, None, MEAS)
+        np.testing.assert_allclose(r.stroke_pp_in, linear.stroke_pp_in(h, 2.0), rtol=1e-5)
+        np.testing.assert_allclose(r.accel_0p_raw_in_s2, linear.accel_0p_in_s2(h, w, 2.0),
+                                   rtol=1e-5)
+        one = steady_state(plant, 457.0, damping, None, MEAS)
+        assert isinstance(one, SteadyState)
+        assert one.stroke_pp_in == pytest.approx(r.stroke_pp_in[1], rel=1e-9)
+        assert np.ptp(one.x_beam) == pytest.approx(one.stroke_pp_in, rel=1e-4)
+        assert len(one.t) == len(one.a_beam_filtered)
+
+
+def test_nonlinear_model_without_effect_equals_linear_model():
+    """The shooting path on the nonlinear equations of an effect-free model (forced there
+    by a negligible friction) reproduces plant_frf: one model, two solvers."""
+    plant = VAR.plant(68.0, 0.0)
+    freq = np.array([325.0, 498.0])
+    w = cpm_to_rad_s(freq)
+    h = linear.plant_frf(plant, w, 3.0)
+    r = steady_states(plant, freq, 3.0, CoulombFriction(1e-9), MEAS)
+    assert set(r.method) == {"shooting"}
+    np.testing.assert_allclose(r.stroke_pp_in, linear.stroke_pp_in(h, 2.0), rtol=1e-6)
+    # raw peak read on the RK4 samples, filtered peak on the band-limited reconstruction
+    np.testing.assert_allclose(r.accel_0p_raw_in_s2, linear.accel_0p_in_s2(h, w, 2.0),
+                               rtol=1e-4)
+    base = steady_states(plant, freq, 3.0, None, MEAS)
+    np.testing.assert_allclose(r.accel_0p_in_s2, base.accel_0p_in_s2, rtol=1e-6)
+
+
+def test_nlsys_is_a_python_control_system():
+    sys_ = nlsys(VAR.plant(68.0), 3.0, FluidCompliance(2000.0), MEAS, freq_cpm=408.0)
+    assert sys_.ninputs == 0
+    assert sys_.output_labels == ["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"]
+    assert sys_.state_labels == ["v2", "x3", "v3", "s", "a_filt", "a_filt_dot"]
+    dx = sys_._rhs(0.0, np.zeros(sys_.nstates), np.zeros(0))
+    assert dx.shape == (6,) and np.all(np.isfinite(dx))
+
+
+def test_batched_equals_single_and_warm_start():
+    plant = VAR.plant(68.0, 35.0)
+    freq = np.array([325.0, 457.0, 535.0])
+    damping = np.array([1.0, 4.0, 12.0])
+    eff = CoulombFriction(80.0)
+    clear_cache()
+    batch = steady_states(plant, freq, damping, eff, MEAS)
+    warm = steady_states(plant, freq, damping, eff, MEAS)
+    np.testing.assert_allclose(warm.stroke_pp_in, batch.stroke_pp_in, rtol=1e-7)
+    for i in range(3):
+        clear_cache()
+        one = steady_state(plant, freq[i], damping[i], eff, MEAS)
+        # a batch shares the step count of its stiffest point: equal up to RK4's error
+        assert one.stroke_pp_in == pytest.approx(batch.stroke_pp_in[i], rel=5e-4)
+        assert one.accel_0p_in_s2 == pytest.approx(batch.accel_0p_in_s2[i], rel=5e-4)
+
+
+def test_non_periodic_fallback_reads_medians(monkeypatch):
+    """With Newton disabled every point goes through the many-cycles fallback, whose medians
+    of a periodic response equal the periodic readings."""
+    plant = CON.plant(52.0, 0.0)
+    eff = Clearance(0.02, 5e4)
+    clear_cache()
+    ref = steady_state(plant, 408.0, None, eff, MEAS)
+    monkeypatch.setattr(shooting, "MAX_NEWTON", 0)
+    clear_cache()
+    fb = steady_state(plant, 408.0, None, eff, MEAS)
+    assert fb.method == "cycles-median" and not fb.periodic and fb.n_cycles > 10
+    assert fb.stroke_pp_in == pytest.approx(ref.stroke_pp_in, rel=2e-3)
+    assert fb.accel_0p_in_s2 == pytest.approx(ref.accel_0p_in_s2, rel=5e-3)
+
+
+CASES = [
+    # (id, machine, spring, weight, freq, damping, effect)
+    ("clearance-var-small", "variable", 68.0, 0.0, 408.0, 3.0, Clearance(0.01, 1e5)),
+    ("clearance-var-large", "variable", 68.0, 35.0, 535.0, 1.2, Clearance(0.10, 1e4)),
+    ("clearance-con-small", "constant", 52.0, 0.0, 457.0, None, Clearance(0.01, 1e5)),
+    ("clearance-con-large", "constant", 38.0, 35.0, 325.0, None, Clearance(0.10, 1e4)),
+    ("rod-var", "variable", 68.0, 0.0, 498.0, 2.0, RodKinematics(4.0)),
+    ("rod-con", "constant", 68.0, 35.0, 600.0, None, RodKinematics(12.0)),
+    ("coulomb-40", "variable", 68.0, 0.0, 325.0, 1.0, CoulombFriction(40.0)),
+    ("coulomb-100", "variable", 68.0, 35.0, 498.0, 8.0, CoulombFriction(100.0)),
+    ("orifice-open", "variable", 68.0, 0.0, 408.0, 0.03, OrificeQuadratic()),
+    ("orifice-closed", "variable", 68.0, 35.0, 535.0, 0.6, OrificeQuadratic()),
+    ("compliance-800", "variable", 68.0, 0.0, 457.0, 4.0, FluidCompliance(800.0)),
+    ("compliance-4000", "variable", 68.0, 35.0, 325.0, 20.0, FluidCompliance(4000.0)),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_fast_solver_matches_bruteforce(case):
+    _, machine, spring, weight, freq, damping, effect = case
+    plant = (CON if machine == "constant" else VAR).plant(spring, weight)
+    clear_cache()
+    fast = steady_state(plant, freq, damping, effect, MEAS)
+    chaotic = fast.method == "cycles-median"
+    brute = simulate_bruteforce(plant, freq, damping, effect, MEAS,
+                                cycles=24 if chaotic else 4)
+    tol = TOL_CHAOTIC if chaotic else TOL
+    assert fast.stroke_pp_in == pytest.approx(brute.stroke_pp_in, rel=tol)
+    assert fast.accel_0p_in_s2 == pytest.approx(brute.accel_0p_in_s2, rel=tol)
+    if not chaotic:
+        assert brute.periodic
+    if machine == "variable":
+        assert fast.v_rel_amp_in_s == pytest.approx(brute.v_rel_amp_in_s, rel=0.02)
+    else:
+        assert math.isnan(fast.v_rel_amp_in_s)
