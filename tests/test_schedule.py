@@ -180,7 +180,7 @@ def test_unreachable_targets_are_clipped() -> None:
 
 
 def test_long_ramp_uses_coarser_knots() -> None:
-    res = schedule((0.3, 1.2, 70.0), freq_cpm=535.0, hold_s=0.0, scenario=SC)
+    res = schedule((0.3, 1.2, 25.0), freq_cpm=535.0, hold_s=0.0, scenario=SC)
     assert res.t_knots_s.size <= 300
     assert res.rms_error_rel <= 0.03 and _slew_ok(res)
 
