@@ -137,7 +137,7 @@ def test_tracking_inside_reachable_range(freq: float, weight: float) -> None:
 @pytest.mark.parametrize("freq,weight", [(325.0, 0.0), (535.0, 35.0)])
 def test_beats_naive_when_slew_limit_binds(freq: float, weight: float) -> None:
     lo, hi = _reachable(freq, weight)
-    res = schedule((lo + 0.1 * (hi - lo), lo + 0.9 * (hi - lo), 0.6), freq_cpm=freq,
+    res = schedule((lo + 0.1 * (hi - lo), lo + 0.9 * (hi - lo), 1.0), freq_cpm=freq,
                    added_weight_lb=weight, hold_s=1.0, max_rate_deg_s=30.0, scenario=SC)
     assert res.naive_stats.max_rate_deg_s == pytest.approx(30.0, rel=1e-6)  # binds
     assert _slew_ok(res)

@@ -210,7 +210,7 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     target_c = np.clip(ramp_profile(tc, start, end, seconds, profile), lo, hi)
     end_pp = float(np.clip(end, lo, hi))
     notes = [
-        ("machine starts in the periodic steady state of the first valve angle" if
+        ("machine starts in the periodic steady state of the start stroke (first angle fixed)" if
          model == "linear" else "machine settled at the first valve angle before t = 0 "
          "(pre-roll from rest)"),
         f"decision grid: {n + 1} knots, {h * 1e3:.1f} ms apart ({h / period:.2f} crank "
