@@ -160,7 +160,7 @@ def test_smoothstep_profile() -> None:
 
 def test_unreachable_targets_are_clipped() -> None:
     lo, hi = _reachable(325.0, 35.0)
-    res = schedule((0.05, 3.0, 3.0), freq_cpm=325.0, added_weight_lb=35.0, hold_s=0.5,
+    res = schedule((0.05, 3.0, 10.0), freq_cpm=325.0, added_weight_lb=35.0, hold_s=0.5,
                    scenario=SC)
     assert res.status == "clipped_to_reachable"
     assert res.reachable_pp_in == pytest.approx((lo, hi))
@@ -173,7 +173,9 @@ def test_unreachable_targets_are_clipped() -> None:
     assert np.all(res.target_knots_pp_in >= lo - 1e-12)
     assert np.all(res.target_knots_pp_in <= hi + 1e-12)
     assert _slew_ok(res)
-    assert res.rms_error_rel <= 0.03  # the closest feasible ramp is tracked
+    # the closest feasible ramp is tracked (from the open valve: ~40 deg of dead travel first)
+    assert res.rms_error_rel <= 0.03
+    assert res.rms_error_in < res.naive_stats.rms_error_in
     s = res.summary()
     assert s["status"] == "clipped_to_reachable"
     assert s["target"]["requested_end"] == 3.0

@@ -38,6 +38,7 @@ KNOTS_PER_CYCLE = 2  #: decision knots per crank revolution (short programs)
 MAX_KNOTS = 300  #: more knots than this: the knot spacing grows (long, hence slow, ramps)
 MAX_SECONDS = 600.0
 SKIP_CYCLES = 2  #: tracking error is measured after the first two shaking cycles
+START_TOL_REL = 0.02  #: first angle: any whose steady stroke is within 2 % of the start stroke
 
 Profile = Literal["linear", "smoothstep"]
 
@@ -192,8 +193,11 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     naive_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     substeps = max(1, int(np.ceil(h / (period / KNOTS_PER_CYCLE) - 1e-9)))
+    r0 = float(target[0])
+    start_range = (float(np.interp(r0 * (1 - START_TOL_REL), map_pp, map_deg)),
+                   float(np.interp(r0 * (1 + START_TOL_REL), map_pp, map_deg)))
     res = scp_program(env, valve, target, h, step, naive, solver=solver, max_iter=max_iter,
-                      substeps=substeps)
+                      substeps=substeps, start_range=start_range)
     solve_s = naive_s + (time.perf_counter() - t0)  # the SCP starts from the naive program
 
     t0 = time.perf_counter()
@@ -210,7 +214,8 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     target_c = np.clip(ramp_profile(tc, start, end, seconds, profile), lo, hi)
     end_pp = float(np.clip(end, lo, hi))
     notes = [
-        ("machine starts in the periodic steady state of the start stroke (first angle fixed)" if
+        ("machine starts in the periodic steady state of its first valve angle, an angle whose "
+         f"steady stroke is within {100 * START_TOL_REL:g} % of the start stroke" if
          model == "linear" else "machine settled at the first valve angle before t = 0 "
          "(pre-roll from rest)"),
         f"decision grid: {n + 1} knots, {h * 1e3:.1f} ms apart ({h / period:.2f} crank "

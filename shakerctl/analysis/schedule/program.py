@@ -8,7 +8,7 @@ current schedule, ``pp ~ pp_i + J (theta - theta_i)``, and solves the DCP quadra
     minimise   mean(((pp_i + J d - r) / r_end)^2)
                + mu1 mean((D1 theta / (rate h))^2) + mu2 mean((D2 theta / (rate h))^2)
     subject to 0 <= theta <= max_deg,  |D1 theta| <= rate h,  |theta - theta_i| <= Delta,
-               theta_0 = the steady-state angle of the start stroke
+               theta_0 within the angles whose steady stroke is the start stroke (+/- 2 %)
 
 in cvxpy (Clarabel by default); the step is accepted when the true (envelope) cost drops,
 and the trust region ``Delta`` grows or shrinks as in standard SCP.  Angles past full closure
@@ -68,11 +68,12 @@ def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.flo
                 h: float, step_deg: float, theta_start: NDArray[np.float64],
                 solver: str = "CLARABEL", max_iter: int = 15, tol: float = 1e-4,
                 time_budget_s: float = 5.0, substeps: int = 1,
-                pin_start: bool = True) -> ScpResult:
+                start_range: tuple[float, float] | None = None) -> ScpResult:
     """Sequential convex programming from ``theta_start`` (see the module docstring).
 
-    ``pin_start``: the first angle stays at ``theta_start[0]`` (the shaker runs in the steady
-    state of the start stroke before the ramp begins, so the program cannot pre-position).
+    ``start_range``: bounds on the first angle (the shaker runs in the steady state of the
+    start stroke before the ramp begins, so the program cannot pre-position the valve beyond
+    the angles that give that stroke); None leaves it free.
     """
     n = target.shape[0]
     scale = float(max(abs(target[-1]), 1e-6))
@@ -92,8 +93,8 @@ def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.flo
             objective = objective + MU_SMOOTH * cp.sum_squares(d2) / (n - 2)
         cons = [th_var >= 0.0, th_var <= hi, cp.abs(cp.diff(th_var)) <= step_deg,
                 cp.abs(th_var - center) <= radius]
-        if pin_start:
-            cons.append(th_var[0] == theta_start[0])
+        if start_range is not None:
+            cons += [th_var[0] >= start_range[0], th_var[0] <= start_range[1]]
         return cp.Problem(cp.Minimize(objective), cons), th_var
 
     theta = np.clip(theta_start.astype(float), 0.0, hi)
@@ -117,8 +118,8 @@ def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.flo
             status = str(prob.status)
             break
         cand = np.clip(np.asarray(th_var.value, dtype=float), 0.0, hi)
-        if pin_start:
-            cand[0] = theta_start[0]
+        if start_range is not None:
+            cand[0] = float(np.clip(cand[0], start_range[0], start_range[1]))
         # re-impose the slew limit exactly (the solver's tolerance may exceed it by ~1e-8)
         for k in range(1, n):
             cand[k] = cand[k - 1] + np.clip(cand[k] - cand[k - 1], -step_deg, step_deg)
