@@ -77,8 +77,9 @@ def test_bench_schedule_8s_535cpm() -> None:
         t0 = time.perf_counter()
         naive = naive_program(r, g, pp, step)
         t_naive = time.perf_counter() - t0
+        rng = (float(np.interp(r[0] * 0.98, pp, g)), float(np.interp(r[0] * 1.02, pp, g)))
         t0, c0 = time.perf_counter(), time.process_time()
-        res = scp_program(env, valve, r, h, step, naive)
+        res = scp_program(env, valve, r, h, step, naive, start_range=rng)
         t_scp = time.perf_counter() - t0 + t_naive
         c_scp = time.process_time() - c0
         t0, c0 = time.perf_counter(), time.process_time()
