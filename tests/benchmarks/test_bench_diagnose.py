@@ -1,0 +1,69 @@
+"""Benchmark: ``diagnose`` on the thesis's measured file (issue 3 target: < 30 s on 2 cores).
+
+Cold start: the diagnosis's table cache and the steady-state solver's warm-start cache are
+cleared first, so every steady state is computed.  The straightforward alternative -- bounded
+least squares on every candidate with the steady-state solver inside the residual (finite
+-difference Jacobian over all parameters, per-angle damping included), refitted for every
+leave-one-frequency-out fold -- is far too slow to run here; its cost is *estimated* in the
+same run from the measured time of one model evaluation at all points of each candidate, times
+``(n_params + 1)`` evaluations per iteration, 15 iterations, ``1 + n_frequencies`` fits.
+Times are wall clock and process CPU (the cores are shared).  Run:
+``python -m pytest tests/benchmarks/test_bench_diagnose.py -s``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from shakerctl.analysis import steady
+from shakerctl.analysis.diagnose import diagnose
+from shakerctl.analysis.diagnose.candidates import Context, catalogue
+from shakerctl.analysis.diagnose.fit import clear_table_cache, make_problem
+from shakerctl.analysis.measured import load_measured
+from shakerctl.model.scenario import default_scenario_path, load_scenario
+
+MEASURED = default_scenario_path().parent / "data" / "kramer1967_measured.csv"
+TARGET_S = 30.0
+ITERATIONS = 15
+
+
+def _straightforward_estimate() -> float:
+    sc = load_scenario()
+    data = load_measured(MEASURED)
+    total = 0.0
+    for name, md in data.machines.items():
+        prob = make_problem(md, sc.measurement)
+        ctx = Context(dataclasses.replace(sc.machine(name), beam_damping_ratio=0.02), 0.02,
+                      sc.measurement)
+        n_freq = len(np.unique(prob.freq))
+        for cand in catalogue(name):
+            theta = np.tile([p.to_phys(0.5) for p in cand.params], (prob.n, 1)).reshape(
+                prob.n, cand.n_global)
+            local = None if cand.local is None else np.full(prob.n, float(
+                np.sqrt(cand.local.lo * cand.local.hi)))
+            steady.clear_cache()
+            t0 = time.perf_counter()
+            cand.evaluate(ctx, prob.freq, prob.spring, prob.weight, local, theta)
+            one = time.perf_counter() - t0
+            k = cand.n_global + (prob.n_groups if cand.local is not None else 0)
+            total += one * (k + 1) * ITERATIONS * (1 + n_freq)
+    return total
+
+
+def test_bench_diagnose_measured_file() -> None:
+    clear_table_cache()
+    steady.clear_cache()
+    t0, c0 = time.perf_counter(), time.process_time()
+    diag = diagnose(MEASURED)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    est = _straightforward_estimate()
+    print(f"\ndiagnose {MEASURED.name}: {wall:.1f} s wall, {cpu:.1f} s CPU of the main process "
+          f"(table building runs in worker processes); target {TARGET_S:g} s")
+    print(f"straightforward least squares through the solver (estimated): {est:.0f} s; "
+          f"ratio {est / wall:.0f}x")
+    for m, md in diag.machines.items():
+        print(f"  {m}: best_effect = {md.best_effect}, gain = {md.gain}")
+    assert wall < TARGET_S, f"diagnose took {wall:.1f} s (target {TARGET_S:g} s)"
