@@ -15,7 +15,7 @@ from shakerctl.errors import InputError
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-err_console = Console(stderr=True, highlight=False)
+err_console = Console(stderr=True, highlight=False, emoji=False)
 
 ScenarioOpt = Annotated[
     Path | None,
