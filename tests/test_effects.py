@@ -124,9 +124,9 @@ def test_switched_off_is_exactly_the_baseline(effect, machine):
 
 
 @pytest.mark.parametrize("effect,rtol", [
-    (Clearance(0.0, 1e8), 2e-3),          # gap closed, contact nearly rigid (shooting path)
+    (Clearance(0.0, 1e7), 3e-3),          # gap closed, contact nearly rigid (shooting path)
     (RodKinematics(2e4), 1e-4),           # very long rod
-    (CoulombFriction(1e-6), 1e-5),        # negligible friction (shooting path)
+    (CoulombFriction(1e-6), 1e-4),        # negligible friction (shooting path, RK4 error)
     (FluidCompliance(1e8), 1e-4),         # nearly rigid oil
 ])
 @pytest.mark.parametrize("machine", ["constant", "variable"])

@@ -70,12 +70,13 @@ def test_nonlinear_model_without_effect_equals_linear_model():
     h = linear.plant_frf(plant, w, 3.0)
     r = steady_states(plant, freq, 3.0, CoulombFriction(1e-9), MEAS)
     assert set(r.method) == {"shooting"}
-    np.testing.assert_allclose(r.stroke_pp_in, linear.stroke_pp_in(h, 2.0), rtol=1e-6)
-    # raw peak read on the RK4 samples, filtered peak on the band-limited reconstruction
+    # equal up to the RK4 discretisation error of the shooting solver (~1e-5 at 128 steps)
+    np.testing.assert_allclose(r.stroke_pp_in, linear.stroke_pp_in(h, 2.0), rtol=1e-4)
+    # (the raw peak is read on the RK4 nodes: up to (pi/N)^2/2 low)
     np.testing.assert_allclose(r.accel_0p_raw_in_s2, linear.accel_0p_in_s2(h, w, 2.0),
-                               rtol=1e-4)
+                               rtol=5e-4)
     base = steady_states(plant, freq, 3.0, None, MEAS)
-    np.testing.assert_allclose(r.accel_0p_in_s2, base.accel_0p_in_s2, rtol=1e-6)
+    np.testing.assert_allclose(r.accel_0p_in_s2, base.accel_0p_in_s2, rtol=1e-4)
 
 
 def test_nlsys_is_a_python_control_system():

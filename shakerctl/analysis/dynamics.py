@@ -160,15 +160,28 @@ def build_model(plants: Sequence[Plant], damping: FArray | None,
                  np.array([p.c_beam for p in plants], float), r, coeff, k_h, gap, kc, cc)
 
 
-def crank(model: Model, t: FArray, omega: FArray) -> tuple[FArray, FArray, FArray]:
-    """``u, u', u''`` at times ``t`` (broadcasting with ``omega``)."""
-    u, du, d2u = model.kin.crank(omega * t, model.r)
+CrankValues = tuple[float, float, float]
+
+
+def crank(model: Model, t: FArray, omega: FArray,
+          cv: CrankValues | None = None) -> tuple[FArray, FArray, FArray]:
+    """``u, u', u''`` at times ``t`` (broadcasting with ``omega``).
+
+    ``cv`` optionally gives ``(u, du/dphi, d2u/dphi2)`` precomputed at the (common) phase
+    ``omega t`` of every column -- the fixed-step integrator's nodes are at the same phases
+    for every point of a batch.
+    """
+    if cv is None:
+        u, du, d2u = model.kin.crank(omega * t, model.r)
+    else:
+        u, du, d2u = cv  # type: ignore[assignment]
     return u, du * omega, d2u * omega**2
 
 
-def link_error(model: Model, t: FArray, x: FArray, omega: FArray) -> tuple[FArray, FArray]:
+def link_error(model: Model, t: FArray, x: FArray, omega: FArray,
+               cv: CrankValues | None = None) -> tuple[FArray, FArray]:
     """Link error ``d = x2 - x1 - u`` and its rate (clearance models)."""
-    u, ud, _ = crank(model, t, omega)
+    u, ud, _ = crank(model, t, omega, cv)
     v2 = x[3] if model.machine == "constant" else x[2]
     return x[0] - u, v2 - x[1] - ud
 
@@ -180,15 +193,16 @@ def contact_mode(model: Model, d: FArray) -> NDArray[np.int8]:
 
 
 def rhs(model: Model, t: FArray, x: FArray, omega: FArray,
-        mode: NDArray[np.int8] | None = None) -> tuple[FArray, FArray]:
+        mode: NDArray[np.int8] | None = None,
+        cv: CrankValues | None = None) -> tuple[FArray, FArray]:
     """State derivative ``x'`` (shape of ``x``) and the piston relative velocity ``v2 - v3``.
 
     ``x`` has shape ``(n_states, batch)``; ``t`` and ``omega`` broadcast to ``(batch,)``.
     ``mode`` (clearance models) freezes the contact state (:func:`contact_mode`) instead of
     taking it from ``x``: within a mode the link law is linear (the shooting solver steps
-    mode by mode and locates the switches).
+    mode by mode and locates the switches).  ``cv``: see :func:`crank`.
     """
-    u, ud, udd = crank(model, t, omega)
+    u, ud, udd = crank(model, t, omega, cv)
     m1, m2, m3, k, cb = model.m1, model.m2, model.m3, model.k, model.cb
     out = np.empty_like(x)
     if model.clearance is not None:

@@ -45,8 +45,8 @@ def beam_and_slide_frf(model: Model, omega_k: FArray,
     mt = m1 + m2
     with np.errstate(divide="ignore", invalid="ignore"):
         if model.machine == "constant":
-            h = m1 * s**2 / (mt * s**2 + cb * s + k)
-            return h, h
+            hc = np.asarray(m1 * s**2 / (mt * s**2 + cb * s + k), dtype=complex)
+            return hc, hc
         z = damper_impedance(model, omega_k, c_eq)
         m3 = model.m3[:, None]
         h = m1 * z * s**2 / ((mt * s + z) * (m3 * s**2 + (z + cb) * s + k) - z**2 * s)

@@ -17,7 +17,7 @@ Python overhead is paid per step, not per point.  ``N`` follows the fastest loca
 model (contact frequency ``sqrt(k_c / m_r)``, friction/damper stiffness ``dF/dv / m_r``,
 Maxwell ``k_h / C``; :func:`shakerctl.analysis.dynamics.fastest_rate`) with ``h * rate <=
 STEP_RATE`` (and at least ``MIN_STEPS`` per period), well inside RK4's stability limit (2.8) and
-accurate to << 0.5 % in the readings (checked against adaptive brute-force integration in
+accurate to ~1e-4 in the readings (checked against adaptive brute-force integration in
 ``tests/test_steady_state.py``).  A periodic orbit whose Floquet multipliers leave the unit
 circle (or Newton not converging: period doubling, chaos of an impacting link) is not what a
 machine shows; those points are integrated for ``FALLBACK_CYCLES`` cycles instead and read as
@@ -32,20 +32,29 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.dynamics import FArray, Model, contact_mode, link_error, rhs
+from shakerctl.analysis.dynamics import (
+    CrankValues,
+    FArray,
+    Model,
+    contact_mode,
+    link_error,
+    rhs,
+)
 
-STEP_RATE = 0.35
+STEP_RATE = 0.7
 DECAY_RATE = 2.0
-MIN_STEPS = 256
+MIN_STEPS = 128
 MAX_STEPS = 8192
-NEWTON_TOL = 1e-8
+NEWTON_TOL = 1e-7
 MAX_NEWTON = 12
 STAGNATION_ITER = 5
 STAGNATION_TOL = 1e-5
 FALLBACK_CYCLES = 32
 FALLBACK_SKIP = 12
 UNSTABLE_KICK = 0.02
-WARM_FALLBACK_CYCLES = 22
+CHORD_ITER = 5
+CHORD_CONTRACTION = 0.3
+WARM_FALLBACK_CYCLES = 14
 WARM_FALLBACK_SKIP = 2
 WARM_CHAOTIC_BUDGET = 0
 
@@ -62,6 +71,7 @@ class Orbit:
     stable: NDArray[np.bool_]
     iterations: int
     unstable_dir: FArray       # (n_states, B): leading Floquet vector of converged orbits
+    mono: FArray               # (B, n_states, n_states): monodromy (NaN if not converged)
 
 
 def n_steps_for(omega: FArray, osc: FArray, dec: FArray) -> int:
@@ -76,14 +86,21 @@ def n_steps_for(omega: FArray, osc: FArray, dec: FArray) -> int:
     return int(math.ceil(n_int / 64) * 64)
 
 
+Cvs = tuple[CrankValues, CrankValues, CrankValues] | None
+
+
 def rk4(model: Model, t: FArray, x: FArray, h: FArray, omega: FArray,
-        mode: NDArray[np.int8] | None) -> tuple[FArray, FArray, FArray]:
-    """One classical RK4 step (per-column step ``h``); returns ``(x_new, k1, v_rel)``."""
-    k1, vr = rhs(model, t, x, omega, mode)
+        mode: NDArray[np.int8] | None, cvs: Cvs = None) -> tuple[FArray, FArray, FArray]:
+    """One classical RK4 step (per-column step ``h``); returns ``(x_new, k1, v_rel)``.
+
+    ``cvs``: the crank values at the step's start, middle and end (full steps on the grid).
+    """
+    c0, ch, c1 = (None, None, None) if cvs is None else cvs
+    k1, vr = rhs(model, t, x, omega, mode, c0)
     half = 0.5 * h
-    k2, _ = rhs(model, t + half, x + half * k1, omega, mode)
-    k3, _ = rhs(model, t + half, x + half * k2, omega, mode)
-    k4, _ = rhs(model, t + h, x + h * k3, omega, mode)
+    k2, _ = rhs(model, t + half, x + half * k1, omega, mode, ch)
+    k3, _ = rhs(model, t + half, x + half * k2, omega, mode, ch)
+    k4, _ = rhs(model, t + h, x + h * k3, omega, mode, c1)
     return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4), k1, vr
 
 
@@ -117,7 +134,7 @@ def _hermite_root(g0: FArray, g1: FArray, s0: FArray, s1: FArray) -> FArray:
 
 
 def step(model: Model, t: FArray, x: FArray, h: FArray,
-         omega: FArray) -> tuple[FArray, FArray, FArray]:
+         omega: FArray, cvs: Cvs = None) -> tuple[FArray, FArray, FArray]:
     """One step of ``h``; with clearance, mode by mode with located contact switches.
 
     Within a contact mode the link law is linear and smooth; a step whose end lies in another
@@ -127,11 +144,11 @@ def step(model: Model, t: FArray, x: FArray, h: FArray,
     force jump at impact costs no accuracy.
     """
     if model.clearance is None:
-        return rk4(model, t, x, h, omega, None)
-    d, dd = link_error(model, t, x, omega)
+        return rk4(model, t, x, h, omega, None, cvs)
+    d, dd = link_error(model, t, x, omega, None if cvs is None else cvs[0])
     mode = contact_mode(model, d)
-    xn, k1, vr = rk4(model, t, x, h, omega, mode)
-    dn, ddn = link_error(model, t + h, xn, omega)
+    xn, k1, vr = rk4(model, t, x, h, omega, mode, cvs)
+    dn, ddn = link_error(model, t + h, xn, omega, None if cvs is None else cvs[2])
     mn = contact_mode(model, dn)
     cross = np.flatnonzero(mn != mode)
     if cross.size == 0:
@@ -176,9 +193,13 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
     rec_x = np.empty((record, total))
     rec_a = np.empty((record, total))
     rec_v = np.empty((record, total))
+    ph = np.arange(2 * n_steps + 1) * (math.pi / n_steps)
+    tab = [np.asarray(a, float) for a in model.kin.crank(ph, model.r)]
+    cv = [(float(tab[0][j]), float(tab[1][j]), float(tab[2][j])) for j in range(2 * n_steps + 1)]
     for i in range(total):
-        t = (i % n_steps) * h
-        xn, k1, vr = step(model, t, x, h, omega)
+        j = i % n_steps
+        t = j * h
+        xn, k1, vr = step(model, t, x, h, omega, (cv[2 * j], cv[2 * j + 1], cv[2 * j + 2]))
         if record:
             rec_x[:, i] = x[bx, :record]
             rec_a[:, i] = k1[bv, :record]
@@ -196,8 +217,12 @@ def state_scale(model: Model, omega: FArray) -> FArray:
 
 
 def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
-          budget: NDArray[np.intp] | None = None) -> Orbit:
+          budget: NDArray[np.intp] | None = None, jac0: FArray | None = None) -> Orbit:
     """Newton shooting for every point of the batch (see the module docstring).
+
+    ``jac0`` (``(B, n, n)``, NaN where unknown): monodromy matrices of nearby solutions (the
+    warm start's); those points first try chord iterations with it -- one integration per
+    iteration instead of ``n + 1`` -- and switch to Newton if they do not contract fast.
 
     ``budget`` caps the Newton iterations per point; a point also gives up when it has not
     converged after ``STAGNATION_ITER`` iterations to better than ``STAGNATION_TOL`` (no
@@ -220,6 +245,30 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
     gave_up = np.zeros(b, bool)
     unstable_dir = np.zeros((nst, b))
     rec = (np.zeros((b, n_steps)), np.zeros((b, n_steps)), np.zeros((b, n_steps)))
+    mono_out = np.full((b, nst, nst), np.nan)
+    eye = np.eye(nst)[None]
+    if jac0 is not None:
+        chord = np.flatnonzero(np.isfinite(jac0[:, 0, 0]))
+        last = np.full(b, np.inf)
+        for _ in range(CHORD_ITER):
+            if chord.size == 0:
+                break
+            xe, rx, ra, rv = integrate(model.take(chord), omega[chord], x[:, chord], n_steps,
+                                       record=chord.size)
+            r = xe - x[:, chord]
+            norm = np.max(np.abs(r) / scale[:, chord], axis=0)
+            for q, arr in zip(rec, (rx, ra, rv), strict=True):
+                q[chord] = arr
+            done = norm < NEWTON_TOL
+            conv[chord[done]] = True
+            mono_out[chord[done]] = jac0[chord[done]]
+            keep = ~done & (norm < CHORD_CONTRACTION * last[chord])
+            last[chord] = norm
+            if np.any(keep):
+                ck = chord[keep]
+                stp = np.linalg.solve(jac0[ck] - eye, -r[:, keep].T[:, :, None])[:, :, 0].T
+                x[:, ck] += stp
+            chord = chord[keep]
     it = 0
     for it in range(1, MAX_NEWTON + 1):  # noqa: B007
         gave_up |= (it > cap) | ((it > STAGNATION_ITER) & (best_norm > STAGNATION_TOL))
@@ -251,6 +300,7 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
             stable[act[done]] = np.abs(lam[idx, top]) < 1.0 + 1e-4
             unstable_dir[:, act[done]] = vec[idx, :, top].real.T
             conv[act[done]] = True
+            mono_out[act[done]] = mono[done]
         # backtrack where the residual grew, otherwise a Newton step
         worse = (norm > prev_norm[act]) & ~done
         jac = mono - np.eye(nst)[None]
@@ -272,7 +322,7 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
     # the unstable Floquet direction in state units (scaled to unit size in scale units)
     size = np.max(np.abs(unstable_dir) / scale, axis=0)
     unstable_dir = unstable_dir / np.where(size > 0, size, 1.0) * scale
-    return Orbit(x, rec[0], rec[1], rec[2], conv, stable & conv, it, unstable_dir)
+    return Orbit(x, rec[0], rec[1], rec[2], conv, stable & conv, it, unstable_dir, mono_out)
 
 
 def march(model: Model, omega: FArray, x0: FArray, n_steps: int,

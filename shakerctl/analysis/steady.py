@@ -41,8 +41,8 @@ Readings are NOT quantised or noised here (that is the data generator's job).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -156,12 +156,13 @@ def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
 
 
 # point key -> [(log damper coefficient, state at phase 0, periodic)], most recent last
-_CACHE: dict[tuple[Any, ...], list[tuple[float, NDArray[np.float64], bool]]] = {}
+_Entry = tuple[float, NDArray[np.float64], bool, NDArray[np.float64]]
+_CACHE: dict[tuple[Any, ...], list[_Entry]] = {}
 _CACHE_MAX = 20000
 _CACHE_PER_POINT = 12
 
 
-def _cache_get(key: tuple[Any, ...], coeff: float) -> tuple[NDArray[np.float64], bool] | None:
+def _cache_get(key: tuple[Any, ...], coeff: float) -> _Entry | None:
     """The cached start whose damper coefficient is nearest (in log) to ``coeff``."""
     entries = _CACHE.get(key)
     if not entries:
@@ -170,16 +171,16 @@ def _cache_get(key: tuple[Any, ...], coeff: float) -> tuple[NDArray[np.float64],
     best = min(entries, key=lambda e: abs(e[0] - lc))
     if abs(best[0] - lc) > 0.3:
         return None
-    return best[1], best[2]
+    return best
 
 
 def _cache_put(key: tuple[Any, ...], coeff: float, x0: NDArray[np.float64],
-               periodic: bool) -> None:
+               periodic: bool, mono: NDArray[np.float64]) -> None:
     if len(_CACHE) > _CACHE_MAX:
         _CACHE.clear()
     lc = math.log(coeff) if coeff > 0 else 0.0
     entries = [e for e in _CACHE.get(key, []) if abs(e[0] - lc) > 1e-9]
-    entries.append((lc, x0.copy(), periodic))
+    entries.append((lc, x0.copy(), periodic, mono.copy()))
     _CACHE[key] = entries[-_CACHE_PER_POINT:]
 
 
@@ -246,21 +247,23 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     budget = np.full(b, _sh.MAX_NEWTON)
     was_chaotic = np.zeros(b, bool)
     chaotic_start = x0.copy()
+    jac0 = np.full((b, model.n_states, model.n_states), np.nan)
     for i in warm_cols:
         hit = hits[i]
         assert hit is not None
-        x0[:, i] = hit[0]
-        if not hit[1]:
+        x0[:, i] = hit[1]
+        jac0[i] = hit[3]
+        if not hit[2]:
             budget[i] = _sh.WARM_CHAOTIC_BUDGET
             was_chaotic[i] = True
-            chaotic_start[:, i] = hit[0]
+            chaotic_start[:, i] = hit[1]
     osc, dec = fastest_rates(model, omega, guess["v_rel_amp"])
     n_steps = _sh.n_steps_for(omega, osc, dec)
     warm = len(warm_cols) == b
-    orb = _sh.shoot(model, omega, x0, n_steps, warm=warm, budget=budget)
+    orb = _sh.shoot(model, omega, x0, n_steps, warm=warm, budget=budget, jac0=jac0)
     good = orb.stable
-    for i in np.flatnonzero(good):
-        _cache_put(keys[i], float(coeffs[i]), orb.x0[:, i], True)
+    for i in map(int, np.flatnonzero(good)):
+        _cache_put(keys[i], float(coeffs[i]), orb.x0[:, i], True, orb.mono[i])
     stroke = np.full(b, np.nan)
     accel = np.full(b, np.nan)
     raw = np.full(b, np.nan)
@@ -275,7 +278,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
         rd = _hb.readings(orb.x_beam[gi], orb.a_beam[gi], omega[gi], measurement)
         stroke[gi], accel[gi], raw[gi] = rd["stroke"], rd["accel"], rd["accel_raw"]
         vamp[gi] = 0.5 * (orb.v_rel[gi].max(axis=1) - orb.v_rel[gi].min(axis=1))
-        for j, i in enumerate(gi):
+        for j, i in enumerate(map(int, gi)):
             sig_x[i], sig_a[i], sig_f[i] = orb.x_beam[i], orb.a_beam[i], rd["a_filt"][j]
     bad = np.flatnonzero(~good)
     if bad.size:
@@ -294,11 +297,12 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
         sub = model.take(bad)
         xend, rx, ra, rv = _sh.march(sub, omega[bad], start, n_steps, cycles)
         med = _cycle_medians(rx, ra, rv, omega[bad], n_steps, measurement, skip)
-        for j, i in enumerate(bad):
+        for j, i in enumerate(map(int, bad)):
             if np.all(np.isfinite(xend[:, j])):
                 # settled onto a periodic orbit after all: next time try Newton again
-                _cache_put(keys[i], float(coeffs[i]), xend[:, j], bool(med["settled"][j]))
-        for j, i in enumerate(bad):
+                _cache_put(keys[i], float(coeffs[i]), xend[:, j], bool(med["settled"][j]),
+                           np.full((model.n_states, model.n_states), np.nan))
+        for j, i in enumerate(map(int, bad)):
             stroke[i], accel[i], raw[i], vamp[i] = (med["stroke"][j], med["accel"][j],
                                                     med["accel_raw"][j], med["v_rel_amp"][j])
             methods[i] = "cycles-median"
