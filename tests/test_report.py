@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 import re
 import shlex
+import subprocess
+import sys
 from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
@@ -130,11 +132,22 @@ def cli_json(args: list[str]) -> Any:
     return json.loads(res.stdout)
 
 
+def run_cli(args: list[str], timeout_s: float = 1800.0) -> subprocess.CompletedProcess[str]:
+    """The real command in a fresh process (no caches warmed by other tests)."""
+    return subprocess.run([sys.executable, "-c", "from shakerctl.cli.app import main; main()",
+                           *args], capture_output=True, text=True, timeout=timeout_s,
+                          cwd=ROOT, check=False)
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, str, ReportParser]:
+    """``shakerctl report --strict --json`` on the embedded default, in a fresh process."""
     out = tmp_path_factory.mktemp("report") / "kramer1967.html"
-    result = build_report(None, None, out, strict=True)
+    proc = run_cli(["report", "--out", str(out), "--strict", "--json", "--quiet"])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    result = json.loads(proc.stdout)
     html = out.read_text(encoding="utf-8")
+    assert result["size_bytes"] == len(html.encode("utf-8"))
     return result, html, parse(html)
 
 
@@ -154,7 +167,8 @@ def hostile_scenario(tmp_path: Path) -> Path:
 def test_every_section_present(built: tuple[Any, str, ReportParser]) -> None:
     result, html, p = built
     assert list(p.sections) == ["contents-status", *SECTION_IDS]
-    assert [s.id for s in result.sections] == list(SECTION_IDS)
+    assert [s["id"] for s in result["sections"]] == list(SECTION_IDS)
+    assert not result["warnings"], result["warnings"]
     for sid in SECTION_IDS:
         sec = p.sections[sid]
         assert sec["status"] in ("complete", "partial", "missing")
@@ -324,7 +338,11 @@ def test_diagnosis_matches_cli_json(built: tuple[Any, str, ReportParser]) -> Non
     _, _, p = built
     if p.sections["diagnosis"]["status"] == "missing":
         pytest.skip("diagnosis not available")
-    js = _cli_or_skip(["diagnose", "--json"])
+    proc = run_cli(["diagnose", "--json"])
+    if proc.returncode == 1 and "not built yet" in proc.stderr:
+        pytest.skip("`shakerctl diagnose` is not built yet")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    js = json.loads(proc.stdout)
     assert js, "diagnose printed no machine"
     for machine, d in js.items():
         base = table_by_key(p, f"diagnosis.{machine}.baseline")

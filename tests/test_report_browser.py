@@ -182,7 +182,7 @@ def _pixel_stats(png: bytes) -> tuple[float, int]:
 
     img = Image.open(io.BytesIO(png)).convert("L")
     stat = ImageStat.Stat(img)
-    return float(stat.var[0]), len(set(img.getdata()))
+    return float(stat.var[0]), sum(1 for count in img.histogram() if count)
 
 
 IMAGES_JS = """(() => {

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from shakerctl.cli.common import ScenarioOpt, err_console, handle_input_errors
+from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, err_console, handle_input_errors
 from shakerctl.errors import InputError
 
 
@@ -23,7 +23,11 @@ def report(
     section: Annotated[list[str] | None, typer.Option(
         "--section", help="Build only these sections (repeatable): models, sweeps, thesis, "
                           "measured, diagnosis, schedule.")] = None,
+    strict: Annotated[bool, typer.Option(
+        "--strict", help="Stop with the analysis's error (exit 1) when one fails, instead of "
+                         "reporting its section as failed.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    json_out: JsonOpt = False,
 ) -> None:
     """Write one self-contained HTML report: machines and models, frequency sweeps, the
     thesis reproduced, measured vs model, the diagnosis and the valve schedule."""
@@ -42,14 +46,19 @@ def report(
         raise InputError("--out is a directory; give a file name", path=str(target))
     with Progress(TextColumn("[bold]{task.description:<22}"), BarColumn(),
                   TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
-                  console=err_console, transient=False, disable=quiet) as bar:
+                  console=err_console, transient=False, disable=quiet or json_out) as bar:
         task = bar.add_task("Report", total=1)
 
         def progress(label: str, done: int, total: int) -> None:
             bar.update(task, description=label, completed=done, total=total)
 
-        result = build_report(scn, data, target, progress, sections=section or None)
+        result = build_report(scn, data, target, progress, sections=section or None,
+                              strict=strict)
     for w in result.warnings:
         err_console.print(f"shakerctl: warning: {w}", markup=False)
+    if json_out:
+        from shakerctl.io import dumps
+
+        echo_json(dumps(result.summary()))
     err_console.print(f"wrote {result.path} ({result.size_bytes / 1e6:.2f} MB, "
                       f"{result.build_s:.1f} s)", markup=False)

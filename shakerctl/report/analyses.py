@@ -220,8 +220,10 @@ def _diff(rows: list[dict[str, Any]], a: str, b: str) -> list[float | None]:
     out: list[float | None] = []
     for r in rows:
         x, y = r.get(a), r.get(b)
-        ok = isinstance(x, int | float) and isinstance(y, int | float)
-        out.append(float(x) - float(y) if ok and x == x and y == y else None)
+        if isinstance(x, int | float) and isinstance(y, int | float) and x == x and y == y:
+            out.append(float(x) - float(y))
+        else:
+            out.append(None)
     return out
 
 

@@ -37,7 +37,7 @@ _RC: dict[str, Any] = {
 def figure_svg(fig: Figure) -> str:
     """The figure as SVG text, deterministic (fixed hash salt, no date, no version stamp)."""
     buf = io.StringIO()
-    with matplotlib.rc_context(_RC):
+    with matplotlib.rc_context(_RC):  # type: ignore[arg-type]
         fig.savefig(buf, format="svg", bbox_inches="tight",
                     metadata={"Date": None, "Creator": None})
     plt.close(fig)

@@ -189,7 +189,7 @@ def _param_rows(scn: Scenario) -> tuple[list[list[Any]], list[list[Any]]]:
     def lst(xs: Sequence[float]) -> str:
         return ", ".join(fmt(x) for x in xs)
 
-    const = [
+    const: list[list[Any]] = [
         ["M1", "housing mass", c.housing_mass_lb_s2_in, "lb-s^2/in"],
         ["M2", "boom + beam mass (no added weight)", c.boom_mass_lb_s2_in, "lb-s^2/in"],
         ["R", "crank throw", c.crank_throw_in, "in"],
@@ -198,7 +198,7 @@ def _param_rows(scn: Scenario) -> tuple[list[list[Any]], list[list[Any]]]:
         ["W", "added weights tested", lst(cg.added_weight_lb), "lb"],
         ["f", "test frequencies", lst(cg.freq_cpm), "cpm"],
     ]
-    var = [
+    var: list[list[Any]] = [
         ["M1", "housing mass", v.housing_mass_lb_s2_in, "lb-s^2/in"],
         ["M2", "slide + cylinder barrel mass", v.slide_mass_lb_s2_in, "lb-s^2/in"],
         ["M3", "piston rod + beam mass (no added weight)", v.rod_mass_lb_s2_in, "lb-s^2/in"],
