@@ -156,3 +156,23 @@ def test_fast_solver_matches_bruteforce(case):
         assert fast.v_rel_amp_in_s == pytest.approx(brute.v_rel_amp_in_s, rel=0.02)
     else:
         assert math.isnan(fast.v_rel_amp_in_s)
+
+
+@pytest.mark.parametrize("effect,name,values", [
+    (CoulombFriction(), "friction_lb", [40.0, 70.0, 100.0]),
+    (FluidCompliance(), "hydraulic_stiffness_lb_in", [800.0, 2000.0, 4000.0]),
+    (Clearance(0.05, 3e4), "gap_in", [0.01, 0.04, 0.1]),
+])
+def test_per_point_effect_params_equal_separate_calls(effect, name, values):
+    plant = VAR.plant(68.0, 0.0)
+    freq = np.array([325.0, 457.0, 535.0])
+    clear_cache()
+    r = steady_states(plant, freq, 3.0, effect, MEAS, effect_params={name: values})
+    for i, v in enumerate(values):
+        one = steady_states(plant, freq[i:i + 1], 3.0, dataclasses.replace(effect, **{name: v}),
+                            MEAS)
+        tol = 5e-3 if one.method[0] == "cycles-median" else 1e-3
+        assert r.stroke_pp_in[i] == pytest.approx(one.stroke_pp_in[0], rel=tol)
+        assert r.accel_0p_in_s2[i] == pytest.approx(one.accel_0p_in_s2[0], rel=tol)
+    with pytest.raises(ValueError, match="per-point"):
+        steady_states(plant, freq, 3.0, None, MEAS, effect_params={name: values})

@@ -26,14 +26,16 @@ shape ``(n_states, batch)`` and each parameter broadcasts against ``(batch,)``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.effects.base import Effect
-from shakerctl.effects.clearance import Clearance
+from shakerctl.effects.clearance import CONTACT_DAMPING_RATIO, Clearance
+from shakerctl.effects.coulomb_friction import CoulombFriction
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.model.params import Plant
 
@@ -78,6 +80,14 @@ class Model:
     gap: FArray
     kc: FArray
     cc: FArray               # contact damping
+    fric: FArray = field(default_factory=lambda: np.zeros(0))  # Coulomb friction per point
+
+    @cached_property
+    def law(self) -> Effect:
+        """The damper effect with its per-point parameters (Coulomb friction per point)."""
+        if isinstance(self.damper, CoulombFriction) and self.fric.size:
+            return replace(self.damper, friction_lb=self.fric)  # type: ignore[arg-type]
+        return self.damper
 
     @property
     def n_states(self) -> int:
@@ -108,22 +118,30 @@ class Model:
 
     def take(self, idx: NDArray[np.intp]) -> Model:
         """The same model restricted to the batch columns ``idx``."""
-        kw = {f: getattr(self, f)[idx] for f in ("m1", "m2", "m3", "k", "cb", "coeff", "k_h",
-                                                 "gap", "kc", "cc")}
-        return Model(self.machine, self.kin, self.damper, self.clearance, self.maxwell,
-                     r=self.r, **kw)
+        kw = {f: getattr(self, f)[idx] for f in PER_POINT if getattr(self, f).size}
+        return replace(self, **kw)  # type: ignore[arg-type]
 
     def tile(self, reps: int) -> Model:
         """The model with its batch repeated ``reps`` times (``np.tile`` order)."""
-        kw = {f: np.tile(getattr(self, f), reps) for f in ("m1", "m2", "m3", "k", "cb",
-                                                           "coeff", "k_h", "gap", "kc", "cc")}
-        return Model(self.machine, self.kin, self.damper, self.clearance, self.maxwell,
-                     r=self.r, **kw)
+        kw = {f: np.tile(getattr(self, f), reps) for f in PER_POINT if getattr(self, f).size}
+        return replace(self, **kw)  # type: ignore[arg-type]
+
+
+PER_POINT = ("m1", "m2", "m3", "k", "cb", "coeff", "k_h", "gap", "kc", "cc", "fric")
+PER_POINT_PARAMS = {"gap_in": "gap", "contact_stiffness_lb_in": "kc", "friction_lb": "fric",
+                    "hydraulic_stiffness_lb_in": "k_h"}
 
 
 def build_model(plants: Sequence[Plant], damping: FArray | None,
-                effect: Effect | Sequence[Effect] | None) -> Model:
-    """Batch model of ``plants`` (one per point, same machine and crank throw)."""
+                effect: Effect | Sequence[Effect] | None,
+                effect_params: Mapping[str, ArrayLike] | None = None) -> Model:
+    """Batch model of ``plants`` (one per point, same machine and crank throw).
+
+    ``effect_params`` optionally gives per-point values (arrays ``(n,)``) of the effects'
+    global parameters, overriding the instances' values: ``gap_in``,
+    ``contact_stiffness_lb_in``, ``friction_lb``, ``hydraulic_stiffness_lb_in`` (the
+    effect must be present; ``rod_length_in`` cannot vary within a batch).
+    """
     machine = plants[0].machine
     if any(p.machine != machine for p in plants):
         raise ValueError("a batch must hold one machine")
@@ -155,9 +173,25 @@ def build_model(plants: Sequence[Plant], damping: FArray | None,
         cc = np.array([clear.contact_damping(a, b) for a, b in zip(m1, m2, strict=True)])
     else:
         gap, kc, cc = np.zeros(n), np.full(n, np.inf), np.zeros(n)
+    fric = np.full(n, damper.friction_lb) if isinstance(damper, CoulombFriction) \
+        else np.zeros(0)  # type: ignore[attr-defined]
+    arrays = {"gap": gap, "kc": kc, "k_h": k_h, "fric": fric}
+    present = {"gap": clear is not None, "kc": clear is not None, "k_h": maxwell,
+               "fric": fric.size > 0}
+    for name, values in (effect_params or {}).items():
+        if name not in PER_POINT_PARAMS:
+            raise ValueError(f"no per-point parameter {name!r} (per-point: "
+                             f"{', '.join(PER_POINT_PARAMS)})")
+        field_name = PER_POINT_PARAMS[name]
+        if not present[field_name]:
+            raise ValueError(f"per-point {name!r} given but its effect is not in the model")
+        arrays[field_name] = np.broadcast_to(np.asarray(values, float), (n,)).copy()
+    if clear is not None and effect_params and "contact_stiffness_lb_in" in effect_params:
+        cc = 2.0 * CONTACT_DAMPING_RATIO * np.sqrt(arrays["kc"] * m1 * m2 / (m1 + m2))
     return Model(machine, slots.get("kinematics", _BASE), damper, clear, maxwell, m1, m2, m3,
                  np.array([p.k for p in plants], float),
-                 np.array([p.c_beam for p in plants], float), r, coeff, k_h, gap, kc, cc)
+                 np.array([p.c_beam for p in plants], float), r, coeff, arrays["k_h"],
+                 arrays["gap"], arrays["kc"], cc, arrays["fric"])
 
 
 CrankValues = tuple[float, float, float]
@@ -250,7 +284,7 @@ def rhs(model: Model, t: FArray, x: FArray, omega: FArray,
 def _damper(model: Model, x: FArray, vr: FArray) -> FArray:
     if model.maxwell:
         return model.k_h * x[-1]
-    return model.damper.damper_force(vr, model.coeff)
+    return model.law.damper_force(vr, model.coeff)
 
 
 def fastest_rates(model: Model, omega: FArray, v_rel_amp: FArray) -> tuple[FArray, FArray]:
@@ -274,8 +308,8 @@ def fastest_rates(model: Model, omega: FArray, v_rel_amp: FArray) -> tuple[FArra
             osc = np.maximum(osc, np.sqrt(model.k_h / mr))
             dec = np.maximum(dec, model.k_h / model.coeff + model.coeff / mr)
         else:
-            slope = np.maximum(model.damper.damper_slope(0.0, model.coeff),
-                               model.damper.damper_slope(v_rel_amp, model.coeff))
+            slope = np.maximum(model.law.damper_slope(0.0, model.coeff),
+                               model.law.damper_slope(v_rel_amp, model.coeff))
             dec = np.maximum(dec, slope / mr)
     return np.asarray(osc), np.asarray(dec)
 

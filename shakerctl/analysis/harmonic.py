@@ -19,7 +19,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.analysis.dynamics import FArray, Model, lowpass_frf
-from shakerctl.effects.fluid_compliance import maxwell_impedance
 from shakerctl.model.scenario import MeasurementModel
 
 CArray = NDArray[np.complex128]
@@ -27,9 +26,11 @@ CArray = NDArray[np.complex128]
 
 def damper_impedance(model: Model, omega_k: FArray, c_eq: FArray | None = None) -> CArray:
     """Complex damper impedance per point and harmonic (``(batch, K)``)."""
-    c = model.coeff if c_eq is None else c_eq
-    kh = float(model.k_h[0]) if model.maxwell else math.inf
-    return maxwell_impedance(omega_k, c[:, None], kh)
+    c = (model.coeff if c_eq is None else c_eq)[:, None]
+    if not model.maxwell:
+        return np.asarray(c + 0j * omega_k)
+    kh = model.k_h[:, None]
+    return np.asarray(c * kh / (kh + 1j * omega_k * c))
 
 
 def beam_and_slide_frf(model: Model, omega_k: FArray,

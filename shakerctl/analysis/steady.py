@@ -42,7 +42,7 @@ Readings are NOT quantised or noised here (that is the data generator's job).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -135,14 +135,25 @@ def steady_state(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
 
 def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
                   damping_lb_s_in: ArrayLike | None, effect: EffectArg,
-                  measurement: MeasurementModel) -> SteadyReadings:
+                  measurement: MeasurementModel,
+                  effect_params: Mapping[str, ArrayLike] | None = None) -> SteadyReadings:
     """Readings at many points at once (vectorised over points; use this inside fits).
 
     ``plants`` is one plant for all points or one per point (same machine); ``freq_cpm`` and
     ``damping_lb_s_in`` broadcast to the number of points (``damping`` ``None`` for the
-    constant machine).  Repeated calls with nearby parameters are warm-started from the
-    previous periodic solutions (a small module cache keyed by the point and the model's
-    structure), so a fit's finite differences are cheap.
+    constant machine).  ``effect_params`` optionally gives per-point values of the effect's
+    global parameters (arrays broadcasting to the points), overriding the instance's: e.g.
+    ``steady_states(plants, f, None, Clearance(), meas, effect_params={"gap_in": g,
+    "contact_stiffness_lb_in": k})`` evaluates a whole table of parameter sets in ONE batch.
+    Per point: ``gap_in``, ``contact_stiffness_lb_in``, ``friction_lb``,
+    ``hydraulic_stiffness_lb_in`` (``rod_length_in`` must be one value per call).  Points that
+    share a batch share its RK4 step count (set by the stiffest point): group points of very
+    different contact stiffness into separate calls for speed.
+
+    Repeated calls with nearby parameters are warm-started from the previous periodic
+    solutions (a module cache keyed by the point, the model's structure and the effect
+    parameters in 5 % bins), with chord iterations on the cached monodromy matrix, so a
+    fit's finite differences are cheap.
     """
     freq = np.atleast_1d(np.asarray(freq_cpm, dtype=float))
     plist = [plants] * len(freq) if isinstance(plants, Plant) else list(plants)
@@ -152,7 +163,8 @@ def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
         freq = np.full(len(plist), freq[0])
     if len(plist) != len(freq):
         raise ValueError(f"{len(plist)} plants for {len(freq)} frequencies")
-    return _solve(plist, freq, damping_lb_s_in, effect, measurement, signals=False)[0]
+    return _solve(plist, freq, damping_lb_s_in, effect, measurement, signals=False,
+                  effect_params=effect_params)[0]
 
 
 # point key -> [(log damper coefficient, state at phase 0, periodic)], most recent last
@@ -194,33 +206,44 @@ def _structure_key(model: Model) -> tuple[Any, ...]:
             type(model.damper).__name__, model.maxwell, model.r)
 
 
+def _bins(v: FArray) -> FArray:
+    """Effect parameters in 5 % bins (log): a warm start comes from the same bin only."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.round(np.log(np.abs(v)) / 0.05)
+    return np.where(np.isfinite(out), out, 1e9)
+
+
 def _point_keys(model: Model, omega: FArray) -> list[tuple[Any, ...]]:
     sk = _structure_key(model)
+    b = len(omega)
+    eff = [_bins(getattr(model, f)) if getattr(model, f).size else np.zeros(b)
+           for f in ("gap", "kc", "fric", "k_h")]
     return [sk + tuple(float(v) for v in vals) for vals in zip(
-        model.m1, model.m2, model.m3, model.k, model.cb, omega, strict=True)]
+        model.m1, model.m2, model.m3, model.k, model.cb, omega, *eff, strict=True)]
 
 
 def _guess(model: Model, omega: FArray, measurement: MeasurementModel) -> dict[str, FArray]:
     """Linear steady state with the damper replaced by its describing-function equivalent."""
     lin = _hb.linear_periodic(model, omega, measurement, n=128, upsample=2)
     if model.machine == "variable" and not model.maxwell and not model.damper.linear:
-        c_eq = np.maximum(model.damper.equivalent_viscous(
+        c_eq = np.maximum(model.law.equivalent_viscous(
             0.5 * model.r * omega, model.coeff), 1e-3)
         for _ in range(8):
             lin = _hb.linear_periodic(model, omega, measurement, n=128, upsample=2, c_eq=c_eq)
-            new = np.maximum(model.damper.equivalent_viscous(lin["v_rel_amp"], model.coeff),
+            new = np.maximum(model.law.equivalent_viscous(lin["v_rel_amp"], model.coeff),
                              1e-3)
             c_eq = np.sqrt(c_eq * new)
     return lin
 
 
 def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect: EffectArg,
-           measurement: MeasurementModel, signals: bool
+           measurement: MeasurementModel, signals: bool,
+           effect_params: Mapping[str, ArrayLike] | None = None
            ) -> tuple[SteadyReadings, list[SteadyState]]:
     machine = plants[0].machine
     damp = None if (machine == "constant" or damping is None) else np.broadcast_to(
         np.asarray(damping, dtype=float), freq.shape)
-    model = build_model(plants, damp, effect)
+    model = build_model(plants, damp, effect, effect_params)
     omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
     b = len(freq)
     if model.is_linear():
@@ -378,7 +401,7 @@ def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | 
         c_eq = damp
         if damp is not None and not model.damper.linear:
             c_eq = float(_guess(model, omega, measurement)["v_rel_amp"][0])
-            c_eq = float(model.damper.equivalent_viscous(c_eq, damp))
+            c_eq = float(model.law.equivalent_viscous(c_eq, damp))
         seconds = max(4.0, _bf.settle_seconds(plant, c_eq) * (2.0 if start == "rest" else 1.0))
     res = _bf.bruteforce(plant, float(freq_cpm), damp, effect, measurement, x0, seconds,
                          cycles, samples_per_cycle, rtol, method)
