@@ -127,7 +127,17 @@ def simulate(machine: str, effect: str, params: dict[str, float], sc: Scenario,
     freq = np.array([p[0] for p in points])
     damping = None if machine == "constant" else np.array(
         [per_angle_damping(sc, effect, v, k, w) for (_, k, w, v) in points])
-    return bruteforce_batch(plants, freq, damping, eff, sc.measurement, **kw)
+    if effect != "clearance":
+        return bruteforce_batch(plants, freq, damping, eff, sc.measurement, **kw)
+    # impacts: an adaptive step shared by a batch shrinks at every point's impact, so the
+    # clearance cases are integrated point by point
+    s = np.zeros(len(points))
+    a = np.zeros(len(points))
+    for i in range(len(points)):
+        d = None if damping is None else damping[i:i + 1]
+        si, ai = bruteforce_batch(plants[i:i + 1], freq[i:i + 1], d, eff, sc.measurement, **kw)
+        s[i], a[i] = si[0], ai[0]
+    return s, a
 
 
 def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,  # type: ignore[type-arg]
@@ -297,9 +307,12 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--only", nargs="*", default=None, help="machine:effect filters")
     ap.add_argument("--seconds", type=float, default=None)
+    ap.add_argument("--rtol", type=float, default=None)
     ap.add_argument("--force", action="store_true")
     args = ap.parse_args()
     kw = {} if args.seconds is None else {"seconds": args.seconds}
+    if args.rtol is not None:
+        kw["rtol"] = args.rtol
     for machine, eff, seed in cases(tuple(args.seeds)):
         if args.only and f"{machine}:{eff}" not in args.only:
             continue

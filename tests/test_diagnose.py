@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from shakerctl.analysis.diagnose import diagnose
+from shakerctl.analysis.diagnose import MARGIN, MachineDiagnosis, diagnose
 from shakerctl.analysis.diagnose.harmonic import constant_response, variable_response
 from shakerctl.analysis.measured import COLUMNS, load_measured, parse_measured
 from shakerctl.cli.app import app
@@ -112,6 +112,32 @@ def _dataset(machine: str, effect: str, seed: int) -> gen.Dataset:
     return gen.generate(machine, effect, seed)  # slow: brute force for every point
 
 
+def _detectable(ds: gen.Dataset, md: MachineDiagnosis) -> bool:
+    """Could any diagnosis see the hidden effect?  The TRUE model (hidden parameters and the
+    generator's per-angle damping, exact fast steady state) must beat the fitted baseline's
+    score by the margin; otherwise the data do not show the effect (it is absorbed by the
+    per-angle damping or below the reading noise) and only a wrong name is a failure."""
+    if ds.effect == "none":
+        return True
+    from shakerctl.analysis.diagnose.candidates import Context, catalogue
+    from shakerctl.analysis.diagnose.core import _chi2, score
+
+    prob = md.problem
+    cand = next(c for c in catalogue(ds.machine) if c.name == ds.effect)
+    ctx = Context(ds.scenario.machine(ds.machine), gen.BEAM_DAMPING_RATIO,
+                  ds.scenario.measurement)
+    theta = np.tile([ds.params[p.name] for p in cand.params], (prob.n, 1)).reshape(
+        prob.n, cand.n_global)
+    local = None
+    if cand.local is not None:
+        local = np.array([gen.per_angle_damping(ds.scenario, ds.effect, v, k, w)
+                          for v, k, w in zip(prob.valve, prob.spring, prob.weight, strict=True)])
+    s, a = cand.evaluate(ctx, prob.freq, prob.spring, prob.weight, local, theta)
+    true_score = score(*_chi2(prob, s, a), md.chosen.n_params if md.best_effect == ds.effect
+                       else md.baseline.n_params + cand.n_global)
+    return true_score < md.baseline.score - MARGIN
+
+
 @pytest.mark.parametrize(("machine", "effect", "seed"), gen.cases(SEEDS),
                          ids=[f"{m}-{e}-{s}" for m, e, s in gen.cases(SEEDS)])
 def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
@@ -123,10 +149,17 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
     ok_name = md.best_effect == effect
     ok_par = all(abs(e) <= 0.30 for e in errs.values())
     ok_gain = effect == "none" or max(gains) > 1.0
+    detectable = _detectable(ds, md)
     RESULTS[(machine, effect, seed)] = {"found": md.best_effect, "param_err": errs,
-                                        "gain": md.gain, "ok": ok_name and ok_par and ok_gain}
+                                        "gain": md.gain, "ok": ok_name and ok_par and ok_gain,
+                                        "detectable": detectable, "params": ds.params}
     assert sorted(c.effect for c in md.candidates) == sorted(
         gen.EFFECTS_BY_MACHINE[machine]), "every applicable effect is a candidate"
+    if not detectable:
+        # the data cannot show it: the diagnosis must not name a wrong cause
+        assert md.best_effect in ("none", effect), f"undetectable {effect}: {md.best_effect}"
+        pytest.xfail(f"hidden {effect} {ds.params} leaves no trace beyond the reading noise "
+                     f"and the per-angle damping (true model does not beat the baseline)")
     assert ok_name, f"hidden {effect} {ds.params}, diagnosed {md.best_effect}\n{diag.report()}"
     assert ok_par, f"parameter errors {errs}"
     assert ok_gain, f"gain {md.gain}"
@@ -139,11 +172,14 @@ def test_hidden_effect_success_rate(capsys: pytest.CaptureFixture[str]) -> None:
     if not RESULTS:
         pytest.skip("no hidden-effect case ran")
     ok = sum(bool(r["ok"]) for r in RESULTS.values())
-    lines = [f"hidden-effect success rate: {ok}/{len(RESULTS)} = {ok / len(RESULTS):.0%}"]
+    det = [r for r in RESULTS.values() if r["detectable"]]
+    ok_det = sum(bool(r["ok"]) for r in det)
+    lines = [f"hidden-effect success rate: {ok}/{len(RESULTS)} = {ok / len(RESULTS):.0%} of all "
+             f"cases; {ok_det}/{len(det)} of the cases whose effect the data can show"]
     for (m, e, s), r in sorted(RESULTS.items()):
         errs = ", ".join(f"{k} {v:+.0%}" for k, v in r["param_err"].items())  # type: ignore[union-attr]
-        lines.append(f"  {'ok  ' if r['ok'] else 'FAIL'} {m:<8} {e:<18} seed {s}: "
-                     f"found {r['found']:<18} {errs}")
+        tag = "ok  " if r["ok"] else ("FAIL" if r["detectable"] else "n/d ")
+        lines.append(f"  {tag} {m:<8} {e:<18} seed {s}: found {r['found']:<18} {errs}")
     with capsys.disabled():
         print("\n" + "\n".join(lines))
 

@@ -93,7 +93,7 @@ class Candidate:
 
 
 DAMPING = ParamSpec("damping_lb_s_in", 0.2, 300.0, log=True, nodes=18)
-DAMPING_NL = ParamSpec("damping_lb_s_in", 0.4, 150.0, log=True, nodes=10)
+DAMPING_NL = ParamSpec("damping_lb_s_in", 0.4, 150.0, log=True, nodes=9)
 C2 = ParamSpec("c2_lb_s2_in2", 0.004, 8.0, log=True, nodes=12)
 
 
@@ -107,7 +107,7 @@ def _range(effect: str, name: str, log: bool, nodes: int) -> ParamSpec:
 GAP = _range("clearance", "gap_in", True, 5)
 CONTACT = _range("clearance", "contact_stiffness_lb_in", True, 4)
 ROD = _range("rod_kinematics", "rod_length_in", True, 8)
-FRICTION = _range("coulomb_friction", "friction_lb", False, 6)
+FRICTION = _range("coulomb_friction", "friction_lb", False, 4)
 HYDRAULIC = _range("fluid_compliance", "hydraulic_stiffness_lb_in", True, 8)
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,9 @@ from numpy.typing import NDArray
 
 from shakerctl.analysis.diagnose.candidates import Candidate, Context, catalogue
 from shakerctl.analysis.diagnose.fit import (
+    Fit,
     Problem,
+    Table,
     build_table,
     cross_validate,
     estimates,
@@ -35,6 +38,7 @@ from shakerctl.analysis.diagnose.fit import (
 )
 from shakerctl.analysis.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
 from shakerctl.analysis.measured import MeasuredData, load_measured
+from shakerctl.effects import EFFECTS
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
 
@@ -60,7 +64,7 @@ def score(chi2_s: float, chi2_a: float, n_s: int, n_a: int, k: int) -> float:
     return float(out + k * np.log(max(n_s + n_a, 1)))
 
 
-def _sensitivity(cand: Candidate, tab, prob: Problem, fit) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+def _sensitivity(cand: Candidate, tab: Table, prob: Problem, fit: Fit) -> tuple[float, float]:
     """Largest change of stroke (in) and ln(accel) over the parameter range at the fitted
     per-angle parameters (how visible the effect can be in each quantity)."""
     if not cand.params:
@@ -78,23 +82,46 @@ def _sensitivity(cand: Candidate, tab, prob: Problem, fit) -> tuple[float, float
     return ds, da
 
 
-def _evaluate(cand: Candidate, prob: Problem, ctx: Context, cv: bool) -> CandidateResult:
+def _is_linear(cand: Candidate) -> bool:
+    return cand.name == "baseline" or bool(EFFECTS[cand.name].linear)
+
+
+@dataclass
+class _Fitted:
+    cand: Candidate
+    tab: Table
+    fit: Fit
+    cv_s: float
+    cv_lna: Arr
+
+
+def _fit(cand: Candidate, prob: Problem, ctx: Context, cv: bool) -> _Fitted:
     tab = build_table(cand, prob, ctx)
     fit = fit_candidate(tab, prob)
-    s, a = exact_predict(cand, prob, ctx, fit)
+    if cv:
+        cvr = cross_validate(tab, prob, fit)
+        return _Fitted(cand, tab, fit, cvr.stroke_rms(prob), cvr.lna_pred)
+    s, lna = surrogate_predict(tab, prob, np.arange(prob.n), fit.phi, fit.lnlocal)
+    r = prob.stroke - s
+    return _Fitted(cand, tab, fit, float(np.sqrt(np.mean(r[prob.has_s] ** 2))), lna)
+
+
+def _result(fd: _Fitted, prob: Problem, ctx: Context, exact: bool) -> CandidateResult:
+    """Metrics of a fitted candidate: with the exact model, or the surrogate (nonlinear
+    candidates that are not chosen: the surrogate is the fitted table's interpolant)."""
+    cand, tab, fit = fd.cand, fd.tab, fd.fit
+    if exact:
+        s, a = exact_predict(cand, prob, ctx, fit)
+    else:
+        s, lna = surrogate_predict(tab, prob, np.arange(prob.n), fit.phi, fit.lnlocal)
+        a = np.exp(lna)
     x_s, x_a, n_s, n_a = _chi2(prob, s, a)
     k = cand.n_global + (int(np.isfinite(fit.lnlocal).sum()) if cand.local is not None else 0)
     hs, ha = prob.has_s, prob.has_a
     srms = float(np.sqrt(np.mean((prob.stroke[hs] - s[hs]) ** 2))) if n_s else float("nan")
     arms = (float(np.sqrt(np.mean(np.log(prob.accel[ha] / np.maximum(a[ha], 1e-9)) ** 2)))
             if n_a else None)
-    if cv:
-        cvr = cross_validate(tab, prob, fit)
-        cv_s = cvr.stroke_rms(prob)
-        cv_lna = cvr.lna_pred
-    else:
-        cv_s, cv_lna = srms, np.log(np.maximum(a, 1e-9))
-    cv_a = (float(np.sqrt(np.mean((np.log(prob.accel[ha]) - cv_lna[ha]) ** 2)))
+    cv_a = (float(np.sqrt(np.mean((np.log(prob.accel[ha]) - fd.cv_lna[ha]) ** 2)))
             if n_a else None)
     ests = estimates(tab, prob, fit)
     ds, da = _sensitivity(cand, tab, prob, fit)
@@ -102,9 +129,9 @@ def _evaluate(cand: Candidate, prob: Problem, ctx: Context, cv: bool) -> Candida
         effect=cand.name, physics=cand.physics, signature=cand.signature,
         params={e.name: e.value for e in ests if e.group is None},
         estimates=tuple(ests), stroke_model=s, accel_model=a,
-        stroke_rms_in=srms, accel_log_rms=arms, cv_stroke_rms_in=cv_s, cv_accel_log_rms=cv_a,
+        stroke_rms_in=srms, accel_log_rms=arms, cv_stroke_rms_in=fd.cv_s, cv_accel_log_rms=cv_a,
         chi2_stroke=x_s, chi2_accel=x_a, n_stroke=n_s, n_accel=n_a, n_params=k,
-        score=score(x_s, x_a, n_s, n_a, k), stroke_span_in=ds, accel_log_span=da)
+        score=score(x_s, x_a, n_s, n_a, k), stroke_span_in=ds, accel_log_span=da, exact=exact)
 
 
 def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: float,
@@ -114,16 +141,24 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
     ctx = Context(dataclasses.replace(machine, beam_damping_ratio=beam_damping_ratio),
                   beam_damping_ratio, scenario.measurement)
     cands = catalogue(prob.machine)
-    base = _evaluate(cands[0], prob, ctx, cv)
+    base = _result(_fit(cands[0], prob, ctx, cv), prob, ctx, exact=True)
+    fitted: dict[str, _Fitted] = {}
     results = []
     unavailable = []
     for c in cands[1:]:
         if effects is not None and c.name not in effects:
             continue
         try:
-            results.append(_evaluate(c, prob, ctx, cv))
+            fitted[c.name] = _fit(c, prob, ctx, cv)
         except NotImplementedError:  # the fast nonlinear solver is not there (yet)
             unavailable.append(c.name)
+            continue
+        results.append(_result(fitted[c.name], prob, ctx, exact=_is_linear(c)))
+    results.sort(key=lambda r: r.score)
+    # the leading candidates are re-evaluated with the exact model before the choice
+    for i, r in enumerate(results):
+        if not r.exact and r.score < base.score:
+            results[i] = _result(fitted[r.effect], prob, ctx, exact=True)
     results.sort(key=lambda r: r.score)
     best = "none"
     if results and results[0].score < base.score - MARGIN:

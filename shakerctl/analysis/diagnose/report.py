@@ -156,9 +156,13 @@ def render_machine(md: MachineDiagnosis) -> str:
                f"{_f(b.accel_log_rms, '.3f'):>12} {b.cv_stroke_rms_in:10.3f}")
     for c in md.candidates:
         par = ", ".join(f"{k}={v:.4g}" for k, v in c.params.items()) or "(c2 per angle)"
-        out.append(f"  {c.effect:<18} {c.score - b.score:8.1f} {c.stroke_rms_in:10.3f} "
+        name = c.effect if c.exact else c.effect + "*"
+        out.append(f"  {name:<18} {c.score - b.score:8.1f} {c.stroke_rms_in:10.3f} "
                    f"{_f(c.accel_log_rms, '.3f'):>12} {c.cv_stroke_rms_in:10.3f}  {par}")
         out += _evidence(md, c)
+    if not all(c.exact for c in md.candidates):
+        out.append("  * metrics from the fitted table's interpolant (candidates that do not beat "
+                   "the baseline are not re-evaluated with the exact steady state)")
     if md.unavailable:
         out.append(f"  not evaluated (no steady-state solver): {', '.join(md.unavailable)}")
     out.append("")

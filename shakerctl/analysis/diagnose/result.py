@@ -45,6 +45,7 @@ class CandidateResult:
     score: float
     stroke_span_in: float  # largest stroke change over the global parameter range (NaN: none)
     accel_log_span: float  # largest ln(accel) change over the global parameter range
+    exact: bool = True  # metrics from the exact model (False: from the fitted surrogate)
 
     def metrics(self) -> dict[str, Any]:
         return {"stroke_rms_in": self.stroke_rms_in, "accel_log_rms": self.accel_log_rms,
