@@ -163,3 +163,17 @@ def test_effect_on_wrong_machine_is_rejected():
     with pytest.raises(ValueError, match="both fill"):
         steady_state(VAR.plant(68.0), 325.0, 2.0,
                      (CoulombFriction(50.0), FluidCompliance(1e3)), MEAS)
+
+
+def test_combined_effects():
+    """Two effects in different slots combine; an effect at its limit leaves the other's."""
+    plant = VAR.plant(68.0, 0.0)
+    freq = FREQ[[0, 3]]
+    clr = Clearance(0.02, 5e4)
+    alone = steady_states(plant, freq, 3.0, clr, MEAS)
+    with_inf_rod = steady_states(plant, freq, 3.0, (clr, RodKinematics(math.inf)), MEAS)
+    np.testing.assert_allclose(with_inf_rod.stroke_pp_in, alone.stroke_pp_in, rtol=1e-9)
+    both = steady_states(plant, freq, 3.0, (clr, RodKinematics(6.0)), MEAS)
+    assert np.all(both.accel_0p_in_s2 > alone.accel_0p_in_s2)
+    fr = steady_states(plant, freq, 3.0, (clr, CoulombFriction(60.0)), MEAS)
+    assert np.all(np.isfinite(fr.stroke_pp_in))

@@ -79,6 +79,18 @@ def test_nonlinear_model_without_effect_equals_linear_model():
     np.testing.assert_allclose(r.accel_0p_in_s2, base.accel_0p_in_s2, rtol=1e-4)
 
 
+@pytest.mark.slow
+def test_bruteforce_from_rest_equals_linear_frf():
+    """The brute force alone (from rest, nothing of the fast solver) reproduces plant_frf."""
+    plant = VAR.plant(68.0, 35.0)
+    w = float(cpm_to_rad_s(408.0))
+    h = linear.plant_frf(plant, w, 2.0)
+    brute = simulate_bruteforce(plant, 408.0, 2.0, None, MEAS, start="rest", cycles=3)
+    assert brute.stroke_pp_in == pytest.approx(float(linear.stroke_pp_in(h, 2.0)), rel=1e-3)
+    assert brute.accel_0p_raw_in_s2 == pytest.approx(float(linear.accel_0p_in_s2(h, w, 2.0)),
+                                                     rel=1e-3)
+
+
 def test_nlsys_is_a_python_control_system():
     sys_ = nlsys(VAR.plant(68.0), 3.0, FluidCompliance(2000.0), MEAS, freq_cpm=408.0)
     assert sys_.ninputs == 0

@@ -21,7 +21,9 @@ accurate to ~1e-4 in the readings (checked against adaptive brute-force integrat
 ``tests/test_steady_state.py``).  A periodic orbit whose Floquet multipliers leave the unit
 circle (or Newton not converging: period doubling, chaos of an impacting link) is not what a
 machine shows; those points are integrated for ``FALLBACK_CYCLES`` cycles instead and read as
-medians over cycles.
+medians over cycles (an unstable orbit is first left along its unstable Floquet direction:
+marching from it would linger and read the wrong cycle).  Warm starts (:func:`shoot`'s
+``jac0``) first try chord iterations with the cached monodromy: one integration per iteration.
 """
 
 from __future__ import annotations

@@ -37,6 +37,18 @@ acceleration after the 2nd-order low-pass at ``measurement.accel_lowpass_hz`` (d
 ``accel_lowpass_damping_ratio``); ``accel_0p_raw_in_s2`` the same without the filter.  When the
 steady state is not periodic (clearance can be chaotic) the readings are medians over cycles.
 Readings are NOT quantised or noised here (that is the data generator's job).
+
+Solver choice (details in the modules): linear models -> exact harmonic superposition
+(:mod:`.harmonic`, ~0.1 ms per point); nonlinear -> Newton shooting on the period map with a
+batched fixed-step RK4 that locates the contact switches (:mod:`.shooting`), warm-started
+across calls (chord iterations on the cached monodromy), falling back to many cycles and
+medians for points with no stable periodic orbit (period doubling, chaos of the impacting
+link; an unstable orbit is left along its unstable Floquet direction first).  Measured in
+``tests/benchmarks/test_bench_steady.py`` (2 shared cores): 0.7-35 ms per point in a batched
+grid call, 180-2900x the python-control brute force per point (20-70x for a lone nonlinear
+point), agreement with it ~1e-4 (periodic) and within the cycle-to-cycle scatter (chaotic).
+``clear_cache()`` forgets the warm starts.  The internals :func:`_guess`, ``dynamics.Model``,
+``dynamics.build_model`` and ``dynamics.rhs`` are used by the test-data generator: keep them.
 """
 
 from __future__ import annotations
@@ -243,7 +255,8 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     machine = plants[0].machine
     damp = None if (machine == "constant" or damping is None) else np.broadcast_to(
         np.asarray(damping, dtype=float), freq.shape)
-    model = build_model(plants, damp, effect, effect_params)
+    model = (build_model(plants, damp, effect) if effect_params is None
+             else build_model(plants, damp, effect, effect_params))
     omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
     b = len(freq)
     if model.is_linear():
@@ -401,7 +414,7 @@ def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | 
         c_eq = damp
         if damp is not None and not model.damper.linear:
             c_eq = float(_guess(model, omega, measurement)["v_rel_amp"][0])
-            c_eq = float(model.law.equivalent_viscous(c_eq, damp))
+            c_eq = float(np.ravel(model.law.equivalent_viscous(c_eq, damp))[0])
         seconds = max(4.0, _bf.settle_seconds(plant, c_eq) * (2.0 if start == "rest" else 1.0))
     res = _bf.bruteforce(plant, float(freq_cpm), damp, effect, measurement, x0, seconds,
                          cycles, samples_per_cycle, rtol, method)
