@@ -380,23 +380,40 @@ def test_build_is_deterministic(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert "1970-01-01T00:00:00Z" in ta
 
 
+def _libraries(html: str) -> str:
+    m = re.search(r'<meta name="libraries" content="([^"]*)">', html)
+    return m.group(1) if m else ""
+
+
+def _first_difference(old: str, new: str) -> str:
+    for n, (lo, ln) in enumerate(zip(old.splitlines(), new.splitlines(), strict=False)):
+        if lo != ln:
+            return f"line {n + 1}\ncommitted: {lo[:200]}\nfresh:     {ln[:200]}"
+    return "length differs"
+
+
 @pytest.mark.slow
 def test_committed_report_is_current(built: tuple[Any, str, ReportParser]) -> None:
     """``reports/kramer1967.html`` equals a fresh build, timestamps aside.
 
-    Regenerate with ``shakerctl report`` from the repository root.
+    Regenerate with ``shakerctl report`` from the repository root.  When the numerical
+    libraries differ from those that built the committed file (``<meta name="libraries">``),
+    the figures may differ in the last digit of a coordinate: then only the text (every table,
+    every number) must be equal.
     """
     _, html, _ = built
     assert COMMITTED.is_file(), "reports/kramer1967.html is missing: run `shakerctl report`"
-    old = normalise(COMMITTED.read_text(encoding="utf-8"))
-    new = normalise(html)
+    committed = COMMITTED.read_text(encoding="utf-8")
+    old, new = normalise(committed), normalise(html)
+    if _libraries(committed) != _libraries(html):
+        def strip(t: str) -> str:
+            t = re.sub(r'<meta name="libraries" content="[^"]*">', "", t)
+            return re.sub(r'src="data:image/svg\+xml;base64,[^"]*"', 'src=""', t)
+
+        old, new = strip(old), strip(new)
     if old != new:
-        # show the first differing line, not the whole file
-        for n, (lo, ln) in enumerate(zip(old.splitlines(), new.splitlines(), strict=False)):
-            if lo != ln:
-                pytest.fail(f"reports/kramer1967.html is stale (line {n + 1}): run "
-                            f"`shakerctl report`\ncommitted: {lo[:200]}\nfresh:     {ln[:200]}")
-        pytest.fail("reports/kramer1967.html is stale (length differs): run `shakerctl report`")
+        pytest.fail("reports/kramer1967.html is stale: run `shakerctl report` ("
+                    + _first_difference(old, new) + ")")
 
 
 # --- the command ----------------------------------------------------------------------------

@@ -126,6 +126,22 @@ def _numeric_text(cell: object) -> bool:
     return True
 
 
+LIBRARIES = ("numpy", "scipy", "control", "matplotlib", "cvxpy", "clarabel", "jinja2")
+
+
+def library_versions() -> str:
+    """The numerical libraries the numbers and figures depend on (``<meta name="libraries">``)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = []
+    for name in LIBRARIES:
+        try:
+            out.append(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            out.append(f"{name} -")
+    return ", ".join(out)
+
+
 def render(sections: Sequence[Section], scenario: Scenario, data_path: Path | None,
            generated: str) -> str:
     """The HTML text of the report (autoescaped)."""
@@ -138,7 +154,7 @@ def render(sections: Sequence[Section], scenario: Scenario, data_path: Path | No
     return template.render(
         sections=sections, scenario_name=scenario.name, scenario_file=scenario_file,
         data_file=data_path.name if data_path is not None else "(none)",
-        generated=generated, version=__version__,
+        generated=generated, version=__version__, libraries=library_versions(),
     )
 
 
