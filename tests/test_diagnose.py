@@ -28,6 +28,8 @@ from tests import diagnose_generator as gen
 MEASURED = default_scenario_path().parent / "data" / "kramer1967_measured.csv"
 HEADER = ",".join(COLUMNS)
 SEEDS = (0, 1, 2)
+# seeds 0-2 of variable-machine clearance all drew gaps <= 0.025 in; seed 5 draws 0.049 in
+CASES = gen.cases(SEEDS) + [("variable", "clearance", 5)]
 RESULTS: dict[tuple[str, str, int], dict[str, object]] = {}
 
 
@@ -138,8 +140,8 @@ def _detectable(ds: gen.Dataset, md: MachineDiagnosis) -> bool:
     return true_score < md.baseline.score - MARGIN
 
 
-@pytest.mark.parametrize(("machine", "effect", "seed"), gen.cases(SEEDS),
-                         ids=[f"{m}-{e}-{s}" for m, e, s in gen.cases(SEEDS)])
+@pytest.mark.parametrize(("machine", "effect", "seed"), CASES,
+                         ids=[f"{m}-{e}-{s}" for m, e, s in CASES])
 def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
     ds = _dataset(machine, effect, seed)
     diag = diagnose(parse_measured(ds.csv_text, f"gen-{machine}-{effect}-{seed}"), ds.scenario)
@@ -197,7 +199,8 @@ def test_rod_kinematics_unidentifiable_from_strokes() -> None:
 
 def _scenario_file(tmp_path: Path) -> Path:
     text = default_scenario_path().read_text()
-    text = text.replace("beam_damping_ratio = 0.0 ", f"beam_damping_ratio = {gen.BEAM_DAMPING_RATIO} ")
+    zeta = gen.BEAM_DAMPING_RATIO
+    text = text.replace("beam_damping_ratio = 0.0 ", f"beam_damping_ratio = {zeta} ")
     text = text.replace('"data/', f'"{default_scenario_path().parent}/data/')
     p = tmp_path / "scenario.toml"
     p.write_text(text)

@@ -132,8 +132,8 @@ def build_table(cand: Candidate, prob: Problem, ctx: Context) -> Table:
     Tables depend on the test grid, the scenario and the candidate only, not on the readings:
     they are kept in memory (per process) and reused for another dataset on the same grid.
     """
-    key = (cand.name, cand.params, cand.local, ctx, prob.machine, prob.cfg_freq.tobytes(), prob.cfg_spring.tobytes(),
-           prob.cfg_weight.tobytes())
+    key = (cand.name, cand.params, cand.local, ctx, prob.machine, prob.cfg_freq.tobytes(),
+           prob.cfg_spring.tobytes(), prob.cfg_weight.tobytes())
     hit = _TABLE_CACHE.get(key)
     if hit is not None:
         return hit

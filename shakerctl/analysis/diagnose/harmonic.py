@@ -16,6 +16,8 @@ fitting of these candidates needs no time integration at all.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -59,8 +61,8 @@ def lowpass(omega: ArrayLike, meas: MeasurementModel) -> NDArray[np.complex128]:
     return wc**2 / (s**2 + 2.0 * meas.accel_lowpass_damping_ratio * wc * s + wc**2)
 
 
-def _frf_variable(s: NDArray[np.complex128], m1: ArrayLike, mt: ArrayLike, m3: ArrayLike,
-                  k: ArrayLike, z: ArrayLike, cb: ArrayLike) -> NDArray[np.complex128]:
+def _frf_variable(s: NDArray[Any], m1: Any, mt: Any, m3: NDArray[Any], k: NDArray[Any],
+                  z: NDArray[Any], cb: NDArray[Any]) -> NDArray[np.complex128]:
     """Kramer (1967) Eq. 14-15 steady state with a complex damper impedance ``z(s)``.
 
     Same algebra as :func:`shakerctl.model.linear.frf_variable` (which takes a real ``C``).
@@ -70,7 +72,7 @@ def _frf_variable(s: NDArray[np.complex128], m1: ArrayLike, mt: ArrayLike, m3: A
         return np.asarray(m1 * z * s**2 / den)
 
 
-def _response(h: NDArray[np.complex128], uk: NDArray[np.complex128], omega: NDArray[np.float64],
+def _response(h: NDArray[Any], uk: NDArray[np.complex128], omega: NDArray[np.float64],
               meas: MeasurementModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Stroke p-p and filtered acceleration 0-p from per-harmonic FRF values ``h``."""
     kk = np.arange(1, N_HARM + 1)
@@ -136,7 +138,7 @@ def variable_response(machine: VariableMachine, freq_cpm: ArrayLike, spring_lb_i
     omega = cpm_to_rad_s(f)
     uk = crank_harmonics(machine.crank_throw_in, rod_length_in, n)
     s = 1j * omega[:, None] * np.arange(1, N_HARM + 1)[None, :]
-    z: NDArray[np.complex128] = np.asarray(c[:, None] + 0j * s)
+    z: NDArray[Any] = np.asarray(c[:, None] + 0j * s)
     if hydraulic_stiffness_lb_in is not None:
         kh = _as(n, hydraulic_stiffness_lb_in)[:, None]
         fin = np.isfinite(kh)

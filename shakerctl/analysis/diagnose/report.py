@@ -41,7 +41,8 @@ def _baseline_lines(md: MachineDiagnosis) -> list[str]:
         red = b.chi2_stroke / max(b.n_stroke, 1)
         verdict = ("systematic: far beyond the reading noise" if red > 4 else
                    "somewhat beyond the reading noise" if red > 1.5 else "within the reading noise")
-        lines.append(f"  stroke: rms {b.stroke_rms_in:.3f} in = {b.stroke_rms_in / p.stroke_res:.1f}"
+        rel = b.stroke_rms_in / p.stroke_res
+        lines.append(f"  stroke: rms {b.stroke_rms_in:.3f} in = {rel:.1f}"
                      f" x resolution (1/32 in); mean {np.mean(r[hs]):+.3f} in; "
                      f"chi2/n = {red:.1f} ({verdict}); "
                      f"{int(np.sum(np.abs(r[hs]) > 2 * p.sig_s))} of {int(hs.sum())} points "
