@@ -475,3 +475,40 @@ def schedule_section(ctx: Context) -> Section:
                                           "RMS error naive (in)", "largest rate (deg/s)",
                                           "status"], compare_rows, key="schedule.ramps"))
     return sec
+
+
+def key_findings(ctx: Context) -> list[Para]:
+    """One line per analysis that ran, from the result objects already in the context."""
+    out: list[Para] = []
+    thesis = ctx.results.get("thesis")
+    if thesis is not None:
+        h = thesis.summary().get("headline", {})
+        out.append(Para(
+            "Thesis reproduced: Table 4 within "
+            f"{fmt(h.get('table4_worst_stroke_error_in'))} in (stroke) and "
+            f"{fmt(h.get('table4_worst_accel_rel_error'))} (relative acceleration); Table 7 "
+            f"simulation within {fmt(h.get('table7_worst_stroke_td_vs_thesis_in'))} in of the "
+            "thesis's integration."))
+    diag = ctx.results.get("diagnose")
+    if diag is not None:
+        for machine, d in diag.summary().items():
+            g = d.get("gain") or {}
+            out.append(Para(
+                f"Diagnosis, {machine} machine: named cause {d.get('best_effect')}; gain "
+                f"(baseline over extended) stroke RMS x{fmt(g.get('stroke_rms_ratio'))}, "
+                f"acceleration log-RMS x{fmt(g.get('accel_log_rms_ratio'))}, cross-validated "
+                f"stroke RMS x{fmt(g.get('cv_stroke_rms_ratio'))}."))
+    for n in range(len(SCHEDULE_RAMPS)):
+        sched = ctx.results.get(f"schedule.{n}")
+        if sched is None:
+            continue
+        sm = sched.summary()
+        naive = sm.get("naive") or {}
+        t = sm["target"]
+        out.append(Para(
+            f"Valve schedule {fmt(t['start'])} to {fmt(t['end'])} in in {fmt(t['seconds'])} s at "
+            f"{fmt(sm['freq_cpm'])} cpm: RMS tracking error {fmt(sm['rms_error_in'])} in "
+            f"({fmt(sm['rms_error_rel'])} of the end stroke; naive program "
+            f"{fmt(naive.get('rms_error_in'))} in), largest slew "
+            f"{fmt(sm['max_rate_deg_s'])} deg/s of {fmt(sm['rate_limit_deg_s'])}."))
+    return out

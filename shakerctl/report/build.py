@@ -143,7 +143,7 @@ def library_versions() -> str:
 
 
 def render(sections: Sequence[Section], scenario: Scenario, data_path: Path | None,
-           generated: str) -> str:
+           generated: str, findings: Sequence[Para] = ()) -> str:
     """The HTML text of the report (autoescaped)."""
     from shakerctl import __version__
 
@@ -155,6 +155,7 @@ def render(sections: Sequence[Section], scenario: Scenario, data_path: Path | No
         sections=sections, scenario_name=scenario.name, scenario_file=scenario_file,
         data_file=data_path.name if data_path is not None else "(none)",
         generated=generated, version=__version__, libraries=library_versions(),
+        findings=findings,
     )
 
 
@@ -214,7 +215,8 @@ def build_report(scenario: Scenario | str | Path | None = None,
                                       tuple(sec.missing), time.perf_counter() - ts))
     if progress is not None:
         progress("Writing HTML", total - 1, total)
-    html = render(built, scn, ctx.data_path, _timestamp())
+    findings = analyses.key_findings(ctx)
+    html = render(built, scn, ctx.data_path, _timestamp(), findings)
     path = write_atomic(out_path, html)
     if progress is not None:
         progress("Done", total, total)
