@@ -435,6 +435,18 @@ def test_cli_default_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> No
     assert (tmp_path / "reports" / "kramer1967.html").is_file()
 
 
+def test_cli_bad_data_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,stroke_pp_in,"
+                   "accel_0p_in_s2\nconstant,325,38,0,,abc,2470\n", encoding="utf-8")
+    res = CliRunner().invoke(app, ["report", "--data", str(bad), "--out",
+                                   str(tmp_path / "x.html"), "--section", "measured",
+                                   "--quiet"])
+    assert res.exit_code == 2, res.output
+    assert "bad.csv" in res.output and "line 2" in res.output
+    assert not (tmp_path / "x.html").exists()
+
+
 @pytest.mark.parametrize("args, needle", [
     (["--scenario", "/nonexistent/s.toml"], "scenario file not found"),
     (["--data", "/nonexistent/d.csv"], "data file not found"),

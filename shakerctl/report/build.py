@@ -32,9 +32,10 @@ from typing import Any
 
 import jinja2
 
+from shakerctl.errors import InputError
 from shakerctl.io import write_atomic
 from shakerctl.model.scenario import Scenario, default_scenario_path, load_scenario
-from shakerctl.report import analyses
+from shakerctl.report import analyses, fitted
 from shakerctl.report.sections import Para, Section, model_section
 
 Progress = Callable[[str, int, int], None]
@@ -94,8 +95,8 @@ STEPS: tuple[Step, ...] = (
     ("Frequency sweeps", analyses.sweep_section),
     ("Thesis reproduced", analyses.thesis_section),
     ("Measured vs model", analyses.measured_section),
-    ("Diagnosis", analyses.diagnosis_section),
-    ("Valve schedule", analyses.schedule_section),
+    ("Diagnosis", fitted.diagnosis_section),
+    ("Valve schedule", fitted.schedule_section),
 )
 SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule")
 
@@ -202,6 +203,8 @@ def build_report(scenario: Scenario | str | Path | None = None,
         ts = time.perf_counter()
         try:
             sec = make(ctx)
+        except InputError:
+            raise  # bad user input (e.g. a malformed data file): the CLI says so, exit 2
         except Exception as exc:  # a failing analysis must not take the report down
             if strict:
                 raise
@@ -215,7 +218,7 @@ def build_report(scenario: Scenario | str | Path | None = None,
                                       tuple(sec.missing), time.perf_counter() - ts))
     if progress is not None:
         progress("Writing HTML", total - 1, total)
-    findings = analyses.key_findings(ctx)
+    findings = fitted.key_findings(ctx)
     html = render(built, scn, ctx.data_path, _timestamp(), findings)
     path = write_atomic(out_path, html)
     if progress is not None:

@@ -1,0 +1,224 @@
+"""Report sections wired to the diagnosis and the valve schedule, and the key findings.
+
+Like :mod:`shakerctl.report.analyses`: each builder runs the analysis through the entry point
+its CLI command uses and renders only the result object's ``summary()``, fields and ``plot()``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from shakerctl.report.analyses import entry_point, load_module, records_table
+from shakerctl.report.sections import Para, Pre, Section, figure, fmt, missing_para, table
+
+if TYPE_CHECKING:
+    from shakerctl.report.build import Context
+
+
+def _params_text(params: dict[str, Any]) -> str:
+    return ", ".join(f"{k} = {fmt(v)}" for k, v in params.items()) or "(none)"
+
+
+def diagnosis_section(ctx: Context) -> Section:
+    sec = Section("diagnosis", "Diagnosis")
+    mod = load_module("shakerctl.analysis.diagnose")
+    run = entry_point(mod, "diagnose")
+    if run is None or ctx.data_path is None:
+        sec.missing.append("shakerctl.analysis.diagnose")
+        sec.add(missing_para("The diagnosis", "shakerctl.analysis.diagnose"))
+        return sec
+    sec.sources.append("shakerctl.analysis.diagnose.diagnose -> Diagnosis")
+    res = ctx.get("diagnose", lambda: run(ctx.data_path, ctx.scenario))
+    sm = res.summary()
+    sec.add(Para("The baseline is the shared linear model with light beam damping (and, for "
+                 "the variable machine, one damping coefficient per valve angle); each effect "
+                 "of the catalogue is fitted on top of it, scored against the measurement "
+                 "resolution with a penalty for extra parameters, and cross-validated leaving "
+                 "one frequency out."))
+    for machine, msum in sm.items():
+        md = res.machines[machine]
+        sub = Section(f"diagnosis-{machine}", f"{machine.capitalize()}-stroke machine")
+        best = msum["best_effect"]
+        chosen = md.chosen
+        if best == "none":
+            sub.add(Para("Named cause: none - no candidate improves the fit by more than its "
+                         "extra parameters and the measurement noise explain.", "finding"))
+        else:
+            sub.add(Para(f"Named cause: {best} ({chosen.physics}); fitted "
+                         f"{_params_text(chosen.params)}.", "finding"))
+        und = [e for e in md.undecided if e != best]
+        if und:
+            sub.add(Para("Not separable from it by these data (score within the margin): "
+                         + ", ".join(und) + ".", "note"))
+        b = msum["baseline"]
+        g = msum["gain"]
+        chosen_m = chosen.metrics()
+        sub.add(table("Baseline vs the extended model", ["model", "stroke_rms_in",
+                                                         "accel_log_rms", "cv_stroke_rms_in"],
+                      [["baseline", b["stroke_rms_in"], b["accel_log_rms"],
+                        b["cv_stroke_rms_in"]],
+                       [f"extended: {best}", chosen_m["stroke_rms_in"],
+                        chosen_m["accel_log_rms"], chosen_m["cv_stroke_rms_in"]]],
+                      f"same numbers: shakerctl diagnose DATA --json ({machine})",
+                      f"diagnosis.{machine}.baseline"))
+        sub.add(table("Gain (baseline over extended)", ["quantity", "value"],
+                      list(g.items()), key=f"diagnosis.{machine}.gain"))
+        sub.add(table("Candidate causes, best first", ["effect", "params", "stroke_rms_in",
+                                                       "accel_log_rms", "cv_stroke_rms_in",
+                                                       "score"],
+                      [[c["effect"], _params_text(c["params"]), c["stroke_rms_in"],
+                        c["accel_log_rms"], c["cv_stroke_rms_in"], c["score"]]
+                       for c in msum["candidates"]], key=f"diagnosis.{machine}.candidates"))
+        if chosen.estimates:
+            sub.add(table(f"Fitted parameters of the chosen model ({best})",
+                          ["parameter", "valve_deg", "value", "stderr", "min", "max"],
+                          [[e.name, e.group, e.value, e.stderr, e.min, e.max]
+                           for e in chosen.estimates], key=f"diagnosis.{machine}.estimates"))
+        p = md.problem
+        sub.add(table("Per point: measured, baseline and extended model",
+                      ["freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
+                       "stroke_measured", "stroke_baseline", "stroke_extended",
+                       "accel_measured", "accel_baseline", "accel_extended"],
+                      [[p.freq[i], p.spring[i], p.weight[i], p.valve[i], p.stroke[i],
+                        md.baseline.stroke_model[i], chosen.stroke_model[i], p.accel[i],
+                        md.baseline.accel_model[i], chosen.accel_model[i]]
+                       for i in range(p.n)], "strokes in p-p, accelerations in/s^2 0-p",
+                      f"diagnosis.{machine}.points"))
+        sec.subsections.append(sub)
+    sec.add(figure(res.plot(), "Before/after: residuals of the baseline and of the chosen "
+                               "model (stroke in units of the 1/32 in resolution; "
+                               "acceleration as ln(measured/model))."))
+    report = getattr(res, "report", None)
+    if callable(report):
+        text = str(report())
+        # file names only: the report must not depend on where the repository lives
+        for path in (ctx.data_path, ctx.scenario.source):
+            if path is not None:
+                text = text.replace(str(path), path.name)
+        sec.add(Pre(text, "The diagnosis, as `shakerctl diagnose` prints it"))
+    return sec
+
+
+SCHEDULE_RAMPS = ((0.3, 1.4, 8.0), (0.3, 1.4, 1.0))
+"""Ramps scheduled in the report: the issue's example, and a fast one where the slew limit binds."""
+
+
+def _timing(what: str, seconds: dict[str, Any]) -> Para:
+    """Wall-clock timings: shown, but not part of the deterministic content."""
+    parts = ", ".join(f"{k} {float(v):.3g} s" for k, v in seconds.items() if v is not None)
+    return Para(f"{what}: {parts} (this build's wall clock).", "timing")
+
+
+def schedule_section(ctx: Context) -> Section:
+    sec = Section("schedule", "Valve schedule")
+    mod = load_module("shakerctl.analysis.schedule")
+    run = entry_point(mod, "schedule")
+    if run is None:
+        sec.missing.append("shakerctl.analysis.schedule")
+        sec.add(missing_para("The valve schedule", "shakerctl.analysis.schedule"))
+        return sec
+    sec.sources.append("shakerctl.analysis.schedule.schedule -> ValveSchedule")
+    freq = float(getattr(mod, "DEFAULT_FREQ_CPM", 408.0))
+    sec.add(Para("A valve program for a target stroke ramp (Kramer (1967), recommendation 5): "
+                 "a convex program (cvxpy, sequential convex programming) on an envelope model "
+                 "of the shared state-space model, played into a time-domain simulation; "
+                 "compared with the naive program (invert the steady-state stroke-valve map "
+                 "point by point, clip to the slew limit)."))
+    compare_rows = []
+    for n, ramp in enumerate(SCHEDULE_RAMPS):
+        res = run(ramp, freq_cpm=freq, added_weight_lb=0.0, scenario=ctx.scenario)
+        ctx.results[f"schedule.{n}"] = res
+        sm = res.summary()
+        tgt = sm["target"]
+        ramp_txt = f"{fmt(ramp[0])}:{fmt(ramp[1])}:{fmt(ramp[2])}"
+        cmd = (f"shakerctl schedule --ramp {ramp_txt} --freq {fmt(freq)} --weight 0 --json")
+        sub = Section(f"schedule-{n + 1}", f"Ramp {fmt(tgt['start'])} to {fmt(tgt['end'])} in "
+                      f"p-p in {fmt(tgt['seconds'])} s at {fmt(sm['freq_cpm'])} cpm, "
+                      f"{fmt(sm['added_weight_lb'])} lb added")
+        rows = [
+            ["frequency (cpm)", sm["freq_cpm"]], ["added weight (lb)", sm["added_weight_lb"]],
+            ["spring (lb/in)", sm["spring_lb_in"]], ["model", sm["model"]],
+            ["profile", sm["profile"]], ["target start (in p-p)", tgt["start"]],
+            ["target end (in p-p)", tgt["end"]], ["ramp (s)", tgt["seconds"]],
+            ["hold (s)", tgt.get("hold_s")],
+            ["reachable, lowest (in p-p)", sm["reachable_pp_in"][0]],
+            ["reachable, highest (in p-p)", sm["reachable_pp_in"][1]],
+            ["RMS tracking error (in)", sm["rms_error_in"]],
+            ["RMS tracking error / end stroke", sm["rms_error_rel"]],
+            ["largest error (in)", sm.get("max_error_in")],
+            ["largest slew rate used (deg/s)", sm["max_rate_deg_s"]],
+            ["slew limit (deg/s)", sm["rate_limit_deg_s"]],
+            ["solver", sm["solver"]], ["SCP iterations", sm.get("scp_iterations")],
+            ["status", sm["status"]],
+        ]
+        sub.add(table("Schedule summary (simulated against target, after the first two "
+                      "shaking cycles)", ["quantity", "value"], rows,
+                      f"same numbers: {cmd}", f"schedule.{n}.summary"))
+        naive = sm.get("naive") or {}
+        if naive:
+            sub.add(table("Convex schedule vs the naive program (both simulated)",
+                          ["program", "rms_error_in", "rms_error_rel", "max_error_in",
+                           "max_rate_deg_s"],
+                          [["convex (SCP)", sm["rms_error_in"], sm["rms_error_rel"],
+                            sm.get("max_error_in"), sm["max_rate_deg_s"]],
+                           ["naive", naive.get("rms_error_in"), naive.get("rms_error_rel"),
+                            naive.get("max_error_in"), naive.get("max_rate_deg_s")]],
+                          key=f"schedule.{n}.naive"))
+            compare_rows.append([ramp_txt, sm["rms_error_in"], naive.get("rms_error_in"),
+                                 sm["max_rate_deg_s"], sm["status"]])
+        for u in sm.get("unreachable") or []:
+            sub.add(Para("Unreachable: " + "; ".join(f"{k} {fmt(v)}" for k, v in u.items()),
+                         "finding"))
+        sub.add(figure(res.plot(), "Target, predicted (envelope model) and simulated stroke, "
+                                   "and the valve angle, against time."))
+        samples = sm.get("samples") or []
+        if samples:
+            cols = tuple(samples[0].keys())
+            sub.add(records_table(samples, "Per shaking cycle", f"schedule.{n}.samples", cols))
+        for note in sm.get("notes") or []:
+            sub.add(Para(str(note), "note"))
+        sub.add(_timing("Timings", {"solve": sm.get("solve_s"),
+                                    "simulation": sm.get("simulate_s")}))
+        sec.subsections.append(sub)
+    if compare_rows:
+        sec.add(table("Ramps scheduled", ["ramp start:end:seconds", "RMS error convex (in)",
+                                          "RMS error naive (in)", "largest rate (deg/s)",
+                                          "status"], compare_rows, key="schedule.ramps"))
+    return sec
+
+
+def key_findings(ctx: Context) -> list[Para]:
+    """One line per analysis that ran, from the result objects already in the context."""
+    out: list[Para] = []
+    thesis = ctx.results.get("thesis")
+    if thesis is not None:
+        h = thesis.summary().get("headline", {})
+        out.append(Para(
+            "Thesis reproduced: Table 4 within "
+            f"{fmt(h.get('table4_worst_stroke_error_in'))} in (stroke) and "
+            f"{fmt(h.get('table4_worst_accel_rel_error'))} (relative acceleration); Table 7 "
+            f"simulation within {fmt(h.get('table7_worst_stroke_td_vs_thesis_in'))} in of the "
+            "thesis's integration."))
+    diag = ctx.results.get("diagnose")
+    if diag is not None:
+        for machine, d in diag.summary().items():
+            g = d.get("gain") or {}
+            out.append(Para(
+                f"Diagnosis, {machine} machine: named cause {d.get('best_effect')}; gain "
+                f"(baseline over extended) stroke RMS x{fmt(g.get('stroke_rms_ratio'))}, "
+                f"acceleration log-RMS x{fmt(g.get('accel_log_rms_ratio'))}, cross-validated "
+                f"stroke RMS x{fmt(g.get('cv_stroke_rms_ratio'))}."))
+    for n in range(len(SCHEDULE_RAMPS)):
+        sched = ctx.results.get(f"schedule.{n}")
+        if sched is None:
+            continue
+        sm = sched.summary()
+        naive = sm.get("naive") or {}
+        t = sm["target"]
+        out.append(Para(
+            f"Valve schedule {fmt(t['start'])} to {fmt(t['end'])} in in {fmt(t['seconds'])} s at "
+            f"{fmt(sm['freq_cpm'])} cpm: RMS tracking error {fmt(sm['rms_error_in'])} in "
+            f"({fmt(sm['rms_error_rel'])} of the end stroke; naive program "
+            f"{fmt(naive.get('rms_error_in'))} in), largest slew "
+            f"{fmt(sm['max_rate_deg_s'])} deg/s of {fmt(sm['rate_limit_deg_s'])}."))
+    return out
