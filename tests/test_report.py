@@ -230,6 +230,26 @@ def test_figures_are_svg_data_uris(built: tuple[Any, str, ReportParser]) -> None
         assert a.get("alt")
 
 
+def test_statespace_matrices_from_the_model(built: tuple[Any, str, ReportParser]) -> None:
+    import numpy as np
+
+    from shakerctl.model import load_scenario, statespace
+    from shakerctl.model.valve import damping_lb_s_in
+
+    _, _, p = built
+    sc = load_scenario()
+    plant = sc.constant.plant(sc.constant_grid.spring_lb_in[0], 0.0)
+    models = {"constant": statespace(plant)}
+    c50 = float(damping_lb_s_in(50.0, sc.variable.valve))
+    models["variable"] = statespace(sc.variable.plant(sc.variable_grid.spring_lb_in[0], 0.0), c50)
+    for machine, ss in models.items():
+        for name in "ABCD":
+            t = table_by_key(p, f"ss.{machine}.{name}")
+            m = np.asarray(getattr(ss, name))
+            assert [[c for c in row[1:]] for row in t["rows"]] == [
+                [fmt(float(v)) for v in r] for r in m], (machine, name)
+
+
 # --- escaping -------------------------------------------------------------------------------
 
 def test_hostile_scenario_text_is_escaped(tmp_path: Path) -> None:

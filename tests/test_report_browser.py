@@ -7,8 +7,8 @@ Checks, on the committed default report (``tests/test_report.py`` checks that it
 and on a report of a scenario with a hostile name:
 
 * the page loads from ``file://`` and renders: the screenshot is not blank (pixel variance);
-* every ``<img>`` decoded (``complete`` and ``naturalWidth > 0``), and there is at least one
-  per section that has figures;
+* every ``<img>`` decoded (``decode()`` resolves, ``complete`` and ``naturalWidth > 0``) and
+  is laid out at a visible size; a screenshot of the top of every section is not blank;
 * no request left the machine: every request the page made (recorded with ``Network``
   events) is ``file:`` or ``data:``; this is checked with the report's Content-Security-Policy
   removed, so that the CSP cannot hide a stray reference;
@@ -139,8 +139,11 @@ class Browser:
             raise RuntimeError(f"evaluation failed: {r['exceptionDetails']}")
         return r["result"].get("value")
 
-    def screenshot(self) -> bytes:
-        r = self.send("Page.captureScreenshot", {"format": "png"})
+    def screenshot(self, clip: dict[str, float] | None = None) -> bytes:
+        params: dict[str, Any] = {"format": "png"}
+        if clip is not None:
+            params.update(clip=clip, captureBeyondViewport=True)
+        r = self.send("Page.captureScreenshot", params)
         return base64.b64decode(r["data"])
 
     def close(self) -> None:
@@ -239,6 +242,20 @@ def test_default_report_renders_offline(browser: Browser, tmp_path: Path) -> Non
     var, colours = _pixel_stats(png)
     assert var > 100.0 and colours > 16, f"screenshot looks blank: var={var}, {colours} levels"
     (tmp_path / "screenshot.png").write_bytes(png)
+
+    # every figure is laid out at a visible size
+    sizes = browser.evaluate("Array.from(document.images).map(i => "
+                             "[i.getBoundingClientRect().width, i.getBoundingClientRect().height])")
+    assert all(w > 100 and h > 100 for w, h in sizes), sizes
+    # every section renders something: a screenshot of its top is not blank
+    rects = browser.evaluate("""Array.from(document.querySelectorAll('section.report')).map(s => {
+        const r = s.getBoundingClientRect();
+        return [s.id, r.left + window.scrollX, r.top + window.scrollY, r.width, r.height]; })""")
+    for sid, x, y, w, h in rects:
+        shot = browser.screenshot(clip={"x": x, "y": y, "width": w, "height": min(h, 900.0),
+                                        "scale": 1})
+        var, colours = _pixel_stats(shot)
+        assert var > 50.0 and colours > 8, f"section {sid} looks blank ({var}, {colours})"
 
 
 def test_hostile_scenario_name_is_text(browser: Browser, tmp_path: Path) -> None:

@@ -15,6 +15,11 @@ if TYPE_CHECKING:
     from shakerctl.report.build import Context
 
 
+def _g(value: Any) -> str:
+    """An input setting (ramp, frequency) as typed: ``0.3``, ``408``."""
+    return f"{float(value):g}"
+
+
 def _params_text(params: dict[str, Any]) -> str:
     return ", ".join(f"{k} = {fmt(v)}" for k, v in params.items()) or "(none)"
 
@@ -130,11 +135,11 @@ def schedule_section(ctx: Context) -> Section:
         ctx.results[f"schedule.{n}"] = res
         sm = res.summary()
         tgt = sm["target"]
-        ramp_txt = f"{fmt(ramp[0])}:{fmt(ramp[1])}:{fmt(ramp[2])}"
-        cmd = (f"shakerctl schedule --ramp {ramp_txt} --freq {fmt(freq)} --weight 0 --json")
-        sub = Section(f"schedule-{n + 1}", f"Ramp {fmt(tgt['start'])} to {fmt(tgt['end'])} in "
-                      f"p-p in {fmt(tgt['seconds'])} s at {fmt(sm['freq_cpm'])} cpm, "
-                      f"{fmt(sm['added_weight_lb'])} lb added")
+        ramp_txt = f"{_g(ramp[0])}:{_g(ramp[1])}:{_g(ramp[2])}"
+        cmd = (f"shakerctl schedule --ramp {ramp_txt} --freq {_g(freq)} --weight 0 --json")
+        sub = Section(f"schedule-{n + 1}", f"Ramp from {_g(tgt['start'])} to {_g(tgt['end'])} "
+                      f"in p-p over {_g(tgt['seconds'])} s at {_g(sm['freq_cpm'])} cpm, "
+                      f"{_g(sm['added_weight_lb'])} lb added")
         rows = [
             ["frequency (cpm)", sm["freq_cpm"]], ["added weight (lb)", sm["added_weight_lb"]],
             ["spring (lb/in)", sm["spring_lb_in"]], ["model", sm["model"]],
@@ -216,8 +221,8 @@ def key_findings(ctx: Context) -> list[Para]:
         naive = sm.get("naive") or {}
         t = sm["target"]
         out.append(Para(
-            f"Valve schedule {fmt(t['start'])} to {fmt(t['end'])} in in {fmt(t['seconds'])} s at "
-            f"{fmt(sm['freq_cpm'])} cpm: RMS tracking error {fmt(sm['rms_error_in'])} in "
+            f"Valve schedule, {_g(t['start'])} to {_g(t['end'])} in p-p over {_g(t['seconds'])} s "
+            f"at {_g(sm['freq_cpm'])} cpm: RMS tracking error {fmt(sm['rms_error_in'])} in "
             f"({fmt(sm['rms_error_rel'])} of the end stroke; naive program "
             f"{fmt(naive.get('rms_error_in'))} in), largest slew "
             f"{fmt(sm['max_rate_deg_s'])} deg/s of {fmt(sm['rate_limit_deg_s'])}."))
