@@ -52,4 +52,4 @@ def diagnose(data: DataArg = None, scenario: ScenarioOpt = None, json: JsonOpt =
                       f"{c.cv_stroke_rms_in:.3f}", par, style=style)
         console.print(t)
     console.print()
-    console.print(result.report(), markup=False)
+    console.print(result.report(), markup=False, soft_wrap=True)

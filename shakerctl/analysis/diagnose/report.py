@@ -177,6 +177,14 @@ def render_machine(md: MachineDiagnosis) -> str:
     if len(und) > 1:
         out.append(f"  The data cannot separate {', '.join(und)}: their scores are within "
                    f"{md.margin:g} of each other.")
+    ch = md.chosen
+    red_s = ch.chi2_stroke / max(ch.n_stroke, 1)
+    red_a = ch.chi2_accel / max(ch.n_accel, 1)
+    if max(red_s, red_a if ch.n_accel else 0.0) > 2.0:
+        out.append(f"  Remaining misfit of the chosen model: chi2/n = {red_s:.1f} (strokes), "
+                   + (f"{red_a:.1f} (accelerations)" if ch.n_accel else "no accelerations")
+                   + " against 1 for reading noise: it does not explain everything; "
+                   "parameters at a bound mean the data want more than the range allows.")
     out.append("")
     out += fit_report(md.chosen)
     g = md.gain
