@@ -160,6 +160,9 @@ def test_fast_solver_matches_bruteforce(case):
     brute = simulate_bruteforce(plant, freq, damping, effect, MEAS,
                                 cycles=24 if chaotic else 4)
     tol = TOL_CHAOTIC if chaotic else TOL
+    print(f"\n[{case[0]}] {fast.method}: stroke {fast.stroke_pp_in:.4f} vs {brute.stroke_pp_in:.4f}"
+          f" ({fast.stroke_pp_in / brute.stroke_pp_in - 1:+.1e}), accel {fast.accel_0p_in_s2:.1f}"
+          f" vs {brute.accel_0p_in_s2:.1f} ({fast.accel_0p_in_s2 / brute.accel_0p_in_s2 - 1:+.1e})")
     assert fast.stroke_pp_in == pytest.approx(brute.stroke_pp_in, rel=tol)
     assert fast.accel_0p_in_s2 == pytest.approx(brute.accel_0p_in_s2, rel=tol)
     if not chaotic:
