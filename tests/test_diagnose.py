@@ -278,3 +278,18 @@ def test_generator_reproduces_committed_truth() -> None:
                             sc.measurement)
     assert r.stroke_pp_in == pytest.approx(s[0], rel=5e-3)
     assert r.accel_0p_in_s2 == pytest.approx(a[0], rel=5e-3)
+
+
+def test_no_accelerations_gives_null_and_says_so() -> None:
+    ds = _dataset("constant", "none", 0)
+    lines = ds.csv_text.splitlines()
+    head = lines[0].split(",")
+    ia = head.index("accel_0p_in_s2")
+    rows = [",".join("" if i == ia else c for i, c in enumerate(r.split(","))) for r in lines[1:]]
+    md = parse_measured("\n".join([lines[0], *rows]) + "\n", "noaccel.csv")
+    diag = diagnose(md, ds.scenario)
+    s = diag.summary()["constant"]
+    assert s["baseline"]["accel_log_rms"] is None
+    assert s["gain"]["accel_log_rms_ratio"] is None
+    assert s["best_effect"] == "none"
+    assert "acceleration: not recorded" in diag.report()
