@@ -1,9 +1,27 @@
 """Diagnosis: what the simulation gets wrong in measured data, its cause, and the gain.
 
-``diagnose(data, scenario)`` fits the baseline (per-valve-angle damping for the variable
-machine) and every effect of the catalogue that applies to each machine present, scores them
-against the measurement resolution with a penalty for extra parameters, cross-validates them
-leaving one frequency out, and returns one :class:`Diagnosis`.
+``diagnose(data, scenario=None, *, beam_damping_ratio=None, effects=None, cv=True)`` fits, for
+each machine present in ``data``,
+
+* the baseline: the shared linear model with structural beam damping (a few percent) and, for
+  the variable machine, one viscous damping coefficient per valve angle (shared by every
+  frequency and added weight at that angle);
+* every effect of the catalogue that applies to the machine (:mod:`.candidates`): its global
+  parameters within the issue's ranges plus the per-angle damping;
+
+weighs the residuals against the reading resolution (strokes 1/32 in, accelerations 0.25 g),
+cross-validates leaving one frequency out, scores the models (resolution-floored likelihood
+plus a BIC penalty, :mod:`.core`) and names the best effect, or ``"none"``.
+
+Result: one :class:`Diagnosis` -- ``summary()`` (the issue's JSON per machine), ``report()``
+(readable account) and ``plot()`` (residuals before/after) -- holding a
+:class:`MachineDiagnosis` per machine with its ``baseline`` and ranked ``candidates``
+(:class:`CandidateResult`: fitted ``params``, ``estimates`` with standard errors and bounds,
+per-point model readings, metrics, ``score``), ``best_effect``, ``chosen``, ``gain``.
+
+Modules: :mod:`.fit` (tables, surrogate, profile fits, cross-validation), :mod:`.candidates`,
+:mod:`.harmonic` (exact linear steady states), :mod:`.nonlinear` (fast nonlinear steady states
+of :mod:`shakerctl.analysis.steady`), :mod:`.core`, :mod:`.result`, :mod:`.report`.
 """
 
 from shakerctl.analysis.diagnose.core import MARGIN, diagnose, diagnose_machine, score
