@@ -16,7 +16,7 @@ from shakerctl.errors import InputError
 def report(
     scenario: ScenarioOpt = None,
     data: Annotated[Path | None, typer.Option(
-        "--data", help="Measured CSV (default: the scenario's [data] measured file).")] = None,
+        "--data", help="Measured CSV (default: the scenario's data.measured file).")] = None,
     out: Annotated[Path | None, typer.Option(
         "--out", help="HTML file to write (default: reports/<scenario>.html, "
                       "reports/kramer1967.html for the embedded default).")] = None,

@@ -12,6 +12,8 @@ import importlib
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from shakerctl.report import figures
 from shakerctl.report.sections import (
     Para,
@@ -55,8 +57,27 @@ SWEEP_COLS = ("freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg", "dampi
 BODE_FREQ = "100:800:351"
 
 
+def _valve_map_figure(res: Any, closed_deg: float) -> Any:
+    """Stroke vs valve angle, one curve per frequency, one panel per added weight."""
+    n_w = res.shape[1]
+    fig, axes = figures.new_figure(ncols=n_w, width=4.2 * n_w, height=3.4)
+    for j in range(n_w):
+        ax = axes[0][j]
+        for n, f in enumerate(res.freq_cpm):
+            ax.plot(res.valve_deg, res.stroke_pp_in[0, j, :, n], label=f"{f:g} cpm")
+        ax.axvline(closed_deg, color="0.5", ls=":", lw=1)
+        ax.set_xlabel("valve angle (deg)")
+        ax.set_ylabel("stroke, peak-to-peak (in)")
+        ax.set_title(f"K = {res.spring_lb_in[0]:g} lb/in, W = {res.added_weight_lb[j]:g} lb",
+                     fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    return fig
+
+
 def _cli_list(values: Any) -> str:
-    return ",".join(fmt(float(v)) for v in values)
+    """Settings as typed on the command line: ``325,408``."""
+    return ",".join(f"{float(v):g}" for v in values)
 
 
 def sweep_section(ctx: Context) -> Section:
@@ -93,6 +114,12 @@ def sweep_section(ctx: Context) -> Section:
         sec.add(figure(by_valve.plot(spring_index=0, weight_index=j),
                        f"Bode family against valve angle (through the valve law): variable "
                        f"machine, K = {fmt(vg.spring_lb_in[0])} lb/in, added weight {fmt(w)} lb."))
+    valve_map = run(scn.variable, vg.freq_cpm, vg.spring_lb_in[:1], vg.added_weight_lb,
+                    valve_deg=np.linspace(0.0, scn.variable.valve.max_deg, 181))
+    sec.add(figure(_valve_map_figure(valve_map, scn.variable.valve.closed_deg),
+                   "Stroke against valve angle at the test frequencies (one SweepResult over "
+                   "a fine valve grid): the range the valve controls, from the open-valve "
+                   "stroke to the rigid-boom stroke at closure."))
     const = run(scn.constant, freq, cg.spring_lb_in, cg.added_weight_lb)
     sec.add(figure(const.plot(), "Constant-stroke machine: one curve per spring constant and "
                                  "added weight (undamped beam: unbounded at resonance)."))
