@@ -89,6 +89,13 @@ class Model:
             return replace(self.damper, friction_lb=self.fric)  # type: ignore[arg-type]
         return self.damper
 
+    @cached_property
+    def inv(self) -> dict[str, FArray]:
+        """Reciprocal masses and half gap, precomputed for :func:`rhs`."""
+        return {"m1": 1.0 / self.m1, "m2": 1.0 / self.m2, "m3": 1.0 / self.m3,
+                "mt": 1.0 / (self.m1 + self.m2), "half_gap": 0.5 * self.gap,
+                "nan": np.full(self.m1.shape, np.nan)}
+
     @property
     def n_states(self) -> int:
         n = 2 if self.machine == "constant" else 3
@@ -237,7 +244,8 @@ def rhs(model: Model, t: FArray, x: FArray, omega: FArray,
     mode by mode and locates the switches).  ``cv``: see :func:`crank`.
     """
     u, ud, udd = crank(model, t, omega, cv)
-    m1, m2, m3, k, cb = model.m1, model.m2, model.m3, model.k, model.cb
+    k, cb = model.k, model.cb
+    inv = model.inv
     out = np.empty_like(x)
     if model.clearance is not None:
         e, v1 = x[0], x[1]
@@ -245,37 +253,37 @@ def rhs(model: Model, t: FArray, x: FArray, omega: FArray,
         md = contact_mode(model, d) if mode is None else mode
         v2_link = x[3] if model.machine == "constant" else x[2]
         # Kelvin-Voigt while in contact (Clearance.link_force), nothing inside the gap
-        f = np.where(md != 0, model.kc * (d - md * (0.5 * model.gap))
-                     + model.cc * (v2_link - v1 - ud), 0.0)
+        f = (md != 0) * (model.kc * (d - md * inv["half_gap"])
+                         + model.cc * (v2_link - v1 - ud))
         if model.machine == "constant":
             x2, v2 = x[2], x[3]
             out[0] = v2 - v1
-            out[1] = f / m1
+            out[1] = f * inv["m1"]
             out[2] = v2
-            out[3] = (-f - cb * v2 - k * x2) / m2
-            return out, np.full_like(v2, np.nan)
+            out[3] = (-f - cb * v2 - k * x2) * inv["m2"]
+            return out, inv["nan"]
         v2, x3, v3 = x[2], x[3], x[4]
         vr = v2 - v3
         fd = _damper(model, x, vr)
         out[0] = v2 - v1
-        out[1] = f / m1
-        out[2] = (-f - fd) / m2
+        out[1] = f * inv["m1"]
+        out[2] = (-f - fd) * inv["m2"]
         out[3] = v3
-        out[4] = (fd - cb * v3 - k * x3) / m3
+        out[4] = (fd - cb * v3 - k * x3) * inv["m3"]
         if model.maxwell:
             out[5] = vr - fd / model.coeff
         return out, vr
     if model.machine == "constant":
         x2, v2 = x[0], x[1]
         out[0] = v2
-        out[1] = (m1 * udd - cb * v2 - k * x2) / (m1 + m2)
-        return out, np.full_like(v2, np.nan)
+        out[1] = (model.m1 * udd - cb * v2 - k * x2) * inv["mt"]
+        return out, inv["nan"]
     v2, x3, v3 = x[0], x[1], x[2]
     vr = v2 - v3
     fd = _damper(model, x, vr)
-    out[0] = (m1 * udd - fd) / (m1 + m2)
+    out[0] = (model.m1 * udd - fd) * inv["mt"]
     out[1] = v3
-    out[2] = (fd - cb * v3 - k * x3) / m3
+    out[2] = (fd - cb * v3 - k * x3) * inv["m3"]
     if model.maxwell:
         out[3] = vr - fd / model.coeff
     return out, vr
