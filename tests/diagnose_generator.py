@@ -43,6 +43,9 @@ ACCEL_NOISE_REL = 0.03
 BLANK_P = 0.10
 LOG_PARAMS = {"gap_in", "contact_stiffness_lb_in", "rod_length_in", "hydraulic_stiffness_lb_in"}
 
+#: the catalogue's extra (non-effect) candidate, fitted alongside the effects
+EXTRA_CANDIDATES = ("sensor_gain",)
+
 EFFECTS_BY_MACHINE = {
     "constant": ("clearance", "rod_kinematics"),
     "variable": ("clearance", "rod_kinematics", "coulomb_friction", "orifice_quadratic",

@@ -148,6 +148,22 @@ def _var_fluid(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
                                       ctx.measurement, hydraulic_stiffness_lb_in=th[:, 0])
 
 
+def _gain(base: Evaluator) -> Evaluator:
+    def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+           th: Arr) -> tuple[Arr, Arr]:
+        s, a = base(ctx, f, k, w, local, th)
+        return s, a * th[:, 0]
+
+    return ev
+
+
+_CONST_GAIN = _gain(_const_baseline)
+_VAR_GAIN = _gain(_var_baseline)
+SENSOR = ParamSpec("accel_gain", 0.5, 5.0, log=True, nodes=6)
+SENSOR_PHYSICS = ("accelerometer / recording gain error: every acceleration reading scaled by "
+                  "accel_gain (an extra candidate the real data call for, not an effect)")
+
+
 # --- nonlinear evaluators (fast periodic steady state) ----------------------------------------
 
 def _nonlinear(effect: str) -> Evaluator:
@@ -177,6 +193,8 @@ def catalogue(machine: str) -> tuple[Candidate, ...]:
             Candidate("rod_kinematics", machine, (ROD,), None, _const_rod,
                       "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                       "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
+            Candidate("sensor_gain", machine, (SENSOR,), None, _CONST_GAIN, SENSOR_PHYSICS,
+                      "accelerations only, the same factor at every point"),
         )
     if machine == "variable":
         return (
@@ -198,5 +216,7 @@ def catalogue(machine: str) -> tuple[Candidate, ...]:
             Candidate("fluid_compliance", machine, (HYDRAULIC,), DAMPING, _var_fluid,
                       "hydraulic spring in series with the valve's damping (Maxwell element)",
                       "strokes at closed valve (a resonance of the boom on the oil spring)"),
+            Candidate("sensor_gain", machine, (SENSOR,), DAMPING, _VAR_GAIN, SENSOR_PHYSICS,
+                      "accelerations only, the same factor at every point"),
         )
     raise ValueError(f"unknown machine {machine!r}")

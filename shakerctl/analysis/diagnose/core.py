@@ -83,7 +83,7 @@ def _sensitivity(cand: Candidate, tab: Table, prob: Problem, fit: Fit) -> tuple[
 
 
 def _is_linear(cand: Candidate) -> bool:
-    return cand.name == "baseline" or bool(EFFECTS[cand.name].linear)
+    return cand.name not in EFFECTS or bool(EFFECTS[cand.name].linear)
 
 
 @dataclass
@@ -154,12 +154,15 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
             unavailable.append(c.name)
             continue
         results.append(_result(fitted[c.name], prob, ctx, exact=_is_linear(c)))
-    results.sort(key=lambda r: r.score)
+    # ties (e.g. two models both inside the reading noise) go to the catalogue's order: the
+    # physical effects before the sensor-gain alternative
+    order = {c.name: i for i, c in enumerate(cands)}
+    results.sort(key=lambda r: (round(r.score, 6), order[r.effect]))
     # the leading candidates are re-evaluated with the exact model before the choice
     for i, r in enumerate(results):
         if not r.exact and r.score < base.score:
             results[i] = _result(fitted[r.effect], prob, ctx, exact=True)
-    results.sort(key=lambda r: r.score)
+    results.sort(key=lambda r: (round(r.score, 6), order[r.effect]))
     best = "none"
     if results and results[0].score < base.score - MARGIN:
         best = results[0].effect
