@@ -44,9 +44,11 @@ batched fixed-step RK4 that locates the contact switches (:mod:`.shooting`), war
 across calls (chord iterations on the cached monodromy), falling back to many cycles and
 medians for points with no stable periodic orbit (period doubling, chaos of the impacting
 link; an unstable orbit is left along its unstable Floquet direction first).  Measured in
-``tests/benchmarks/test_bench_steady.py`` (2 shared cores): 0.7-35 ms per point in a batched
-grid call, 180-2900x the python-control brute force per point (20-70x for a lone nonlinear
-point), agreement with it ~1e-4 (periodic) and within the cycle-to-cycle scatter (chaotic).
+``tests/benchmarks/test_bench_steady.py`` (2 shared cores): 0.1 ms per point (linear models)
+and 0.5-21 ms per point (nonlinear) in a batched grid call, i.e. 230-2900x the python-control
+brute force per point (27-90x for a lone nonlinear point: the fixed-step loop's Python overhead
+is shared by the batch); agreement with the brute force 1e-5 to 2e-4 on periodic points and
+within 0.35 % (cycle-to-cycle scatter 1-3 %) on chaotic clearance points.
 ``clear_cache()`` forgets the warm starts.  The internals :func:`_guess`, ``dynamics.Model``,
 ``dynamics.build_model`` and ``dynamics.rhs`` are used by the test-data generator: keep them.
 """
