@@ -226,7 +226,10 @@ def test_figures_are_svg_data_uris(built: tuple[Any, str, ReportParser]) -> None
         assert src.startswith("data:image/svg+xml;base64,")
         svg = base64.b64decode(src.split(",", 1)[1]).decode("utf-8")
         assert "<svg" in svg and "</svg>" in svg
-        assert "<script" not in svg
+        assert "<script" not in svg and "<foreignObject" not in svg
+        refs = re.findall(r'(?:xlink:)?href="([^"]*)"', svg)
+        assert all(r.startswith("#") for r in refs), [r for r in refs if not r.startswith("#")]
+        assert "url(http" not in svg and "@import" not in svg
         assert a.get("alt")
 
 
