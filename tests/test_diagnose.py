@@ -251,9 +251,12 @@ def test_cli_real_data_default_file() -> None:
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     assert set(doc) == {"constant", "variable"}
-    # the thesis's constant machine: accelerations 2-3 x the theory, explained by clearance
-    assert doc["constant"]["best_effect"] == "clearance"
+    # the thesis's constant machine: accelerations 2-3 x the theory at every point; a gain
+    # error of the acceleration chain and clearance both explain it (see the report)
+    assert doc["constant"]["best_effect"] in ("sensor_gain", "clearance")
     assert doc["constant"]["gain"]["accel_log_rms_ratio"] > 2.0
+    cands = {c["effect"]: c for c in doc["constant"]["candidates"]}
+    assert cands["clearance"]["score"] < doc["constant"]["candidates"][-1]["score"]
 
 
 @pytest.mark.slow

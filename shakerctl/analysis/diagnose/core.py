@@ -34,6 +34,7 @@ from shakerctl.analysis.diagnose.fit import (
     exact_predict,
     fit_candidate,
     make_problem,
+    polish_exact,
     surrogate_predict,
 )
 from shakerctl.analysis.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
@@ -44,6 +45,7 @@ from shakerctl.model.scenario import Scenario, load_scenario
 
 Arr = NDArray[np.float64]
 MARGIN = 6.0  #: score difference counted as strong evidence
+POLISH_ROUNDS = 1  #: exact refinement rounds of the global parameters (constant machine)
 DEFAULT_BEAM_DAMPING_RATIO = 0.02  #: structural damping of the 2x4 beam when the scenario has 0
 
 
@@ -98,6 +100,13 @@ class _Fitted:
 def _fit(cand: Candidate, prob: Problem, ctx: Context, cv: bool) -> _Fitted:
     tab = build_table(cand, prob, ctx)
     fit = fit_candidate(tab, prob)
+    if not _is_linear(cand):
+        for _ in range(POLISH_ROUNDS):
+            new = polish_exact(cand, tab, prob, ctx, fit)
+            done = new.cost > 0.98 * fit.cost
+            fit = new
+            if done:
+                break
     if cv:
         cvr = cross_validate(tab, prob, fit)
         return _Fitted(cand, tab, fit, cvr.stroke_rms(prob), cvr.lna_pred)

@@ -406,3 +406,67 @@ def cross_validate(tab: Table, prob: Problem, full: Fit) -> CrossValidation:
         s, a = surrogate_predict(tab, prob, test, fit.phi, lnl)
         sp[test], ap[test] = s, a
     return CrossValidation(sp, ap)
+
+
+def _chi2_exact(prob: Problem, s: Arr, a: Arr) -> float:
+    r = _residuals(prob, np.arange(prob.n), s, np.log(np.maximum(a, 1e-9)))
+    return float(r @ r)
+
+
+def polish_exact(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: Fit) -> Fit:
+    """Refine the global parameters of a candidate without per-angle parameters with the
+    exact model: chi-square on a 3^d design around the surrogate optimum (half a table node
+    apart, one batch of steady states), a quadratic fitted to it, its minimum checked exactly.
+
+    Needed where the readings are rough functions of the parameters (impacts: the filtered
+    acceleration peak of a clearance model), so the table's interpolant is off by more than the
+    reading noise.  The quadratic's Hessian gives the standard errors (``cov = 2 H^-1``).
+    """
+    d = cand.n_global
+    if cand.local is not None or d == 0:
+        return fit
+    steps = np.array([0.5 / (len(ax) - 1) for ax in tab.axes])
+    offs = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * d, indexing="ij")).reshape(d, -1).T
+    phis = np.clip(fit.phi[None, :] + offs * steps[None, :], 0.0, 1.0)
+    n = prob.n
+
+    def batch(ph: Arr) -> Arr:
+        theta = np.concatenate([np.tile([p.to_phys(v) for p, v in zip(cand.params, row,
+                                                                     strict=True)], (n, 1))
+                                for row in ph])
+        rep = len(ph)
+        s, a = cand.evaluate(ctx, np.tile(prob.freq, rep), np.tile(prob.spring, rep),
+                             np.tile(prob.weight, rep), None, theta)
+        s, a = np.asarray(s).reshape(rep, n), np.asarray(a).reshape(rep, n)
+        return np.array([_chi2_exact(prob, s[i], a[i]) for i in range(rep)])
+
+    chi = batch(phis)
+    x = (phis - fit.phi[None, :]) / steps[None, :]
+    cols = [np.ones(len(x))] + [x[:, i] for i in range(d)] + [
+        x[:, i] * x[:, j] for i in range(d) for j in range(i, d)]
+    coef = np.linalg.lstsq(np.column_stack(cols), chi, rcond=None)[0]
+    g = coef[1:1 + d]
+    hm = np.zeros((d, d))
+    k = 1 + d
+    for i in range(d):
+        for j in range(i, d):
+            if i == j:
+                hm[i, i] = 2.0 * coef[k]
+            else:
+                hm[i, j] = hm[j, i] = coef[k]
+            k += 1
+    best_i = int(np.argmin(chi))
+    best_phi, best_chi = phis[best_i], float(chi[best_i])
+    jac = None
+    if np.all(np.linalg.eigvalsh(hm) > 0):
+        xm = np.clip(-np.linalg.solve(hm, g), -1.5, 1.5)
+        cand_phi = np.clip(fit.phi + xm * steps, 0.0, 1.0)
+        c_new = float(batch(cand_phi[None, :])[0])
+        if c_new < best_chi:
+            best_phi, best_chi = cand_phi, c_new
+        # chi2 ~ c0 + x^T H x / 2 in step units: J^T J = H / 2 in phi units
+        hphi = hm / np.outer(steps, steps)
+        jac = np.linalg.cholesky(hphi / 2.0).T
+    if best_chi >= fit.cost and _chi2_exact(prob, *exact_predict(cand, prob, ctx, fit)) <= best_chi:
+        return fit
+    return Fit(np.asarray(best_phi, dtype=float), fit.lnlocal, best_chi, jac, fit.n_res)
