@@ -457,7 +457,7 @@ def polish_exact(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: 
             k += 1
     best_i = int(np.argmin(chi))
     best_phi, best_chi = phis[best_i], float(chi[best_i])
-    jac = None
+    jac: Arr | None = None
     if np.all(np.linalg.eigvalsh(hm) > 0):
         xm = np.clip(-np.linalg.solve(hm, g), -1.5, 1.5)
         cand_phi = np.clip(fit.phi + xm * steps, 0.0, 1.0)
@@ -466,7 +466,7 @@ def polish_exact(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: 
             best_phi, best_chi = cand_phi, c_new
         # chi2 ~ c0 + x^T H x / 2 in step units: J^T J = H / 2 in phi units
         hphi = hm / np.outer(steps, steps)
-        jac = np.linalg.cholesky(hphi / 2.0).T
+        jac = np.asarray(np.linalg.cholesky(hphi / 2.0).T, dtype=float)
     if best_chi >= fit.cost and _chi2_exact(prob, *exact_predict(cand, prob, ctx, fit)) <= best_chi:
         return fit
     return Fit(np.asarray(best_phi, dtype=float), fit.lnlocal, best_chi, jac, fit.n_res)
