@@ -51,6 +51,7 @@ class Context:
     scenario: Scenario
     data_path: Path | None
     results: dict[str, Any] = field(default_factory=dict)
+    data_given: bool = False  #: the data file came from ``--data``, not the scenario
 
     def get(self, key: str, make: Callable[[], Any]) -> Any:
         if key not in self.results:
@@ -190,7 +191,8 @@ def build_report(scenario: Scenario | str | Path | None = None,
         # every analysis reads the measured data through the scenario: point it at the file
         scn = dataclasses.replace(scn, data={**scn.data, "measured": Path(data_path).resolve()})
     data = scn.data.get("measured")
-    ctx = Context(scn, data.resolve() if data is not None else None)
+    ctx = Context(scn, data.resolve() if data is not None else None,
+                  data_given=data_path is not None)
     chosen = [(sid, step) for sid, step in zip(SECTION_IDS, STEPS, strict=True)
               if sections is None or sid in sections]
     built: list[Section] = []

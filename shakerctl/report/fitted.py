@@ -34,6 +34,12 @@ def diagnosis_section(ctx: Context) -> Section:
         return sec
     sec.sources.append("shakerctl.analysis.diagnose.diagnose -> Diagnosis")
     res = ctx.get("diagnose", lambda: run(ctx.data_path, ctx.scenario))
+    from shakerctl.model.scenario import default_scenario_path
+
+    cmd = "shakerctl diagnose --json"
+    if ctx.data_given or ctx.scenario.source != default_scenario_path().resolve():
+        cmd = (f"shakerctl diagnose {ctx.data_path.name} --scenario "
+               f"{ctx.scenario.source.name} --json")
     sm = res.summary()
     sec.add(Para("The baseline is the shared linear model with light beam damping (and, for "
                  "the variable machine, one damping coefficient per valve angle); each effect "
@@ -64,7 +70,7 @@ def diagnosis_section(ctx: Context) -> Section:
                         b["cv_stroke_rms_in"]],
                        [f"extended: {best}", chosen_m["stroke_rms_in"],
                         chosen_m["accel_log_rms"], chosen_m["cv_stroke_rms_in"]]],
-                      f"same numbers: shakerctl diagnose DATA --json ({machine})",
+                      f"same numbers: {cmd} ({machine})",
                       f"diagnosis.{machine}.baseline"))
         sub.add(table("Gain (baseline over extended)", ["quantity", "value"],
                       list(g.items()), key=f"diagnosis.{machine}.gain"))
