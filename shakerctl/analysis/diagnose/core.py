@@ -45,7 +45,7 @@ from shakerctl.model.scenario import Scenario, load_scenario
 
 Arr = NDArray[np.float64]
 MARGIN = 6.0  #: score difference counted as strong evidence
-POLISH_ROUNDS = 1  #: exact refinement rounds of the global parameters (constant machine)
+POLISH_ROUNDS = 0  #: exact refinement rounds (constant machine); 0: off, the 30 s budget
 DEFAULT_BEAM_DAMPING_RATIO = 0.02  #: structural damping of the 2x4 beam when the scenario has 0
 
 
