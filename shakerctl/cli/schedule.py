@@ -85,8 +85,8 @@ def _tables(res: ValveSchedule) -> tuple[Table, Table]:
 @handle_input_errors
 def schedule(
     ramp: Annotated[str, typer.Option(
-        "--ramp", help="Target stroke ramp START:END:SECONDS (peak-to-peak in, s), "
-                       "e.g. 0.3:1.4:8.")],
+        "--ramp", help="Target stroke ramp FROM_IN:TO_IN:SECONDS (peak-to-peak "
+                       "strokes in in, ramp time in s), e.g. 0.3:1.4:8.")],
     freq: Annotated[float, typer.Option("--freq", help="Crank speed, cpm.")] = DEFAULT_FREQ_CPM,
     weight: Annotated[float, typer.Option("--weight", help="Added beam weight, lb.")] = 0.0,
     spring: Annotated[float | None, typer.Option(
