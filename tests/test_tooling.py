@@ -1,0 +1,27 @@
+"""The project's own checks run with the tests: ruff (E, W, F, I, B, UP) and mypy."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", *args], cwd=ROOT, capture_output=True,
+                          text=True, check=False)
+
+
+def test_ruff_clean() -> None:
+    res = _run("ruff", "check", "shakerctl", "tests", "scripts")
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+@pytest.mark.slow
+def test_mypy_clean() -> None:
+    res = _run("mypy", "shakerctl")
+    assert res.returncode == 0, res.stdout + res.stderr
