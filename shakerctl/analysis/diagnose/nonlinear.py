@@ -1,24 +1,14 @@
 """Nonlinear candidates through the fast periodic steady state of :mod:`shakerctl.analysis.steady`.
 
-:func:`~shakerctl.analysis.steady.steady_states` takes ONE effect instance for a whole batch,
-while a fit's table holds many global-parameter sets.  The points are therefore grouped by
-parameter set, one call per set -- except for ``clearance``, whose per-point parameters already
-live in the solver's batch model (``Model.gap``, ``kc``, ``cc``): there the whole table is one
-batch (about 3x faster, the shooting is vectorised over points), by building the batch model
-with per-point gap and contact stiffness.
-
-TODO(steady, for the diagnosis): ``steady_states`` should accept per-point effect parameters
-(e.g. a sequence of effects of one type, one per point, or parameter arrays), so that this
-module needs no knowledge of :func:`shakerctl.analysis.dynamics.build_model`.  Until then the
-per-point clearance batch patches ``steady.build_model`` for the duration of one call and falls
-back to one call per parameter set if that internal changes.
+A fit's table holds many global-parameter sets.  For ``clearance`` the whole table is one batch:
+:func:`~shakerctl.analysis.steady.steady_states` takes the per-point gap and contact stiffness
+as ``effect_params`` (about 3x faster than one call per set, the shooting is vectorised over
+points).  The other effects are grouped by parameter set, one call per set.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -28,25 +18,6 @@ from shakerctl.analysis.diagnose.candidates import Context
 from shakerctl.effects import EFFECTS
 
 Arr = NDArray[np.float64]
-
-
-@contextlib.contextmanager
-def _per_point_clearance(gap: Arr, kc: Arr) -> Iterator[None]:
-    from shakerctl.analysis import steady
-    from shakerctl.effects.clearance import CONTACT_DAMPING_RATIO
-
-    orig = steady.build_model
-
-    def patched(plants: Any, damping: Any, effect: Any) -> Any:
-        mod = orig(plants, damping, effect)
-        cc = 2.0 * CONTACT_DAMPING_RATIO * np.sqrt(kc * mod.m1 * mod.m2 / (mod.m1 + mod.m2))
-        return dataclasses.replace(mod, gap=np.array(gap, float), kc=np.array(kc, float), cc=cc)
-
-    steady.build_model = patched  # type: ignore[assignment]
-    try:
-        yield
-    finally:
-        steady.build_model = orig  # type: ignore[assignment]
 
 
 def evaluate(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
@@ -62,13 +33,10 @@ def evaluate(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | Non
     damping_all = None if local is None else np.asarray(local, dtype=float)
     plants_all = [machine.plant(float(k[i]), float(w[i])) for i in range(n)]
     if effect == "clearance":
-        try:
-            eff = cls(**{nm: float(np.median(th[:, q])) for q, nm in enumerate(names)})
-            with _per_point_clearance(th[:, 0], th[:, 1]):
-                r = steady_states(plants_all, f, damping_all, eff, ctx.measurement)
-            return np.asarray(r.stroke_pp_in), np.asarray(r.accel_0p_in_s2)
-        except (AttributeError, TypeError, ValueError):  # the internal changed: one call per set
-            pass
+        eff = cls(**{nm: float(np.median(th[:, q])) for q, nm in enumerate(names)})
+        r = steady_states(plants_all, f, damping_all, eff, ctx.measurement,
+                          effect_params={nm: th[:, q] for q, nm in enumerate(names)})
+        return np.asarray(r.stroke_pp_in), np.asarray(r.accel_0p_in_s2)
     stroke = np.full(n, np.nan)
     accel = np.full(n, np.nan)
     if len(names):
