@@ -9,6 +9,7 @@ asserts; ``test_hidden_effect_success_rate`` prints the tally.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -18,7 +19,6 @@ import pytest
 from typer.testing import CliRunner
 
 from shakerctl.analysis.diagnose import MARGIN, MachineDiagnosis, diagnose
-from shakerctl.analysis.diagnose.harmonic import constant_response, variable_response
 from shakerctl.analysis.measured import COLUMNS, load_measured, parse_measured
 from shakerctl.cli.app import app
 from shakerctl.errors import InputError
@@ -86,25 +86,32 @@ def test_missing_data_file_exit_2(tmp_path: Path) -> None:
 # --- the linear candidates are the shared model's -------------------------------------------
 
 def test_harmonic_engine_matches_steady_state() -> None:
-    """rod_kinematics and fluid_compliance: the exact superposition used in the fits agrees
-    with :func:`shakerctl.analysis.steady.steady_states` (the shared model)."""
+    """rod_kinematics and fluid_compliance: the candidates' evaluators (a table with a
+    different parameter per point) give :func:`shakerctl.analysis.steady.steady_states` (the
+    shared model) point by point."""
+    from shakerctl.analysis.diagnose.candidates import Context, catalogue
     from shakerctl.analysis.steady import steady_states
     from shakerctl.effects import FluidCompliance, RodKinematics
 
     sc = gen.test_scenario()
-    f = np.array([325.0, 408.0, 535.0])
-    s, a = constant_response(sc.constant, f, 52.0, 35.0, gen.BEAM_DAMPING_RATIO, sc.measurement,
-                             rod_length_in=5.0)
-    r = steady_states(sc.constant.plant(52.0, 35.0), f, None, RodKinematics(5.0), sc.measurement)
-    np.testing.assert_allclose(s, r.stroke_pp_in, rtol=2e-3)
-    np.testing.assert_allclose(a, r.accel_0p_in_s2, rtol=5e-3)
-    c = np.array([1.0, 5.0, 30.0])
-    s, a = variable_response(sc.variable, f, 68.0, 0.0, c, gen.BEAM_DAMPING_RATIO,
-                             sc.measurement, hydraulic_stiffness_lb_in=1500.0)
-    r = steady_states(sc.variable.plant(68.0, 0.0), f, c, FluidCompliance(1500.0),
-                      sc.measurement)
-    np.testing.assert_allclose(s, r.stroke_pp_in, rtol=2e-3)
-    np.testing.assert_allclose(a, r.accel_0p_in_s2, rtol=5e-3)
+    f = np.array([325.0, 408.0, 535.0, 408.0])
+    k, w = np.array([52.0, 52.0, 38.0, 68.0]), np.array([35.0, 35.0, 0.0, 10.0])
+    for machine, effect, values, local in (
+            ("constant", RodKinematics, [5.0, 4.0, 5.0, 12.0], None),
+            ("variable", RodKinematics, [5.0, 4.0, 5.0, 12.0], np.array([1.0, 5.0, 30.0, 2.0])),
+            ("variable", FluidCompliance, [1500.0, 300.0, 1500.0, 8000.0],
+             np.array([1.0, 5.0, 30.0, 2.0]))):
+        mach = sc.constant if machine == "constant" else sc.variable
+        ctx = Context(mach, gen.BEAM_DAMPING_RATIO, sc.measurement)
+        cand = next(c for c in catalogue(machine) if c.name == effect.name)
+        s, a = cand.evaluate(ctx, f, k, w, local, np.array(values)[:, None])
+        mach = dataclasses.replace(mach, beam_damping_ratio=gen.BEAM_DAMPING_RATIO)
+        for i in range(len(f)):
+            r = steady_states(mach.plant(k[i], w[i]), f[i:i + 1],
+                              None if local is None else local[i:i + 1], effect(values[i]),
+                              sc.measurement)
+            np.testing.assert_allclose(s[i], r.stroke_pp_in[0], rtol=1e-9)
+            np.testing.assert_allclose(a[i], r.accel_0p_in_s2[0], rtol=1e-9)
 
 
 # --- hidden effects ---------------------------------------------------------------------------

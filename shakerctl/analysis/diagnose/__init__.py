@@ -20,8 +20,8 @@ Result: one :class:`Diagnosis` -- ``summary()`` (the issue's JSON per machine), 
 per-point model readings, metrics, ``score``), ``best_effect``, ``chosen``, ``gain``.
 
 Modules: :mod:`.fit` (tables, surrogate, profile fits, cross-validation), :mod:`.candidates`,
-:mod:`.harmonic` (exact linear steady states), :mod:`.nonlinear` (fast nonlinear steady states
-of :mod:`shakerctl.analysis.steady`), :mod:`.core`, :mod:`.result`, :mod:`.report`.
+:mod:`.nonlinear` (fast nonlinear steady states of :mod:`shakerctl.analysis.steady`),
+:mod:`.core`, :mod:`.result`, :mod:`.report`.
 """
 
 from shakerctl.analysis.diagnose.core import MARGIN, diagnose, diagnose_machine, score

@@ -12,21 +12,23 @@ A candidate has
   weight at that angle; the constant machine has none;
 * ``evaluate``: stroke p-p (in) and filtered acceleration 0-p (in/s^2) at a batch of points.
 
-The linear candidates (baseline, ``rod_kinematics``, ``fluid_compliance``) are evaluated exactly
-by harmonic superposition (:mod:`.harmonic`); the others through the fast nonlinear periodic
-steady state (:mod:`shakerctl.analysis.steady`).
+Every candidate is evaluated by :func:`shakerctl.analysis.steady.steady_states`: the linear ones
+(baseline, ``rod_kinematics``, ``fluid_compliance``) exactly, by its harmonic superposition
+(:mod:`shakerctl.analysis.harmonic`); the others through its fast nonlinear periodic steady
+state (:mod:`.nonlinear`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.diagnose import harmonic
-from shakerctl.effects import EFFECTS
+from shakerctl.effects import EFFECTS, FluidCompliance, RodKinematics
+from shakerctl.effects.base import Effect
 from shakerctl.model.params import ConstantMachine, VariableMachine
 from shakerctl.model.scenario import MeasurementModel
 
@@ -113,39 +115,40 @@ HYDRAULIC = _range("fluid_compliance", "hydraulic_stiffness_lb_in", True, 8)
 
 # --- linear evaluators (exact) ---------------------------------------------------------------
 
-def _const_baseline(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-                    th: Arr) -> tuple[Arr, Arr]:
-    assert isinstance(ctx.machine, ConstantMachine)
-    return harmonic.constant_response(ctx.machine, f, k, w, ctx.beam_damping_ratio,
-                                      ctx.measurement)
+def _linear(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+            effect: Effect | None = None, **effect_params: Arr) -> tuple[Arr, Arr]:
+    """Exact steady state of a linear model at a batch of points (the shared solver's)."""
+    from shakerctl.analysis.steady import steady_states
+
+    machine = dataclasses.replace(ctx.machine, beam_damping_ratio=ctx.beam_damping_ratio)
+    plants = [machine.plant(float(ki), float(wi)) for ki, wi in zip(k, w, strict=True)]
+    r = steady_states(plants, f, local, effect, ctx.measurement,
+                      effect_params=effect_params or None)
+    return np.asarray(r.stroke_pp_in), np.asarray(r.accel_0p_in_s2)
 
 
-def _const_rod(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-               th: Arr) -> tuple[Arr, Arr]:
-    assert isinstance(ctx.machine, ConstantMachine)
-    return harmonic.constant_response(ctx.machine, f, k, w, ctx.beam_damping_ratio,
-                                      ctx.measurement, rod_length_in=th[:, 0])
+def _baseline(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+              th: Arr) -> tuple[Arr, Arr]:
+    return _linear(ctx, f, k, w, local)
 
 
-def _var_baseline(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-                  th: Arr) -> tuple[Arr, Arr]:
-    assert isinstance(ctx.machine, VariableMachine) and local is not None
-    return harmonic.variable_response(ctx.machine, f, k, w, local, ctx.beam_damping_ratio,
-                                      ctx.measurement)
+def _rod(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+         th: Arr) -> tuple[Arr, Arr]:
+    # the rod length is one value per solver call: one call per rod length in the batch
+    stroke = np.full(len(f), np.nan)
+    accel = np.full(len(f), np.nan)
+    for length in np.unique(th[:, 0]):
+        sel = np.flatnonzero(th[:, 0] == length)
+        stroke[sel], accel[sel] = _linear(ctx, f[sel], k[sel], w[sel],
+                                          None if local is None else local[sel],
+                                          RodKinematics(float(length)))
+    return stroke, accel
 
 
-def _var_rod(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-             th: Arr) -> tuple[Arr, Arr]:
-    assert isinstance(ctx.machine, VariableMachine) and local is not None
-    return harmonic.variable_response(ctx.machine, f, k, w, local, ctx.beam_damping_ratio,
-                                      ctx.measurement, rod_length_in=th[:, 0])
-
-
-def _var_fluid(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-               th: Arr) -> tuple[Arr, Arr]:
-    assert isinstance(ctx.machine, VariableMachine) and local is not None
-    return harmonic.variable_response(ctx.machine, f, k, w, local, ctx.beam_damping_ratio,
-                                      ctx.measurement, hydraulic_stiffness_lb_in=th[:, 0])
+def _fluid(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+           th: Arr) -> tuple[Arr, Arr]:
+    return _linear(ctx, f, k, w, local, FluidCompliance(float(np.median(th[:, 0]))),
+                   hydraulic_stiffness_lb_in=th[:, 0])
 
 
 def _gain(base: Evaluator) -> Evaluator:
@@ -157,8 +160,7 @@ def _gain(base: Evaluator) -> Evaluator:
     return ev
 
 
-_CONST_GAIN = _gain(_const_baseline)
-_VAR_GAIN = _gain(_var_baseline)
+_GAIN = _gain(_baseline)
 SENSOR = ParamSpec("accel_gain", 0.5, 5.0, log=True, nodes=6)
 SENSOR_PHYSICS = ("accelerometer / recording gain error: every acceleration reading scaled by "
                   "accel_gain (an extra candidate the real data call for, not an effect)")
@@ -184,26 +186,26 @@ def catalogue(machine: str) -> tuple[Candidate, ...]:
     """Baseline first, then every effect that applies to ``machine``."""
     if machine == "constant":
         return (
-            Candidate("baseline", machine, (), None, _const_baseline,
+            Candidate("baseline", machine, (), None, _baseline,
                       "linear two-mass model, Kramer (1967) Eq. 6, with structural beam damping",
                       "-"),
             Candidate("clearance", machine, (GAP, CONTACT), None, _nonlinear("clearance"),
                       _CLEARANCE,
                       "impacts: acceleration peaks (through the 500 Hz recording), little stroke"),
-            Candidate("rod_kinematics", machine, (ROD,), None, _const_rod,
+            Candidate("rod_kinematics", machine, (ROD,), None, _rod,
                       "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                       "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
-            Candidate("sensor_gain", machine, (SENSOR,), None, _CONST_GAIN, SENSOR_PHYSICS,
+            Candidate("sensor_gain", machine, (SENSOR,), None, _GAIN, SENSOR_PHYSICS,
                       "accelerations only, the same factor at every point"),
         )
     if machine == "variable":
         return (
-            Candidate("baseline", machine, (), DAMPING, _var_baseline,
+            Candidate("baseline", machine, (), DAMPING, _baseline,
                       "linear three-mass model, Kramer (1967) Eq. 14-15, one viscous damping "
                       "coefficient per valve angle, structural beam damping", "-"),
             Candidate("clearance", machine, (GAP, CONTACT), DAMPING_NL, _nonlinear("clearance"),
                       _CLEARANCE, "impacts: acceleration peaks, strokes at closed valve"),
-            Candidate("rod_kinematics", machine, (ROD,), DAMPING, _var_rod,
+            Candidate("rod_kinematics", machine, (ROD,), DAMPING, _rod,
                       "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                       "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
             Candidate("coulomb_friction", machine, (FRICTION,), DAMPING_NL,
@@ -213,10 +215,10 @@ def catalogue(machine: str) -> tuple[Candidate, ...]:
             Candidate("orifice_quadratic", machine, (), C2, _nonlinear("orifice_quadratic"),
                       "turbulent valve flow: damper force c2 v|v| (c2 per valve angle)",
                       "apparent damping that changes with frequency and weight at one angle"),
-            Candidate("fluid_compliance", machine, (HYDRAULIC,), DAMPING, _var_fluid,
+            Candidate("fluid_compliance", machine, (HYDRAULIC,), DAMPING, _fluid,
                       "hydraulic spring in series with the valve's damping (Maxwell element)",
                       "strokes at closed valve (a resonance of the boom on the oil spring)"),
-            Candidate("sensor_gain", machine, (SENSOR,), DAMPING, _VAR_GAIN, SENSOR_PHYSICS,
+            Candidate("sensor_gain", machine, (SENSOR,), DAMPING, _GAIN, SENSOR_PHYSICS,
                       "accelerations only, the same factor at every point"),
         )
     raise ValueError(f"unknown machine {machine!r}")
