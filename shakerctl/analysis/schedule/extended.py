@@ -47,9 +47,15 @@ def chosen_effect(scenario: Scenario) -> tuple[Any, float, str]:
 
         md = diagnose(path, scenario, cv=False)["variable"]
         chosen = md.chosen
-        effect = (None if md.best_effect == "none"
-                  else EFFECTS[chosen.effect].from_params(dict(chosen.params)))
-        return effect, float(md.beam_damping_ratio), str(md.best_effect)
+        if md.best_effect in EFFECTS:
+            effect = EFFECTS[chosen.effect].from_params(dict(chosen.params))
+            return effect, float(md.beam_damping_ratio), str(md.best_effect)
+        # "none", or a reading-only candidate (sensor_gain scales recorded accelerations and
+        # leaves the dynamics alone): the extended dynamics are the baseline's, with the
+        # diagnosed structural beam damping
+        name = ("none" if md.best_effect == "none"
+                else f"{md.best_effect} (reading only; dynamics unchanged)")
+        return None, float(md.beam_damping_ratio), name
     except InputError:
         raise
     except Exception as exc:  # the diagnosis is another module's work in progress
