@@ -306,3 +306,19 @@ def test_cli_extended_unavailable_exit_2(monkeypatch: pytest.MonkeyPatch) -> Non
     r = runner.invoke(app, ["schedule", "--ramp", "0.4:1.1:1", "--model", "extended"])
     assert r.exit_code == 2
     assert "not available" in r.output
+
+
+def test_reading_only_diagnosis_keeps_baseline_dynamics(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A diagnosis that names a reading-only cause (sensor_gain) leaves the dynamics linear."""
+    from types import SimpleNamespace
+
+    import shakerctl.analysis.diagnose as diag_pkg
+    from shakerctl.analysis.schedule.extended import chosen_effect
+
+    md = SimpleNamespace(best_effect="sensor_gain", beam_damping_ratio=0.02,
+                         chosen=SimpleNamespace(effect="sensor_gain",
+                                                params={"accel_gain": 2.8}))
+    monkeypatch.setattr(diag_pkg, "diagnose", lambda path, sc, cv=False: {"variable": md})
+    effect, zeta, name = chosen_effect(SC)
+    assert effect is None and zeta == 0.02
+    assert name.startswith("sensor_gain") and "dynamics unchanged" in name
