@@ -13,7 +13,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from shakerctl.analysis.sweep import SweepResult, run_sweep
+from shakerctl.analysis.sweep import DEFAULT_DAMPING, SweepResult, run_sweep
 from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors
 from shakerctl.errors import InputError
 from shakerctl.io import dumps
@@ -21,7 +21,6 @@ from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import parse_freq, parse_grid
 
 DEFAULT_FREQ = "100:800:701"
-DEFAULT_DAMPING = "0.5,1,2,4,8,16,32"
 _MAX_ROWS = 40
 
 

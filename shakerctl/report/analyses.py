@@ -2,18 +2,17 @@
 
 Each builder runs one analysis through the entry point its CLI command uses, keeps the result
 object in the build context, and renders only its ``summary()`` (tables) and ``plot()`` (or
-figures drawn from the summary's numbers).  When an analysis module is not importable the
-section says so (``Section.missing``) and shows nothing in its place.
+figures drawn from the summary's numbers).
 """
 
 from __future__ import annotations
 
-import importlib
-from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from shakerctl.analysis.sweep import DEFAULT_DAMPING, run_sweep
+from shakerctl.analysis.thesis import ThesisComparison, compare_thesis
 from shakerctl.report import figures
 from shakerctl.report.sections import (
     Para,
@@ -21,30 +20,12 @@ from shakerctl.report.sections import (
     Table,
     figure,
     fmt,
-    missing_para,
     summary_blocks,
     table,
 )
 
 if TYPE_CHECKING:
     from shakerctl.report.build import Context
-
-
-def load_module(name: str) -> ModuleType | None:
-    try:
-        return importlib.import_module(name)
-    except ImportError:
-        return None
-
-
-def entry_point(mod: ModuleType | None, *names: str) -> Any:
-    if mod is None:
-        return None
-    for n in names:
-        f = getattr(mod, n, None)
-        if callable(f):
-            return f
-    return None
 
 
 def records_table(records: list[dict[str, Any]], caption: str, key: str,
@@ -82,49 +63,41 @@ def _cli_list(values: Any) -> str:
 
 def sweep_section(ctx: Context) -> Section:
     sec = Section("sweeps", "Frequency sweeps")
-    mod = load_module("shakerctl.analysis.sweep")
-    run = entry_point(mod, "run_sweep")
-    if run is None:
-        sec.missing.append("shakerctl.analysis.sweep")
-        sec.add(missing_para("Frequency sweeps and Bode families", "shakerctl.analysis.sweep"))
-        return sec
     sec.sources.append("shakerctl.analysis.sweep.run_sweep -> SweepResult")
     from shakerctl.model.units import parse_freq, parse_grid
 
     scn = ctx.scenario
-    cli = load_module("shakerctl.cli.sweep")
-    default_damping = getattr(cli, "DEFAULT_DAMPING", "0.5,1,2,4,8,16,32")
-    damp = parse_grid(default_damping, "--damping")
+    damp = parse_grid(DEFAULT_DAMPING, "--damping")
     freq = parse_freq(BODE_FREQ)
     vg, cg = scn.variable_grid, scn.constant_grid
     sec.add(Para("Closed-form steady-state response of the shared model over a grid of "
                  "frequency x damping (or valve angle) x added weight x spring; stroke "
                  "peak-to-peak, acceleration zero-to-peak, phase of the beam against the "
                  "crank.  Each family is one SweepResult and its plot()."))
-    by_damping = run(scn.variable, freq, vg.spring_lb_in, vg.added_weight_lb,
+    by_damping = run_sweep(scn.variable, freq, vg.spring_lb_in, vg.added_weight_lb,
                      damping_lb_s_in=damp)
-    by_valve = run(scn.variable, freq, vg.spring_lb_in, vg.added_weight_lb,
+    by_valve = run_sweep(scn.variable, freq, vg.spring_lb_in, vg.added_weight_lb,
                    valve_deg=vg.valve_deg)
     for j, w in enumerate(vg.added_weight_lb):
         sec.add(figure(by_damping.plot(spring_index=0, weight_index=j),
                        f"Bode family against damping: variable machine, K = "
                        f"{fmt(vg.spring_lb_in[0])} lb/in, added weight {fmt(w)} lb "
-                       f"(shakerctl sweep --damping {default_damping})."))
+                       f"(shakerctl sweep --damping {DEFAULT_DAMPING})."))
     for j, w in enumerate(vg.added_weight_lb):
         sec.add(figure(by_valve.plot(spring_index=0, weight_index=j),
                        f"Bode family against valve angle (through the valve law): variable "
                        f"machine, K = {fmt(vg.spring_lb_in[0])} lb/in, added weight {fmt(w)} lb."))
-    valve_map = run(scn.variable, vg.freq_cpm, vg.spring_lb_in[:1], vg.added_weight_lb,
+    valve_map = run_sweep(scn.variable, vg.freq_cpm, vg.spring_lb_in[:1], vg.added_weight_lb,
                     valve_deg=np.linspace(0.0, scn.variable.valve.max_deg, 181))
     sec.add(figure(_valve_map_figure(valve_map, scn.variable.valve.closed_deg),
                    "Stroke against valve angle at the test frequencies (one SweepResult over "
                    "a fine valve grid): the range the valve controls, from the open-valve "
                    "stroke to the rigid-boom stroke at closure."))
-    const = run(scn.constant, freq, cg.spring_lb_in, cg.added_weight_lb)
+    const = run_sweep(scn.constant, freq, cg.spring_lb_in, cg.added_weight_lb)
     sec.add(figure(const.plot(), "Constant-stroke machine: one curve per spring constant and "
                                  "added weight (undamped beam: unbounded at resonance)."))
     ctx.results["sweep.bode"] = (by_damping, by_valve, const)
-    at_valves = run(scn.variable, vg.freq_cpm, vg.spring_lb_in, vg.added_weight_lb,
+    at_valves = run_sweep(scn.variable, vg.freq_cpm, vg.spring_lb_in, vg.added_weight_lb,
                     valve_deg=vg.valve_deg)
     cmd_v = (f"shakerctl sweep --machine variable --freq {_cli_list(vg.freq_cpm)} "
              f"--spring {_cli_list(vg.spring_lb_in)} --weight {_cli_list(vg.added_weight_lb)} "
@@ -132,7 +105,7 @@ def sweep_section(ctx: Context) -> Section:
     sec.add(records_table(at_valves.summary(), "Variable machine at the test points "
                            "(valve angles through the valve law)", "sweep.variable.valve",
                            SWEEP_COLS, f"same numbers: {cmd_v}"))
-    at_tests = run(scn.constant, cg.freq_cpm, cg.spring_lb_in, cg.added_weight_lb)
+    at_tests = run_sweep(scn.constant, cg.freq_cpm, cg.spring_lb_in, cg.added_weight_lb)
     cmd_c = (f"shakerctl sweep --machine constant --freq {_cli_list(cg.freq_cpm)} "
              f"--spring {_cli_list(cg.spring_lb_in)} --weight {_cli_list(cg.added_weight_lb)} "
              "--json")
@@ -143,12 +116,9 @@ def sweep_section(ctx: Context) -> Section:
     return sec
 
 
-def _thesis(ctx: Context) -> Any:
-    mod = load_module("shakerctl.analysis.thesis")
-    run = entry_point(mod, "compare_thesis")
-    if run is None:
-        return None
-    return ctx.get("thesis", lambda: run(ctx.scenario))
+def _thesis(ctx: Context) -> ThesisComparison:
+    res: ThesisComparison = ctx.get("thesis", lambda: compare_thesis(ctx.scenario))
+    return res
 
 
 THESIS_SOURCE = "shakerctl.analysis.thesis.compare_thesis -> ThesisComparison"
@@ -157,10 +127,6 @@ THESIS_SOURCE = "shakerctl.analysis.thesis.compare_thesis -> ThesisComparison"
 def thesis_section(ctx: Context) -> Section:
     sec = Section("thesis", "The thesis reproduced")
     res = _thesis(ctx)
-    if res is None:
-        sec.missing.append("shakerctl.analysis.thesis")
-        sec.add(missing_para("Thesis Tables 4-7 beside this model", "shakerctl.analysis.thesis"))
-        return sec
     sec.sources.append(THESIS_SOURCE)
     sm = res.summary()
     sec.add(Para("Each thesis table beside this project's model, with the errors.  Table 4: the "
@@ -249,10 +215,6 @@ def _diff(rows: list[dict[str, Any]], a: str, b: str) -> list[float | None]:
 def measured_section(ctx: Context) -> Section:
     sec = Section("measured", "Measured vs model")
     res = _thesis(ctx)
-    if res is None:
-        sec.missing.append("shakerctl.analysis.thesis (measured comparison)")
-        sec.add(missing_para("Measured vs model", "shakerctl.analysis.thesis"))
-        return sec
     sec.sources.append(THESIS_SOURCE + " .measured (MeasuredComparison)")
     meas = ctx.scenario.measurement
     rows = list(res.measured.summary().get("rows", []))

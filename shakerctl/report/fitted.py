@@ -8,8 +8,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from shakerctl.report.analyses import entry_point, load_module, records_table
-from shakerctl.report.sections import Para, Pre, Section, figure, fmt, missing_para, table
+from shakerctl.analysis.diagnose import diagnose
+from shakerctl.analysis.schedule import DEFAULT_FREQ_CPM, schedule
+from shakerctl.report.analyses import records_table
+from shakerctl.report.sections import Para, Pre, Section, figure, fmt, table
 
 if TYPE_CHECKING:
     from shakerctl.report.build import Context
@@ -26,19 +28,19 @@ def _params_text(params: dict[str, Any]) -> str:
 
 def diagnosis_section(ctx: Context) -> Section:
     sec = Section("diagnosis", "Diagnosis")
-    mod = load_module("shakerctl.analysis.diagnose")
-    run = entry_point(mod, "diagnose")
-    if run is None or ctx.data_path is None:
-        sec.missing.append("shakerctl.analysis.diagnose")
-        sec.add(missing_para("The diagnosis", "shakerctl.analysis.diagnose"))
+    data_path = ctx.data_path
+    if data_path is None:
+        sec.missing.append("measured data (data.measured)")
+        sec.add(Para("The diagnosis: the scenario names no measured data (data.measured) and "
+                     "no --data was given, so this part is left out.", "missing"))
         return sec
     sec.sources.append("shakerctl.analysis.diagnose.diagnose -> Diagnosis")
-    res = ctx.get("diagnose", lambda: run(ctx.data_path, ctx.scenario))
+    res = ctx.get("diagnose", lambda: diagnose(data_path, ctx.scenario))
     from shakerctl.model.scenario import default_scenario_path
 
     cmd = "shakerctl diagnose --json"
     if ctx.data_given or ctx.scenario.source != default_scenario_path().resolve():
-        cmd = (f"shakerctl diagnose {ctx.data_path.name} --scenario "
+        cmd = (f"shakerctl diagnose {data_path.name} --scenario "
                f"{ctx.scenario.source.name} --json")
     sm = res.summary()
     sec.add(Para("The baseline is the shared linear model with light beam damping (and, for "
@@ -122,14 +124,8 @@ def _timing(what: str, seconds: dict[str, Any]) -> Para:
 
 def schedule_section(ctx: Context) -> Section:
     sec = Section("schedule", "Valve schedule")
-    mod = load_module("shakerctl.analysis.schedule")
-    run = entry_point(mod, "schedule")
-    if run is None:
-        sec.missing.append("shakerctl.analysis.schedule")
-        sec.add(missing_para("The valve schedule", "shakerctl.analysis.schedule"))
-        return sec
     sec.sources.append("shakerctl.analysis.schedule.schedule -> ValveSchedule")
-    freq = float(getattr(mod, "DEFAULT_FREQ_CPM", 408.0))
+    freq = DEFAULT_FREQ_CPM
     sec.add(Para("A valve program for a target stroke ramp (Kramer (1967), recommendation 5): "
                  "a convex program (cvxpy, sequential convex programming) on an envelope model "
                  "of the shared state-space model, played into a time-domain simulation; "
@@ -137,7 +133,7 @@ def schedule_section(ctx: Context) -> Section:
                  "point by point, clip to the slew limit)."))
     compare_rows = []
     for n, ramp in enumerate(SCHEDULE_RAMPS):
-        res = run(ramp, freq_cpm=freq, added_weight_lb=0.0, scenario=ctx.scenario)
+        res = schedule(ramp, freq_cpm=freq, added_weight_lb=0.0, scenario=ctx.scenario)
         ctx.results[f"schedule.{n}"] = res
         sm = res.summary()
         tgt = sm["target"]

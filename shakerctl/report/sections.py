@@ -114,12 +114,6 @@ def figure(fig: Any, caption: str, alt: str = "") -> Fig:
     return Fig(figures.figure_uri(fig), caption, alt or caption)
 
 
-def missing_para(what: str, module: str) -> Para:
-    return Para(f"{what}: the result object is not available in this build "
-                f"({module} is missing or failed); this part is left out rather than "
-                "filled with numbers computed elsewhere.", "missing")
-
-
 # --- generic rendering of a summary() dict --------------------------------------------------
 
 def _scalar(v: Any) -> bool:
