@@ -59,6 +59,10 @@ CHORD_CONTRACTION = 0.3
 WARM_FALLBACK_CYCLES = 14
 WARM_FALLBACK_SKIP = 2
 WARM_CHAOTIC_BUDGET = 0
+SEGMENT_COLUMNS = 16
+MAX_SEGMENTS = 16
+MAX_SEGMENTS_CONTACT = 2
+MIN_SEGMENT_STEPS = 8
 
 
 @dataclass
@@ -86,6 +90,21 @@ def n_steps_for(omega: FArray, osc: FArray, dec: FArray) -> int:
     n = float(np.max(np.maximum(period * osc / STEP_RATE, period * dec / DECAY_RATE)))
     n_int = max(MIN_STEPS, min(MAX_STEPS, int(math.ceil(n))))
     return int(math.ceil(n_int / 64) * 64)
+
+
+def segments_for(batch: int, n_steps: int, contact: bool = False) -> int:
+    """Multiple-shooting segments for a cold batch: ``batch * M`` about ``SEGMENT_COLUMNS``.
+
+    A power of two (``n_steps`` is a multiple of 64), at most ``MAX_SEGMENTS`` (with a contact
+    law ``MAX_SEGMENTS_CONTACT``), each segment at least ``MIN_SEGMENT_STEPS`` long; 1 (single
+    shooting) for large batches.
+    """
+    top = MAX_SEGMENTS_CONTACT if contact else MAX_SEGMENTS
+    m = 1
+    while (2 * m * batch <= SEGMENT_COLUMNS and 2 * m <= top
+           and n_steps // (2 * m) >= MIN_SEGMENT_STEPS and n_steps % (2 * m) == 0):
+        m *= 2
+    return m
 
 
 Cvs = tuple[CrankValues, CrankValues, CrankValues] | None
@@ -183,25 +202,40 @@ def step(model: Model, t: FArray, x: FArray, h: FArray,
 
 
 def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int = 1,
-              record: int = 0) -> tuple[FArray, FArray, FArray, FArray]:
+              record: int = 0, offset: NDArray[np.intp] | None = None,
+              n_run: int | None = None) -> tuple[FArray, FArray, FArray, FArray]:
     """RK4 over ``cycles`` periods; records the first ``record`` columns at every step.
 
     Returns ``(x_end, x_beam, a_beam, v_rel)``, the last three ``(record, cycles * n_steps)``.
+    ``offset`` (per column, steps of ``T / n_steps``) starts each column at its own grid phase
+    and ``n_run`` replaces ``cycles * n_steps`` (the segments of :func:`shoot_segments`).
     """
     h = (2.0 * math.pi / omega) / n_steps
     x = np.array(x0, dtype=float, copy=True)
-    total = cycles * n_steps
+    total = cycles * n_steps if n_run is None else n_run
     bx, bv = model.beam_x, model.beam_v
     rec_x = np.empty((record, total))
     rec_a = np.empty((record, total))
     rec_v = np.empty((record, total))
     ph = np.arange(2 * n_steps + 1) * (math.pi / n_steps)
     tab = [np.asarray(a, float) for a in model.kin.crank(ph, model.r)]
-    cv = [(float(tab[0][j]), float(tab[1][j]), float(tab[2][j])) for j in range(2 * n_steps + 1)]
+    cvs: list[tuple[CrankValues, CrankValues, CrankValues]]
+    ts: list[FArray]
+    if offset is None:
+        cv = [(float(tab[0][j]), float(tab[1][j]), float(tab[2][j]))
+              for j in range(2 * n_steps + 1)]
+        cvs = [(cv[2 * j], cv[2 * j + 1], cv[2 * j + 2]) for j in range(n_steps)]
+        ts = [j * h for j in range(n_steps)]
+    else:  # per-column phases: the crank values are rows of (steps, columns) tables
+        node = (np.arange(total)[:, None] + np.asarray(offset)[None, :]) % n_steps
+        rows = [tuple(tab[q][2 * node + o] for q in range(3)) for o in range(3)]
+        cvs = [tuple(tuple(r[q][i] for q in range(3)) for r in rows)  # type: ignore[misc]
+               for i in range(total)]
+        ts = list(node * h[None, :])
+    period = len(cvs)
     for i in range(total):
-        j = i % n_steps
-        t = j * h
-        xn, k1, vr = step(model, t, x, h, omega, (cv[2 * j], cv[2 * j + 1], cv[2 * j + 2]))
+        j = i % period
+        xn, k1, vr = step(model, ts[j], x, h, omega, cvs[j])
         if record:
             rec_x[:, i] = x[bx, :record]
             rec_a[:, i] = k1[bv, :record]
@@ -216,6 +250,43 @@ def state_scale(model: Model, omega: FArray) -> FArray:
     r = model.r
     rows = [np.full_like(omega, r) if nm[0] in "xes" else r * omega for nm in names]
     return np.vstack(rows)
+
+
+def _newton_arrays(b: int, nst: int, n_steps: int) -> tuple[
+        NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_], FArray, FArray, FArray,
+        tuple[FArray, FArray, FArray], FArray]:
+    """Newton bookkeeping: converged, stable, gave up, previous and best residual norms,
+    unstable Floquet directions, the recorded period and the monodromy matrices."""
+    return (np.zeros(b, bool), np.ones(b, bool), np.zeros(b, bool), np.full(b, np.inf),
+            np.full(b, np.inf), np.zeros((nst, b)),
+            (np.zeros((b, n_steps)), np.zeros((b, n_steps)), np.zeros((b, n_steps))),
+            np.full((b, nst, nst), np.nan))
+
+
+def _accept(cols: NDArray[np.intp], mono: FArray, conv: NDArray[np.bool_],
+            stable: NDArray[np.bool_], unstable_dir: FArray, mono_out: FArray) -> None:
+    """Mark the converged points ``cols``: stability and leading Floquet vector of ``mono``."""
+    lam, vec = np.linalg.eig(mono)
+    top = np.argmax(np.abs(lam), axis=1)
+    idx = np.arange(lam.shape[0])
+    stable[cols] = np.abs(lam[idx, top]) < 1.0 + 1e-4
+    unstable_dir[:, cols] = vec[idx, :, top].real.T
+    conv[cols] = True
+    mono_out[cols] = mono
+
+
+def _active(it: int, cap: NDArray[np.intp], best_norm: FArray, conv: NDArray[np.bool_],
+            gave_up: NDArray[np.bool_]) -> NDArray[np.intp]:
+    """Points still iterating at Newton iteration ``it`` (updates ``gave_up``: over budget,
+    or no better than ``STAGNATION_TOL`` after ``STAGNATION_ITER`` iterations)."""
+    gave_up |= (it > cap) | ((it > STAGNATION_ITER) & (best_norm > STAGNATION_TOL))
+    return np.flatnonzero(~conv & ~gave_up)
+
+
+def _unit_dir(unstable_dir: FArray, scale: FArray) -> FArray:
+    """The unstable Floquet direction in state units (unit size in ``scale`` units)."""
+    size = np.max(np.abs(unstable_dir) / scale, axis=0)
+    return np.asarray(unstable_dir / np.where(size > 0, size, 1.0) * scale)
 
 
 def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
@@ -238,16 +309,10 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
     if not warm:  # one plain period lets the fast (contact, friction) transients die
         x, _, _, _ = integrate(model, omega, x, n_steps)
     eps = 1e-6 * scale
-    conv = np.zeros(b, bool)
-    stable = np.ones(b, bool)
-    prev_norm = np.full(b, np.inf)
+    conv, stable, gave_up, prev_norm, best_norm, unstable_dir, rec, mono_out = \
+        _newton_arrays(b, nst, n_steps)
     prev_x = x.copy()
     best_x = x.copy()
-    best_norm = np.full(b, np.inf)
-    gave_up = np.zeros(b, bool)
-    unstable_dir = np.zeros((nst, b))
-    rec = (np.zeros((b, n_steps)), np.zeros((b, n_steps)), np.zeros((b, n_steps)))
-    mono_out = np.full((b, nst, nst), np.nan)
     eye = np.eye(nst)[None]
     if jac0 is not None:
         chord = np.flatnonzero(np.isfinite(jac0[:, 0, 0]))
@@ -273,8 +338,7 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
             chord = chord[keep]
     it = 0
     for it in range(1, MAX_NEWTON + 1):  # noqa: B007
-        gave_up |= (it > cap) | ((it > STAGNATION_ITER) & (best_norm > STAGNATION_TOL))
-        act = np.flatnonzero(~conv & ~gave_up)
+        act = _active(it, cap, best_norm, conv, gave_up)
         if act.size == 0:
             break
         na = act.size
@@ -296,13 +360,7 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
         for j in range(nst):
             mono[:, :, j] = ((xe[:, (j + 1) * na:(j + 2) * na] - xe[:, :na]) / eps[j, act]).T
         if np.any(done):
-            lam, vec = np.linalg.eig(mono[done])
-            top = np.argmax(np.abs(lam), axis=1)
-            idx = np.arange(lam.shape[0])
-            stable[act[done]] = np.abs(lam[idx, top]) < 1.0 + 1e-4
-            unstable_dir[:, act[done]] = vec[idx, :, top].real.T
-            conv[act[done]] = True
-            mono_out[act[done]] = mono[done]
+            _accept(act[done], mono[done], conv, stable, unstable_dir, mono_out)
         # backtrack where the residual grew, otherwise a Newton step
         worse = (norm > prev_norm[act]) & ~done
         jac = mono - np.eye(nst)[None]
@@ -321,10 +379,96 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
         cols_bt = act[worse]
         x[:, cols_bt] = 0.5 * (x[:, cols_bt] + prev_x[:, cols_bt])
     x = np.where(conv[None, :], x, best_x)
-    # the unstable Floquet direction in state units (scaled to unit size in scale units)
-    size = np.max(np.abs(unstable_dir) / scale, axis=0)
-    unstable_dir = unstable_dir / np.where(size > 0, size, 1.0) * scale
+    unstable_dir = _unit_dir(unstable_dir, scale)
     return Orbit(x, rec[0], rec[1], rec[2], conv, stable & conv, it, unstable_dir, mono_out)
+
+
+def shoot_segments(model: Model, omega: FArray, seg0: FArray, n_steps: int,
+                    budget: NDArray[np.intp] | None = None) -> Orbit:
+    """Multiple shooting: Newton on ``M`` segments of one period at once (cold points).
+
+    ``seg0`` (``(n_states, B, M)``) is the guess at the phases ``k / M``.  Each iteration
+    integrates the ``M`` segments (``n_steps / M`` steps each) and their ``n`` finite-difference
+    perturbations as ONE batch of ``B M (n + 1)`` columns, so the Python cost of a period is
+    paid for ``n_steps / M`` steps.  The segment Jacobians are condensed into the monodromy
+    ``J_{M-1} ... J_0`` (the periodicity equations are solved for the phase-0 correction,
+    the others follow by the linearised recursion).  Convergence, step limit, backtracking and
+    the give-up rules are :func:`shoot`'s.
+    """
+    nst, b, nseg = seg0.shape
+    seg_len = n_steps // nseg
+    bm = b * nseg
+    cap = np.full(b, MAX_NEWTON) if budget is None else np.asarray(budget)
+    scale = state_scale(model, omega)
+    scale_c = np.repeat(scale, nseg, axis=1)                    # column p * M + k
+    x = seg0.reshape(nst, bm).copy()
+    succ = (np.arange(bm) // nseg) * nseg + (np.arange(bm) + 1) % nseg
+    eps = 1e-6 * scale
+    eye = np.eye(nst)[None]
+    conv, stable, gave_up, prev_norm, best_norm, unstable_dir, rec, mono_out = \
+        _newton_arrays(b, nst, n_steps)
+    prev_x = x.copy()
+    best_x = x.copy()
+    it = 0
+    for it in range(1, MAX_NEWTON + 1):  # noqa: B007
+        act = _active(it, cap, best_norm, conv, gave_up)
+        if act.size == 0:
+            break
+        na = act.size
+        ac = (act[:, None] * nseg + np.arange(nseg)[None, :]).ravel()   # active columns
+        nc = ac.size
+        pts = np.repeat(act, nseg)
+        sub = model.take(pts).tile(nst + 1)
+        om = np.tile(omega[pts], nst + 1)
+        cols = np.tile(x[:, ac], (1, nst + 1))
+        for j in range(nst):
+            cols[j, (j + 1) * nc:(j + 2) * nc] += eps[j, pts]
+        off = np.tile(ac % nseg * seg_len, nst + 1)
+        xe, rx, ra, rv = integrate(sub, om, cols, n_steps, record=nc, offset=off,
+                                   n_run=seg_len)
+        r = xe[:, :nc] - x[:, succ[ac]]
+        norm = np.max((np.abs(r) / scale_c[:, ac]).reshape(nst, na, nseg), axis=(0, 2))
+        for q, arr in zip(rec, (rx, ra, rv), strict=True):
+            q[act] = arr.reshape(na, n_steps)
+        done = norm < NEWTON_TOL
+        better = norm < best_norm[act]
+        best_norm[act[better]] = norm[better]
+        bc = (act[better][:, None] * nseg + np.arange(nseg)[None, :]).ravel()
+        best_x[:, bc] = x[:, bc]
+        jac = np.empty((nc, nst, nst))
+        for j in range(nst):
+            jac[:, :, j] = ((xe[:, (j + 1) * nc:(j + 2) * nc] - xe[:, :nc]) / eps[j, pts]).T
+        jac = jac.reshape(na, nseg, nst, nst)
+        res = r.T.reshape(na, nseg, nst, 1)
+        # condensation: d_{k+1} = J_k d_k + r_k around the cycle, d_M = d_0
+        mono = np.broadcast_to(eye, (na, nst, nst)).copy()
+        acc = np.zeros((na, nst, 1))
+        for k in range(nseg):
+            mono = jac[:, k] @ mono
+            acc = jac[:, k] @ acc + res[:, k]
+        if np.any(done):
+            _accept(act[done], mono[done], conv, stable, unstable_dir, mono_out)
+        worse = (norm > prev_norm[act]) & ~done
+        delta = np.empty((na, nseg, nst, 1))
+        try:
+            delta[:, 0] = np.linalg.solve(eye - mono, acc)
+        except np.linalg.LinAlgError:
+            delta[:, 0] = 0.0
+        for k in range(nseg - 1):
+            delta[:, k + 1] = jac[:, k] @ delta[:, k] + res[:, k]
+        stp = delta[..., 0].reshape(nc, nst).T
+        lim = np.max((np.abs(stp) / scale_c[:, ac]).reshape(nst, na, nseg), axis=(0, 2))
+        stp *= np.repeat(np.minimum(1.0, 2.0 / np.maximum(lim, 1e-300)), nseg)[None, :]
+        upd = ~done & ~worse
+        cu = (act[upd][:, None] * nseg + np.arange(nseg)[None, :]).ravel()
+        prev_x[:, cu] = x[:, cu]
+        prev_norm[act[upd]] = norm[upd]
+        x[:, cu] = x[:, cu] + stp[:, np.repeat(upd, nseg)]
+        cw = (act[worse][:, None] * nseg + np.arange(nseg)[None, :]).ravel()
+        x[:, cw] = 0.5 * (x[:, cw] + prev_x[:, cw])
+    xs = np.where(np.repeat(conv, nseg)[None, :], x, best_x).reshape(nst, b, nseg)[:, :, 0]
+    unstable_dir = _unit_dir(unstable_dir, scale)
+    return Orbit(xs, rec[0], rec[1], rec[2], conv, stable & conv, it, unstable_dir, mono_out)
 
 
 def march(model: Model, omega: FArray, x0: FArray, n_steps: int,

@@ -250,6 +250,33 @@ def _guess(model: Model, omega: FArray, measurement: MeasurementModel) -> dict[s
     return lin
 
 
+def _segment_guess(model: Model, omega: FArray, lin: dict[str, FArray], nseg: int) -> FArray:
+    """The guess ``lin`` (:func:`_guess`) at the phases ``k / nseg``: ``(n_states, B, nseg)``.
+
+    The states are read off the band-limited signals (velocities by spectral differentiation
+    of the beam displacement), with the link rigid (``e = u``) as in ``lin["state0"]``.
+    """
+    xb = lin["x_beam"]
+    m = xb.shape[1]
+    idx = np.arange(nseg) * (m // nseg)
+    kk = np.arange(m // 2 + 1)
+    vb = np.fft.irfft(np.fft.rfft(xb, axis=1) * (1j * kk[None, :] * omega[:, None]), n=m,
+                      axis=1)
+    x_beam, v_beam = xb[:, idx], vb[:, idx]
+    u, du, _ = model.kin.crank(2.0 * math.pi * idx / m, model.r)
+    u = np.broadcast_to(np.asarray(u, float)[None, :], x_beam.shape)
+    ud = np.asarray(du, float)[None, :] * omega[:, None]
+    if model.machine == "constant":
+        rows = [x_beam, v_beam]
+        v2 = v_beam
+    else:
+        v2 = lin["v_rel"][:, idx] + v_beam
+        rows = [v2, x_beam, v_beam]
+    if model.clearance is not None:
+        rows = [u, v2 - ud] + rows
+    return np.stack(rows)
+
+
 def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect: EffectArg,
            measurement: MeasurementModel, signals: bool,
            effect_params: Mapping[str, ArrayLike] | None = None
@@ -298,7 +325,13 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     osc, dec = fastest_rates(model, omega, guess["v_rel_amp"])
     n_steps = _sh.n_steps_for(omega, osc, dec)
     warm = len(warm_cols) == b
-    orb = _sh.shoot(model, omega, x0, n_steps, warm=warm, budget=budget, jac0=jac0)
+    nseg = 1 if (warm_cols or model.maxwell) else _sh.segments_for(
+        b, n_steps, model.clearance is not None)
+    if nseg > 1:
+        orb = _sh.shoot_segments(model, omega, _segment_guess(model, omega, guess, nseg),
+                                 n_steps, budget=budget)
+    else:
+        orb = _sh.shoot(model, omega, x0, n_steps, warm=warm, budget=budget, jac0=jac0)
     good = orb.stable
     for i in map(int, np.flatnonzero(good)):
         _cache_put(keys[i], float(coeffs[i]), orb.x0[:, i], True, orb.mono[i])
