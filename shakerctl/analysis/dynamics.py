@@ -94,6 +94,7 @@ class Model:
         """Reciprocal masses and half gap, precomputed for :func:`rhs`."""
         return {"m1": 1.0 / self.m1, "m2": 1.0 / self.m2, "m3": 1.0 / self.m3,
                 "mt": 1.0 / (self.m1 + self.m2), "half_gap": 0.5 * self.gap,
+                "neg_half_gap": -0.5 * self.gap,
                 "nan": np.full(self.m1.shape, np.nan)}
 
     @property
@@ -201,7 +202,7 @@ def build_model(plants: Sequence[Plant], damping: FArray | None,
                  arrays["gap"], arrays["kc"], cc, arrays["fric"])
 
 
-CrankValues = tuple[float, float, float]
+CrankValues = tuple[float | FArray, float | FArray, float | FArray]
 
 
 def crank(model: Model, t: FArray, omega: FArray,
@@ -229,8 +230,9 @@ def link_error(model: Model, t: FArray, x: FArray, omega: FArray,
 
 def contact_mode(model: Model, d: FArray) -> NDArray[np.int8]:
     """``+1`` / ``-1`` in contact on either side of the gap, ``0`` inside it."""
-    h = 0.5 * model.gap
-    return np.asarray(np.where(d > h, 1, np.where(d < -h, -1, 0)), dtype=np.int8)
+    inv = model.inv
+    return np.asarray((d > inv["half_gap"]).view(np.int8)
+                      - (d < inv["neg_half_gap"]).view(np.int8))
 
 
 def rhs(model: Model, t: FArray, x: FArray, omega: FArray,

@@ -154,26 +154,105 @@ def _hermite_root(g0: FArray, g1: FArray, s0: FArray, s1: FArray) -> FArray:
     return np.asarray(np.clip(tau, 0.0, 1.0))
 
 
+@dataclass
+class Affine:
+    """RK4 grid steps of a model that is linear within each contact mode (index mode + 1).
+
+    ``x_new = p[m] x + f[m, j]`` for step ``j``, ``x' = a[m] x + g[m, node]`` at the nodes
+    (``2 j`` the step's start); ``cols`` indexes the batch.
+    """
+
+    p: FArray                  # (3, B, n, n)
+    f: FArray                  # (3, N, B, n)
+    a: FArray                  # (3, B, n, n)
+    g: FArray                  # (3, 2 N + 1, B, n)
+    cols: NDArray[np.intp]
+
+
+def is_affine(model: Model) -> bool:
+    """Contact models whose equations are linear within a contact mode (linear damper)."""
+    return model.clearance is not None and (model.damper.linear or model.damper.is_off())
+
+
+def affine_tables(model: Model, omega: FArray, n_steps: int, tab: list[FArray]) -> Affine:
+    """:class:`Affine` of ``model`` on the grid of ``n_steps`` (``tab``: crank values at the
+    half-step nodes).  ``a`` and ``g`` come from :func:`rhs` itself (at unit states and at
+    rest), ``p`` and ``f`` are RK4's stages applied to them: the same step up to rounding."""
+    nst, b = model.n_states, omega.size
+    nodes = 2 * n_steps + 1
+    zero = np.zeros(b)
+    big = model.tile(nodes)
+    cvb = tuple(np.repeat(np.asarray(q, float), b) for q in tab)
+    a = np.empty((3, b, nst, nst))
+    g = np.empty((3, nodes, b, nst))
+    for mi in range(3):
+        md = np.full(b, mi - 1, np.int8)
+        base, _ = rhs(model, zero, np.zeros((nst, b)), omega, md, (zero, zero, zero))
+        for j in range(nst):
+            e = np.zeros((nst, b))
+            e[j] = 1.0
+            a[mi, :, :, j] = (rhs(model, zero, e, omega, md, (zero, zero, zero))[0] - base).T
+        gg, _ = rhs(big, np.zeros(nodes * b), np.zeros((nst, nodes * b)),
+                    np.tile(omega, nodes), np.full(nodes * b, mi - 1, np.int8),
+                    cvb)  # type: ignore[arg-type]
+        g[mi] = gg.reshape(nst, nodes, b).transpose(1, 2, 0)
+    h = (2.0 * math.pi / omega) / n_steps
+    hv = h[None, None, :, None]
+
+    def av(v: FArray) -> FArray:
+        return np.asarray((a[:, None] @ v[..., None])[..., 0])
+
+    g0, gh, g1 = g[:, 0:-1:2], g[:, 1::2], g[:, 2::2]
+    k2 = av(0.5 * hv * g0) + gh
+    k3 = av(0.5 * hv * k2) + gh
+    k4 = av(hv * k3) + g1
+    f = (hv / 6.0) * (g0 + 2.0 * (k2 + k3) + k4)
+    hm = h[None, :, None, None]
+    eye = np.broadcast_to(np.eye(nst), a.shape)
+    q1 = a @ eye
+    q2 = a @ (eye + 0.5 * hm * q1)
+    q3 = a @ (eye + 0.5 * hm * q2)
+    q4 = a @ (eye + hm * q3)
+    p = eye + (hm / 6.0) * (q1 + 2.0 * (q2 + q3) + q4)
+    return Affine(p, f, a, g, np.arange(b))
+
+
 def step(model: Model, t: FArray, x: FArray, h: FArray,
-         omega: FArray, cvs: Cvs = None) -> tuple[FArray, FArray, FArray]:
+         omega: FArray, cvs: Cvs = None, aff: Affine | None = None,
+         node: int | NDArray[np.intp] = 0) -> tuple[FArray, FArray, FArray]:
     """One step of ``h``; with clearance, mode by mode with located contact switches.
 
     Within a contact mode the link law is linear and smooth; a step whose end lies in another
     mode is cut at the switch (root of the cubic Hermite interpolant of the boundary distance
     through the step's end values and slopes, 4th-order like RK4) and continued in the new
     mode -- so the discrete period map is smooth (Newton converges) and the Kelvin-Voigt
-    force jump at impact costs no accuracy.
+    force jump at impact costs no accuracy.  ``aff`` (:func:`affine_tables`, grid step
+    ``node``): the same RK4 step of a model linear within each mode as one matrix product.
     """
     if model.clearance is None:
         return rk4(model, t, x, h, omega, None, cvs)
-    d, dd = link_error(model, t, x, omega, None if cvs is None else cvs[0])
-    mode = contact_mode(model, d)
-    xn, k1, vr = rk4(model, t, x, h, omega, mode, cvs)
-    dn, ddn = link_error(model, t + h, xn, omega, None if cvs is None else cvs[2])
-    mn = contact_mode(model, dn)
-    cross = np.flatnonzero(mn != mode)
-    if cross.size == 0:
-        return xn, k1, vr
+    if aff is not None and cvs is not None:
+        mode = contact_mode(model, x[0] - cvs[0][0])
+        mi = mode + 1
+        xt = x.T[:, :, None]
+        xn = (aff.p[mi, aff.cols] @ xt)[:, :, 0].T + aff.f[mi, node, aff.cols].T
+        k1 = (aff.a[mi, aff.cols] @ xt)[:, :, 0].T + aff.g[mi, 2 * node, aff.cols].T
+        vr = model.inv["nan"] if model.machine == "constant" else x[2] - x[4]
+        mn = contact_mode(model, xn[0] - cvs[2][0])
+        cross = np.flatnonzero(mn != mode)
+        if cross.size == 0:
+            return xn, k1, vr
+        d, dd = link_error(model, t, x, omega, cvs[0])
+        dn, ddn = link_error(model, t + h, xn, omega, cvs[2])
+    else:
+        d, dd = link_error(model, t, x, omega, None if cvs is None else cvs[0])
+        mode = contact_mode(model, d)
+        xn, k1, vr = rk4(model, t, x, h, omega, mode, cvs)
+        dn, ddn = link_error(model, t + h, xn, omega, None if cvs is None else cvs[2])
+        mn = contact_mode(model, dn)
+        cross = np.flatnonzero(mn != mode)
+        if cross.size == 0:
+            return xn, k1, vr
     live = cross
     tt, xx, hh = t[live], x[:, live], h[live]
     m0, m1_, d0, dd0, d1, dd1 = mode[live], mn[live], d[live], dd[live], dn[live], ddn[live]
@@ -233,9 +312,12 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
                for i in range(total)]
         ts = list(node * h[None, :])
     period = len(cvs)
+    aff = affine_tables(model, omega, n_steps, tab) if is_affine(model) else None
+    nodes: list[int] | list[NDArray[np.intp]] = (
+        list(range(n_steps)) if offset is None else list(node))
     for i in range(total):
         j = i % period
-        xn, k1, vr = step(model, ts[j], x, h, omega, cvs[j])
+        xn, k1, vr = step(model, ts[j], x, h, omega, cvs[j], aff, nodes[j])
         if record:
             rec_x[:, i] = x[bx, :record]
             rec_a[:, i] = k1[bv, :record]
