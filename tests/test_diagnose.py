@@ -176,12 +176,6 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
                      f"{md.margin:g})")
     assert ok_name, f"hidden {effect} {ds.params}, diagnosed {md.best_effect}\n{diag.report()}"
     assert ok_gain, f"gain {md.gain}"
-    if not ok_par and (machine, effect) == ("constant", "clearance"):
-        # known limitation (counted as a failure in the tally): the impact accelerations
-        # constrain a combination of gap and contact stiffness; along that valley the fit lands
-        # up to ~30 % off in gap and ~70 % in stiffness (either direction): the tabled
-        # interpolant of the rough impact-acceleration surface is not accurate enough there
-        pytest.xfail(f"gap/contact-stiffness trade-off: parameter errors {errs}")
     assert ok_par, f"parameter errors {errs}"
     if effect != "none":
         assert md.chosen.score < md.baseline.score

@@ -88,6 +88,8 @@ class Candidate:
     evaluate: Evaluator
     physics: str
     signature: str  # which measured quantities can show the effect (for the report)
+    #: -2 ln(prior odds) against this candidate, added to its score (0: an effect of the machine)
+    prior_penalty: float = 0.0
 
     @property
     def n_global(self) -> int:
@@ -162,6 +164,10 @@ def _gain(base: Evaluator) -> Evaluator:
 
 _GAIN = _gain(_baseline)
 SENSOR = ParamSpec("accel_gain", 0.5, 5.0, log=True, nodes=6)
+#: an instrument error is taken as e (2.7) times less likely a priori than an effect of the
+#: machine: it is named only on evidence (a score difference of 2 is "not worth more than a
+#: bare mention", Kass & Raftery (1995)), so an exact tie goes to the physical cause
+SENSOR_PRIOR_PENALTY = 2.0
 SENSOR_PHYSICS = ("accelerometer / recording gain error: every acceleration reading scaled by "
                   "accel_gain (an extra candidate the real data call for, not an effect)")
 
@@ -196,7 +202,8 @@ def catalogue(machine: str) -> tuple[Candidate, ...]:
                       "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                       "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
             Candidate("sensor_gain", machine, (SENSOR,), None, _GAIN, SENSOR_PHYSICS,
-                      "accelerations only, the same factor at every point"),
+                      "accelerations only, the same factor at every point",
+                      SENSOR_PRIOR_PENALTY),
         )
     if machine == "variable":
         return (
@@ -219,6 +226,7 @@ def catalogue(machine: str) -> tuple[Candidate, ...]:
                       "hydraulic spring in series with the valve's damping (Maxwell element)",
                       "strokes at closed valve (a resonance of the boom on the oil spring)"),
             Candidate("sensor_gain", machine, (SENSOR,), DAMPING, _GAIN, SENSOR_PHYSICS,
-                      "accelerations only, the same factor at every point"),
+                      "accelerations only, the same factor at every point",
+                      SENSOR_PRIOR_PENALTY),
         )
     raise ValueError(f"unknown machine {machine!r}")

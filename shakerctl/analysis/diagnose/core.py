@@ -1,13 +1,19 @@
 """``diagnose()``: fit the baseline and every candidate, cross-validate, score, choose.
 
 Score (lower is better), on residuals normalised by the measurement resolution
-(:mod:`.fit`): for ``n_s`` strokes and ``n_a`` accelerations with chi-squares ``X_s, X_a``::
+(:mod:`.fit`): for ``n`` readings of one quantity with chi-square ``X``, the Gaussian
+-2 log-likelihood maximised over a noise level ``sigma`` that cannot be *smaller* than the
+resolution (``sigma = max(sigma_hat, sigma_res)``), up to a constant::
 
-    score = n_s ln max(X_s / n_s, 1) + n_a ln max(X_a / n_a, 1) + k ln(n_s + n_a)
+    L(X, n) = X                      (X <= n: the fit is inside the resolution)
+    L(X, n) = n + n ln(X / n)        (X >  n: the noise level is estimated from the residuals)
+    score   = L(X_s, n_s) + L(X_a, n_a) + k ln(n_s + n_a)
 
-the Gaussian log-likelihood with an unknown noise level that cannot be *smaller* than the
-resolution (a fit inside the noise earns nothing more), plus the BIC penalty for the ``k``
-fitted parameters (per-angle damping included).  A candidate is named only if its score beats
+(continuous with a continuous slope at ``X = n``), plus the BIC penalty for the ``k`` fitted
+parameters (per-angle damping included).  Below the resolution a better fit still counts, at
+the known noise level; above it, misfit counts on the log scale, so a gross misfit of one
+quantity does not swamp the other.  A candidate's ``prior_penalty`` (-2 ln of its prior odds;
+only the sensor-gain alternative has one) is added.  A candidate is named only if its score beats
 the baseline's by more than :data:`MARGIN` (strong evidence on the BIC scale); otherwise the
 diagnosis is ``none``.  Candidates within :data:`MARGIN` of the best are reported as not
 separable by the data.
@@ -34,8 +40,8 @@ from shakerctl.analysis.diagnose.fit import (
     exact_predict,
     fit_candidate,
     make_problem,
-    polish_exact,
     surrogate_predict,
+    zoom,
 )
 from shakerctl.analysis.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
 from shakerctl.analysis.measured import MeasuredData, load_measured
@@ -45,7 +51,9 @@ from shakerctl.model.scenario import Scenario, load_scenario
 
 Arr = NDArray[np.float64]
 MARGIN = 6.0  #: score difference counted as strong evidence
-POLISH_ROUNDS = 0  #: exact refinement rounds (constant machine); 0: off, the 30 s budget
+#: zoomed-table refinements of a nonlinear candidate without per-angle parameters (constant
+#: machine), each box +-1 node of the previous table: see :func:`_refine`
+MAX_ZOOMS = 5
 DEFAULT_BEAM_DAMPING_RATIO = 0.02  #: structural damping of the 2x4 beam when the scenario has 0
 
 
@@ -56,14 +64,19 @@ def _chi2(prob: Problem, s: Arr, a: Arr) -> tuple[float, float, int, int]:
     return float(rs @ rs), float(ra @ ra), int(hs.sum()), int(ha.sum())
 
 
+def _floored_nll(chi2: float, n: int) -> float:
+    """-2 log-likelihood with ``sigma >= resolution`` (see the module docstring)."""
+    if n == 0:
+        return 0.0
+    if chi2 <= n:
+        return float(chi2)
+    return float(n * (1.0 + np.log(chi2 / n)))
+
+
 def score(chi2_s: float, chi2_a: float, n_s: int, n_a: int, k: int) -> float:
-    """Resolution-floored log-likelihood plus BIC penalty (see the module docstring)."""
-    out = 0.0
-    if n_s:
-        out += n_s * np.log(max(chi2_s / n_s, 1.0))
-    if n_a:
-        out += n_a * np.log(max(chi2_a / n_a, 1.0))
-    return float(out + k * np.log(max(n_s + n_a, 1)))
+    """Resolution-floored -2 log-likelihood plus BIC penalty (see the module docstring)."""
+    return (_floored_nll(chi2_s, n_s) + _floored_nll(chi2_a, n_a)
+            + k * float(np.log(max(n_s + n_a, 1))))
 
 
 def _sensitivity(cand: Candidate, tab: Table, prob: Problem, fit: Fit) -> tuple[float, float]:
@@ -91,35 +104,67 @@ def _is_linear(cand: Candidate) -> bool:
 @dataclass
 class _Fitted:
     cand: Candidate
-    tab: Table
+    tab: Table  # the finest table (zoomed on the fit, or the whole-range one)
+    coarse: Table  # the whole-range table
     fit: Fit
     cv_s: float
     cv_lna: Arr
+    exact: tuple[Arr, Arr] | None = None  # exact predictions at the fit, where computed
+
+
+def _refine(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: Fit
+            ) -> tuple[Table, Fit, tuple[Arr, Arr]]:
+    """Zoom the table on the fit (:func:`.fit.zoom`) :data:`MAX_ZOOMS` times, each box +-1 node
+    of the previous table (so 2/3 as wide), and keep the stage whose fit is best *on the exact
+    model*.
+
+    The impact readings of a clearance model are rough functions of gap and contact stiffness
+    (some peak accelerations change by 10-20 % for an 8 % change of the stiffness, as the
+    contact sequence changes): the exact chi-square has a narrow global minimum and a valley of
+    local ones along the gap/stiffness trade-off.  A local search on the exact model (tried: a
+    compass search) settles in the valley; the zoomed tables' interpolants are searched
+    globally inside each box but can be off, so every stage is checked exactly (on the
+    thesis's test grid a stage can be worse than the one before and a later one reach the
+    global minimum: no early stop).
+    """
+    best = (tab, fit, exact_predict(cand, prob, ctx, fit))
+    best_chi = _chi2_total(prob, *best[2])
+    for _ in range(MAX_ZOOMS):
+        tab, fit = zoom(cand, tab, prob, ctx, fit, 1.0)
+        pred = exact_predict(cand, prob, ctx, fit)
+        chi = _chi2_total(prob, *pred)
+        if chi < best_chi:
+            best, best_chi = (tab, fit, pred), chi
+    return best
+
+
+def _chi2_total(prob: Problem, s: Arr, a: Arr) -> float:
+    x_s, x_a, _, _ = _chi2(prob, s, a)
+    return x_s + x_a
 
 
 def _fit(cand: Candidate, prob: Problem, ctx: Context, cv: bool) -> _Fitted:
-    tab = build_table(cand, prob, ctx)
+    coarse = tab = build_table(cand, prob, ctx)
     fit = fit_candidate(tab, prob)
-    if not _is_linear(cand):
-        for _ in range(POLISH_ROUNDS):
-            new = polish_exact(cand, tab, prob, ctx, fit)
-            done = new.cost > 0.98 * fit.cost
-            fit = new
-            if done:
-                break
+    exact = None
+    if not _is_linear(cand) and cand.local is None and cand.n_global:
+        tab, fit, exact = _refine(cand, tab, prob, ctx, fit)
     if cv:
         cvr = cross_validate(tab, prob, fit)
-        return _Fitted(cand, tab, fit, cvr.stroke_rms(prob), cvr.lna_pred)
+        return _Fitted(cand, tab, coarse, fit, cvr.stroke_rms(prob), cvr.lna_pred, exact)
     s, lna = surrogate_predict(tab, prob, np.arange(prob.n), fit.phi, fit.lnlocal)
     r = prob.stroke - s
-    return _Fitted(cand, tab, fit, float(np.sqrt(np.mean(r[prob.has_s] ** 2))), lna)
+    return _Fitted(cand, tab, coarse, fit, float(np.sqrt(np.mean(r[prob.has_s] ** 2))), lna,
+                   exact)
 
 
 def _result(fd: _Fitted, prob: Problem, ctx: Context, exact: bool) -> CandidateResult:
     """Metrics of a fitted candidate: with the exact model, or the surrogate (nonlinear
     candidates that are not chosen: the surrogate is the fitted table's interpolant)."""
     cand, tab, fit = fd.cand, fd.tab, fd.fit
-    if exact:
+    if exact and fd.exact is not None:
+        s, a = fd.exact
+    elif exact:
         s, a = exact_predict(cand, prob, ctx, fit)
     else:
         s, lna = surrogate_predict(tab, prob, np.arange(prob.n), fit.phi, fit.lnlocal)
@@ -133,14 +178,15 @@ def _result(fd: _Fitted, prob: Problem, ctx: Context, exact: bool) -> CandidateR
     cv_a = (float(np.sqrt(np.mean((np.log(prob.accel[ha]) - fd.cv_lna[ha]) ** 2)))
             if n_a else None)
     ests = estimates(tab, prob, fit)
-    ds, da = _sensitivity(cand, tab, prob, fit)
+    ds, da = _sensitivity(cand, fd.coarse, prob, fit)
     return CandidateResult(
         effect=cand.name, physics=cand.physics, signature=cand.signature,
         params={e.name: e.value for e in ests if e.group is None},
         estimates=tuple(ests), stroke_model=s, accel_model=a,
         stroke_rms_in=srms, accel_log_rms=arms, cv_stroke_rms_in=fd.cv_s, cv_accel_log_rms=cv_a,
         chi2_stroke=x_s, chi2_accel=x_a, n_stroke=n_s, n_accel=n_a, n_params=k,
-        score=score(x_s, x_a, n_s, n_a, k), stroke_span_in=ds, accel_log_span=da, exact=exact)
+        score=score(x_s, x_a, n_s, n_a, k) + cand.prior_penalty, stroke_span_in=ds,
+        accel_log_span=da, exact=exact)
 
 
 def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: float,
@@ -163,8 +209,7 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
             unavailable.append(c.name)
             continue
         results.append(_result(fitted[c.name], prob, ctx, exact=_is_linear(c)))
-    # ties (e.g. two models both inside the reading noise) go to the catalogue's order: the
-    # physical effects before the sensor-gain alternative
+    # exact ties go to the catalogue's order
     order = {c.name: i for i, c in enumerate(cands)}
     results.sort(key=lambda r: (round(r.score, 6), order[r.effect]))
     # the leading candidates are re-evaluated with the exact model before the choice

@@ -113,12 +113,18 @@ class Table:
     interp_a: RegularGridInterpolator | None
 
 
-def _grid_axes(cand: Candidate) -> list[Arr]:
+Box = tuple[tuple[float, float], ...]
+
+
+def _grid_axes(cand: Candidate, box: Box | None = None, nodes: int | None = None) -> list[Arr]:
+    """Table axes: ln(local) nodes (if any), then the unit coordinate of every global parameter
+    over its whole range, or over ``box`` (a zoomed table) with ``nodes`` nodes."""
     axes: list[Arr] = []
     if cand.local is not None:
         axes.append(np.linspace(np.log(cand.local.lo), np.log(cand.local.hi), cand.local.nodes))
-    for p in cand.params:
-        axes.append(np.linspace(0.0, 1.0, max(p.nodes, 4)))
+    for q, p in enumerate(cand.params):
+        lo, hi = (0.0, 1.0) if box is None else box[q]
+        axes.append(np.linspace(lo, hi, max(nodes or p.nodes, 4)))
     return axes
 
 
@@ -126,18 +132,21 @@ _TABLE_CACHE: dict[tuple[object, ...], Table] = {}
 _TABLE_CACHE_MAX = 64
 
 
-def build_table(cand: Candidate, prob: Problem, ctx: Context) -> Table:
-    """Evaluate the candidate on ``configurations x nodes`` (one batch).
+def build_table(cand: Candidate, prob: Problem, ctx: Context, box: Box | None = None,
+                nodes: int | None = None) -> Table:
+    """Evaluate the candidate on ``configurations x nodes`` (one batch); over the whole range
+    of the global parameters, or over ``box`` (unit coordinates) with ``nodes`` per axis.
 
-    Tables depend on the test grid, the scenario and the candidate only, not on the readings:
-    they are kept in memory (per process) and reused for another dataset on the same grid.
+    Whole-range tables depend on the test grid, the scenario and the candidate only, not on
+    the readings: they are kept in memory (per process) and reused for another dataset on the
+    same grid.
     """
     key = (cand.name, cand.params, cand.local, ctx, prob.machine, prob.cfg_freq.tobytes(),
-           prob.cfg_spring.tobytes(), prob.cfg_weight.tobytes())
+           prob.cfg_spring.tobytes(), prob.cfg_weight.tobytes(), box, nodes)
     hit = _TABLE_CACHE.get(key)
     if hit is not None:
         return hit
-    tab = _build_table(cand, prob, ctx)
+    tab = _build_table(cand, prob, ctx, _grid_axes(cand, box, nodes))
     if len(_TABLE_CACHE) >= _TABLE_CACHE_MAX:
         _TABLE_CACHE.clear()
     _TABLE_CACHE[key] = tab
@@ -148,8 +157,7 @@ def clear_table_cache() -> None:
     _TABLE_CACHE.clear()
 
 
-def _build_table(cand: Candidate, prob: Problem, ctx: Context) -> Table:
-    axes = _grid_axes(cand)
+def _build_table(cand: Candidate, prob: Problem, ctx: Context, axes: list[Arr]) -> Table:
     shape = (len(prob.cfg_freq),) + tuple(len(a) for a in axes)
     idx = np.indices(shape).reshape(len(shape), -1)
     j = idx[0]
@@ -204,8 +212,10 @@ def surrogate_predict(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: Ar
     if tab.cand.local is not None:
         lo, hi = tab.axes[0][0], tab.axes[0][-1]
         cols.append(np.clip(lnlocal[prob.group[idx]], lo, hi))
+    off = tab.cand.local is not None
     for q in range(len(phi)):
-        cols.append(np.full(len(idx), np.clip(phi[q], 0.0, 1.0)))
+        ax = tab.axes[off + q]
+        cols.append(np.full(len(idx), np.clip(phi[q], ax[0], ax[-1])))
     pts = np.column_stack(cols)
     return tab.interp_s(pts), tab.interp_a(pts)
 
@@ -264,6 +274,9 @@ def fit_candidate(tab: Table, prob: Problem, train: NDArray[np.int64] | None = N
     best: Fit | None = None
     lo_l = tab.axes[0][0] if cand.local is not None else 0.0
     hi_l = tab.axes[0][-1] if cand.local is not None else 0.0
+    gax = tab.axes[(cand.local is not None):]
+    glo = np.array([a[0] for a in gax])
+    ghi = np.array([a[-1] for a in gax])
     seen: list[Arr] = []
     for phi0, lnl0, _ in starts:
         if len(seen) >= n_starts:
@@ -273,8 +286,8 @@ def fit_candidate(tab: Table, prob: Problem, train: NDArray[np.int64] | None = N
         seen.append(phi0)
         present = np.isfinite(lnl0) if cand.local is not None else np.zeros(0, bool)
         x0 = np.concatenate([phi0, lnl0[present]])
-        lo = np.concatenate([np.zeros(nglob), np.full(int(present.sum()), lo_l)])
-        hi = np.concatenate([np.ones(nglob), np.full(int(present.sum()), hi_l)])
+        lo = np.concatenate([glo, np.full(int(present.sum()), lo_l)])
+        hi = np.concatenate([ghi, np.full(int(present.sum()), hi_l)])
 
         def unpack(x: Arr, present: NDArray[np.bool_] = present,
                    lnl0: Arr = lnl0) -> tuple[Arr, Arr]:
@@ -365,6 +378,27 @@ def estimates(tab: Table, prob: Problem, fit: Fit) -> list[ParamEstimate]:
     return out
 
 
+def zoom(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: Fit,
+         half_width: float, nodes: int = 4) -> tuple[Table, Fit]:
+    """Refit on a table zoomed on the fit: the box ``phi +- half_width`` node spacings of
+    ``tab`` (kept inside ``[0, 1]``), ``nodes`` nodes per global parameter (one batch).
+
+    Needed where the readings are sharp functions of the parameters (impacts: the filtered
+    acceleration peak of a clearance model varies by several reading errors between the whole-
+    range table's nodes, so its interpolant is off by more than the noise); the zoomed table's
+    interpolant is checked against the exact model by the caller.
+    """
+    off = cand.local is not None
+    box = []
+    for q in range(cand.n_global):
+        ax = tab.axes[off + q]
+        h = half_width * float(ax[1] - ax[0])
+        lo = float(np.clip(fit.phi[q] - h, 0.0, 1.0 - 2.0 * h))
+        box.append((round(lo, 12), round(lo + 2.0 * h, 12)))
+    fine = build_table(cand, prob, ctx, tuple(box), nodes)
+    return fine, fit_candidate(fine, prob)
+
+
 def exact_predict(cand: Candidate, prob: Problem, ctx: Context, fit: Fit) -> tuple[Arr, Arr]:
     """Stroke and acceleration at every point with the exact model at the fitted parameters."""
     theta = np.tile(np.array([p.to_phys(fit.phi[q]) for q, p in enumerate(cand.params)],
@@ -406,67 +440,3 @@ def cross_validate(tab: Table, prob: Problem, full: Fit) -> CrossValidation:
         s, a = surrogate_predict(tab, prob, test, fit.phi, lnl)
         sp[test], ap[test] = s, a
     return CrossValidation(sp, ap)
-
-
-def _chi2_exact(prob: Problem, s: Arr, a: Arr) -> float:
-    r = _residuals(prob, np.arange(prob.n), s, np.log(np.maximum(a, 1e-9)))
-    return float(r @ r)
-
-
-def polish_exact(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: Fit) -> Fit:
-    """Refine the global parameters of a candidate without per-angle parameters with the
-    exact model: chi-square on a 3^d design around the surrogate optimum (half a table node
-    apart, one batch of steady states), a quadratic fitted to it, its minimum checked exactly.
-
-    Needed where the readings are rough functions of the parameters (impacts: the filtered
-    acceleration peak of a clearance model), so the table's interpolant is off by more than the
-    reading noise.  The quadratic's Hessian gives the standard errors (``cov = 2 H^-1``).
-    """
-    d = cand.n_global
-    if cand.local is not None or d == 0:
-        return fit
-    steps = np.array([0.5 / (len(ax) - 1) for ax in tab.axes])
-    offs = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * d, indexing="ij")).reshape(d, -1).T
-    phis = np.clip(fit.phi[None, :] + offs * steps[None, :], 0.0, 1.0)
-    n = prob.n
-
-    def batch(ph: Arr) -> Arr:
-        theta = np.concatenate([np.tile([p.to_phys(v) for p, v in zip(cand.params, row,
-                                                                     strict=True)], (n, 1))
-                                for row in ph])
-        rep = len(ph)
-        s, a = cand.evaluate(ctx, np.tile(prob.freq, rep), np.tile(prob.spring, rep),
-                             np.tile(prob.weight, rep), None, theta)
-        s, a = np.asarray(s).reshape(rep, n), np.asarray(a).reshape(rep, n)
-        return np.array([_chi2_exact(prob, s[i], a[i]) for i in range(rep)])
-
-    chi = batch(phis)
-    x = (phis - fit.phi[None, :]) / steps[None, :]
-    cols = [np.ones(len(x))] + [x[:, i] for i in range(d)] + [
-        x[:, i] * x[:, j] for i in range(d) for j in range(i, d)]
-    coef = np.linalg.lstsq(np.column_stack(cols), chi, rcond=None)[0]
-    g = coef[1:1 + d]
-    hm = np.zeros((d, d))
-    k = 1 + d
-    for i in range(d):
-        for j in range(i, d):
-            if i == j:
-                hm[i, i] = 2.0 * coef[k]
-            else:
-                hm[i, j] = hm[j, i] = coef[k]
-            k += 1
-    best_i = int(np.argmin(chi))
-    best_phi, best_chi = phis[best_i], float(chi[best_i])
-    jac: Arr | None = None
-    if np.all(np.linalg.eigvalsh(hm) > 0):
-        xm = np.clip(-np.linalg.solve(hm, g), -1.5, 1.5)
-        cand_phi = np.clip(fit.phi + xm * steps, 0.0, 1.0)
-        c_new = float(batch(cand_phi[None, :])[0])
-        if c_new < best_chi:
-            best_phi, best_chi = cand_phi, c_new
-        # chi2 ~ c0 + x^T H x / 2 in step units: J^T J = H / 2 in phi units
-        hphi = hm / np.outer(steps, steps)
-        jac = np.asarray(np.linalg.cholesky(hphi / 2.0).T, dtype=float)
-    if best_chi >= fit.cost and _chi2_exact(prob, *exact_predict(cand, prob, ctx, fit)) <= best_chi:
-        return fit
-    return Fit(np.asarray(best_phi, dtype=float), fit.lnlocal, best_chi, jac, fit.n_res)
