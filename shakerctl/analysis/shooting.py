@@ -24,6 +24,38 @@ machine shows; those points are integrated for ``FALLBACK_CYCLES`` cycles instea
 medians over cycles (an unstable orbit is first left along its unstable Floquet direction:
 marching from it would linger and read the wrong cycle).  Warm starts (:func:`shoot`'s
 ``jac0``) first try chord iterations with the cached monodromy: one integration per iteration.
+
+Lone points and small cold batches (what a single ``steady_state`` or a short serial evaluation
+asks): the cost of a period is then the Python overhead of its ``N`` steps, not the arithmetic,
+so two measures cut the number and the price of the sequential steps (measured by cProfile:
+before, a lone friction point spent 95 % of its time in ``rhs``/``rk4`` call overhead over
+5 x 448 steps, a lone chaotic clearance point 90 % in the 24-cycle march):
+
+* multiple shooting (:func:`shoot_segments`, ``M = segments_for(B, N)`` so that ``B M`` is
+  about ``SEGMENT_COLUMNS``): the period is cut into ``M`` segments started from the harmonic
+  (describing-function) guess at their phases; a Newton iteration integrates all segments and
+  their finite-difference columns in ONE batched loop of ``N / M`` steps and condenses the
+  segment Jacobians into the monodromy.  The Newton iterate converges to the same discrete
+  orbit (the same RK4 steps on the same grid), so the readings are unchanged to the Newton
+  tolerance; no transient-killing plain period is needed (the guess is consistent at every
+  phase).  Not used for warm starts (chord iterations are cheaper), for the Maxwell element
+  (its guess needs the damper force) nor for large batches (the batch already shares the
+  overhead).  Not used with a contact law (``MAX_SEGMENTS_CONTACT = 1``): Newton on short
+  segments from a rigid-link guess diverges (the linearised segment-start corrections get the
+  impact times wrong; 4 and 16 segments failed on the benchmark points), and with 2 segments,
+  which converge, a chaotic point's non-converged best iterate -- the start of its march --
+  differs from single shooting's, moving its cycle medians within their scatter (0.7 % ->
+  1.4 % from the brute force on ``clearance-var-large``); the affine steps below make single
+  shooting fast enough there.
+  Chosen over Broyden/chord updates of single shooting because those still pay ``N``
+  sequential steps per iteration, and over fewer steps because ``N`` is set by stability
+  (friction) and accuracy (contact) limits already at their bounds;
+* contact models with a linear damper are linear within each contact mode, so their grid RK4
+  step is an affine map ``x -> P_m x + f_{m,j}`` (:func:`affine_tables`, built once per
+  :func:`integrate` call from :func:`rhs` itself, exact up to rounding): one batched matrix
+  product per step instead of four ``rhs`` calls; steps that cross a mode boundary still go
+  through the located-switch sub-steps.  This is what speeds up the (sequential) march of a
+  chaotic point.
 """
 
 from __future__ import annotations
@@ -61,7 +93,7 @@ WARM_FALLBACK_SKIP = 2
 WARM_CHAOTIC_BUDGET = 0
 SEGMENT_COLUMNS = 16
 MAX_SEGMENTS = 16
-MAX_SEGMENTS_CONTACT = 2
+MAX_SEGMENTS_CONTACT = 1
 MIN_SEGMENT_STEPS = 8
 
 
@@ -156,17 +188,18 @@ def _hermite_root(g0: FArray, g1: FArray, s0: FArray, s1: FArray) -> FArray:
 
 @dataclass
 class Affine:
-    """RK4 grid steps of a model that is linear within each contact mode (index mode + 1).
+    """RK4 grid steps of a model that is linear within each contact mode.
 
-    ``x_new = p[m] x + f[m, j]`` for step ``j``, ``x' = a[m] x + g[m, node]`` at the nodes
-    (``2 j`` the step's start); ``cols`` indexes the batch.
+    ``x_new = p[i] x + f[j, i]`` for step ``j`` and ``x' = a[i] x + g[node, i]`` at the
+    half-step nodes (``2 j`` the step's start), row ``i = (mode + 1) B + column`` (flat, so
+    one ``take`` gathers a whole batch).
     """
 
-    p: FArray                  # (3, B, n, n)
-    f: FArray                  # (3, N, B, n)
-    a: FArray                  # (3, B, n, n)
-    g: FArray                  # (3, 2 N + 1, B, n)
-    cols: NDArray[np.intp]
+    p: FArray                  # (3 B, n, n)
+    f: FArray                  # (N, 3 B, n)
+    a: FArray                  # (3 B, n, n)
+    g: FArray                  # (2 N + 1, 3 B, n)
+    shift: NDArray[np.intp]    # B + column
 
 
 def is_affine(model: Model) -> bool:
@@ -214,12 +247,15 @@ def affine_tables(model: Model, omega: FArray, n_steps: int, tab: list[FArray]) 
     q3 = a @ (eye + 0.5 * hm * q2)
     q4 = a @ (eye + hm * q3)
     p = eye + (hm / 6.0) * (q1 + 2.0 * (q2 + q3) + q4)
-    return Affine(p, f, a, g, np.arange(b))
+    flat = 3 * b
+    return Affine(p.reshape(flat, nst, nst), f.transpose(1, 0, 2, 3).reshape(-1, flat, nst),
+                  a.reshape(flat, nst, nst), g.transpose(1, 0, 2, 3).reshape(-1, flat, nst),
+                  b + np.arange(b))
 
 
 def step(model: Model, t: FArray, x: FArray, h: FArray,
          omega: FArray, cvs: Cvs = None, aff: Affine | None = None,
-         node: int | NDArray[np.intp] = 0) -> tuple[FArray, FArray, FArray]:
+         node: int | NDArray[np.intp] = 0, nrec: int = 0) -> tuple[FArray, FArray, FArray]:
     """One step of ``h``; with clearance, mode by mode with located contact switches.
 
     Within a contact mode the link law is linear and smooth; a step whose end lies in another
@@ -227,21 +263,30 @@ def step(model: Model, t: FArray, x: FArray, h: FArray,
     through the step's end values and slopes, 4th-order like RK4) and continued in the new
     mode -- so the discrete period map is smooth (Newton converges) and the Kelvin-Voigt
     force jump at impact costs no accuracy.  ``aff`` (:func:`affine_tables`, grid step
-    ``node``): the same RK4 step of a model linear within each mode as one matrix product.
+    ``node``): the same RK4 step of a model linear within each mode as one matrix product;
+    then the returned ``k1`` holds only the first ``nrec`` columns (the recorded ones).
     """
     if model.clearance is None:
         return rk4(model, t, x, h, omega, None, cvs)
     if aff is not None and cvs is not None:
         mode = contact_mode(model, x[0] - cvs[0][0])
-        mi = mode + 1
+        i = aff.shift + mode.astype(np.intp) * len(aff.shift)
         xt = x.T[:, :, None]
-        xn = (aff.p[mi, aff.cols] @ xt)[:, :, 0].T + aff.f[mi, node, aff.cols].T
-        k1 = (aff.a[mi, aff.cols] @ xt)[:, :, 0].T + aff.g[mi, 2 * node, aff.cols].T
+        scalar = isinstance(node, int)
+        fj = aff.f[node].take(i, axis=0) if scalar else aff.f[node, i]
+        xn = (aff.p.take(i, axis=0) @ xt)[:, :, 0].T + fj.T
+        k1 = xn
+        if nrec:
+            ir = i[:nrec]
+            gj = aff.g[2 * node].take(ir, axis=0) if scalar else aff.g[
+                2 * np.asarray(node)[:nrec], ir]
+            k1 = (aff.a.take(ir, axis=0) @ xt[:nrec])[:, :, 0].T + gj.T
         vr = model.inv["nan"] if model.machine == "constant" else x[2] - x[4]
         mn = contact_mode(model, xn[0] - cvs[2][0])
-        cross = np.flatnonzero(mn != mode)
-        if cross.size == 0:
+        switched = mn != mode
+        if not switched.any():
             return xn, k1, vr
+        cross = np.flatnonzero(switched)
         d, dd = link_error(model, t, x, omega, cvs[0])
         dn, ddn = link_error(model, t + h, xn, omega, cvs[2])
     else:
@@ -317,7 +362,7 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
         list(range(n_steps)) if offset is None else list(node))
     for i in range(total):
         j = i % period
-        xn, k1, vr = step(model, ts[j], x, h, omega, cvs[j], aff, nodes[j])
+        xn, k1, vr = step(model, ts[j], x, h, omega, cvs[j], aff, nodes[j], record)
         if record:
             rec_x[:, i] = x[bx, :record]
             rec_a[:, i] = k1[bv, :record]
