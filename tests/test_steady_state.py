@@ -117,6 +117,25 @@ def test_batched_equals_single_and_warm_start():
         assert one.accel_0p_in_s2 == pytest.approx(batch.accel_0p_in_s2[i], rel=5e-4)
 
 
+def test_multiple_shooting_and_affine_steps_equal_plain_shooting(monkeypatch):
+    """The lone-point accelerations (segments, affine contact steps) reach the orbit that
+    plain single shooting with four rhs calls per step reaches, to the Newton tolerance."""
+    plant = VAR.plant(68.0, 35.0)
+    fric = (plant, 498.0, 8.0, CoulombFriction(100.0), MEAS)
+    contact = (VAR.plant(68.0, 0.0), 408.0, 3.0, Clearance(0.01, 1e5), MEAS)
+    clear_cache()
+    fast = [steady_state(*fric), steady_state(*contact)]
+    assert fast[0].method == fast[1].method == "shooting"
+    monkeypatch.setattr(shooting, "MAX_SEGMENTS", 1)
+    monkeypatch.setattr(shooting, "is_affine", lambda model: False)
+    clear_cache()
+    plain = [steady_state(*fric), steady_state(*contact)]
+    for f, p in zip(fast, plain, strict=True):
+        assert f.stroke_pp_in == pytest.approx(p.stroke_pp_in, rel=1e-6)
+        assert f.accel_0p_in_s2 == pytest.approx(p.accel_0p_in_s2, rel=1e-6)
+        assert f.accel_0p_raw_in_s2 == pytest.approx(p.accel_0p_raw_in_s2, rel=1e-6)
+
+
 def test_non_periodic_fallback_reads_medians(monkeypatch):
     """With Newton disabled every point goes through the many-cycles fallback, whose medians
     of a periodic response equal the periodic readings."""

@@ -38,8 +38,13 @@ before, a lone friction point spent 95 % of its time in ``rhs``/``rk4`` call ove
   segment Jacobians into the monodromy.  The Newton iterate converges to the same discrete
   orbit (the same RK4 steps on the same grid), so the readings are unchanged to the Newton
   tolerance; no transient-killing plain period is needed (the guess is consistent at every
-  phase).  Not used for warm starts (chord iterations are cheaper), for the Maxwell element
-  (its guess needs the damper force) nor for large batches (the batch already shares the
+  phase).  Points it does not converge (1 to 5 of the 80 lone friction grid points with 32
+  segments, none of the orifice ones) are re-solved by single shooting from scratch
+  (:func:`shoot_cold`), so they get exactly the old treatment.  ``SEGMENT_COLUMNS = 320``:
+  a lone point gets 32 segments, a 35-point batch 8, an 80-point batch 4 (measured, cold:
+  35 friction points 220 -> 80-100 ms, 80 points 250 -> 150-230 ms).  Not used for warm
+  starts (chord iterations are cheaper), for the Maxwell element (its guess needs the damper
+  force) nor for batches over ``SEGMENT_COLUMNS / 2`` points (the batch already shares the
   overhead).  Not used with a contact law (``MAX_SEGMENTS_CONTACT = 1``): Newton on short
   segments from a rigid-link guess diverges (the linearised segment-start corrections get the
   impact times wrong; 4 and 16 segments failed on the benchmark points), and with 2 segments,
@@ -91,8 +96,8 @@ CHORD_CONTRACTION = 0.3
 WARM_FALLBACK_CYCLES = 14
 WARM_FALLBACK_SKIP = 2
 WARM_CHAOTIC_BUDGET = 0
-SEGMENT_COLUMNS = 16
-MAX_SEGMENTS = 16
+SEGMENT_COLUMNS = 320
+MAX_SEGMENTS = 32
 MAX_SEGMENTS_CONTACT = 1
 MIN_SEGMENT_STEPS = 8
 
@@ -519,8 +524,9 @@ def shoot_segments(model: Model, omega: FArray, seg0: FArray, n_steps: int,
     perturbations as ONE batch of ``B M (n + 1)`` columns, so the Python cost of a period is
     paid for ``n_steps / M`` steps.  The segment Jacobians are condensed into the monodromy
     ``J_{M-1} ... J_0`` (the periodicity equations are solved for the phase-0 correction,
-    the others follow by the linearised recursion).  Convergence, step limit, backtracking and
-    the give-up rules are :func:`shoot`'s.
+    the others follow by the linearised recursion).  Step limit, backtracking and the give-up
+    rules are :func:`shoot`'s; converged when every segment's defect is below
+    ``NEWTON_TOL / M`` (the defects add up along the orbit).
     """
     nst, b, nseg = seg0.shape
     seg_len = n_steps // nseg
@@ -557,7 +563,7 @@ def shoot_segments(model: Model, omega: FArray, seg0: FArray, n_steps: int,
         norm = np.max((np.abs(r) / scale_c[:, ac]).reshape(nst, na, nseg), axis=(0, 2))
         for q, arr in zip(rec, (rx, ra, rv), strict=True):
             q[act] = arr.reshape(na, n_steps)
-        done = norm < NEWTON_TOL
+        done = norm < NEWTON_TOL / nseg  # the M defects add up along the orbit
         better = norm < best_norm[act]
         best_norm[act[better]] = norm[better]
         bc = (act[better][:, None] * nseg + np.arange(nseg)[None, :]).ravel()
@@ -596,6 +602,25 @@ def shoot_segments(model: Model, omega: FArray, seg0: FArray, n_steps: int,
     xs = np.where(np.repeat(conv, nseg)[None, :], x, best_x).reshape(nst, b, nseg)[:, :, 0]
     unstable_dir = _unit_dir(unstable_dir, scale)
     return Orbit(xs, rec[0], rec[1], rec[2], conv, stable & conv, it, unstable_dir, mono_out)
+
+
+def shoot_cold(model: Model, omega: FArray, guess: FArray, seg0: FArray, n_steps: int,
+               budget: NDArray[np.intp] | None = None) -> Orbit:
+    """Cold start: :func:`shoot_segments` from ``seg0``, then plain :func:`shoot` from ``guess``
+    (phase 0) for the points it did not converge -- those get exactly single shooting's
+    treatment (and result), multiple shooting only ever saves time."""
+    orb = shoot_segments(model, omega, seg0, n_steps, budget)
+    miss = np.flatnonzero(~orb.converged)
+    if miss.size == 0:
+        return orb
+    one = shoot(model.take(miss), omega[miss], guess[:, miss], n_steps, warm=False,
+                budget=None if budget is None else np.asarray(budget)[miss])
+    for name in ("x0", "unstable_dir"):
+        getattr(orb, name)[:, miss] = getattr(one, name)
+    for name in ("x_beam", "a_beam", "v_rel", "converged", "stable", "mono"):
+        getattr(orb, name)[miss] = getattr(one, name)
+    orb.iterations += one.iterations
+    return orb
 
 
 def march(model: Model, omega: FArray, x0: FArray, n_steps: int,

@@ -43,12 +43,22 @@ Solver choice (details in the modules): linear models -> exact harmonic superpos
 batched fixed-step RK4 that locates the contact switches (:mod:`.shooting`), warm-started
 across calls (chord iterations on the cached monodromy), falling back to many cycles and
 medians for points with no stable periodic orbit (period doubling, chaos of the impacting
-link; an unstable orbit is left along its unstable Floquet direction first).  Measured in
-``tests/benchmarks/test_bench_steady.py`` (2 shared cores): 0.1 ms per point (linear models)
-and 0.5-21 ms per point (nonlinear) in a batched grid call, i.e. 230-2900x the python-control
-brute force per point (27-90x for a lone nonlinear point: the fixed-step loop's Python overhead
-is shared by the batch); agreement with the brute force 1e-5 to 2e-4 on periodic points and
-within 0.35 % (cycle-to-cycle scatter 1-3 %) on chaotic clearance points.
+link; an unstable orbit is left along its unstable Floquet direction first).  A lone point or
+small cold batch pays the Python overhead of every sequential RK4 step, so there the friction
+and orifice models use multiple shooting (the period in up to 32 segments, started from the
+describing-function guess at their phases by :func:`_segment_guess` and integrated as one
+batch; points it does not converge are re-solved by plain shooting), and the contact models
+with a linear damper step by precomputed RK4 matrices within each contact mode (one matrix
+product per step, located switches as before) -- see :mod:`.shooting` for why (and why not
+multiple shooting with contact).  Measured in ``tests/benchmarks/test_bench_steady.py`` (2
+cores shared with other work, so +-30 %): a lone cold nonlinear point costs 4-6 ms (orifice),
+9 ms (friction), 23 ms (clearance, periodic) and 105-130 ms (clearance, chaotic: 24 marched
+cycles), i.e. 200-370x the python-control brute force (before: 22-104x, friction lowest); in
+a batched grid call 0.1 ms per point (linear models) and 0.35-19 ms per point (nonlinear),
+290-5900x; agreement with the brute force 1e-5 to 2e-4 on periodic points and within 0.35 %
+(cycle-to-cycle scatter 1-3 %) on chaotic clearance points, unchanged by these measures
+(multiple shooting converges to the same discrete orbit to ``NEWTON_TOL``, the matrix steps
+are the same RK4 steps up to rounding).
 ``clear_cache()`` forgets the warm starts.  The internals :func:`_guess`, ``dynamics.Model``,
 ``dynamics.build_model`` and ``dynamics.rhs`` are used by the test-data generator: keep them.
 """
@@ -328,8 +338,8 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     nseg = 1 if (warm_cols or model.maxwell) else _sh.segments_for(
         b, n_steps, model.clearance is not None)
     if nseg > 1:
-        orb = _sh.shoot_segments(model, omega, _segment_guess(model, omega, guess, nseg),
-                                 n_steps, budget=budget)
+        orb = _sh.shoot_cold(model, omega, x0, _segment_guess(model, omega, guess, nseg),
+                             n_steps, budget=budget)
     else:
         orb = _sh.shoot(model, omega, x0, n_steps, warm=warm, budget=budget, jac0=jac0)
     good = orb.stable

@@ -7,8 +7,9 @@ of ``nlsys`` from the linear steady state until the slowest mode has decayed, LS
 1e-6) is timed against the fast solver on the same point -- alone (cold, no warm start) and
 per point of a batched call on the machine's whole thesis grid (36 constant-machine points,
 80 variable-machine points; the way a fit calls it, cold) -- and the readings are compared
-(must agree to 0.5 %).  The 100x requirement is asserted on the batched per-point cost.  Then
-the batched throughput cold and warm (a fit's next call with the damping moved by 0.1 %).
+(must agree to 0.5 %).  The 100x requirement is asserted on the batched per-point cost and on
+the lone cold point.  Then the batched throughput cold and warm (a fit's next call with the
+damping moved by 0.1 %).
 """
 
 from __future__ import annotations
@@ -103,6 +104,7 @@ def test_fast_vs_bruteforce(case):
           f"{t_brute / per_point:.0f}x | stroke err {e_s:+.1e}, accel err {e_a:+.1e}")
     assert abs(e_s) < 5e-3 and abs(e_a) < 5e-3
     assert t_brute / per_point >= 100.0
+    assert t_brute / t_fast >= 100.0
 
 
 GRID_CASES = [
