@@ -43,8 +43,12 @@ ACCEL_NOISE_REL = 0.03
 BLANK_P = 0.10
 LOG_PARAMS = {"gap_in", "contact_stiffness_lb_in", "rod_length_in", "hydraulic_stiffness_lb_in"}
 
-#: the catalogue's extra (non-effect) candidate, fitted alongside the effects
-EXTRA_CANDIDATES = ("sensor_gain",)
+#: the catalogue's extra candidates, fitted alongside the effects: the sensor-gain alternative
+#: and the combinations of an effect with it
+EXTRA_CANDIDATES = {
+    "constant": ("sensor_gain", "clearance+sensor_gain"),
+    "variable": ("sensor_gain", "clearance+sensor_gain", "fluid_compliance+sensor_gain"),
+}
 
 EFFECTS_BY_MACHINE = {
     "constant": ("clearance", "rod_kinematics"),

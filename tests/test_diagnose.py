@@ -164,7 +164,7 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
                                         "gain": md.gain, "ok": ok_name and ok_par and ok_gain,
                                         "detectable": detectable, "params": ds.params}
     assert sorted(c.effect for c in md.candidates) == sorted(
-        gen.EFFECTS_BY_MACHINE[machine] + gen.EXTRA_CANDIDATES), "every applicable effect"
+        gen.EFFECTS_BY_MACHINE[machine] + gen.EXTRA_CANDIDATES[machine]), "every applicable effect"
     if not detectable:
         # the data cannot show it: the diagnosis must not name a wrong cause
         assert md.best_effect in ("none", effect), f"undetectable {effect}: {md.best_effect}"

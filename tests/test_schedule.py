@@ -322,3 +322,22 @@ def test_reading_only_diagnosis_keeps_baseline_dynamics(monkeypatch: pytest.Monk
     effect, zeta, name = chosen_effect(SC)
     assert effect is None and zeta == 0.02
     assert name.startswith("sensor_gain") and "dynamics unchanged" in name
+
+
+def test_combined_diagnosis_keeps_the_effect_drops_the_gain(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """``effect+sensor_gain``: the dynamics carry the effect; the gain scales readings only."""
+    from types import SimpleNamespace
+
+    import shakerctl.analysis.diagnose as diag_pkg
+    from shakerctl.analysis.schedule.extended import chosen_effect
+    from shakerctl.effects import FluidCompliance
+
+    md = SimpleNamespace(best_effect="fluid_compliance+sensor_gain", beam_damping_ratio=0.02,
+                         chosen=SimpleNamespace(effect="fluid_compliance+sensor_gain",
+                                                params={"hydraulic_stiffness_lb_in": 900.0,
+                                                        "accel_gain": 3.1}))
+    monkeypatch.setattr(diag_pkg, "diagnose", lambda path, sc, cv=False: {"variable": md})
+    effect, zeta, name = chosen_effect(SC)
+    assert effect == FluidCompliance(900.0) and zeta == 0.02
+    assert name == "fluid_compliance+sensor_gain"

@@ -90,10 +90,22 @@ class Candidate:
     signature: str  # which measured quantities can show the effect (for the report)
     #: -2 ln(prior odds) against this candidate, added to its score (0: an effect of the machine)
     prior_penalty: float = 0.0
+    #: solved by the fast nonlinear steady state (else exactly, by harmonic superposition)
+    nonlinear: bool = False
+    #: a combination "<base>+sensor_gain": the base candidate, whose tables it reuses (the gain
+    #: scales the accelerations only, so it needs no steady state of its own)
+    base: Candidate | None = None
 
     @property
     def n_global(self) -> int:
         return len(self.params)
+
+    @property
+    def effect(self) -> str | None:
+        """The physical effect in the model's dynamics (None: the baseline's dynamics)."""
+        if self.base is not None:
+            return self.base.effect
+        return self.name if self.name in EFFECTS else None
 
 
 DAMPING = ParamSpec("damping_lb_s_in", 0.2, 300.0, log=True, nodes=18)
@@ -154,10 +166,12 @@ def _fluid(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
 
 
 def _gain(base: Evaluator) -> Evaluator:
+    """``base`` with every acceleration scaled by the last global parameter (the gain)."""
+
     def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
            th: Arr) -> tuple[Arr, Arr]:
-        s, a = base(ctx, f, k, w, local, th)
-        return s, a * th[:, 0]
+        s, a = base(ctx, f, k, w, local, th[:, :-1])
+        return s, a * th[:, -1]
 
     return ev
 
@@ -170,6 +184,22 @@ SENSOR = ParamSpec("accel_gain", 0.5, 5.0, log=True, nodes=6)
 SENSOR_PRIOR_PENALTY = 2.0
 SENSOR_PHYSICS = ("accelerometer / recording gain error: every acceleration reading scaled by "
                   "accel_gain (an extra candidate the real data call for, not an effect)")
+
+
+def with_gain(base: Candidate) -> Candidate:
+    """The combination of ``base`` and an acceleration gain error (``base+sensor_gain``)."""
+    return dataclasses.replace(
+        base, name=f"{base.name}+sensor_gain", params=base.params + (SENSOR,),
+        evaluate=_gain(base.evaluate),
+        physics=f"{base.name} and an acceleration gain error (accel_gain)",
+        signature=f"{base.signature}; plus the same acceleration factor at every point",
+        prior_penalty=base.prior_penalty + SENSOR_PRIOR_PENALTY, base=base)
+
+
+#: the combinations evaluated on each machine (the effects the thesis's data point to:
+#: clearance for the constant machine's accelerations, fluid compliance for the variable
+#: machine's closed-valve strokes), each with a gain error of the acceleration chain
+COMBINED = {"constant": ("clearance",), "variable": ("clearance", "fluid_compliance")}
 
 
 # --- nonlinear evaluators (fast periodic steady state) ----------------------------------------
@@ -189,7 +219,14 @@ _CLEARANCE = ("gap (dead zone) in the crank link with a contact spring and conta
 
 
 def catalogue(machine: str) -> tuple[Candidate, ...]:
-    """Baseline first, then every effect that applies to ``machine``."""
+    """Baseline first, then every effect that applies to ``machine``, the sensor-gain
+    alternative, and the combinations of :data:`COMBINED` with a gain error."""
+    single = _single(machine)
+    by_name = {c.name: c for c in single}
+    return single + tuple(with_gain(by_name[n]) for n in COMBINED[machine])
+
+
+def _single(machine: str) -> tuple[Candidate, ...]:
     if machine == "constant":
         return (
             Candidate("baseline", machine, (), None, _baseline,
@@ -197,7 +234,8 @@ def catalogue(machine: str) -> tuple[Candidate, ...]:
                       "-"),
             Candidate("clearance", machine, (GAP, CONTACT), None, _nonlinear("clearance"),
                       _CLEARANCE,
-                      "impacts: acceleration peaks (through the 500 Hz recording), little stroke"),
+                      "impacts: acceleration peaks (through the 500 Hz recording), little stroke",
+                      nonlinear=True),
             Candidate("rod_kinematics", machine, (ROD,), None, _rod,
                       "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                       "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
@@ -211,17 +249,20 @@ def catalogue(machine: str) -> tuple[Candidate, ...]:
                       "linear three-mass model, Kramer (1967) Eq. 14-15, one viscous damping "
                       "coefficient per valve angle, structural beam damping", "-"),
             Candidate("clearance", machine, (GAP, CONTACT), DAMPING_NL, _nonlinear("clearance"),
-                      _CLEARANCE, "impacts: acceleration peaks, strokes at closed valve"),
+                      _CLEARANCE, "impacts: acceleration peaks, strokes at closed valve",
+                      nonlinear=True),
             Candidate("rod_kinematics", machine, (ROD,), DAMPING, _rod,
                       "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                       "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
             Candidate("coulomb_friction", machine, (FRICTION,), DAMPING_NL,
                       _nonlinear("coulomb_friction"),
                       "dry seal friction on the piston in addition to the valve's viscous damping",
-                      "stroke vs frequency and weight at one angle (partly absorbed by C)"),
+                      "stroke vs frequency and weight at one angle (partly absorbed by C)",
+                      nonlinear=True),
             Candidate("orifice_quadratic", machine, (), C2, _nonlinear("orifice_quadratic"),
                       "turbulent valve flow: damper force c2 v|v| (c2 per valve angle)",
-                      "apparent damping that changes with frequency and weight at one angle"),
+                      "apparent damping that changes with frequency and weight at one angle",
+                      nonlinear=True),
             Candidate("fluid_compliance", machine, (HYDRAULIC,), DAMPING, _fluid,
                       "hydraulic spring in series with the valve's damping (Maxwell element)",
                       "strokes at closed valve (a resonance of the boom on the oil spring)"),

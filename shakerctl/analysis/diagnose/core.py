@@ -45,7 +45,6 @@ from shakerctl.analysis.diagnose.fit import (
 )
 from shakerctl.analysis.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
 from shakerctl.analysis.measured import MeasuredData, load_measured
-from shakerctl.effects import EFFECTS
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
 
@@ -98,7 +97,7 @@ def _sensitivity(cand: Candidate, tab: Table, prob: Problem, fit: Fit) -> tuple[
 
 
 def _is_linear(cand: Candidate) -> bool:
-    return cand.name not in EFFECTS or bool(EFFECTS[cand.name].linear)
+    return not cand.nonlinear
 
 
 @dataclass

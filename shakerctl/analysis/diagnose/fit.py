@@ -12,8 +12,15 @@ Strategy (argued here because fitting needs thousands of steady states):
    angle's points depend on its own parameter only) on a dense 1-D grid; the best global nodes
    start a bounded least-squares refinement of all parameters jointly on the surrogate.  This is
    a global search (no local minimum of the impact models traps it) at almost no cost.
-4. The chosen parameters are evaluated once more with the exact model (``exact_predict``), and
+4. *Zoom* (nonlinear candidates without per-angle parameters, i.e. constant-machine
+   clearance): tables on boxes shrinking around the fit (:func:`zoom`), every stage checked on
+   the exact model (``diagnose.core._refine``), because impact readings are too rough for the
+   whole-range table's interpolant.
+5. The chosen parameters are evaluated once more with the exact model (``exact_predict``), and
    leave-one-frequency-out cross-validation refits on the surrogate without each frequency.
+
+A combination ``effect+sensor_gain`` reuses the effect's tables (:func:`_gain_table`): the
+gain only scales the accelerations.
 
 Residuals are normalised by the measurement resolution (:class:`Problem`): a stroke residual by
 ``sigma_s = sqrt(q^2/12 + (q/2)^2)`` (quantisation to ``q`` = 1/32 in plus a reading error of
@@ -146,7 +153,10 @@ def build_table(cand: Candidate, prob: Problem, ctx: Context, box: Box | None = 
     hit = _TABLE_CACHE.get(key)
     if hit is not None:
         return hit
-    tab = _build_table(cand, prob, ctx, _grid_axes(cand, box, nodes))
+    if cand.base is not None:
+        tab = _gain_table(cand, prob, ctx, box, nodes)
+    else:
+        tab = _build_table(cand, prob, ctx, _grid_axes(cand, box, nodes))
     if len(_TABLE_CACHE) >= _TABLE_CACHE_MAX:
         _TABLE_CACHE.clear()
     _TABLE_CACHE[key] = tab
@@ -173,6 +183,25 @@ def _build_table(cand: Candidate, prob: Problem, ctx: Context, axes: list[Arr]) 
                          theta)
     s = np.asarray(s, dtype=float).reshape(shape)
     lna = np.log(np.maximum(np.asarray(a, dtype=float), 1e-9)).reshape(shape)
+    return _make_table(cand, axes, s, lna)
+
+
+def _gain_table(cand: Candidate, prob: Problem, ctx: Context, box: Box | None,
+                nodes: int | None) -> Table:
+    """The table of ``base+sensor_gain`` from the base candidate's (no steady state of its
+    own): the strokes are the base's, ``ln a`` the base's plus ``ln(gain)`` on the gain axis."""
+    assert cand.base is not None
+    base = build_table(cand.base, prob, ctx, None if box is None else box[:-1], nodes)
+    spec = cand.params[-1]
+    lo, hi = (0.0, 1.0) if box is None else box[-1]
+    gax = np.linspace(lo, hi, max(nodes or spec.nodes, 4))
+    s = np.repeat(base.s[..., None], len(gax), axis=-1)
+    lna = base.lna[..., None] + np.log(spec.to_phys(gax))
+    return _make_table(cand, [*base.axes, gax], s, lna)
+
+
+def _make_table(cand: Candidate, axes: list[Arr], s: Arr, lna: Arr) -> Table:
+    shape = s.shape
     if not axes:
         return Table(cand, (), s, lna, None, None)
     n_cfg = shape[0]

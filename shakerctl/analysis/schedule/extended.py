@@ -43,12 +43,18 @@ def chosen_effect(scenario: Scenario) -> tuple[Any, float, str]:
                          "(data.measured) to diagnose", path=str(scenario.source))
     try:
         from shakerctl.analysis.diagnose import diagnose
+        from shakerctl.analysis.diagnose.candidates import catalogue
         from shakerctl.effects import EFFECTS
 
         md = diagnose(path, scenario, cv=False)["variable"]
         chosen = md.chosen
-        if md.best_effect in EFFECTS:
-            effect = EFFECTS[chosen.effect].from_params(dict(chosen.params))
+        cand = next((c for c in catalogue("variable") if c.name == md.best_effect), None)
+        if cand is not None and cand.effect is not None:
+            # the physical effect of the chosen model (an "effect+sensor_gain" combination's
+            # gain scales the recorded accelerations only)
+            names = EFFECTS[cand.effect].param_ranges
+            effect = EFFECTS[cand.effect].from_params(
+                {k: v for k, v in chosen.params.items() if k in names})
             return effect, float(md.beam_damping_ratio), str(md.best_effect)
         # "none", or a reading-only candidate (sensor_gain scales recorded accelerations and
         # leaves the dynamics alone): the extended dynamics are the baseline's, with the
