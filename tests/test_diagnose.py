@@ -308,3 +308,43 @@ def test_no_accelerations_gives_null_and_says_so() -> None:
     assert s["gain"]["accel_log_rms_ratio"] is None
     assert s["best_effect"] == "none"
     assert "acceleration: not recorded" in diag.report()
+
+
+# --- the score and the combined candidates ---------------------------------------------------
+
+def test_score_is_the_floored_gaussian_likelihood() -> None:
+    """Below the resolution the chi-square counts as is; above, n + n ln(X/n); continuous
+    with a continuous slope at X = n; plus k ln(n_s + n_a)."""
+    from shakerctl.analysis.diagnose import score
+
+    n = 40
+    assert score(10.0, 0.0, n, 0, 0) == pytest.approx(10.0)
+    assert score(4.0 * n, 0.0, n, 0, 0) == pytest.approx(n * (1.0 + math.log(4.0)))
+    eps = 1e-6
+    lo, mid, hi = (score(x, 0.0, n, 0, 0) for x in (n - eps, n, n + eps))
+    assert hi - mid == pytest.approx(mid - lo, rel=1e-3) and (hi - lo) / (2 * eps) == (
+        pytest.approx(1.0, rel=1e-3))
+    assert score(10.0, 30.0, n, 30, 3) == pytest.approx(10.0 + 30.0 + 3 * math.log(70))
+    # an improvement inside the resolution still lowers the score
+    assert score(0.3 * n, 0.0, n, 0, 0) < score(0.5 * n, 0.0, n, 0, 0)
+
+
+def test_combined_table_is_the_effects_with_a_gain() -> None:
+    """``fluid_compliance+sensor_gain``: its table (built from the effect's, no steady state
+    of its own) equals the combination evaluated directly at the nodes."""
+    from shakerctl.analysis.diagnose.candidates import Context, catalogue
+    from shakerctl.analysis.diagnose.fit import build_table, make_problem
+
+    ds = _dataset("variable", "fluid_compliance", 0)
+    prob = make_problem(parse_measured(ds.csv_text, "gen")["variable"], ds.scenario.measurement)
+    ctx = Context(ds.scenario.variable, gen.BEAM_DAMPING_RATIO, ds.scenario.measurement)
+    cand = next(c for c in catalogue("variable") if c.name == "fluid_compliance+sensor_gain")
+    assert cand.effect == "fluid_compliance" and cand.base is not None
+    tab = build_table(cand, prob, ctx)
+    ln_c, phi_h, phi_g = tab.axes
+    for j, il, ih, ig in ((0, 3, 2, 1), (len(prob.cfg_freq) - 1, 10, 5, 4)):
+        theta = np.array([[cand.params[0].to_phys(phi_h[ih]), cand.params[1].to_phys(phi_g[ig])]])
+        s, a = cand.evaluate(ctx, prob.cfg_freq[j:j + 1], prob.cfg_spring[j:j + 1],
+                             prob.cfg_weight[j:j + 1], np.exp(ln_c[il:il + 1]), theta)
+        assert tab.s[j, il, ih, ig] == pytest.approx(float(s[0]), rel=1e-12)
+        assert tab.lna[j, il, ih, ig] == pytest.approx(math.log(float(a[0])), rel=1e-12)

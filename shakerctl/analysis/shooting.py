@@ -207,6 +207,14 @@ class Affine:
     shift: NDArray[np.intp]    # B + column
 
 
+#: largest batch (columns) integrated with the affine steps: beyond it the gathered per-column
+#: matrices cost more memory traffic than the vectorised ``rhs`` calls they replace.  A fit's
+#: whole-range clearance tables (720 constant / 1440 variable points), measured: 3.8 / 4.5 s
+#: at 64, 4.0 / 5.4 s at 256, 6.7 / 6.2 s at 1024, 6.6 / 11.1 s with no limit; lone points
+#: (a few columns, and the chaotic marches) keep the affine steps
+AFFINE_MAX_COLUMNS = 64
+
+
 def is_affine(model: Model) -> bool:
     """Contact models whose equations are linear within a contact mode (linear damper)."""
     return model.clearance is not None and (model.damper.linear or model.damper.is_off())
@@ -362,7 +370,8 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
                for i in range(total)]
         ts = list(node * h[None, :])
     period = len(cvs)
-    aff = affine_tables(model, omega, n_steps, tab) if is_affine(model) else None
+    aff = (affine_tables(model, omega, n_steps, tab)
+           if is_affine(model) and omega.size <= AFFINE_MAX_COLUMNS else None)
     nodes: list[int] | list[NDArray[np.intp]] = (
         list(range(n_steps)) if offset is None else list(node))
     for i in range(total):

@@ -8,10 +8,13 @@ each machine present in ``data``,
   frequency and added weight at that angle);
 * every effect of the catalogue that applies to the machine (:mod:`.candidates`): its global
   parameters within the issue's ranges plus the per-angle damping;
+* the acceleration gain error ``sensor_gain`` (a measurement-chain alternative, with a prior
+  penalty) and the combinations ``effect+sensor_gain`` of :data:`.candidates.COMBINED`;
 
 weighs the residuals against the reading resolution (strokes 1/32 in, accelerations 0.25 g),
-cross-validates leaving one frequency out, scores the models (resolution-floored likelihood
-plus a BIC penalty, :mod:`.core`) and names the best effect, or ``"none"``.
+cross-validates leaving one frequency out, scores the models (likelihood with the noise
+level floored at the resolution, plus a BIC penalty, :mod:`.core`) and names the best
+effect, or ``"none"``.
 
 Result: one :class:`Diagnosis` -- ``summary()`` (the issue's JSON per machine), ``report()``
 (readable account) and ``plot()`` (residuals before/after) -- holding a

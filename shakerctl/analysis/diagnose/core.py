@@ -53,6 +53,11 @@ MARGIN = 6.0  #: score difference counted as strong evidence
 #: zoomed-table refinements of a nonlinear candidate without per-angle parameters (constant
 #: machine), each box +-1 node of the previous table: see :func:`_refine`
 MAX_ZOOMS = 5
+#: a zoomable candidate (and its combination with the gain) is refined only if, after the
+#: whole-range fit, its score trails the lead by less than this ("very strong" evidence
+#: against it on the 2 ln B scale of Kass & Raftery (1995) is > 10): five tables are not
+#: spent on a candidate the data already reject
+ZOOM_WINDOW = 10.0
 DEFAULT_BEAM_DAMPING_RATIO = 0.02  #: structural damping of the 2x4 beam when the scenario has 0
 
 
@@ -109,10 +114,15 @@ class _Fitted:
     cv_s: float
     cv_lna: Arr
     exact: tuple[Arr, Arr] | None = None  # exact predictions at the fit, where computed
+    refined: bool = False  # zoomed (:func:`_refine`)
 
 
-def _refine(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: Fit
-            ) -> tuple[Table, Fit, tuple[Arr, Arr]]:
+def _zoomable(cand: Candidate) -> bool:
+    """Nonlinear candidates without per-angle parameters (constant-machine clearance)."""
+    return cand.nonlinear and cand.local is None and cand.n_global > 0
+
+
+def _refine(fd: _Fitted, prob: Problem, ctx: Context) -> _Fitted:
     """Zoom the table on the fit (:func:`.fit.zoom`) :data:`MAX_ZOOMS` times, each box +-1 node
     of the previous table (so 2/3 as wide), and keep the stage whose fit is best *on the exact
     model*.
@@ -126,15 +136,18 @@ def _refine(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: Fit
     thesis's test grid a stage can be worse than the one before and a later one reach the
     global minimum: no early stop).
     """
-    best = (tab, fit, exact_predict(cand, prob, ctx, fit))
-    best_chi = _chi2_total(prob, *best[2])
+    cand, tab, fit = fd.cand, fd.tab, fd.fit
+    pred = fd.exact if fd.exact is not None else exact_predict(cand, prob, ctx, fit)
+    best = (tab, fit, pred)
+    best_chi = _chi2_total(prob, *pred)
     for _ in range(MAX_ZOOMS):
         tab, fit = zoom(cand, tab, prob, ctx, fit, 1.0)
         pred = exact_predict(cand, prob, ctx, fit)
         chi = _chi2_total(prob, *pred)
         if chi < best_chi:
             best, best_chi = (tab, fit, pred), chi
-    return best
+    return dataclasses.replace(_in_sample(cand, best[0], fd.coarse, best[1], prob, best[2]),
+                               refined=True)
 
 
 def _chi2_total(prob: Problem, s: Arr, a: Arr) -> float:
@@ -142,19 +155,23 @@ def _chi2_total(prob: Problem, s: Arr, a: Arr) -> float:
     return x_s + x_a
 
 
-def _fit(cand: Candidate, prob: Problem, ctx: Context, cv: bool) -> _Fitted:
-    coarse = tab = build_table(cand, prob, ctx)
-    fit = fit_candidate(tab, prob)
-    exact = None
-    if not _is_linear(cand) and cand.local is None and cand.n_global:
-        tab, fit, exact = _refine(cand, tab, prob, ctx, fit)
-    if cv:
-        cvr = cross_validate(tab, prob, fit)
-        return _Fitted(cand, tab, coarse, fit, cvr.stroke_rms(prob), cvr.lna_pred, exact)
+def _fit(cand: Candidate, prob: Problem, ctx: Context) -> _Fitted:
+    """The candidate fitted on its whole-range table (no cross-validation yet)."""
+    tab = build_table(cand, prob, ctx)
+    return _in_sample(cand, tab, tab, fit_candidate(tab, prob), prob, None)
+
+
+def _in_sample(cand: Candidate, tab: Table, coarse: Table, fit: Fit, prob: Problem,
+               exact: tuple[Arr, Arr] | None) -> _Fitted:
     s, lna = surrogate_predict(tab, prob, np.arange(prob.n), fit.phi, fit.lnlocal)
     r = prob.stroke - s
     return _Fitted(cand, tab, coarse, fit, float(np.sqrt(np.mean(r[prob.has_s] ** 2))), lna,
                    exact)
+
+
+def _cross_validated(fd: _Fitted, prob: Problem) -> _Fitted:
+    cvr = cross_validate(fd.tab, prob, fd.fit)
+    return dataclasses.replace(fd, cv_s=cvr.stroke_rms(prob), cv_lna=cvr.lna_pred)
 
 
 def _result(fd: _Fitted, prob: Problem, ctx: Context, exact: bool) -> CandidateResult:
@@ -185,7 +202,7 @@ def _result(fd: _Fitted, prob: Problem, ctx: Context, exact: bool) -> CandidateR
         stroke_rms_in=srms, accel_log_rms=arms, cv_stroke_rms_in=fd.cv_s, cv_accel_log_rms=cv_a,
         chi2_stroke=x_s, chi2_accel=x_a, n_stroke=n_s, n_accel=n_a, n_params=k,
         score=score(x_s, x_a, n_s, n_a, k) + cand.prior_penalty, stroke_span_in=ds,
-        accel_log_span=da, exact=exact)
+        accel_log_span=da, exact=exact, refined=fd.refined if _zoomable(cand) else None)
 
 
 def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: float,
@@ -195,19 +212,37 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
     ctx = Context(dataclasses.replace(machine, beam_damping_ratio=beam_damping_ratio),
                   beam_damping_ratio, scenario.measurement)
     cands = catalogue(prob.machine)
-    base = _result(_fit(cands[0], prob, ctx, cv), prob, ctx, exact=True)
+    base_fd = _fit(cands[0], prob, ctx)
+    base = _result(_cross_validated(base_fd, prob) if cv else base_fd, prob, ctx, exact=True)
     fitted: dict[str, _Fitted] = {}
-    results = []
     unavailable = []
     for c in cands[1:]:
         if effects is not None and c.name not in effects:
             continue
         try:
-            fitted[c.name] = _fit(c, prob, ctx, cv)
+            fitted[c.name] = _fit(c, prob, ctx)
         except NotImplementedError:  # the fast nonlinear solver is not there (yet)
             unavailable.append(c.name)
-            continue
-        results.append(_result(fitted[c.name], prob, ctx, exact=_is_linear(c)))
+    # the zoom (5 tables) is spent on the candidates that lead, or trail the lead by less than
+    # ZOOM_WINDOW, after the whole-range fit (scored exactly, as after the zoom)
+    pre = {n: _result(fd, prob, ctx, exact=_is_linear(fd.cand) or _zoomable(fd.cand))
+           for n, fd in fitted.items()}
+    for n, r in pre.items():
+        if r.exact and fitted[n].exact is None and not _is_linear(fitted[n].cand):
+            fitted[n] = dataclasses.replace(fitted[n], exact=(r.stroke_model, r.accel_model))
+    lead = min([r.score for r in pre.values()] + [base.score])
+    # an effect and its combination with the gain are refined together (the combination's
+    # extra parameter absorbs part of the whole-range table's error, so it can lead the
+    # effect alone before the zoom and trail it after)
+    near = {fd.cand.effect for n, fd in fitted.items()
+            if _zoomable(fd.cand) and pre[n].score <= lead + ZOOM_WINDOW}
+    for n, fd in fitted.items():
+        if _zoomable(fd.cand) and fd.cand.effect in near:
+            fitted[n] = _refine(fd, prob, ctx)
+    if cv:
+        fitted = {n: _cross_validated(fd, prob) for n, fd in fitted.items()}
+    results = [_result(fd, prob, ctx, exact=_is_linear(fd.cand) or fd.exact is not None)
+               for fd in fitted.values()]
     # exact ties go to the catalogue's order
     order = {c.name: i for i, c in enumerate(cands)}
     results.sort(key=lambda r: (round(r.score, 6), order[r.effect]))

@@ -120,6 +120,9 @@ def _evidence(md: MachineDiagnosis, c: CandidateResult) -> list[str]:
         if e.group is None and (e.stderr is None or e.stderr > 0.5 * abs(e.value)):
             con.append(f"{e.name} poorly determined (stderr {_f(e.stderr)})")
     lines = [f"      for: {'; '.join(pro) or '-'}", f"      against: {'; '.join(con) or '-'}"]
+    if c.refined is False:
+        lines.append("      (fitted on the whole-range table only: it trailed the lead by more "
+                     "than the zoom window, so no zoomed refinement was spent on it)")
     return lines
 
 

@@ -46,6 +46,9 @@ class CandidateResult:
     stroke_span_in: float  # largest stroke change over the global parameter range (NaN: none)
     accel_log_span: float  # largest ln(accel) change over the global parameter range
     exact: bool = True  # metrics from the exact model (False: from the fitted surrogate)
+    #: for a candidate that could be zoomed (constant-machine clearance): whether it was
+    #: (``None``: not applicable; ``False``: it trailed the lead too far to be worth it)
+    refined: bool | None = None
 
     def metrics(self) -> dict[str, Any]:
         return {"stroke_rms_in": self.stroke_rms_in, "accel_log_rms": self.accel_log_rms,
