@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from shakerctl.analysis import shooting
+from shakerctl.analysis import multishoot, shooting
 from shakerctl.analysis.steady import (
     SteadyState,
     clear_cache,
@@ -126,7 +126,7 @@ def test_multiple_shooting_and_affine_steps_equal_plain_shooting(monkeypatch):
     clear_cache()
     fast = [steady_state(*fric), steady_state(*contact)]
     assert fast[0].method == fast[1].method == "shooting"
-    monkeypatch.setattr(shooting, "MAX_SEGMENTS", 1)
+    monkeypatch.setattr(multishoot, "MAX_SEGMENTS", 1)
     monkeypatch.setattr(shooting, "is_affine", lambda model: False)
     clear_cache()
     plain = [steady_state(*fric), steady_state(*contact)]

@@ -76,6 +76,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.analysis import bruteforce as _bf
 from shakerctl.analysis import harmonic as _hb
+from shakerctl.analysis import multishoot as _ms
 from shakerctl.analysis import shooting as _sh
 from shakerctl.analysis.dynamics import Model, build_model, fastest_rates
 from shakerctl.effects.base import Effect
@@ -335,10 +336,10 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     osc, dec = fastest_rates(model, omega, guess["v_rel_amp"])
     n_steps = _sh.n_steps_for(omega, osc, dec)
     warm = len(warm_cols) == b
-    nseg = 1 if (warm_cols or model.maxwell) else _sh.segments_for(
+    nseg = 1 if (warm_cols or model.maxwell) else _ms.segments_for(
         b, n_steps, model.clearance is not None)
     if nseg > 1:
-        orb = _sh.shoot_cold(model, omega, x0, _segment_guess(model, omega, guess, nseg),
+        orb = _ms.shoot_cold(model, omega, x0, _segment_guess(model, omega, guess, nseg),
                              n_steps, budget=budget)
     else:
         orb = _sh.shoot(model, omega, x0, n_steps, warm=warm, budget=budget, jac0=jac0)
