@@ -341,3 +341,142 @@ def test_combined_diagnosis_keeps_the_effect_drops_the_gain(
     effect, zeta, name = chosen_effect(SC)
     assert effect == FluidCompliance(900.0) and zeta == 0.02
     assert name == "fluid_compliance+sensor_gain"
+
+
+# --- planning on the extended model: fluid compliance (Maxwell element) -----------------------
+
+def _zeta_plant(weight: float = 0.0, zeta: float = 0.02):  # noqa: ANN202
+    from dataclasses import replace
+
+    return replace(SC.variable, beam_damping_ratio=zeta).plant(68.0, weight)
+
+
+@pytest.mark.parametrize("k_h", [800.0, 1800.0, 4000.0, 2.0e4])
+@pytest.mark.parametrize("freq,weight", [(408.0, 0.0), (535.0, 35.0)])
+def test_maxwell_envelope_steady_state_matches_shared_solver(k_h: float, freq: float,
+                                                             weight: float) -> None:
+    """Constant C: the 4-state envelope is the fluid-compliance steady state of the solver."""
+    from shakerctl.analysis import dynamics, harmonic
+    from shakerctl.analysis.schedule.maxwell import MaxwellModel
+    from shakerctl.analysis.steady import steady_states
+    from shakerctl.effects import FluidCompliance
+
+    plant = _zeta_plant(weight)
+    om = float(cpm_to_rad_s(freq))
+    c = damping_lb_s_in(np.array([0.0, 40.0, 55.0, 62.0, 66.0, 69.0, 90.0]), VALVE)
+    env = MaxwellModel.of(plant, om, k_h)
+    mine = env.steady_pp_in(c)
+    model = dynamics.build_model([plant] * c.size, c, FluidCompliance(k_h))
+    h, _ = harmonic.beam_and_slide_frf(model, np.full((c.size, 1), om))
+    np.testing.assert_allclose(mine, 2.0 * np.abs(h[:, 0]) * plant.crank_throw_in, rtol=1e-9)
+    r = steady_states(plant, np.full(c.size, freq), c, FluidCompliance(k_h), SC.measurement)
+    # the solver reads max - min of 1024 samples a period: low by at most 1 - cos(pi / 1024)
+    np.testing.assert_allclose(mine, r.stroke_pp_in, rtol=1.0 - np.cos(np.pi / 1024))
+    assert np.all(mine >= r.stroke_pp_in * (1 - 1e-12))
+
+
+@pytest.mark.parametrize("k_h", [1e6, 1e8])
+def test_maxwell_envelope_stiff_spring_is_the_three_state_model(k_h: float) -> None:
+    """``k_h -> inf``: steady map, ramp envelope and slow poles tend to the 3-state model."""
+    from shakerctl.analysis.schedule.maxwell import MaxwellModel
+
+    plant = _zeta_plant(0.0)
+    om = float(cpm_to_rad_s(408.0))
+    env4, env3 = MaxwellModel.of(plant, om, k_h), VelocityModel.of(plant, om)
+    c = damping_lb_s_in(np.linspace(0.0, 90.0, 19), VALVE)
+    # first-order term of Z = C k_h / (k_h + jwC) = C (1 - jwC / k_h + ...)
+    bound = om * float(c.max()) / k_h
+    np.testing.assert_allclose(env4.steady_pp_in(c), env3.steady_pp_in(c), rtol=bound)
+    theta = np.linspace(45.0, 68.0, 40)
+    h = np.pi / om
+    a = predict(env4, VALVE, theta, h, substeps=8, revolution=False).pp_in
+    b = predict(env3, VALVE, theta, h, substeps=8).pp_in
+    np.testing.assert_allclose(a, b, rtol=bound)
+    for cc in (0.9, 3.0, 28.0):
+        ev4 = np.linalg.eigvals(env4.matrices(np.array(cc))[0])
+        slow = np.sort_complex(ev4[np.argsort(np.abs(ev4))[:3]])
+        ev3 = np.sort_complex(np.linalg.eigvals(env3.matrices(np.array(cc))[0]))
+        np.testing.assert_allclose(slow, ev3, rtol=10 * bound, atol=1e-9)
+
+
+def test_revolution_stroke_jacobian_matches_finite_differences() -> None:
+    from shakerctl.analysis.schedule.maxwell import MaxwellModel
+
+    om = float(cpm_to_rad_s(408.0))
+    env = MaxwellModel.of(_zeta_plant(35.0), om, 800.0)
+    h = np.pi / om
+    theta = np.linspace(45.0, 68.0, 25)
+    run = predict(env, VALVE, theta, h, with_jac=True, substeps=4)
+    assert run.jac is not None
+    fd = np.empty_like(run.jac)
+    for j in range(theta.size):
+        d = np.zeros_like(theta)
+        d[j] = 1e-5
+        fd[:, j] = (predict(env, VALVE, theta + d, h, substeps=4).pp_in
+                    - predict(env, VALVE, theta - d, h, substeps=4).pp_in) / 2e-5
+    np.testing.assert_allclose(run.jac, fd, atol=1e-5 * np.abs(fd).max())
+
+
+def test_fluid_compliance_is_planned_on_the_extended_model(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The diagnosis's fluid compliance: the plan tracks in the verifying extended simulation.
+
+    Measured (0.3 -> 1.2 in in 4 s, 408 cpm): rms_error_rel 1.0e-4 (naive program on the same
+    model 2.3e-3); the linear plan played into the same extended model 0.160.
+    """
+    from shakerctl.analysis.schedule import core
+    from shakerctl.analysis.schedule.extended import simulate_extended
+    from shakerctl.analysis.schedule.maxwell import MaxwellModel
+    from shakerctl.effects import FluidCompliance
+
+    monkeypatch.setattr(core, "chosen_effect", lambda sc: (
+        FluidCompliance(800.0), 0.02, "fluid_compliance+sensor_gain"))
+    ramp = (0.3, 1.2, 4.0)
+    res = schedule(ramp, freq_cpm=408.0, model="extended", scenario=SC)
+    assert res.status == "optimal" and _slew_ok(res)
+    assert res.model_detail["effect"] == "fluid_compliance+sensor_gain"
+    assert any("Maxwell" in n and "k_h = 800" in n for n in res.notes)
+    assert res.rms_error_rel <= 1e-3
+    assert res.rms_error_in < 0.2 * res.naive_stats.rms_error_in
+    # the envelope model (revolution max - min) predicts the independent extended simulation
+    e = (res.cycle_predicted_pp_in - res.cycle_simulated_pp_in)[2:]
+    assert np.sqrt(np.mean(e**2)) <= 1e-4 * res.end_pp_in
+    # the reachable range is the fluid-compliance model's (closed valve 2.14 in, linear 1.43)
+    env = MaxwellModel.of(_zeta_plant(0.0), float(cpm_to_rad_s(408.0)), 800.0)
+    ends = env.steady_pp_in(damping_lb_s_in(np.array([0.0, VALVE.closed_deg]), VALVE))
+    assert res.reachable_pp_in == pytest.approx(tuple(ends), rel=1e-12)
+    assert res.reachable_pp_in[1] > 1.4 * _reachable(408.0, 0.0)[1]
+    # naive_predicted rebuilds the planning model from the result
+    np.testing.assert_allclose(
+        core.naive_predicted(res, SC),
+        predict(env, VALVE, res.naive_valve_deg, float(res.t_knots_s[1]), substeps=8).pp_in)
+    # the linear plan, played into the same extended model, misses badly
+    lin = schedule(ramp, freq_cpm=408.0, scenario=SC)
+    sim = simulate_extended(_zeta_plant(0.0), VALVE, float(cpm_to_rad_s(408.0)),
+                            lin.t_knots_s, lin.valve_deg, FluidCompliance(800.0))
+    e_lin = (sim.pp_in - res.cycle_target_pp_in)[2:]
+    assert res.rms_error_in < 0.02 * float(np.sqrt(np.mean(e_lin**2)))
+
+
+def test_fluid_compliance_other_ramp(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Measured (0.3 -> 1.2 in in 2 s, 535 cpm): rms_error_rel 2e-4, naive 2.4e-3."""
+    from shakerctl.analysis.schedule import core
+    from shakerctl.effects import FluidCompliance
+
+    monkeypatch.setattr(core, "chosen_effect", lambda sc: (
+        FluidCompliance(800.0), 0.02, "fluid_compliance+sensor_gain"))
+    res = schedule((0.3, 1.2, 2.0), freq_cpm=535.0, model="extended", scenario=SC)
+    assert res.status == "optimal" and _slew_ok(res)
+    assert res.rms_error_rel <= 2e-3
+    assert res.rms_error_in < 0.2 * res.naive_stats.rms_error_in
+
+
+def test_other_effects_are_planned_on_the_linear_model() -> None:
+    from shakerctl.effects import EFFECTS
+
+    lin = schedule((0.4, 1.1, 1.5), freq_cpm=408.0, hold_s=0.5, scenario=SC)
+    ext = schedule((0.4, 1.1, 1.5), freq_cpm=408.0, hold_s=0.5, scenario=SC, model="extended",
+                   effect=EFFECTS["orifice_quadratic"].default())
+    np.testing.assert_allclose(ext.valve_deg, lin.valve_deg)
+    assert ext.reachable_pp_in == pytest.approx(lin.reachable_pp_in)
+    assert any("planned on the linear envelope model" in n for n in ext.notes)

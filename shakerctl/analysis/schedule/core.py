@@ -4,7 +4,10 @@
 stroke."  Given a ramp of peak-to-peak strokes, this computes the valve angle against time by
 sequential convex programming on the envelope model (:mod:`.program`, :mod:`.envelope`),
 compares it with the naive program, and verifies both in a time-domain simulation of the shared
-model with a time-varying damping (:mod:`.simulate`).
+model with a time-varying damping (:mod:`.simulate`).  With ``model="extended"`` and a fluid
+compliance (the Maxwell element, a linear effect) the envelope, the steady stroke map, the naive
+program and the SCP use the 4-state Maxwell realisation (:mod:`.maxwell`); other effects are
+planned on the linear model; either way the check is the extended simulation (:mod:`.extended`).
 
 Default slew limit, :data:`DEFAULT_RATE_DEG_S` = 30 deg/s (a quarter turn in 3 s).  The thesis's
 spool was turned by hand; a programmed valve needs an actuator, and small electric quarter-turn
@@ -22,11 +25,13 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.schedule.envelope import VelocityModel, predict, steady_map
+from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict, steady_map
 from shakerctl.analysis.schedule.extended import chosen_effect, simulate_extended
+from shakerctl.analysis.schedule.maxwell import maxwell_effect, planning_model
 from shakerctl.analysis.schedule.program import naive_program, scp_program
 from shakerctl.analysis.schedule.result import ProgramStats, ValveSchedule
 from shakerctl.analysis.schedule.simulate import Simulation, simulate_linear
+from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
@@ -70,6 +75,13 @@ def _unreachable(requested: NDArray[np.float64], t: NDArray[np.float64], lo: flo
                             f"to {t[idx[-1]]:.2f} s; scheduling the closest reachable stroke"),
             })
     return out
+
+
+def _substeps(env: LpvEnvelope, h: float, period: float) -> int:
+    """Envelope steps per knot interval: the model's per half revolution, times the half
+    revolutions per interval (long ramps have longer intervals)."""
+    return env.substeps_per_half_cycle * max(1, int(np.ceil(h / (period / KNOTS_PER_CYCLE)
+                                                            - 1e-9)))
 
 
 def _stats(sim: Simulation, target_cycles: NDArray[np.float64], theta: NDArray[np.float64],
@@ -128,8 +140,9 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         Valve slew limit; see the module docstring for the default.
     model
         Verification model: ``linear`` (the shared model) or ``extended`` (the equations of
-        motion of :mod:`shakerctl.analysis.dynamics` with ``effect``); the schedule itself is
-        always planned on the linear envelope model.
+        motion of :mod:`shakerctl.analysis.dynamics` with ``effect``).  The schedule is planned
+        on the extended model (Maxwell envelope, :mod:`.maxwell`, with the diagnosed beam
+        damping) when ``effect`` is a fluid compliance, else on the linear envelope model.
     effect
         With ``model="extended"``: an effect of the catalogue (or a tuple of them, or None for
         the baseline), or ``"diagnose"`` for the one ``diagnose`` chooses for the scenario's
@@ -160,7 +173,12 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     if not spring > 0:
         raise InputError(f"--spring: must be positive, got {spring!r} lb/in")
     plant = machine.plant(spring, added_weight_lb)
+    ext_plant = plant if ext_zeta is None else replace(
+        machine, beam_damping_ratio=ext_zeta).plant(spring, added_weight_lb)
+    fc = maxwell_effect(ext_effect) if model == "extended" else None
+    plan_plant = plant if fc is None else ext_plant
     omega = float(cpm_to_rad_s(freq_cpm))
+    env = planning_model(plan_plant, omega, fc)
     period = 2.0 * np.pi / omega
     start, end, seconds = (float(v) for v in ramp)
     total = seconds + hold_s
@@ -177,7 +195,7 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     t: NDArray[np.float64] = np.arange(n + 1, dtype=float) * h
     step = max_rate_deg_s * h
 
-    map_deg, map_pp = steady_map(plant, valve, omega)
+    map_deg, map_pp = steady_map(plan_plant, valve, omega, env=None if fc is None else env)
     if np.any(np.diff(map_pp) < 0):
         raise InputError(f"the steady stroke is not monotone in the valve angle at "
                          f"{freq_cpm:g} cpm (near a beam resonance); no schedule")
@@ -187,12 +205,11 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     unreachable = _unreachable(requested, t, lo, hi, freq_cpm, added_weight_lb)
     status = "clipped_to_reachable" if unreachable else "optimal"
 
-    env = VelocityModel.of(plant, omega)
     t0 = time.perf_counter()
     naive = naive_program(target, map_deg, map_pp, step)
     naive_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    substeps = max(1, int(np.ceil(h / (period / KNOTS_PER_CYCLE) - 1e-9)))
+    substeps = _substeps(env, h, period)
     r0 = float(target[0])
     start_range = (float(np.interp(r0 * (1 - START_TOL_REL), map_pp, map_deg)),
                    float(np.interp(r0 * (1 + START_TOL_REL), map_pp, map_deg)))
@@ -202,8 +219,6 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
 
     t0 = time.perf_counter()
     if model == "extended":
-        ext_plant = plant if ext_zeta is None else replace(
-            machine, beam_damping_ratio=ext_zeta).plant(spring, added_weight_lb)
         sim = simulate_extended(ext_plant, valve, omega, t, res.theta, ext_effect)
         sim_naive = simulate_extended(ext_plant, valve, omega, t, naive, ext_effect)
     else:
@@ -220,12 +235,18 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
          "(pre-roll from rest)"),
         f"decision grid: {n + 1} knots, {h * 1e3:.1f} ms apart ({h / period:.2f} crank "
         "revolutions)",
-        "predicted = envelope model 2|Q_x3| (exact complex amplitude of the LPV model)",
+        ("predicted = max - min over each revolution of the envelope model's beam displacement "
+         "Im(Q_x3 e^{jwt})" if env.revolution_stroke else
+         "predicted = envelope model 2|Q_x3| (exact complex amplitude of the LPV model)"),
         "simulated = max - min of the beam displacement over each crank revolution",
     ]
     if model == "extended":
-        notes.append(f"verified open loop in the extended model ({detail['effect']}); "
-                     "planned on the linear envelope model")
+        notes.append(f"verified open loop in the extended model ({detail['effect']}); " + (
+            "planned on the linear envelope model (only a fluid compliance is planned on)"
+            if fc is None else
+            "planned on the extended envelope model: Maxwell realisation [pi, x3, v3, F], "
+            f"k_h = {fc.hydraulic_stiffness_lb_in:g} lb/in, diagnosed beam damping "
+            "(steady map, reachable range, naive program and SCP)"))
     if res.status != "optimal":
         notes.append(f"SCP stopped early ({res.status}); best iterate kept")
     return ValveSchedule(
@@ -253,12 +274,19 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
 
 def naive_predicted(result: ValveSchedule, scenario: Scenario | None = None
                     ) -> NDArray[np.float64]:
-    """Envelope-model stroke of the naive program (for plots and checks)."""
+    """Envelope-model stroke of the naive program (for plots and checks), on the planning model."""
     sc = scenario if scenario is not None else load_scenario()
-    plant = sc.variable.plant(result.spring_lb_in, result.added_weight_lb)
+    detail = result.model_detail
+    params = detail.get("params", {}) if result.model == "extended" else {}
+    fc = (FluidCompliance(**params["fluid_compliance"])
+          if set(params) == {"fluid_compliance"} else None)
+    machine = sc.variable if fc is None else replace(
+        sc.variable, beam_damping_ratio=float(detail["beam_damping_ratio"]))
+    plant = machine.plant(result.spring_lb_in, result.added_weight_lb)
     omega = float(cpm_to_rad_s(result.freq_cpm))
     h = float(result.t_knots_s[1] - result.t_knots_s[0])
     period = 2.0 * np.pi / omega
-    substeps = max(1, int(np.ceil(h / (period / KNOTS_PER_CYCLE) - 1e-9)))
-    return predict(VelocityModel.of(plant, omega), sc.variable.valve, result.naive_valve_deg,
+    env = planning_model(plant, omega, fc)
+    substeps = _substeps(env, h, period)
+    return predict(env, sc.variable.valve, result.naive_valve_deg,
                    h, substeps=substeps).pp_in

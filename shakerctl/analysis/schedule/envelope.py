@@ -25,11 +25,15 @@ amplitude ``|Q_x3|`` carries the whole transient: the slow pole of the boom, and
 damped beam mode (time constant ``1 / |Re(lambda)|``, up to about 2 s with the valve closed)
 that appears as a beat.  ``2 |Q_x3|`` is the predicted peak-to-peak stroke.  The optimiser
 discretises it with ``C`` constant on each interval between knots (exact matrix exponential).
+:class:`LpvEnvelope` holds the part common to every realisation (the 4-state Maxwell one of
+:mod:`.maxwell` for the fluid compliance); :func:`predict` can also read the stroke as the
+gauge does, ``max - min`` over each revolution.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -74,14 +78,67 @@ def damping_and_slope(valve_deg: ArrayLike, valve: ValveParams
 
 
 @dataclass(frozen=True)
-class VelocityModel:
-    """Affine-in-C matrices of the velocity-level realisation: ``A = A0 + C A1``, ``B = C B1``."""
+class LpvEnvelope:
+    """Common part of the envelope models: ``q' = A(C) q + B(C) u'`` with ``u' = R w cos(wt)``.
+
+    ``A = a0 + g(C) a1`` and the input column ``b`` as a subclass's :meth:`matrices` combines
+    them (at a stack of damping values); the beam displacement ``x3`` is state 1 in every
+    realisation.
+    """
 
     a0: NDArray[np.float64]
     a1: NDArray[np.float64]
-    b1: NDArray[np.float64]
+    b: NDArray[np.float64]
     omega: float
     crank_throw_in: float
+    n_states: ClassVar[int]
+    #: envelope steps (C held) per half revolution that the planner uses
+    substeps_per_half_cycle: ClassVar[int] = 1
+    #: predicted stroke: the gauge's revolution ``max - min`` (True) or ``2 |Q_x3|`` (False)
+    revolution_stroke: ClassVar[bool] = False
+
+    def matrices(self, damping: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``A`` (``(..., n, n)``) and ``B`` (``(..., n)``) at the damping values (lb-s/in)."""
+        raise NotImplementedError
+
+    @property
+    def u_env(self) -> complex:
+        """Envelope of the input ``u' = R w cos(wt)``: ``jwR``."""
+        return 1j * self.omega * self.crank_throw_in
+
+    def steady(self, damping: ArrayLike) -> NDArray[np.complex128]:
+        """Steady complex amplitudes ``Q = (jw - A)^-1 B jwR`` (shape ``(..., n)``)."""
+        a, b = self.matrices(np.asarray(damping, dtype=float))
+        m = 1j * self.omega * np.eye(self.n_states) - a
+        rhs = b * self.u_env
+        return np.asarray(np.linalg.solve(m, rhs[..., None])[..., 0], dtype=complex)
+
+    def steady_pp_in(self, damping: ArrayLike) -> NDArray[np.float64]:
+        return np.asarray(2.0 * np.abs(self.steady(damping)[..., 1]))
+
+    def step_maps(self, damping: NDArray[np.float64], h: float
+                  ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+        """Per-interval ``Phi = e^{Mh}``, ``Gam = int_0^h e^{Ms} ds B jwR`` with C constant."""
+        n, ns = damping.shape[0], self.n_states
+        a, b = self.matrices(damping)
+        aug = np.zeros((n, ns + 1, ns + 1), dtype=complex)
+        aug[:, :ns, :ns] = (a - 1j * self.omega * np.eye(ns)) * h
+        aug[:, :ns, ns] = b * self.u_env * h
+        e = expm_batch(aug)
+        return e[:, :ns, :ns], e[:, :ns, ns]
+
+
+@dataclass(frozen=True)
+class VelocityModel(LpvEnvelope):
+    """Affine-in-C matrices of the velocity-level realisation: ``A = A0 + C A1``, ``B = C B1``."""
+
+    n_states: ClassVar[int] = 3
+
+    @property
+    def b1(self) -> NDArray[np.float64]:
+        """``B = C B1``."""
+        return self.b
 
     @classmethod
     def of(cls, plant: Plant, omega_rad_s: float) -> VelocityModel:
@@ -94,31 +151,10 @@ class VelocityModel:
         b1 = np.array([-m1 / mt, 0.0, m1 / (mt * m3)])
         return cls(a0, a1, b1, float(omega_rad_s), float(plant.crank_throw_in))
 
-    @property
-    def u_env(self) -> complex:
-        """Envelope of the input ``u' = R w cos(wt)``: ``jwR``."""
-        return 1j * self.omega * self.crank_throw_in
-
-    def steady(self, damping: ArrayLike) -> NDArray[np.complex128]:
-        """Steady complex amplitudes ``Q = (jw - A)^-1 B jwR`` (shape ``(..., 3)``)."""
-        c = np.asarray(damping, dtype=float)[..., None, None]
-        m = 1j * self.omega * np.eye(3) - (self.a0 + c * self.a1)
-        rhs = (c[..., 0] * self.b1) * self.u_env
-        return np.asarray(np.linalg.solve(m, rhs[..., None])[..., 0], dtype=complex)
-
-    def steady_pp_in(self, damping: ArrayLike) -> NDArray[np.float64]:
-        return np.asarray(2.0 * np.abs(self.steady(damping)[..., 1]))
-
-    def step_maps(self, damping: NDArray[np.float64], h: float
-                  ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
-        """Per-interval ``Phi = e^{Mh}``, ``Gam = int_0^h e^{Ms} ds B jwR`` with C constant."""
-        n = damping.shape[0]
-        aug = np.zeros((n, 4, 4), dtype=complex)
-        c = damping[:, None, None]
-        aug[:, :3, :3] = (self.a0 + c * self.a1 - 1j * self.omega * np.eye(3)) * h
-        aug[:, :3, 3] = (damping[:, None] * self.b1) * self.u_env * h
-        e = expm_batch(aug)
-        return e[:, :3, :3], e[:, :3, 3]
+    def matrices(self, damping: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        c = np.asarray(damping, dtype=float)
+        return self.a0 + c[..., None, None] * self.a1, c[..., None] * self.b
 
 
 @dataclass(frozen=True)
@@ -129,13 +165,23 @@ class EnvelopeRun:
     jac: NDArray[np.float64] | None  # (N+1, N+1): d pp_k / d theta_j
 
 
-def predict(model: VelocityModel, valve: ValveParams, theta: NDArray[np.float64], h: float,
-            with_jac: bool = False, substeps: int = 1) -> EnvelopeRun:
+def predict(model: LpvEnvelope, valve: ValveParams, theta: NDArray[np.float64], h: float,
+            with_jac: bool = False, substeps: int = 1, revolution: bool | None = None
+            ) -> EnvelopeRun:
     """Envelope stroke at knots ``t_k = k h`` for a piecewise-linear angle through ``theta``.
 
     The machine starts in the periodic steady state of ``theta[0]``.  Each interval is split
     into ``substeps`` equal steps; on each the damping is held at ``C`` of the linearly
     interpolated angle at the step's midpoint (``C((theta_k + theta_{k+1}) / 2)`` for one).
+
+    The stroke is ``2 |Q_x3(t_k)|``; with ``revolution`` (default: the model's
+    ``revolution_stroke``; knots half a revolution apart only, so that the odd knots' windows
+    are the gauge's revolutions; else ignored) it is the gauge's reading instead,
+    ``max - min`` of ``x3 = Im(Q e^{jwt})`` over the revolution centred on each inner knot
+    (:func:`_revolution_pp`).  The two differ
+    while the stroke ramps: the peak and the trough of a revolution straddle a point up to a
+    quarter revolution off its middle, and a slow drift of the beam's mean position enters
+    ``|Q|`` but not ``max - min``.
     """
     n = theta.shape[0] - 1
     m = max(int(substeps), 1)
@@ -146,13 +192,18 @@ def predict(model: VelocityModel, valve: ValveParams, theta: NDArray[np.float64]
     hs = h / m
     phi, gam = model.step_maps(c_sub, hs)
     ns = n * m
-    qs = np.empty((ns + 1, 3), dtype=complex)
+    qs = np.empty((ns + 1, model.n_states), dtype=complex)
     qs[0] = model.steady(c0)[0]
     for k in range(ns):
         qs[k + 1] = phi[k] @ qs[k] + gam[k]
     q = qs[::m]
     amp = np.abs(q[:, 1])
     pp = 2.0 * amp
+    if revolution is None:
+        revolution = model.revolution_stroke
+    revolution = revolution and n >= 2 and abs(h * model.omega / np.pi - 1.0) < 1e-9
+    if revolution:
+        pp[1:-1] = _revolution_pp(qs[:, 1], hs, model.omega, m)[0]
     if not with_jac:
         return EnvelopeRun(pp, None)
     # sensitivities: forward differences in C of the step maps and the start state
@@ -165,11 +216,14 @@ def predict(model: VelocityModel, valve: ValveParams, theta: NDArray[np.float64]
     g = g / eps[:, None] * dc_sub[:, None]
     w_lo = np.tile(1.0 - frac, n)
     w_hi = np.tile(frac, n)
-    sens = np.zeros((3, n + 1), dtype=complex)  # d q / d theta_j
+    sens = np.zeros((model.n_states, n + 1), dtype=complex)  # d q / d theta_j
     sens[:, 0] = dq0
     jac = np.zeros((n + 1, n + 1))
     unit = np.conj(q[:, 1]) / np.maximum(amp, 1e-12)
     jac[0] = 2.0 * np.real(unit[0] * sens[1])
+    sens_x3 = np.zeros((ns + 1, n + 1), dtype=complex) if revolution else None
+    if sens_x3 is not None:
+        sens_x3[0] = sens[1]
     for k in range(ns):
         knot = k // m
         # only columns <= knot + 1 are non-zero (causality): propagate just those
@@ -177,15 +231,67 @@ def predict(model: VelocityModel, valve: ValveParams, theta: NDArray[np.float64]
         sens[:, :cols] = phi[k] @ sens[:, :cols]
         sens[:, knot] += w_lo[k] * g[k]
         sens[:, knot + 1] += w_hi[k] * g[k]
+        if sens_x3 is not None:
+            sens_x3[k + 1, :cols] = sens[1, :cols]
         if (k + 1) % m == 0:
             jac[knot + 1] = 2.0 * np.real(unit[knot + 1] * sens[1])
+    if sens_x3 is not None:
+        jac[1:-1] = _revolution_pp(qs[:, 1], hs, model.omega, m, sens_x3)[1]
     return EnvelopeRun(pp, jac)
 
 
-def steady_map(plant: Plant, valve: ValveParams, omega_rad_s: float, n: int = 2001
+_FINE = 8  #: samples of x3 per envelope step in :func:`_revolution_pp`
+
+
+def _revolution_pp(q_x3: NDArray[np.complex128], hs: float, omega: float, m: int,
+                   sens_x3: NDArray[np.complex128] | None = None
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``max - min`` of ``x3(t) = Im(Q(t) e^{jwt})`` over the revolution about each inner knot.
+
+    ``q_x3``: the envelope at the steps ``i hs`` (``m`` per knot interval, two intervals a
+    revolution); between steps ``Q`` is interpolated linearly and ``x3`` sampled
+    :data:`_FINE` times per step.  With ``sens_x3`` (``dQ_x3 / d theta`` at the steps) also the
+    Jacobian rows (that of the extreme samples; ``max - min`` is piecewise smooth).
+    """
+    ns = q_x3.shape[0] - 1
+    n = ns // m
+    tau = np.arange(_FINE) / _FINE
+    rot = np.exp(1j * omega * hs * (np.arange(ns)[:, None] + tau)).ravel()
+    rot = np.r_[rot, np.exp(1j * omega * hs * ns)]
+    w_hi = np.r_[np.tile(tau, ns), 0.0]
+    lo_idx = np.r_[np.repeat(np.arange(ns), _FINE), ns]
+    hi_idx = np.minimum(lo_idx + 1, ns)
+
+    def at(v: NDArray[np.complex128], i: int) -> NDArray[np.float64]:
+        """``Im(Q e^{jwt})`` at fine sample ``i`` for envelope values ``v`` (steps first)."""
+        return np.asarray(np.imag(((1.0 - w_hi[i]) * v[lo_idx[i]] + w_hi[i] * v[hi_idx[i]])
+                                  * rot[i]))
+
+    x = np.imag((q_x3[lo_idx] * (1.0 - w_hi) + q_x3[hi_idx] * w_hi) * rot)
+    span = 2 * m * _FINE
+    pp = np.empty(n - 1)
+    jac = np.zeros((n - 1, sens_x3.shape[1] if sens_x3 is not None else 0))
+    for k in range(1, n):
+        a = (k - 1) * m * _FINE
+        win = x[a:a + span + 1]
+        i_max, i_min = a + int(np.argmax(win)), a + int(np.argmin(win))
+        pp[k - 1] = x[i_max] - x[i_min]
+        if sens_x3 is not None:
+            jac[k - 1] = at(sens_x3, i_max) - at(sens_x3, i_min)
+    return pp, jac
+
+
+def steady_map(plant: Plant, valve: ValveParams, omega_rad_s: float, n: int = 2001,
+               env: LpvEnvelope | None = None
                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Steady stroke against angle on ``[0, closed_deg]`` (the shared closed form, Eq. 10)."""
+    """Steady stroke against angle on ``[0, closed_deg]``.
+
+    The shared closed form (Eq. 10) by default; with ``env`` that envelope model's steady
+    amplitude (e.g. the Maxwell realisation of :mod:`.maxwell` when planning on it).
+    """
     grid = np.linspace(0.0, valve.closed_deg, n)
+    if env is not None:
+        return grid, env.steady_pp_in(damping_lb_s_in(grid, valve))
     assert plant.m3 is not None
     h = linear.frf_variable(omega_rad_s, plant.m1, plant.m2, plant.m3, plant.k,
                             damping_lb_s_in(grid, valve), plant.c_beam)

@@ -1,9 +1,10 @@
 """Verification in the extended model (``--model extended``): the schedule played open loop.
 
-The schedule is planned on the linear envelope model; here it is played into the equations of
-motion of :mod:`shakerctl.analysis.dynamics` with an effect of the catalogue (the one
-``shakerctl diagnose`` chooses for the scenario's measured data, or one given explicitly), so
-the achieved stroke shows what the model mismatch costs.  Those equations use velocity-level
+The schedule is planned on the linear envelope model, or, for a fluid compliance (the Maxwell
+element, a linear effect), on its 4-state envelope (:mod:`.maxwell`); here it is played into the
+equations of motion of :mod:`shakerctl.analysis.dynamics` with an effect of the catalogue (the
+one ``shakerctl diagnose`` chooses for the scenario's measured data, or one given explicitly),
+an independent check that shows what any model mismatch costs.  Those equations use velocity-level
 states (no state contains the damper coefficient), so a time-varying coefficient is exact: the
 coefficient of the one-point batch model is updated at every evaluation.
 

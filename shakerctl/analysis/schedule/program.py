@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
-from shakerctl.analysis.schedule.envelope import VelocityModel, predict
+from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict
 from shakerctl.model.params import ValveParams
 
 MU_RATE = 1e-5  #: weight of the first-difference (rate) penalty
@@ -64,7 +64,7 @@ def _cost(pp: NDArray[np.float64], theta: NDArray[np.float64], target: NDArray[n
                  + MU_SMOOTH * (np.mean(d2**2) if d2.size else 0.0))
 
 
-def scp_program(model: VelocityModel, valve: ValveParams, target: NDArray[np.float64],
+def scp_program(model: LpvEnvelope, valve: ValveParams, target: NDArray[np.float64],
                 h: float, step_deg: float, theta_start: NDArray[np.float64],
                 solver: str = "CLARABEL", max_iter: int = 15, tol: float = 1e-4,
                 time_budget_s: float = 5.0, substeps: int = 1,
