@@ -28,8 +28,9 @@ from tests import diagnose_generator as gen
 MEASURED = default_scenario_path().parent / "data" / "kramer1967_measured.csv"
 HEADER = ",".join(COLUMNS)
 SEEDS = (0, 1, 2)
-# seeds 0-2 of variable-machine clearance all drew gaps <= 0.025 in; seed 5 draws 0.049 in
-CASES = gen.cases(SEEDS) + [c for c in [("variable", "clearance", 5)]
+# seeds 0-2 of variable-machine clearance all drew gaps <= 0.025 in (which the data cannot
+# show): seeds 3-7 too, for cases the data can show (gaps 0.023, 0.024, 0.049, 0.085, 0.083 in)
+CASES = gen.cases(SEEDS) + [c for c in [("variable", "clearance", s) for s in range(3, 8)]
                              if gen.truth_path(*c).exists()]
 RESULTS: dict[tuple[str, str, int], dict[str, object]] = {}
 
@@ -176,6 +177,19 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
                      f"{md.margin:g})")
     assert ok_name, f"hidden {effect} {ds.params}, diagnosed {md.best_effect}\n{diag.report()}"
     assert ok_gain, f"gain {md.gain}"
+    if not ok_par:
+        # counted as a failure in the tally.  Excused only where the diagnosis itself reports
+        # that these data do not determine the parameter to 30 % (3 of its standard errors
+        # exceed 30 % of the value) and the error is within those 3 standard errors; a
+        # parameter reported as well determined but wrong fails
+        est = {e.name: e for e in md.chosen.estimates if e.group is None}
+        loose = [k for k, e in errs.items() if abs(e) > 0.30 and est[k].stderr is not None
+                 and 3.0 * est[k].stderr > 0.30 * est[k].value
+                 and abs(est[k].value - ds.params[k]) <= 3.0 * est[k].stderr]
+        if loose and all(abs(errs[k]) <= 0.30 or k in loose for k in errs):
+            pytest.xfail(f"the data determine {loose} only to "
+                         + ", ".join(f"{est[k].stderr / est[k].value:.0%}" for k in loose)
+                         + f" (1 sigma): errors {errs}")
     assert ok_par, f"parameter errors {errs}"
     if effect != "none":
         assert md.chosen.score < md.baseline.score

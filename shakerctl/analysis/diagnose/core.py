@@ -214,15 +214,8 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
     cands = catalogue(prob.machine)
     base_fd = _fit(cands[0], prob, ctx)
     base = _result(_cross_validated(base_fd, prob) if cv else base_fd, prob, ctx, exact=True)
-    fitted: dict[str, _Fitted] = {}
-    unavailable = []
-    for c in cands[1:]:
-        if effects is not None and c.name not in effects:
-            continue
-        try:
-            fitted[c.name] = _fit(c, prob, ctx)
-        except NotImplementedError:  # the fast nonlinear solver is not there (yet)
-            unavailable.append(c.name)
+    fitted = {c.name: _fit(c, prob, ctx) for c in cands[1:]
+              if effects is None or c.name in effects}
     # the zoom (5 tables) is spent on the candidates that lead, or trail the lead by less than
     # ZOOM_WINDOW, after the whole-range fit (scored exactly, as after the zoom)
     pre = {n: _result(fd, prob, ctx, exact=_is_linear(fd.cand) or _zoomable(fd.cand))
@@ -255,7 +248,7 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
     if results and results[0].score < base.score - MARGIN:
         best = results[0].effect
     return MachineDiagnosis(prob.machine, prob, base, tuple(results), best, MARGIN,
-                            beam_damping_ratio, tuple(unavailable))
+                            beam_damping_ratio)
 
 
 def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | None = None,

@@ -167,8 +167,6 @@ def render_machine(md: MachineDiagnosis) -> str:
     if not all(c.exact for c in md.candidates):
         out.append("  * metrics from the fitted table's interpolant (candidates that do not beat "
                    "the baseline are not re-evaluated with the exact steady state)")
-    if md.unavailable:
-        out.append(f"  not evaluated (no steady-state solver): {', '.join(md.unavailable)}")
     out.append("")
     if md.best_effect == "none":
         out.append(f"Diagnosis: none -- no candidate improves the score by more than "

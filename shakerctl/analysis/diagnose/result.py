@@ -70,7 +70,6 @@ class MachineDiagnosis:
     best_effect: str  # effect name or "none"
     margin: float
     beam_damping_ratio: float
-    unavailable: tuple[str, ...] = ()  # candidates that could not be evaluated
 
     @property
     def chosen(self) -> CandidateResult:
