@@ -101,10 +101,6 @@ def _sensitivity(cand: Candidate, tab: Table, prob: Problem, fit: Fit) -> tuple[
     return ds, da
 
 
-def _is_linear(cand: Candidate) -> bool:
-    return not cand.nonlinear
-
-
 @dataclass
 class _Fitted:
     cand: Candidate
@@ -115,6 +111,12 @@ class _Fitted:
     cv_lna: Arr
     exact: tuple[Arr, Arr] | None = None  # exact predictions at the fit, where computed
     refined: bool = False  # zoomed (:func:`_refine`)
+
+
+def _exact_metrics(fd: _Fitted) -> bool:
+    """Metrics from the exact model: linear candidates (exact and cheap), and nonlinear ones
+    whose exact predictions are at hand; the others from their table's interpolant."""
+    return not fd.cand.nonlinear or fd.exact is not None
 
 
 def _zoomable(cand: Candidate) -> bool:
@@ -136,8 +138,8 @@ def _refine(fd: _Fitted, prob: Problem, ctx: Context) -> _Fitted:
     thesis's test grid a stage can be worse than the one before and a later one reach the
     global minimum: no early stop).
     """
-    cand, tab, fit = fd.cand, fd.tab, fd.fit
-    pred = fd.exact if fd.exact is not None else exact_predict(cand, prob, ctx, fit)
+    cand, tab, fit, pred = fd.cand, fd.tab, fd.fit, fd.exact
+    assert pred is not None  # _fit evaluates zoomable candidates exactly
     best = (tab, fit, pred)
     best_chi = _chi2_total(prob, *pred)
     for _ in range(MAX_ZOOMS):
@@ -156,9 +158,12 @@ def _chi2_total(prob: Problem, s: Arr, a: Arr) -> float:
 
 
 def _fit(cand: Candidate, prob: Problem, ctx: Context) -> _Fitted:
-    """The candidate fitted on its whole-range table (no cross-validation yet)."""
+    """The candidate fitted on its whole-range table (no cross-validation yet); a zoomable
+    one also evaluated exactly at the fit (it is scored exactly, before and after a zoom)."""
     tab = build_table(cand, prob, ctx)
-    return _in_sample(cand, tab, tab, fit_candidate(tab, prob), prob, None)
+    fit = fit_candidate(tab, prob)
+    exact = exact_predict(cand, prob, ctx, fit) if _zoomable(cand) else None
+    return _in_sample(cand, tab, tab, fit, prob, exact)
 
 
 def _in_sample(cand: Candidate, tab: Table, coarse: Table, fit: Fit, prob: Problem,
@@ -217,12 +222,8 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
     fitted = {c.name: _fit(c, prob, ctx) for c in cands[1:]
               if effects is None or c.name in effects}
     # the zoom (5 tables) is spent on the candidates that lead, or trail the lead by less than
-    # ZOOM_WINDOW, after the whole-range fit (scored exactly, as after the zoom)
-    pre = {n: _result(fd, prob, ctx, exact=_is_linear(fd.cand) or _zoomable(fd.cand))
-           for n, fd in fitted.items()}
-    for n, r in pre.items():
-        if r.exact and fitted[n].exact is None and not _is_linear(fitted[n].cand):
-            fitted[n] = dataclasses.replace(fitted[n], exact=(r.stroke_model, r.accel_model))
+    # ZOOM_WINDOW, after the whole-range fit (zoomable ones scored exactly, as after the zoom)
+    pre = {n: _result(fd, prob, ctx, exact=_exact_metrics(fd)) for n, fd in fitted.items()}
     lead = min([r.score for r in pre.values()] + [base.score])
     # an effect and its combination with the gain are refined together (the combination's
     # extra parameter absorbs part of the whole-range table's error, so it can lead the
@@ -234,8 +235,7 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
             fitted[n] = _refine(fd, prob, ctx)
     if cv:
         fitted = {n: _cross_validated(fd, prob) for n, fd in fitted.items()}
-    results = [_result(fd, prob, ctx, exact=_is_linear(fd.cand) or fd.exact is not None)
-               for fd in fitted.values()]
+    results = [_result(fd, prob, ctx, exact=_exact_metrics(fd)) for fd in fitted.values()]
     # exact ties go to the catalogue's order
     order = {c.name: i for i, c in enumerate(cands)}
     results.sort(key=lambda r: (round(r.score, 6), order[r.effect]))

@@ -192,11 +192,9 @@ def _gain_table(cand: Candidate, prob: Problem, ctx: Context, box: Box | None,
     own): the strokes are the base's, ``ln a`` the base's plus ``ln(gain)`` on the gain axis."""
     assert cand.base is not None
     base = build_table(cand.base, prob, ctx, None if box is None else box[:-1], nodes)
-    spec = cand.params[-1]
-    lo, hi = (0.0, 1.0) if box is None else box[-1]
-    gax = np.linspace(lo, hi, max(nodes or spec.nodes, 4))
+    gax = _grid_axes(cand, box, nodes)[-1]  # the gain is the last global parameter
     s = np.repeat(base.s[..., None], len(gax), axis=-1)
-    lna = base.lna[..., None] + np.log(spec.to_phys(gax))
+    lna = base.lna[..., None] + np.log(cand.params[-1].to_phys(gax))
     return _make_table(cand, [*base.axes, gax], s, lna)
 
 

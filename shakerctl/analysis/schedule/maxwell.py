@@ -86,8 +86,10 @@ class MaxwellModel(LpvEnvelope):
 
 def maxwell_effect(effect: Any) -> FluidCompliance | None:
     """The fluid compliance when it is the only dynamic effect (planned on), else None."""
-    effs = (effect if isinstance(effect, Sequence) else ()) if not isinstance(
-        effect, FluidCompliance) else (effect,)
+    if isinstance(effect, FluidCompliance):
+        effs: Sequence[Any] = (effect,)
+    else:
+        effs = effect if isinstance(effect, Sequence) else ()
     if len(effs) == 1 and isinstance(effs[0], FluidCompliance) and not effs[0].is_off():
         return effs[0]
     return None
