@@ -210,3 +210,31 @@ def test_per_point_effect_params_equal_separate_calls(effect, name, values):
         assert r.accel_0p_in_s2[i] == pytest.approx(one.accel_0p_in_s2[0], rel=tol)
     with pytest.raises(ValueError, match="per-point"):
         steady_states(plant, freq, 3.0, None, MEAS, effect_params={name: values})
+
+
+@pytest.mark.parametrize("mach", ["constant", "variable"])
+def test_compiled_march_is_the_numpy_integration(mach: str) -> None:
+    """The compiled march (:mod:`shakerctl.analysis.march_jit`) takes the same steps as the
+    vectorised numpy integration, switches included: equal to rounding over 3 impacting
+    cycles (a chaotic point's rounding differences grow, so short)."""
+    from shakerctl.analysis import march_jit
+    from shakerctl.analysis.dynamics import build_model
+    from shakerctl.analysis.steady import _guess
+
+    machine = CON if mach == "constant" else VAR
+    freq = np.array([325.0, 408.0, 457.0, 535.0, 600.0, 700.0] * 12)  # > the affine limit
+    plants = [machine.plant(38.0 if mach == "constant" else 68.0, 0.0) for _ in freq]
+    damp = None if mach == "constant" else np.full(freq.size, 2.0)
+    model = build_model(plants, damp, Clearance(gap_in=0.08, contact_stiffness_lb_in=5e4))
+    omega = np.asarray(cpm_to_rad_s(freq), float)
+    x0 = _guess(model, omega, MEAS)["state0"]
+    assert march_jit.supported(model)
+    ref = shooting.integrate(model, omega, x0, 256, cycles=3, record=freq.size)
+    got = march_jit.march(model, omega, x0, 256, 3)
+    names = ("x_end", "x_beam", "a_beam", "v_rel")
+    for name, r, g in zip(names, ref, got, strict=True):
+        if name == "v_rel" and mach == "constant":
+            assert np.all(np.isnan(g))
+            continue
+        assert np.max(np.abs(g - r)) <= 1e-9 * np.max(np.abs(r)), name
+    assert not march_jit.supported(build_model(plants, damp, None))

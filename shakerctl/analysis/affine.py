@@ -5,8 +5,8 @@ step is an affine map ``x -> P_m x + f_{m,j}`` (:func:`affine_tables`, built onc
 :func:`shakerctl.analysis.shooting.integrate` call from
 :func:`shakerctl.analysis.dynamics.rhs` itself, exact up to rounding): one batched matrix
 product per step instead of four ``rhs`` calls; steps that cross a mode boundary still go
-through the located-switch sub-steps.  This is what speeds up the (sequential) march of a
-chaotic point.  Used up to :data:`AFFINE_MAX_COLUMNS` columns.
+through the located-switch sub-steps.  Used up to :data:`AFFINE_MAX_COLUMNS` columns (the
+sequential march of a chaotic point has its own compiled kernel, :mod:`.march_jit`).
 """
 
 from __future__ import annotations
@@ -49,17 +49,12 @@ def is_affine(model: Model) -> bool:
     return model.clearance is not None and (model.damper.linear or model.damper.is_off())
 
 
-def affine_tables(model: Model, omega: FArray, n_steps: int, tab: list[FArray]) -> Affine:
-    """:class:`Affine` of ``model`` on the grid of ``n_steps`` (``tab``: crank values at the
-    half-step nodes).  ``a`` and ``g`` come from :func:`rhs` itself (at unit states and at
-    rest), ``p`` and ``f`` are RK4's stages applied to them: the same step up to rounding."""
+def mode_jacobians(model: Model, omega: FArray) -> FArray:
+    """``A`` ``(3, B, n, n)``: ``dx'/dx`` within contact mode ``m`` at row ``m + 1``, read off
+    :func:`rhs` at unit states (exact for a model linear within each mode)."""
     nst, b = model.n_states, omega.size
-    nodes = 2 * n_steps + 1
     zero = np.zeros(b)
-    big = model.tile(nodes)
-    cvb = tuple(np.repeat(np.asarray(q, float), b) for q in tab)
     a = np.empty((3, b, nst, nst))
-    g = np.empty((3, nodes, b, nst))
     for mi in range(3):
         md = np.full(b, mi - 1, np.int8)
         base, _ = rhs(model, zero, np.zeros((nst, b)), omega, md, (zero, zero, zero))
@@ -67,6 +62,20 @@ def affine_tables(model: Model, omega: FArray, n_steps: int, tab: list[FArray]) 
             e = np.zeros((nst, b))
             e[j] = 1.0
             a[mi, :, :, j] = (rhs(model, zero, e, omega, md, (zero, zero, zero))[0] - base).T
+    return a
+
+
+def affine_tables(model: Model, omega: FArray, n_steps: int, tab: list[FArray]) -> Affine:
+    """:class:`Affine` of ``model`` on the grid of ``n_steps`` (``tab``: crank values at the
+    half-step nodes).  ``a`` and ``g`` come from :func:`rhs` itself (at unit states and at
+    rest), ``p`` and ``f`` are RK4's stages applied to them: the same step up to rounding."""
+    nst, b = model.n_states, omega.size
+    nodes = 2 * n_steps + 1
+    big = model.tile(nodes)
+    cvb = tuple(np.repeat(np.asarray(q, float), b) for q in tab)
+    a = mode_jacobians(model, omega)
+    g = np.empty((3, nodes, b, nst))
+    for mi in range(3):
         gg, _ = rhs(big, np.zeros(nodes * b), np.zeros((nst, nodes * b)),
                     np.tile(omega, nodes), np.full(nodes * b, mi - 1, np.int8),
                     cvb)  # type: ignore[arg-type]

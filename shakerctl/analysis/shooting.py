@@ -33,6 +33,11 @@ before, a lone friction point spent 95 % of its time in ``rhs``/``rk4`` call ove
 
 * multiple shooting (:mod:`.multishoot`) for cold small batches of the smooth models;
 * exact affine RK4 steps (:mod:`.affine`) for contact models with a linear damper.
+
+The fallback march of chaotic contact points is sequential by nature (``FALLBACK_CYCLES x N``
+steps, about 2 ms each in numpy whatever the batch): contact models with a linear damper march
+in compiled code instead (:mod:`.march_jit`, the same steps per column; measured on the thesis's
+file, the marches went from 36 s to 3 s of a 68 s single-process diagnosis).
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from shakerctl.analysis import march_jit
 from shakerctl.analysis.affine import AFFINE_MAX_COLUMNS, Affine, affine_tables, is_affine
 from shakerctl.analysis.dynamics import (
     CrankValues,
@@ -406,7 +412,13 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
 
 def march(model: Model, omega: FArray, x0: FArray, n_steps: int,
           cycles: int = FALLBACK_CYCLES) -> tuple[FArray, FArray, FArray, FArray]:
-    """Integrate ``cycles`` periods from ``x0`` recording everything (fallback path)."""
+    """Integrate ``cycles`` periods from ``x0`` recording everything (fallback path).
+
+    Contact models linear within each mode go through the compiled kernel of
+    :mod:`.march_jit` (the same steps, per column; the sequential steps are its whole cost).
+    """
+    if march_jit.supported(model):
+        return march_jit.march(model, omega, x0, n_steps, cycles)
     b = x0.shape[1]
     xe, rx, ra, rv = integrate(model, omega, x0, n_steps, cycles=cycles, record=b)
     return xe, rx, ra, rv

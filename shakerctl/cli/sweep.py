@@ -58,6 +58,7 @@ def _table(res: SweepResult) -> Table:
         caption += (f"; {min(len(shown), _MAX_ROWS * 4)} of {len(recs)} rows shown "
                     "(--json or --out DIR gives them all)")
     table.caption = caption
+    table.caption_justify = "left"
     return table
 
 

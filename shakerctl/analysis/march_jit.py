@@ -1,0 +1,203 @@
+"""Compiled march of a contact model that is linear within each contact mode.
+
+Why: a chaotic point of the clearance model (an impacting link with no stable periodic orbit)
+is integrated for :data:`shakerctl.analysis.shooting.FALLBACK_CYCLES` crank cycles and read as
+medians over cycles.  Those ``cycles x N`` steps are sequential, so in numpy their cost is the
+Python overhead of each step (about 2 ms per step for any batch size: measured by cProfile, the
+24-cycle marches were 36 of the 68 s of a diagnosis of the thesis's file).  This kernel runs the
+same algorithm per column in compiled code (numba).
+
+What it computes is :func:`shakerctl.analysis.shooting.integrate` with ``record`` = every
+column, for models where :func:`shakerctl.analysis.affine.is_affine` holds and the crank is
+the baseline ``u = R sin(wt)``: classical RK4 on the fixed grid ``h = T / N``, mode by mode,
+with a step that ends in another contact mode cut at the switch (root of the cubic Hermite
+interpolant of the boundary distance, Newton from the secant root, bisection where Newton
+misses) and continued in the new mode, up to four switches per step.
+
+The equations are not written again here: within contact mode ``m`` the state derivative is
+affine in the state and in the crank values, ``x' = A_m x + G_m [u, du/dphi, d2u/dphi2, 1]``,
+and :func:`affine_rhs` reads ``A_m`` and ``G_m`` off :func:`shakerctl.analysis.dynamics.rhs`
+itself (at unit states and unit crank values), exact up to rounding.  Only the link error
+``d = e - u`` and its rate ``v2 - v1 - u'`` (:func:`shakerctl.analysis.dynamics.link_error`)
+are restated, as the state indices and the crank's first two values.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from shakerctl.analysis.affine import is_affine, mode_jacobians
+from shakerctl.analysis.dynamics import FArray, Model, rhs
+from shakerctl.effects.base import Effect
+
+
+def supported(model: Model) -> bool:
+    """Linear within each contact mode, with the baseline sinusoidal crank."""
+    return is_affine(model) and type(model.kin).crank is Effect.crank
+
+
+def affine_rhs(model: Model, omega: FArray) -> tuple[FArray, FArray]:
+    """``A`` ``(3, B, n, n)`` and ``G`` ``(3, B, n, 4)`` with ``x' = A[m+1] x + G[m+1] c``,
+    ``c = (u, du/dphi, d2u/dphi2, 1)``, from :func:`~shakerctl.analysis.dynamics.rhs`."""
+    nst, b = model.n_states, omega.size
+    zero = np.zeros(b)
+    one = np.ones(b)
+    a = mode_jacobians(model, omega)
+    g = np.empty((3, b, nst, 4))
+    for mi in range(3):
+        md = np.full(b, mi - 1, np.int8)
+        base, _ = rhs(model, zero, np.zeros((nst, b)), omega, md, (zero, zero, zero))
+        for q, cv in enumerate(((one, zero, zero), (zero, one, zero), (zero, zero, one))):
+            g[mi, :, :, q] = (rhs(model, zero, np.zeros((nst, b)), omega, md, cv)[0] - base).T
+        g[mi, :, :, 3] = base.T
+    return a, g
+
+
+def march(model: Model, omega: FArray, x0: FArray, n_steps: int,
+          cycles: int) -> tuple[FArray, FArray, FArray, FArray]:
+    """``cycles`` periods from ``x0`` recording every column: ``(x_end, x_beam, a_beam,
+    v_rel)`` as :func:`shakerctl.analysis.shooting.march` (``v_rel`` NaN on the constant
+    machine)."""
+    if not supported(model):
+        raise ValueError("the compiled march needs a contact model with a linear damper and "
+                         "the sinusoidal crank")
+    a, g = affine_rhs(model, omega)
+    v2 = 3 if model.machine == "constant" else 2
+    v3 = -1 if model.machine == "constant" else 4
+    x = np.ascontiguousarray(np.asarray(x0, dtype=float).T)
+    b = x.shape[0]
+    total = cycles * n_steps
+    rx = np.empty((b, total))
+    ra = np.empty((b, total))
+    rv = np.empty((b, total))
+    _march(np.ascontiguousarray(a.transpose(1, 0, 2, 3)),
+           np.ascontiguousarray(g.transpose(1, 0, 2, 3)),
+           np.ascontiguousarray(0.5 * model.gap), np.ascontiguousarray(omega, dtype=float),
+           float(model.r), n_steps, total, x, model.beam_x, model.beam_v, v2, v3, rx, ra, rv)
+    return x.T.copy(), rx, ra, rv
+
+
+@numba.njit(cache=True)
+def _deriv(a: FArray, g: FArray, x: FArray, u: float, du: float, d2u: float,
+           out: FArray) -> None:
+    n = x.size
+    for i in range(n):
+        s = g[i, 0] * u + g[i, 1] * du + g[i, 2] * d2u + g[i, 3]
+        for j in range(n):
+            s += a[i, j] * x[j]
+        out[i] = s
+
+
+@numba.njit(cache=True)
+def _rk4(a: FArray, g: FArray, x: FArray, phi: float, hphi: float, h: float, r: float,
+         out: FArray, k1: FArray) -> None:
+    """RK4 over ``h`` from phase ``phi`` (``hphi = omega h``), one contact mode."""
+    n = x.size
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    y = np.empty(n)
+    s0, c0 = math.sin(phi), math.cos(phi)
+    _deriv(a, g, x, r * s0, r * c0, -r * s0, k1)
+    sh, ch = math.sin(phi + 0.5 * hphi), math.cos(phi + 0.5 * hphi)
+    for i in range(n):
+        y[i] = x[i] + 0.5 * h * k1[i]
+    _deriv(a, g, y, r * sh, r * ch, -r * sh, k2)
+    for i in range(n):
+        y[i] = x[i] + 0.5 * h * k2[i]
+    _deriv(a, g, y, r * sh, r * ch, -r * sh, k3)
+    s1, c1 = math.sin(phi + hphi), math.cos(phi + hphi)
+    for i in range(n):
+        y[i] = x[i] + h * k3[i]
+    _deriv(a, g, y, r * s1, r * c1, -r * s1, k4)
+    for i in range(n):
+        out[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@numba.njit(cache=True)
+def _mode(d: float, half: float) -> int:
+    return 1 if d > half else (-1 if d < -half else 0)
+
+
+@numba.njit(cache=True)
+def _hermite_root(g0: float, g1: float, s0: float, s1: float) -> float:
+    """:func:`shakerctl.analysis.shooting._hermite_root` for one interval."""
+    ca = 2.0 * g0 + s0 - 2.0 * g1 + s1
+    cb = -3.0 * g0 - 2.0 * s0 + 3.0 * g1 - s1
+    tau = g0 / (g0 - g1) if g0 != g1 else math.nan
+    p = math.nan
+    for _ in range(4):
+        p = ((ca * tau + cb) * tau + s0) * tau + g0
+        dp = (3.0 * ca * tau + 2.0 * cb) * tau + s0
+        tau = tau - p / dp
+    if not (math.isfinite(tau) and 0.0 <= tau <= 1.0 and abs(p) <= 1e-9 * abs(g0 - g1)):
+        lo, hi = 0.0, 1.0
+        sg = 1.0 if g0 > 0 else (-1.0 if g0 < 0 else 0.0)
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            pm = ((ca * mid + cb) * mid + s0) * mid + g0
+            spm = 1.0 if pm > 0 else (-1.0 if pm < 0 else 0.0)
+            if spm == sg:
+                lo = mid
+            else:
+                hi = mid
+        tau = 0.5 * (lo + hi)
+    return min(max(tau, 0.0), 1.0)
+
+
+@numba.njit(cache=True)
+def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_steps: int,
+           total: int, x: FArray, bx: int, bv: int, v2: int, v3: int, rx: FArray, ra: FArray,
+           rv: FArray) -> None:  # pragma: no cover - compiled
+    b, n = x.shape
+    xn = np.empty(n)
+    xm = np.empty(n)
+    k1 = np.empty(n)
+    junk = np.empty(n)
+    dphi = 2.0 * math.pi / n_steps
+    for c in range(b):
+        om = omega[c]
+        h = dphi / om
+        half = half_gap[c]
+        xc = x[c].copy()
+        for i in range(total):
+            phi = (i % n_steps) * dphi
+            m0 = _mode(xc[0] - r * math.sin(phi), half)
+            _rk4(a[c, m0 + 1], g[c, m0 + 1], xc, phi, dphi, h, r, xn, k1)
+            rx[c, i] = xc[bx]
+            ra[c, i] = k1[bv]
+            rv[c, i] = xc[v2] - xc[v3] if v3 >= 0 else math.nan
+            m1 = _mode(xn[0] - r * math.sin(phi + dphi), half)
+            if m1 != m0:
+                # the switch: the link error and its rate at both ends of the (sub)step
+                tt, hh = phi / om, h
+                d0 = xc[0] - r * math.sin(phi)
+                dd0 = xc[v2] - xc[1] - r * math.cos(phi) * om
+                d1 = xn[0] - r * math.sin(phi + dphi)
+                dd1 = xn[v2] - xn[1] - r * math.cos(phi + dphi) * om
+                xs = xc.copy()
+                for _ in range(4):
+                    bnd = ((half if m1 > 0 else -half) if m0 == 0 else m0 * half)
+                    tau = _hermite_root(d0 - bnd, d1 - bnd, dd0 * hh, dd1 * hh)
+                    _rk4(a[c, m0 + 1], g[c, m0 + 1], xs, om * tt, om * tau * hh, tau * hh, r,
+                         xm, junk)
+                    new = (1 if m1 > 0 else -1) if m0 == 0 else 0
+                    tt = tt + tau * hh
+                    hh = (1.0 - tau) * hh
+                    _rk4(a[c, new + 1], g[c, new + 1], xm, om * tt, om * hh, hh, r, xn, junk)
+                    pe = om * (tt + hh)
+                    d1 = xn[0] - r * math.sin(pe)
+                    dd1 = xn[v2] - xn[1] - r * math.cos(pe) * om
+                    m1 = _mode(d1, half)
+                    if m1 == new:
+                        break
+                    pt = om * tt
+                    d0 = xm[0] - r * math.sin(pt)
+                    dd0 = xm[v2] - xm[1] - r * math.cos(pt) * om
+                    xs[:] = xm
+                    m0 = new
+            xc[:] = xn
+        x[c] = xc
