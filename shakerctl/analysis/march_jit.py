@@ -80,6 +80,18 @@ def march(model: Model, omega: FArray, x0: FArray, n_steps: int,
     return x.T.copy(), rx, ra, rv
 
 
+def warm() -> None:
+    """Compile (or load from numba's cache) the kernel in this process.
+
+    Called before forking workers: a forked worker inherits the compiled kernel, where
+    otherwise every worker of every pool would load it again (about 2 s each here).
+    """
+    n = 4
+    z = np.zeros((1, 3, n, n))
+    _march(z, np.zeros((1, 3, n, 4)), np.ones(1), np.ones(1), 1.0, 2, 2, np.zeros((1, n)),
+           2, 3, 3, -1, np.empty((1, 2)), np.empty((1, 2)), np.empty((1, 2)))
+
+
 @numba.njit(cache=True)
 def _deriv(a: FArray, g: FArray, x: FArray, u: float, du: float, d2u: float,
            out: FArray) -> None:
@@ -92,29 +104,33 @@ def _deriv(a: FArray, g: FArray, x: FArray, u: float, du: float, d2u: float,
 
 
 @numba.njit(cache=True)
-def _rk4(a: FArray, g: FArray, x: FArray, phi: float, hphi: float, h: float, r: float,
-         out: FArray, k1: FArray) -> None:
-    """RK4 over ``h`` from phase ``phi`` (``hphi = omega h``), one contact mode."""
+def _rk4(a: FArray, g: FArray, x: FArray, h: float, r: float, s0: float, c0: float,
+         sh: float, ch: float, s1: float, c1: float, out: FArray, k1: FArray,
+         w: FArray) -> None:
+    """RK4 over ``h`` in one contact mode; ``s*, c*``: sine and cosine of the crank phase at
+    the step's start, middle and end; ``w`` scratch ``(4, n)``."""
     n = x.size
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    y = np.empty(n)
-    s0, c0 = math.sin(phi), math.cos(phi)
+    k2, k3, k4, y = w[0], w[1], w[2], w[3]
     _deriv(a, g, x, r * s0, r * c0, -r * s0, k1)
-    sh, ch = math.sin(phi + 0.5 * hphi), math.cos(phi + 0.5 * hphi)
     for i in range(n):
         y[i] = x[i] + 0.5 * h * k1[i]
     _deriv(a, g, y, r * sh, r * ch, -r * sh, k2)
     for i in range(n):
         y[i] = x[i] + 0.5 * h * k2[i]
     _deriv(a, g, y, r * sh, r * ch, -r * sh, k3)
-    s1, c1 = math.sin(phi + hphi), math.cos(phi + hphi)
     for i in range(n):
         y[i] = x[i] + h * k3[i]
     _deriv(a, g, y, r * s1, r * c1, -r * s1, k4)
     for i in range(n):
         out[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@numba.njit(cache=True)
+def _rk4_at(a: FArray, g: FArray, x: FArray, phi: float, hphi: float, h: float, r: float,
+            out: FArray, k1: FArray, w: FArray) -> None:
+    """:func:`_rk4` from phase ``phi`` over ``hphi = omega h`` (a sub-step off the grid)."""
+    _rk4(a, g, x, h, r, math.sin(phi), math.cos(phi), math.sin(phi + 0.5 * hphi),
+         math.cos(phi + 0.5 * hphi), math.sin(phi + hphi), math.cos(phi + hphi), out, k1, w)
 
 
 @numba.njit(cache=True)
@@ -157,37 +173,48 @@ def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_st
     xm = np.empty(n)
     k1 = np.empty(n)
     junk = np.empty(n)
+    w = np.empty((4, n))
     dphi = 2.0 * math.pi / n_steps
+    # the crank's phase on the half-step grid, shared by every column
+    sn = np.empty(2 * n_steps + 1)
+    cs = np.empty(2 * n_steps + 1)
+    for q in range(2 * n_steps + 1):
+        sn[q] = math.sin(q * 0.5 * dphi)
+        cs[q] = math.cos(q * 0.5 * dphi)
     for c in range(b):
         om = omega[c]
         h = dphi / om
         half = half_gap[c]
         xc = x[c].copy()
         for i in range(total):
-            phi = (i % n_steps) * dphi
-            m0 = _mode(xc[0] - r * math.sin(phi), half)
-            _rk4(a[c, m0 + 1], g[c, m0 + 1], xc, phi, dphi, h, r, xn, k1)
+            jj = i % n_steps
+            phi = jj * dphi
+            q0 = 2 * jj
+            m0 = _mode(xc[0] - r * sn[q0], half)
+            _rk4(a[c, m0 + 1], g[c, m0 + 1], xc, h, r, sn[q0], cs[q0], sn[q0 + 1],
+                 cs[q0 + 1], sn[q0 + 2], cs[q0 + 2], xn, k1, w)
             rx[c, i] = xc[bx]
             ra[c, i] = k1[bv]
             rv[c, i] = xc[v2] - xc[v3] if v3 >= 0 else math.nan
-            m1 = _mode(xn[0] - r * math.sin(phi + dphi), half)
+            m1 = _mode(xn[0] - r * sn[q0 + 2], half)
             if m1 != m0:
                 # the switch: the link error and its rate at both ends of the (sub)step
                 tt, hh = phi / om, h
-                d0 = xc[0] - r * math.sin(phi)
-                dd0 = xc[v2] - xc[1] - r * math.cos(phi) * om
-                d1 = xn[0] - r * math.sin(phi + dphi)
-                dd1 = xn[v2] - xn[1] - r * math.cos(phi + dphi) * om
+                d0 = xc[0] - r * sn[q0]
+                dd0 = xc[v2] - xc[1] - r * cs[q0] * om
+                d1 = xn[0] - r * sn[q0 + 2]
+                dd1 = xn[v2] - xn[1] - r * cs[q0 + 2] * om
                 xs = xc.copy()
                 for _ in range(4):
                     bnd = ((half if m1 > 0 else -half) if m0 == 0 else m0 * half)
                     tau = _hermite_root(d0 - bnd, d1 - bnd, dd0 * hh, dd1 * hh)
-                    _rk4(a[c, m0 + 1], g[c, m0 + 1], xs, om * tt, om * tau * hh, tau * hh, r,
-                         xm, junk)
+                    _rk4_at(a[c, m0 + 1], g[c, m0 + 1], xs, om * tt, om * tau * hh, tau * hh,
+                            r, xm, junk, w)
                     new = (1 if m1 > 0 else -1) if m0 == 0 else 0
                     tt = tt + tau * hh
                     hh = (1.0 - tau) * hh
-                    _rk4(a[c, new + 1], g[c, new + 1], xm, om * tt, om * hh, hh, r, xn, junk)
+                    _rk4_at(a[c, new + 1], g[c, new + 1], xm, om * tt, om * hh, hh, r, xn,
+                            junk, w)
                     pe = om * (tt + hh)
                     d1 = xn[0] - r * math.sin(pe)
                     dd1 = xn[v2] - xn[1] - r * math.cos(pe) * om

@@ -55,7 +55,18 @@ def _straightforward_estimate() -> float:
     return total
 
 
+def _reference_loop_s() -> float:
+    """Seconds for 10^7 additions in a Python loop: how fast this machine runs Python today
+    (shared cloud cores vary by 1.5x or more between hours), printed beside the timing."""
+    t0 = time.perf_counter()
+    s = 0
+    for i in range(10_000_000):
+        s += i
+    return time.perf_counter() - t0
+
+
 def test_bench_diagnose_measured_file() -> None:
+    ref = _reference_loop_s()
     clear_table_cache()
     steady.clear_cache()
     t0, c0 = time.perf_counter(), time.process_time()
@@ -67,7 +78,7 @@ def test_bench_diagnose_measured_file() -> None:
     est = _straightforward_estimate()
     print(f"\ndiagnose {MEASURED.name}: {wall:.1f} s wall, {cpu_all:.1f} s CPU in all processes "
           f"({cpu:.1f} s in the main one; tables are built by 2 workers); target {TARGET_S:g} s "
-          "wall on 2 cores")
+          f"wall on 2 cores; this machine's reference Python loop (1e7 additions): {ref:.2f} s")
     print(f"straightforward least squares through the solver (estimated): {est:.0f} s; "
           f"ratio {est / wall:.0f}x")
     for m, md in diag.machines.items():
