@@ -175,12 +175,15 @@ def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_st
     junk = np.empty(n)
     w = np.empty((4, n))
     dphi = 2.0 * math.pi / n_steps
-    # the crank's phase on the half-step grid, shared by every column
-    sn = np.empty(2 * n_steps + 1)
-    cs = np.empty(2 * n_steps + 1)
-    for q in range(2 * n_steps + 1):
-        sn[q] = math.sin(q * 0.5 * dphi)
-        cs[q] = math.cos(q * 0.5 * dphi)
+    # the crank's phase at the start, middle and end of every grid step, shared by every
+    # column (the same expressions as the off-grid sub-steps: phi, phi + h/2, phi + h)
+    sn = np.empty((n_steps, 3))
+    cs = np.empty((n_steps, 3))
+    for q in range(n_steps):
+        ph = q * dphi
+        for o, p in enumerate((ph, ph + 0.5 * dphi, ph + dphi)):
+            sn[q, o] = math.sin(p)
+            cs[q, o] = math.cos(p)
     for c in range(b):
         om = omega[c]
         h = dphi / om
@@ -189,21 +192,20 @@ def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_st
         for i in range(total):
             jj = i % n_steps
             phi = jj * dphi
-            q0 = 2 * jj
-            m0 = _mode(xc[0] - r * sn[q0], half)
-            _rk4(a[c, m0 + 1], g[c, m0 + 1], xc, h, r, sn[q0], cs[q0], sn[q0 + 1],
-                 cs[q0 + 1], sn[q0 + 2], cs[q0 + 2], xn, k1, w)
+            m0 = _mode(xc[0] - r * sn[jj, 0], half)
+            _rk4(a[c, m0 + 1], g[c, m0 + 1], xc, h, r, sn[jj, 0], cs[jj, 0], sn[jj, 1],
+                 cs[jj, 1], sn[jj, 2], cs[jj, 2], xn, k1, w)
             rx[c, i] = xc[bx]
             ra[c, i] = k1[bv]
             rv[c, i] = xc[v2] - xc[v3] if v3 >= 0 else math.nan
-            m1 = _mode(xn[0] - r * sn[q0 + 2], half)
+            m1 = _mode(xn[0] - r * sn[jj, 2], half)
             if m1 != m0:
                 # the switch: the link error and its rate at both ends of the (sub)step
                 tt, hh = phi / om, h
-                d0 = xc[0] - r * sn[q0]
-                dd0 = xc[v2] - xc[1] - r * cs[q0] * om
-                d1 = xn[0] - r * sn[q0 + 2]
-                dd1 = xn[v2] - xn[1] - r * cs[q0 + 2] * om
+                d0 = xc[0] - r * sn[jj, 0]
+                dd0 = xc[v2] - xc[1] - r * cs[jj, 0] * om
+                d1 = xn[0] - r * sn[jj, 2]
+                dd1 = xn[v2] - xn[1] - r * cs[jj, 2] * om
                 xs = xc.copy()
                 for _ in range(4):
                     bnd = ((half if m1 > 0 else -half) if m0 == 0 else m0 * half)
