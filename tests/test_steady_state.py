@@ -229,12 +229,24 @@ def test_compiled_march_is_the_numpy_integration(mach: str) -> None:
     omega = np.asarray(cpm_to_rad_s(freq), float)
     x0 = _guess(model, omega, MEAS)["state0"]
     assert march_jit.supported(model)
-    ref = shooting.integrate(model, omega, x0, 256, cycles=3, record=freq.size)
+    ref = shooting.integrate(model, omega, x0, 256, cycles=3, record=freq.size,
+                             compiled=False)
     got = march_jit.march(model, omega, x0, 256, 3)
     names = ("x_end", "x_beam", "a_beam", "v_rel")
     for name, r, g in zip(names, ref, got, strict=True):
         if name == "v_rel" and mach == "constant":
             assert np.all(np.isnan(g))
+            continue
+        assert np.max(np.abs(g - r)) <= 1e-9 * np.max(np.abs(r)), name
+    # a small batch recording its first columns (the shooting's call; numpy takes the exact
+    # affine steps of :mod:`shakerctl.analysis.affine` there)
+    few = np.arange(5)
+    ref = shooting.integrate(model.take(few), omega[few], x0[:, few], 256, cycles=2, record=2,
+                             compiled=False)
+    got = shooting.integrate(model.take(few), omega[few], x0[:, few], 256, cycles=2, record=2)
+    for name, r, g in zip(names, ref, got, strict=True):
+        assert g.shape == r.shape, name
+        if name == "v_rel" and mach == "constant":
             continue
         assert np.max(np.abs(g - r)) <= 1e-9 * np.max(np.abs(r)), name
     assert not march_jit.supported(build_model(plants, damp, None))

@@ -56,11 +56,11 @@ def affine_rhs(model: Model, omega: FArray) -> tuple[FArray, FArray]:
     return a, g
 
 
-def march(model: Model, omega: FArray, x0: FArray, n_steps: int,
-          cycles: int) -> tuple[FArray, FArray, FArray, FArray]:
-    """``cycles`` periods from ``x0`` recording every column: ``(x_end, x_beam, a_beam,
-    v_rel)`` as :func:`shakerctl.analysis.shooting.march` (``v_rel`` NaN on the constant
-    machine)."""
+def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int = 1,
+              record: int = 0) -> tuple[FArray, FArray, FArray, FArray]:
+    """:func:`shakerctl.analysis.shooting.integrate` (grid phase 0, whole periods) compiled:
+    ``cycles`` periods from ``x0``, recording the first ``record`` columns at every step;
+    returns ``(x_end, x_beam, a_beam, v_rel)`` (``v_rel`` NaN on the constant machine)."""
     if not supported(model):
         raise ValueError("the compiled march needs a contact model with a linear damper and "
                          "the sinusoidal crank")
@@ -68,16 +68,22 @@ def march(model: Model, omega: FArray, x0: FArray, n_steps: int,
     v2 = 3 if model.machine == "constant" else 2
     v3 = -1 if model.machine == "constant" else 4
     x = np.ascontiguousarray(np.asarray(x0, dtype=float).T)
-    b = x.shape[0]
     total = cycles * n_steps
-    rx = np.empty((b, total))
-    ra = np.empty((b, total))
-    rv = np.empty((b, total))
+    rx = np.empty((record, total))
+    ra = np.empty((record, total))
+    rv = np.empty((record, total))
     _march(np.ascontiguousarray(a.transpose(1, 0, 2, 3)),
            np.ascontiguousarray(g.transpose(1, 0, 2, 3)),
            np.ascontiguousarray(0.5 * model.gap), np.ascontiguousarray(omega, dtype=float),
            float(model.r), n_steps, total, x, model.beam_x, model.beam_v, v2, v3, rx, ra, rv)
     return x.T.copy(), rx, ra, rv
+
+
+def march(model: Model, omega: FArray, x0: FArray, n_steps: int,
+          cycles: int) -> tuple[FArray, FArray, FArray, FArray]:
+    """``cycles`` periods from ``x0`` recording every column, as
+    :func:`shakerctl.analysis.shooting.march`."""
+    return integrate(model, omega, x0, n_steps, cycles, record=np.shape(x0)[1])
 
 
 def warm() -> None:
@@ -169,6 +175,7 @@ def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_st
            total: int, x: FArray, bx: int, bv: int, v2: int, v3: int, rx: FArray, ra: FArray,
            rv: FArray) -> None:  # pragma: no cover - compiled
     b, n = x.shape
+    nrec = rx.shape[0]  # the first nrec columns are recorded
     xn = np.empty(n)
     xm = np.empty(n)
     k1 = np.empty(n)
@@ -195,9 +202,10 @@ def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_st
             m0 = _mode(xc[0] - r * sn[jj, 0], half)
             _rk4(a[c, m0 + 1], g[c, m0 + 1], xc, h, r, sn[jj, 0], cs[jj, 0], sn[jj, 1],
                  cs[jj, 1], sn[jj, 2], cs[jj, 2], xn, k1, w)
-            rx[c, i] = xc[bx]
-            ra[c, i] = k1[bv]
-            rv[c, i] = xc[v2] - xc[v3] if v3 >= 0 else math.nan
+            if c < nrec:
+                rx[c, i] = xc[bx]
+                ra[c, i] = k1[bv]
+                rv[c, i] = xc[v2] - xc[v3] if v3 >= 0 else math.nan
             m1 = _mode(xn[0] - r * sn[jj, 2], half)
             if m1 != m0:
                 # the switch: the link error and its rate at both ends of the (sub)step

@@ -225,14 +225,19 @@ def step(model: Model, t: FArray, x: FArray, h: FArray,
 
 def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int = 1,
               record: int = 0, offset: NDArray[np.intp] | None = None,
-              n_run: int | None = None) -> tuple[FArray, FArray, FArray, FArray]:
+              n_run: int | None = None, compiled: bool = True
+              ) -> tuple[FArray, FArray, FArray, FArray]:
     """RK4 over ``cycles`` periods; records the first ``record`` columns at every step.
 
     Returns ``(x_end, x_beam, a_beam, v_rel)``, the last three ``(record, cycles * n_steps)``.
     ``offset`` (per column, steps of ``T / n_steps``) starts each column at its own grid phase
     and ``n_run`` replaces ``cycles * n_steps`` (the segments of
-    :func:`.multishoot.shoot_segments`).
+    :func:`.multishoot.shoot_segments`).  Contact models linear within each mode integrate
+    whole periods in the compiled kernel of :mod:`.march_jit` (the same steps, per column)
+    unless ``compiled`` is False (the numpy steps: the reference the kernel is tested against).
     """
+    if compiled and offset is None and n_run is None and march_jit.supported(model):
+        return march_jit.integrate(model, omega, x0, n_steps, cycles, record)
     h = (2.0 * math.pi / omega) / n_steps
     x = np.array(x0, dtype=float, copy=True)
     total = cycles * n_steps if n_run is None else n_run
@@ -417,8 +422,4 @@ def march(model: Model, omega: FArray, x0: FArray, n_steps: int,
     Contact models linear within each mode go through the compiled kernel of
     :mod:`.march_jit` (the same steps, per column; the sequential steps are its whole cost).
     """
-    if march_jit.supported(model):
-        return march_jit.march(model, omega, x0, n_steps, cycles)
-    b = x0.shape[1]
-    xe, rx, ra, rv = integrate(model, omega, x0, n_steps, cycles=cycles, record=b)
-    return xe, rx, ra, rv
+    return integrate(model, omega, x0, n_steps, cycles=cycles, record=x0.shape[1])

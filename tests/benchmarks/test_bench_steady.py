@@ -159,7 +159,8 @@ def test_compiled_march_vs_numpy(machine):
     n, cyc = 256, shooting.FALLBACK_CYCLES
     march_jit.march(model.take(np.arange(1)), omega[:1], x0[:, :1], n, 1)  # compile/load
     t0 = time.perf_counter()
-    ref = shooting.integrate(model, omega, x0, n, cycles=cyc, record=freq.size)
+    ref = shooting.integrate(model, omega, x0, n, cycles=cyc, record=freq.size,
+                             compiled=False)
     t_np = time.perf_counter() - t0
     t0 = time.perf_counter()
     got = march_jit.march(model, omega, x0, n, cyc)

@@ -6,8 +6,8 @@ Strategy (argued here because fitting needs thousands of steady states):
    spring, added weight), on the local parameter of its valve angle (variable machine) and on
    the candidate's global parameters.  The candidate is evaluated once on the tensor grid
    ``configurations x local nodes x global nodes`` (one batch of steady states).
-2. *Surrogate.*  A tensor-product cubic spline (``RegularGridInterpolator(method="cubic")``) in
-   ``(ln local, phi_1, phi_2)`` per configuration interpolates stroke and ln(acceleration).
+2. *Surrogate.*  A not-a-knot cubic tensor-product spline in ``(ln local, phi_1, phi_2)`` per
+   configuration interpolates stroke and ln(acceleration) (:mod:`.surrogate`).
 3. *Profile.*  At every global node the per-angle parameters are fitted independently (each
    angle's points depend on its own parameter only) on a dense 1-D grid; the best global nodes
    start a bounded least-squares refinement of all parameters jointly on the surrogate.  This is
@@ -34,10 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import RegularGridInterpolator, make_interp_spline
+from scipy.interpolate import make_interp_spline
 from scipy.optimize import least_squares
 
 from shakerctl.analysis.diagnose.candidates import Candidate, Context
+from shakerctl.analysis.diagnose.surrogate import TensorSpline
 from shakerctl.analysis.measured import MachineData
 from shakerctl.model.scenario import MeasurementModel
 
@@ -116,8 +117,7 @@ class Table:
     axes: tuple[Arr, ...]  # ln(local) nodes (if any), then phi nodes per global parameter
     s: Arr
     lna: Arr
-    interp_s: RegularGridInterpolator | None
-    interp_a: RegularGridInterpolator | None
+    spline: TensorSpline | None  # None: no parameter axis (the constant machine's baseline)
 
 
 Box = tuple[tuple[float, float], ...]
@@ -199,17 +199,10 @@ def _gain_table(cand: Candidate, prob: Problem, ctx: Context, box: Box | None,
 
 
 def _make_table(cand: Candidate, axes: list[Arr], s: Arr, lna: Arr) -> Table:
-    shape = s.shape
     if not axes:
-        return Table(cand, (), s, lna, None, None)
-    n_cfg = shape[0]
-    pad = max(0, 4 - n_cfg)  # the cubic spline needs 4 nodes on every axis
-    sp = np.concatenate([s] + [s[-1:]] * pad) if pad else s
-    ap = np.concatenate([lna] + [lna[-1:]] * pad) if pad else lna
-    pts = (np.arange(n_cfg + pad, dtype=float), *axes)
+        return Table(cand, (), s, lna, None)
     return Table(cand, tuple(axes), s, lna,
-                 RegularGridInterpolator(pts, sp, method="cubic"),
-                 RegularGridInterpolator(pts, ap, method="cubic"))
+                 TensorSpline.interpolate(axes, s, lna, cand.local is not None))
 
 
 @dataclass(frozen=True)
@@ -233,18 +226,15 @@ def _residuals(prob: Problem, idx: NDArray[np.int64], s_mod: Arr, lna_mod: Arr) 
 def surrogate_predict(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: Arr,
                       lnlocal: Arr) -> tuple[Arr, Arr]:
     """Stroke and ln(accel) at points ``idx`` from the surrogate."""
-    if tab.interp_s is None or tab.interp_a is None:
+    if tab.spline is None:
         return tab.s[prob.cfg[idx]], tab.lna[prob.cfg[idx]]
-    cols = [prob.cfg[idx].astype(float)]
-    if tab.cand.local is not None:
-        lo, hi = tab.axes[0][0], tab.axes[0][-1]
-        cols.append(np.clip(lnlocal[prob.group[idx]], lo, hi))
+    lnl = None
     off = tab.cand.local is not None
-    for q in range(len(phi)):
-        ax = tab.axes[off + q]
-        cols.append(np.full(len(idx), np.clip(phi[q], ax[0], ax[-1])))
-    pts = np.column_stack(cols)
-    return tab.interp_s(pts), tab.interp_a(pts)
+    if off:
+        lnl = np.clip(lnlocal, tab.axes[0][0], tab.axes[0][-1])
+    ph = np.array([np.clip(phi[q], tab.axes[off + q][0], tab.axes[off + q][-1])
+                   for q in range(len(phi))])
+    return tab.spline(prob.cfg[idx], prob.group[idx], lnl, ph)
 
 
 def _profile_start(tab: Table, prob: Problem, train: NDArray[np.int64]

@@ -1,0 +1,69 @@
+"""The fit's surrogate (:mod:`shakerctl.analysis.diagnose.surrogate`) is the tensor-product
+not-a-knot cubic interpolant of the table, per configuration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.interpolate import make_interp_spline
+
+from shakerctl.analysis.diagnose.surrogate import TensorSpline, _scalar_basis, bspline_basis
+
+SHAPES = [(True, (18,)), (True, (9, 5, 4)), (False, (5, 4)), (False, (8,)),
+          (False, (5, 4, 6)), (True, (9, 5, 4, 6))]
+
+
+def _table(rng: np.random.Generator, has_local: bool, dims: tuple[int, ...], n_cfg: int = 7
+           ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    axes = [np.linspace(-1.0, 5.0, n) if (q == 0 and has_local)
+            else np.sort(rng.uniform(0.0, 1.0, n)) for q, n in enumerate(dims)]
+    return axes, rng.normal(size=(n_cfg, *dims)), rng.normal(size=(n_cfg, *dims))
+
+
+@pytest.mark.parametrize(("has_local", "dims"), SHAPES)
+def test_surrogate_is_the_sequential_1d_interpolation(has_local: bool,
+                                                      dims: tuple[int, ...]) -> None:
+    """At random points: equal (to rounding) to interpolating axis by axis with scipy's 1-D
+    not-a-knot spline, last axis first, through the point's configuration's data."""
+    rng = np.random.default_rng(len(dims) + 10 * has_local)
+    axes, s, lna = _table(rng, has_local, dims)
+    spline = TensorSpline.interpolate(axes, s, lna, has_local)
+    m, n_groups = 25, 4
+    cfg = rng.integers(0, s.shape[0], m)
+    group = rng.integers(0, n_groups, m)
+    lnl = rng.uniform(axes[0][0], axes[0][-1], n_groups) if has_local else None
+    phi = np.array([rng.uniform(ax[0], ax[-1]) for ax in axes[int(has_local):]])
+    got_s, got_a = spline(cfg, group, lnl, phi)
+    for j in range(m):
+        x = ([lnl[group[j]]] if lnl is not None else []) + list(phi)
+        for got, tab in ((got_s[j], s), (got_a[j], lna)):
+            v = tab[cfg[j]]
+            for q in range(len(dims) - 1, -1, -1):
+                v = make_interp_spline(axes[q], v, k=3, axis=q)(x[q])
+            assert got == pytest.approx(float(v), abs=1e-11)
+
+
+def test_surrogate_reproduces_the_table_at_its_nodes() -> None:
+    rng = np.random.default_rng(3)
+    axes, s, lna = _table(rng, True, (9, 5, 4))
+    spline = TensorSpline.interpolate(axes, s, lna, True)
+    n_loc = len(axes[0])
+    for j in range(s.shape[0]):
+        for b in range(5):
+            for c in range(4):
+                got_s, got_a = spline(np.full(n_loc, j), np.arange(n_loc), axes[0],
+                                      np.array([axes[1][b], axes[2][c]]))
+                np.testing.assert_allclose(got_s, s[j, :, b, c], atol=1e-12)
+                np.testing.assert_allclose(got_a, lna[j, :, b, c], atol=1e-12)
+
+
+def test_basis_is_a_partition_of_unity_and_the_scalar_one_agrees() -> None:
+    knots = make_interp_spline(np.linspace(0.0, 1.0, 6), np.zeros(6), k=3).t
+    x = np.concatenate([np.linspace(0.0, 1.0, 41), [0.2, 0.6]])  # ends and interior nodes
+    i, b = bspline_basis(knots, x)
+    np.testing.assert_allclose(b.sum(axis=1), 1.0, atol=1e-14)
+    assert np.all(b >= -1e-15)
+    for xm, im, bm in zip(x, i, b, strict=True):
+        js, bs = _scalar_basis(knots, float(xm))
+        assert js == im
+        np.testing.assert_array_equal(bs, bm)
