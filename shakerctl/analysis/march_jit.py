@@ -20,6 +20,10 @@ and :func:`affine_rhs` reads ``A_m`` and ``G_m`` off :func:`shakerctl.analysis.d
 itself (at unit states and unit crank values), exact up to rounding.  Only the link error
 ``d = e - u`` and its rate ``v2 - v1 - u'`` (:func:`shakerctl.analysis.dynamics.link_error`)
 are restated, as the state indices and the crank's first two values.
+
+The kernels compile with numba's ``error_model="numpy"``: a division by zero gives inf or NaN
+as in the numpy steps (the Hermite root's Newton iteration then falls back to bisection), not
+an exception (a closed gap, ``gap_in = 0``, meets it).
 """
 
 from __future__ import annotations
@@ -98,7 +102,7 @@ def warm() -> None:
            2, 3, 3, -1, np.empty((1, 2)), np.empty((1, 2)), np.empty((1, 2)))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _deriv(a: FArray, g: FArray, x: FArray, u: float, du: float, d2u: float,
            out: FArray) -> None:
     n = x.size
@@ -109,7 +113,7 @@ def _deriv(a: FArray, g: FArray, x: FArray, u: float, du: float, d2u: float,
         out[i] = s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rk4(a: FArray, g: FArray, x: FArray, h: float, r: float, s0: float, c0: float,
          sh: float, ch: float, s1: float, c1: float, out: FArray, k1: FArray,
          w: FArray) -> None:
@@ -131,7 +135,7 @@ def _rk4(a: FArray, g: FArray, x: FArray, h: float, r: float, s0: float, c0: flo
         out[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rk4_at(a: FArray, g: FArray, x: FArray, phi: float, hphi: float, h: float, r: float,
             out: FArray, k1: FArray, w: FArray) -> None:
     """:func:`_rk4` from phase ``phi`` over ``hphi = omega h`` (a sub-step off the grid)."""
@@ -139,12 +143,12 @@ def _rk4_at(a: FArray, g: FArray, x: FArray, phi: float, hphi: float, h: float, 
          math.cos(phi + 0.5 * hphi), math.sin(phi + hphi), math.cos(phi + hphi), out, k1, w)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _mode(d: float, half: float) -> int:
     return 1 if d > half else (-1 if d < -half else 0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _hermite_root(g0: float, g1: float, s0: float, s1: float) -> float:
     """:func:`shakerctl.analysis.shooting._hermite_root` for one interval."""
     ca = 2.0 * g0 + s0 - 2.0 * g1 + s1
@@ -170,7 +174,7 @@ def _hermite_root(g0: float, g1: float, s0: float, s1: float) -> float:
     return min(max(tau, 0.0), 1.0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_steps: int,
            total: int, x: FArray, bx: int, bv: int, v2: int, v3: int, rx: FArray, ra: FArray,
            rv: FArray) -> None:  # pragma: no cover - compiled

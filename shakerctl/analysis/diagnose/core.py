@@ -43,6 +43,7 @@ from shakerctl.analysis.diagnose.fit import (
     surrogate_predict,
     zoom,
 )
+from shakerctl.analysis.diagnose.polish import polish
 from shakerctl.analysis.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
 from shakerctl.analysis.measured import MeasuredData, load_measured
 from shakerctl.errors import InputError
@@ -136,7 +137,8 @@ def _refine(fd: _Fitted, prob: Problem, ctx: Context) -> _Fitted:
     compass search) settles in the valley; the zoomed tables' interpolants are searched
     globally inside each box but can be off, so every stage is checked exactly (on the
     thesis's test grid a stage can be worse than the one before and a later one reach the
-    global minimum: no early stop).
+    global minimum: no early stop).  The best stage is then polished on the exact model
+    (:func:`.polish.polish`).
     """
     cand, tab, fit, pred = fd.cand, fd.tab, fd.fit, fd.exact
     assert pred is not None  # _fit evaluates zoomable candidates exactly
@@ -148,7 +150,10 @@ def _refine(fd: _Fitted, prob: Problem, ctx: Context) -> _Fitted:
         chi = _chi2_total(prob, *pred)
         if chi < best_chi:
             best, best_chi = (tab, fit, pred), chi
-    return dataclasses.replace(_in_sample(cand, best[0], fd.coarse, best[1], prob, best[2]),
+    # the valley floor in stiffness is narrower than the last table's nodes: polish exactly
+    fit, pred = polish(cand, best[0], prob, ctx, best[1], best[2],
+                       lambda s, a: _chi2_total(prob, s, a))
+    return dataclasses.replace(_in_sample(cand, best[0], fd.coarse, fit, prob, pred),
                                refined=True)
 
 
