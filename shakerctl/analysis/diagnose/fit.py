@@ -15,7 +15,8 @@ Strategy (argued here because fitting needs thousands of steady states):
 4. *Zoom* (nonlinear candidates without per-angle parameters, i.e. constant-machine
    clearance): tables on boxes shrinking around the fit (:func:`zoom`), every stage checked on
    the exact model (``diagnose.core._refine``), because impact readings are too rough for the
-   whole-range table's interpolant.
+   whole-range table's interpolant; the best stage is then polished on the exact model
+   (:mod:`.polish`: the stiffness valley is narrower than the last table's nodes).
 5. The chosen parameters are evaluated once more with the exact model (``exact_predict``), and
    leave-one-frequency-out cross-validation refits on the surrogate without each frequency.
 
