@@ -67,3 +67,31 @@ def test_basis_is_a_partition_of_unity_and_the_scalar_one_agrees() -> None:
         js, bs = _scalar_basis(knots, float(xm))
         assert js == im
         np.testing.assert_array_equal(bs, bm)
+
+
+@pytest.mark.parametrize(("has_local", "dims"), SHAPES)
+def test_surrogate_jacobian_is_the_derivative(has_local: bool, dims: tuple[int, ...]) -> None:
+    """The analytic derivatives (what the fit's least squares uses) against central
+    differences of the surrogate itself."""
+    rng = np.random.default_rng(7 + len(dims))
+    axes, s, lna = _table(rng, has_local, dims)
+    spline = TensorSpline.interpolate(axes, s, lna, has_local)
+    m, n_groups, h = 20, 3, 1e-6
+    cfg = rng.integers(0, s.shape[0], m)
+    group = rng.integers(0, n_groups, m)
+    lnl = rng.uniform(axes[0][1], axes[0][-2], n_groups) if has_local else None
+    phi = np.array([rng.uniform(ax[1], ax[-2]) for ax in axes[int(has_local):]])
+    ds, da, ds_l, da_l = spline.jacobian(cfg, group, lnl, phi)
+    for q in range(len(phi)):
+        up, dn = phi.copy(), phi.copy()
+        up[q] += h
+        dn[q] -= h
+        (s1, a1), (s0, a0) = spline(cfg, group, lnl, up), spline(cfg, group, lnl, dn)
+        np.testing.assert_allclose(ds[:, q], (s1 - s0) / (2 * h), atol=1e-7)
+        np.testing.assert_allclose(da[:, q], (a1 - a0) / (2 * h), atol=1e-7)
+    if lnl is None:
+        assert not ds_l.any() and not da_l.any()
+        return
+    (s1, a1), (s0, a0) = spline(cfg, group, lnl + h, phi), spline(cfg, group, lnl - h, phi)
+    np.testing.assert_allclose(ds_l, (s1 - s0) / (2 * h), atol=1e-7)
+    np.testing.assert_allclose(da_l, (a1 - a0) / (2 * h), atol=1e-7)

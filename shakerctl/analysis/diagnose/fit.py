@@ -10,8 +10,9 @@ Strategy (argued here because fitting needs thousands of steady states):
    configuration interpolates stroke and ln(acceleration) (:mod:`.surrogate`).
 3. *Profile.*  At every global node the per-angle parameters are fitted independently (each
    angle's points depend on its own parameter only) on a dense 1-D grid; the best global nodes
-   start a bounded least-squares refinement of all parameters jointly on the surrogate.  This is
-   a global search (no local minimum of the impact models traps it) at almost no cost.
+   start a bounded least-squares refinement of all parameters jointly on the surrogate (with
+   the spline's analytic Jacobian).  This is a global search (no local minimum of the impact
+   models traps it) at almost no cost.
 4. *Zoom* (nonlinear candidates without per-angle parameters, i.e. constant-machine
    clearance): tables on boxes shrinking around the fit (:func:`zoom`), every stage checked on
    the exact model (``diagnose.core._refine``), because impact readings are too rough for the
@@ -238,6 +239,30 @@ def surrogate_predict(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: Ar
     return tab.spline(prob.cfg[idx], prob.group[idx], lnl, ph)
 
 
+def _residual_jacobian(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: Arr,
+                       lnlocal: Arr, present: NDArray[np.bool_]) -> Arr:
+    """d(residuals of :func:`_residuals`)/d(phi, ln local of the present angles), from the
+    surrogate's analytic derivatives (inside the table, where the fit's bounds keep it)."""
+    assert tab.spline is not None
+    off = tab.cand.local is not None
+    lnl = np.clip(lnlocal, tab.axes[0][0], tab.axes[0][-1]) if off else None
+    ph = np.array([np.clip(phi[q], tab.axes[off + q][0], tab.axes[off + q][-1])
+                   for q in range(len(phi))])
+    ds, da, dsl, dal = tab.spline.jacobian(prob.cfg[idx], prob.group[idx], lnl, ph)
+    hs, ha = prob.has_s[idx], prob.has_a[idx]
+    cols_s = [ds]
+    cols_a = [da]
+    if off:
+        grp = prob.group[idx]
+        which = np.flatnonzero(present)  # the present angles, in the order of x
+        onehot = (grp[:, None] == which[None, :]).astype(float)
+        cols_s.append(onehot * dsl[:, None])
+        cols_a.append(onehot * dal[:, None])
+    js = -np.hstack(cols_s)[hs] / prob.sig_s
+    ja = -np.hstack(cols_a)[ha] / prob.sig_a[idx][ha][:, None]
+    return np.asarray(np.vstack([js, ja]))
+
+
 def _profile_start(tab: Table, prob: Problem, train: NDArray[np.int64]
                    ) -> list[tuple[Arr, Arr, float]]:
     """Best per-angle local parameters at every global node; the few best nodes."""
@@ -318,9 +343,13 @@ def fit_candidate(tab: Table, prob: Problem, train: NDArray[np.int64] | None = N
             phi, lnl = unpack(x)
             return _residuals(prob, tr, *surrogate_predict(tab, prob, tr, phi, lnl))
 
+        def jac(x: Arr, unpack=unpack, present=present) -> Arr:  # type: ignore[no-untyped-def]
+            phi, lnl = unpack(x)
+            return _residual_jacobian(tab, prob, tr, phi, lnl, present)
+
         x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-        sol = least_squares(fun, x0, bounds=(lo, hi), method="trf", x_scale=1.0,
-                            diff_step=1e-6, max_nfev=200)
+        sol = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale=1.0,
+                            max_nfev=200)
         phi, lnl = unpack(sol.x)
         cost = float(sol.fun @ sol.fun)
         if best is None or cost < best.cost:

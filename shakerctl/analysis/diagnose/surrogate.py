@@ -113,8 +113,59 @@ class TensorSpline:
         return out[0], out[1]
 
 
-def _scalar_basis(knots: Arr, x: float) -> tuple[int, Arr]:
-    """:func:`bspline_basis` at one point, in plain floats (the fit calls it very often)."""
+    def jacobian(self, cfg: NDArray[np.int64], group: NDArray[np.int64], lnlocal: Arr | None,
+                 phi: Arr) -> tuple[Arr, Arr, Arr, Arr]:
+        """Derivatives at the points of :meth:`__call__`: stroke and ln(acceleration) with
+        respect to every global coordinate, ``(m, n_global)`` each, and to the point's own
+        ``ln local``, ``(m,)`` each (zeros without that axis)."""
+        k = DEGREE
+        red = self.coef
+        m = len(cfg)
+        n_glob = len(self.knots)
+        if n_glob:
+            window = []
+            bases = []
+            for q, t in enumerate(self.knots):
+                i, b, db = _scalar_basis_d(t, float(phi[q]))
+                window.append(slice(i - k, i + 1))
+                bases.append((b, db))
+            # one weight tensor per derivative: the derivative basis on axis q, values elsewhere
+            weights = []
+            for q in range(n_glob):
+                w = np.ones(())
+                for r, (b, db) in enumerate(bases):
+                    w = np.multiply.outer(w, db if r == q else b)
+                weights.append(w)
+            letters = "abcdefgh"[:n_glob]
+            rest = "xyz"[:red.ndim - n_glob]
+            red_d = np.einsum(f"{letters}{rest},n{letters}->n{rest}", red[tuple(window)],
+                              np.stack(weights))  # (n_glob, 2, cfg, local?)
+            w0 = np.ones(())
+            for b, _ in bases:
+                w0 = np.multiply.outer(w0, b)
+            red = np.einsum(f"{letters}{rest},{letters}->{rest}", red[tuple(window)], w0)
+        else:
+            red_d = np.zeros((0, *red.shape))
+        if self.local_knots is None:
+            d = red_d[:, :, cfg]  # (n_glob, 2, m)
+            return d[:, 0].T, d[:, 1].T, np.zeros(m), np.zeros(m)
+        assert lnlocal is not None
+        ln_g = np.where(np.isfinite(lnlocal), lnlocal, self.local_knots[0])
+        per = [_scalar_basis_d(self.local_knots, float(x)) for x in ln_g]
+        iv = np.array([p[0] for p in per])
+        bv = np.array([p[1] for p in per])
+        dbv = np.array([p[2] for p in per])
+        cols = ((iv - k)[:, None] + np.arange(k + 1))[group]  # (m, 4)
+        vals = red[:, cfg[:, None], cols]  # (2, m, 4)
+        dl = (vals * dbv[group]).sum(axis=2)
+        dg = (red_d[:, :, cfg[:, None], cols] * bv[group]).sum(axis=3)  # (n_glob, 2, m)
+        return dg[:, 0].T, dg[:, 1].T, dl[0], dl[1]
+
+
+def _scalar_basis_d(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
+    """:func:`_scalar_basis` and the derivatives of the same four cubic B-splines,
+    ``B'_{j,3} = 3 (B_{j,2} / (t_{j+3} - t_j) - B_{j+1,2} / (t_{j+4} - t_{j+1}))`` (de Boor
+    (1978), ch. X), from the quadratic stage of the recursion."""
     k = DEGREE
     n_coef = len(knots) - k - 1
     t = knots.tolist()
@@ -122,7 +173,10 @@ def _scalar_basis(knots: Arr, x: float) -> tuple[int, Arr]:
     basis = [1.0] + [0.0] * k
     left = [0.0] * (k + 1)
     right = [0.0] * (k + 1)
+    quad = [0.0] * k
     for j in range(1, k + 1):
+        if j == k:
+            quad = basis[:k]  # B_{i-2..i, 2}
         left[j] = x - t[i + 1 - j]
         right[j] = t[i + j] - x
         saved = 0.0
@@ -131,4 +185,18 @@ def _scalar_basis(knots: Arr, x: float) -> tuple[int, Arr]:
             basis[r] = saved + right[r + 1] * temp
             saved = left[j - r] * temp
         basis[j] = saved
-    return i, np.array(basis)
+    deriv = []
+    for r in range(k + 1):
+        j = i - k + r  # cubic B_{j,3}; quadratic B_{j,2} is quad[j - (i - 2)]
+        lo = quad[j - i + 2] if 0 <= j - i + 2 < k else 0.0
+        hi = quad[j - i + 3] if 0 <= j - i + 3 < k else 0.0
+        d_lo = t[j + k] - t[j]
+        d_hi = t[j + k + 1] - t[j + 1]
+        deriv.append(k * ((lo / d_lo if d_lo > 0 else 0.0) - (hi / d_hi if d_hi > 0 else 0.0)))
+    return i, np.array(basis), np.array(deriv)
+
+
+def _scalar_basis(knots: Arr, x: float) -> tuple[int, Arr]:
+    """:func:`bspline_basis` at one point, in plain floats (the fit calls it very often)."""
+    i, basis, _ = _scalar_basis_d(knots, x)
+    return i, basis
