@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.interpolate import make_interp_spline
+from scipy.interpolate import BSpline, make_interp_spline
 
-from shakerctl.analysis.diagnose.surrogate import TensorSpline, _scalar_basis, bspline_basis
+from shakerctl.analysis.diagnose.surrogate import TensorSpline, _basis
 
 SHAPES = [(True, (18,)), (True, (9, 5, 4)), (False, (5, 4)), (False, (8,)),
           (False, (5, 4, 6)), (True, (9, 5, 4, 6))]
@@ -57,16 +57,21 @@ def test_surrogate_reproduces_the_table_at_its_nodes() -> None:
                 np.testing.assert_allclose(got_a, lna[j, :, b, c], atol=1e-12)
 
 
-def test_basis_is_a_partition_of_unity_and_the_scalar_one_agrees() -> None:
+def test_basis_is_scipys_and_a_partition_of_unity() -> None:
+    """The four non-zero B-splines and their derivatives equal scipy's (``BSpline``)."""
     knots = make_interp_spline(np.linspace(0.0, 1.0, 6), np.zeros(6), k=3).t
+    n_coef = len(knots) - 4
     x = np.concatenate([np.linspace(0.0, 1.0, 41), [0.2, 0.6]])  # ends and interior nodes
-    i, b = bspline_basis(knots, x)
-    np.testing.assert_allclose(b.sum(axis=1), 1.0, atol=1e-14)
-    assert np.all(b >= -1e-15)
-    for xm, im, bm in zip(x, i, b, strict=True):
-        js, bs = _scalar_basis(knots, float(xm))
-        assert js == im
-        np.testing.assert_array_equal(bs, bm)
+    for xm in x:
+        i, b, db = _basis(knots, float(xm))
+        assert b.sum() == pytest.approx(1.0, abs=1e-14)
+        assert np.all(b >= -1e-15)
+        for r in range(4):
+            unit = np.zeros(n_coef)
+            unit[i - 3 + r] = 1.0
+            spl = BSpline(knots, unit, 3)
+            assert b[r] == pytest.approx(float(spl(xm)), abs=1e-13)
+            assert db[r] == pytest.approx(float(spl.derivative()(xm)), abs=1e-11)
 
 
 @pytest.mark.parametrize(("has_local", "dims"), SHAPES)

@@ -230,13 +230,17 @@ def surrogate_predict(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: Ar
     """Stroke and ln(accel) at points ``idx`` from the surrogate."""
     if tab.spline is None:
         return tab.s[prob.cfg[idx]], tab.lna[prob.cfg[idx]]
-    lnl = None
+    return tab.spline(*_spline_args(tab, prob, idx, phi, lnlocal))
+
+
+def _spline_args(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: Arr, lnlocal: Arr
+                 ) -> tuple[NDArray[np.int64], NDArray[np.int64], Arr | None, Arr]:
+    """The surrogate's arguments at points ``idx``, the coordinates clipped to the table."""
     off = tab.cand.local is not None
-    if off:
-        lnl = np.clip(lnlocal, tab.axes[0][0], tab.axes[0][-1])
+    lnl = np.clip(lnlocal, tab.axes[0][0], tab.axes[0][-1]) if off else None
     ph = np.array([np.clip(phi[q], tab.axes[off + q][0], tab.axes[off + q][-1])
                    for q in range(len(phi))])
-    return tab.spline(prob.cfg[idx], prob.group[idx], lnl, ph)
+    return prob.cfg[idx], prob.group[idx], lnl, ph
 
 
 def _residual_jacobian(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: Arr,
@@ -244,15 +248,11 @@ def _residual_jacobian(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: A
     """d(residuals of :func:`_residuals`)/d(phi, ln local of the present angles), from the
     surrogate's analytic derivatives (inside the table, where the fit's bounds keep it)."""
     assert tab.spline is not None
-    off = tab.cand.local is not None
-    lnl = np.clip(lnlocal, tab.axes[0][0], tab.axes[0][-1]) if off else None
-    ph = np.array([np.clip(phi[q], tab.axes[off + q][0], tab.axes[off + q][-1])
-                   for q in range(len(phi))])
-    ds, da, dsl, dal = tab.spline.jacobian(prob.cfg[idx], prob.group[idx], lnl, ph)
+    ds, da, dsl, dal = tab.spline.jacobian(*_spline_args(tab, prob, idx, phi, lnlocal))
     hs, ha = prob.has_s[idx], prob.has_a[idx]
     cols_s = [ds]
     cols_a = [da]
-    if off:
+    if tab.cand.local is not None:
         grp = prob.group[idx]
         which = np.flatnonzero(present)  # the present angles, in the order of x
         onehot = (grp[:, None] == which[None, :]).astype(float)

@@ -23,33 +23,6 @@ Arr = NDArray[np.float64]
 DEGREE = 3
 
 
-def bspline_basis(knots: Arr, x: Arr) -> tuple[NDArray[np.int64], Arr]:
-    """The ``DEGREE + 1`` non-zero cubic B-splines at ``x`` (Cox-de Boor recursion).
-
-    Returns the knot interval ``i`` of every ``x`` (``knots[i] <= x < knots[i + 1]``, the last
-    interval closed) and ``B[m, r] = B_{i - 3 + r}(x_m)``; ``x`` outside the knots is
-    extrapolated from the end polynomial pieces (the callers clip first).
-    """
-    k = DEGREE
-    xs = np.atleast_1d(np.asarray(x, dtype=float))
-    n_coef = len(knots) - k - 1
-    i = np.clip(np.searchsorted(knots, xs, side="right") - 1, k, n_coef - 1)
-    basis = np.zeros((len(xs), k + 1))
-    basis[:, 0] = 1.0
-    left = np.zeros((len(xs), k + 1))
-    right = np.zeros((len(xs), k + 1))
-    for j in range(1, k + 1):
-        left[:, j] = xs - knots[i + 1 - j]
-        right[:, j] = knots[i + j] - xs
-        saved = np.zeros(len(xs))
-        for r in range(j):
-            temp = basis[:, r] / (right[:, r + 1] + left[:, j - r])
-            basis[:, r] = saved + right[:, r + 1] * temp
-            saved = left[:, j - r] * temp
-        basis[:, j] = saved
-    return i.astype(np.int64), basis
-
-
 @dataclass(frozen=True)
 class TensorSpline:
     """Stroke and ln(acceleration) of every configuration as splines of the table axes.
@@ -88,84 +61,78 @@ class TensorSpline:
         """Stroke and ln(acceleration) at points of configurations ``cfg`` and valve-angle
         groups ``group`` (per point), with ``lnlocal`` per group (if the table has that axis;
         finite for every group of the points) and the global coordinates ``phi``."""
-        k = DEGREE
-        red = self.coef
-        if self.knots:
-            # the global axes' bases (one point each), contracted in one product
-            window = []
-            weight = np.ones(())
-            for q, t in enumerate(self.knots):
-                i, b = _scalar_basis(t, float(phi[q]))
-                window.append(slice(i - k, i + 1))
-                weight = np.multiply.outer(weight, b)
-            letters = "abcdefgh"[:len(self.knots)]
-            rest = "xyz"[:red.ndim - len(self.knots)]
-            red = np.einsum(f"{letters}{rest},{letters}->{rest}", red[tuple(window)], weight)
+        red = self._contract_globals(phi, derivatives=False)[0]
         if self.local_knots is None:
             out = red[:, cfg]
             return out[0], out[1]
-        assert lnlocal is not None
-        ln_g = np.where(np.isfinite(lnlocal), lnlocal, self.local_knots[0])
-        iv, bv = bspline_basis(self.local_knots, ln_g)  # per group
-        cols = ((iv - k)[:, None] + np.arange(k + 1))[group]  # (m, 4)
-        vals = red[:, cfg[:, None], cols]  # (2, m, 4)
-        out = (vals * bv[group]).sum(axis=2)
+        cols, b, _ = self._local_bases(group, lnlocal)
+        out = (red[:, cfg[:, None], cols] * b).sum(axis=2)
         return out[0], out[1]
-
 
     def jacobian(self, cfg: NDArray[np.int64], group: NDArray[np.int64], lnlocal: Arr | None,
                  phi: Arr) -> tuple[Arr, Arr, Arr, Arr]:
         """Derivatives at the points of :meth:`__call__`: stroke and ln(acceleration) with
         respect to every global coordinate, ``(m, n_global)`` each, and to the point's own
         ``ln local``, ``(m,)`` each (zeros without that axis)."""
-        k = DEGREE
-        red = self.coef
-        m = len(cfg)
-        n_glob = len(self.knots)
-        if n_glob:
-            window = []
-            bases = []
-            for q, t in enumerate(self.knots):
-                i, b, db = _scalar_basis_d(t, float(phi[q]))
-                window.append(slice(i - k, i + 1))
-                bases.append((b, db))
-            # one weight tensor per derivative: the derivative basis on axis q, values elsewhere
-            weights = []
-            for q in range(n_glob):
-                w = np.ones(())
-                for r, (b, db) in enumerate(bases):
-                    w = np.multiply.outer(w, db if r == q else b)
-                weights.append(w)
-            letters = "abcdefgh"[:n_glob]
-            rest = "xyz"[:red.ndim - n_glob]
-            red_d = np.einsum(f"{letters}{rest},n{letters}->n{rest}", red[tuple(window)],
-                              np.stack(weights))  # (n_glob, 2, cfg, local?)
-            w0 = np.ones(())
-            for b, _ in bases:
-                w0 = np.multiply.outer(w0, b)
-            red = np.einsum(f"{letters}{rest},{letters}->{rest}", red[tuple(window)], w0)
-        else:
-            red_d = np.zeros((0, *red.shape))
+        red_all = self._contract_globals(phi, derivatives=True)
+        red, red_d = red_all[0], red_all[1:]  # values; (n_global, 2, cfg, local?)
         if self.local_knots is None:
-            d = red_d[:, :, cfg]  # (n_glob, 2, m)
-            return d[:, 0].T, d[:, 1].T, np.zeros(m), np.zeros(m)
-        assert lnlocal is not None
-        ln_g = np.where(np.isfinite(lnlocal), lnlocal, self.local_knots[0])
-        per = [_scalar_basis_d(self.local_knots, float(x)) for x in ln_g]
-        iv = np.array([p[0] for p in per])
-        bv = np.array([p[1] for p in per])
-        dbv = np.array([p[2] for p in per])
-        cols = ((iv - k)[:, None] + np.arange(k + 1))[group]  # (m, 4)
-        vals = red[:, cfg[:, None], cols]  # (2, m, 4)
-        dl = (vals * dbv[group]).sum(axis=2)
-        dg = (red_d[:, :, cfg[:, None], cols] * bv[group]).sum(axis=3)  # (n_glob, 2, m)
+            d = red_d[:, :, cfg]  # (n_global, 2, m)
+            return d[:, 0].T, d[:, 1].T, np.zeros(len(cfg)), np.zeros(len(cfg))
+        cols, b, db = self._local_bases(group, lnlocal)
+        dl = (red[:, cfg[:, None], cols] * db).sum(axis=2)
+        dg = (red_d[:, :, cfg[:, None], cols] * b).sum(axis=3)  # (n_global, 2, m)
         return dg[:, 0].T, dg[:, 1].T, dl[0], dl[1]
 
+    def _contract_globals(self, phi: Arr, derivatives: bool) -> Arr:
+        """The coefficients with the global axes evaluated at ``phi``: ``(1, 2, cfg,
+        local?)``, or with ``derivatives`` also the derivative along each global axis
+        (``(1 + n_global, ...)``), in one contraction of the window of the four non-zero
+        B-splines per axis."""
+        if not self.knots:
+            return self.coef[None]
+        k = DEGREE
+        window = []
+        bases = []
+        for q, t in enumerate(self.knots):
+            i, b, db = _basis(t, float(phi[q]))
+            window.append(slice(i - k, i + 1))
+            bases.append((b, db))
+        # one weight tensor per output: values on every axis, or the derivative on axis q
+        which: list[int | None] = [None, *(range(len(bases)) if derivatives else ())]
+        weights = []
+        for axis in which:
+            w = np.ones(())
+            for r, (b, db) in enumerate(bases):
+                w = np.multiply.outer(w, db if r == axis else b)
+            weights.append(w)
+        letters = "abcdefgh"[:len(self.knots)]
+        rest = "xyz"[:self.coef.ndim - len(self.knots)]
+        return np.asarray(np.einsum(f"{letters}{rest},n{letters}->n{rest}",
+                                    self.coef[tuple(window)], np.stack(weights)))
 
-def _scalar_basis_d(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
-    """:func:`_scalar_basis` and the derivatives of the same four cubic B-splines,
+    def _local_bases(self, group: NDArray[np.int64], lnlocal: Arr | None
+                     ) -> tuple[NDArray[np.int64], Arr, Arr]:
+        """Per point: the coefficient columns of its group's ``ln local`` and the values and
+        derivatives of the four B-splines there (computed once per group)."""
+        assert self.local_knots is not None and lnlocal is not None
+        ln_g = np.where(np.isfinite(lnlocal), lnlocal, self.local_knots[0])
+        per = [_basis(self.local_knots, float(x)) for x in ln_g]
+        first = np.array([p[0] for p in per]) - DEGREE
+        cols = (first[:, None] + np.arange(DEGREE + 1))[group]  # (m, 4)
+        b = np.array([p[1] for p in per])[group]
+        db = np.array([p[2] for p in per])[group]
+        return cols, b, db
+
+
+def _basis(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
+    """The ``DEGREE + 1`` non-zero cubic B-splines at ``x`` and their derivatives.
+
+    Returns the knot interval ``i`` (``knots[i] <= x < knots[i + 1]``, the last interval
+    closed), ``B[r] = B_{i - 3 + r, 3}(x)`` by the Cox-de Boor recursion, and
     ``B'_{j,3} = 3 (B_{j,2} / (t_{j+3} - t_j) - B_{j+1,2} / (t_{j+4} - t_{j+1}))`` (de Boor
-    (1978), ch. X), from the quadratic stage of the recursion."""
+    (1978), ch. X) from its quadratic stage; in plain floats (the fit calls it very often).
+    """
     k = DEGREE
     n_coef = len(knots) - k - 1
     t = knots.tolist()
@@ -194,9 +161,3 @@ def _scalar_basis_d(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
         d_hi = t[j + k + 1] - t[j + 1]
         deriv.append(k * ((lo / d_lo if d_lo > 0 else 0.0) - (hi / d_hi if d_hi > 0 else 0.0)))
     return i, np.array(basis), np.array(deriv)
-
-
-def _scalar_basis(knots: Arr, x: float) -> tuple[int, Arr]:
-    """:func:`bspline_basis` at one point, in plain floats (the fit calls it very often)."""
-    i, basis, _ = _scalar_basis_d(knots, x)
-    return i, basis
