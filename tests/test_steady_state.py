@@ -219,19 +219,14 @@ def test_compiled_march_is_the_numpy_integration(mach: str) -> None:
     cycles (a chaotic point's rounding differences grow, so short)."""
     from shakerctl.analysis import march_jit
     from shakerctl.analysis.dynamics import build_model
-    from shakerctl.analysis.steady import _guess
+    from tests.impacting import impacting_batch
 
-    machine = CON if mach == "constant" else VAR
-    freq = np.array([325.0, 408.0, 457.0, 535.0, 600.0, 700.0] * 12)  # > the affine limit
-    plants = [machine.plant(38.0 if mach == "constant" else 68.0, 0.0) for _ in freq]
-    damp = None if mach == "constant" else np.full(freq.size, 2.0)
-    model = build_model(plants, damp, Clearance(gap_in=0.08, contact_stiffness_lb_in=5e4))
-    omega = np.asarray(cpm_to_rad_s(freq), float)
-    x0 = _guess(model, omega, MEAS)["state0"]
+    plants, damp, model, omega, x0 = impacting_batch(CON if mach == "constant" else VAR, MEAS,
+                                                     12)  # > the affine limit
     assert march_jit.supported(model)
-    ref = shooting.integrate(model, omega, x0, 256, cycles=3, record=freq.size,
+    ref = shooting.integrate(model, omega, x0, 256, cycles=3, record=omega.size,
                              compiled=False)
-    got = march_jit.march(model, omega, x0, 256, 3)
+    got = march_jit.integrate(model, omega, x0, 256, 3, record=omega.size)
     names = ("x_end", "x_beam", "a_beam", "v_rel")
     for name, r, g in zip(names, ref, got, strict=True):
         if name == "v_rel" and mach == "constant":

@@ -7,8 +7,10 @@ Python overhead of each step (about 2 ms per step for any batch size: measured b
 24-cycle marches were 36 of the 68 s of a diagnosis of the thesis's file).  This kernel runs the
 same algorithm per column in compiled code (numba).
 
-What it computes is :func:`shakerctl.analysis.shooting.integrate` with ``record`` = every
-column, for models where :func:`shakerctl.analysis.affine.is_affine` holds and the crank is
+The shooting's periods have the same cost structure, so :func:`shakerctl.analysis.shooting.
+integrate` hands them here too.  What :func:`integrate` computes is that function's (whole
+periods from grid phase 0, recording the first ``record`` columns) for models where
+:func:`shakerctl.analysis.affine.is_affine` holds and the crank is
 the baseline ``u = R sin(wt)``: classical RK4 on the fixed grid ``h = T / N``, mode by mode,
 with a step that ends in another contact mode cut at the switch (root of the cubic Hermite
 interpolant of the boundary distance, Newton from the secant root, bisection where Newton
@@ -81,13 +83,6 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
            np.ascontiguousarray(0.5 * model.gap), np.ascontiguousarray(omega, dtype=float),
            float(model.r), n_steps, total, x, model.beam_x, model.beam_v, v2, v3, rx, ra, rv)
     return x.T.copy(), rx, ra, rv
-
-
-def march(model: Model, omega: FArray, x0: FArray, n_steps: int,
-          cycles: int) -> tuple[FArray, FArray, FArray, FArray]:
-    """``cycles`` periods from ``x0`` recording every column, as
-    :func:`shakerctl.analysis.shooting.march`."""
-    return integrate(model, omega, x0, n_steps, cycles, record=np.shape(x0)[1])
 
 
 def warm() -> None:

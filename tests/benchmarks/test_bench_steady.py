@@ -145,29 +145,21 @@ def test_compiled_march_vs_numpy(machine):
     against the vectorised numpy integration it replaces (``shooting.integrate``, the same
     steps), on a batch of impacting points for ``FALLBACK_CYCLES`` cycles."""
     from shakerctl.analysis import march_jit, shooting
-    from shakerctl.analysis.dynamics import build_model
-    from shakerctl.analysis.steady import _guess
-    from shakerctl.model.units import cpm_to_rad_s
+    from tests.impacting import impacting_batch
 
-    mach = CON if machine == "constant" else VAR
-    freq = np.tile([325.0, 408.0, 457.0, 535.0, 600.0, 700.0], 20)
-    plants = [mach.plant(38.0 if machine == "constant" else 68.0, 0.0) for _ in freq]
-    damp = None if machine == "constant" else np.full(freq.size, 2.0)
-    model = build_model(plants, damp, Clearance(0.08, 5e4))
-    omega = np.asarray(cpm_to_rad_s(freq), float)
-    x0 = _guess(model, omega, MEAS)["state0"]
+    _, _, model, omega, x0 = impacting_batch(CON if machine == "constant" else VAR, MEAS, 20)
+    b = omega.size
     n, cyc = 256, shooting.FALLBACK_CYCLES
-    march_jit.march(model.take(np.arange(1)), omega[:1], x0[:, :1], n, 1)  # compile/load
+    march_jit.integrate(model.take(np.arange(1)), omega[:1], x0[:, :1], n, 1)  # compile/load
     t0 = time.perf_counter()
-    ref = shooting.integrate(model, omega, x0, n, cycles=cyc, record=freq.size,
-                             compiled=False)
+    ref = shooting.integrate(model, omega, x0, n, cycles=cyc, record=b, compiled=False)
     t_np = time.perf_counter() - t0
     t0 = time.perf_counter()
-    got = march_jit.march(model, omega, x0, n, cyc)
+    got = march_jit.integrate(model, omega, x0, n, cyc, record=b)
     t_jit = time.perf_counter() - t0
     # chaotic: rounding differences grow, so compare the first cycle only
     first = np.max(np.abs(got[1][:, :n] - ref[1][:, :n])) / np.max(np.abs(ref[1][:, :n]))
-    print(f"\n[{machine} march] {freq.size} impacting points x {cyc} cycles x {n} steps: numpy "
+    print(f"\n[{machine} march] {b} impacting points x {cyc} cycles x {n} steps: numpy "
           f"{t_np:.2f} s, compiled {t_jit:.3f} s, ratio {t_np / t_jit:.0f}x; first-cycle "
           f"beam displacement agrees to {first:.1e}")
     assert first < 1e-9
