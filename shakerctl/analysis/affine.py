@@ -5,8 +5,9 @@ step is an affine map ``x -> P_m x + f_{m,j}`` (:func:`affine_tables`, built onc
 :func:`shakerctl.analysis.shooting.integrate` call from
 :func:`shakerctl.analysis.dynamics.rhs` itself, exact up to rounding): one batched matrix
 product per step instead of four ``rhs`` calls; steps that cross a mode boundary still go
-through the located-switch sub-steps.  Used up to :data:`AFFINE_MAX_COLUMNS` columns (the
-sequential march of a chaotic point has its own compiled kernel, :mod:`.march_jit`).
+through the located-switch sub-steps.  Used up to :data:`AFFINE_MAX_COLUMNS` columns (whole
+periods of these models run in the compiled kernel of :mod:`.march_jit`; these steps are the
+numpy reference it is tested against, ``shooting.integrate(..., compiled=False)``).
 """
 
 from __future__ import annotations

@@ -35,9 +35,11 @@ before, a lone friction point spent 95 % of its time in ``rhs``/``rk4`` call ove
 * exact affine RK4 steps (:mod:`.affine`) for contact models with a linear damper.
 
 The fallback march of chaotic contact points is sequential by nature (``FALLBACK_CYCLES x N``
-steps, about 2 ms each in numpy whatever the batch): contact models with a linear damper march
-in compiled code instead (:mod:`.march_jit`, the same steps per column; measured on the thesis's
-file, the marches went from 36 s to 3 s of a 68 s single-process diagnosis).
+steps, about 2 ms each in numpy whatever the batch): contact models with a linear damper
+integrate in compiled code instead (:mod:`.march_jit`, the same steps per column; measured on
+the thesis's file, the marches went from 36 s to 3 s of a 68 s single-process diagnosis), and
+so do their shooting periods (table building in a diagnosis of that file 14.7 -> 5.6 s).  The
+exact affine steps then serve only the numpy reference (``integrate(..., compiled=False)``).
 """
 
 from __future__ import annotations

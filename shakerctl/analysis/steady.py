@@ -50,15 +50,15 @@ describing-function guess at their phases by :func:`_segment_guess` and integrat
 batch; points it does not converge are re-solved by plain shooting), and the contact models
 with a linear damper step by precomputed RK4 matrices within each contact mode (one matrix
 product per step, located switches as before) -- see :mod:`.shooting` for why (and why not
-multiple shooting with contact).  Chaotic contact points march in compiled code
-(:mod:`.march_jit`).  Measured in ``tests/benchmarks/test_bench_steady.py`` on this session's
-machine (a slow one: see the README): a lone cold nonlinear point is 189-2179x the
-python-control brute force (2179x a chaotic clearance point), 1168-6842x per point in a batched
-grid call; agreement with the brute force within 0.05 % on these points and within
-``TOL_CHAOTIC`` (1.5 %) on chaotic clearance points in ``tests/test_steady_state.py`` (the
-cycle-to-cycle scatter is 1-3 %), unchanged by these measures (multiple shooting converges to
-the same discrete orbit to ``NEWTON_TOL``; the matrix steps and the compiled march are the same
-RK4 steps up to rounding).
+multiple shooting with contact).  Whole periods of the contact models with a linear damper
+(shooting and the march of chaotic points) run in compiled code (:mod:`.march_jit`).  Measured
+in ``tests/benchmarks/test_bench_steady.py`` (see the README for the machine): a lone cold
+nonlinear point is 174-8165x the python-control brute force (8165x a chaotic clearance point),
+1140-32745x per point in a batched grid call; agreement with the brute force within 0.05 % on
+these points and within ``TOL_CHAOTIC`` (1.5 %) on chaotic clearance points in
+``tests/test_steady_state.py`` (the cycle-to-cycle scatter is 1-3 %), unchanged by these
+measures (multiple shooting converges to the same discrete orbit to ``NEWTON_TOL``; the matrix
+steps and the compiled kernel are the same RK4 steps up to rounding).
 ``clear_cache()`` forgets the warm starts.  The internals :func:`_guess`, ``dynamics.Model``,
 ``dynamics.build_model`` and ``dynamics.rhs`` are used by the test-data generator: keep them.
 """

@@ -98,10 +98,9 @@ def evaluate_parallel(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: 
         ctx_mp = mp.get_context("fork")
     except ValueError:  # no fork on this platform
         return evaluate(effect, ctx, f, k, w, local, th)
-    if effect == "clearance":  # the workers inherit the compiled march (no reload each)
-        from shakerctl.analysis import march_jit
+    from shakerctl.analysis import march_jit
 
-        march_jit.warm()
+    march_jit.warm()  # the workers inherit the compiled kernel (no reload each)
     with ProcessPoolExecutor(max_workers=n_work, mp_context=ctx_mp) as pool:
         for g, (s, a) in zip(groups, pool.map(_job, jobs), strict=True):
             stroke[g], accel[g] = s, a

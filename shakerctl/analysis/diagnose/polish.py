@@ -52,14 +52,13 @@ def polish(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: Fit,
     ``tab`` is the table the fit came from (its node spacing sets the first step), ``pred``
     the exact predictions at ``fit``, ``objective(stroke, accel)`` the chi-square minimised.
     """
-    combo = cand.base is not None
-    n_phys = cand.n_global - int(combo)
-    phys = cand.base.params if combo and cand.base is not None else cand.params
-    gain_spec = cand.params[-1] if combo else None
+    base = cand.base or cand  # the physics (a gain combination's base candidate)
+    n_phys = base.n_global
+    gain_spec = cand.params[-1] if cand.base is not None else None
 
     def evaluate(phi: Arr) -> tuple[float, Arr, Arr, float]:
-        theta = np.tile([float(p.to_phys(phi[q])) for q, p in enumerate(phys)], (prob.n, 1))
-        base = cand.base if combo and cand.base is not None else cand
+        theta = np.tile([float(p.to_phys(phi[q])) for q, p in enumerate(base.params)],
+                        (prob.n, 1))
         s, a = base.evaluate(ctx, prob.freq, prob.spring, prob.weight, None, theta)
         s, a = np.asarray(s, dtype=float), np.asarray(a, dtype=float)
         gain = 1.0
