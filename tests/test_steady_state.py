@@ -18,7 +18,6 @@ import pytest
 from shakerctl.analysis import multishoot, shooting
 from shakerctl.analysis.steady import (
     SteadyState,
-    clear_cache,
     nlsys,
     simulate_bruteforce,
     steady_state,
@@ -100,21 +99,39 @@ def test_nlsys_is_a_python_control_system():
     assert dx.shape == (6,) and np.all(np.isfinite(dx))
 
 
-def test_batched_equals_single_and_warm_start():
+def test_batched_equals_single_in_any_order():
+    """A point's readings do not depend on the points solved with it, their order or the
+    calls before (each point has its own step count; no state survives a call)."""
     plant = VAR.plant(68.0, 35.0)
     freq = np.array([325.0, 457.0, 535.0])
     damping = np.array([1.0, 4.0, 12.0])
     eff = CoulombFriction(80.0)
-    clear_cache()
     batch = steady_states(plant, freq, damping, eff, MEAS)
-    warm = steady_states(plant, freq, damping, eff, MEAS)
-    np.testing.assert_allclose(warm.stroke_pp_in, batch.stroke_pp_in, rtol=1e-7)
+    again = steady_states(plant, freq, damping, eff, MEAS)
+    rev = steady_states(plant, freq[::-1], damping[::-1], eff, MEAS)
+    np.testing.assert_array_equal(again.stroke_pp_in, batch.stroke_pp_in)
+    np.testing.assert_allclose(rev.stroke_pp_in[::-1], batch.stroke_pp_in, rtol=1e-9)
+    np.testing.assert_allclose(rev.accel_0p_in_s2[::-1], batch.accel_0p_in_s2, rtol=1e-9)
     for i in range(3):
-        clear_cache()
         one = steady_state(plant, freq[i], damping[i], eff, MEAS)
-        # a batch shares the step count of its stiffest point: equal up to RK4's error
-        assert one.stroke_pp_in == pytest.approx(batch.stroke_pp_in[i], rel=5e-4)
-        assert one.accel_0p_in_s2 == pytest.approx(batch.accel_0p_in_s2[i], rel=5e-4)
+        # the same orbit to the Newton tolerance (a lone point uses multiple shooting)
+        assert one.stroke_pp_in == pytest.approx(batch.stroke_pp_in[i], rel=1e-6)
+        assert one.accel_0p_in_s2 == pytest.approx(batch.accel_0p_in_s2[i], rel=1e-6)
+
+
+def test_chaotic_point_independent_of_its_batch():
+    """A chaotic clearance point (read as medians over cycles) gives bitwise the same readings
+    alone, in a batch, and after other calls."""
+    plant = CON.plant(38.0, 35.0)
+    eff = Clearance(0.10, 1e4)
+    one = steady_state(plant, 325.0, None, eff, MEAS)
+    assert one.method == "cycles-median"
+    steady_states(plant, np.array([408.0, 535.0]), None, Clearance(0.05, 5e4), MEAS)
+    batch = steady_states([plant, CON.plant(52.0, 0.0), plant], np.array([325.0, 457.0, 600.0]),
+                          None, eff, MEAS, effect_params={"contact_stiffness_lb_in":
+                                                          [1e4, 1e5, 1e4]})
+    assert batch.stroke_pp_in[0] == one.stroke_pp_in
+    assert batch.accel_0p_in_s2[0] == one.accel_0p_in_s2
 
 
 def test_multiple_shooting_and_affine_steps_equal_plain_shooting(monkeypatch):
@@ -123,12 +140,10 @@ def test_multiple_shooting_and_affine_steps_equal_plain_shooting(monkeypatch):
     plant = VAR.plant(68.0, 35.0)
     fric = (plant, 498.0, 8.0, CoulombFriction(100.0), MEAS)
     contact = (VAR.plant(68.0, 0.0), 408.0, 3.0, Clearance(0.01, 1e5), MEAS)
-    clear_cache()
     fast = [steady_state(*fric), steady_state(*contact)]
     assert fast[0].method == fast[1].method == "shooting"
     monkeypatch.setattr(multishoot, "MAX_SEGMENTS", 1)
     monkeypatch.setattr(shooting, "is_affine", lambda model: False)
-    clear_cache()
     plain = [steady_state(*fric), steady_state(*contact)]
     for f, p in zip(fast, plain, strict=True):
         assert f.stroke_pp_in == pytest.approx(p.stroke_pp_in, rel=1e-6)
@@ -141,10 +156,8 @@ def test_non_periodic_fallback_reads_medians(monkeypatch):
     of a periodic response equal the periodic readings."""
     plant = CON.plant(52.0, 0.0)
     eff = Clearance(0.02, 5e4)
-    clear_cache()
     ref = steady_state(plant, 408.0, None, eff, MEAS)
     monkeypatch.setattr(shooting, "MAX_NEWTON", 0)
-    clear_cache()
     fb = steady_state(plant, 408.0, None, eff, MEAS)
     assert fb.method == "cycles-median" and not fb.periodic and fb.n_cycles > 10
     assert fb.stroke_pp_in == pytest.approx(ref.stroke_pp_in, rel=2e-3)
@@ -173,7 +186,6 @@ CASES = [
 def test_fast_solver_matches_bruteforce(case):
     _, machine, spring, weight, freq, damping, effect = case
     plant = (CON if machine == "constant" else VAR).plant(spring, weight)
-    clear_cache()
     fast = steady_state(plant, freq, damping, effect, MEAS)
     chaotic = fast.method == "cycles-median"
     brute = simulate_bruteforce(plant, freq, damping, effect, MEAS,
@@ -200,7 +212,6 @@ def test_fast_solver_matches_bruteforce(case):
 def test_per_point_effect_params_equal_separate_calls(effect, name, values):
     plant = VAR.plant(68.0, 0.0)
     freq = np.array([325.0, 457.0, 535.0])
-    clear_cache()
     r = steady_states(plant, freq, 3.0, effect, MEAS, effect_params={name: values})
     for i, v in enumerate(values):
         one = steady_states(plant, freq[i:i + 1], 3.0, dataclasses.replace(effect, **{name: v}),

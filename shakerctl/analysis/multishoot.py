@@ -164,7 +164,7 @@ def shoot_cold(model: Model, omega: FArray, guess: FArray, seg0: FArray, n_steps
     miss = np.flatnonzero(~orb.converged)
     if miss.size == 0:
         return orb
-    one = shoot(model.take(miss), omega[miss], guess[:, miss], n_steps, warm=False,
+    one = shoot(model.take(miss), omega[miss], guess[:, miss], n_steps,
                 budget=None if budget is None else np.asarray(budget)[miss])
     for name in ("x0", "unstable_dir"):
         getattr(orb, name)[:, miss] = getattr(one, name)

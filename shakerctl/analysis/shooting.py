@@ -6,8 +6,7 @@ crank cycles -- while the nonlinearities (impacts at ~130 Hz, friction reversals
 steps.  Newton's method on the period map ``P(x0) = x(T; x0)`` instead needs ``n + 1``
 integrations of ONE period per iteration (the monodromy matrix by finite differences, which
 also captures the jumps of the Kelvin-Voigt contact force), and converges in a few iterations
-from the linear (rigid-link, describing-function damper) guess or from the previous solution at
-the same point (warm start: a fit moves the parameters a little each call).  Harmonic balance
+from the linear (rigid-link, describing-function damper) guess.  Harmonic balance
 was the alternative; impacts and the friction's sign switch need hundreds of harmonics for
 0.5 % in the filtered acceleration peak, and its dense Jacobian costs more than shooting's.
 
@@ -22,8 +21,7 @@ accurate to ~1e-4 in the readings (checked against adaptive brute-force integrat
 circle (or Newton not converging: period doubling, chaos of an impacting link) is not what a
 machine shows; those points are integrated for ``FALLBACK_CYCLES`` cycles instead and read as
 medians over cycles (an unstable orbit is first left along its unstable Floquet direction:
-marching from it would linger and read the wrong cycle).  Warm starts (:func:`shoot`'s
-``jac0``) first try chord iterations with the cached monodromy: one integration per iteration.
+marching from it would linger and read the wrong cycle).
 
 Lone points and small cold batches (what a single ``steady_state`` or a short serial evaluation
 asks): the cost of a period is then the Python overhead of its ``N`` steps, not the arithmetic,
@@ -72,11 +70,6 @@ STAGNATION_TOL = 1e-5
 FALLBACK_CYCLES = 48
 FALLBACK_SKIP = 8
 UNSTABLE_KICK = 0.05
-CHORD_ITER = 5
-CHORD_CONTRACTION = 0.3
-WARM_FALLBACK_CYCLES = 26
-WARM_FALLBACK_SKIP = 2
-WARM_CHAOTIC_BUDGET = 0
 
 
 @dataclass
@@ -94,16 +87,18 @@ class Orbit:
     mono: FArray               # (B, n_states, n_states): monodromy (NaN if not converged)
 
 
-def n_steps_for(omega: FArray, osc: FArray, dec: FArray) -> int:
-    """Common number of RK4 steps per period for a batch (multiple of 64).
+def n_steps_each(omega: FArray, osc: FArray, dec: FArray) -> NDArray[np.int64]:
+    """RK4 steps per period of each point (a multiple of 64).
 
     ``h * osc <= STEP_RATE`` (accuracy of oscillations: >= 18 steps per contact period) and
     ``h * dec <= DECAY_RATE`` (stability of the stiff decaying modes; RK4's limit is 2.78).
+    The count is the point's own: a point's steady state does not depend on the points it is
+    solved with.
     """
     period = 2.0 * math.pi / np.asarray(omega, float)
-    n = float(np.max(np.maximum(period * osc / STEP_RATE, period * dec / DECAY_RATE)))
-    n_int = max(MIN_STEPS, min(MAX_STEPS, int(math.ceil(n))))
-    return int(math.ceil(n_int / 64) * 64)
+    n = np.ceil(np.maximum(period * osc / STEP_RATE, period * dec / DECAY_RATE))
+    n_int = np.clip(np.nan_to_num(n, nan=MAX_STEPS), MIN_STEPS, MAX_STEPS)
+    return np.asarray(np.ceil(n_int / 64) * 64, dtype=np.int64)
 
 
 Cvs = tuple[CrankValues, CrankValues, CrankValues] | None
@@ -323,53 +318,26 @@ def _unit_dir(unstable_dir: FArray, scale: FArray) -> FArray:
     return np.asarray(unstable_dir / np.where(size > 0, size, 1.0) * scale)
 
 
-def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int, warm: bool,
-          budget: NDArray[np.intp] | None = None, jac0: FArray | None = None) -> Orbit:
+def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int,
+          budget: NDArray[np.intp] | None = None) -> Orbit:
     """Newton shooting for every point of the batch (see the module docstring).
 
-    ``jac0`` (``(B, n, n)``, NaN where unknown): monodromy matrices of nearby solutions (the
-    warm start's); those points first try chord iterations with it -- one integration per
-    iteration instead of ``n + 1`` -- and switch to Newton if they do not contract fast.
-
+    One plain period from ``guess`` first lets the fast (contact, friction) transients die.
     ``budget`` caps the Newton iterations per point; a point also gives up when it has not
     converged after ``STAGNATION_ITER`` iterations to better than ``STAGNATION_TOL`` (no
     quadratic convergence: no isolated stable orbit nearby).  Non-converged points return the
-    iterate with the smallest residual.
+    iterate with the smallest residual.  Every column iterates on its own: a point's orbit
+    does not depend on the other points of the batch.
     """
     nst, b = guess.shape
     cap = np.full(b, MAX_NEWTON) if budget is None else np.asarray(budget)
     scale = state_scale(model, omega)
-    x = np.array(guess, dtype=float, copy=True)
-    if not warm:  # one plain period lets the fast (contact, friction) transients die
-        x, _, _, _ = integrate(model, omega, x, n_steps)
+    x, _, _, _ = integrate(model, omega, np.array(guess, dtype=float, copy=True), n_steps)
     eps = 1e-6 * scale
     conv, stable, gave_up, prev_norm, best_norm, unstable_dir, rec, mono_out = \
         _newton_arrays(b, nst, n_steps)
     prev_x = x.copy()
     best_x = x.copy()
-    eye = np.eye(nst)[None]
-    if jac0 is not None:
-        chord = np.flatnonzero(np.isfinite(jac0[:, 0, 0]))
-        last = np.full(b, np.inf)
-        for _ in range(CHORD_ITER):
-            if chord.size == 0:
-                break
-            xe, rx, ra, rv = integrate(model.take(chord), omega[chord], x[:, chord], n_steps,
-                                       record=chord.size)
-            r = xe - x[:, chord]
-            norm = np.max(np.abs(r) / scale[:, chord], axis=0)
-            for q, arr in zip(rec, (rx, ra, rv), strict=True):
-                q[chord] = arr
-            done = norm < NEWTON_TOL
-            conv[chord[done]] = True
-            mono_out[chord[done]] = jac0[chord[done]]
-            keep = ~done & (norm < CHORD_CONTRACTION * last[chord])
-            last[chord] = norm
-            if np.any(keep):
-                ck = chord[keep]
-                stp = np.linalg.solve(jac0[ck] - eye, -r[:, keep].T[:, :, None])[:, :, 0].T
-                x[:, ck] += stp
-            chord = chord[keep]
     it = 0
     for it in range(1, MAX_NEWTON + 1):  # noqa: B007
         act = _active(it, cap, best_norm, conv, gave_up)

@@ -40,27 +40,29 @@ Readings are NOT quantised or noised here (that is the data generator's job).
 
 Solver choice (details in the modules): linear models -> exact harmonic superposition
 (:mod:`.harmonic`, ~0.1 ms per point); nonlinear -> Newton shooting on the period map with a
-batched fixed-step RK4 that locates the contact switches (:mod:`.shooting`), warm-started
-across calls (chord iterations on the cached monodromy), falling back to many cycles and
-medians for points with no stable periodic orbit (period doubling, chaos of the impacting
-link; an unstable orbit is left along its unstable Floquet direction first).  A lone point or
-small cold batch pays the Python overhead of every sequential RK4 step, so there the friction
-and orifice models use multiple shooting (the period in up to 32 segments, started from the
-describing-function guess at their phases by :func:`_segment_guess` and integrated as one
-batch; points it does not converge are re-solved by plain shooting), and the contact models
+batched fixed-step RK4 that locates the contact switches (:mod:`.shooting`), falling back to
+many cycles and medians for points with no stable periodic orbit (period doubling, chaos of the
+impacting link; an unstable orbit is left along its unstable Floquet direction first). A lone
+point or small cold batch pays the Python overhead of every sequential RK4 step, so there the
+friction and orifice models use multiple shooting (the period in up to 32 segments, started
+from the describing-function guess at their phases by :func:`_segment_guess` and integrated as
+one batch; points it does not converge are re-solved by plain shooting), and the contact models
 with a linear damper step by precomputed RK4 matrices within each contact mode (one matrix
 product per step, located switches as before) -- see :mod:`.shooting` for why (and why not
-multiple shooting with contact).  Whole periods of the contact models with a linear damper
-(shooting and the march of chaotic points) run in compiled code (:mod:`.march_jit`).  Measured
+multiple shooting with contact). Whole periods of the contact models with a linear damper
+(shooting and the march of chaotic points) run in compiled code (:mod:`.march_jit`). Measured
 in ``tests/benchmarks/test_bench_steady.py`` (see the README for the machine): a lone cold
 nonlinear point is 174-8165x the python-control brute force (8165x a chaotic clearance point),
 1140-32745x per point in a batched grid call; agreement with the brute force within 0.05 % on
 these points and within ``TOL_CHAOTIC`` (1.5 %) on chaotic clearance points in
 ``tests/test_steady_state.py`` (the cycle-to-cycle scatter is 1-3 %), unchanged by these
 measures (multiple shooting converges to the same discrete orbit to ``NEWTON_TOL``; the matrix
-steps and the compiled kernel are the same RK4 steps up to rounding).
-``clear_cache()`` forgets the warm starts.  The internals :func:`_guess`, ``dynamics.Model``,
-``dynamics.build_model`` and ``dynamics.rhs`` are used by the test-data generator: keep them.
+steps and the compiled kernel are the same RK4 steps up to rounding). Results depend only on
+the inputs: no state survives a call, and every point is solved with its own RK4 step count
+(:func:`.shooting.n_steps_each`) in a batch of the points that share it, every column iterating
+on its own, so a point's readings do not depend on the other points of the call, their order or
+the call history. The internals :func:`_guess`, ``dynamics.Model``, ``dynamics.build_model``
+and ``dynamics.rhs`` are used by the test-data generator: keep them.
 """
 
 from __future__ import annotations
@@ -171,14 +173,8 @@ def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
     ``steady_states(plants, f, None, Clearance(), meas, effect_params={"gap_in": g,
     "contact_stiffness_lb_in": k})`` evaluates a whole table of parameter sets in ONE batch.
     Per point: ``gap_in``, ``contact_stiffness_lb_in``, ``friction_lb``,
-    ``hydraulic_stiffness_lb_in`` (``rod_length_in`` must be one value per call).  Points that
-    share a batch share its RK4 step count (set by the stiffest point): group points of very
-    different contact stiffness into separate calls for speed.
-
-    Repeated calls with nearby parameters are warm-started from the previous periodic
-    solutions (a module cache keyed by the point, the model's structure and the effect
-    parameters in 5 % bins), with chord iterations on the cached monodromy matrix, so a
-    fit's finite differences are cheap.
+    ``hydraulic_stiffness_lb_in`` (``rod_length_in`` must be one value per call).  Each point
+    is solved with its own RK4 step count, in a batch of the points that share it.
     """
     freq = np.atleast_1d(np.asarray(freq_cpm, dtype=float))
     plist = [plants] * len(freq) if isinstance(plants, Plant) else list(plants)
@@ -190,61 +186,6 @@ def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
         raise ValueError(f"{len(plist)} plants for {len(freq)} frequencies")
     return _solve(plist, freq, damping_lb_s_in, effect, measurement, signals=False,
                   effect_params=effect_params)[0]
-
-
-# point key -> [(log damper coefficient, state at phase 0, periodic)], most recent last
-_Entry = tuple[float, NDArray[np.float64], bool, NDArray[np.float64]]
-_CACHE: dict[tuple[Any, ...], list[_Entry]] = {}
-_CACHE_MAX = 20000
-_CACHE_PER_POINT = 12
-
-
-def _cache_get(key: tuple[Any, ...], coeff: float) -> _Entry | None:
-    """The cached start whose damper coefficient is nearest (in log) to ``coeff``."""
-    entries = _CACHE.get(key)
-    if not entries:
-        return None
-    lc = math.log(coeff) if coeff > 0 else 0.0
-    best = min(entries, key=lambda e: abs(e[0] - lc))
-    if abs(best[0] - lc) > 0.3:
-        return None
-    return best
-
-
-def _cache_put(key: tuple[Any, ...], coeff: float, x0: NDArray[np.float64],
-               periodic: bool, mono: NDArray[np.float64]) -> None:
-    if len(_CACHE) > _CACHE_MAX:
-        _CACHE.clear()
-    lc = math.log(coeff) if coeff > 0 else 0.0
-    entries = [e for e in _CACHE.get(key, []) if abs(e[0] - lc) > 1e-9]
-    entries.append((lc, x0.copy(), periodic, mono.copy()))
-    _CACHE[key] = entries[-_CACHE_PER_POINT:]
-
-
-def clear_cache() -> None:
-    """Forget the warm starts (for timing comparisons)."""
-    _CACHE.clear()
-
-
-def _structure_key(model: Model) -> tuple[Any, ...]:
-    return (model.machine, type(model.kin).__name__, model.clearance is not None,
-            type(model.damper).__name__, model.maxwell, model.r)
-
-
-def _bins(v: FArray) -> FArray:
-    """Effect parameters in 5 % bins (log): a warm start comes from the same bin only."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.round(np.log(np.abs(v)) / 0.05)
-    return np.where(np.isfinite(out), out, 1e9)
-
-
-def _point_keys(model: Model, omega: FArray) -> list[tuple[Any, ...]]:
-    sk = _structure_key(model)
-    b = len(omega)
-    eff = [_bins(getattr(model, f)) if getattr(model, f).size else np.zeros(b)
-           for f in ("gap", "kc", "fric", "k_h")]
-    return [sk + tuple(float(v) for v in vals) for vals in zip(
-        model.m1, model.m2, model.m3, model.k, model.cb, omega, *eff, strict=True)]
 
 
 def _guess(model: Model, omega: FArray, measurement: MeasurementModel) -> dict[str, FArray]:
@@ -304,7 +245,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
         vr = lin["v_rel_amp"] if machine == "variable" else np.full(b, np.nan)
         out = SteadyReadings(freq, lin["stroke"], lin["accel"], lin["accel_raw"], vr,
                              np.ones(b, bool), ("frequency-domain",) * b)
-        states = []
+        states: list[SteadyState] = []
         if signals:
             m = lin["x_beam"].shape[1]
             for i in range(b):
@@ -315,53 +256,76 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
                                           lin["a_filt"][i], float(vr[i])))
         return out, states
     guess = _guess(model, omega, measurement)
-    x0 = guess["state0"].copy()
-    keys = _point_keys(model, omega)
-    coeffs = np.where(np.isfinite(model.coeff), model.coeff, 1.0)
-    hits = [_cache_get(k, float(c)) for k, c in zip(keys, coeffs, strict=True)]
-    warm_cols = [i for i, h in enumerate(hits) if h is not None]
-    budget = np.full(b, _sh.MAX_NEWTON)
-    was_chaotic = np.zeros(b, bool)
-    chaotic_start = x0.copy()
-    jac0 = np.full((b, model.n_states, model.n_states), np.nan)
-    for i in warm_cols:
-        hit = hits[i]
-        assert hit is not None
-        x0[:, i] = hit[1]
-        jac0[i] = hit[3]
-        if not hit[2]:
-            budget[i] = _sh.WARM_CHAOTIC_BUDGET
-            was_chaotic[i] = True
-            chaotic_start[:, i] = hit[1]
     osc, dec = fastest_rates(model, omega, guess["v_rel_amp"])
-    n_steps = _sh.n_steps_for(omega, osc, dec)
-    warm = len(warm_cols) == b
-    nseg = 1 if (warm_cols or model.maxwell) else _ms.segments_for(
-        b, n_steps, model.clearance is not None)
-    if nseg > 1:
-        orb = _ms.shoot_cold(model, omega, x0, _segment_guess(model, omega, guess, nseg),
-                             n_steps, budget=budget)
-    else:
-        orb = _sh.shoot(model, omega, x0, n_steps, warm=warm, budget=budget, jac0=jac0)
-    good = orb.stable
-    for i in map(int, np.flatnonzero(good)):
-        _cache_put(keys[i], float(coeffs[i]), orb.x0[:, i], True, orb.mono[i])
+    steps = _sh.n_steps_each(omega, osc, dec)
+    # every point is solved with its own step count, in a batch of the points that share it:
+    # a point's readings do not depend on the other points of the call
+    parts = [np.flatnonzero(steps == n) for n in np.unique(steps)]
+    solved = [_solve_nonlinear(model.take(ix), omega[ix], _take_guess(guess, ix), int(n),
+                               measurement) for ix, n in zip(parts, np.unique(steps),
+                                                             strict=True)]
     stroke = np.full(b, np.nan)
     accel = np.full(b, np.nan)
     raw = np.full(b, np.nan)
     vamp = np.full(b, np.nan)
+    good = np.zeros(b, bool)
     methods = ["shooting"] * b
-    ncyc = np.ones(b, int)
-    sig_x: list[FArray] = [np.empty(0)] * b
-    sig_a: list[FArray] = [np.empty(0)] * b
-    sig_f: list[FArray] = [np.empty(0)] * b
+    states = []
+    sig: dict[int, tuple[FArray, FArray, FArray, int, int, int]] = {}
+    for ix, n, part in zip(parts, np.unique(steps), solved, strict=True):
+        stroke[ix], accel[ix], raw[ix], vamp[ix] = (part["stroke"], part["accel"],
+                                                    part["accel_raw"], part["v_rel_amp"])
+        good[ix] = part["periodic"]
+        for j, i in enumerate(map(int, ix)):
+            methods[i] = "shooting" if part["periodic"][j] else "cycles-median"
+            if signals:
+                sig[i] = (part["x_beam"][j], part["a_beam"][j], part["a_filt"][j],
+                          int(part["n_cycles"][j]), int(n), int(part["iterations"]))
+    if machine == "constant":
+        vamp[:] = np.nan
+    out = SteadyReadings(freq, stroke, accel, raw, vamp, good.copy(), tuple(methods))
+    if signals:
+        for i in range(b):
+            sx, sa, sf, ncyc, n_steps, iters = sig[i]
+            t = np.arange(n_steps) * (2.0 * np.pi / omega[i]) / n_steps
+            states.append(SteadyState(float(freq[i]), float(stroke[i]), float(accel[i]),
+                                      float(raw[i]), t, sx, sa, sf, float(vamp[i]),
+                                      bool(good[i]), methods[i], ncyc,
+                                      {"n_steps": n_steps, "newton_iterations": iters}))
+    return out, states
+
+
+def _take_guess(guess: dict[str, FArray], ix: NDArray[np.intp]) -> dict[str, FArray]:
+    """The describing-function guess (:func:`_guess`) of the points ``ix``."""
+    return {k: (v[:, ix] if k == "state0" else v[ix]) for k, v in guess.items()}
+
+
+def _solve_nonlinear(model: Model, omega: FArray, guess: dict[str, FArray], n_steps: int,
+                     measurement: MeasurementModel) -> dict[str, Any]:
+    """Periodic steady states of a batch sharing ``n_steps``: shooting from the guess, and
+    the many-cycles march (medians) for the points with no stable periodic orbit."""
+    b = omega.size
+    x0 = guess["state0"].copy()
+    nseg = 1 if model.maxwell else _ms.segments_for(b, n_steps, model.clearance is not None)
+    if nseg > 1:
+        orb = _ms.shoot_cold(model, omega, x0, _segment_guess(model, omega, guess, nseg),
+                             n_steps)
+    else:
+        orb = _sh.shoot(model, omega, x0, n_steps)
+    good = orb.stable
+    out: dict[str, Any] = {k: np.full(b, np.nan) for k in ("stroke", "accel", "accel_raw",
+                                                            "v_rel_amp")}
+    out.update(periodic=good.copy(), n_cycles=np.ones(b, int), iterations=orb.iterations,
+               x_beam=[np.empty(0)] * b, a_beam=[np.empty(0)] * b, a_filt=[np.empty(0)] * b)
     if np.any(good):
         gi = np.flatnonzero(good)
         rd = _hb.readings(orb.x_beam[gi], orb.a_beam[gi], omega[gi], measurement)
-        stroke[gi], accel[gi], raw[gi] = rd["stroke"], rd["accel"], rd["accel_raw"]
-        vamp[gi] = 0.5 * (orb.v_rel[gi].max(axis=1) - orb.v_rel[gi].min(axis=1))
+        out["stroke"][gi], out["accel"][gi] = rd["stroke"], rd["accel"]
+        out["accel_raw"][gi] = rd["accel_raw"]
+        out["v_rel_amp"][gi] = 0.5 * (orb.v_rel[gi].max(axis=1) - orb.v_rel[gi].min(axis=1))
         for j, i in enumerate(map(int, gi)):
-            sig_x[i], sig_a[i], sig_f[i] = orb.x_beam[i], orb.a_beam[i], rd["a_filt"][j]
+            out["x_beam"][i], out["a_beam"][i] = orb.x_beam[i], orb.a_beam[i]
+            out["a_filt"][i] = rd["a_filt"][j]
     bad = np.flatnonzero(~good)
     if bad.size:
         start = orb.x0[:, bad]
@@ -370,38 +334,16 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
         start = start + np.where(orb.converged[bad], _sh.UNSTABLE_KICK, 0.0) * \
             orb.unstable_dir[:, bad]
         start = np.where(np.isfinite(start), start, guess["state0"][:, bad])
-        # points that were already non-periodic at the last call start on their attractor
-        rewarm = bool(np.all(was_chaotic[bad]))
-        cycles = _sh.WARM_FALLBACK_CYCLES if rewarm else _sh.FALLBACK_CYCLES
-        skip = _sh.WARM_FALLBACK_SKIP if rewarm else _sh.FALLBACK_SKIP
-        if rewarm:
-            start = chaotic_start[:, bad]
-        sub = model.take(bad)
-        xend, rx, ra, rv = _sh.march(sub, omega[bad], start, n_steps, cycles)
-        med = _cycle_medians(rx, ra, rv, omega[bad], n_steps, measurement, skip)
+        _, rx, ra, rv = _sh.march(model.take(bad), omega[bad], start, n_steps,
+                                  _sh.FALLBACK_CYCLES)
+        med = _cycle_medians(rx, ra, rv, omega[bad], n_steps, measurement, _sh.FALLBACK_SKIP)
+        for key in ("stroke", "accel", "accel_raw", "v_rel_amp"):
+            out[key][bad] = med[key]
+        out["n_cycles"][bad] = med["n_cycles"]
         for j, i in enumerate(map(int, bad)):
-            if np.all(np.isfinite(xend[:, j])):
-                # settled onto a periodic orbit after all: next time try Newton again
-                _cache_put(keys[i], float(coeffs[i]), xend[:, j], bool(med["settled"][j]),
-                           np.full((model.n_states, model.n_states), np.nan))
-        for j, i in enumerate(map(int, bad)):
-            stroke[i], accel[i], raw[i], vamp[i] = (med["stroke"][j], med["accel"][j],
-                                                    med["accel_raw"][j], med["v_rel_amp"][j])
-            methods[i] = "cycles-median"
-            ncyc[i] = med["n_cycles"]
-            sig_x[i], sig_a[i], sig_f[i] = med["x_beam"][j], med["a_beam"][j], med["a_filt"][j]
-    if machine == "constant":
-        vamp[:] = np.nan
-    out = SteadyReadings(freq, stroke, accel, raw, vamp, good.copy(), tuple(methods))
-    states = []
-    if signals:
-        for i in range(b):
-            t = np.arange(n_steps) * (2.0 * np.pi / omega[i]) / n_steps
-            states.append(SteadyState(float(freq[i]), float(stroke[i]), float(accel[i]),
-                                      float(raw[i]), t, sig_x[i], sig_a[i], sig_f[i],
-                                      float(vamp[i]), bool(good[i]), methods[i], int(ncyc[i]),
-                                      {"n_steps": n_steps, "newton_iterations": orb.iterations}))
-    return out, states
+            out["x_beam"][i], out["a_beam"][i] = med["x_beam"][j], med["a_beam"][j]
+            out["a_filt"][i] = med["a_filt"][j]
+    return out
 
 
 def _cycle_medians(rx: FArray, ra: FArray, rv: FArray, omega: FArray, n_steps: int,
@@ -424,9 +366,7 @@ def _cycle_medians(rx: FArray, ra: FArray, rv: FArray, omega: FArray, n_steps: i
     dist = np.abs(st / m_st[:, None] - 1.0) + np.abs(ac / m_ac[:, None] - 1.0)
     rep = np.argmin(dist, axis=1)
     ib = np.arange(b)
-    settled = (np.ptp(st, axis=1) < 1e-5 * m_st) & (np.ptp(ac, axis=1) < 1e-5 * m_ac)
     return {"stroke": m_st, "accel": m_ac, "accel_raw": np.median(rw, axis=1),
-            "settled": settled,
             "v_rel_amp": np.median(va, axis=1), "n_cycles": cycles - skip,
             "x_beam": xs[ib, rep], "a_beam": a_s[ib, rep], "a_filt": fs[ib, rep]}
 

@@ -1,12 +1,12 @@
-"""Benchmark: ``diagnose`` on the thesis's measured file (issue 3 target: < 30 s on 2 cores).
+"""Benchmark: ``diagnose`` on the thesis's measured file (target: < 30 s on 2 cores).
 
-Cold start: the diagnosis's table cache and the steady-state solver's warm-start cache are
-cleared first, so every steady state is computed.  The straightforward alternative -- bounded
-least squares on every candidate with the steady-state solver inside the residual (finite
--difference Jacobian over all parameters, per-angle damping included), refitted for every
-leave-one-frequency-out fold -- is far too slow to run here; its cost is *estimated* in the
-same run from the measured time of one model evaluation at all points of each candidate, times
-``(n_params + 1)`` evaluations per iteration, 15 iterations, ``1 + n_frequencies`` fits.
+Cold start: the diagnosis's table cache is cleared first, so every steady state is computed.
+The straightforward alternative -- bounded least squares on every candidate with the
+steady-state solver inside the residual (finite-difference Jacobian over all parameters,
+per-angle damping included), refitted for every leave-one-frequency-out fold -- is far too
+slow to run here; its cost is *estimated* in the same run from the measured time of one model
+evaluation at all points of each candidate, times ``(n_params + 1)`` evaluations per
+iteration, 15 iterations, ``1 + n_frequencies`` fits.
 Times are wall clock and CPU summed over the main and worker processes (the cores are shared:
 the CPU total is what one free core would take, an upper bound for 2 free cores).  Run:
 ``python -m pytest tests/benchmarks/test_bench_diagnose.py -s``.
@@ -20,7 +20,6 @@ import time
 
 import numpy as np
 
-from shakerctl.analysis import steady
 from shakerctl.analysis.diagnose import diagnose
 from shakerctl.analysis.diagnose.candidates import Context, catalogue
 from shakerctl.analysis.diagnose.fit import clear_table_cache, make_problem
@@ -46,7 +45,6 @@ def _straightforward_estimate() -> float:
                 prob.n, cand.n_global)
             local = None if cand.local is None else np.full(prob.n, float(
                 np.sqrt(cand.local.lo * cand.local.hi)))
-            steady.clear_cache()
             t0 = time.perf_counter()
             cand.evaluate(ctx, prob.freq, prob.spring, prob.weight, local, theta)
             one = time.perf_counter() - t0
@@ -68,7 +66,6 @@ def _reference_loop_s() -> float:
 def test_bench_diagnose_measured_file() -> None:
     ref = _reference_loop_s()
     clear_table_cache()
-    steady.clear_cache()
     t0, c0 = time.perf_counter(), time.process_time()
     k0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     diag = diagnose(MEASURED)

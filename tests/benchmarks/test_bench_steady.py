@@ -4,12 +4,11 @@ Run: ``python -m pytest tests/benchmarks/test_bench_steady.py -s``.
 
 For one point per effect, the brute force (``simulate_bruteforce``: ``input_output_response``
 of ``nlsys`` from the linear steady state until the slowest mode has decayed, LSODA, rtol
-1e-6) is timed against the fast solver on the same point -- alone (cold, no warm start) and
+1e-6) is timed against the fast solver on the same point -- alone and
 per point of a batched call on the machine's whole thesis grid (36 constant-machine points,
-80 variable-machine points; the way a fit calls it, cold) -- and the readings are compared
+80 variable-machine points; the way a fit calls it) -- and the readings are compared
 (must agree to 0.5 %).  The 100x requirement is asserted on the batched per-point cost and on
-the lone cold point.  Then the batched throughput cold and warm (a fit's next call with the
-damping moved by 0.1 %).
+the lone point.  Then the batched throughput on each machine's grid.
 """
 
 from __future__ import annotations
@@ -22,7 +21,6 @@ import numpy as np
 import pytest
 
 from shakerctl.analysis.steady import (
-    clear_cache,
     simulate_bruteforce,
     steady_state,
     steady_states,
@@ -69,7 +67,6 @@ def _best_of(fn, n=3):
     best = np.inf
     out = None
     for _ in range(n):
-        clear_cache()
         t0 = time.perf_counter()
         out = fn()
         best = min(best, time.perf_counter() - t0)
@@ -123,19 +120,14 @@ GRID_CASES = [
 def test_batched_grid_throughput(case):
     machine, eff = case
     plants, freq, c = _grid_damping(machine, eff)
-    clear_cache()
     t0 = time.perf_counter()
     r = steady_states(plants, freq, c, eff, MEAS)
-    t_cold = time.perf_counter() - t0
-    c2 = None if c is None else c * 1.001
-    t0 = time.perf_counter()
-    steady_states(plants, freq, c2, eff, MEAS)
-    t_warm = time.perf_counter() - t0
+    t_all = time.perf_counter() - t0
     n = len(freq)
     nonper = sum(m == "cycles-median" for m in r.method)
-    print(f"\n[{machine} grid, {eff.name if eff else 'baseline'}] {n} points: cold "
-          f"{t_cold:.2f} s ({1e3 * t_cold / n:.1f} ms/point), warm {t_warm:.2f} s "
-          f"({1e3 * t_warm / n:.1f} ms/point); {nonper} non-periodic (median over cycles)")
+    print(f"\n[{machine} grid, {eff.name if eff else 'baseline'}] {n} points: "
+          f"{t_all:.2f} s ({1e3 * t_all / n:.1f} ms/point); {nonper} non-periodic "
+          f"(median over cycles)")
     assert np.all(np.isfinite(r.stroke_pp_in)) and np.all(np.isfinite(r.accel_0p_in_s2))
 
 

@@ -72,8 +72,9 @@ def evaluate_parallel(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: 
                       theta: Arr) -> tuple[Arr, Arr]:
     """:func:`evaluate` split over worker processes by global-parameter set.
 
-    Chunks hold whole parameter sets, largest stiffness first (the solver's step is set by the
-    stiffest point of a batch, so a chunk of equal stiffness wastes no steps).
+    Chunks hold whole parameter sets, largest stiffness first (the stiffest sets take the most
+    RK4 steps).  A point's readings do not depend on its chunk
+    (:func:`shakerctl.analysis.steady.steady_states` solves every point on its own step count).
     """
     n_work = workers()
     th = np.asarray(theta, dtype=float).reshape(len(f), -1)
