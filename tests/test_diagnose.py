@@ -18,7 +18,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from shakerctl.analysis.diagnose import MARGIN, MachineDiagnosis, diagnose
+from shakerctl.analysis.diagnose import MARGIN, CandidateResult, MachineDiagnosis, diagnose
+from shakerctl.analysis.diagnose.core import decide
+from shakerctl.analysis.diagnose.result import Decision
 from shakerctl.analysis.measured import COLUMNS, load_measured, parse_measured
 from shakerctl.cli.app import app
 from shakerctl.errors import InputError
@@ -123,13 +125,9 @@ def _dataset(machine: str, effect: str, seed: int) -> gen.Dataset:
     return gen.generate(machine, effect, seed)  # slow: brute force for every point
 
 
-def _detectable(ds: gen.Dataset, md: MachineDiagnosis) -> bool:
-    """Could any diagnosis see the hidden effect?  The TRUE model (hidden parameters and the
-    generator's per-angle damping, exact fast steady state) must beat the fitted baseline's
-    score by the margin; otherwise the data do not show the effect (it is absorbed by the
-    per-angle damping or below the reading noise) and only a wrong name is a failure."""
-    if ds.effect == "none":
-        return True
+def _true_score(ds: gen.Dataset, md: MachineDiagnosis) -> float:
+    """The score of the TRUE model (hidden parameters and the generator's per-angle damping,
+    exact fast steady state), with the parameter count of the fitted effect."""
     from shakerctl.analysis.diagnose.candidates import Context, catalogue
     from shakerctl.analysis.diagnose.core import _chi2, score
 
@@ -144,9 +142,8 @@ def _detectable(ds: gen.Dataset, md: MachineDiagnosis) -> bool:
         local = np.array([gen.per_angle_damping(ds.scenario, ds.effect, v, k, w)
                           for v, k, w in zip(prob.valve, prob.spring, prob.weight, strict=True)])
     s, a = cand.evaluate(ctx, prob.freq, prob.spring, prob.weight, local, theta)
-    true_score = score(*_chi2(prob, s, a), md.chosen.n_params if md.best_effect == ds.effect
-                       else md.baseline.n_params + cand.n_global)
-    return true_score < md.baseline.score - MARGIN
+    return score(*_chi2(prob, s, a), md.chosen.n_params if md.best_effect == ds.effect
+                 else md.baseline.n_params + cand.n_global)
 
 
 @pytest.mark.parametrize(("machine", "effect", "seed"), CASES,
@@ -160,7 +157,14 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
     ok_name = md.best_effect == effect
     ok_par = all(abs(e) <= 0.30 for e in errs.values())
     ok_gain = effect == "none" or max(gains) > 1.0
-    detectable = _detectable(ds, md)
+    # could any diagnosis see the hidden effect?  The true model must beat the fitted
+    # baseline's score by the margin; otherwise the data do not show the effect (it is
+    # absorbed by the per-angle damping or below the reading noise): only a wrong name fails
+    # (beyond the true model's numerical tolerance: a chaotic model near the threshold may
+    # fall on either side of it on another machine)
+    true_score = math.nan if effect == "none" else _true_score(ds, md)
+    tol = max([c.score_tol for c in md.candidates if c.effect == effect] + [0.0])
+    detectable = effect == "none" or true_score < md.baseline.score - MARGIN - tol
     RESULTS[(machine, effect, seed)] = {"found": md.best_effect, "param_err": errs,
                                         "gain": md.gain, "ok": ok_name and ok_par and ok_gain,
                                         "detectable": detectable, "params": ds.params}
@@ -177,19 +181,13 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
                      f"{md.margin:g})")
     assert ok_name, f"hidden {effect} {ds.params}, diagnosed {md.best_effect}\n{diag.report()}"
     assert ok_gain, f"gain {md.gain}"
-    if not ok_par:
-        # counted as a failure in the tally.  Excused only where the diagnosis itself reports
-        # that these data do not determine the parameter to 30 % (3 of its standard errors
-        # exceed 30 % of the value) and the error is within those 3 standard errors; a
-        # parameter reported as well determined but wrong fails
-        est = {e.name: e for e in md.chosen.estimates if e.group is None}
-        loose = [k for k, e in errs.items() if abs(e) > 0.30 and est[k].stderr is not None
-                 and 3.0 * est[k].stderr > 0.30 * est[k].value
-                 and abs(est[k].value - ds.params[k]) <= 3.0 * est[k].stderr]
-        if loose and all(abs(errs[k]) <= 0.30 or k in loose for k in errs):
-            pytest.xfail(f"the data determine {loose} only to "
-                         + ", ".join(f"{est[k].stderr / est[k].value:.0%}" for k in loose)
-                         + f" (1 sigma): errors {errs}")
+    if not ok_par and md.chosen.score <= true_score + md.chosen.score_tol:
+        # counted as a failure in the tally.  The fitted parameters score as well as the true
+        # ones or better: the data prefer (or cannot tell apart) the fitted values, so the
+        # error is what these data support, not a failure of the search.  A fit that scores
+        # worse than the truth and misses a parameter by more than 30 % fails
+        pytest.xfail(f"the fitted parameters score {md.chosen.score - true_score:+.1f} against "
+                     f"the true ones: the data do not determine them better; errors {errs}")
     assert ok_par, f"parameter errors {errs}"
     if effect != "none":
         assert md.chosen.score < md.baseline.score
@@ -221,6 +219,63 @@ def test_rod_kinematics_unidentifiable_from_strokes() -> None:
     assert "the strokes cannot show it" in diag.report()
 
 
+# --- the choice -------------------------------------------------------------------------------
+
+def _scored(effect: str, score: float, n_params: int, tol: float = 1e-3,
+            prior: float = 0.0) -> CandidateResult:
+    nan = math.nan
+    return CandidateResult(effect, "", "", {}, (), np.zeros(1), np.zeros(1), nan, nan, nan, nan,
+                           nan, nan, 1, 1, n_params, score, nan, nan, score_tol=tol,
+                           prior_penalty=prior)
+
+
+ORDER = ["baseline", "clearance", "rod_kinematics", "sensor_gain", "clearance+sensor_gain"]
+
+
+def test_decide_names_the_simplest_of_the_tied() -> None:
+    """Within the margin of the best, the fewest parameters win, whichever scores lower."""
+    base = _scored("baseline", 100.0, 0)
+    both = [_scored("clearance+sensor_gain", 40.0, 3, tol=1.0, prior=2.0),
+            _scored("clearance", 42.0, 2, tol=1.0)]
+    d = decide(base, both, ORDER)
+    assert d.best_effect == "clearance" and d.tied == ("clearance", "clearance+sensor_gain")
+    assert d.robust
+    # a separation beyond the margin and the tolerances names the better model
+    far = [_scored("clearance+sensor_gain", 20.0, 3, tol=5.0), _scored("clearance", 44.0, 2,
+                                                                        tol=5.0)]
+    assert decide(base, far, ORDER) == Decision("clearance+sensor_gain",
+                                                ("clearance+sensor_gain",), True)
+    # equal parameter counts: the one without a prior penalty (a physical effect)
+    pair = [_scored("sensor_gain", 50.0, 1, prior=2.0), _scored("rod_kinematics", 50.3, 1)]
+    assert decide(base, pair, ORDER).best_effect == "rod_kinematics"
+
+
+def test_decide_flags_scores_near_a_threshold() -> None:
+    """A score within its tolerance of a threshold: the choice is reported as not robust."""
+    base = _scored("baseline", 100.0, 0)
+    near_tie = [_scored("clearance+sensor_gain", 40.0, 3, tol=5.0), _scored("clearance", 47.0, 2,
+                                                                            tol=5.0)]
+    d = decide(base, near_tie, ORDER)
+    assert not d.robust and d.best_effect == "clearance+sensor_gain"
+    near_base = [_scored("clearance", 92.0, 2, tol=5.0)]
+    d = decide(base, near_base, ORDER)
+    assert d.best_effect == "clearance" and not d.robust
+    assert decide(base, [_scored("rod_kinematics", 99.0, 1)], ORDER) == Decision("none", (),
+                                                                                 True)
+
+
+def test_decide_is_invariant_to_order_and_tiny_changes() -> None:
+    """The choice depends on the scores, not on their order or on 1e-9 changes."""
+    base = _scored("baseline", 100.0, 0)
+    cands = [_scored("clearance", 44.0, 2, tol=5.0), _scored("clearance+sensor_gain", 44.0, 3,
+                                                             tol=5.0),
+             _scored("sensor_gain", 70.0, 1), _scored("rod_kinematics", 99.0, 1)]
+    ref = decide(base, cands, ORDER)
+    for eps in (1e-9, -1e-9):
+        moved = [dataclasses.replace(c, score=c.score * (1 + eps)) for c in reversed(cands)]
+        assert decide(base, moved, ORDER) == ref
+
+
 # --- the CLI ----------------------------------------------------------------------------------
 
 def _scenario_file(tmp_path: Path) -> Path:
@@ -243,12 +298,14 @@ def test_cli_json_and_text(tmp_path: Path) -> None:
     doc = json.loads(res.stdout)
     assert list(doc) == ["constant"]
     m = doc["constant"]
-    assert set(m) == {"best_effect", "baseline", "candidates", "gain"}
+    assert set(m) == {"best_effect", "not_separable", "decision_robust", "baseline",
+                      "candidates", "gain"}
+    assert isinstance(m["decision_robust"], bool) and m["best_effect"] not in m["not_separable"]
     assert set(m["baseline"]) == {"stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in"}
     assert set(m["gain"]) == {"stroke_rms_ratio", "accel_log_rms_ratio", "cv_stroke_rms_ratio"}
     assert [c["effect"] for c in m["candidates"]] and all(
         set(c) == {"effect", "params", "stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in",
-                   "score"} for c in m["candidates"])
+                   "score", "score_tolerance"} for c in m["candidates"])
     scores = [c["score"] for c in m["candidates"]]
     assert scores == sorted(scores)
     assert set(m["candidates"][[c["effect"] for c in m["candidates"]].index("clearance")]

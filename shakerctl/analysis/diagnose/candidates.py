@@ -77,6 +77,16 @@ class Context:
 Evaluator = Callable[[Context, Arr, Arr, Arr, Arr | None, Arr], tuple[Arr, Arr]]
 
 
+#: numerical tolerance of a score: how far it moves when the rounding of the machine changes
+#: (measured: the data scaled by 1 +- 1e-9, numpy without its AVX-512 paths, one worker instead
+#: of two; ``tests/test_reproducible.py``).  Linear and periodic models reproduce their scores
+#: to 1e-6; an impacting link is chaotic at most fitted gaps, its readings are medians over
+#: cycles, and its fitted score moved by up to 4.6 (a hidden-clearance dataset) and 1.6 (the
+#: thesis's file), because the exact chi-square changes steeply with the contact stiffness
+SCORE_TOL_LINEAR = 1e-3
+SCORE_TOL_IMPACT = 5.0
+
+
 @dataclass(frozen=True)
 class Candidate:
     """One model: the baseline or the baseline extended by one effect."""
@@ -95,6 +105,8 @@ class Candidate:
     #: a combination "<base>+sensor_gain": the base candidate, whose tables it reuses (the gain
     #: scales the accelerations only, so it needs no steady state of its own)
     base: Candidate | None = None
+    #: numerical tolerance of the candidate's score (see :data:`SCORE_TOL_IMPACT`)
+    score_tol: float = SCORE_TOL_LINEAR
 
     @property
     def n_global(self) -> int:
@@ -235,7 +247,7 @@ def _single(machine: str) -> tuple[Candidate, ...]:
             Candidate("clearance", machine, (GAP, CONTACT), None, _nonlinear("clearance"),
                       _CLEARANCE,
                       "impacts: acceleration peaks (through the 500 Hz recording), little stroke",
-                      nonlinear=True),
+                      nonlinear=True, score_tol=SCORE_TOL_IMPACT),
             Candidate("rod_kinematics", machine, (ROD,), None, _rod,
                       "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                       "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
@@ -250,7 +262,7 @@ def _single(machine: str) -> tuple[Candidate, ...]:
                       "coefficient per valve angle, structural beam damping", "-"),
             Candidate("clearance", machine, (GAP, CONTACT), DAMPING_NL, _nonlinear("clearance"),
                       _CLEARANCE, "impacts: acceleration peaks, strokes at closed valve",
-                      nonlinear=True),
+                      nonlinear=True, score_tol=SCORE_TOL_IMPACT),
             Candidate("rod_kinematics", machine, (ROD,), DAMPING, _rod,
                       "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                       "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),

@@ -13,10 +13,18 @@ resolution (``sigma = max(sigma_hat, sigma_res)``), up to a constant::
 parameters (per-angle damping included).  Below the resolution a better fit still counts, at
 the known noise level; above it, misfit counts on the log scale, so a gross misfit of one
 quantity does not swamp the other.  A candidate's ``prior_penalty`` (-2 ln of its prior odds;
-only the sensor-gain alternative has one) is added.  A candidate is named only if its score beats
-the baseline's by more than :data:`MARGIN` (strong evidence on the BIC scale); otherwise the
-diagnosis is ``none``.  Candidates within :data:`MARGIN` of the best are reported as not
-separable by the data.
+only the sensor-gain alternative has one) is added.
+
+The choice (:func:`decide`): the candidates that beat the baseline's score by more than
+:data:`MARGIN` (strong evidence on the BIC scale) and come within :data:`MARGIN` of the best
+score are not separable by the data; of those the *simplest* is named -- fewest fitted
+parameters, then no prior penalty, then the catalogue's order -- so a choice between models the
+data cannot separate is made by a rule, never by which score is lower by chance.  No candidate
+beating the baseline by :data:`MARGIN`: ``none``.  Every score carries its numerical tolerance
+(:data:`.candidates.SCORE_TOL_IMPACT` for the chaotic impact models, the scatter the rounding
+of another machine causes); where a score lies within the tolerances of a threshold of the
+rule, the decision is reported as not robust (``decision_robust: false``): another machine may
+name another cause of the tied set.
 """
 
 from __future__ import annotations
@@ -44,7 +52,12 @@ from shakerctl.analysis.diagnose.fit import (
     zoom,
 )
 from shakerctl.analysis.diagnose.polish import polish
-from shakerctl.analysis.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
+from shakerctl.analysis.diagnose.result import (
+    CandidateResult,
+    Decision,
+    Diagnosis,
+    MachineDiagnosis,
+)
 from shakerctl.analysis.measured import MeasuredData, load_measured
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
@@ -212,7 +225,8 @@ def _result(fd: _Fitted, prob: Problem, ctx: Context, exact: bool) -> CandidateR
         stroke_rms_in=srms, accel_log_rms=arms, cv_stroke_rms_in=fd.cv_s, cv_accel_log_rms=cv_a,
         chi2_stroke=x_s, chi2_accel=x_a, n_stroke=n_s, n_accel=n_a, n_params=k,
         score=score(x_s, x_a, n_s, n_a, k) + cand.prior_penalty, stroke_span_in=ds,
-        accel_log_span=da, exact=exact, refined=fd.refined if _zoomable(cand) else None)
+        accel_log_span=da, exact=exact, refined=fd.refined if _zoomable(cand) else None,
+        score_tol=cand.score_tol, prior_penalty=cand.prior_penalty)
 
 
 def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: float,
@@ -241,19 +255,55 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
     if cv:
         fitted = {n: _cross_validated(fd, prob) for n, fd in fitted.items()}
     results = [_result(fd, prob, ctx, exact=_exact_metrics(fd)) for fd in fitted.values()]
-    # exact ties go to the catalogue's order
     order = {c.name: i for i, c in enumerate(cands)}
-    results.sort(key=lambda r: (round(r.score, 6), order[r.effect]))
+    results.sort(key=lambda r: (r.score, order[r.effect]))
     # the leading candidates are re-evaluated with the exact model before the choice
     for i, r in enumerate(results):
         if not r.exact and r.score < base.score:
             results[i] = _result(fitted[r.effect], prob, ctx, exact=True)
-    results.sort(key=lambda r: (round(r.score, 6), order[r.effect]))
-    best = "none"
-    if results and results[0].score < base.score - MARGIN:
-        best = results[0].effect
-    return MachineDiagnosis(prob.machine, prob, base, tuple(results), best, MARGIN,
-                            beam_damping_ratio)
+    results.sort(key=lambda r: (r.score, order[r.effect]))
+    dec = decide(base, results, [c.name for c in cands])
+    return MachineDiagnosis(prob.machine, prob, base, tuple(results), dec.best_effect, MARGIN,
+                            beam_damping_ratio, dec)
+
+
+def decide(base: CandidateResult, results: Sequence[CandidateResult],
+           catalogue_order: Sequence[str], margin: float = MARGIN) -> Decision:
+    """The named cause, the candidates the data cannot separate from it, and whether the
+    choice is robust to the scores' numerical tolerance (see the module docstring).
+
+    Parameters
+    ----------
+    base
+        the fitted baseline.
+    results
+        the fitted candidates (any order).
+    catalogue_order
+        candidate names in the catalogue's order (the last tie rule).
+    margin
+        the score difference counted as strong evidence.
+
+    Returns
+    -------
+    Decision
+        ``best_effect`` (``"none"`` if no candidate beats the baseline by ``margin``),
+        ``tied`` (the candidates not separable from the best, the named one first) and
+        ``robust``.
+    """
+    if not results:
+        return Decision("none", (), True)
+    top = min(r.score for r in results)
+    rank = {n: i for i, n in enumerate(catalogue_order)}
+    tied = sorted((r for r in results
+                   if r.score < base.score - margin and r.score <= top + margin),
+                  key=lambda r: (r.n_params, r.prior_penalty, rank[r.effect]))
+    best = tied[0].effect if tied else "none"
+    # the best score is uncertain by the tolerance of the candidates that may hold it
+    top_tol = max(r.score_tol for r in results if r.score <= top + r.score_tol)
+    robust = all(abs(r.score - (base.score - margin)) > r.score_tol + base.score_tol
+                 and (r.score <= top or abs(r.score - (top + margin)) > r.score_tol + top_tol)
+                 for r in results)
+    return Decision(best, tuple(r.effect for r in tied), robust)
 
 
 def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | None = None,

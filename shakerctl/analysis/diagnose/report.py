@@ -160,10 +160,14 @@ def render_machine(md: MachineDiagnosis) -> str:
                f"{_f(b.accel_log_rms, '.3f'):>12} {b.cv_stroke_rms_in:10.3f}")
     for c in md.candidates:
         par = ", ".join(f"{k}={v:.4g}" for k, v in c.params.items()) or "(c2 per angle)"
-        name = c.effect if c.exact else c.effect + "*"
+        name = (c.effect if c.exact else c.effect + "*") + ("~" if c.score_tol >= 0.5 else "")
         out.append(f"  {name:<18} {c.score - b.score:8.1f} {c.stroke_rms_in:10.3f} "
                    f"{_f(c.accel_log_rms, '.3f'):>12} {c.cv_stroke_rms_in:10.3f}  {par}")
         out += _evidence(md, c)
+    tols = sorted({c.score_tol for c in md.candidates if c.score_tol >= 0.5})
+    if tols:
+        out.append(f"  ~ score reproducible to +/-{tols[-1]:g} only (impact models: chaotic "
+                   "readings, medians over cycles; another machine's rounding moves them)")
     if not all(c.exact for c in md.candidates):
         out.append("  * metrics from the fitted table's interpolant (candidates that do not beat "
                    "the baseline are not re-evaluated with the exact steady state)")
@@ -174,10 +178,14 @@ def render_machine(md: MachineDiagnosis) -> str:
     else:
         out.append(f"Diagnosis: {md.best_effect} (score {md.chosen.score - b.score:+.1f} "
                    f"against the baseline)")
-    und = [u for u in md.undecided if md.candidate(u).score < b.score - md.margin]
+    und = md.undecided
     if len(und) > 1:
         out.append(f"  The data cannot separate {', '.join(und)}: their scores are within "
-                   f"{md.margin:g} of each other.")
+                   f"{md.margin:g} of the best; the simplest (fewest parameters) is named.")
+    if not md.decision.robust:
+        out.append("  Not robust: a score lies within its numerical tolerance (impact models: "
+                   "chaotic readings) of a threshold of the rule; another machine's rounding "
+                   "may name another of the candidates above.")
     ch = md.chosen
     red_s = ch.chi2_stroke / max(ch.n_stroke, 1)
     red_a = ch.chi2_accel / max(ch.n_accel, 1)

@@ -49,6 +49,10 @@ class CandidateResult:
     #: for a candidate that could be zoomed (constant-machine clearance): whether it was
     #: (``None``: not applicable; ``False``: it trailed the lead too far to be worth it)
     refined: bool | None = None
+    #: numerical tolerance of ``score`` (the scatter the rounding of another machine causes)
+    score_tol: float = 0.0
+    #: -2 ln(prior odds) against the candidate, included in ``score``
+    prior_penalty: float = 0.0
 
     def metrics(self) -> dict[str, Any]:
         return {"stroke_rms_in": self.stroke_rms_in, "accel_log_rms": self.accel_log_rms,
@@ -56,7 +60,18 @@ class CandidateResult:
 
     def summary(self) -> dict[str, Any]:
         return {"effect": self.effect, "params": dict(self.params), **self.metrics(),
-                "score": self.score}
+                "score": self.score, "score_tolerance": self.score_tol}
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The choice among the fitted candidates (``diagnose.core.decide``)."""
+
+    best_effect: str  # effect name or "none"
+    #: the candidates the data cannot separate from the best (the named one first)
+    tied: tuple[str, ...]
+    #: no score within its numerical tolerance of a threshold of the rule
+    robust: bool
 
 
 @dataclass(frozen=True)
@@ -70,6 +85,7 @@ class MachineDiagnosis:
     best_effect: str  # effect name or "none"
     margin: float
     beam_damping_ratio: float
+    decision: Decision
 
     @property
     def chosen(self) -> CandidateResult:
@@ -94,14 +110,14 @@ class MachineDiagnosis:
 
     @property
     def undecided(self) -> tuple[str, ...]:
-        """Candidates the data cannot separate from the best one (score within the margin)."""
-        if not self.candidates:
-            return ()
-        top = self.candidates[0].score
-        return tuple(c.effect for c in self.candidates if c.score - top <= self.margin)
+        """Candidates the data cannot separate from the named one (the named one first)."""
+        return self.decision.tied
 
     def summary(self) -> dict[str, Any]:
-        return {"best_effect": self.best_effect, "baseline": self.baseline.metrics(),
+        return {"best_effect": self.best_effect,
+                "not_separable": [e for e in self.decision.tied if e != self.best_effect],
+                "decision_robust": self.decision.robust,
+                "baseline": self.baseline.metrics(),
                 "candidates": [c.summary() for c in self.candidates], "gain": self.gain}
 
 
