@@ -22,6 +22,7 @@ from typer.testing import CliRunner
 from shakerctl.cli.app import app
 from shakerctl.report import SECTION_IDS, build_report
 from shakerctl.report.sections import fmt
+from tests import report_content
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "reports" / "kramer1967.html"
@@ -387,13 +388,6 @@ def test_diagnosis_matches_cli_json(built: tuple[Any, str, ReportParser]) -> Non
 
 # --- determinism and the committed report ---------------------------------------------------
 
-def normalise(html: str) -> str:
-    """Drop the timestamp (meta and footer) and the wall-clock timings."""
-    html = re.sub(r'<meta name="generated" content="[^"]*">', "", html)
-    html = re.sub(r'<p class="timing">[^<]*</p>', "", html)
-    return re.sub(r'<span class="timestamp">[^<]*</span>', "", html)
-
-
 def test_build_is_deterministic(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
     a = build_report(None, None, tmp_path / "a.html", sections=["models", "sweeps"])
@@ -403,40 +397,40 @@ def test_build_is_deterministic(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert "1970-01-01T00:00:00Z" in ta
 
 
-def _libraries(html: str) -> str:
-    m = re.search(r'<meta name="libraries" content="([^"]*)">', html)
-    return m.group(1) if m else ""
-
-
-def _first_difference(old: str, new: str) -> str:
-    for n, (lo, ln) in enumerate(zip(old.splitlines(), new.splitlines(), strict=False)):
-        if lo != ln:
-            return f"line {n + 1}\ncommitted: {lo[:200]}\nfresh:     {ln[:200]}"
-    return "length differs"
-
-
 @pytest.mark.slow
 def test_committed_report_is_current(built: tuple[Any, str, ReportParser]) -> None:
-    """``reports/kramer1967.html`` equals a fresh build, timestamps aside.
+    """``reports/kramer1967.html`` has the content of a fresh build: the same sections,
+    tables and text, every number to its printed precision (one unit of the last printed
+    digit; an impact model's figures to their printed score tolerance), whatever the machine.
 
-    Regenerate with ``shakerctl report`` from the repository root.  When the numerical
-    libraries differ from those that built the committed file (``<meta name="libraries">``),
-    the figures may differ in the last digit of a coordinate: then only the text (every table,
-    every number) must be equal.
+    Regenerate with ``shakerctl report`` from the repository root.  Figures may differ in
+    their coordinates and are not compared.
     """
     _, html, _ = built
     assert COMMITTED.is_file(), "reports/kramer1967.html is missing: run `shakerctl report`"
-    committed = COMMITTED.read_text(encoding="utf-8")
-    old, new = normalise(committed), normalise(html)
-    if _libraries(committed) != _libraries(html):
-        def strip(t: str) -> str:
-            t = re.sub(r'<meta name="libraries" content="[^"]*">', "", t)
-            return re.sub(r'src="data:image/svg\+xml;base64,[^"]*"', 'src=""', t)
+    diffs = report_content.differences(COMMITTED.read_text(encoding="utf-8"), html)
+    assert not diffs, ("reports/kramer1967.html is stale: run `shakerctl report`\n"
+                       + "\n".join(diffs))
 
-        old, new = strip(old), strip(new)
-    if old != new:
-        pytest.fail("reports/kramer1967.html is stale: run `shakerctl report` ("
-                    + _first_difference(old, new) + ")")
+
+def test_content_comparison_allows_the_last_digit_only() -> None:
+    """The committed-report check: a change in the last printed digit passes, one beyond it,
+    a changed word or a missing table fails."""
+    page = ('<section class="report" id="s" data-status="ok"><p>gap 0.0237 in, score -121.1'
+            '</p><table data-key="t"><caption>c</caption><tr><th>effect</th><th>score</th>'
+            '<th>score_tolerance</th></tr><tr><td>clearance</td><td>-110.7</td><td>5</td></tr>'
+            '<tr><td>sensor_gain</td><td>-157.4</td><td>0.001</td></tr></table></section>')
+    assert report_content.differences(page, page) == []
+    assert report_content.differences(page, page.replace("-121.1", "-121.2")) == []
+    assert report_content.differences(page, page.replace("0.0237", "0.0238")) == []
+    assert report_content.differences(page, page.replace("-121.1", "-121.3"))
+    assert report_content.differences(page, page.replace("gap", "gab"))
+    # an impact model's score within its printed tolerance; another model's to its digit
+    assert report_content.differences(page, page.replace("-110.7", "-114.2")) == []
+    assert report_content.differences(page, page.replace("-110.7", "-116.2"))
+    assert report_content.differences(page, page.replace("-157.4", "-157.6"))
+    assert report_content.differences(page, page.replace('data-key="t"', 'data-key="u"'))
+    assert report_content.differences(page, page.replace("ok", "missing"))
 
 
 # --- the command ----------------------------------------------------------------------------

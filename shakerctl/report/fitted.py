@@ -78,9 +78,10 @@ def diagnosis_section(ctx: Context) -> Section:
                       list(g.items()), key=f"diagnosis.{machine}.gain"))
         sub.add(table("Candidate causes, best first", ["effect", "params", "stroke_rms_in",
                                                        "accel_log_rms", "cv_stroke_rms_in",
-                                                       "score"],
+                                                       "score", "score_tolerance"],
                       [[c["effect"], _params_text(c["params"]), c["stroke_rms_in"],
-                        c["accel_log_rms"], c["cv_stroke_rms_in"], c["score"]]
+                        c["accel_log_rms"], c["cv_stroke_rms_in"], c["score"],
+                        c["score_tolerance"]]
                        for c in msum["candidates"]], key=f"diagnosis.{machine}.candidates"))
         if chosen.estimates:
             sub.add(table(f"Fitted parameters of the chosen model ({best})",
