@@ -46,12 +46,13 @@ from shakerctl.analysis.diagnose.fit import (
     cross_validate,
     estimates,
     exact_predict,
+    fit_at,
     fit_candidate,
     make_problem,
     surrogate_predict,
     zoom,
 )
-from shakerctl.analysis.diagnose.polish import polish
+from shakerctl.analysis.diagnose.polish import best_gain, polish
 from shakerctl.analysis.diagnose.result import (
     CandidateResult,
     Decision,
@@ -170,6 +171,31 @@ def _refine(fd: _Fitted, prob: Problem, ctx: Context) -> _Fitted:
                                refined=True)
 
 
+def _from_base(fd: _Fitted, base_fd: _Fitted, prob: Problem, ctx: Context) -> _Fitted:
+    """A refined combination ``effect+sensor_gain`` started again at its effect's refined fit
+    with the least-squares gain, and polished from there, if that fits better.
+
+    The combination holds its effect (at that gain), so its fit can be no worse; its own zoom
+    may settle in another valley of the impact readings' chi-square (measured on a hidden
+    -clearance dataset: 22 worse than the effect alone), which would make its score depend on
+    where the search happened to land.
+    """
+    assert fd.exact is not None and base_fd.exact is not None
+    spec = fd.cand.params[-1]
+    s, a = base_fd.exact
+    gain = best_gain(prob, a, spec.lo, spec.hi)
+    pred = (s, a * gain)
+    chi = _chi2_total(prob, *pred)
+    if chi >= _chi2_total(prob, *fd.exact):
+        return fd
+    start = fit_at(fd.coarse, prob, np.append(base_fd.fit.phi, spec.to_phi(gain)), chi)
+    fit, pred = polish(fd.cand, fd.tab, prob, ctx, start, pred,
+                       lambda s, a: _chi2_total(prob, s, a))
+    fit = fit_at(fd.coarse, prob, fit.phi, fit.cost)
+    return dataclasses.replace(_in_sample(fd.cand, fd.coarse, fd.coarse, fit, prob, pred),
+                               refined=True)
+
+
 def _chi2_total(prob: Problem, s: Arr, a: Arr) -> float:
     x_s, x_a, _, _ = _chi2(prob, s, a)
     return x_s + x_a
@@ -252,6 +278,10 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
     for n, fd in fitted.items():
         if _zoomable(fd.cand) and fd.cand.effect in near:
             fitted[n] = _refine(fd, prob, ctx)
+    for n, fd in fitted.items():
+        nested = fitted.get(fd.cand.base.name) if fd.cand.base is not None else None
+        if fd.refined and nested is not None and nested.refined:
+            fitted[n] = _from_base(fd, nested, prob, ctx)
     if cv:
         fitted = {n: _cross_validated(fd, prob) for n, fd in fitted.items()}
     results = [_result(fd, prob, ctx, exact=_exact_metrics(fd)) for fd in fitted.values()]

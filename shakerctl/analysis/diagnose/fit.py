@@ -263,6 +263,14 @@ def _residual_jacobian(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: A
     return np.asarray(np.vstack([js, ja]))
 
 
+def fit_at(tab: Table, prob: Problem, phi: Arr, cost: float) -> Fit:
+    """A fit of a candidate without per-angle parameters placed at ``phi`` (e.g. a nested
+    model's optimum): the Jacobian from ``tab``'s surrogate, ``cost`` as evaluated."""
+    idx = np.arange(prob.n)
+    jac = _residual_jacobian(tab, prob, idx, phi, np.zeros(0), np.zeros(0, bool))
+    return Fit(np.asarray(phi, dtype=float), np.zeros(0), float(cost), jac, jac.shape[0])
+
+
 def _profile_start(tab: Table, prob: Problem, train: NDArray[np.int64]
                    ) -> list[tuple[Arr, Arr, float]]:
     """Best per-angle local parameters at every global node; the few best nodes."""

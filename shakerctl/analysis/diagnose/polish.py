@@ -28,8 +28,11 @@ from shakerctl.analysis.diagnose.candidates import Candidate, Context
 from shakerctl.analysis.diagnose.fit import Fit, Problem, Table
 
 Arr = NDArray[np.float64]
-#: smallest step, unit coordinate (about 1 % of the value for a parameter spanning a decade)
-MIN_STEP = 0.004
+#: smallest step, unit coordinate (about 0.25 % of the value for a parameter spanning a
+#: decade: the exact chi-square of the impact readings falls by about 8 over 1.4 % of contact
+#: stiffness near its floor, so coarser steps leave the fit -- and its score -- wherever the
+#: search happened to stop)
+MIN_STEP = 0.001
 #: consecutive moves along one direction at one step size
 MAX_MOVES = 3
 
