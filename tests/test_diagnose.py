@@ -219,6 +219,27 @@ def test_rod_kinematics_unidentifiable_from_strokes() -> None:
     assert "the strokes cannot show it" in diag.report()
 
 
+def test_table_cache_changes_no_result() -> None:
+    """A whole-range table (the one cache of the diagnosis) is bitwise the table a fresh
+    build gives, after other builds: the cache only saves time."""
+    from shakerctl.analysis.diagnose.candidates import Context, catalogue
+    from shakerctl.analysis.diagnose.fit import build_table, clear_table_cache, make_problem
+
+    ds = _dataset("constant", "clearance", 0)
+    prob = make_problem(parse_measured(ds.csv_text, "gen")["constant"], ds.scenario.measurement)
+    ctx = Context(dataclasses.replace(ds.scenario.constant,
+                                      beam_damping_ratio=gen.BEAM_DAMPING_RATIO),
+                  gen.BEAM_DAMPING_RATIO, ds.scenario.measurement)
+    cand = next(c for c in catalogue("constant") if c.name == "clearance")
+    first = build_table(cand, prob, ctx)
+    build_table(cand, prob, ctx, box=((0.2, 0.6), (0.1, 0.5)), nodes=4)  # another build
+    clear_table_cache()
+    fresh = build_table(cand, prob, ctx)
+    assert fresh is not first
+    np.testing.assert_array_equal(fresh.s, first.s)
+    np.testing.assert_array_equal(fresh.lna, first.lna)
+
+
 # --- the choice -------------------------------------------------------------------------------
 
 def _scored(effect: str, score: float, n_params: int, tol: float = 1e-3,
