@@ -1,36 +1,245 @@
-"""Atomic file output and JSON helpers shared by every command and the report."""
+"""File input and output shared by every command and the report.
+
+Reading: :func:`read_user_text` turns every fault of a user's file into one
+:class:`~shakerctl.errors.InputError`.  Writing: :func:`write_atomic` for one file,
+:func:`write_set` for several files that belong together (all or none), :func:`check_out_file`
+and :func:`check_out_dir` to refuse an unwritable target before any work is done.  A fault while
+writing (a read-only directory, a path under a file, a full disk) is an ``InputError`` naming the
+path.  JSON: :func:`dumps` (NaN and inf become ``null``).
+"""
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import math
 import os
+import shutil
+import signal
 import tempfile
+import threading
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
+
+from shakerctl.errors import InputError
+
+
+def read_user_text(path: str | Path, what: str, max_bytes: int,
+                   encoding: str = "utf-8") -> str:
+    """The text of a user's file.
+
+    Parameters
+    ----------
+    path
+        The file.
+    what
+        What the file is, for messages ("scenario", "data").
+    max_bytes
+        A larger file is refused before it is read.
+    encoding
+        ``utf-8``, or ``utf-8-sig`` to drop a byte-order mark.
+
+    Raises
+    ------
+    InputError
+        The file is absent, a directory, unreadable, larger than ``max_bytes`` or not UTF-8
+        (the message gives the line of the first undecodable byte).
+    """
+    p = Path(path)
+    try:
+        if p.is_dir():
+            raise InputError(f"is a directory; give a {what} file", path=str(p))
+        size = p.stat().st_size
+        if size > max_bytes:
+            raise InputError(f"{size} bytes, above the limit of {max_bytes} bytes for a {what} "
+                             "file", path=str(p))
+        with p.open("rb") as fh:
+            data = fh.read(max_bytes + 1)
+    except FileNotFoundError:
+        raise InputError(f"{what} file not found", path=str(p)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read the {what} file: {exc.strerror or exc}",
+                         path=str(p)) from None
+    if len(data) > max_bytes:
+        raise InputError(f"above the limit of {max_bytes} bytes for a {what} file", path=str(p))
+    try:
+        return data.decode(encoding)
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise InputError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} cannot be decoded",
+                         path=str(p), line=line) from None
+
+
+def _write_error(exc: OSError, path: Path) -> InputError:
+    reason = exc.strerror or type(exc).__name__
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        reason += "; nothing was written"
+    return InputError(f"cannot write: {reason}", path=str(path))
+
+
+def _make_dir(d: Path, what: str) -> None:
+    if d.exists() and not d.is_dir():
+        raise InputError(f"{what}: is a file, not a directory", path=str(d))
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{what}: cannot create the directory: {exc.strerror or exc}",
+                         path=str(d)) from None
+
+
+def _probe(d: Path, what: str) -> None:
+    """Create and remove a temporary file in ``d`` (the directory is writable)."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".shakerctl-probe.", suffix=".tmp", dir=d)
+    except OSError as exc:
+        raise InputError(f"{what}: cannot write in the directory: {exc.strerror or exc}",
+                         path=str(d)) from None
+    os.close(fd)
+    Path(tmp).unlink(missing_ok=True)
+
+
+def check_out_file(path: str | Path, what: str = "--out") -> Path:
+    """Refuse, before any work, a file target that cannot be written (a directory, a path
+    under a file, a read-only directory); creates the missing parent directories."""
+    p = Path(path)
+    if str(path) == "":
+        raise InputError(f"{what}: empty value; give a file name")
+    if p.is_dir():
+        raise InputError(f"{what}: is a directory; give a file name", path=str(p))
+    _make_dir(p.parent, what)
+    _probe(p.parent, what)
+    return p
+
+
+def check_out_dir(path: str | Path, what: str = "--out") -> Path:
+    """Refuse, before any work, a directory target that cannot be written (an existing file,
+    a path under a file, a read-only directory); creates it when missing."""
+    d = Path(path)
+    if str(path) == "":
+        raise InputError(f"{what}: empty value; give a directory")
+    _make_dir(d, what)
+    _probe(d, what)
+    return d
+
+
+def _file_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask  # mkstemp makes 0600; give the usual file mode
 
 
 def write_atomic(path: str | Path, data: str | bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file and ``os.replace``.
 
     Either the old file or the complete new one exists at every instant; nothing is left
-    half-written when the process dies.
+    half-written when the process dies, and a failed write leaves no temporary file.
+
+    Raises
+    ------
+    InputError
+        The file cannot be written (the message names the path and the reason).
     """
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
+    _make_dir(p.parent, "output")
     payload = data if isinstance(data, bytes) else data.encode("utf-8")
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    except OSError as exc:
+        raise _write_error(exc, p) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(payload)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual file mode
+        os.chmod(tmp, _file_mode())
         os.replace(tmp, p)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise _write_error(exc, p) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return p
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """Hold back Ctrl-C for the few renames that complete a set (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[Any] = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+        if caught:
+            raise KeyboardInterrupt
+
+
+def write_set(directory: str | Path, files: Mapping[str, str | bytes],
+              what: str = "--out") -> list[Path]:
+    """Write several files into ``directory`` as one set: all of them or none.
+
+    The files are first written into a temporary directory inside ``directory`` (a full disk
+    or any other fault stops here, with nothing changed), then renamed into place.  Should a
+    rename fail, the files already renamed are put back as they were.
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of ``files``.
+
+    Raises
+    ------
+    InputError
+        ``directory`` or a file in it cannot be written.
+    """
+    d = Path(directory)
+    _make_dir(d, what)
+    targets = [d / name for name in files]
+    for t in targets:
+        if t.is_dir():
+            raise InputError(f"{what}: is a directory, where a file is to be written",
+                             path=str(t))
+    try:
+        tmpdir = Path(tempfile.mkdtemp(prefix=".shakerctl-", suffix=".tmp", dir=d))
+    except OSError as exc:
+        raise _write_error(exc, d) from None
+    mode = _file_mode()
+    try:
+        for t, data in zip(targets, files.values(), strict=True):
+            staged = tmpdir / t.name
+            try:
+                staged.write_bytes(data if isinstance(data, bytes) else data.encode("utf-8"))
+                os.chmod(staged, mode)
+            except OSError as exc:
+                raise _write_error(exc, t) from None
+        backups: dict[Path, Path] = {}
+        for n, t in enumerate(targets):
+            if t.exists():
+                b = tmpdir / f".old.{n}"
+                with contextlib.suppress(OSError):
+                    os.link(t, b)
+                    backups[t] = b
+        with _sigint_deferred():
+            done: list[Path] = []
+            try:
+                for t in targets:
+                    os.replace(tmpdir / t.name, t)
+                    done.append(t)
+            except OSError as exc:
+                for t in done:
+                    with contextlib.suppress(OSError):
+                        if t in backups:
+                            os.replace(backups[t], t)
+                        else:
+                            t.unlink()
+                raise _write_error(exc, targets[len(done)]) from None
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)
+    return targets
 
 
 def jsonable(obj: Any) -> Any:

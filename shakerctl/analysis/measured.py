@@ -8,7 +8,12 @@ Extra columns (e.g. ``source``) are ignored; a blank cell is a value not recorde
 ``machine`` is ``constant`` or ``variable``; ``valve_deg`` is blank for the constant machine and
 required for the variable one.  ``stroke_pp_in`` is the peak-to-peak beam stroke, ``accel_0p_in_s2``
 the zero-to-peak beam acceleration.  Bad input raises :class:`~shakerctl.errors.InputError`
-naming the file, the line and the column.
+naming the file, the line and the column: a cell that is not a number or lies outside its
+plausible range (:data:`shakerctl.model.scenario.RANGES`), a quoted field that runs over a line
+end (an unclosed quote would swallow the rows after it), a row count that disagrees with the
+file's lines, more than :data:`MAX_DATA_ROWS` rows or a file above :data:`MAX_DATA_BYTES`.
+Values inside the plausible range but outside the typical one give one
+:class:`~shakerctl.errors.InputWarning` per column.
 """
 
 from __future__ import annotations
@@ -22,13 +27,19 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.errors import InputError
+from shakerctl.errors import InputError, warn_input
+from shakerctl.io import read_user_text
+from shakerctl.model.scenario import RANGES
 
 COLUMNS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg", "stroke_pp_in",
            "accel_0p_in_s2")
 MACHINES = ("constant", "variable")
 _REQUIRED_VALUE = ("freq_cpm", "spring_lb_in", "added_weight_lb")
-_POSITIVE = ("freq_cpm", "spring_lb_in")
+#: more data rows than this are refused (``shakerctl diagnose --max-rows`` raises it): the
+#: diagnosis of 1,000 rows takes about a minute and several hundred MB
+MAX_DATA_ROWS = 1_000
+#: a data file larger than this is refused before it is read (bytes)
+MAX_DATA_BYTES = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -94,22 +105,44 @@ def _number(text: str, path: str, line: int, column: str) -> float:
     try:
         v = float(t)
     except ValueError:
-        raise _fail(path, line, column, f"not a number: {text!r}") from None
+        raise _fail(path, line, column, f"not a number: {text!r}"[:200]) from None
     if not math.isfinite(v):
         raise _fail(path, line, column, f"not a finite number: {text!r}")
     if v < 0:
-        raise _fail(path, line, column, f"must not be negative, got {text.strip()}")
-    return v
+        raise _fail(path, line, column, f"must not be negative, got {t}")
+    return RANGES[column].check(v, what=f"column {column!r}", path=path, line=line, warn=False)
 
 
-def parse_measured(text: str, path: str = "<data>") -> MeasuredData:
-    """Parse measured CSV text; ``path`` is only used in error messages."""
-    reader = csv.reader(io.StringIO(text))
+def _lines(text: str) -> list[str]:
+    """The physical lines of ``text``, split as the CSV reader splits them."""
+    return list(io.StringIO(text, newline=""))
+
+
+def parse_measured(text: str, path: str = "<data>", *,
+                   max_rows: int = MAX_DATA_ROWS) -> MeasuredData:
+    """Parse measured CSV text; ``path`` is only used in error messages.
+
+    Raises
+    ------
+    InputError
+        See the module docstring; the message names the file, the line and the column.
+    """
+    physical = _lines(text)
+    n_rows = sum(1 for ln in physical if ln.strip()) - 1
+    if n_rows > max_rows:
+        raise _fail(path, 1, None, f"{n_rows} data rows, above the limit of {max_rows} "
+                    "(--max-rows raises it)")
+    reader = csv.reader(physical)
     try:
         header = next(reader)
     except StopIteration:
         raise _fail(path, 1, None, "empty file; expected a header with the columns "
                     + ",".join(COLUMNS)) from None
+    except csv.Error as exc:
+        raise _fail(path, 1, None, f"not readable as CSV: {exc}") from None
+    if reader.line_num != 1:
+        raise _fail(path, 1, None, f"the header runs on to line {reader.line_num}: a quote "
+                    "is not closed on its line")
     names = [h.strip() for h in header]
     for col in COLUMNS:
         if col not in names:
@@ -120,8 +153,20 @@ def parse_measured(text: str, path: str = "<data>") -> MeasuredData:
     idx = {c: names.index(c) for c in COLUMNS}
     rows: dict[str, list[tuple[float, ...]]] = {m: [] for m in MACHINES}
     lines: dict[str, list[int]] = {m: [] for m in MACHINES}
-    for cells in reader:
-        line = reader.line_num
+    unusual: dict[str, list[tuple[int, float]]] = {c: [] for c in COLUMNS[1:]}
+    last = reader.line_num
+    while True:
+        try:
+            cells = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            raise _fail(path, reader.line_num, None, f"not readable as CSV: {exc}") from None
+        line, last = last + 1, reader.line_num
+        if reader.line_num != line:
+            raise _fail(path, line, None, f"a quoted field runs from line {line} on to line "
+                        f"{reader.line_num}: a quote is not closed on its line (it would "
+                        "swallow the rows after it)")
         if not cells or all(c.strip() == "" for c in cells):
             continue
         if len(cells) < len(names):
@@ -132,22 +177,31 @@ def parse_measured(text: str, path: str = "<data>") -> MeasuredData:
         machine = cells[idx["machine"]].strip()
         if machine not in MACHINES:
             raise _fail(path, line, "machine",
-                        f"unknown machine {machine!r} (expected 'constant' or 'variable')")
+                        f"unknown machine {machine!r} (expected 'constant' or 'variable')"[:200])
         vals = {c: _number(cells[idx[c]], path, line, c) for c in COLUMNS[1:]}
         for col in _REQUIRED_VALUE:
             if math.isnan(vals[col]):
                 raise _fail(path, line, col, "a value is required")
-        for col in _POSITIVE:
-            if vals[col] <= 0:
-                raise _fail(path, line, col, f"must be positive, got {cells[idx[col]].strip()}")
         if machine == "constant" and not math.isnan(vals["valve_deg"]):
             raise _fail(path, line, "valve_deg",
                         "the constant-stroke machine has no valve; leave valve_deg blank")
         if machine == "variable" and math.isnan(vals["valve_deg"]):
             raise _fail(path, line, "valve_deg",
                         "the variable-stroke machine needs a valve angle")
+        for c, v in vals.items():
+            if not (math.isnan(v) or RANGES[c].is_typical(v)):
+                unusual[c].append((line, v))
         rows[machine].append(tuple(vals[c] for c in COLUMNS[1:]))
         lines[machine].append(line)
+    if reader.line_num != len(physical):
+        raise _fail(path, last, None, f"{reader.line_num} lines read as rows, but the file has "
+                    f"{len(physical)} lines")
+    for c, hits in unusual.items():
+        if hits:
+            rng = RANGES[c]
+            warn_input(f"column {c!r}: {len(hits)} value(s) outside the typical range "
+                       f"{rng.typical()} (first: {hits[0][1]:g} at line {hits[0][0]}); "
+                       "using them", path=path)
     out: dict[str, MachineData] = {}
     for m in MACHINES:
         if not rows[m]:
@@ -160,13 +214,7 @@ def parse_measured(text: str, path: str = "<data>") -> MeasuredData:
     return MeasuredData(path, out)
 
 
-def load_measured(path: str | Path) -> MeasuredData:
-    """Read and validate a measured-data CSV file."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputError("data file not found", path=str(p)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read data file: {exc}", path=str(p)) from None
-    return parse_measured(text, str(p))
+def load_measured(path: str | Path, *, max_rows: int = MAX_DATA_ROWS) -> MeasuredData:
+    """Read and validate a measured-data CSV file (see :func:`parse_measured`)."""
+    text = read_user_text(path, "data", MAX_DATA_BYTES, encoding="utf-8-sig")
+    return parse_measured(text, str(Path(path)), max_rows=max_rows)

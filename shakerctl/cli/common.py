@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
@@ -11,31 +12,66 @@ from typing import Annotated, Any, TypeVar
 import typer
 from rich.console import Console
 
-from shakerctl.errors import InputError
+from shakerctl.errors import InputError, InputWarning
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 err_console = Console(stderr=True, highlight=False, emoji=False)
 
+
+def path_value(text: str) -> Path:
+    """The parser of every path option: an empty value is refused, not read as ``.``."""
+    if text.strip() == "":
+        raise typer.BadParameter("empty value; give a path")
+    return Path(text)
+
+
 ScenarioOpt = Annotated[
     Path | None,
-    typer.Option("--scenario", help="Scenario TOML file (default: the embedded kramer1967.toml)."),
+    typer.Option("--scenario", parser=path_value, metavar="FILE",
+                 help="Scenario TOML file (default: the embedded kramer1967.toml)."),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
 
 
 def handle_input_errors(func: F) -> F:
-    """Turn :class:`InputError` into one message on stderr and exit status 2 (no traceback)."""
+    """Turn :class:`InputError` into one message on stderr and exit status 2 (no traceback).
+
+    Each distinct :class:`InputWarning` raised while the command runs is printed at once as
+    one line on stderr (``shakerctl: warning: ...``); other warnings pass through unchanged.
+    """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return func(*args, **kwargs)
-        except InputError as exc:
-            err_console.print(f"shakerctl: error: {exc}", markup=False, soft_wrap=True)
-            raise typer.Exit(code=2) from None
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", InputWarning)
+            shown: set[str] = set()
+            default = warnings.showwarning
+
+            def show(message: Warning | str, category: type[Warning], filename: str,
+                     lineno: int, file: Any = None, line: str | None = None) -> None:
+                if not issubclass(category, InputWarning):
+                    default(message, category, filename, lineno, file, line)
+                elif str(message) not in shown:
+                    shown.add(str(message))
+                    err_console.print(f"shakerctl: warning: {message}", markup=False,
+                                      soft_wrap=True)
+
+            warnings.showwarning = show
+            try:
+                return func(*args, **kwargs)
+            except InputError as exc:
+                err_console.print(f"shakerctl: error: {exc}", markup=False, soft_wrap=True)
+                raise typer.Exit(code=2) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def nonempty(value: str | None, what: str) -> str | None:
+    """``value`` unchanged, unless it is an empty (or blank) string: then an InputError."""
+    if value is not None and value.strip() == "":
+        raise InputError(f"{what}: empty value")
+    return value
 
 
 def echo_json(text: str) -> None:

@@ -1,15 +1,30 @@
-"""Unit conversions and frequency-grid parsing."""
+"""Unit conversions and grid parsing.
+
+A grid string is a comma list (``325,408``) or an inclusive linear range ``start:stop:count``
+(``100:800:701``).  Each number is a plain decimal (``325``, ``-0.5``, ``1e3``): no spaces
+inside it, no ``inf`` or ``nan``.  A range's count is checked against :data:`MAX_GRID_POINTS`
+(or the caller's limit) before any array is allocated.
+"""
 
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.errors import InputError
+from shakerctl.model.scenario import RANGES, Range
 
 CPM_TO_RAD_S = 2.0 * math.pi / 60.0
+#: the most grid points one command computes unless its ``--max-points`` raises the limit
+#: (100,000 points take about a second and 150 MB; the JSON is about 13 MB)
+MAX_GRID_POINTS = 100_000
+
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+_COUNT = re.compile(r"\d+")
+_HELP = "give a comma list (325,408) or a range start:stop:count (100:800:701)"
 
 
 def cpm_to_rad_s(freq_cpm: ArrayLike) -> NDArray[np.float64]:
@@ -21,42 +36,95 @@ def rad_s_to_cpm(omega_rad_s: ArrayLike) -> NDArray[np.float64]:
     return np.asarray(omega_rad_s, dtype=float) / CPM_TO_RAD_S
 
 
-def parse_grid(text: str, what: str) -> NDArray[np.float64]:
-    """Parse ``a,b,c`` or ``start:stop:count`` (inclusive, linear) into an array.
+def _number(token: str, text: str, what: str) -> float:
+    t = token.strip()
+    if t == "":
+        raise InputError(f"{what}: empty value in {text!r}; {_HELP}")
+    if _NUMBER.fullmatch(t) is None:
+        if _NUMBER.fullmatch(re.sub(r"\s+", "", t)) is not None:
+            raise InputError(f"{what}: a space inside the number {t!r} in {text!r}; separate "
+                             "values with commas")
+        raise InputError(f"{what}: cannot read {t!r} in {text!r} as a number; {_HELP}")
+    v = float(t)
+    if not math.isfinite(v):
+        raise InputError(f"{what}: {t!r} is not a finite number")
+    return v
 
-    Raises :class:`InputError` naming ``what`` on malformed input.
+
+def grid_size(text: str, what: str) -> int:
+    """The number of values of a grid string, found without building it.
+
+    Raises :class:`InputError` naming ``what`` when the string is malformed.
     """
-    text = text.strip()
-    try:
-        if ":" in text:
-            parts = text.split(":")
-            if len(parts) != 3:
-                raise ValueError
-            start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
-            if count < 1:
-                raise ValueError
-            return np.linspace(start, stop, count)
-        vals = [float(v) for v in text.split(",") if v.strip() != ""]
-        if not vals:
-            raise ValueError
-        return np.asarray(vals, dtype=float)
-    except ValueError:
-        raise InputError(
-            f"{what}: cannot read {text!r}; give a comma list (325,408) "
-            "or a range start:stop:count (100:800:701)"
-        ) from None
+    t = text.strip()
+    if t == "":
+        raise InputError(f"{what}: empty value; {_HELP}")
+    if ":" in t:
+        parts = t.split(":")
+        if len(parts) != 3:
+            raise InputError(f"{what}: cannot read {text!r}; {_HELP}")
+        count = parts[2].strip()
+        if _COUNT.fullmatch(count) is None:
+            raise InputError(f"{what}: the count {count!r} in {text!r} must be a whole number "
+                             "of points (1 or more)")
+        n = int(count) if len(count) < 20 else 10**19
+        if n < 1:
+            raise InputError(f"{what}: the count in {text!r} must be 1 or more")
+        return n
+    return t.count(",") + 1
 
 
-def parse_freq(text: str) -> NDArray[np.float64]:
-    """Frequencies in cpm; a suffix ``rad/s`` or ``hz`` converts (e.g. ``30:60:31rad/s``)."""
-    t = text.strip().lower().replace(" ", "")
+def parse_grid(text: str, what: str, *, rng: Range | None = None, scale: float = 1.0,
+               max_points: int = MAX_GRID_POINTS) -> NDArray[np.float64]:
+    """Parse a grid string (``a,b,c`` or ``start:stop:count``) into an array.
+
+    Parameters
+    ----------
+    text
+        The grid string.
+    what
+        The option it came from (``--freq``), named in every message.
+    rng
+        If given, every value times ``scale`` must lie in this plausible range.
+    scale
+        Factor applied to the values (a unit conversion) before ``rng`` is checked.
+    max_points
+        A grid with more values is refused before it is allocated.
+
+    Raises
+    ------
+    InputError
+        Malformed, empty, a space inside a number, not finite, too many points, or outside
+        ``rng``.
+    """
+    n = grid_size(text, what)
+    if n > max_points:
+        shown = f"{n:,}" if n < 10**19 else "more than 10^19"
+        raise InputError(f"{what}: {shown} values requested, above the limit of "
+                         f"{max_points:,} grid points (--max-points raises it)")
+    t = text.strip()
+    if ":" in t:
+        start_s, stop_s, _ = t.split(":")
+        grid = np.linspace(_number(start_s, text, what), _number(stop_s, text, what), n)
+    else:
+        grid = np.asarray([_number(v, text, what) for v in t.split(",")], dtype=float)
+    grid = grid * scale
+    if rng is not None:
+        for v in sorted({float(grid.min()), float(grid.max())}):
+            rng.check(v, what=what)
+    return np.asarray(grid, dtype=float)
+
+
+def parse_freq(text: str, *, max_points: int = MAX_GRID_POINTS) -> NDArray[np.float64]:
+    """Frequencies in cpm; a suffix ``rad/s`` or ``hz`` converts (e.g. ``30:60:31rad/s``).
+
+    The values must lie in the plausible crank-speed range ``RANGES["freq_cpm"]``.
+    """
+    t = text.strip()
     scale = 1.0
     for suffix, factor in (("rad/s", 1.0 / CPM_TO_RAD_S), ("hz", 60.0), ("cpm", 1.0)):
-        if t.endswith(suffix):
-            t = t[: -len(suffix)]
+        if t.lower().endswith(suffix):
+            t = t[: -len(suffix)].rstrip()
             scale = factor
             break
-    grid = parse_grid(t, "--freq") * scale
-    if np.any(grid <= 0):
-        raise InputError(f"--freq: frequencies must be positive, got {text!r}")
-    return grid
+    return parse_grid(t, "--freq", rng=RANGES["freq_cpm"], scale=scale, max_points=max_points)
