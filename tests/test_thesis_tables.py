@@ -23,8 +23,8 @@ def thesis() -> ThesisComparison:
 def test_table4(thesis: ThesisComparison) -> None:
     t4 = thesis.table4
     assert len(t4.freq_cpm) == 36
-    assert np.all(np.abs(t4.stroke_error_in) <= 0.01)
-    assert np.all(np.abs(t4.accel_rel_error) <= 0.005)
+    assert np.all(np.abs(t4.stroke_residual_in) <= 0.01)
+    assert np.all(np.abs(t4.accel_rel_residual) <= 0.005)
 
 
 # ---------------------------------------------------------------- Tables 5-6
@@ -43,7 +43,7 @@ def test_tables56_inverse_recovers_printed_coefficients(thesis: ThesisComparison
     assert np.nanmax(np.abs(rel[m])) < 0.065
     high = m & (dc.freq_cpm > 325)
     assert np.all(rel[high] > 0)
-    assert np.all(dc.deviation_in[high] < 0)
+    assert np.all(dc.residual_in[high] > 0)
 
 
 def test_tables56_every_deviation_reported(thesis: ThesisComparison) -> None:
@@ -55,9 +55,9 @@ def test_tables56_every_deviation_reported(thesis: ThesisComparison) -> None:
         if r["stroke_measured_pp_in"] != r["stroke_measured_pp_in"]:  # NaN: Table 2 is lost
             assert "not a measurement" in r["explanation"]
             continue
-        assert abs(r["deviation_in"] - (r["stroke_from_printed_pp_in"]
-                                        - r["stroke_measured_pp_in"])) < 1e-12
-        if abs(r["deviation_in"]) > 0.005:
+        assert abs(r["residual_in"] - (r["stroke_measured_pp_in"]
+                                       - r["stroke_from_printed_pp_in"])) < 1e-12
+        if abs(r["residual_in"]) > 0.005:
             assert not r["consistent_printed"]
             assert "beyond the printed precision" in r["explanation"]
             assert f"{r['apparent_freq_cpm']:.1f} cpm" in r["explanation"]
@@ -112,9 +112,9 @@ def test_tables56_apparent_frequency(thesis: ThesisComparison) -> None:
 def test_tables56_325_within_thesis_tolerance(thesis: ThesisComparison) -> None:
     dc = thesis.damping
     at325 = dc.has_measured & (dc.freq_cpm == 325)
-    assert np.max(np.abs(dc.deviation_in[at325])) < 0.0014
+    assert np.max(np.abs(dc.residual_in[at325])) < 0.0014
     # the excess over the thesis's 0.001 in is within the 3-decimal rounding of the masses
-    assert np.all(np.abs(dc.deviation_in[at325]) <= 0.001 + dc.mass_rounding_in[at325])
+    assert np.all(np.abs(dc.residual_in[at325]) <= 0.001 + dc.mass_rounding_in[at325])
 
 
 # ---------------------------------------------------------------- Table 7
@@ -141,7 +141,7 @@ def test_every_measured_point_compared(thesis: ThesisComparison) -> None:
     rows = thesis.measured.rows
     assert len(rows) == n
     keys = {"machine", "freq_cpm", "stroke_measured_pp_in", "stroke_model_pp_in",
-            "stroke_thesis_pp_in", "stroke_model_error_in", "stroke_thesis_error_in",
+            "stroke_thesis_pp_in", "stroke_model_residual_in", "stroke_thesis_residual_in",
             "accel_measured_0p_in_s2", "accel_model_0p_in_s2", "accel_thesis_0p_in_s2"}
     assert all(keys <= set(r) for r in rows)
     const = [r for r in rows if r["machine"] == "constant"]

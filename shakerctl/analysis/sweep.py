@@ -39,8 +39,6 @@ if TYPE_CHECKING:
 #: Relative distance ``|K - (M1+M2) w^2| / (K + (M1+M2) w^2)`` within which an undamped
 #: constant-machine grid point counts as resonant (its linear stroke would exceed ~1e5 in).
 RESONANCE_RTOL = 1e-6
-#: default damping family (lb-s/in) of a variable-machine sweep with neither C nor angle given
-DEFAULT_DAMPING = "0.5,1,2,4,8,16,32"
 
 RECORD_KEYS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
                "damping_lb_s_in", "stroke_pp_in", "accel_0p_in_s2", "phase_deg")

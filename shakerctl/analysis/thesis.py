@@ -74,6 +74,9 @@ class MeasuredComparison:
     evaluated with the printed Table 5-6 coefficient (``stroke_model_pp_in``), with the
     coefficient the inverse fits to the measured stroke (``damping_inverse_lb_s_in``, or the
     ``above_bound`` status and the bound) and with the valve law (``stroke_valve_pp_in``).
+    Residuals are measured minus predicted: ``stroke_model_residual_in`` and
+    ``stroke_thesis_residual_in`` in inches, ``accel_*_rel_residual`` as
+    ``(measured - predicted) / measured``.
     """
 
     rows: tuple[dict[str, Any], ...]
@@ -141,11 +144,11 @@ def _row(machine: str, f: float, k: float, w: float, a: float | None, sm: float,
          s_model: float, a_model: float, s_th: float, a_th: float, th_src: str) -> dict[str, Any]:
     return {"machine": machine, "freq_cpm": f, "spring_lb_in": k, "added_weight_lb": w,
             "valve_deg": a, "stroke_measured_pp_in": sm, "stroke_model_pp_in": s_model,
-            "stroke_thesis_pp_in": s_th, "stroke_model_error_in": s_model - sm,
-            "stroke_thesis_error_in": s_th - sm, "accel_measured_0p_in_s2": am,
+            "stroke_thesis_pp_in": s_th, "stroke_model_residual_in": sm - s_model,
+            "stroke_thesis_residual_in": sm - s_th, "accel_measured_0p_in_s2": am,
             "accel_model_0p_in_s2": a_model, "accel_thesis_0p_in_s2": a_th,
-            "accel_model_rel_error": a_model / am - 1.0 if am else np.nan,
-            "accel_thesis_rel_error": a_th / am - 1.0 if am else np.nan,
+            "accel_model_rel_residual": 1.0 - a_model / am if am else np.nan,
+            "accel_thesis_rel_residual": 1.0 - a_th / am if am else np.nan,
             "thesis_source": th_src}
 
 
@@ -205,12 +208,12 @@ class ThesisComparison:
                title="Tables 5-6: inverse vs printed (bars: stroke +/- 0.005 in)")
         for w, mk in ((0.0, "o"), (35.0, "s")):
             s = m & (dc.added_weight_lb == w)
-            ad.plot(dc.freq_cpm[s] + (w - 17.5) / 5, dc.deviation_in[s], mk, ms=4,
+            ad.plot(dc.freq_cpm[s] + (w - 17.5) / 5, dc.residual_in[s], mk, ms=4,
                     label=f"{w:g} lb")
         ad.axhspan(-PRINTED_HALF_WIDTH_IN, PRINTED_HALF_WIDTH_IN, color="g", alpha=0.15,
                    label="printed precision")
-        ad.axhline(-0.5 * dc.resolution_in, color="r", lw=0.8, ls="--", label="1/64 in")
-        ad.set(xlabel="crank speed (cpm)", ylabel="stroke(printed C) - measured (in)",
+        ad.axhline(0.5 * dc.resolution_in, color="r", lw=0.8, ls="--", label="1/64 in")
+        ad.set(xlabel="crank speed (cpm)", ylabel="measured - stroke(printed C) (in)",
                title="Tables 5-6: strokes the printed C gives")
         ad.legend(fontsize=7)
         rows = self.measured.rows

@@ -39,7 +39,7 @@ class DampingCheck:
 
     Per point (NaN where the measured stroke did not survive, i.e. Table 2):
     ``stroke_from_printed_pp_in`` is this model's stroke with the printed C at the nominal
-    frequency; ``deviation_in`` that minus the measured stroke; ``damping_band`` the range
+    frequency; ``residual_in`` the measured stroke minus that; ``damping_band`` the range
     of C consistent with the measured stroke's printed precision (+/- 0.005 in);
     ``apparent_freq_cpm`` the frequency at which the printed C reproduces the measured
     stroke (``apparent_freq_band`` for +/- 0.005 in).
@@ -72,8 +72,9 @@ class DampingCheck:
         return np.asarray(np.isfinite(self.stroke_measured_pp_in))
 
     @property
-    def deviation_in(self) -> F:
-        return self.stroke_from_printed_pp_in - self.stroke_measured_pp_in
+    def residual_in(self) -> F:
+        """Residual, measured minus the stroke the printed C gives."""
+        return self.stroke_measured_pp_in - self.stroke_from_printed_pp_in
 
     @property
     def damping_rel_deviation(self) -> F:
@@ -89,7 +90,7 @@ class DampingCheck:
     @property
     def consistent_resolution(self) -> NDArray[np.bool_]:
         """Deviation within half the gauge resolution (1/64 in)."""
-        return np.asarray(np.abs(self.deviation_in) <= 0.5 * self.resolution_in)
+        return np.asarray(np.abs(self.residual_in) <= 0.5 * self.resolution_in)
 
     @property
     def worst_damping_rel_deviation(self) -> float:
@@ -97,7 +98,7 @@ class DampingCheck:
 
     @property
     def worst_deviation_in(self) -> float:
-        return float(np.nanmax(np.abs(self.deviation_in)))
+        return float(np.nanmax(np.abs(self.residual_in)))
 
     def summary(self) -> dict[str, Any]:
         m = self.has_measured
@@ -116,8 +117,8 @@ class DampingCheck:
                 "valve_deg": self.valve_deg, "damping_thesis_lb_s_in": self.damping_thesis_lb_s_in,
                 "stroke_measured_pp_in": self.stroke_measured_pp_in,
                 "stroke_from_printed_pp_in": self.stroke_from_printed_pp_in,
-                "deviation_in": self.deviation_in,
-                "deviation_32nds": self.deviation_in / self.resolution_in,
+                "residual_in": self.residual_in,
+                "residual_32nds": self.residual_in / self.resolution_in,
                 "damping_inverse_lb_s_in": self.damping_inverse_lb_s_in,
                 "damping_rel_deviation": self.damping_rel_deviation,
                 "inverse_status": self.inverse_status,

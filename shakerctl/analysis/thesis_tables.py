@@ -99,20 +99,22 @@ class Table4Check:
     accel_model_0p_in_s2: F
 
     @property
-    def stroke_error_in(self) -> F:
-        return self.stroke_model_pp_in - self.stroke_thesis_pp_in
+    def stroke_residual_in(self) -> F:
+        """Residual, thesis minus model (the printed stroke is the reference)."""
+        return self.stroke_thesis_pp_in - self.stroke_model_pp_in
 
     @property
-    def accel_rel_error(self) -> F:
-        return self.accel_model_0p_in_s2 / self.accel_thesis_0p_in_s2 - 1.0
+    def accel_rel_residual(self) -> F:
+        """Relative residual, ``(thesis - model) / thesis``."""
+        return 1.0 - self.accel_model_0p_in_s2 / self.accel_thesis_0p_in_s2
 
     @property
     def worst_stroke_error_in(self) -> float:
-        return float(np.max(np.abs(self.stroke_error_in)))
+        return float(np.max(np.abs(self.stroke_residual_in)))
 
     @property
     def worst_accel_rel_error(self) -> float:
-        return float(np.max(np.abs(self.accel_rel_error)))
+        return float(np.max(np.abs(self.accel_rel_residual)))
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -124,10 +126,10 @@ class Table4Check:
                 "added_weight_lb": self.added_weight_lb,
                 "stroke_thesis_pp_in": self.stroke_thesis_pp_in,
                 "stroke_model_pp_in": self.stroke_model_pp_in,
-                "stroke_error_in": self.stroke_error_in,
+                "stroke_residual_in": self.stroke_residual_in,
                 "accel_thesis_0p_in_s2": self.accel_thesis_0p_in_s2,
                 "accel_model_0p_in_s2": self.accel_model_0p_in_s2,
-                "accel_rel_error": self.accel_rel_error}),
+                "accel_rel_residual": self.accel_rel_residual}),
         }
 
 

@@ -23,17 +23,22 @@ DataArg = Annotated[
 @handle_input_errors
 def diagnose(data: DataArg = None, scenario: ScenarioOpt = None, json: JsonOpt = False) -> None:
     """Find what the baseline gets wrong in measured data, name the cause, measure the gain."""
-    from shakerctl.analysis.diagnose import diagnose as run
-    from shakerctl.io import dumps
-    from shakerctl.model.scenario import load_scenario
+    from shakerctl.cli.progress import steps
 
-    sc = load_scenario(scenario)
-    if data is None:
-        data = sc.data.get("measured")
+    with steps("Loading the model libraries") as step:
+        from shakerctl.analysis.diagnose import diagnose as run
+        from shakerctl.io import dumps
+        from shakerctl.model.scenario import load_scenario
+
+        step("Reading the scenario")
+        sc = load_scenario(scenario)
         if data is None:
-            raise InputError("no DATA file given and the scenario names no [data] measured file",
-                             path=str(sc.source))
-    result = run(data, sc)
+            data = sc.data.get("measured")
+            if data is None:
+                raise InputError("no DATA file given and the scenario names no [data] "
+                                 "measured file", path=str(sc.source))
+        step(f"Diagnosing {data.name} (fitting every candidate cause; 15-30 s)")
+        result = run(data, sc)
     if json:
         echo_json(dumps(result.summary()))
         return

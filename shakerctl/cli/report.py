@@ -46,7 +46,7 @@ def report(
         raise InputError("--out is a directory; give a file name", path=str(target))
     with Progress(TextColumn("[bold]{task.description:<22}"), BarColumn(),
                   TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
-                  console=err_console, transient=False, disable=quiet or json_out) as bar:
+                  console=err_console, transient=False, disable=quiet) as bar:
         task = bar.add_task("Report", total=1)
 
         def progress(label: str, done: int, total: int) -> None:

@@ -7,23 +7,19 @@ Thin: options are parsed here, the numbers come from
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from shakerctl.analysis.schedule import (
-    DEFAULT_FREQ_CPM,
-    DEFAULT_HOLD_S,
-    DEFAULT_RATE_DEG_S,
-    ValveSchedule,
-)
-from shakerctl.analysis.schedule import schedule as run_schedule
+from shakerctl.analysis.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors
 from shakerctl.errors import InputError
 from shakerctl.io import dumps, write_atomic
-from shakerctl.model.scenario import load_scenario
+
+if TYPE_CHECKING:
+    from shakerctl.analysis.schedule import ValveSchedule
 
 _MAX_ROWS = 30
 
@@ -113,10 +109,18 @@ def schedule(
         raise InputError(f"--profile: expected linear or smoothstep, got {profile!r}")
     if model not in ("linear", "extended"):
         raise InputError(f"--model: expected linear or extended, got {model!r}")
-    sc = load_scenario(scenario)
-    res = run_schedule(r, freq_cpm=freq, added_weight_lb=weight, spring_lb_in=spring,
-                       hold_s=hold, profile=profile, max_rate_deg_s=max_rate, model=model,
-                       scenario=sc)
+    from shakerctl.cli.progress import steps
+
+    with steps("Loading the model libraries") as step:
+        from shakerctl.analysis.schedule import schedule as run_schedule
+        from shakerctl.model.scenario import load_scenario
+
+        sc = load_scenario(scenario)
+        step("Diagnosing the measured data, then planning and simulating the valve program"
+             if model == "extended" else "Planning and simulating the valve program")
+        res = run_schedule(r, freq_cpm=freq, added_weight_lb=weight, spring_lb_in=spring,
+                           hold_s=hold, profile=profile, max_rate_deg_s=max_rate, model=model,
+                           scenario=sc)
     written: list[Path] = []
     if out is not None:
         written.append(res.write_csv(out / "schedule.csv"))

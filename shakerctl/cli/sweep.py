@@ -6,19 +6,26 @@ Thin: options are parsed here, the numbers come from :func:`shakerctl.analysis.s
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from shakerctl.analysis.sweep import DEFAULT_DAMPING, SweepResult, run_sweep
-from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors
+from shakerctl.analysis.defaults import DEFAULT_DAMPING
+from shakerctl.cli.common import (
+    JsonOpt,
+    ScenarioOpt,
+    echo_json,
+    handle_input_errors,
+    nonempty,
+    path_value,
+)
 from shakerctl.errors import InputError
 from shakerctl.io import dumps
-from shakerctl.model.scenario import load_scenario
-from shakerctl.model.units import parse_freq, parse_grid
+
+if TYPE_CHECKING:
+    from shakerctl.analysis.sweep import SweepResult
 
 DEFAULT_FREQ = "100:800:701"
 _MAX_ROWS = 40
@@ -26,6 +33,8 @@ _MAX_ROWS = 40
 
 def _shown_freq_indices(res: SweepResult) -> list[int]:
     """A few frequencies for the screen table (all of them when the grid is small)."""
+    import numpy as np
+
     n_f = res.shape[3]
     per_f = res.size // n_f
     n_show = max(4, _MAX_ROWS // max(per_f, 1))
@@ -79,21 +88,60 @@ def sweep(
         "--valve", help="Variable machine: valve angles, deg (0 = open), through the "
                         "scenario's valve law.")] = None,
     out: Annotated[Path | None, typer.Option(
-        "--out", help="Directory for sweep CSV and Bode plots.")] = None,
+        "--out", parser=path_value, metavar="DIR",
+        help="Directory for sweep CSV and Bode plots (written as one set).")] = None,
     fig_format: Annotated[str, typer.Option(
         "--fig-format", help="Plot formats written to --out: svg, png or svg,png.")] = "svg",
+    max_points: Annotated[int | None, typer.Option(
+        "--max-points", min=1, help="Largest grid computed, in points (default: the limit in "
+                                    "docs/scenario-format.md); checked before any work.")] = None,
     json_out: JsonOpt = False,
     scenario: ScenarioOpt = None,
 ) -> None:
     """Frequency sweep: stroke (p-p), acceleration (0-p) and phase over a grid; Bode families."""
+    import numpy as np
+
+    from shakerctl.io import check_out_dir, output_set
+    from shakerctl.model.scenario import RANGES, load_scenario
+    from shakerctl.model.units import (
+        MAX_GRID_POINTS,
+        grid_size,
+        parse_freq,
+        parse_grid,
+        split_freq_unit,
+    )
+
     if machine not in ("constant", "variable"):
         raise InputError(f"--machine: expected 'constant' or 'variable', got {machine!r}")
+    for value, what in ((freq, "--freq"), (spring, "--spring"), (weight, "--weight"),
+                        (damping, "--damping"), (valve, "--valve"), (fig_format, "--fig-format")):
+        nonempty(value, what)
+    limit = max_points if max_points is not None else MAX_GRID_POINTS
     sc = load_scenario(scenario)
     grid = sc.grid(machine)
-    freqs = parse_freq(freq)
-    springs = parse_grid(spring, "--spring") if spring is not None else np.array(grid.spring_lb_in)
-    weights = (parse_grid(weight, "--weight") if weight is not None
-               else np.array(grid.added_weight_lb))
+    # the grid's size, before anything is allocated
+    sizes = {"--freq": grid_size(split_freq_unit(freq)[0], "--freq"),
+             "--spring": grid_size(spring, "--spring") if spring is not None
+             else len(grid.spring_lb_in),
+             "--weight": grid_size(weight, "--weight") if weight is not None
+             else len(grid.added_weight_lb)}
+    if machine == "variable":
+        family = "--valve" if valve is not None else "--damping"
+        sizes[family] = grid_size(
+            valve if valve is not None else damping if damping is not None else DEFAULT_DAMPING,
+            family)
+    total = 1
+    for n in sizes.values():
+        total *= n
+    if total > limit:
+        parts = " x ".join(f"{n:,} ({what})" for what, n in sizes.items())
+        raise InputError(f"the grid has {total:,} points ({parts}), above the limit of "
+                         f"{limit:,} (--max-points raises it)")
+    freqs = parse_freq(freq, max_points=limit)
+    springs = (parse_grid(spring, "--spring", rng=RANGES["spring_lb_in"], max_points=limit)
+               if spring is not None else np.array(grid.spring_lb_in))
+    weights = (parse_grid(weight, "--weight", rng=RANGES["added_weight_lb"], max_points=limit)
+               if weight is not None else np.array(grid.added_weight_lb))
     formats = [f.strip().lower() for f in fig_format.split(",") if f.strip()]
     for f in formats:
         if f not in ("svg", "png", "pdf"):
@@ -103,24 +151,34 @@ def sweep(
         if damping is not None and valve is not None:
             raise InputError("give either --damping or --valve, not both")
         if valve is not None:
-            kwargs["valve_deg"] = parse_grid(valve, "--valve")
+            kwargs["valve_deg"] = parse_grid(valve, "--valve", rng=RANGES["valve_deg"],
+                                             max_points=limit)
         else:
-            kwargs["damping_lb_s_in"] = parse_grid(damping or DEFAULT_DAMPING, "--damping")
+            kwargs["damping_lb_s_in"] = parse_grid(
+                damping if damping is not None else DEFAULT_DAMPING, "--damping",
+                rng=RANGES["damping_lb_s_in"], max_points=limit)
     elif damping is not None or valve is not None:
         raise InputError("--damping and --valve apply to the variable machine only")
+    if out is not None:
+        check_out_dir(out)
+    from shakerctl.analysis.sweep import run_sweep  # python-control: after the checks
+
     res = run_sweep(sc.machine(machine), freqs, springs, weights, **kwargs)
     written: list[Path] = []
     if out is not None:
         family = "valve" if "valve_deg" in kwargs else ("damping" if machine == "variable"
                                                         else "configs")
-        written.append(res.write_csv(out / f"sweep_{machine}.csv"))
-        for f in formats:
-            for i in range(res.shape[0] if machine == "variable" else 1):
-                for j in range(res.shape[1] if machine == "variable" else 1):
-                    tag = ("" if machine == "constant" else
-                           f"_K{res.spring_lb_in[i]:g}_W{res.added_weight_lb[j]:g}")
-                    written.append(res.save_plot(out / f"bode_{machine}_{family}{tag}.{f}",
-                                                 spring_index=i, weight_index=j))
+        names = [f"sweep_{machine}.csv"]
+        with output_set(out) as stage:  # the CSV and every plot, or none of them
+            res.write_csv(stage / names[0])
+            for f in formats:
+                for i in range(res.shape[0] if machine == "variable" else 1):
+                    for j in range(res.shape[1] if machine == "variable" else 1):
+                        tag = ("" if machine == "constant" else
+                               f"_K{res.spring_lb_in[i]:g}_W{res.added_weight_lb[j]:g}")
+                        names.append(f"bode_{machine}_{family}{tag}.{f}")
+                        res.save_plot(stage / names[-1], spring_index=i, weight_index=j)
+        written = [out / n for n in names]
     if json_out:
         echo_json(dumps(res.summary()))
         return

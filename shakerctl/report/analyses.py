@@ -11,7 +11,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from shakerctl.analysis.sweep import DEFAULT_DAMPING, run_sweep
+from shakerctl.analysis.defaults import DEFAULT_DAMPING
+from shakerctl.analysis.sweep import run_sweep
 from shakerctl.analysis.thesis import ThesisComparison, compare_thesis
 from shakerctl.report import figures
 from shakerctl.report.sections import (
@@ -179,21 +180,21 @@ def thesis_section(ctx: Context) -> Section:
 
 
 T4_COLS = ("freq_cpm", "spring_lb_in", "added_weight_lb", "stroke_thesis_pp_in",
-           "stroke_model_pp_in", "stroke_error_in", "accel_thesis_0p_in_s2",
-           "accel_model_0p_in_s2", "accel_rel_error")
+           "stroke_model_pp_in", "stroke_residual_in", "accel_thesis_0p_in_s2",
+           "accel_model_0p_in_s2", "accel_rel_residual")
 T56_COLS = ("freq_cpm", "added_weight_lb", "valve_deg", "damping_thesis_lb_s_in",
-            "stroke_measured_pp_in", "stroke_from_printed_pp_in", "deviation_in",
-            "deviation_32nds", "damping_inverse_lb_s_in", "damping_rel_deviation",
+            "stroke_measured_pp_in", "stroke_from_printed_pp_in", "residual_in",
+            "residual_32nds", "damping_inverse_lb_s_in", "damping_rel_deviation",
             "inverse_status", "consistent_printed", "apparent_freq_cpm")
 T7_COLS = ("freq_cpm", "added_weight_lb", "valve_deg", "damping_lb_s_in",
            "stroke_thesis_pp_in", "stroke_td_pp_in", "stroke_frf_pp_in",
            "accel_thesis_0p_in_s2", "accel_td_0p_in_s2", "accel_frf_0p_in_s2")
 MC_COLS = ("freq_cpm", "spring_lb_in", "added_weight_lb", "stroke_measured_pp_in",
-           "stroke_model_pp_in", "stroke_thesis_pp_in", "stroke_model_error_in",
-           "stroke_thesis_error_in", "accel_measured_0p_in_s2", "accel_model_0p_in_s2",
-           "accel_thesis_0p_in_s2", "accel_model_rel_error", "accel_thesis_rel_error")
+           "stroke_model_pp_in", "stroke_thesis_pp_in", "stroke_model_residual_in",
+           "stroke_thesis_residual_in", "accel_measured_0p_in_s2", "accel_model_0p_in_s2",
+           "accel_thesis_0p_in_s2", "accel_model_rel_residual", "accel_thesis_rel_residual")
 MV_COLS = ("freq_cpm", "added_weight_lb", "valve_deg", "stroke_measured_pp_in",
-           "damping_thesis_lb_s_in", "stroke_model_pp_in", "stroke_model_error_in",
+           "damping_thesis_lb_s_in", "stroke_model_pp_in", "stroke_model_residual_in",
            "damping_valve_lb_s_in", "stroke_valve_pp_in", "stroke_thesis_pp_in",
            "damping_inverse_lb_s_in", "inverse_status", "stroke_bound_pp_in",
            "accel_measured_0p_in_s2", "accel_model_0p_in_s2", "accel_valve_0p_in_s2",
@@ -228,21 +229,22 @@ def measured_section(ctx: Context) -> Section:
     if const:
         sec.add(table("Constant machine: measured vs this model vs the thesis's theory "
                       "(Table 4)", MC_COLS, [[r.get(c) for c in MC_COLS] for r in const],
-                      "errors are predicted minus measured; accelerations relative",
+                      "residuals are measured minus predicted; accelerations relative to the "
+                      "measured value",
                       "measured.constant"))
         sec.add(figure(figures.residual_figure([
             {"x": [r["freq_cpm"] for r in const],
-             "y": [r.get("stroke_model_error_in") for r in const],
+             "y": [r.get("stroke_model_residual_in") for r in const],
              "groups": [f"K {fmt(r['spring_lb_in'])}, W {fmt(r['added_weight_lb'])}"
                         for r in const],
              "band": meas.stroke_resolution_in, "xlabel": "crank speed (cpm)",
-             "ylabel": "stroke: model - measured (in)"},
+             "ylabel": "stroke: measured - model (in)"},
             {"x": [r["freq_cpm"] for r in const],
-             "y": _diff(const, "accel_model_0p_in_s2", "accel_measured_0p_in_s2"),
+             "y": _diff(const, "accel_measured_0p_in_s2", "accel_model_0p_in_s2"),
              "groups": [f"K {fmt(r['spring_lb_in'])}, W {fmt(r['added_weight_lb'])}"
                         for r in const],
              "band": meas.accel_resolution_in_s2, "xlabel": "crank speed (cpm)",
-             "ylabel": "acceleration: model - measured (in/s^2)"},
+             "ylabel": "acceleration: measured - model (in/s^2)"},
         ], "Constant machine: residuals against frequency (band: one resolution step)"),
             "Constant machine residuals against frequency; the measured accelerations are "
             "2-3 times the linear model's."))
@@ -264,9 +266,9 @@ def measured_section(ctx: Context) -> Section:
         for xkey, xlabel in (("freq_cpm", "crank speed (cpm)"), ("valve_deg",
                                                                   "valve angle (deg)")):
             panels.append({"x": [r[xkey] for r in var],
-                           "y": _diff(var, "stroke_valve_pp_in", "stroke_measured_pp_in"),
+                           "y": _diff(var, "stroke_measured_pp_in", "stroke_valve_pp_in"),
                            "groups": grp, "band": meas.stroke_resolution_in,
-                           "xlabel": xlabel, "ylabel": "stroke: valve-law model - measured (in)"})
+                           "xlabel": xlabel, "ylabel": "stroke: measured - valve-law model (in)"})
         sec.add(figure(figures.residual_figure(panels, "Variable machine: stroke residuals of "
                                                        "the valve-law model"),
                        "Variable machine: stroke residuals (valve-law damping) against "
@@ -275,10 +277,10 @@ def measured_section(ctx: Context) -> Section:
         for xkey, xlabel in (("freq_cpm", "crank speed (cpm)"), ("valve_deg",
                                                                   "valve angle (deg)")):
             panels.append({"x": [r[xkey] for r in var],
-                           "y": [r.get("stroke_model_error_in") for r in var],
+                           "y": [r.get("stroke_model_residual_in") for r in var],
                            "groups": grp, "band": meas.stroke_resolution_in,
                            "xlabel": xlabel,
-                           "ylabel": "stroke: model (printed C) - measured (in)"})
+                           "ylabel": "stroke: measured - model (printed C) (in)"})
         sec.add(figure(figures.residual_figure(panels, "Variable machine: stroke residuals "
                                                        "with the thesis's fitted coefficients"),
                        "Variable machine: stroke residuals with the printed Tables 5-6 "

@@ -25,6 +25,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from shakerctl.analysis.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict, steady_map
 from shakerctl.analysis.schedule.extended import chosen_effect, simulate_extended
 from shakerctl.analysis.schedule.maxwell import maxwell_effect, planning_model
@@ -36,9 +37,6 @@ from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 
-DEFAULT_RATE_DEG_S = 30.0
-DEFAULT_FREQ_CPM = 408.0
-DEFAULT_HOLD_S = 1.0
 KNOTS_PER_CYCLE = 2  #: decision knots per crank revolution (short programs)
 MAX_KNOTS = 300  #: more knots than this: the knot spacing grows (long, hence slow, ramps)
 MAX_SECONDS = 600.0
