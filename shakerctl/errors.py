@@ -28,6 +28,7 @@ class InputError(Exception):
                  key: str | None = None) -> None:
         prefix = _where(path, line, key)
         super().__init__(f"{prefix}: {message}" if prefix else message)
+        self.message = message
         self.path = path
         self.line = line
         self.key = key

@@ -81,12 +81,12 @@ def _write_error(exc: OSError, path: Path) -> InputError:
 
 def _make_dir(d: Path, what: str) -> None:
     if d.exists() and not d.is_dir():
-        raise InputError(f"{what}: is a file, not a directory", path=str(d))
+        raise InputError(f"{what} {d}: is a file, not a directory")
     try:
         d.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"{what}: cannot create the directory: {exc.strerror or exc}",
-                         path=str(d)) from None
+        raise InputError(f"{what} {d}: cannot create the directory: "
+                         f"{exc.strerror or exc}") from None
 
 
 def _probe(d: Path, what: str) -> None:
@@ -94,8 +94,8 @@ def _probe(d: Path, what: str) -> None:
     try:
         fd, tmp = tempfile.mkstemp(prefix=".shakerctl-probe.", suffix=".tmp", dir=d)
     except OSError as exc:
-        raise InputError(f"{what}: cannot write in the directory: {exc.strerror or exc}",
-                         path=str(d)) from None
+        raise InputError(f"{what} {d}: cannot write in the directory: "
+                         f"{exc.strerror or exc}") from None
     os.close(fd)
     Path(tmp).unlink(missing_ok=True)
 
@@ -107,7 +107,7 @@ def check_out_file(path: str | Path, what: str = "--out") -> Path:
     if str(path) == "":
         raise InputError(f"{what}: empty value; give a file name")
     if p.is_dir():
-        raise InputError(f"{what}: is a directory; give a file name", path=str(p))
+        raise InputError(f"{what} {p}: is a directory; give a file name")
     _make_dir(p.parent, what)
     _probe(p.parent, what)
     return p
@@ -178,68 +178,79 @@ def _sigint_deferred() -> Iterator[None]:
             raise KeyboardInterrupt
 
 
-def write_set(directory: str | Path, files: Mapping[str, str | bytes],
-              what: str = "--out") -> list[Path]:
-    """Write several files into ``directory`` as one set: all of them or none.
+@contextlib.contextmanager
+def output_set(directory: str | Path, what: str = "--out") -> Iterator[Path]:
+    """Stage files that belong together, then move them into ``directory`` as one set.
 
-    The files are first written into a temporary directory inside ``directory`` (a full disk
-    or any other fault stops here, with nothing changed), then renamed into place.  Should a
-    rename fail, the files already renamed are put back as they were.
-
-    Returns
-    -------
-    list of Path
-        The files written, in the order of ``files``.
+    The block writes its files (with any writer, e.g. :func:`write_atomic`) into the yielded
+    temporary directory, which lies inside ``directory``.  When the block ends normally every
+    staged file is renamed into ``directory``; when it raises (a full disk, an interrupt) the
+    staged files are removed and ``directory`` is as it was.  Should a rename fail, the files
+    already renamed are put back as they were.
 
     Raises
     ------
     InputError
-        ``directory`` or a file in it cannot be written.
+        ``directory`` or a file in it cannot be written (the message names the final path).
     """
     d = Path(directory)
     _make_dir(d, what)
-    targets = [d / name for name in files]
-    for t in targets:
-        if t.is_dir():
-            raise InputError(f"{what}: is a directory, where a file is to be written",
-                             path=str(t))
     try:
         tmpdir = Path(tempfile.mkdtemp(prefix=".shakerctl-", suffix=".tmp", dir=d))
     except OSError as exc:
         raise _write_error(exc, d) from None
-    mode = _file_mode()
     try:
-        for t, data in zip(targets, files.values(), strict=True):
-            staged = tmpdir / t.name
-            try:
-                staged.write_bytes(data if isinstance(data, bytes) else data.encode("utf-8"))
-                os.chmod(staged, mode)
-            except OSError as exc:
-                raise _write_error(exc, t) from None
-        backups: dict[Path, Path] = {}
-        for n, t in enumerate(targets):
-            if t.exists():
-                b = tmpdir / f".old.{n}"
-                with contextlib.suppress(OSError):
-                    os.link(t, b)
-                    backups[t] = b
-        with _sigint_deferred():
-            done: list[Path] = []
-            try:
-                for t in targets:
-                    os.replace(tmpdir / t.name, t)
-                    done.append(t)
-            except OSError as exc:
-                for t in done:
-                    with contextlib.suppress(OSError):
-                        if t in backups:
-                            os.replace(backups[t], t)
-                        else:
-                            t.unlink()
-                raise _write_error(exc, targets[len(done)]) from None
+        try:
+            yield tmpdir
+        except InputError as exc:
+            if exc.path is None or not Path(exc.path).is_relative_to(tmpdir):
+                raise
+            final = d / Path(exc.path).relative_to(tmpdir)
+            raise InputError(exc.message, path=str(final), line=exc.line, key=exc.key) from None
+        except OSError as exc:
+            raise _write_error(exc, d) from None
+        _commit(tmpdir, d, what)
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
-    return targets
+
+
+def _commit(tmpdir: Path, d: Path, what: str) -> None:
+    staged = sorted(p for p in tmpdir.iterdir() if p.is_file() and not p.name.startswith("."))
+    targets = [d / p.name for p in staged]
+    for t in targets:
+        if t.is_dir():
+            raise InputError(f"{what} {t}: is a directory, where a file is to be written")
+    backups: dict[Path, Path] = {}
+    for n, t in enumerate(targets):
+        if t.exists():
+            b = tmpdir / f".old.{n}"
+            with contextlib.suppress(OSError):
+                os.link(t, b)
+                backups[t] = b
+    with _sigint_deferred():
+        done: list[Path] = []
+        try:
+            for src, t in zip(staged, targets, strict=True):
+                os.replace(src, t)
+                done.append(t)
+        except OSError as exc:
+            for t in done:
+                with contextlib.suppress(OSError):
+                    if t in backups:
+                        os.replace(backups[t], t)
+                    else:
+                        t.unlink()
+            raise _write_error(exc, targets[len(done)]) from None
+
+
+def write_set(directory: str | Path, files: Mapping[str, str | bytes],
+              what: str = "--out") -> list[Path]:
+    """Write ``files`` (name -> content) into ``directory`` as one set: all or none
+    (:func:`output_set`).  Returns the paths written, in the order of ``files``."""
+    with output_set(directory, what) as tmp:
+        for name, data in files.items():
+            write_atomic(tmp / name, data)
+    return [Path(directory) / name for name in files]
 
 
 def jsonable(obj: Any) -> Any:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -12,16 +12,67 @@ from rich.table import Table
 from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors
 from shakerctl.errors import InputError
 
+if TYPE_CHECKING:
+    from shakerctl.analysis.measured import MeasuredData
+
 DataArg = Annotated[
     Path | None,
     typer.Argument(help="Measured CSV (machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,"
                    "stroke_pp_in,accel_0p_in_s2); default: the scenario's measured file.",
                    show_default=False),
 ]
+#: rows above which the progress display names each machine as it is diagnosed
+LARGE_ROWS = 200
+
+
+def _candidates(md: MeasuredData) -> dict[str, list[str] | None]:
+    """The candidates each machine's data can fit (None: all); refuse data too small to
+    diagnose.
+
+    A machine needs readings at two or more frequencies and at least one reading more than the
+    smallest candidate has parameters (its global parameters plus one damping per valve angle
+    where it fits one); a candidate with more parameters than the machine has readings is left
+    out, with a warning.
+    """
+    import numpy as np
+
+    from shakerctl.analysis.diagnose.candidates import catalogue
+    from shakerctl.errors import warn_input
+
+    plan: dict[str, list[str] | None] = {}
+    for name, d in md.machines.items():
+        first, last = int(d.line.min()), int(d.line.max())
+        lines = f"line {first}" if first == last else f"lines {first}-{last}"
+        n_points = int(d.has_stroke.sum() + d.has_accel.sum())
+        n_freq = len(np.unique(d.freq_cpm[d.has_stroke | d.has_accel]))
+        if n_freq < 2:
+            raise InputError(f"the {name} machine has readings at {n_freq} frequency "
+                             f"({lines}); a diagnosis needs two or more", path=md.path)
+        n_angles = len(np.unique(d.valve_deg)) if name == "variable" else 0
+        sizes = {c.name: c.n_global + (n_angles if c.local is not None else 0)
+                 for c in catalogue(name)[1:]}
+        smallest = min(sizes.values())
+        if n_points < smallest + 1:
+            raise InputError(f"the {name} machine has {n_points} readings ({lines}); the "
+                             f"smallest candidate has {smallest} parameters, so a diagnosis "
+                             f"needs at least {smallest + 1}", path=md.path)
+        left_out = [c for c, k in sizes.items() if k > n_points]
+        if left_out:
+            warn_input(f"{name} machine: {', '.join(left_out)} left out (more parameters than "
+                       f"the {n_points} readings)", path=md.path)
+        plan[name] = [c for c in sizes if c not in left_out] if left_out else None
+    return plan
 
 
 @handle_input_errors
-def diagnose(data: DataArg = None, scenario: ScenarioOpt = None, json: JsonOpt = False) -> None:
+def diagnose(
+    data: DataArg = None,
+    scenario: ScenarioOpt = None,
+    json: JsonOpt = False,
+    max_rows: Annotated[int | None, typer.Option(
+        "--max-rows", min=1, help="Largest data file diagnosed, in rows (default: the limit in "
+                                  "docs/scenario-format.md).")] = None,
+) -> None:
     """Find what the baseline gets wrong in measured data, name the cause, measure the gain."""
     from shakerctl.cli.progress import steps
 
@@ -37,8 +88,24 @@ def diagnose(data: DataArg = None, scenario: ScenarioOpt = None, json: JsonOpt =
             if data is None:
                 raise InputError("no DATA file given and the scenario names no [data] "
                                  "measured file", path=str(sc.source))
-        step(f"Diagnosing {data.name} (fitting every candidate cause; 15-30 s)")
-        result = run(data, sc)
+        from shakerctl.analysis.measured import MAX_DATA_ROWS, MeasuredData, load_measured
+
+        measured = load_measured(data, max_rows=max_rows if max_rows is not None else MAX_DATA_ROWS)
+        plan = _candidates(measured)
+        n_rows = sum(len(d) for d in measured.machines.values())
+        if n_rows <= LARGE_ROWS and all(p is None for p in plan.values()):
+            step(f"Diagnosing {data.name} (fitting every candidate cause; 15-30 s)")
+            result = run(measured, sc)
+        else:  # one machine at a time: its own candidates, and progress per machine
+            from shakerctl.analysis.diagnose.result import Diagnosis, MachineDiagnosis
+
+            parts: dict[str, MachineDiagnosis] = {}
+            for i, (name, d) in enumerate(measured.machines.items(), start=1):
+                step(f"Diagnosing {data.name}: the {name} machine, {len(d)} rows "
+                     f"({i} of {len(measured.machines)})")
+                one = MeasuredData(measured.path, {name: d})
+                parts[name] = run(one, sc, effects=plan[name]).machines[name]
+            result = Diagnosis(measured.path, str(sc.source), parts)
     if json:
         echo_json(dumps(result.summary()))
         return

@@ -8,7 +8,14 @@ from typing import Annotated
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, err_console, handle_input_errors
+from shakerctl.cli.common import (
+    JsonOpt,
+    ScenarioOpt,
+    echo_json,
+    err_console,
+    handle_input_errors,
+    path_value,
+)
 from shakerctl.errors import InputError
 
 
@@ -16,10 +23,12 @@ from shakerctl.errors import InputError
 def report(
     scenario: ScenarioOpt = None,
     data: Annotated[Path | None, typer.Option(
-        "--data", help="Measured CSV (default: the scenario's data.measured file).")] = None,
+        "--data", parser=path_value, metavar="FILE",
+        help="Measured CSV (default: the scenario's data.measured file).")] = None,
     out: Annotated[Path | None, typer.Option(
-        "--out", help="HTML file to write (default: reports/<scenario>.html, "
-                      "reports/kramer1967.html for the embedded default).")] = None,
+        "--out", parser=path_value, metavar="FILE",
+        help="HTML file to write (default: reports/<scenario>.html, "
+             "reports/kramer1967.html for the embedded default).")] = None,
     section: Annotated[list[str] | None, typer.Option(
         "--section", help="Build only these sections (repeatable): models, sweeps, thesis, "
                           "measured, diagnosis, schedule.")] = None,
@@ -39,11 +48,14 @@ def report(
             raise InputError(f"--section: unknown section {sid!r} (known: "
                              + ", ".join(SECTION_IDS) + ")")
     scn = load_scenario(scenario)
-    if data is not None and not data.is_file():
-        raise InputError("data file not found", path=str(data))
+    if data is not None:  # a bad data file is refused before the report is built
+        from shakerctl.analysis.measured import load_measured
+
+        load_measured(data)
+    from shakerctl.io import check_out_file
+
     target = out if out is not None else Path("reports") / f"{scn.source.stem}.html"
-    if target.exists() and target.is_dir():
-        raise InputError("--out is a directory; give a file name", path=str(target))
+    check_out_file(target)  # an unwritable target is refused before the report is built
     with Progress(TextColumn("[bold]{task.description:<22}"), BarColumn(),
                   TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
                   console=err_console, transient=False, disable=quiet) as bar:

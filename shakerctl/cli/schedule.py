@@ -14,7 +14,7 @@ from rich.console import Console
 from rich.table import Table
 
 from shakerctl.analysis.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
-from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors
+from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors, path_value
 from shakerctl.errors import InputError
 from shakerctl.io import dumps, write_atomic
 
@@ -99,7 +99,9 @@ def schedule(
                         "`shakerctl diagnose` chooses for the scenario's measured data; runs "
                         "the diagnosis, which takes a minute or two).")] = "linear",
     out: Annotated[Path | None, typer.Option(
-        "--out", help="Directory for schedule.csv, schedule.json and schedule.svg.")] = None,
+        "--out", parser=path_value, metavar="DIR",
+        help="Directory for schedule.csv, schedule.json and schedule.svg (written as one "
+             "set).")] = None,
     json_out: JsonOpt = False,
     scenario: ScenarioOpt = None,
 ) -> None:
@@ -109,6 +111,18 @@ def schedule(
         raise InputError(f"--profile: expected linear or smoothstep, got {profile!r}")
     if model not in ("linear", "extended"):
         raise InputError(f"--model: expected linear or extended, got {model!r}")
+    from shakerctl.io import check_out_dir, output_set
+    from shakerctl.model.scenario import RANGES
+
+    RANGES["stroke_pp_in"].check(r[0], what="--ramp (start stroke)")
+    RANGES["stroke_pp_in"].check(r[1], what="--ramp (end stroke)")
+    RANGES["freq_cpm"].check(freq, what="--freq")
+    RANGES["added_weight_lb"].check(weight, what="--weight")
+    if spring is not None:
+        RANGES["spring_lb_in"].check(spring, what="--spring")
+    RANGES["valve_rate_deg_s"].check(max_rate, what="--max-rate")
+    if out is not None:
+        check_out_dir(out)
     from shakerctl.cli.progress import steps
 
     with steps("Loading the model libraries") as step:
@@ -123,13 +137,15 @@ def schedule(
                            scenario=sc)
     written: list[Path] = []
     if out is not None:
-        written.append(res.write_csv(out / "schedule.csv"))
-        written.append(write_atomic(out / "schedule.json", dumps(res.summary()) + "\n"))
         import io
 
-        buf = io.StringIO()
-        res.plot().savefig(buf, format="svg")
-        written.append(write_atomic(out / "schedule.svg", buf.getvalue()))
+        with output_set(out) as stage:  # the three files, or none of them
+            res.write_csv(stage / "schedule.csv")
+            write_atomic(stage / "schedule.json", dumps(res.summary()) + "\n")
+            buf = io.StringIO()
+            res.plot().savefig(buf, format="svg")
+            write_atomic(stage / "schedule.svg", buf.getvalue())
+        written = [out / n for n in ("schedule.csv", "schedule.json", "schedule.svg")]
     if json_out:
         echo_json(dumps(res.summary()))
         return

@@ -1,20 +1,28 @@
-"""The shared shaker model: parameters, scenario, valve, linear state space and FRF."""
+"""The shared shaker model: parameters, scenario, valve, linear state space and FRF.
 
-from shakerctl.model.linear import (
-    accel_0p_in_s2,
-    beam_acceleration,
-    frf_constant,
-    frf_variable,
-    plant_frf,
-    statespace,
-    stroke_pp_in,
-)
-from shakerctl.model.params import ConstantMachine, Plant, ValveParams, VariableMachine
-from shakerctl.model.scenario import Scenario, load_scenario
-from shakerctl.model.valve import damping_lb_s_in
+The names below are imported from their modules on first use, so that reading and checking a
+scenario (:mod:`shakerctl.model.scenario`) does not import python-control.
+"""
 
-__all__ = [
-    "ConstantMachine", "Plant", "Scenario", "ValveParams", "VariableMachine",
-    "accel_0p_in_s2", "beam_acceleration", "damping_lb_s_in", "frf_constant", "frf_variable",
-    "load_scenario", "plant_frf", "statespace", "stroke_pp_in",
-]
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "accel_0p_in_s2": "linear", "beam_acceleration": "linear", "frf_constant": "linear",
+    "frf_variable": "linear", "plant_frf": "linear", "statespace": "linear",
+    "stroke_pp_in": "linear",
+    "ConstantMachine": "params", "Plant": "params", "ValveParams": "params",
+    "VariableMachine": "params",
+    "Scenario": "scenario", "load_scenario": "scenario",
+    "damping_lb_s_in": "valve",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"shakerctl.model.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'shakerctl.model' has no attribute {name!r}")

@@ -19,8 +19,8 @@ from shakerctl.model.scenario import RANGES, Range
 
 CPM_TO_RAD_S = 2.0 * math.pi / 60.0
 #: the most grid points one command computes unless its ``--max-points`` raises the limit
-#: (100,000 points take about a second and 150 MB; the JSON is about 13 MB)
-MAX_GRID_POINTS = 100_000
+#: (50,000 points as JSON take about 6 s and 300 MB, and give 15 MB of text)
+MAX_GRID_POINTS = 50_000
 
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _COUNT = re.compile(r"\d+")
@@ -115,16 +115,23 @@ def parse_grid(text: str, what: str, *, rng: Range | None = None, scale: float =
     return np.asarray(grid, dtype=float)
 
 
+def split_freq_unit(text: str) -> tuple[str, float]:
+    """A frequency grid string without its unit suffix, and the factor to cpm.
+
+    ``rad/s`` and ``hz`` convert, ``cpm`` (or no suffix) does not; case is ignored and a space
+    may stand before the suffix.
+    """
+    t = text.strip()
+    for suffix, factor in (("rad/s", 1.0 / CPM_TO_RAD_S), ("hz", 60.0), ("cpm", 1.0)):
+        if t.lower().endswith(suffix):
+            return t[: -len(suffix)].rstrip(), factor
+    return t, 1.0
+
+
 def parse_freq(text: str, *, max_points: int = MAX_GRID_POINTS) -> NDArray[np.float64]:
     """Frequencies in cpm; a suffix ``rad/s`` or ``hz`` converts (e.g. ``30:60:31rad/s``).
 
     The values must lie in the plausible crank-speed range ``RANGES["freq_cpm"]``.
     """
-    t = text.strip()
-    scale = 1.0
-    for suffix, factor in (("rad/s", 1.0 / CPM_TO_RAD_S), ("hz", 60.0), ("cpm", 1.0)):
-        if t.lower().endswith(suffix):
-            t = t[: -len(suffix)].rstrip()
-            scale = factor
-            break
+    t, scale = split_freq_unit(text)
     return parse_grid(t, "--freq", rng=RANGES["freq_cpm"], scale=scale, max_points=max_points)
