@@ -29,7 +29,12 @@ HOSTILE = "<script>alert(1)</script>"
 
 
 class ReportParser(HTMLParser):
-    """Collects sections, tables (caption, data-key, header, rows, note), attributes."""
+    """Collects sections, tables (caption, data-key, header, rows, note), attributes.
+
+    A cell with a ``data-field`` attribute (a header, or a quantity/value row's first cell)
+    is read as that field name, so that tests match cells to the CLI's JSON keys; its shown
+    text is kept in ``shown`` (a row per table row, header included).
+    """
 
     def __init__(self) -> None:
         super().__init__(convert_charrefs=True)
@@ -40,6 +45,8 @@ class ReportParser(HTMLParser):
         self._table: dict[str, Any] | None = None
         self._row: list[str] | None = None
         self._cell: list[str] | None = None
+        self._field: str | None = None
+        self._shown: list[str] | None = None
         self._caption: list[str] | None = None
         self._in_head = False
         self._after_table: dict[str, Any] | None = None
@@ -56,15 +63,17 @@ class ReportParser(HTMLParser):
                 self.sections[sid] = {"status": a.get("data-status"), "tables": 0, "imgs": 0}
         elif tag == "table":
             self._table = {"key": a.get("data-key", ""), "caption": "", "header": [],
-                           "rows": [], "note": "", "section": self._top_section()}
+                           "rows": [], "shown": [], "note": "", "section": self._top_section()}
         elif tag == "caption":
             self._caption = []
         elif tag == "thead":
             self._in_head = True
         elif tag == "tr":
             self._row = []
+            self._shown = []
         elif tag in ("td", "th"):
             self._cell = []
+            self._field = a.get("data-field")
         elif tag == "img":
             sec = self._top_section()
             if sec in self.sections:
@@ -87,11 +96,17 @@ class ReportParser(HTMLParser):
         elif tag == "thead":
             self._in_head = False
         elif tag in ("td", "th") and self._cell is not None and self._row is not None:
-            self._row.append("".join(self._cell).strip())
+            text = "".join(self._cell).strip()
+            self._row.append(self._field if self._field is not None else text)
+            if self._shown is not None:
+                self._shown.append(text)
             self._cell = None
+            self._field = None
         elif tag == "tr" and self._row is not None and self._table is not None:
             (self._table["header"] if self._in_head else self._table["rows"]).append(self._row)
+            self._table["shown"].append(self._shown)
             self._row = None
+            self._shown = None
         elif tag == "table" and self._table is not None:
             self.tables.append(self._table)
             sec = self._table["section"]
@@ -253,6 +268,21 @@ def test_statespace_matrices_from_the_model(built: tuple[Any, str, ReportParser]
                 [fmt(float(v)) for v in r] for r in m], (machine, name)
 
 
+def test_no_code_or_field_names(built: tuple[Any, str, ReportParser]) -> None:
+    """Headers, first columns and captions are words: no field names, no module names."""
+    _, html, p = built
+    text = "".join(p.text)
+    for needle in ("shakerctl.analysis", "shakerctl.model", "Reads:", "result objects",
+                   "SweepResult", "ThesisComparison"):
+        assert needle not in text, needle
+    field = re.compile(r"\b[a-z0-9]+_[a-z0-9_]+\b")
+    for t in p.tables:
+        assert not field.search(t["caption"]), t["caption"]
+        for row in t["shown"][:1]:  # the header
+            bad = [h for h in row if field.search(h)]
+            assert not bad, f"{t['key']}: field names in the header: {bad}"
+
+
 # --- escaping -------------------------------------------------------------------------------
 
 def test_hostile_scenario_text_is_escaped(tmp_path: Path) -> None:
@@ -280,7 +310,7 @@ def _check_records_table(t: dict[str, Any], records: list[dict[str, Any]]) -> No
     assert len(t["rows"]) == len(records)
     for row, rec in zip(t["rows"], records, strict=True):
         for col, cell in zip(header, row, strict=True):
-            assert cell == fmt(rec[col]), f"{t['key']}: {col} {cell!r} != {rec[col]!r}"
+            assert cell == fmt(rec[col], col), f"{t['key']}: {col} {cell!r} != {rec[col]!r}"
 
 
 @pytest.mark.parametrize("key", ["sweep.variable.valve", "sweep.constant"])
@@ -316,12 +346,10 @@ def test_schedule_matches_cli_json(built: tuple[Any, str, ReportParser]) -> None
     assert m, t["note"]
     js = _cli_or_skip(shlex.split(m.group(1))[1:])
     kv = _kv(t)
-    assert kv["RMS tracking error (in)"] == fmt(js["rms_error_in"])
-    assert kv["RMS tracking error / end stroke"] == fmt(js["rms_error_rel"])
-    assert kv["largest slew rate used (deg/s)"] == fmt(js["max_rate_deg_s"])
-    assert kv["slew limit (deg/s)"] == fmt(js["rate_limit_deg_s"])
-    assert kv["reachable, lowest (in p-p)"] == fmt(js["reachable_pp_in"][0])
-    assert kv["reachable, highest (in p-p)"] == fmt(js["reachable_pp_in"][1])
+    for k in ("rms_error_in", "rms_error_rel", "max_rate_deg_s", "rate_limit_deg_s"):
+        assert kv[k] == fmt(js[k], k), k
+    assert kv["reachable_low_pp_in"] == fmt(js["reachable_pp_in"][0], "reachable_low_pp_in")
+    assert kv["reachable_high_pp_in"] == fmt(js["reachable_pp_in"][1], "reachable_high_pp_in")
     assert kv["status"] == js["status"]
     samples = table_by_key(p, "schedule.1.samples")
     _check_records_table(samples, js["samples"])
@@ -335,7 +363,7 @@ def _check_columns(t: dict[str, Any], records: list[dict[str, Any]]) -> int:
     for row, rec in zip(t["rows"], records, strict=True):
         for col, cell in zip(header, row, strict=True):
             if col in rec:
-                assert cell == fmt(rec[col]), f"{t['key']}: {col} {cell!r} != {rec[col]!r}"
+                assert cell == fmt(rec[col], col), f"{t['key']}: {col} {cell!r} != {rec[col]!r}"
                 n += 1
     return n
 
@@ -346,7 +374,7 @@ def test_thesis_and_measured_match_cli_json(built: tuple[Any, str, ReportParser]
         pytest.skip("thesis comparison not available")
     js = _cli_or_skip(["compare", "--json"])
     head = _kv(table_by_key(p, "thesis.headline"))
-    assert head == {k: fmt(v) for k, v in js["headline"].items()}
+    assert head == {k: fmt(v, k) for k, v in js["headline"].items()}
     assert _check_columns(table_by_key(p, "thesis.table4"), js["table4"]["rows"]) > 100
     assert _check_columns(table_by_key(p, "thesis.tables5_6"), js["tables5_6"]["rows"]) > 100
     assert _check_columns(table_by_key(p, "thesis.table7"), js["table7"]["rows"]) > 10
@@ -372,17 +400,17 @@ def test_diagnosis_matches_cli_json(built: tuple[Any, str, ReportParser]) -> Non
         header = base["header"][0]
         b = dict(zip(header, base["rows"][0], strict=True))
         for k in ("stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in"):
-            assert b[k] == fmt(d["baseline"][k]), (machine, k)
+            assert b[k] == fmt(d["baseline"][k], k), (machine, k)
         assert base["rows"][1][0] == f"extended: {d['best_effect']}"
         gain = _kv(table_by_key(p, f"diagnosis.{machine}.gain"))
-        assert gain == {k: fmt(v) for k, v in d["gain"].items()}
+        assert gain == {k: fmt(v, k) for k, v in d["gain"].items()}
         cands = table_by_key(p, f"diagnosis.{machine}.candidates")
         assert [r[0] for r in cands["rows"]] == [c["effect"] for c in d["candidates"]]
         header = cands["header"][0]
         for row, c in zip(cands["rows"], d["candidates"], strict=True):
             cells = dict(zip(header, row, strict=True))
             for k in ("stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in", "score"):
-                assert cells[k] == fmt(c[k]), (machine, c["effect"], k)
+                assert cells[k] == fmt(c[k], k), (machine, c["effect"], k)
 
 
 # --- determinism and the committed report ---------------------------------------------------

@@ -16,11 +16,13 @@ from shakerctl.analysis.sweep import run_sweep
 from shakerctl.analysis.thesis import ThesisComparison, compare_thesis
 from shakerctl.report import figures
 from shakerctl.report.sections import (
+    Fig,
     Para,
     Section,
     Table,
     figure,
     fmt,
+    kv_table,
     summary_blocks,
     table,
 )
@@ -53,8 +55,32 @@ def _valve_map_figure(res: Any, closed_deg: float) -> Any:
         ax.set_title(f"K = {res.spring_lb_in[0]:g} lb/in, W = {res.added_weight_lb[j]:g} lb",
                      fontsize=9)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right upper", fontsize=7, frameon=False,
+               title="crank speed", title_fontsize=7)
     return fig
+
+
+def _bode(res: Any, caption: str, weight_index: int = 0) -> Fig:
+    """A Bode family of one sweep (coincident curves merged, a flat phase left out)."""
+    curves = []
+    if res.machine == "constant":
+        for i, k in enumerate(res.spring_lb_in):
+            for j, w in enumerate(res.added_weight_lb):
+                curves.append((f"K = {k:g} lb/in, W = {w:g} lb", res.stroke_pp_in[i, j, 0],
+                               res.phase_deg[i, j, 0]))
+        title, legend = "Bode family, constant-stroke machine", ""
+    else:
+        for m, c in enumerate(res.damping_lb_s_in):
+            label = (f"{res.valve_deg[m]:g} deg (C = {c:.3g})" if res.valve_deg is not None
+                     else f"{c:g}")
+            curves.append((label, res.stroke_pp_in[0, weight_index, m],
+                           res.phase_deg[0, weight_index, m]))
+        legend = "valve angle (C, lb-s/in)" if res.valve_deg is not None else "C (lb-s/in)"
+        title = (f"Bode family, variable-stroke machine, K = {res.spring_lb_in[0]:g} lb/in, "
+                 f"W = {res.added_weight_lb[weight_index]:g} lb")
+    fig, note = figures.bode_figure(res.freq_cpm, curves, title, legend)
+    return figure(fig, caption + (" " + note if note else ""))
 
 
 def _cli_list(values: Any) -> str:
@@ -74,29 +100,28 @@ def sweep_section(ctx: Context) -> Section:
     sec.add(Para("Closed-form steady-state response of the shared model over a grid of "
                  "frequency x damping (or valve angle) x added weight x spring; stroke "
                  "peak-to-peak, acceleration zero-to-peak, phase of the beam against the "
-                 "crank.  Each family is one SweepResult and its plot()."))
+                 "crank.  One curve per damping coefficient or valve angle."))
     by_damping = run_sweep(scn.variable, freq, vg.spring_lb_in, vg.added_weight_lb,
                      damping_lb_s_in=damp)
     by_valve = run_sweep(scn.variable, freq, vg.spring_lb_in, vg.added_weight_lb,
                    valve_deg=vg.valve_deg)
     for j, w in enumerate(vg.added_weight_lb):
-        sec.add(figure(by_damping.plot(spring_index=0, weight_index=j),
-                       f"Bode family against damping: variable machine, K = "
-                       f"{fmt(vg.spring_lb_in[0])} lb/in, added weight {fmt(w)} lb "
-                       f"(shakerctl sweep --damping {DEFAULT_DAMPING})."))
+        sec.add(_bode(by_damping, f"Bode family against damping: variable machine, K = "
+                                  f"{fmt(vg.spring_lb_in[0], 'spring_lb_in')} lb/in, added weight "
+                                  f"{fmt(w, 'added_weight_lb')} lb "
+                                  f"(shakerctl sweep --damping {DEFAULT_DAMPING}).", j))
     for j, w in enumerate(vg.added_weight_lb):
-        sec.add(figure(by_valve.plot(spring_index=0, weight_index=j),
-                       f"Bode family against valve angle (through the valve law): variable "
-                       f"machine, K = {fmt(vg.spring_lb_in[0])} lb/in, added weight {fmt(w)} lb."))
+        sec.add(_bode(by_valve, f"Bode family against valve angle (through the valve law): "
+                                f"variable machine, K = {fmt(vg.spring_lb_in[0], 'spring_lb_in')} "
+                                f"lb/in, added weight {fmt(w, 'added_weight_lb')} lb.", j))
     valve_map = run_sweep(scn.variable, vg.freq_cpm, vg.spring_lb_in[:1], vg.added_weight_lb,
                     valve_deg=np.linspace(0.0, scn.variable.valve.max_deg, 181))
     sec.add(figure(_valve_map_figure(valve_map, scn.variable.valve.closed_deg),
-                   "Stroke against valve angle at the test frequencies (one SweepResult over "
-                   "a fine valve grid): the range the valve controls, from the open-valve "
-                   "stroke to the rigid-boom stroke at closure."))
+                   "Stroke against valve angle at the test frequencies: the range the valve "
+                   "controls, from the open-valve stroke to the rigid-boom stroke at closure."))
     const = run_sweep(scn.constant, freq, cg.spring_lb_in, cg.added_weight_lb)
-    sec.add(figure(const.plot(), "Constant-stroke machine: one curve per spring constant and "
-                                 "added weight (undamped beam: unbounded at resonance)."))
+    sec.add(_bode(const, "Constant-stroke machine: one curve per spring constant and added "
+                         "weight (undamped beam: unbounded at resonance)."))
     ctx.results["sweep.bode"] = (by_damping, by_valve, const)
     at_valves = run_sweep(scn.variable, vg.freq_cpm, vg.spring_lb_in, vg.added_weight_lb,
                     valve_deg=vg.valve_deg)
@@ -135,17 +160,18 @@ def thesis_section(ctx: Context) -> Section:
                  "thesis fitted, against the inverse applied to the measured strokes; Table 7: "
                  "a python-control time-domain simulation to steady state."))
     head = sm.get("headline") or {}
-    sec.add(table("Worst errors against each thesis table", ["quantity", "value"],
-                  list(head.items()), "same numbers: shakerctl compare --json (headline)",
-                  "thesis.headline"))
+    sec.add(kv_table("Worst errors against each thesis table", head.items(),
+                     "same numbers: shakerctl compare --json (headline)", "thesis.headline"))
     sec.add(figure(res.plot(), "Table 4 (model vs thesis), Tables 5-6 (inverse vs printed "
                                "coefficients; stroke deviations) and the measured points."))
     t4 = sm.get("table4") or {}
     sec.add(table("Table 4 (constant machine): thesis vs this model",
                   T4_COLS, [[r.get(c) for c in T4_COLS] for r in t4.get("rows", [])],
-                  f"{t4.get('points')} points; worst stroke error "
-                  f"{fmt(t4.get('worst_stroke_error_in'))} in, worst acceleration error "
-                  f"{fmt(t4.get('worst_accel_rel_error'))} (relative)", "thesis.table4"))
+                  f"{t4.get('points')} points; residuals are thesis - model; largest stroke "
+                  f"residual {fmt(t4.get('worst_stroke_error_in'), 'stroke_residual_in')} in, "
+                  "largest acceleration residual "
+                  f"{fmt(t4.get('worst_accel_rel_error'), 'accel_rel_residual')}",
+                  "thesis.table4"))
     t56 = sm.get("tables5_6") or {}
     if t56.get("finding"):
         sec.add(Para(str(t56["finding"]), "finding"))
@@ -172,9 +198,11 @@ def thesis_section(ctx: Context) -> Section:
     sec.add(table("Table 7 (variable machine): thesis's integration vs this project's "
                   "simulation and FRF", cols7, [[r.get(c) for c in cols7]
                                                 for r in t7.get("rows", [])],
-                  f"worst stroke vs thesis {fmt(t7.get('worst_stroke_td_vs_thesis_in'))} in; "
-                  f"simulation vs FRF: stroke {fmt(t7.get('worst_stroke_td_vs_frf_rel'))}, "
-                  f"acceleration {fmt(t7.get('worst_accel_td_vs_frf_rel'))} (relative)",
+                  "largest stroke difference from the thesis "
+                  f"{fmt(t7.get('worst_stroke_td_vs_thesis_in'), 'stroke_residual_in')} in; "
+                  "simulation vs frequency response: stroke "
+                  f"{fmt(t7.get('worst_stroke_td_vs_frf_rel'), 'stroke_rel')}, acceleration "
+                  f"{fmt(t7.get('worst_accel_td_vs_frf_rel'), 'accel_rel')}",
                   "thesis.table7"))
     return sec
 
@@ -185,7 +213,7 @@ T4_COLS = ("freq_cpm", "spring_lb_in", "added_weight_lb", "stroke_thesis_pp_in",
 T56_COLS = ("freq_cpm", "added_weight_lb", "valve_deg", "damping_thesis_lb_s_in",
             "stroke_measured_pp_in", "stroke_from_printed_pp_in", "residual_in",
             "residual_32nds", "damping_inverse_lb_s_in", "damping_rel_deviation",
-            "inverse_status", "consistent_printed", "apparent_freq_cpm")
+            "consistent_printed", "apparent_freq_cpm")
 T7_COLS = ("freq_cpm", "added_weight_lb", "valve_deg", "damping_lb_s_in",
            "stroke_thesis_pp_in", "stroke_td_pp_in", "stroke_frf_pp_in",
            "accel_thesis_0p_in_s2", "accel_td_0p_in_s2", "accel_frf_0p_in_s2")
@@ -196,9 +224,8 @@ MC_COLS = ("freq_cpm", "spring_lb_in", "added_weight_lb", "stroke_measured_pp_in
 MV_COLS = ("freq_cpm", "added_weight_lb", "valve_deg", "stroke_measured_pp_in",
            "damping_thesis_lb_s_in", "stroke_model_pp_in", "stroke_model_residual_in",
            "damping_valve_lb_s_in", "stroke_valve_pp_in", "stroke_thesis_pp_in",
-           "damping_inverse_lb_s_in", "inverse_status", "stroke_bound_pp_in",
-           "accel_measured_0p_in_s2", "accel_model_0p_in_s2", "accel_valve_0p_in_s2",
-           "accel_thesis_0p_in_s2")
+           "damping_inverse_lb_s_in", "accel_measured_0p_in_s2", "accel_model_0p_in_s2",
+           "accel_valve_0p_in_s2", "accel_thesis_0p_in_s2")
 
 
 def _diff(rows: list[dict[str, Any]], a: str, b: str) -> list[float | None]:
@@ -221,8 +248,10 @@ def measured_section(ctx: Context) -> Section:
     rows = list(res.measured.summary().get("rows", []))
     sec.add(Para(f"Every measured point (Kramer (1967) Tables 1, 3, 8, 11, 12) against this "
                  f"model and the thesis's theory.  Readings are quantised: strokes to "
-                 f"{fmt(meas.stroke_resolution_in)} in (bolt-head gauge), accelerations to "
-                 f"{fmt(meas.accel_resolution_in_s2)} in/s^2 (0.25 g, Visicorder chart); the "
+                 f"{fmt(meas.stroke_resolution_in, 'stroke_pp_in')} in (bolt-head gauge), "
+                 "accelerations to "
+                 f"{fmt(meas.accel_resolution_in_s2, 'accel_0p_in_s2')} in/s^2 (0.25 g, "
+                 "Visicorder chart); the "
                  "grey bands in the residual plots are +/- one resolution step."))
     const = [r for r in rows if r.get("machine") == "constant"]
     var = [r for r in rows if r.get("machine") == "variable"]
@@ -235,13 +264,13 @@ def measured_section(ctx: Context) -> Section:
         sec.add(figure(figures.residual_figure([
             {"x": [r["freq_cpm"] for r in const],
              "y": [r.get("stroke_model_residual_in") for r in const],
-             "groups": [f"K {fmt(r['spring_lb_in'])}, W {fmt(r['added_weight_lb'])}"
+             "groups": [f"K {r['spring_lb_in']:g} lb/in, W {r['added_weight_lb']:g} lb"
                         for r in const],
              "band": meas.stroke_resolution_in, "xlabel": "crank speed (cpm)",
              "ylabel": "stroke: measured - model (in)"},
             {"x": [r["freq_cpm"] for r in const],
              "y": _diff(const, "accel_measured_0p_in_s2", "accel_model_0p_in_s2"),
-             "groups": [f"K {fmt(r['spring_lb_in'])}, W {fmt(r['added_weight_lb'])}"
+             "groups": [f"K {r['spring_lb_in']:g} lb/in, W {r['added_weight_lb']:g} lb"
                         for r in const],
              "band": meas.accel_resolution_in_s2, "xlabel": "crank speed (cpm)",
              "ylabel": "acceleration: measured - model (in/s^2)"},
@@ -252,16 +281,17 @@ def measured_section(ctx: Context) -> Section:
         sec.add(table("Variable machine: measured vs this model (printed Tables 5-6 "
                       "coefficient, and the valve law) vs the thesis's theory (Table 7)",
                       MV_COLS, [[r.get(c) for c in MV_COLS] for r in var],
-                      "stroke_model: with the thesis's fitted C; stroke_valve: with the valve "
-                      "law C(angle); inverse: the C that reproduces the measured stroke "
-                      "(above_bound: none can)", "measured.variable"))
+                      "this model: with the thesis's fitted C; valve law: with the valve "
+                      "law C(angle); C from measured stroke: the C that reproduces the measured "
+                      "stroke (a dash where none can, see the next table); residuals are "
+                      "measured minus model", "measured.variable"))
         notes = [[r.get("freq_cpm"), r.get("added_weight_lb"), r.get("valve_deg"), r["note"]]
                  for r in var if r.get("note")]
         if notes:
             sec.add(table("Variable machine: strokes no viscous damper can give",
                           ["freq_cpm", "added_weight_lb", "valve_deg", "note"], notes,
                           key="measured.variable.notes"))
-        grp = [f"W {fmt(r['added_weight_lb'])} lb" for r in var]
+        grp = [f"W {r['added_weight_lb']:g} lb" for r in var]
         panels = []
         for xkey, xlabel in (("freq_cpm", "crank speed (cpm)"), ("valve_deg",
                                                                   "valve angle (deg)")):

@@ -120,9 +120,10 @@ def _template() -> jinja2.Template:
 
 
 def _numeric_text(cell: object) -> bool:
-    """A table cell that holds one number (right-aligned)."""
+    """A table cell that holds one number, or a percentage (right-aligned)."""
+    text = str(cell)
     try:
-        float(str(cell))
+        float(text[:-2] if text.endswith(" %") else text)
     except ValueError:
         return False
     return True

@@ -60,14 +60,23 @@ def new_figure(ncols: int = 1, nrows: int = 1, width: float = 7.0,
     return fig, axes
 
 
+def _legend_below(fig: Figure, ax: Any, ncols: int = 3) -> None:
+    """The axes' legend under the plot, off the data."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncols=ncols, fontsize=7,
+                   frameon=False)
+
+
 def residual_figure(panels: Sequence[dict[str, Any]], title: str) -> Figure:
     """Residual scatter panels with the measurement resolution drawn as a band.
 
-    Each panel: ``x`` (values), ``y`` (residuals), ``xlabel``, ``ylabel``, optional
-    ``band`` (half-width of the resolution band, same unit as ``y``), ``groups`` (a label
-    per point, one colour per label).
+    Each panel: ``x`` (values), ``y`` (residuals, measured minus model), ``xlabel``,
+    ``ylabel``, optional ``band`` (half-width of the resolution band, same unit as ``y``),
+    ``groups`` (a label per point, one colour per label).  The panels share one legend, under
+    them; a y label that is longer than the panel is broken over two lines.
     """
-    fig, axes = new_figure(ncols=len(panels), width=3.6 * len(panels), height=3.2)
+    fig, axes = new_figure(ncols=len(panels), width=3.9 * len(panels), height=3.9)
     for ax, panel in zip(axes[0], panels, strict=True):
         xs, ys = list(panel["x"]), list(panel["y"])
         groups = list(panel.get("groups") or ["" for _ in xs])
@@ -82,18 +91,29 @@ def residual_figure(panels: Sequence[dict[str, Any]], title: str) -> Figure:
                        label=panel.get("band_label", "measurement resolution"))
         ax.axhline(0.0, color="0.3", lw=0.8)
         ax.set_xlabel(panel["xlabel"])
-        ax.set_ylabel(panel["ylabel"])
+        ax.set_ylabel(_two_lines(panel["ylabel"]))
         ax.grid(True, alpha=0.3)
-        if labels != [""] or band:
-            ax.legend(fontsize=7)
+    _legend_below(fig, axes[0][0], ncols=4)
     fig.suptitle(title, fontsize=10)
     return fig
 
 
+def _two_lines(label: str, width: int = 28) -> str:
+    """``label`` broken at the space nearest its middle when longer than ``width``."""
+    if len(label) <= width or " " not in label:
+        return label
+    mid = len(label) // 2
+    cut = min((i for i, c in enumerate(label) if c == " "), key=lambda i: abs(i - mid))
+    return label[:cut] + "\n" + label[cut + 1:]
+
+
 def line_figure(series: Sequence[dict[str, Any]], xlabel: str, ylabel: str, title: str,
                 secondary: Sequence[dict[str, Any]] = (), ylabel2: str = "") -> Figure:
-    """Lines against a common x; optional second y axis (e.g. valve angle against time)."""
-    fig, axes = new_figure(width=7.0, height=3.6)
+    """Lines against a common x; optional second y axis (e.g. valve angle against time).
+
+    The legend sits under the plot, off the data.
+    """
+    fig, axes = new_figure(width=7.0, height=4.0)
     ax = axes[0][0]
     for s in series:
         ax.plot(s["x"], s["y"], s.get("style", "-"), label=s["label"], lw=s.get("lw", 1.4))
@@ -109,9 +129,120 @@ def line_figure(series: Sequence[dict[str, Any]], xlabel: str, ylabel: str, titl
         ax2.set_ylabel(ylabel2)
         h2, l2 = ax2.get_legend_handles_labels()
         handles, labels = handles + h2, labels + l2
-    ax.legend(handles, labels, fontsize=7, loc="best")
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncols=3, fontsize=7,
+                   frameon=False)
     ax.set_title(title, fontsize=10)
     return fig
+
+
+# --- Bode families ---------------------------------------------------------------------------
+
+COINCIDE_REL = 0.01
+"""Curves whose strokes differ by less than this (relative, at every frequency) are drawn as
+one curve, labelled with every member."""
+
+
+def merge_coincident(curves: Sequence[tuple[str, Any, Any]],
+                     rel: float = COINCIDE_REL) -> list[tuple[list[str], Any, Any]]:
+    """Group curves ``(label, stroke, phase)`` that coincide within ``rel`` everywhere.
+
+    Returns ``(labels, stroke, phase)`` per group, in the order of each group's first curve.
+    """
+    import numpy as np
+
+    groups: list[tuple[list[str], Any, Any]] = []
+    for label, mag, ph in curves:
+        m = np.asarray(mag, dtype=float)
+        for labels, gm, _ in groups:
+            g = np.asarray(gm, dtype=float)
+            ok = np.isfinite(m) & np.isfinite(g)
+            if np.any(ok) and np.all(np.abs(m[ok] - g[ok]) <= rel * np.abs(g[ok])):
+                labels.append(label)
+                break
+        else:
+            groups.append(([label], mag, ph))
+    return groups
+
+
+def merged_label(labels: Sequence[str]) -> str:
+    """One legend entry for coincident curves: ``70, 80, 90 deg (C = 28.5)`` where the labels
+    differ only in their first word, else the labels joined by ``=``."""
+    if len(labels) == 1:
+        return labels[0]
+    heads = [lab.split(" ", 1) for lab in labels]
+    if all(len(h) == 2 and h[1] == heads[0][1] for h in heads):
+        return ", ".join(h[0] for h in heads) + " " + heads[0][1]
+    return " = ".join(labels)
+
+
+def _plain_log_axis(ax: Any, values: Any) -> None:
+    """Log scale over more than a decade; otherwise linear, with plain tick numbers."""
+    import numpy as np
+
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size and np.max(v) / np.min(v) > 10.0:
+        ax.set_yscale("log")
+        from matplotlib.ticker import FuncFormatter, NullFormatter
+
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
+
+
+def bode_figure(freq_cpm: Any, curves: Sequence[tuple[str, Any, Any]], title: str,
+                legend_title: str = "") -> tuple[Figure, str]:
+    """Bode family: stroke and phase against crank speed, one curve per setting.
+
+    Curves that coincide (:func:`merge_coincident`) are drawn once, with every member in its
+    legend entry.  A phase that is the same flat line for every curve gets no panel of its own;
+    the returned note says so (and which curves were merged), for the caption.
+    """
+    import numpy as np
+
+    groups = merge_coincident(curves)
+    phases = np.array([np.asarray(ph, dtype=float) for _, _, ph in groups])
+    finite = phases[np.isfinite(phases)]
+    flat = finite.size > 0 and float(np.ptp(finite)) < 1.0
+    fig = Figure(figsize=(9.5, 4.0 if flat else 6.4), layout="constrained")
+    if flat:
+        ax_m = fig.subplots(1, 1)
+        ax_p = None
+    else:
+        ax_m, ax_p = fig.subplots(2, 1, sharex=True)
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    colours = [cmap(x) for x in np.linspace(0.0, 0.9, max(len(groups), 1))]
+    for n, (labels, mag, ph) in enumerate(groups):
+        label = merged_label(labels)
+        ax_m.plot(freq_cpm, mag, color=colours[n], label=label, lw=1.4)
+        if ax_p is not None:
+            ax_p.plot(freq_cpm, ph, color=colours[n], lw=1.4)
+    _plain_log_axis(ax_m, np.concatenate([np.asarray(m, dtype=float).ravel()
+                                          for _, m, _ in groups]))
+    ax_m.set_ylabel("stroke, peak-to-peak (in)")
+    last = ax_m
+    if ax_p is not None:
+        ax_p.set_ylabel("phase, beam vs crank (deg)")
+        ax_p.set_yticks([-180, -90, 0, 90, 180])
+        last = ax_p
+    last.set_xlabel("crank speed (cpm)")
+    for ax in (ax_m, ax_p):
+        if ax is not None:
+            ax.grid(True, which="both", alpha=0.3)
+    ax_m.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                title=legend_title or None, title_fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    notes = []
+    merged = [merged_label(labels) for labels, _, _ in groups if len(labels) > 1]
+    if merged:
+        notes.append("Curves within 1 % of each other at every speed are drawn as one: "
+                     + "; ".join(merged) + ".")
+    if flat:
+        notes.append(f"The phase is {float(np.median(finite)):.0f} deg for every curve over "
+                     "this range, so it has no panel.")
+    return fig, " ".join(notes)
 
 
 # --- the schematic ---------------------------------------------------------------------------
@@ -204,8 +335,9 @@ def schematic_svg(machine: str) -> str:
                      '<text x="255" y="20" font-size="11" text-anchor="middle">x2</text>'
                      '<text x="150" y="205" font-size="11" text-anchor="middle">'
                      'x3 = x_beam</text>')
-        parts.append('<text x="10" y="362" font-size="10">valve angle 0 deg = open '
-                     '(C small, no stroke) ... closed (C large, rigid boom)</text>')
+        parts.append('<text x="10" y="356" font-size="10">valve angle 0 deg = open '
+                     '(C small, no stroke)</text><text x="10" y="371" font-size="10">'
+                     '... closed (C large, rigid boom)</text>')
     body = "".join(parts)
     return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
             f'viewBox="0 0 {width} {height}" font-family="sans-serif">'

@@ -6,12 +6,23 @@ its CLI command uses and renders only the result object's ``summary()``, fields 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from shakerctl.analysis.diagnose import diagnose
 from shakerctl.analysis.schedule import DEFAULT_FREQ_CPM, schedule
 from shakerctl.report.analyses import records_table
-from shakerctl.report.sections import Para, Pre, Section, figure, fmt, table
+from shakerctl.report.sections import (
+    Para,
+    Pre,
+    Section,
+    Table,
+    figure,
+    fmt,
+    kv_table,
+    label,
+    table,
+)
 
 if TYPE_CHECKING:
     from shakerctl.report.build import Context
@@ -23,7 +34,19 @@ def _g(value: Any) -> str:
 
 
 def _params_text(params: dict[str, Any]) -> str:
-    return ", ".join(f"{k} = {fmt(v)}" for k, v in params.items()) or "(none)"
+    return ", ".join(f"{label(k)} = {fmt(v, k)}" for k, v in params.items()) or "(none)"
+
+
+def _effect(name: str) -> str:
+    """An effect of the diagnosis catalogue in words: ``clearance + sensor gain``."""
+    return name.replace("+", " + ").replace("_", " ")
+
+
+def _cause_table(caption: str, headers: list[str], rows: list[list[Any]], note: str = "",
+                 key: str = "") -> Table:
+    """A table whose first column names an effect: shown in words, the name in ``data-field``."""
+    t = table(caption, headers, [[_effect(str(r[0])), *r[1:]] for r in rows], note, key)
+    return replace(t, row_keys=tuple(str(r[0]) for r in rows))
 
 
 def diagnosis_section(ctx: Context) -> Section:
@@ -57,48 +80,51 @@ def diagnosis_section(ctx: Context) -> Section:
             sub.add(Para("Named cause: none - no candidate improves the fit by more than its "
                          "extra parameters and the measurement noise explain.", "finding"))
         else:
-            sub.add(Para(f"Named cause: {best} ({chosen.physics}); fitted "
+            sub.add(Para(f"Named cause: {_effect(best)} ({chosen.physics}); fitted "
                          f"{_params_text(chosen.params)}.", "finding"))
         und = [e for e in md.undecided if e != best]
         if und:
             sub.add(Para("Not separable from it by these data (score within the margin): "
-                         + ", ".join(und) + ".", "note"))
+                         + ", ".join(_effect(e) for e in und) + ".", "note"))
         b = msum["baseline"]
         g = msum["gain"]
         chosen_m = chosen.metrics()
-        sub.add(table("Baseline vs the extended model", ["model", "stroke_rms_in",
-                                                         "accel_log_rms", "cv_stroke_rms_in"],
-                      [["baseline", b["stroke_rms_in"], b["accel_log_rms"],
-                        b["cv_stroke_rms_in"]],
-                       [f"extended: {best}", chosen_m["stroke_rms_in"],
-                        chosen_m["accel_log_rms"], chosen_m["cv_stroke_rms_in"]]],
-                      f"same numbers: {cmd} ({machine})",
-                      f"diagnosis.{machine}.baseline"))
-        sub.add(table("Gain (baseline over extended)", ["quantity", "value"],
-                      list(g.items()), key=f"diagnosis.{machine}.gain"))
-        sub.add(table("Candidate causes, best first", ["effect", "params", "stroke_rms_in",
-                                                       "accel_log_rms", "cv_stroke_rms_in",
-                                                       "score"],
-                      [[c["effect"], _params_text(c["params"]), c["stroke_rms_in"],
-                        c["accel_log_rms"], c["cv_stroke_rms_in"], c["score"]]
-                       for c in msum["candidates"]], key=f"diagnosis.{machine}.candidates"))
+        base_t = table("Baseline vs the extended model", ["model", "stroke_rms_in",
+                                                          "accel_log_rms", "cv_stroke_rms_in"],
+                       [["baseline", b["stroke_rms_in"], b["accel_log_rms"],
+                         b["cv_stroke_rms_in"]],
+                        [f"extended: {_effect(best)}", chosen_m["stroke_rms_in"],
+                         chosen_m["accel_log_rms"], chosen_m["cv_stroke_rms_in"]]],
+                       f"same numbers: {cmd} ({machine})", f"diagnosis.{machine}.baseline")
+        sub.add(replace(base_t, row_keys=("baseline", f"extended: {best}")))
+        sub.add(kv_table("Gain (baseline over extended)", g.items(),
+                         key=f"diagnosis.{machine}.gain"))
+        sub.add(_cause_table("Candidate causes, best first",
+                             ["effect", "params", "stroke_rms_in", "accel_log_rms",
+                              "cv_stroke_rms_in", "score"],
+                             [[c["effect"], _params_text(c["params"]), c["stroke_rms_in"],
+                               c["accel_log_rms"], c["cv_stroke_rms_in"], c["score"]]
+                              for c in msum["candidates"]],
+                             key=f"diagnosis.{machine}.candidates"))
         if chosen.estimates:
-            sub.add(table(f"Fitted parameters of the chosen model ({best})",
-                          ["parameter", "valve_deg", "value", "stderr", "min", "max"],
-                          [[e.name, e.group, e.value, e.stderr, e.min, e.max]
+            sub.add(table(f"Fitted parameters of the chosen model ({_effect(best)})",
+                          ["parameter", "valve_deg", "value", "standard error", "lower bound",
+                           "upper bound"],
+                          [[label(e.name), e.group, e.value, e.stderr, e.min, e.max]
                            for e in chosen.estimates], key=f"diagnosis.{machine}.estimates"))
         p = md.problem
         sub.add(table("Per point: measured, baseline and extended model",
                       ["freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
-                       "stroke_measured", "stroke_baseline", "stroke_extended",
-                       "accel_measured", "accel_baseline", "accel_extended"],
+                       "stroke_measured_pp_in", "stroke_baseline_pp_in",
+                       "stroke_extended_pp_in", "accel_measured_0p_in_s2",
+                       "accel_baseline_0p_in_s2", "accel_extended_0p_in_s2"],
                       [[p.freq[i], p.spring[i], p.weight[i], p.valve[i], p.stroke[i],
                         md.baseline.stroke_model[i], chosen.stroke_model[i], p.accel[i],
                         md.baseline.accel_model[i], chosen.accel_model[i]]
                        for i in range(p.n)], "strokes in p-p, accelerations in/s^2 0-p",
                       f"diagnosis.{machine}.points"))
         sec.subsections.append(sub)
-    sec.add(figure(res.plot(), "Before/after: residuals of the baseline and of the chosen "
+    sec.add(figure(res.plot(), "Before and after: residuals of the baseline and of the chosen "
                                "model (stroke in units of the 1/32 in resolution; "
                                "acceleration as ln(measured/model))."))
     report = getattr(res, "report", None)
@@ -108,7 +134,7 @@ def diagnosis_section(ctx: Context) -> Section:
         for path in (ctx.data_path, ctx.scenario.source):
             if path is not None:
                 text = text.replace(str(path), path.name)
-        sec.add(Pre(text, "The diagnosis, as `shakerctl diagnose` prints it"))
+        sec.add(Pre(text, "The diagnosis, as shakerctl diagnose prints it"))
     return sec
 
 
@@ -119,7 +145,7 @@ SCHEDULE_RAMPS = ((0.3, 1.4, 8.0), (0.3, 1.4, 1.0))
 def _timing(what: str, seconds: dict[str, Any]) -> Para:
     """Wall-clock timings: shown, but not part of the deterministic content."""
     parts = ", ".join(f"{k} {float(v):.3g} s" for k, v in seconds.items() if v is not None)
-    return Para(f"{what}: {parts} (this build's wall clock).", "timing")
+    return Para(f"{what}: {parts} (wall-clock time of this report's run).", "timing")
 
 
 def schedule_section(ctx: Context) -> Section:
@@ -143,24 +169,23 @@ def schedule_section(ctx: Context) -> Section:
                       f"in p-p over {_g(tgt['seconds'])} s at {_g(sm['freq_cpm'])} cpm, "
                       f"{_g(sm['added_weight_lb'])} lb added")
         rows = [
-            ["frequency (cpm)", sm["freq_cpm"]], ["added weight (lb)", sm["added_weight_lb"]],
-            ["spring (lb/in)", sm["spring_lb_in"]], ["model", sm["model"]],
-            ["profile", sm["profile"]], ["target start (in p-p)", tgt["start"]],
-            ["target end (in p-p)", tgt["end"]], ["ramp (s)", tgt["seconds"]],
-            ["hold (s)", tgt.get("hold_s")],
-            ["reachable, lowest (in p-p)", sm["reachable_pp_in"][0]],
-            ["reachable, highest (in p-p)", sm["reachable_pp_in"][1]],
-            ["RMS tracking error (in)", sm["rms_error_in"]],
-            ["RMS tracking error / end stroke", sm["rms_error_rel"]],
-            ["largest error (in)", sm.get("max_error_in")],
-            ["largest slew rate used (deg/s)", sm["max_rate_deg_s"]],
-            ["slew limit (deg/s)", sm["rate_limit_deg_s"]],
-            ["solver", sm["solver"]], ["SCP iterations", sm.get("scp_iterations")],
-            ["status", sm["status"]],
+            ("freq_cpm", sm["freq_cpm"]), ("added_weight_lb", sm["added_weight_lb"]),
+            ("spring_lb_in", sm["spring_lb_in"]), ("model", sm["model"]),
+            ("profile", sm["profile"]), ("target_start_pp_in", tgt["start"]),
+            ("target_end_pp_in", tgt["end"]), ("ramp_s", tgt["seconds"]),
+            ("hold_s", tgt.get("hold_s")),
+            ("reachable_low_pp_in", sm["reachable_pp_in"][0]),
+            ("reachable_high_pp_in", sm["reachable_pp_in"][1]),
+            ("rms_error_in", sm["rms_error_in"]), ("rms_error_rel", sm["rms_error_rel"]),
+            ("max_error_in", sm.get("max_error_in")),
+            ("max_rate_deg_s", sm["max_rate_deg_s"]),
+            ("rate_limit_deg_s", sm["rate_limit_deg_s"]),
+            ("solver", sm["solver"]), ("scp_iterations", sm.get("scp_iterations")),
+            ("status", sm["status"]),
         ]
-        sub.add(table("Schedule summary (simulated against target, after the first two "
-                      "shaking cycles)", ["quantity", "value"], rows,
-                      f"same numbers: {cmd}", f"schedule.{n}.summary"))
+        sub.add(kv_table("Schedule summary (simulated against target, after the first two "
+                         "shaking cycles)", rows, f"same numbers: {cmd}",
+                         f"schedule.{n}.summary"))
         naive = sm.get("naive") or {}
         if naive:
             sub.add(table("Convex schedule vs the naive program (both simulated)",
