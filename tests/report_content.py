@@ -44,7 +44,8 @@ class _Content(HTMLParser):
         if tag == "section" and "report" in (a.get("class") or ""):
             self._open.append([a.get("id") or "", a.get("data-status") or "", 0, 0])
         elif tag == "table":
-            self._table = {"key": a.get("data-key", ""), "caption": "", "rows": []}
+            self._table = {"key": a.get("data-key", ""), "caption": "", "rows": [],
+                           "fields": []}
             if self._open:
                 self._open[-1][2] = int(self._open[-1][2]) + 1  # type: ignore[call-overload]
         elif tag == "img" and self._open:
@@ -53,6 +54,10 @@ class _Content(HTMLParser):
             self._row = []
         elif tag in ("td", "th", "caption") and self._table is not None:
             self._cell = []
+            if tag == "th":
+                fields = self._table["fields"]
+                assert isinstance(fields, list)
+                fields.append(a.get("data-field") or "")
         elif tag in ("p", "pre", "li", "h1", "h2", "h3", "figcaption") and self._table is None:
             self._text_tags += 1
             if self._text is None:
@@ -121,10 +126,10 @@ def compare_text(old: str, new: str, tol_abs: float = 0.0, tol_rel: float = 0.0)
     return None
 
 
-def _row_tolerance(header: list[str], row: list[str]) -> tuple[float, float]:
+def _row_tolerance(fields: list[str], row: list[str]) -> tuple[float, float]:
     """An impact model's row: its printed score tolerance; other rows: none."""
-    if "score_tolerance" in header:
-        cell = row[header.index("score_tolerance")] if len(row) == len(header) else ""
+    if "score_tolerance" in fields:
+        cell = row[fields.index("score_tolerance")] if len(row) == len(fields) else ""
         try:
             tol = float(cell)
         except ValueError:
@@ -167,12 +172,13 @@ def differences(old_html: str, new_html: str, limit: int = 10) -> list[str]:
         if to["caption"] != tn["caption"] or len(rows_o) != len(rows_n):
             out.append(f"table {to['key']!r}: caption or row count differs")
             continue
-        header = rows_o[0] if rows_o else []
+        fields = to["fields"]
+        assert isinstance(fields, list)
         for ro, rn in zip(rows_o, rows_n, strict=True):
             if len(ro) != len(rn):
                 out.append(f"table {to['key']!r}: row {ro} has {len(rn)} cells")
                 continue
-            tol = _row_tolerance(header, ro)
+            tol = _row_tolerance(fields, ro)
             for a, b in zip(ro, rn, strict=True):
                 d = compare_text(a, b, *tol)
                 if d:

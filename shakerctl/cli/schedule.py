@@ -7,23 +7,19 @@ Thin: options are parsed here, the numbers come from
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from shakerctl.analysis.schedule import (
-    DEFAULT_FREQ_CPM,
-    DEFAULT_HOLD_S,
-    DEFAULT_RATE_DEG_S,
-    ValveSchedule,
-)
-from shakerctl.analysis.schedule import schedule as run_schedule
-from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors
+from shakerctl.analysis.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
+from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors, path_value
 from shakerctl.errors import InputError
 from shakerctl.io import dumps, write_atomic
-from shakerctl.model.scenario import load_scenario
+
+if TYPE_CHECKING:
+    from shakerctl.analysis.schedule import ValveSchedule
 
 _MAX_ROWS = 30
 
@@ -103,7 +99,9 @@ def schedule(
                         "`shakerctl diagnose` chooses for the scenario's measured data; runs "
                         "the diagnosis, which takes a minute or two).")] = "linear",
     out: Annotated[Path | None, typer.Option(
-        "--out", help="Directory for schedule.csv, schedule.json and schedule.svg.")] = None,
+        "--out", parser=path_value, metavar="DIR",
+        help="Directory for schedule.csv, schedule.json and schedule.svg (written as one "
+             "set).")] = None,
     json_out: JsonOpt = False,
     scenario: ScenarioOpt = None,
 ) -> None:
@@ -113,19 +111,41 @@ def schedule(
         raise InputError(f"--profile: expected linear or smoothstep, got {profile!r}")
     if model not in ("linear", "extended"):
         raise InputError(f"--model: expected linear or extended, got {model!r}")
-    sc = load_scenario(scenario)
-    res = run_schedule(r, freq_cpm=freq, added_weight_lb=weight, spring_lb_in=spring,
-                       hold_s=hold, profile=profile, max_rate_deg_s=max_rate, model=model,
-                       scenario=sc)
+    from shakerctl.io import check_out_dir, output_set
+    from shakerctl.model.scenario import RANGES
+
+    RANGES["stroke_pp_in"].check(r[0], what="--ramp (start stroke)")
+    RANGES["stroke_pp_in"].check(r[1], what="--ramp (end stroke)")
+    RANGES["freq_cpm"].check(freq, what="--freq")
+    RANGES["added_weight_lb"].check(weight, what="--weight")
+    if spring is not None:
+        RANGES["spring_lb_in"].check(spring, what="--spring")
+    RANGES["valve_rate_deg_s"].check(max_rate, what="--max-rate")
+    if out is not None:
+        check_out_dir(out)
+    from shakerctl.cli.progress import steps
+
+    with steps("Loading the model libraries") as step:
+        from shakerctl.analysis.schedule import schedule as run_schedule
+        from shakerctl.model.scenario import load_scenario
+
+        sc = load_scenario(scenario)
+        step("Diagnosing the measured data, then planning and simulating the valve program"
+             if model == "extended" else "Planning and simulating the valve program")
+        res = run_schedule(r, freq_cpm=freq, added_weight_lb=weight, spring_lb_in=spring,
+                           hold_s=hold, profile=profile, max_rate_deg_s=max_rate, model=model,
+                           scenario=sc)
     written: list[Path] = []
     if out is not None:
-        written.append(res.write_csv(out / "schedule.csv"))
-        written.append(write_atomic(out / "schedule.json", dumps(res.summary()) + "\n"))
         import io
 
-        buf = io.StringIO()
-        res.plot().savefig(buf, format="svg")
-        written.append(write_atomic(out / "schedule.svg", buf.getvalue()))
+        with output_set(out) as stage:  # the three files, or none of them
+            res.write_csv(stage / "schedule.csv")
+            write_atomic(stage / "schedule.json", dumps(res.summary()) + "\n")
+            buf = io.StringIO()
+            res.plot().savefig(buf, format="svg")
+            write_atomic(stage / "schedule.svg", buf.getvalue())
+        written = [out / n for n in ("schedule.csv", "schedule.json", "schedule.svg")]
     if json_out:
         echo_json(dumps(res.summary()))
         return

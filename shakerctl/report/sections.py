@@ -1,14 +1,14 @@
 """The report's building blocks and the machines-and-models section (from the model core).
 
 A section is a list of blocks (paragraphs, tables, figures, preformatted equations); the
-template renders them, escaping every piece of text.  Numbers are formatted by :func:`fmt`
-(4 significant digits), the one formatter of the report; tests compare report cells with
-``fmt(value)`` of the CLI's JSON.
+template renders them, escaping every piece of text.  Numbers are formatted by
+:func:`shakerctl.report.numbers.fmt` (one format per quantity) and headers by
+:func:`~shakerctl.report.numbers.label`; each header cell keeps its field name in
+``data-field``, and tests compare report cells with ``fmt(value, field)`` of the CLI's JSON.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,35 +19,7 @@ from shakerctl.model.linear import statespace
 from shakerctl.model.scenario import Scenario
 from shakerctl.model.valve import damping_lb_s_in, open_area_fraction
 from shakerctl.report import figures
-
-SIG = 4
-
-
-def fmt(value: Any, sig: int = SIG) -> str:
-    """One number as report text: ``sig`` significant digits, no exponent between 1e-3 and 1e6.
-
-    ``None`` and non-finite values show as an em dash; booleans as yes/no; strings as is.
-    """
-    if value is None:
-        return "\u2014"
-    if isinstance(value, bool | np.bool_):
-        return "yes" if value else "no"
-    if isinstance(value, str):
-        return value
-    if isinstance(value, int | np.integer):
-        return str(int(value))
-    v = float(value)
-    if not math.isfinite(v):
-        return "\u2014"
-    if v == 0.0:
-        return "0"
-    a = abs(v)
-    if 1e-3 <= a < 1e6:
-        decimals = max(sig - 1 - math.floor(math.log10(a)), 0)
-        text = f"{v:.{decimals}f}"
-        return "0" if float(text) == 0.0 else text
-    return f"{v:.{sig - 1}e}"
-
+from shakerctl.report.numbers import LABELS, fmt, label
 
 # --- blocks ----------------------------------------------------------------------------------
 
@@ -59,11 +31,20 @@ class Para:
 
 @dataclass(frozen=True)
 class Table:
+    """A table as the template renders it (every cell already text).
+
+    ``fields``: per column, the field name it shows (``data-field`` of the header, ``""``
+    for none); ``row_keys``: per row, the field name of a quantity/value table's row
+    (``data-field`` of its first cell).
+    """
+
     caption: str
     headers: tuple[str, ...]
     rows: tuple[tuple[str, ...], ...]
     note: str = ""
     key: str = ""  # stable id (``data-key``) for tests and links
+    fields: tuple[str, ...] = ()
+    row_keys: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -103,11 +84,30 @@ class Section:
         return "partial" if self.sources else "missing"
 
 
+def _is_field(name: str) -> bool:
+    return name in LABELS or "_" in name
+
+
 def table(caption: str, headers: Sequence[str], rows: Iterable[Sequence[Any]], note: str = "",
           key: str = "") -> Table:
-    """A table with every cell formatted by :func:`fmt`."""
-    body = tuple(tuple(fmt(c) for c in r) for r in rows)
-    return Table(caption, tuple(headers), body, note, key)
+    """A table with every cell formatted by :func:`fmt`.
+
+    A header that is a field name (``stroke_pp_in``) is shown as its :func:`label` and its
+    column formatted as that quantity; any other header is shown as given.
+    """
+    fields = tuple(h if _is_field(h) else "" for h in headers)
+    shown = tuple(label(h) if f else h for h, f in zip(headers, fields, strict=True))
+    body = tuple(tuple(fmt(c, f) for c, f in zip(r, fields, strict=True)) for r in rows)
+    return Table(caption, shown, body, note, key, fields if any(fields) else ())
+
+
+def kv_table(caption: str, items: Iterable[tuple[str, Any]], note: str = "",
+             key: str = "") -> Table:
+    """A quantity/value table of fields: each row its :func:`label` and formatted value."""
+    pairs = list(items)
+    return Table(caption, ("quantity", "value"),
+                 tuple((label(k), fmt(v, k)) for k, v in pairs), note, key,
+                 row_keys=tuple(k for k, _ in pairs))
 
 
 def figure(fig: Any, caption: str, alt: str = "") -> Fig:
@@ -126,15 +126,15 @@ def summary_blocks(summary: Mapping[str, Any], caption: str, key: str = "",
     records as its own table, nested mappings recursively.  Nothing is computed."""
     skip = set(skip)
     blocks: list[Block] = []
-    scalars: list[tuple[str, str]] = []
+    scalars: list[tuple[str, Any]] = []
     for k, v in summary.items():
         if k in skip:
             continue
         if _scalar(v):
-            scalars.append((k, fmt(v)))
+            scalars.append((k, v))
         elif isinstance(v, Mapping):
-            blocks.extend(summary_blocks(v, f"{caption}: {k}", f"{key}.{k}" if key else k,
-                                         max_rows=max_rows))
+            blocks.extend(summary_blocks(v, f"{caption}: {label(k)}",
+                                         f"{key}.{k}" if key else k, max_rows=max_rows))
         elif isinstance(v, list | tuple) and v and all(isinstance(r, Mapping) for r in v):
             cols: list[str] = []
             for r in v:
@@ -144,14 +144,13 @@ def summary_blocks(summary: Mapping[str, Any], caption: str, key: str = "",
             rows = [[r.get(c) for c in cols] for r in v[:max_rows]]
             note = f"first {max_rows} of {len(v)} rows" if len(v) > max_rows else ""
             if cols:
-                blocks.append(table(f"{caption}: {k}", cols, rows, note,
+                blocks.append(table(f"{caption}: {label(k)}", cols, rows, note,
                                     f"{key}.{k}" if key else k))
         elif isinstance(v, list | tuple) and all(_scalar(x) for x in v):
-            text = ", ".join(fmt(x) for x in v) if len(v) <= 16 else f"{len(v)} values"
+            text = ", ".join(fmt(x, k) for x in v) if len(v) <= 16 else f"{len(v)} values"
             scalars.append((k, text or "(none)"))
     if scalars:
-        blocks.insert(0, Table(caption, ("quantity", "value"),
-                               tuple((k, v) for k, v in scalars), "", key or "summary"))
+        blocks.insert(0, kv_table(caption, scalars, "", key or "summary"))
     return blocks
 
 
@@ -181,7 +180,7 @@ def _param_rows(scn: Scenario) -> tuple[list[list[Any]], list[list[Any]]]:
     c, v, cg, vg = scn.constant, scn.variable, scn.constant_grid, scn.variable_grid
 
     def lst(xs: Sequence[float]) -> str:
-        return ", ".join(fmt(x) for x in xs)
+        return ", ".join(fmt(x, "freq_cpm") for x in xs)
 
     const: list[list[Any]] = [
         ["M1", "housing mass", c.housing_mass_lb_s2_in, "lb-s^2/in"],
@@ -224,8 +223,9 @@ def _statespace_blocks(scn: Scenario) -> list[Block]:
     pc = scn.constant.plant(k_c, 0.0)
     sc = statespace(pc)
     states, outs = ["z", "p"], ["x_beam", "x_housing"]
-    blocks.append(Para(f"Constant machine, K = {fmt(k_c)} lb/in, no added weight: states "
-                       "z = M1 x1 + M2 x2 (momentum-like), p = z' + c_b x2; input u (in)."))
+    blocks.append(Para(f"Constant machine, K = {fmt(k_c, 'spring_lb_in')} lb/in, no added "
+                       "weight: states z = M1 x1 + M2 x2 (momentum-like), p = z' + c_b x2; "
+                       "input u (in)."))
     for name, m, r, cl in (("A", sc.A, states, states), ("B", sc.B, states, ["u"]),
                            ("C", sc.C, outs, states), ("D", sc.D, outs, ["u"])):
         blocks.append(_matrix_table(f"Constant machine: {name}", np.asarray(m), r, cl,
@@ -236,9 +236,10 @@ def _statespace_blocks(scn: Scenario) -> list[Block]:
     pv = scn.variable.plant(k_v, 0.0)
     sv = statespace(pv, cdamp)
     states, outs = ["z", "x3", "y"], ["x_beam", "x_slide", "x_housing", "x_piston"]
-    blocks.append(Para(f"Variable machine, K = {fmt(k_v)} lb/in, no added weight, valve "
-                       f"{fmt(theta)} deg (C = {fmt(cdamp)} lb-s/in from the valve law): states "
-                       "z, x3 (beam), y = M3 x3' + c_b x3 - C (x2 - x3)."))
+    blocks.append(Para(f"Variable machine, K = {fmt(k_v, 'spring_lb_in')} lb/in, no added "
+                       f"weight, valve {fmt(theta, 'valve_deg')} deg (C = {fmt(cdamp)} lb-s/in "
+                       "from the valve law): states z, x3 (beam), "
+                       "y = M3 x3' + c_b x3 - C (x2 - x3)."))
     for name, m, r, cl in (("A", sv.A, states, states), ("B", sv.B, states, ["u"]),
                            ("C", sv.C, outs, states), ("D", sv.D, outs, ["u"])):
         blocks.append(_matrix_table(f"Variable machine: {name}", np.asarray(m), r, cl,
@@ -263,7 +264,7 @@ def _valve_figure(scn: Scenario) -> Fig:
         ax.grid(True, alpha=0.3)
     fig.suptitle("Valve law (dots: the tested angles)", fontsize=10)
     return figure(fig, "Valve: open area and damping coefficient against spool angle "
-                       f"(closes at {fmt(valve.closed_deg)} deg).")
+                       f"(closes at {fmt(valve.closed_deg, 'valve_deg')} deg).")
 
 
 def model_section(scn: Scenario) -> Section:
