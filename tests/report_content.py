@@ -6,8 +6,9 @@ whose readings are chaotic -- their scores and fitted parameters by up to the sc
 the report prints beside them (``score_tolerance``; in the diagnosis text, candidates marked
 ``~``).  :func:`differences` lists what differs beyond that: the section structure (ids,
 status, number of tables and figures), table keys, captions and headers, every text that is
-not a number, and every number by more than one unit of its last printed digit (or, in an
-impact model's row or line, by more than its score tolerance or :data:`IMPACT_REL`).
+not a number (wall-clock timings aside), and every number by more than one unit of its last
+printed digit (or, in an impact model's row or line, by more than its score tolerance or
+:data:`IMPACT_REL`).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ class _Content(HTMLParser):
         self._cell: list[str] | None = None
         self._text: list[str] | None = None
         self._text_tags = 0
+        self._timing = False
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         a = dict(attrs)
@@ -58,12 +60,17 @@ class _Content(HTMLParser):
                 fields = self._table["fields"]
                 assert isinstance(fields, list)
                 fields.append(a.get("data-field") or "")
+        elif tag == "p" and "timing" in (a.get("class") or ""):
+            self._timing = True  # wall-clock timings: not content
         elif tag in ("p", "pre", "li", "h1", "h2", "h3", "figcaption") and self._table is None:
             self._text_tags += 1
             if self._text is None:
                 self._text = []
 
     def handle_endtag(self, tag: str) -> None:
+        if tag == "p" and self._timing:
+            self._timing = False
+            return
         if tag == "section" and self._open:
             sid, status, nt, ni = self._open.pop()
             self.sections.append((str(sid), str(status), int(nt), int(ni)))  # type: ignore[call-overload]
@@ -88,6 +95,8 @@ class _Content(HTMLParser):
                 self._text = None
 
     def handle_data(self, data: str) -> None:
+        if self._timing:
+            return
         if self._cell is not None:
             self._cell.append(data)
         elif self._text is not None:

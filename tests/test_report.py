@@ -460,6 +460,8 @@ def test_content_comparison_allows_the_last_digit_only() -> None:
     assert report_content.differences(page, page.replace("-157.4", "-157.6"))
     assert report_content.differences(page, page.replace('data-key="t"', 'data-key="u"'))
     assert report_content.differences(page, page.replace("ok", "missing"))
+    timed = page.replace("</section>", '<p class="timing">solve 0.423 s</p></section>')
+    assert report_content.differences(timed, timed.replace("0.423", "0.433")) == []
 
 
 # --- the command ----------------------------------------------------------------------------
