@@ -451,3 +451,46 @@ def test_range_table_is_consistent() -> None:
         warnings.simplefilter("error", InputWarning)  # the default lies in every typical range
         sc = load_scenario()
     assert sc.variable.valve.closed_deg <= sc.variable.valve.max_deg
+
+
+def test_ranges_and_limits_are_documented() -> None:
+    from shakerctl.model.scenario import MAX_LIST_LENGTH, MAX_SCENARIO_BYTES
+
+    doc = (Path(__file__).parents[1] / "docs" / "scenario-format.md").read_text()
+    for name, r in RANGES.items():
+        row = (f"| `{name}` | {r.unit or '-'} | {r.lo:g} to {r.hi:g} | "
+               f"{r.typical_lo:g} to {r.typical_hi:g} | {r.why} |")
+        assert row in doc, row
+    for limit in (MAX_GRID_POINTS, MAX_DATA_ROWS, MAX_LIST_LENGTH, MAX_SCENARIO_BYTES):
+        assert f"{limit:,}" in doc, limit
+
+
+def test_sweep_json_reruns_are_byte_identical() -> None:
+    args = ("sweep", "--freq", "100:800:41", "--valve", "0,45,90", "--json")
+    first, second = cli(*args), cli(*args)
+    assert first.code == 0 and first.stdout == second.stdout
+
+
+def test_output_set_puts_back_the_old_files_when_a_rename_fails(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import shakerctl.io as sio
+
+    (tmp_path / "a.txt").write_text("old a")
+    (tmp_path / "b.txt").write_text("old b")
+    real = os.replace
+    calls = {"n": 0}
+
+    def replace(src: str | Path, dst: str | Path) -> None:
+        if Path(dst).parent == tmp_path and not Path(src).name.startswith(".old"):
+            calls["n"] += 1  # the renames that move the set into place
+            if calls["n"] == 2:
+                raise OSError(errno.EIO, "Input/output error")
+        real(src, dst)
+
+    monkeypatch.setattr(sio.os, "replace", replace)
+    with pytest.raises(InputError, match="b.txt: cannot write: Input/output error"):
+        sio.write_set(tmp_path, {"a.txt": "new a", "b.txt": "new b"})
+    assert calls["n"] == 2  # a.txt was moved into place, b.txt failed
+    assert (tmp_path / "a.txt").read_text() == "old a"
+    assert (tmp_path / "b.txt").read_text() == "old b"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.txt"]
