@@ -1,16 +1,17 @@
 """Frequency sweeps over a grid of frequency x damping (or valve angle) x added weight x spring.
 
-The whole grid is one numpy broadcast of the closed-form beam FRF
-(:func:`shakerctl.model.linear.frf_constant`, Kramer (1967) Eq. 3/8, and
-:func:`shakerctl.model.linear.frf_variable`, the steady state of Eq. 14-15): arrays are laid
-out ``(spring, added weight, damping, frequency)`` and no Python loop runs per grid point
-(only one per spring x weight configuration, to build the plant parameters).
+Per spring x weight configuration, the beam's frequency response derived from the machine's
+network (:func:`shakerctl.model.linear.beam_response`: polynomials in ``s`` and the valve's
+coefficient; for the thesis's machines Kramer (1967) Eq. 3/8 and the steady state of
+Eq. 14-15) is evaluated on the whole ``damping x frequency`` grid in one numpy broadcast:
+arrays are laid out ``(spring, added weight, damping, frequency)`` and no Python loop runs per
+grid point.
 
 Outputs per point: peak-to-peak beam stroke ``2 R |H|``, zero-to-peak beam acceleration
 ``w^2 R |H|`` (Eq. 4 and 11) and the phase of the beam displacement relative to the crank
 displacement ``u`` (degrees, in (-180, 180]).  At the undamped resonance of the constant machine
-``K = (M1 + M2) w^2`` the response is unbounded: points within :data:`RESONANCE_RTOL` of it
-are flagged (``resonance``) and
+``K = (M1 + M2) w^2`` the response is unbounded: points where the response's denominator
+vanishes to :data:`RESONANCE_RTOL` of its terms are flagged (``resonance``) and
 their stroke, acceleration and phase are NaN (``null`` in JSON, empty in CSV), never inf.
 """
 
@@ -27,7 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.errors import InputError
 from shakerctl.io import write_atomic
-from shakerctl.model.linear import frf_constant, frf_variable, is_resonance
+from shakerctl.model.assembly import on_pole
+from shakerctl.model.linear import beam_response
 from shakerctl.model.params import ConstantMachine, MachineName, VariableMachine
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in as valve_damping
@@ -241,22 +243,14 @@ def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
     ws = _vec(added_weight_lb, "--weight")
     omega = cpm_to_rad_s(f)
     nk, nw = ks.size, ws.size
-    plants = [[machine.plant(float(k), float(w)) for w in ws] for k in ks]
-    m1 = np.array([[p.m1 for p in row] for row in plants])[:, :, None, None]
-    m2 = np.array([[p.m2 for p in row] for row in plants])[:, :, None, None]
-    cb = np.array([[p.c_beam for p in row] for row in plants])[:, :, None, None]
-    k4 = ks[:, None, None, None]
     r = machine.crank_throw_in
     valves: NDArray[np.float64] | None = None
     damps: NDArray[np.float64] | None = None
-    if isinstance(machine, ConstantMachine):
+    if not machine.plant(float(ks[0]), float(ws[0])).network.has_valve:
         if damping_lb_s_in is not None or valve_deg is not None:
-            raise InputError("--damping / --valve apply to the variable machine only")
-        h = frf_constant(omega, m1, m2, k4, cb)
-        mt_w2 = (m1 + m2) * omega**2
-        near = (cb == 0) & (np.abs(k4 - mt_w2) <= RESONANCE_RTOL * (k4 + mt_w2))
-        res = is_resonance(omega, m1, m2, k4, cb) | near
+            raise InputError("--damping / --valve apply to a machine with a valve only")
     else:
+        assert isinstance(machine, VariableMachine)
         if (damping_lb_s_in is None) == (valve_deg is None):
             raise InputError("the variable machine needs either --damping or --valve (not both)")
         if valve_deg is not None:
@@ -268,24 +262,33 @@ def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
         else:
             assert damping_lb_s_in is not None
             damps = _vec(damping_lb_s_in, "--damping")
-        m3 = np.array([[p.m3 for p in row] for row in plants])[:, :, None, None]
-        h = frf_variable(omega, m1, m2, m3, k4, damps[None, None, :, None], cb)
-        res = np.zeros(h.shape, dtype=bool)
-    mag = np.abs(h)
-    res = np.broadcast_to(res, h.shape) | ~np.isfinite(mag)
-    phase = np.angle(h, deg=True)
+    coeff = (np.zeros(1) if damps is None else damps)[:, None]
+    shape = (nk, nw, coeff.shape[0], f.size)
+    mag = np.empty(shape)
+    phase = np.empty(shape)
+    res = np.empty(shape, dtype=bool)
+    w_row = omega[None, :]
+    for i, k in enumerate(ks):
+        for j, w in enumerate(ws):
+            resp = beam_response(machine.plant(float(k), float(w)))
+            nr, ni, dr, di = resp.parts(w_row, coeff)
+            res[i, j] = on_pole(resp, w_row, coeff, nr, ni, dr, di, RESONANCE_RTOL)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                inv = 1.0 / (dr * dr + di * di)
+                hr = (nr * dr + ni * di) * inv
+                hi = (ni * dr - nr * di) * inv
+            mag[i, j] = np.sqrt(hr * hr + hi * hi)
+            phase[i, j] = np.degrees(np.arctan2(hi, hr))
+    res |= ~np.isfinite(mag)
     phase[phase <= -180.0 + 1e-9] = 180.0  # one branch for the real negative axis
     phase += 0.0  # no -0.0
     if res.any():
         mag[res] = np.nan
         phase[res] = np.nan
-    shape = (nk, nw, 1 if damps is None else damps.size, f.size)
-    stroke = np.broadcast_to(np.multiply(mag, 2.0 * r), shape)
-    accel = np.broadcast_to(np.multiply(mag, r * omega**2, out=mag), shape)  # reuses mag
+    stroke = mag * (2.0 * r)
+    accel = np.multiply(mag, r * omega**2, out=mag)  # reuses mag
     return SweepResult(
         machine=machine.name, freq_cpm=f, spring_lb_in=ks, added_weight_lb=ws,
         valve_deg=valves, damping_lb_s_in=damps,
-        stroke_pp_in=np.ascontiguousarray(stroke), accel_0p_in_s2=np.ascontiguousarray(accel),
-        phase_deg=np.ascontiguousarray(np.broadcast_to(phase, shape)),
-        resonance=np.ascontiguousarray(np.broadcast_to(res, shape)),
+        stroke_pp_in=stroke, accel_0p_in_s2=accel, phase_deg=phase, resonance=res,
     )

@@ -184,19 +184,86 @@ class Polynomials:
     def __call__(self, omega: ArrayLike, valve_lb_s_in: ArrayLike = 0.0
                  ) -> NDArray[np.complex128]:
         """The response at ``s = j omega`` (broadcasts ``omega`` against the coefficient)."""
-        s = 1j * np.asarray(omega, dtype=float)
-        c = np.asarray(valve_lb_s_in, dtype=float)
+        nr, ni, dr, di = self.parts(omega, valve_lb_s_in)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.asarray(_peval(self.num, s, c) / _peval(self.den, s, c))
+            return np.asarray((nr + 1j * ni) / (dr + 1j * di))
+
+    def parts(self, omega: ArrayLike, valve_lb_s_in: ArrayLike = 0.0
+              ) -> tuple[Arr, Arr, Arr, Arr]:
+        """Real and imaginary parts of the numerator and the denominator at ``s = j omega``
+        (real arithmetic: even powers of ``s`` are real, odd ones imaginary)."""
+        w = np.asarray(omega, dtype=float)
+        c = np.asarray(valve_lb_s_in, dtype=float)
+        return (*_peval_jw(self.num, w, c), *_peval_jw(self.den, w, c))
+
+    def on_pole(self, omega: ArrayLike, valve_lb_s_in: ArrayLike = 0.0,
+                rtol: float = 1e-6) -> NDArray[np.bool_]:
+        """Where the denominator vanishes to ``rtol`` of the sum of its terms' magnitudes and
+        the numerator does not: an undamped resonance, where the response is unbounded."""
+        w = np.asarray(omega, dtype=float)
+        c = np.asarray(valve_lb_s_in, dtype=float)
+        return on_pole(self, w, c, *self.parts(w, c), rtol=rtol)
 
 
-def _peval(p: Poly, s: NDArray[np.complex128], c: Arr) -> NDArray[np.complex128]:
-    out: NDArray[np.complex128] = np.zeros(np.broadcast_shapes(s.shape, c.shape), complex)
-    for i in range(p.shape[0] - 1, -1, -1):
-        ci = np.zeros(c.shape)
-        for j in range(p.shape[1] - 1, -1, -1):
+def on_pole(p: Polynomials, w: Arr, c: Arr, nr: Arr, ni: Arr, dr: Arr, di: Arr,
+            rtol: float = 1e-6) -> NDArray[np.bool_]:
+    """:meth:`Polynomials.on_pole` from parts already evaluated (:meth:`Polynomials.parts`).
+
+    The terms' scale is evaluated only where the denominator is below ``rtol`` times its
+    largest possible scale (at the largest ``|c|``): usually nowhere."""
+    wa, ca = np.abs(w), np.abs(c)
+    d2 = dr * dr + di * di
+    bound = rtol * _pabs(p.den, wa, np.full((1,) * ca.ndim, ca.max(initial=0.0)))
+    cand = np.flatnonzero(np.broadcast_to(d2 <= bound * bound, d2.shape))
+    out = np.zeros(d2.shape, dtype=bool)
+    if cand.size:
+        shape = d2.shape
+        wi = np.broadcast_to(wa, shape).ravel()[cand]
+        ci = np.broadcast_to(ca, shape).ravel()[cand]
+        scale = _pabs(p.den, wi, ci)
+        hit = (d2.ravel()[cand] <= (rtol * scale) ** 2) & (
+            (np.broadcast_to(nr, shape).ravel()[cand] != 0.0)
+            | (np.broadcast_to(ni, shape).ravel()[cand] != 0.0))
+        out.ravel()[cand[hit]] = True
+    return out
+
+
+def _coefficients(p: Poly, c: Arr) -> list[Arr]:
+    """The coefficient of every power of ``s``: a polynomial in ``c`` (Horner)."""
+    out = []
+    for i in range(p.shape[0]):
+        ci = np.full(c.shape, p[i, -1])
+        for j in range(p.shape[1] - 2, -1, -1):
             ci = ci * c + p[i, j]
-        out = out * s + ci
+        out.append(ci)
+    return out
+
+
+def _peval_jw(p: Poly, w: Arr, c: Arr) -> tuple[Arr, Arr]:
+    """``P(j w, c)`` as its real and imaginary parts: the even and odd powers of ``s``, each a
+    polynomial in ``-w^2`` (Horner)."""
+    co = _coefficients(p, c)
+    neg_w2 = -(w * w)
+    shape = np.broadcast_shapes(w.shape, c.shape)
+    parts = []
+    for first in (0, 1):
+        terms = co[first::2]
+        if not terms:
+            parts.append(np.zeros(shape))
+            continue
+        acc = np.broadcast_to(terms[-1], shape)
+        for ci in reversed(terms[:-1]):
+            acc = acc * neg_w2 + ci
+        parts.append(np.broadcast_to(acc, shape))
+    return parts[0], parts[1] * w
+
+
+def _pabs(p: Poly, w: Arr, c: Arr) -> Arr:
+    """The sum of the magnitudes of ``P``'s terms at ``|s| = w`` (its scale)."""
+    co = _coefficients(np.abs(p), c)
+    out: Arr = np.zeros(np.broadcast_shapes(w.shape, c.shape))
+    for ci in reversed(co):
+        out = out * w + ci
     return out
 
 
@@ -215,7 +282,15 @@ def body_polynomials(asm: Assembly, body: str) -> Polynomials:
         if row[j] != 0.0:
             aj = [[f[r] if col == j else a[r][col] for col in range(n)] for r in range(n)]
             num = _padd(num, row[j] * _pdet(aj))
-    return Polynomials(_trim(num), _trim(den))
+    num, den = _trim(num), _trim(den)
+    # a common power of s (a free drift of a floating body: a pole and a zero at s = 0)
+    low = min(_lowest_power(num), _lowest_power(den))
+    return Polynomials(num[low:], den[low:])
+
+
+def _lowest_power(p: Poly) -> int:
+    rows = np.flatnonzero(np.any(p != 0.0, axis=1))
+    return int(rows[0]) if rows.size else p.shape[0] - 1
 
 
 def _trim(p: Poly) -> Poly:

@@ -36,6 +36,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from shakerctl.model.assembly import Polynomials, assemble, body_polynomials
 from shakerctl.model.params import Plant
 
 _RESONANCE_RTOL = 1e-9
@@ -83,15 +84,23 @@ def is_resonance(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, k: ArrayLike,
     return np.asarray((cb_ == 0) & (den <= _RESONANCE_RTOL * (np.abs(k_) + mt * w2)))
 
 
+def beam_response(plant: Plant) -> Polynomials:
+    """The beam's displacement per unit crank displacement of one configuration, derived
+    from its network (:attr:`shakerctl.model.params.Plant.network`) as a ratio of
+    polynomials in ``s`` and the valve's damping coefficient
+    (:func:`shakerctl.model.assembly.body_polynomials`)."""
+    net = plant.network
+    return body_polynomials(assemble(net, plant.k), net.beam)
+
+
 def plant_frf(plant: Plant, omega: ArrayLike,
               damping_lb_s_in: ArrayLike | None = None) -> NDArray[np.complex128]:
-    """Beam FRF of one plant on a grid of frequencies (and, variable machine, damping)."""
-    if plant.m3 is None:
-        return frf_constant(omega, plant.m1, plant.m2, plant.k, plant.c_beam)
-    if damping_lb_s_in is None:
+    """Beam FRF of one plant on a grid of frequencies (and, variable machine, damping),
+    from its network (:func:`beam_response`; equal to Kramer (1967) Eq. 3/8 and to the
+    steady state of Eq. 14-15, :func:`frf_constant` and :func:`frf_variable`)."""
+    if plant.m3 is not None and damping_lb_s_in is None:
         raise ValueError("the variable machine needs a damping coefficient")
-    return frf_variable(omega, plant.m1, plant.m2, plant.m3, plant.k, damping_lb_s_in,
-                        plant.c_beam)
+    return beam_response(plant)(omega, 0.0 if damping_lb_s_in is None else damping_lb_s_in)
 
 
 def stroke_pp_in(h: ArrayLike, crank_throw_in: float) -> NDArray[np.float64]:

@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
+
+if TYPE_CHECKING:
+    from shakerctl.model.network import Network
 
 G_IN_S2 = 386.088  #: standard gravity, in/s^2 (converts added weight in lb to mass in lb-s^2/in)
 
@@ -122,6 +125,38 @@ class Plant:
 
     def with_(self, **changes: float) -> Plant:
         return replace(self, **changes)  # type: ignore[arg-type]
+
+    @property
+    def network(self) -> Network:
+        """The configuration as a lumped network (Kramer (1967) Fig. 11 and 14): the housing
+        M1, the crank to the boom (constant machine: boom + beam M2) or to the slide M2, the
+        cylinder-valve dashpot from the slide to the piston rod + beam M3 (variable machine),
+        and the beam spring ``K`` with its structural damping ``c_b`` to ground.  The added
+        weight is already in the beam body's mass."""
+        from shakerctl.model.network import (
+            GROUND,
+            Body,
+            CrankLink,
+            Dashpot,
+            Network,
+            Spring,
+            ValveDashpot,
+        )
+
+        bodies: tuple[Body, ...]
+        if self.m3 is None:
+            bodies = (Body("housing", self.m1), Body("boom", self.m2))
+            crank = CrankLink("crank", "housing", "boom")
+            extra: tuple[ValveDashpot, ...] = ()
+            beam = "boom"
+        else:
+            bodies = (Body("housing", self.m1), Body("slide", self.m2), Body("rod", self.m3))
+            crank = CrankLink("crank", "housing", "slide")
+            extra = (ValveDashpot("cylinder", "slide", "rod"),)
+            beam = "rod"
+        return Network(bodies, (crank, *extra, Spring("beam", beam, GROUND, self.k),
+                                Dashpot("beam damping", beam, GROUND, self.c_beam)),
+                       beam, self.crank_throw_in)
 
 
 Machine = ConstantMachine | VariableMachine
