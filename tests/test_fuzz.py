@@ -27,7 +27,8 @@ from hypothesis import strategies as st
 
 from shakerctl.analysis.measured import parse_measured
 from shakerctl.errors import InputError
-from shakerctl.model.scenario import NUMERIC_KEYS, RANGES, load_scenario
+from shakerctl.model.ranges import RANGES
+from shakerctl.model.scenario import NUMERIC_KEYS, load_scenario
 from shakerctl.model.units import parse_freq, parse_grid
 from tests.input_cases import (
     MEASURED,

@@ -23,7 +23,8 @@ import pytest
 
 from shakerctl.analysis.measured import MAX_DATA_ROWS, parse_measured
 from shakerctl.errors import InputError, InputWarning
-from shakerctl.model.scenario import NUMERIC_KEYS, RANGES, load_scenario
+from shakerctl.model.ranges import RANGES
+from shakerctl.model.scenario import NUMERIC_KEYS, load_scenario
 from shakerctl.model.units import MAX_GRID_POINTS, parse_freq, parse_grid
 from tests.input_cases import (
     DEFAULT_TEXT,
@@ -454,7 +455,8 @@ def test_range_table_is_consistent() -> None:
 
 
 def test_ranges_and_limits_are_documented() -> None:
-    from shakerctl.model.scenario import MAX_LIST_LENGTH, MAX_SCENARIO_BYTES
+    from shakerctl.model.ranges import MAX_LIST_LENGTH
+    from shakerctl.model.scenario import MAX_SCENARIO_BYTES
 
     doc = (Path(__file__).parents[1] / "docs" / "scenario-format.md").read_text()
     for name, r in RANGES.items():

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from shakerctl.errors import InputError, warn_input
 from shakerctl.io import read_user_text
-from shakerctl.model.scenario import RANGES
+from shakerctl.model.ranges import RANGES
 
 COLUMNS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg", "stroke_pp_in",
            "accel_0p_in_s2")

@@ -29,8 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from shakerctl.errors import InputError
 from shakerctl.io import write_atomic
 from shakerctl.model.assembly import on_pole
-from shakerctl.model.linear import beam_response
-from shakerctl.model.params import ConstantMachine, MachineName, VariableMachine
+from shakerctl.model.machine import AnyMachine
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in as valve_damping
 
@@ -68,7 +67,7 @@ class SweepResult:
     constant machine, whose damping axis has length 1.
     """
 
-    machine: MachineName
+    machine: str
     freq_cpm: NDArray[np.float64]
     spring_lb_in: NDArray[np.float64]
     added_weight_lb: NDArray[np.float64]
@@ -155,7 +154,7 @@ class SweepResult:
         fig = Figure(figsize=(9.5, 6.0), layout="constrained")
         ax_m, ax_p = fig.subplots(2, 1, sharex=True)
         curves: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]] = []
-        if self.machine == "constant":
+        if self.damping_lb_s_in is None:  # no valve: one curve per configuration
             for i, k in enumerate(self.spring_lb_in):
                 for j, w in enumerate(self.added_weight_lb):
                     curves.append((f"K = {k:g} lb/in, W = {w:g} lb",
@@ -215,7 +214,7 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
     return write_atomic(p, buf.getvalue())
 
 
-def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
+def run_sweep(machine: AnyMachine, freq_cpm: ArrayLike,
               spring_lb_in: ArrayLike, added_weight_lb: ArrayLike = (0.0,), *,
               damping_lb_s_in: ArrayLike | None = None,
               valve_deg: ArrayLike | None = None) -> SweepResult:
@@ -224,14 +223,15 @@ def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
     Parameters
     ----------
     machine
-        ``scenario.constant`` or ``scenario.variable``.
+        a scenario's machine (``scenario.machine(name)``): the thesis's two or a network.
     freq_cpm
         Crank speeds, cpm (positive).
     spring_lb_in, added_weight_lb
         Beam spring constants (lb/in, positive) and added weights (lb, >= 0).
     damping_lb_s_in, valve_deg
-        Variable machine only, exactly one of them: damping coefficients (lb-s/in, >= 0) or
-        valve angles (deg, mapped through :func:`shakerctl.model.valve.damping_lb_s_in`).
+        A machine with a valve dashpot only, exactly one of them: damping coefficients
+        (lb-s/in, >= 0) or valve angles (deg, mapped through the machine's valve law,
+        :func:`shakerctl.model.valve.damping_lb_s_in`).
 
     Returns
     -------
@@ -246,11 +246,11 @@ def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
     r = machine.crank_throw_in
     valves: NDArray[np.float64] | None = None
     damps: NDArray[np.float64] | None = None
-    if not machine.plant(float(ks[0]), float(ws[0])).network.has_valve:
+    if not machine.has_valve:
         if damping_lb_s_in is not None or valve_deg is not None:
             raise InputError("--damping / --valve apply to a machine with a valve only")
     else:
-        assert isinstance(machine, VariableMachine)
+        assert machine.valve is not None
         if (damping_lb_s_in is None) == (valve_deg is None):
             raise InputError("the variable machine needs either --damping or --valve (not both)")
         if valve_deg is not None:
@@ -270,7 +270,7 @@ def run_sweep(machine: ConstantMachine | VariableMachine, freq_cpm: ArrayLike,
     w_row = omega[None, :]
     for i, k in enumerate(ks):
         for j, w in enumerate(ws):
-            resp = beam_response(machine.plant(float(k), float(w)))
+            resp = machine.response(float(k), float(w))
             nr, ni, dr, di = resp.parts(w_row, coeff)
             res[i, j] = on_pole(resp, w_row, coeff, nr, ni, dr, di, RESONANCE_RTOL)
             with np.errstate(divide="ignore", invalid="ignore"):

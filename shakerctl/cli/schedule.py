@@ -112,7 +112,7 @@ def schedule(
     if model not in ("linear", "extended"):
         raise InputError(f"--model: expected linear or extended, got {model!r}")
     from shakerctl.io import check_out_dir, output_set
-    from shakerctl.model.scenario import RANGES
+    from shakerctl.model.ranges import RANGES
 
     RANGES["stroke_pp_in"].check(r[0], what="--ramp (start stroke)")
     RANGES["stroke_pp_in"].check(r[1], what="--ramp (end stroke)")

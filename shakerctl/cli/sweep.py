@@ -44,7 +44,9 @@ def _shown_freq_indices(res: SweepResult) -> list[int]:
 
 
 def _table(res: SweepResult) -> Table:
-    title = (f"{res.machine}-stroke machine: {res.size} grid points"
+    name = {"constant": "constant-stroke machine", "variable": "variable-stroke machine"}.get(
+        res.machine, f"machine {res.machine!r}")
+    title = (f"{name}: {res.size} grid points"
              + (f", {res.n_resonant} at undamped resonance" if res.n_resonant else ""))
     table = Table(title=title)
     for name in ("freq", "K", "W", "valve", "C", "stroke p-p", "accel 0-p", "phase"):
@@ -73,7 +75,9 @@ def _table(res: SweepResult) -> Table:
 
 @handle_input_errors
 def sweep(
-    machine: Annotated[str, typer.Option("--machine", help="constant or variable.")] = "variable",
+    machine: Annotated[str | None, typer.Option(
+        "--machine", help="The scenario's machine: constant, variable or the name of a "
+                          "[machines.NAME] network (default: variable, else the first).")] = None,
     freq: Annotated[str, typer.Option(
         "--freq", help="Frequencies: comma list or start:stop:count; cpm by default, suffix "
                        "hz or rad/s converts (e.g. 5:13:81hz).")] = DEFAULT_FREQ,
@@ -82,10 +86,10 @@ def sweep(
     weight: Annotated[str | None, typer.Option(
         "--weight", help="Added beam weights, lb (default: the scenario's).")] = None,
     damping: Annotated[str | None, typer.Option(
-        "--damping", help="Variable machine: damping coefficients, lb-s/in "
+        "--damping", help="A machine with a valve: damping coefficients, lb-s/in "
                           f"(default {DEFAULT_DAMPING}).")] = None,
     valve: Annotated[str | None, typer.Option(
-        "--valve", help="Variable machine: valve angles, deg (0 = open), through the "
+        "--valve", help="A machine with a valve: valve angles, deg (0 = open), through the "
                         "scenario's valve law.")] = None,
     out: Annotated[Path | None, typer.Option(
         "--out", parser=path_value, metavar="DIR",
@@ -102,7 +106,8 @@ def sweep(
     import numpy as np
 
     from shakerctl.io import check_out_dir, output_set
-    from shakerctl.model.scenario import RANGES, load_scenario
+    from shakerctl.model.ranges import RANGES
+    from shakerctl.model.scenario import load_scenario
     from shakerctl.model.units import (
         MAX_GRID_POINTS,
         grid_size,
@@ -111,13 +116,18 @@ def sweep(
         split_freq_unit,
     )
 
-    if machine not in ("constant", "variable"):
-        raise InputError(f"--machine: expected 'constant' or 'variable', got {machine!r}")
     for value, what in ((freq, "--freq"), (spring, "--spring"), (weight, "--weight"),
                         (damping, "--damping"), (valve, "--valve"), (fig_format, "--fig-format")):
         nonempty(value, what)
     limit = max_points if max_points is not None else MAX_GRID_POINTS
     sc = load_scenario(scenario)
+    known = sc.machine_names
+    if machine is None:
+        machine = "variable" if "variable" in known else known[0]
+    if machine not in known:
+        raise InputError(f"--machine: the scenario has no machine {machine!r} (it has: "
+                         f"{', '.join(known)})")
+    mach = sc.machine(machine)
     grid = sc.grid(machine)
     # the grid's size, before anything is allocated
     sizes = {"--freq": grid_size(split_freq_unit(freq)[0], "--freq"),
@@ -125,7 +135,7 @@ def sweep(
              else len(grid.spring_lb_in),
              "--weight": grid_size(weight, "--weight") if weight is not None
              else len(grid.added_weight_lb)}
-    if machine == "variable":
+    if mach.has_valve:
         family = "--valve" if valve is not None else "--damping"
         sizes[family] = grid_size(
             valve if valve is not None else damping if damping is not None else DEFAULT_DAMPING,
@@ -147,7 +157,7 @@ def sweep(
         if f not in ("svg", "png", "pdf"):
             raise InputError(f"--fig-format: expected svg, png or pdf, got {f!r}")
     kwargs: dict[str, np.ndarray] = {}
-    if machine == "variable":
+    if mach.has_valve:
         if damping is not None and valve is not None:
             raise InputError("give either --damping or --valve, not both")
         if valve is not None:
@@ -158,23 +168,24 @@ def sweep(
                 damping if damping is not None else DEFAULT_DAMPING, "--damping",
                 rng=RANGES["damping_lb_s_in"], max_points=limit)
     elif damping is not None or valve is not None:
-        raise InputError("--damping and --valve apply to the variable machine only")
+        raise InputError(f"--damping and --valve apply to a machine with a valve; {machine!r} "
+                         "has none")
     if out is not None:
         check_out_dir(out)
     from shakerctl.analysis.sweep import run_sweep  # python-control: after the checks
 
-    res = run_sweep(sc.machine(machine), freqs, springs, weights, **kwargs)
+    res = run_sweep(mach, freqs, springs, weights, **kwargs)
     written: list[Path] = []
     if out is not None:
-        family = "valve" if "valve_deg" in kwargs else ("damping" if machine == "variable"
+        family = "valve" if "valve_deg" in kwargs else ("damping" if mach.has_valve
                                                         else "configs")
         names = [f"sweep_{machine}.csv"]
         with output_set(out) as stage:  # the CSV and every plot, or none of them
             res.write_csv(stage / names[0])
             for f in formats:
-                for i in range(res.shape[0] if machine == "variable" else 1):
-                    for j in range(res.shape[1] if machine == "variable" else 1):
-                        tag = ("" if machine == "constant" else
+                for i in range(res.shape[0] if mach.has_valve else 1):
+                    for j in range(res.shape[1] if mach.has_valve else 1):
+                        tag = ("" if not mach.has_valve else
                                f"_K{res.spring_lb_in[i]:g}_W{res.added_weight_lb[j]:g}")
                         names.append(f"bode_{machine}_{family}{tag}.{f}")
                         res.save_plot(stage / names[-1], spring_index=i, weight_index=j)

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, ClassVar, Literal
 
 if TYPE_CHECKING:
+    from shakerctl.model.assembly import Polynomials
     from shakerctl.model.network import Network
 
 G_IN_S2 = 386.088  #: standard gravity, in/s^2 (converts added weight in lb to mass in lb-s^2/in)
@@ -67,6 +68,14 @@ class ConstantMachine:
     crank_throw_in: float  # R
     beam_damping_ratio: float = 0.0
     name: MachineName = "constant"
+    has_valve: ClassVar[bool] = False
+    valve: ClassVar[ValveParams | None] = None
+
+    def response(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Polynomials:
+        """The beam's frequency response of a configuration (from its network)."""
+        from shakerctl.model.linear import beam_response
+
+        return beam_response(self.plant(spring_lb_in, added_weight_lb))
 
     def plant(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Plant:
         m2 = self.boom_mass_lb_s2_in + added_mass_lb_s2_in(added_weight_lb)
@@ -87,6 +96,14 @@ class VariableMachine:
     beam_damping_ratio: float = 0.0
     valve: ValveParams = field(default_factory=ValveParams)
     name: MachineName = "variable"
+    has_valve: ClassVar[bool] = True
+
+    def response(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Polynomials:
+        """The beam's frequency response of a configuration (from its network), a function
+        of the valve's damping coefficient."""
+        from shakerctl.model.linear import beam_response
+
+        return beam_response(self.plant(spring_lb_in, added_weight_lb))
 
     def plant(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Plant:
         m1 = self.housing_mass_lb_s2_in

@@ -1,143 +1,37 @@
-"""Scenario files (TOML): both machines, the test grids, the measurement model, the data files.
+"""Scenario files (TOML): the machines, their test grids, the measurement model, the data files.
+
+A file describes the thesis's machines in their parameter form (``[constant]``,
+``[variable]``), other machines as networks of bodies and elements (``[machines.NAME]``,
+:mod:`.network_toml`), or both.
 
 The embedded default is ``scenarios/kramer1967.toml``; ``docs/scenario-format.md`` describes
 the format.  A user's file is validated: a missing or unknown key, a wrong type, or a value
-outside its plausible range (:data:`RANGES`) raises :class:`InputError` naming the file and the
-key; a value inside the range but outside the typical one gives an :class:`InputWarning`.
-
-:data:`RANGES` is the one table of plausible values of every physical quantity: the scenario
-loader, the measured-data loader and the command-line options all check against it.
+outside its plausible range (:data:`.ranges.RANGES`) raises :class:`InputError` naming the file
+and the key; a value inside the range but outside the typical one gives an
+:class:`InputWarning`.
 """
 
 from __future__ import annotations
 
-import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
-from shakerctl.errors import InputError, warn_input
+from shakerctl.errors import InputError
 from shakerctl.io import read_user_text
+from shakerctl.model.machine import Grid, NetworkMachine
+from shakerctl.model.network_toml import load_networks
 from shakerctl.model.params import ConstantMachine, ValveParams, VariableMachine
+from shakerctl.model.ranges import VALVE_SCHEMA, Schema, check, check_valve
 
 DEFAULT_NAME = "kramer1967.toml"
 #: a scenario file larger than this is refused before it is parsed (bytes)
 MAX_SCENARIO_BYTES = 1_000_000
-#: a scenario list (spring_lb_in, added_weight_lb, freq_cpm, valve_deg) longer than this is refused
-MAX_LIST_LENGTH = 10_000
 
 
-def _span(lo: float, hi: float, unit: str) -> str:
-    return f"{lo:g} to {hi:g}" + (f" {unit}" if unit else "")
-
-
-@dataclass(frozen=True)
-class Range:
-    """The plausible range of one physical quantity.
-
-    A value outside ``[lo, hi]`` (or not finite) is refused; a value inside it but outside
-    ``[typical_lo, typical_hi]`` is accepted with a warning.
-    """
-
-    lo: float
-    hi: float
-    typical_lo: float
-    typical_hi: float
-    unit: str
-    why: str
-
-    def span(self) -> str:
-        """``lo to hi unit``, for messages."""
-        return _span(self.lo, self.hi, self.unit)
-
-    def typical(self) -> str:
-        """``typical_lo to typical_hi unit``, for messages."""
-        return _span(self.typical_lo, self.typical_hi, self.unit)
-
-    def check(self, value: float, *, what: str | None = None, path: str | None = None,
-              line: int | None = None, key: str | None = None, warn: bool = True) -> float:
-        """Return ``float(value)`` if it lies in ``[lo, hi]``, else raise :class:`InputError`.
-
-        ``what`` (an option name such as ``--freq``, or a CSV column) starts the message.
-        A value outside the typical range emits an :class:`InputWarning` (unless ``warn`` is
-        False; :meth:`is_typical` tells the caller).
-        """
-        head = f"{what}: " if what else ""
-        v = value
-        if not (isinstance(v, int | float) and not isinstance(v, bool)):
-            raise InputError(f"{head}must be a number, got {v!r}", path=path, line=line, key=key)
-        unit = f" {self.unit}" if self.unit else ""
-        shown = f"{v:g}{unit}" if isinstance(v, float) or abs(v) < 10**15 else "a huge integer"
-        if isinstance(v, float) and not math.isfinite(v):
-            raise InputError(f"{head}must be a finite number ({self.span()}), got {v!r}",
-                             path=path, line=line, key=key)
-        if self.lo > 0 and v <= 0:
-            raise InputError(f"{head}must be positive (plausible range {self.span()}), "
-                             f"got {shown}", path=path, line=line, key=key)
-        if self.lo == 0 and v < 0:
-            raise InputError(f"{head}must be zero or positive (plausible range {self.span()}), "
-                             f"got {shown}", path=path, line=line, key=key)
-        if not self.lo <= v <= self.hi:
-            raise InputError(f"{head}{shown} is outside the plausible range {self.span()} "
-                             f"({self.why})", path=path, line=line, key=key)
-        f = float(v)
-        if warn and not self.is_typical(f):
-            warn_input(f"{head}{f:g}{unit} is unusual (typical {self.typical()}); using it",
-                       path=path, line=line, key=key)
-        return f
-
-    def is_typical(self, value: float) -> bool:
-        """Whether ``value`` lies in the typical range (no warning)."""
-        return self.typical_lo <= value <= self.typical_hi
-
-
-_MASS = Range(1e-3, 100.0, 0.01, 10.0, "lb-s^2/in",
-              "a shaker part weighing 0.4 lb to 38,600 lb")
-#: quantity -> plausible range.  Keys are the names of the scenario keys, CSV columns and
-#: option values they check (documented in docs/scenario-format.md).
-RANGES: dict[str, Range] = {
-    "mass_lb_s2_in": _MASS,
-    "crank_throw_in": Range(0.05, 24.0, 0.25, 6.0, "in", "a crankshaft throw"),
-    "beam_damping_ratio": Range(0.0, 1.0, 0.0, 0.2, "",
-                                "a damping ratio of a structure, below critical"),
-    "spring_lb_in": Range(0.1, 1e6, 1.0, 1e4, "lb/in", "a limb or test-beam spring"),
-    "added_weight_lb": Range(0.0, 1e4, 0.0, 500.0, "lb", "a weight clamped to the limb"),
-    "freq_cpm": Range(1.0, 1e4, 60.0, 3000.0, "cpm",
-                      "a crank speed a tractor drive can reach"),
-    "valve_deg": Range(0.0, 180.0, 0.0, 180.0, "deg", "an angle of the spool's travel"),
-    "damping_lb_s_in": Range(0.0, 1e5, 0.0, 1e3, "lb-s/in",
-                             "a damping coefficient of a hydraulic cylinder and valve"),
-    "passage_diameter_in": Range(0.05, 12.0, 0.25, 4.0, "in", "a valve passage"),
-    "closed_deg": Range(1.0, 180.0, 30.0, 120.0, "deg",
-                        "the spool angle that closes the passages, inside its travel"),
-    "max_deg": Range(1.0, 180.0, 45.0, 180.0, "deg", "the spool's travel"),
-    "c_floor_lb_s_in": Range(0.0, 1e4, 0.0, 100.0, "lb-s/in", "the open-valve damping"),
-    "c_orifice_lb_s_in": Range(1e-6, 1e3, 1e-4, 10.0, "lb-s/in",
-                               "the orifice coefficient of the valve law"),
-    "leak_area_frac": Range(1e-6, 1.0, 1e-3, 0.2, "",
-                            "a leak area as a fraction of one passage"),
-    "area_exponent": Range(0.5, 3.0, 1.0, 2.0, "",
-                           "an orifice-law exponent (1 laminar, 2 turbulent)"),
-    "accel_lowpass_hz": Range(1.0, 1e5, 50.0, 1e4, "Hz", "a recording bandwidth"),
-    "accel_lowpass_damping_ratio": Range(0.05, 2.0, 0.3, 1.0, "",
-                                         "a damping ratio of a recording low-pass"),
-    "stroke_resolution_in": Range(1e-6, 1.0, 1e-4, 0.25, "in", "a stroke gauge's resolution"),
-    "accel_resolution_in_s2": Range(1e-3, 1e4, 0.1, 1e3, "in/s^2",
-                                    "an acceleration record's resolution"),
-    "stroke_pp_in": Range(0.0, 100.0, 0.0, 12.0, "in", "a peak-to-peak stroke of a limb"),
-    "accel_0p_in_s2": Range(0.0, 1e6, 0.0, 1e5, "in/s^2",
-                            "a zero-to-peak limb acceleration (about 2,600 g at most)"),
-    "valve_rate_deg_s": Range(0.01, 1e4, 1.0, 360.0, "deg/s", "a valve actuator's slew rate"),
-}
-
-# key -> (kind, range, required); kinds: "num" a number, "list" a list of numbers, "str",
-# "path" (relative to the scenario file); range: a key of RANGES (numbers only)
-_Schema = dict[str, tuple[str, str | None, bool]]
-
-_TOP: _Schema = {"name": ("str", None, True), "notes": ("str", None, False)}
-_CONSTANT: _Schema = {
+_TOP: Schema = {"name": ("str", None, True), "notes": ("str", None, False)}
+_CONSTANT: Schema = {
     "housing_mass_lb_s2_in": ("num", "mass_lb_s2_in", True),
     "boom_mass_lb_s2_in": ("num", "mass_lb_s2_in", True),
     "crank_throw_in": ("num", "crank_throw_in", True),
@@ -146,7 +40,7 @@ _CONSTANT: _Schema = {
     "added_weight_lb": ("list", "added_weight_lb", True),
     "freq_cpm": ("list", "freq_cpm", True),
 }
-_VARIABLE: _Schema = {
+_VARIABLE: Schema = {
     "housing_mass_lb_s2_in": ("num", "mass_lb_s2_in", True),
     "slide_mass_lb_s2_in": ("num", "mass_lb_s2_in", True),
     "rod_mass_lb_s2_in": ("num", "mass_lb_s2_in", True),
@@ -157,46 +51,27 @@ _VARIABLE: _Schema = {
     "freq_cpm": ("list", "freq_cpm", True),
     "valve_deg": ("list", "valve_deg", True),
 }
-_VALVE: _Schema = {
-    "passage_diameter_in": ("num", "passage_diameter_in", True),
-    "closed_deg": ("num", "closed_deg", True),
-    "max_deg": ("num", "max_deg", False),
-    "c_floor_lb_s_in": ("num", "c_floor_lb_s_in", True),
-    "c_orifice_lb_s_in": ("num", "c_orifice_lb_s_in", True),
-    "leak_area_frac": ("num", "leak_area_frac", True),
-    "area_exponent": ("num", "area_exponent", False),
-}
-_MEASUREMENT: _Schema = {
+_MEASUREMENT: Schema = {
     "accel_lowpass_hz": ("num", "accel_lowpass_hz", True),
     "accel_lowpass_damping_ratio": ("num", "accel_lowpass_damping_ratio", False),
     "stroke_resolution_in": ("num", "stroke_resolution_in", True),
     "accel_resolution_in_s2": ("num", "accel_resolution_in_s2", True),
 }
-_DATA: _Schema = {
+_DATA: Schema = {
     "measured": ("path", None, False),
     "damping": ("path", None, False),
     "theory_constant": ("path", None, False),
     "theory_variable": ("path", None, False),
 }
 _SECTIONS = {"constant": _CONSTANT, "variable": _VARIABLE, "measurement": _MEASUREMENT,
-             "data": _DATA}
+             "data": _DATA, "machines": {}}
 #: every numeric scenario key (dotted) and the range it is checked against
 NUMERIC_KEYS: dict[str, str] = {
     f"{prefix}{key}": rng
     for prefix, schema in (("constant.", _CONSTANT), ("variable.", _VARIABLE),
-                           ("variable.valve.", _VALVE), ("measurement.", _MEASUREMENT))
+                           ("variable.valve.", VALVE_SCHEMA), ("measurement.", _MEASUREMENT))
     for key, (kind, rng, _req) in schema.items() if rng is not None
 }
-
-
-@dataclass(frozen=True)
-class Grid:
-    """The test grid of one machine (the thesis's test points)."""
-
-    spring_lb_in: tuple[float, ...]
-    added_weight_lb: tuple[float, ...]
-    freq_cpm: tuple[float, ...]
-    valve_deg: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -216,21 +91,66 @@ class MeasurementModel:
 
 @dataclass(frozen=True)
 class Scenario:
+    """A scenario file: its machines with their test grids, the measurement model, the data.
+
+    ``constant`` and ``variable`` are the thesis's two machines in their parameter form
+    (``[constant]``, ``[variable]``); ``networks`` the machines given as networks
+    (``[machines.NAME]``).  A file holds either or both.
+    """
+
     name: str
     notes: str
-    constant: ConstantMachine
-    variable: VariableMachine
-    constant_grid: Grid
-    variable_grid: Grid
+    thesis: dict[str, ConstantMachine | VariableMachine]
+    thesis_grids: dict[str, Grid]
     measurement: MeasurementModel
     data: dict[str, Path]
     source: Path
+    networks: dict[str, NetworkMachine] = field(default_factory=dict)
+    network_grids: dict[str, Grid] = field(default_factory=dict)
 
-    def machine(self, name: str) -> ConstantMachine | VariableMachine:
-        return self.constant if name == "constant" else self.variable
+    @property
+    def constant(self) -> ConstantMachine:
+        m = self.thesis_machine("constant")
+        assert isinstance(m, ConstantMachine)
+        return m
+
+    @property
+    def variable(self) -> VariableMachine:
+        m = self.thesis_machine("variable")
+        assert isinstance(m, VariableMachine)
+        return m
+
+    @property
+    def constant_grid(self) -> Grid:
+        return self.grid("constant")
+
+    @property
+    def variable_grid(self) -> Grid:
+        return self.grid("variable")
+
+    @property
+    def machine_names(self) -> tuple[str, ...]:
+        return tuple(self.thesis) + tuple(self.networks)
+
+    def thesis_machine(self, name: str) -> ConstantMachine | VariableMachine:
+        if name not in self.thesis:
+            raise InputError(f"the scenario has no [{name}] machine (it has: "
+                             f"{', '.join(self.machine_names)})", path=str(self.source),
+                             key=name)
+        return self.thesis[name]
+
+    def machine(self, name: str) -> ConstantMachine | VariableMachine | NetworkMachine:
+        """The machine called ``name`` (``constant``, ``variable`` or a network's name)."""
+        if name in self.networks:
+            return self.networks[name]
+        return self.thesis_machine(name)
 
     def grid(self, name: str) -> Grid:
-        return self.constant_grid if name == "constant" else self.variable_grid
+        """The test grid of the machine called ``name``."""
+        if name in self.network_grids:
+            return self.network_grids[name]
+        self.thesis_machine(name)
+        return self.thesis_grids[name]
 
 
 def default_scenario_path() -> Path:
@@ -240,91 +160,6 @@ def default_scenario_path() -> Path:
         return Path(str(packaged))
     return Path(__file__).resolve().parents[2] / "scenarios" / DEFAULT_NAME
 
-
-
-def _line_of(text: str, section: str, key: str) -> int | None:
-    """Line (1-based) where ``key`` is set in the table ``[section]`` ('' = top level)."""
-    current = ""
-    for n, raw in enumerate(text.splitlines(), start=1):
-        s = raw.strip()
-        if s.startswith("[") and not s.startswith("[["):
-            current = s.strip("[]").strip()
-        elif current == section and (s.startswith(f"{key} ") or s.startswith(f"{key}=")):
-            return n
-    return None
-
-
-def _check(table: dict[str, Any], schema: _Schema, path: Path, prefix: str,
-           text: str) -> dict[str, Any]:
-    section = prefix.rstrip(".")
-    for key in table:
-        if key not in schema:
-            known = ", ".join(sorted(schema))
-            raise InputError(f"unknown key (known keys: {known})", path=str(path),
-                             line=_line_of(text, section, key), key=f"{prefix}{key}")
-    out: dict[str, Any] = {}
-    for key, (kind, rng, required) in schema.items():
-        full = f"{prefix}{key}"
-        if key not in table:
-            if required:
-                raise InputError("missing required key", path=str(path), key=full)
-            continue
-        value = table[key]
-        line = _line_of(text, section, key)
-        if kind in ("str", "path"):
-            if not isinstance(value, str):
-                raise InputError(f"must be a string, got {type(value).__name__}",
-                                 path=str(path), line=line, key=full)
-            if kind == "path" and (value.strip() == "" or "\x00" in value):
-                raise InputError(f"must name a file, got {value!r}", path=str(path), line=line,
-                                 key=full)
-            out[key] = (path.parent / value).resolve() if kind == "path" else value
-            continue
-        assert rng is not None
-        if kind == "list":
-            if not isinstance(value, list) or not value:
-                raise InputError(f"must be a non-empty list of numbers, got {value!r}"[:200],
-                                 path=str(path), line=line, key=full)
-            if len(value) > MAX_LIST_LENGTH:
-                raise InputError(f"{len(value)} values, above the limit of {MAX_LIST_LENGTH}",
-                                 path=str(path), line=line, key=full)
-        values = value if kind == "list" else [value]
-        for v in values:
-            if isinstance(v, bool) or not isinstance(v, int | float):
-                raise InputError(f"must be a number, got {v!r} ({type(v).__name__})"[:200],
-                                 path=str(path), line=line, key=full)
-        checked = tuple(RANGES[rng].check(v, path=str(path), line=line, key=full)
-                        for v in values)
-        out[key] = checked if kind == "list" else checked[0]
-    return out
-
-
-def _check_valve(vv: dict[str, Any], valve_deg: tuple[float, ...], path: Path,
-                 text: str) -> None:
-    """Checks across the valve's keys: the closure inside the travel, the grid's angles inside
-    the travel, a finite closed-valve damping inside its range."""
-    defaults = ValveParams()
-    closed = vv["closed_deg"]
-    travel = vv.get("max_deg", defaults.max_deg)
-    sect = "variable.valve"
-    if closed > travel:
-        key = "max_deg" if "max_deg" in vv else "closed_deg"
-        raise InputError(f"the valve closes at closed_deg = {closed:g} deg, outside its travel "
-                         f"0 to max_deg = {travel:g} deg (closed_deg must not exceed max_deg)",
-                         path=str(path), line=_line_of(text, sect, key), key=f"{sect}.{key}")
-    over = [a for a in valve_deg if a > travel]
-    if over:
-        raise InputError(f"{over[0]:g} deg is outside the valve's travel 0 to max_deg = "
-                         f"{travel:g} deg", path=str(path),
-                         line=_line_of(text, "variable", "valve_deg"), key="variable.valve_deg")
-    n = vv.get("area_exponent", defaults.area_exponent)
-    closed_c = vv["c_floor_lb_s_in"] + vv["c_orifice_lb_s_in"] / vv["leak_area_frac"] ** n
-    rng = RANGES["damping_lb_s_in"]
-    if not closed_c <= rng.hi:
-        raise InputError(f"the closed-valve damping c_floor + c_orifice / leak_area_frac^"
-                         f"area_exponent = {closed_c:.4g} lb-s/in is outside the plausible "
-                         f"range {rng.span()}", path=str(path),
-                         line=_line_of(text, sect, "leak_area_frac"), key=f"{sect}.leak_area_frac")
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:
@@ -345,47 +180,55 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     except (ValueError, RecursionError) as exc:  # e.g. an integer too long to convert
         raise InputError(f"not valid TOML: {exc}"[:300], path=str(p)) from None
     top = {k: v for k, v in raw.items() if k not in _SECTIONS}
-    for sect in ("constant", "variable", "measurement"):
-        if sect not in raw:
-            raise InputError("missing required section", path=str(p), key=sect)
     for sect in _SECTIONS:
         if sect in raw and not isinstance(raw[sect], dict):
             raise InputError("must be a table", path=str(p), key=sect)
-    t = _check(top, _TOP, p, "", text)
-    variable_raw = dict(raw["variable"])
-    valve_raw = variable_raw.pop("valve", None)
-    if not isinstance(valve_raw, dict):
-        raise InputError("missing required table", path=str(p), key="variable.valve")
-    c = _check(raw["constant"], _CONSTANT, p, "constant.", text)
-    v = _check(variable_raw, _VARIABLE, p, "variable.", text)
-    vv = _check(valve_raw, _VALVE, p, "variable.valve.", text)
-    m = _check(raw["measurement"], _MEASUREMENT, p, "measurement.", text)
-    d = _check(raw.get("data", {}), _DATA, p, "data.", text)
-    _check_valve(vv, v["valve_deg"], p, text)
-    valve = ValveParams(**vv)
-    constant = ConstantMachine(
-        housing_mass_lb_s2_in=c["housing_mass_lb_s2_in"],
-        boom_mass_lb_s2_in=c["boom_mass_lb_s2_in"],
-        crank_throw_in=c["crank_throw_in"],
-        beam_damping_ratio=c.get("beam_damping_ratio", 0.0),
-    )
-    variable = VariableMachine(
-        housing_mass_lb_s2_in=v["housing_mass_lb_s2_in"],
-        slide_mass_lb_s2_in=v["slide_mass_lb_s2_in"],
-        rod_mass_lb_s2_in=v["rod_mass_lb_s2_in"],
-        crank_throw_in=v["crank_throw_in"],
-        beam_damping_ratio=v.get("beam_damping_ratio", 0.0),
-        valve=valve,
-    )
+    if "measurement" not in raw:
+        raise InputError("missing required section", path=str(p), key="measurement")
+    if not any(sect in raw for sect in ("constant", "variable", "machines")):
+        raise InputError("no machine: give [constant], [variable] or [machines.NAME]",
+                         path=str(p), key="machines")
+    t = check(top, _TOP, p, "", text)
+    m = check(raw["measurement"], _MEASUREMENT, p, "measurement.", text)
+    d = check(raw.get("data", {}), _DATA, p, "data.", text)
+    thesis: dict[str, ConstantMachine | VariableMachine] = {}
+    grids: dict[str, Grid] = {}
+    if "constant" in raw:
+        c = check(raw["constant"], _CONSTANT, p, "constant.", text)
+        thesis["constant"] = ConstantMachine(
+            housing_mass_lb_s2_in=c["housing_mass_lb_s2_in"],
+            boom_mass_lb_s2_in=c["boom_mass_lb_s2_in"],
+            crank_throw_in=c["crank_throw_in"],
+            beam_damping_ratio=c.get("beam_damping_ratio", 0.0),
+        )
+        grids["constant"] = Grid(c["spring_lb_in"], c["added_weight_lb"], c["freq_cpm"])
+    if "variable" in raw:
+        variable_raw = dict(raw["variable"])
+        valve_raw = variable_raw.pop("valve", None)
+        if not isinstance(valve_raw, dict):
+            raise InputError("missing required table", path=str(p), key="variable.valve")
+        v = check(variable_raw, _VARIABLE, p, "variable.", text)
+        vv = check(valve_raw, VALVE_SCHEMA, p, "variable.valve.", text)
+        check_valve(vv, v["valve_deg"], p, text)
+        thesis["variable"] = VariableMachine(
+            housing_mass_lb_s2_in=v["housing_mass_lb_s2_in"],
+            slide_mass_lb_s2_in=v["slide_mass_lb_s2_in"],
+            rod_mass_lb_s2_in=v["rod_mass_lb_s2_in"],
+            crank_throw_in=v["crank_throw_in"],
+            beam_damping_ratio=v.get("beam_damping_ratio", 0.0),
+            valve=ValveParams(**vv),
+        )
+        grids["variable"] = Grid(v["spring_lb_in"], v["added_weight_lb"], v["freq_cpm"],
+                                 v["valve_deg"])
+    networks, network_grids = load_networks(raw.get("machines", {}), p, text, set(thesis))
     return Scenario(
         name=t["name"],
         notes=t.get("notes", ""),
-        constant=constant,
-        variable=variable,
-        constant_grid=Grid(c["spring_lb_in"], c["added_weight_lb"], c["freq_cpm"]),
-        variable_grid=Grid(v["spring_lb_in"], v["added_weight_lb"], v["freq_cpm"],
-                           v["valve_deg"]),
+        thesis=thesis,
+        thesis_grids=grids,
         measurement=MeasurementModel(**m),
         data=d,
         source=p.resolve(),
+        networks=networks,
+        network_grids=network_grids,
     )

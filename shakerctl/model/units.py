@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.errors import InputError
-from shakerctl.model.scenario import RANGES, Range
+from shakerctl.model.ranges import RANGES, Range
 
 CPM_TO_RAD_S = 2.0 * math.pi / 60.0
 #: the most grid points one command computes unless its ``--max-points`` raises the limit

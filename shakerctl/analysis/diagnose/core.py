@@ -258,7 +258,7 @@ def _result(fd: _Fitted, prob: Problem, ctx: Context, exact: bool) -> CandidateR
 def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: float,
                      effects: Sequence[str] | None = None, cv: bool = True) -> MachineDiagnosis:
     """Diagnose one machine's readings (see :func:`diagnose`)."""
-    machine = scenario.machine(prob.machine)
+    machine = scenario.thesis_machine(prob.machine)
     ctx = Context(dataclasses.replace(machine, beam_damping_ratio=beam_damping_ratio),
                   beam_damping_ratio, scenario.measurement)
     cands = catalogue(prob.machine)
@@ -364,6 +364,6 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
             raise InputError(f"no readings for the {name} machine", path=md.path)
         zeta = beam_damping_ratio
         if zeta is None:
-            zeta = sc.machine(name).beam_damping_ratio or DEFAULT_BEAM_DAMPING_RATIO
+            zeta = sc.thesis_machine(name).beam_damping_ratio or DEFAULT_BEAM_DAMPING_RATIO
         out[name] = diagnose_machine(prob, sc, beam_damping_ratio=zeta, effects=effects, cv=cv)
     return Diagnosis(md.path, str(sc.source), out)

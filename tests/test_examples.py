@@ -1,0 +1,108 @@
+"""Machines that are not in the thesis: the example networks of ``scenarios/examples/``.
+
+Each example loads, sweeps through the command line, and reduces to a thesis machine in a
+limit: the hitch example with a vanishing hitch is the thesis's variable machine; the
+cylinder-between-housing-and-slide layout with the valve closed is a constant-stroke machine
+whose reaction mass is housing + slide.  Bad networks in a scenario file give one message
+naming the file and the key, exit 2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from shakerctl.cli.app import app
+from shakerctl.errors import InputError
+from shakerctl.model.linear import frf_constant
+from shakerctl.model.machine import NetworkMachine
+from shakerctl.model.network import Dashpot, Spring
+from shakerctl.model.scenario import default_scenario_path, load_scenario
+
+EXAMPLES = default_scenario_path().parent / "examples"
+HITCH = EXAMPLES / "hitch_mount.toml"
+CYLINDER = EXAMPLES / "cylinder_at_housing.toml"
+OMEGA = np.linspace(20.0, 70.0, 26)
+
+
+@pytest.mark.parametrize("path", [HITCH, CYLINDER], ids=["hitch", "cylinder_at_housing"])
+def test_example_sweeps_from_the_command_line(path: Path) -> None:
+    sc = load_scenario(path)
+    (name,) = sc.machine_names
+    res = CliRunner().invoke(app, ["sweep", "--scenario", str(path), "--freq", "325,408",
+                                   "--valve", "0,60,90", "--json"])
+    assert res.exit_code == 0, res.output
+    recs = json.loads(res.stdout)
+    assert len(recs) == 2 * 3 * len(sc.grid(name).added_weight_lb)
+    assert all(r["machine"] == name and r["stroke_pp_in"] > 0 for r in recs)
+    # the valve sets the stroke: more closed, more stroke, at every configuration
+    by = {(r["freq_cpm"], r["added_weight_lb"], r["valve_deg"]): r["stroke_pp_in"]
+          for r in recs}
+    for f in (325.0, 408.0):
+        for w in sc.grid(name).added_weight_lb:
+            assert by[(f, w, 0.0)] < by[(f, w, 60.0)] < by[(f, w, 90.0)]
+
+
+def test_hitch_without_stiffness_is_the_thesis_machine() -> None:
+    """A hitch of vanishing stiffness and damping: the thesis's variable machine."""
+    m = load_scenario(HITCH).machine("hitch")
+    assert isinstance(m, NetworkMachine)
+    loose = dataclasses.replace(m, network=dataclasses.replace(m.network, elements=tuple(
+        dataclasses.replace(e, stiffness_lb_in=0.0) if isinstance(e, Spring) and e.name ==
+        "hitch" else dataclasses.replace(e, damping_lb_s_in=0.0) if isinstance(e, Dashpot)
+        else e for e in m.network.elements)))
+    thesis = dataclasses.replace(load_scenario().variable, beam_damping_ratio=0.02)
+    c = np.geomspace(0.5, 100.0, 7)[:, None]
+    for w in (0.0, 35.0):
+        np.testing.assert_allclose(loose.response(68.0, w)(OMEGA, c),
+                                   thesis.response(68.0, w)(OMEGA, c), rtol=1e-9)
+    # the hitch takes stroke away from the beam at the thesis's crank speeds (325-535 cpm)
+    w = np.linspace(34.0, 56.0, 12)
+    assert np.all(np.abs(m.response(68.0)(w, 3.0)) < np.abs(thesis.response(68.0)(w, 3.0)))
+
+
+def test_cylinder_at_housing_closed_is_a_constant_machine() -> None:
+    """Valve closed: housing and slide are one reaction mass M1 + M2 on the crank."""
+    m = load_scenario(CYLINDER).machine("cylinder_at_housing")
+    bodies = {b.name: b.mass_lb_s2_in for b in m.network.bodies}
+    total = sum(bodies.values())
+    cb = 2 * 0.02 * np.sqrt(68.0 * total)
+    ref = frf_constant(OMEGA, bodies["housing"] + bodies["slide"], bodies["boom"], 68.0, cb)
+    np.testing.assert_allclose(m.response(68.0)(OMEGA, 1e9), ref, rtol=1e-6)
+    # valve open: the slide alone reacts
+    cb_open = 2 * 0.02 * np.sqrt(68.0 * total)
+    ref_open = frf_constant(OMEGA, bodies["slide"], bodies["boom"], 68.0, cb_open)
+    np.testing.assert_allclose(m.response(68.0)(OMEGA, 1e-9), ref_open, rtol=1e-6)
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ('a = "slide"\nb = "rod"', 'a = "slide"\nb = "truck"', "machines.hitch.elements[1].b"),
+    ('a = "slide"\nb = "rod"', 'a = "slide"\nb = "slide"', "machines.hitch.elements[1].b"),
+    ('type = "crank"', 'type = "dashpot"\ndamping_lb_s_in = 1.0', "machines.hitch.elements"),
+    ("mass_lb_s2_in = 0.268", "mass_lb_s2_in = 0.0", "machines.hitch.bodies[0].mass_lb_s2_in"),
+    ('beam = "rod"', 'beam = "beam"', "machines.hitch.beam"),
+    ('type = "crank"', 'type = "gear"', "machines.hitch.elements[0].type"),
+])
+def test_bad_networks_name_file_and_key(tmp_path: Path, old: str, new: str, key: str) -> None:
+    text = HITCH.read_text()
+    assert old in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace(old, new, 1))
+    with pytest.raises(InputError) as exc:
+        load_scenario(bad)
+    assert str(bad) in str(exc.value) and key in str(exc.value)
+    res = CliRunner().invoke(app, ["sweep", "--scenario", str(bad)])
+    assert res.exit_code == 2 and "Traceback" not in res.output and key in res.output
+
+
+def test_disconnected_body_is_refused(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text(HITCH.read_text() + '\n[[machines.hitch.bodies]]\nname = "loose"\n'
+                   "mass_lb_s2_in = 0.1\n")
+    with pytest.raises(InputError, match=r"not connected to ground.*|bodies\[3\]"):
+        load_scenario(bad)
