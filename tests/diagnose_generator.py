@@ -2,7 +2,7 @@
 
 ``generate(machine, effect, seed)`` makes a dataset on the thesis's test grid (the points of
 ``scenarios/data/kramer1967_measured.csv`` for that machine) with one hidden effect whose global
-parameters are drawn at random inside the issue's ranges (or none), by plain time integration
+parameters are drawn at random inside their ranges of interest (or none), by plain time integration
 of the full nonlinear equations (:func:`shakerctl.analysis.steady.simulate_bruteforce`:
 python-control's ``input_output_response``, independent of the fast periodic solver the
 diagnosis uses), followed by the measurement model:
@@ -91,7 +91,7 @@ def grid_points(machine: str) -> list[tuple[float, float, float, float]]:
 
 
 def draw_params(effect: str, rng: np.random.Generator) -> dict[str, float]:
-    """Global parameters drawn inside the issue's ranges (log-uniform for scale parameters)."""
+    """Global parameters drawn in their ranges of interest (log-uniform for scale parameters)."""
     if effect == "none":
         return {}
     out = {}

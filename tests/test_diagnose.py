@@ -194,7 +194,7 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
 
 
 def test_hidden_effect_success_rate(capsys: pytest.CaptureFixture[str]) -> None:
-    """Prints the tally of the hidden-effect cases run in this session."""
+    """Prints the tally of the hidden-effect cases run in this pytest run."""
     if not RESULTS:
         pytest.skip("no hidden-effect case ran")
     ok = sum(bool(r["ok"]) for r in RESULTS.values())

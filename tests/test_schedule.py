@@ -1,4 +1,4 @@
-"""The convex valve schedule (issue 4): envelope model, verification sim, tracking, CLI."""
+"""The convex valve schedule: envelope model, verification sim, tracking, CLI."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from shakerctl.model.valve import damping_lb_s_in
 
 SC = load_scenario()
 VALVE = SC.variable.valve
-ISSUE_KEYS = {"freq_cpm", "added_weight_lb", "target", "reachable_pp_in", "rms_error_in",
+SUMMARY_KEYS = {"freq_cpm", "added_weight_lb", "target", "reachable_pp_in", "rms_error_in",
               "rms_error_rel", "max_rate_deg_s", "rate_limit_deg_s", "solve_s", "solver",
               "status", "samples"}
 SAMPLE_KEYS = {"t_s", "valve_deg", "target_pp_in", "predicted_pp_in", "simulated_pp_in"}
@@ -118,7 +118,7 @@ def test_lpv_correction_matches_independent_velocity_realisation() -> None:
     np.testing.assert_allclose(sim.x_beam_in, sol.y[1], atol=2e-4)
 
 
-# --- tracking (issue 4 quality targets) -------------------------------------------------------
+# --- tracking (quality targets) ---------------------------------------------------------------
 
 @pytest.mark.parametrize("freq", [325.0, 408.0, 535.0])
 @pytest.mark.parametrize("weight", [0.0, 35.0])
@@ -211,7 +211,7 @@ def test_bad_input_raises_input_error(kwargs: dict) -> None:
 def test_summary_csv_plot(tmp_path) -> None:  # noqa: ANN001
     res = _inside_ramp(408.0, 0.0)
     s = json.loads(dumps(res.summary()))
-    assert ISSUE_KEYS <= set(s)
+    assert SUMMARY_KEYS <= set(s)
     assert set(s["target"]) >= {"start", "end", "seconds"}
     assert set(s["samples"][0]) == SAMPLE_KEYS
     assert set(s["naive"]) >= {"rms_error_in", "rms_error_rel", "max_rate_deg_s", "solve_s"}
@@ -240,7 +240,7 @@ def test_cli_json_and_out(tmp_path) -> None:  # noqa: ANN001
                             "--hold", "0.5", "--json", "--out", str(tmp_path)])
     assert r.exit_code == 0, r.output
     s = json.loads(r.stdout)
-    assert ISSUE_KEYS <= set(s)
+    assert SUMMARY_KEYS <= set(s)
     assert s["status"] == "clipped_to_reachable"
     assert s["freq_cpm"] == 535.0 and s["added_weight_lb"] == 35.0
     assert (tmp_path / "schedule.csv").is_file() and (tmp_path / "schedule.svg").is_file()

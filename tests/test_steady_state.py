@@ -3,7 +3,7 @@
 The fast solver (frequency-domain superposition for the linear models, batched RK4 shooting
 for the nonlinear ones) must agree with ``simulate_bruteforce`` (``input_output_response`` of
 ``nlsys`` until the transient has died) to 0.5 % in stroke and in filtered zero-to-peak
-acceleration, at points spanning the issue's parameter ranges.  Where the impacting link is
+acceleration, at points spanning the parameters' ranges of interest.  Where the impacting link is
 chaotic both report medians over cycles; those agree to the statistical scatter (1.5 %).
 """
 

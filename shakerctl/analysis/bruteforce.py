@@ -1,6 +1,6 @@
 """The model as a python-control ``NonlinearIOSystem`` and its brute-force steady state.
 
-This is the straightforward route the issue names (the thesis integrated 4 s at 1 ms; here
+This is the straightforward route (the thesis integrated 4 s at 1 ms; here
 ``control.input_output_response`` with adaptive ``solve_ivp``): integrate from an initial state
 until the transient has died, then read the last cycles.  It shares the equations of motion
 (:func:`shakerctl.analysis.dynamics.rhs`, called with a batch of one) with the fast solver but

@@ -4,7 +4,7 @@ Why: a chaotic point of the clearance model (an impacting link with no stable pe
 is integrated for :data:`shakerctl.analysis.shooting.FALLBACK_CYCLES` crank cycles and read as
 medians over cycles.  Those ``cycles x N`` steps are sequential, so in numpy their cost is the
 Python overhead of each step (about 2 ms per step for any batch size: measured by cProfile, the
-24-cycle marches were 36 of the 68 s of a diagnosis of the thesis's file).  This kernel runs the
+24-cycle marches take 36 of the 68 s of a diagnosis of the thesis's file).  This kernel runs the
 same algorithm per column in compiled code (numba).
 
 The shooting's periods have the same cost structure, so :func:`shakerctl.analysis.shooting.

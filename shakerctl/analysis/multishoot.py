@@ -9,7 +9,7 @@ orbit (the same RK4 steps on the same grid), so the readings are unchanged to th
 tolerance; no transient-killing plain period is needed (the guess is consistent at every
 phase).  Points it does not converge (1 to 5 of the 80 lone friction grid points with 32
 segments, none of the orifice ones) are re-solved by single shooting from scratch
-(:func:`shoot_cold`), so they get exactly the old treatment.  ``SEGMENT_COLUMNS = 320``:
+(:func:`shoot_cold`), so they get exactly single shooting.  ``SEGMENT_COLUMNS = 320``:
 a lone point gets 32 segments, a 35-point batch 8, an 80-point batch 4 (measured, cold:
 35 friction points 220 -> 80-100 ms, 80 points 250 -> 150-230 ms).  Not used for warm
 starts (chord iterations are cheaper), for the Maxwell element (its guess needs the damper

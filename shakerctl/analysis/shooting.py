@@ -26,7 +26,7 @@ marching from it would linger and read the wrong cycle).
 Lone points and small cold batches (what a single ``steady_state`` or a short serial evaluation
 asks): the cost of a period is then the Python overhead of its ``N`` steps, not the arithmetic,
 so two measures cut the number and the price of the sequential steps (measured by cProfile:
-before, a lone friction point spent 95 % of its time in ``rhs``/``rk4`` call overhead over
+without them, a lone friction point spends 95 % of its time in ``rhs``/``rk4`` call overhead over
 5 x 448 steps, a lone chaotic clearance point 90 % in the 24-cycle march):
 
 * multiple shooting (:mod:`.multishoot`) for cold small batches of the smooth models;
@@ -35,7 +35,7 @@ before, a lone friction point spent 95 % of its time in ``rhs``/``rk4`` call ove
 The fallback march of chaotic contact points is sequential by nature (``FALLBACK_CYCLES x N``
 steps, about 2 ms each in numpy whatever the batch): contact models with a linear damper
 integrate in compiled code instead (:mod:`.march_jit`, the same steps per column; measured on
-the thesis's file, the marches went from 36 s to 3 s of a 68 s single-process diagnosis), and
+the thesis's file, the marches take 3 s, not numpy's 36 s, of a 68 s one-process diagnosis), and
 so do their shooting periods (table building in a diagnosis of that file 14.7 -> 5.6 s).  The
 exact affine steps then serve only the numpy reference (``integrate(..., compiled=False)``).
 """

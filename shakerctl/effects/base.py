@@ -1,7 +1,7 @@
 """The effects catalogue: physical extensions of the baseline (linear) model of Kramer (1967).
 
 Every effect is a frozen dataclass whose fields are its *global* parameters (inch-pound-second
-units, names fixed by the diagnosis issue).  The per-point quantity that every variable-machine
+units, names fixed by the diagnosis catalogue).  The per-point quantity that every variable-machine
 model carries -- one damper coefficient per valve angle -- is NOT an effect parameter: it is
 the ``damping_lb_s_in`` argument of :mod:`shakerctl.analysis.steady`.  Its meaning depends on
 the effect (see :attr:`Effect.damping_meaning`):
@@ -59,7 +59,7 @@ class Effect:
     linear
         True when the extended model is still linear (exact frequency-domain steady state).
     param_ranges
-        the issue's "ranges of interest" per parameter (where hidden effects are drawn).
+        the "ranges of interest" per parameter (where hidden effects are drawn).
     param_bounds
         fitting bounds per parameter (the ranges widened; all parameters are positive and are
         best fitted in log space).

@@ -140,7 +140,7 @@ def diagnosis_section(ctx: Context) -> Section:
 
 
 SCHEDULE_RAMPS = ((0.3, 1.4, 8.0), (0.3, 1.4, 1.0))
-"""Ramps scheduled in the report: the issue's example, and a fast one where the slew limit binds."""
+"""Ramps scheduled in the report: the README's ramp, and a fast one where the slew limit binds."""
 
 
 def _timing(what: str, seconds: dict[str, Any]) -> Para:

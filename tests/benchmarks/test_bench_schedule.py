@@ -1,4 +1,4 @@
-"""Benchmark: valve schedule for an 8 s ramp at 535 cpm (issue 4 target: solve < 1 s on 2 cores).
+"""Benchmark: valve schedule for an 8 s ramp at 535 cpm (target: solve < 1 s on 2 cores).
 
 Measured in the same run: the naive program (steady-state inversion + slew clipping) and a
 straightforward alternative, the same nonlinear program handed to scipy's SLSQP with the

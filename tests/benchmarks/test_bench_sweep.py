@@ -7,7 +7,7 @@ variable machine.  The straightforward alternative builds ``statespace(plant, C)
 ``control.frequency_response`` once per damping value and configuration (1000 calls of 1001
 frequencies), then takes stroke, acceleration and phase from the response.  Both produce the
 same numbers (checked); the printed ratio is measured in the same run.
-Targets (issue 2): >= 100x the loop and >= 1e7 points per second.
+Targets: >= 100x the loop and >= 1e7 points per second.
 """
 
 from __future__ import annotations

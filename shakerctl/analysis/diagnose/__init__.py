@@ -7,7 +7,7 @@ each machine present in ``data``,
   the variable machine, one viscous damping coefficient per valve angle (shared by every
   frequency and added weight at that angle);
 * every effect of the catalogue that applies to the machine (:mod:`.candidates`): its global
-  parameters within the issue's ranges plus the per-angle damping;
+  parameters within their ranges of interest plus the per-angle damping;
 * the acceleration gain error ``sensor_gain`` (a measurement-chain alternative, with a prior
   penalty) and the combinations ``effect+sensor_gain`` of :data:`.candidates.COMBINED`;
 
@@ -16,7 +16,7 @@ cross-validates leaving one frequency out, scores the models (likelihood with th
 level floored at the resolution, plus a BIC penalty, :mod:`.core`) and names the best
 effect, or ``"none"``.
 
-Result: one :class:`Diagnosis` -- ``summary()`` (the issue's JSON per machine), ``report()``
+Result: one :class:`Diagnosis` -- ``summary()`` (the JSON summary per machine), ``report()``
 (readable account) and ``plot()`` (residuals before/after) -- holding a
 :class:`MachineDiagnosis` per machine with its ``baseline`` and ranked ``candidates``
 (:class:`CandidateResult`: fitted ``params``, ``estimates`` with standard errors and bounds,

@@ -1,7 +1,7 @@
 """The catalogue of candidate causes: parameters, ranges, and how each one is evaluated.
 
 Every candidate is a physical extension of the shared model (``shakerctl.model``) and the
-effects of ``shakerctl.effects``; the names and global parameter names are fixed by the issue.
+effects of ``shakerctl.effects``; the names and global parameter names are fixed (stable JSON keys).
 A candidate has
 
 * ``params``: its *global* parameters (shared by every test point), bounded to the ranges of
@@ -127,7 +127,7 @@ C2 = ParamSpec("c2_lb_s2_in2", 0.004, 8.0, log=True, nodes=12)
 
 
 def _range(effect: str, name: str, log: bool, nodes: int) -> ParamSpec:
-    """The issue's range of interest for a global parameter (from the effect class)."""
+    """The range of interest for a global parameter (from the effect class)."""
     lo, hi = EFFECTS[effect].param_ranges[name]
     return ParamSpec(name, lo, hi, log=log, nodes=nodes)
 

@@ -1,4 +1,4 @@
-"""The diagnosis result objects: JSON summary (the issue's format) and before/after plots."""
+"""The diagnosis result objects: JSON summary (one object per machine) and before/after plots."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ class CandidateResult:
     effect: str
     physics: str
     signature: str
-    params: dict[str, float]  # the global parameters (issue's names)
+    params: dict[str, float]  # the global parameters (catalogue names)
     estimates: tuple[ParamEstimate, ...]  # global and per-angle, with stderr and bounds
     stroke_model: Arr  # exact model at the fitted parameters, per point
     accel_model: Arr
@@ -133,7 +133,7 @@ class Diagnosis:
         return self.machines[machine]
 
     def summary(self) -> dict[str, Any]:
-        """The issue's JSON: one object per machine present."""
+        """The JSON summary: one object per machine present."""
         return {m: d.summary() for m, d in self.machines.items()}
 
     def report(self) -> str:

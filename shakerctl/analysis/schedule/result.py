@@ -79,7 +79,7 @@ class ValveSchedule:
     notes: tuple[str, ...] = field(default_factory=tuple)
     model_detail: dict[str, Any] = field(default_factory=dict)  # extended: effect, params
 
-    # the issue's flat keys
+    # the flat summary keys
     @property
     def rms_error_in(self) -> float:
         return self.stats.rms_error_in
@@ -104,7 +104,7 @@ class ValveSchedule:
                                          self.cycle_simulated_pp_in, strict=True)]
 
     def summary(self) -> dict[str, Any]:
-        """Plain JSON-ready dict (the keys of issue 4, plus the naive program and details)."""
+        """Plain JSON-ready dict (the flat summary keys, plus the naive program and details)."""
         return {
             "freq_cpm": self.freq_cpm,
             "added_weight_lb": self.added_weight_lb,
