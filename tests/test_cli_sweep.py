@@ -100,6 +100,25 @@ def test_freq_units() -> None:
     assert hz[1]["stroke_pp_in"] == pytest.approx(cpm[1]["stroke_pp_in"], rel=1e-12)
 
 
+@pytest.mark.parametrize("text", ["325rpm", "325 RPM", "325cpm"])
+def test_freq_rpm_is_cpm(text: str) -> None:
+    doc = _json("--freq", text, "--damping", "2", "--weight", "0")
+    assert [d["freq_cpm"] for d in doc] == pytest.approx([325])
+
+
+def test_freq_rpm_range() -> None:
+    rpm = _json("--freq", "300:500:5rpm", "--damping", "2", "--weight", "0")
+    cpm = _json("--freq", "300:500:5", "--damping", "2", "--weight", "0")
+    assert [d["freq_cpm"] for d in rpm] == pytest.approx([300, 350, 400, 450, 500])
+    assert [d["stroke_pp_in"] for d in rpm] == [d["stroke_pp_in"] for d in cpm]
+
+
+def test_freq_help_lists_every_suffix() -> None:
+    res = CliRunner().invoke(app, ["sweep", "--help"], env={"COLUMNS": "200"})
+    text = " ".join(res.output.replace("│", " ").split())
+    assert all(s in text for s in ("cpm", "rpm", "hz", "rad/s"))
+
+
 @pytest.mark.parametrize("args", [
     ["--freq", "100:800"], ["--freq", "abc"], ["--freq", "0,100"], ["--freq", "-5:10:3"],
     ["--machine", "hybrid"], ["--damping", "1", "--valve", "20"],

@@ -337,6 +337,24 @@ def test_cli_json_and_text(tmp_path: Path) -> None:
         assert phrase in res.stdout
 
 
+
+def test_cli_text_cuts_nothing_at_80_columns(tmp_path: Path) -> None:
+    data = gen.from_truth("constant", "rod_kinematics", 0).write(tmp_path)
+    scen = _scenario_file(tmp_path)
+    res = CliRunner().invoke(app, ["diagnose", str(data), "--scenario", str(scen)],
+                             env={"COLUMNS": "80"})
+    assert res.exit_code == 0, res.output
+    assert "…" not in res.stdout
+    table = res.stdout.split("\n\n", 1)[0].splitlines()
+    assert max(map(len, table)) <= 80
+    assert "rod_kinematics" in res.stdout and "rod_length_in = " in res.stdout
+    # the text report's candidate rows stay aligned however long an effect's name is
+    lines = res.stdout.splitlines()
+    head = next(line for line in lines if line.startswith("  effect "))
+    end = head.index("d-score") + len("d-score")  # the right edge of the d-score column
+    rows = [line for line in lines if line.startswith(("  baseline ", "  clearance"))]
+    assert len(rows) == 3 and all(r[end - 1].isdigit() and r[end] == " " for r in rows)
+
 def test_plot_and_summary_json_ready() -> None:
     ds = _dataset("variable", "fluid_compliance", 0)
     diag = diagnose(parse_measured(ds.csv_text, "gen"), ds.scenario)

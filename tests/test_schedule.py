@@ -247,6 +247,12 @@ def test_cli_json_and_out(tmp_path) -> None:  # noqa: ANN001
     assert json.loads((tmp_path / "schedule.json").read_text())["status"] == s["status"]
 
 
+def test_cli_help_states_the_extended_model_cost() -> None:
+    r = runner.invoke(app, ["schedule", "--help"], env={"COLUMNS": "200"})
+    assert r.exit_code == 0, r.output
+    assert "about half a minute" in " ".join(r.output.replace("│", " ").split())
+
+
 @pytest.mark.parametrize("args", [
     ["--ramp", "0.3:1.4"], ["--ramp", "a:b:c"], ["--ramp", "0.3:1.4:-2"],
     ["--ramp", "0.3:1.4:2", "--profile", "cubic"], ["--ramp", "0.3:1.4:2", "--model", "x"],

@@ -25,3 +25,14 @@ def test_ruff_clean() -> None:
 def test_mypy_clean() -> None:
     res = _run("mypy", "shakerctl")
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+@pytest.mark.parametrize("bench", sorted((ROOT / "tests" / "benchmarks").glob("test_bench_*.py")),
+                         ids=lambda p: p.name)
+def test_benchmark_run_command(bench: Path) -> None:
+    """Each benchmark's docstring gives the command that runs it from the repository root,
+    with the active environment's ``python``."""
+    import ast
+
+    doc = " ".join((ast.get_docstring(ast.parse(bench.read_text(encoding="utf-8"))) or "").split())
+    assert f"``python -m pytest tests/benchmarks/{bench.name} -s``" in doc

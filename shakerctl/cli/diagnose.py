@@ -13,6 +13,7 @@ from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_e
 from shakerctl.errors import InputError
 
 if TYPE_CHECKING:
+    from shakerctl.analysis.diagnose.result import MachineDiagnosis
     from shakerctl.analysis.measured import MeasuredData
 
 DataArg = Annotated[
@@ -97,7 +98,7 @@ def diagnose(
             step(f"Diagnosing {data.name} (fitting every candidate cause; 15-30 s)")
             result = run(measured, sc)
         else:  # one machine at a time: its own candidates, and progress per machine
-            from shakerctl.analysis.diagnose.result import Diagnosis, MachineDiagnosis
+            from shakerctl.analysis.diagnose.result import Diagnosis
 
             parts: dict[str, MachineDiagnosis] = {}
             for i, (name, d) in enumerate(measured.machines.items(), start=1):
@@ -110,18 +111,31 @@ def diagnose(
         echo_json(dumps(result.summary()))
         return
     console = Console(highlight=False)
-    for name, md in result.machines.items():
-        t = Table(title=f"{name} machine: best effect = {md.best_effect}", title_justify="left")
-        for col in ("model", "score", "stroke rms (in)", "accel ln-rms", "cv stroke rms (in)",
-                    "parameters"):
-            t.add_column(col, justify="left" if col in ("model", "parameters") else "right")
-        rows = [md.baseline, *md.candidates]
-        for c in rows:
-            par = ", ".join(f"{k}={v:.4g}" for k, v in c.params.items())
-            arms = "-" if c.accel_log_rms is None else f"{c.accel_log_rms:.3f}"
-            style = "bold green" if c.effect == md.best_effect else None
-            t.add_row(c.effect, f"{c.score:.1f}", f"{c.stroke_rms_in:.3f}", arms,
-                      f"{c.cv_stroke_rms_in:.3f}", par, style=style)
-        console.print(t)
+    for md in result.machines.values():
+        console.print(_machine_table(md), crop=False)
     console.print()
-    console.print(result.report(), markup=False, soft_wrap=True)
+    console.print(result.report(), markup=False, crop=False, overflow="ignore", soft_wrap=True)
+
+
+def _machine_table(md: MachineDiagnosis) -> Table:
+    """One machine's candidates as a table; at 80 columns or more no cell is cut.
+
+    The parameters stand one per line, ``name = value``, and wrap at the ``=`` when the
+    terminal is too narrow for the whole line.
+    """
+    from rich import box
+
+    rows = [md.baseline, *md.candidates]
+    t = Table(title=f"{md.machine} machine: best effect = {md.best_effect}",
+              title_justify="left", box=box.SIMPLE_HEAD, padding=0, show_edge=False)
+    t.add_column("model", no_wrap=True)
+    for col in ("score", "stroke\nrms (in)", "accel\nln-rms", "cv stroke\nrms (in)"):
+        t.add_column(col, justify="right", overflow="fold")
+    t.add_column("parameters", overflow="fold")
+    for c in rows:
+        par = "\n".join(f"{k} = {v:.4g}" for k, v in c.params.items())
+        arms = "-" if c.accel_log_rms is None else f"{c.accel_log_rms:.3f}"
+        style = "bold green" if c.effect == md.best_effect else None
+        t.add_row(c.effect, f"{c.score:.1f}", f"{c.stroke_rms_in:.3f}", arms,
+                  f"{c.cv_stroke_rms_in:.3f}", par, style=style)
+    return t

@@ -97,7 +97,7 @@ def schedule(
     model: Annotated[str, typer.Option(
         "--model", help="Verification model: linear (shared model) or extended (the model "
                         "`shakerctl diagnose` chooses for the scenario's measured data; runs "
-                        "the diagnosis, which takes a minute or two).")] = "linear",
+                        "the diagnosis, which takes about half a minute).")] = "linear",
     out: Annotated[Path | None, typer.Option(
         "--out", parser=path_value, metavar="DIR",
         help="Directory for schedule.csv, schedule.json and schedule.svg (written as one "

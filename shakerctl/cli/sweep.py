@@ -75,8 +75,9 @@ def _table(res: SweepResult) -> Table:
 def sweep(
     machine: Annotated[str, typer.Option("--machine", help="constant or variable.")] = "variable",
     freq: Annotated[str, typer.Option(
-        "--freq", help="Frequencies: comma list or start:stop:count; cpm by default, suffix "
-                       "hz or rad/s converts (e.g. 5:13:81hz).")] = DEFAULT_FREQ,
+        "--freq", help="Frequencies: comma list or start:stop:count; cpm by default "
+                       "(suffix cpm or rpm), suffix hz or rad/s converts (e.g. 5:13:81hz).")
+    ] = DEFAULT_FREQ,
     spring: Annotated[str | None, typer.Option(
         "--spring", help="Beam spring constants, lb/in (default: the scenario's).")] = None,
     weight: Annotated[str | None, typer.Option(

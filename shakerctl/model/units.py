@@ -118,18 +118,20 @@ def parse_grid(text: str, what: str, *, rng: Range | None = None, scale: float =
 def split_freq_unit(text: str) -> tuple[str, float]:
     """A frequency grid string without its unit suffix, and the factor to cpm.
 
-    ``rad/s`` and ``hz`` convert, ``cpm`` (or no suffix) does not; case is ignored and a space
-    may stand before the suffix.
+    ``rad/s`` and ``hz`` convert, ``cpm``, its synonym ``rpm`` (or no suffix) do not; case is
+    ignored and a space may stand before the suffix.
     """
     t = text.strip()
-    for suffix, factor in (("rad/s", 1.0 / CPM_TO_RAD_S), ("hz", 60.0), ("cpm", 1.0)):
+    for suffix, factor in (("rad/s", 1.0 / CPM_TO_RAD_S), ("hz", 60.0), ("cpm", 1.0),
+                           ("rpm", 1.0)):
         if t.lower().endswith(suffix):
             return t[: -len(suffix)].rstrip(), factor
     return t, 1.0
 
 
 def parse_freq(text: str, *, max_points: int = MAX_GRID_POINTS) -> NDArray[np.float64]:
-    """Frequencies in cpm; a suffix ``rad/s`` or ``hz`` converts (e.g. ``30:60:31rad/s``).
+    """Frequencies in cpm (suffix ``cpm``, ``rpm`` or none); a suffix ``rad/s`` or ``hz``
+    converts (e.g. ``30:60:31rad/s``).
 
     The values must lie in the plausible crank-speed range ``RANGES["freq_cpm"]``.
     """

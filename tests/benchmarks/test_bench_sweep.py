@@ -1,6 +1,6 @@
 """Benchmark: the vectorised sweep against one python-control call per damping value.
 
-Run: ``/work/venv/bin/python -m pytest tests/benchmarks/test_bench_sweep.py -s``
+Run: ``python -m pytest tests/benchmarks/test_bench_sweep.py -s``
 
 Grid: 1001 frequencies x 250 damping values x 2 added weights x 2 springs = 1,001,000 points,
 variable machine.  The straightforward alternative builds ``statespace(plant, C)`` and calls

@@ -154,14 +154,16 @@ def render_machine(md: MachineDiagnosis) -> str:
     out += ["", "Candidate causes (best first; score = resolution-floored -2 log-likelihood + "
             "BIC penalty; lower is better)"]
     b = md.baseline
-    out.append(f"  {'effect':<18} {'d-score':>8} {'stroke rms':>10} {'accel ln rms':>12} "
+    names = [(c.effect if c.exact else c.effect + "*") + ("~" if c.score_tol >= 0.5 else "")
+             for c in md.candidates]
+    w = max([18, *map(len, names)])
+    out.append(f"  {'effect':<{w}} {'d-score':>8} {'stroke rms':>10} {'accel ln rms':>12} "
                f"{'cv stroke':>10}  params")
-    out.append(f"  {'baseline':<18} {0.0:8.1f} {b.stroke_rms_in:10.3f} "
+    out.append(f"  {'baseline':<{w}} {0.0:8.1f} {b.stroke_rms_in:10.3f} "
                f"{_f(b.accel_log_rms, '.3f'):>12} {b.cv_stroke_rms_in:10.3f}")
-    for c in md.candidates:
+    for name, c in zip(names, md.candidates, strict=True):
         par = ", ".join(f"{k}={v:.4g}" for k, v in c.params.items()) or "(c2 per angle)"
-        name = (c.effect if c.exact else c.effect + "*") + ("~" if c.score_tol >= 0.5 else "")
-        out.append(f"  {name:<18} {c.score - b.score:8.1f} {c.stroke_rms_in:10.3f} "
+        out.append(f"  {name:<{w}} {c.score - b.score:8.1f} {c.stroke_rms_in:10.3f} "
                    f"{_f(c.accel_log_rms, '.3f'):>12} {c.cv_stroke_rms_in:10.3f}  {par}")
         out += _evidence(md, c)
     tols = sorted({c.score_tol for c in md.candidates if c.score_tol >= 0.5})
