@@ -230,6 +230,37 @@ def test_full_disk_writes_none_of_the_set(tmp_path: Path,
     _no_temp_left(out)
 
 
+def test_compare_out_is_one_set(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """compare --out writes its figure, CSV and JSON as a set: all three, or on a full disk
+    none of them; a file in the way of the directory is refused before any work."""
+    import shakerctl.analysis.sweep as sweep_mod
+    import shakerctl.cli.compare as compare_mod
+
+    out = tmp_path / "cmp"
+    res = cli("compare", "--out", str(out), "--section", "headline")
+    assert res.code == 0, res.stderr
+    assert sorted(p.name for p in out.iterdir()) == [
+        "measured_comparison.csv", "thesis_comparison.json", "thesis_comparison.svg"]
+    blocked = tmp_path / "file"
+    blocked.write_text("x")
+    assert_refused(cli("compare", "--out", str(blocked)), str(blocked))
+    real = compare_mod.write_atomic
+    calls = {"n": 0}
+
+    def full(path: Path, data: str | bytes) -> Path:
+        calls["n"] += 1  # the figure is written first, then the CSV meets a full disk
+        if calls["n"] == 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(path, data)
+
+    monkeypatch.setattr(compare_mod, "write_atomic", full)
+    monkeypatch.setattr(sweep_mod, "write_atomic", full)
+    fresh = tmp_path / "cmp2"
+    assert_refused(cli("compare", "--out", str(fresh), "--section", "headline"),
+                   "No space left on device")
+    assert list(fresh.iterdir()) == []
+
+
 def _limit_file_size() -> None:
     resource.setrlimit(resource.RLIMIT_FSIZE, (30_000, 30_000))
 

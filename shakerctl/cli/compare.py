@@ -302,15 +302,22 @@ def compare(
         raise InputError(f"--section: expected one of {', '.join(SECTIONS)}, got {section!r}")
     if json_out and csv_out:
         raise InputError("give either --json or --csv, not both")
+    from shakerctl.io import check_out_dir, output_set
+
+    if out is not None:
+        check_out_dir(out)
     from shakerctl.analysis.sweep import save_figure
     from shakerctl.analysis.thesis import compare_thesis
 
     res = compare_thesis(scenario)
     written: list[Path] = []
     if out is not None:
-        written.append(save_figure(res.plot(), out / "thesis_comparison.svg"))
-        written.append(write_atomic(out / "measured_comparison.csv", measured_csv(res)))
-        written.append(write_atomic(out / "thesis_comparison.json", dumps(res.summary()) + "\n"))
+        names = ("thesis_comparison.svg", "measured_comparison.csv", "thesis_comparison.json")
+        with output_set(out) as stage:  # the figure, the CSV and the JSON, or none of them
+            save_figure(res.plot(), stage / names[0])
+            write_atomic(stage / names[1], measured_csv(res))
+            write_atomic(stage / names[2], dumps(res.summary()) + "\n")
+        written = [out / n for n in names]
     shown = blocks(res, section)
     if json_out:
         if tables:
