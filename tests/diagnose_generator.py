@@ -76,10 +76,9 @@ class Dataset:
 
 def test_scenario() -> Scenario:
     sc = load_scenario()
-    return dataclasses.replace(
-        sc,
-        constant=dataclasses.replace(sc.constant, beam_damping_ratio=BEAM_DAMPING_RATIO),
-        variable=dataclasses.replace(sc.variable, beam_damping_ratio=BEAM_DAMPING_RATIO))
+    return dataclasses.replace(sc, thesis={
+        name: dataclasses.replace(m, beam_damping_ratio=BEAM_DAMPING_RATIO)
+        for name, m in sc.thesis.items()})
 
 
 def grid_points(machine: str) -> list[tuple[float, float, float, float]]:
