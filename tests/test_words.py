@@ -1,12 +1,12 @@
 """The repository describes the product, not how it was made.
 
 Every text file that git tracks (README, docs, code, comments, docstrings, tests, scenarios,
-the committed report) is searched for the phrases of :data:`PHRASES`: references to work items
-("issue 4", "the issue's ranges"), to working sittings ("session"), and wording that tells a
-history instead of a state ("previously", "used to be", "the previous code", "this build",
-"side run", "(was 0.3)", "before: 8 %").  Each phrase is a case-insensitive regular expression
-with word boundaries, chosen so that ordinary technical wording does not match: "is used to
-compute" and "the previous table" are fine, "it used to take" is not.
+the committed report) is searched for the phrases of :data:`PHRASES`: references to numbered
+work items and to the sittings the work was done in, and wording that tells a history instead
+of a state (a former value in parentheses, a comparison with an earlier version of the code).
+Each phrase is a case-insensitive regular expression with word boundaries, chosen so that
+ordinary technical wording does not match: "is used to compute" and "the previous table" are
+fine, "it used to take" is not.
 
 Binary files are skipped, and so are the base64 images of ``reports/*.html``.  This file is
 skipped too: it has to spell the phrases out.

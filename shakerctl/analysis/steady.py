@@ -260,10 +260,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     steps = _sh.n_steps_each(omega, osc, dec)
     # every point is solved with its own step count, in a batch of the points that share it:
     # a point's readings do not depend on the other points of the call
-    parts = [np.flatnonzero(steps == n) for n in np.unique(steps)]
-    solved = [_solve_nonlinear(model.take(ix), omega[ix], _take_guess(guess, ix), int(n),
-                               measurement) for ix, n in zip(parts, np.unique(steps),
-                                                             strict=True)]
+    groups = [(int(n), np.flatnonzero(steps == n)) for n in np.unique(steps)]
     stroke = np.full(b, np.nan)
     accel = np.full(b, np.nan)
     raw = np.full(b, np.nan)
@@ -272,7 +269,9 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     methods = ["shooting"] * b
     states = []
     sig: dict[int, tuple[FArray, FArray, FArray, int, int, int]] = {}
-    for ix, n, part in zip(parts, np.unique(steps), solved, strict=True):
+    for n, ix in groups:
+        part = _solve_nonlinear(model.take(ix), omega[ix], _take_guess(guess, ix), n,
+                                measurement)
         stroke[ix], accel[ix], raw[ix], vamp[ix] = (part["stroke"], part["accel"],
                                                     part["accel_raw"], part["v_rel_amp"])
         good[ix] = part["periodic"]
@@ -280,7 +279,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
             methods[i] = "shooting" if part["periodic"][j] else "cycles-median"
             if signals:
                 sig[i] = (part["x_beam"][j], part["a_beam"][j], part["a_filt"][j],
-                          int(part["n_cycles"][j]), int(n), int(part["iterations"]))
+                          int(part["n_cycles"][j]), n, int(part["iterations"]))
     if machine == "constant":
         vamp[:] = np.nan
     out = SteadyReadings(freq, stroke, accel, raw, vamp, good.copy(), tuple(methods))

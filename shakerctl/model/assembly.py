@@ -196,18 +196,12 @@ class Polynomials:
         c = np.asarray(valve_lb_s_in, dtype=float)
         return (*_peval_jw(self.num, w, c), *_peval_jw(self.den, w, c))
 
-    def on_pole(self, omega: ArrayLike, valve_lb_s_in: ArrayLike = 0.0,
-                rtol: float = 1e-6) -> NDArray[np.bool_]:
-        """Where the denominator vanishes to ``rtol`` of the sum of its terms' magnitudes and
-        the numerator does not: an undamped resonance, where the response is unbounded."""
-        w = np.asarray(omega, dtype=float)
-        c = np.asarray(valve_lb_s_in, dtype=float)
-        return on_pole(self, w, c, *self.parts(w, c), rtol=rtol)
-
 
 def on_pole(p: Polynomials, w: Arr, c: Arr, nr: Arr, ni: Arr, dr: Arr, di: Arr,
             rtol: float = 1e-6) -> NDArray[np.bool_]:
-    """:meth:`Polynomials.on_pole` from parts already evaluated (:meth:`Polynomials.parts`).
+    """Where the denominator vanishes to ``rtol`` of the sum of its terms' magnitudes and the
+    numerator does not (an undamped resonance, where the response is unbounded), from the
+    parts at ``s = j w`` already evaluated (:meth:`Polynomials.parts`).
 
     The terms' scale is evaluated only where the denominator is below ``rtol`` times its
     largest possible scale (at the largest ``|c|``): usually nowhere."""
@@ -305,9 +299,9 @@ def _trim(p: Poly) -> Poly:
 # --- the state space -------------------------------------------------------------------------
 
 def state_matrices(asm: Assembly, valve_lb_s_in: float | None = None
-                   ) -> tuple[Arr, Arr, Arr, Arr, Arr, Arr]:
+                   ) -> tuple[Arr, Arr, Arr, Arr]:
     """``A, B, C, D`` of a realisation with the crank displacement ``u`` as input and no
-    derivative of it, plus the maps ``D2, D1`` of the substitution.
+    derivative of it.
 
     With ``q = y + D2 u`` (``D2 = M^-1 F2``) and ``y' = v + D1 u``
     (``D1 = M^-1 (F1 - C D2)``) the input's derivatives cancel: states ``[y, v]``,
@@ -323,7 +317,7 @@ def state_matrices(asm: Assembly, valve_lb_s_in: float | None = None
     b = np.concatenate([d1, minv @ (asm.f0 - asm.k @ d2 - c @ d1)])[:, None]
     cc = np.hstack([asm.t, np.zeros((len(asm.bodies), n))])
     d = (asm.t @ d2 + asm.e)[:, None]
-    return a, b, cc, d, d2, d1
+    return a, b, cc, d
 
 
 def state_space(asm: Assembly, valve_lb_s_in: float | None = None, name: str = "shaker"):  # type: ignore[no-untyped-def]
@@ -332,7 +326,7 @@ def state_space(asm: Assembly, valve_lb_s_in: float | None = None, name: str = "
     ``v_<body>`` of the independent coordinates."""
     import control
 
-    a, b, c, d, _, _ = state_matrices(asm, valve_lb_s_in)
+    a, b, c, d = state_matrices(asm, valve_lb_s_in)
     return control.ss(a, b, c, d, inputs=["u"], outputs=[f"x_{n}" for n in asm.bodies],
                       states=[f"y_{n}" for n in asm.coords] + [f"v_{n}" for n in asm.coords],
                       name=name)

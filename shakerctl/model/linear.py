@@ -39,15 +39,13 @@ from numpy.typing import ArrayLike, NDArray
 from shakerctl.model.assembly import Polynomials, assemble, body_polynomials
 from shakerctl.model.params import Plant
 
-_RESONANCE_RTOL = 1e-9
-
 
 def frf_constant(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, k: ArrayLike,
                  c_beam: ArrayLike = 0.0) -> NDArray[np.complex128]:
     """Beam displacement per unit crank displacement, constant machine (broadcasts).
 
     ``H(jw) = M1 (jw)^2 / ((M1 + M2)(jw)^2 + c_b jw + K)``; Kramer (1967) Eq. 3 and 8.
-    At undamped resonance the result is ``inf`` (see :func:`is_resonance`).
+    At undamped resonance the result is ``inf``.
     """
     s = 1j * np.asarray(omega, dtype=float)
     m1_, m2_, k_, cb_ = (np.asarray(v, dtype=float) for v in (m1, m2, k, c_beam))
@@ -72,16 +70,6 @@ def frf_variable(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, m3: ArrayLike, 
     den = (mt * s + c) * (m3_ * s**2 + (c + cb_) * s + k_) - c**2 * s
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.asarray(m1_ * c * s**2 / den)
-
-
-def is_resonance(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, k: ArrayLike,
-                 c_beam: ArrayLike = 0.0) -> NDArray[np.bool_]:
-    """True where the undamped constant machine sits on its resonance ``K = (M1+M2) w^2``."""
-    w2 = np.asarray(omega, dtype=float) ** 2
-    m1_, m2_, k_, cb_ = (np.asarray(v, dtype=float) for v in (m1, m2, k, c_beam))
-    mt = m1_ + m2_
-    den = np.abs(k_ - mt * w2)
-    return np.asarray((cb_ == 0) & (den <= _RESONANCE_RTOL * (np.abs(k_) + mt * w2)))
 
 
 def beam_response(plant: Plant) -> Polynomials:

@@ -56,10 +56,6 @@ class NetworkMachine:
     def crank_throw_in(self) -> float:
         return self.network.crank_throw_in
 
-    @property
-    def beam_damping_ratio(self) -> float:
-        return self.network.beam_damping_ratio
-
     def response(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Polynomials:
         """The beam's displacement per unit crank displacement of a configuration: polynomials
         in ``s`` and the valve's damping coefficient."""

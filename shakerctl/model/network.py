@@ -129,12 +129,6 @@ class Network:
     beam: str
     crank_throw_in: float
 
-    def body(self, name: str) -> Body:
-        for b in self.bodies:
-            if b.name == name:
-                return b
-        raise KeyError(name)
-
     @property
     def crank(self) -> CrankLink:
         return next(e for e in self.elements if isinstance(e, CrankLink))
@@ -142,18 +136,6 @@ class Network:
     @property
     def has_valve(self) -> bool:
         return any(isinstance(e, ValveDashpot) for e in self.elements)
-
-    @property
-    def beam_damping_ratio(self) -> float:
-        return sum(e.damping_ratio for e in self.elements if isinstance(e, StructuralDamping))
-
-    def with_beam_damping_ratio(self, ratio: float) -> Network:
-        """The network with every structural damping element at ``ratio``."""
-        from dataclasses import replace
-
-        return replace(self, elements=tuple(
-            replace(e, damping_ratio=ratio) if isinstance(e, StructuralDamping) else e
-            for e in self.elements))
 
 
 def validate(net: Network, where: str = "") -> Network:
