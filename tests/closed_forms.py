@@ -1,0 +1,39 @@
+"""The thesis's closed forms: the references the network-derived models are tested against.
+
+Constant machine, Kramer (1967) Eq. 3 and 8 (beam damping ``c_b`` added)::
+
+    H(jw) = M1 (jw)^2 / ((M1 + M2)(jw)^2 + c_b jw + K)
+
+Variable machine, the steady state of Eq. 14-15 (equal to the mobility result, Eq. 10)::
+
+    H = M1 C s^2 / ((Mt s + C)(M3 s^2 + (C + c_b) s + K) - C^2 s),   s = jw,  Mt = M1 + M2
+
+``C -> 0`` gives no stroke; ``C -> inf`` the rigid boom ``M1 s^2 / ((Mt + M3) s^2 + c_b s + K)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def frf_constant(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, k: ArrayLike,
+                 c_beam: ArrayLike = 0.0) -> NDArray[np.complex128]:
+    """Beam displacement per unit crank displacement, constant machine (broadcasts)."""
+    s = 1j * np.asarray(omega, dtype=float)
+    m1_, m2_, k_, cb_ = (np.asarray(v, dtype=float) for v in (m1, m2, k, c_beam))
+    den = (m1_ + m2_) * s**2 + cb_ * s + k_
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.asarray(m1_ * s**2 / den)
+
+
+def frf_variable(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, m3: ArrayLike, k: ArrayLike,
+                 damping_lb_s_in: ArrayLike, c_beam: ArrayLike = 0.0) -> NDArray[np.complex128]:
+    """Beam displacement per unit crank displacement, variable machine (broadcasts)."""
+    s = 1j * np.asarray(omega, dtype=float)
+    c = np.asarray(damping_lb_s_in, dtype=float)
+    m1_, m2_, m3_, k_, cb_ = (np.asarray(v, dtype=float) for v in (m1, m2, m3, k, c_beam))
+    mt = m1_ + m2_
+    den = (mt * s + c) * (m3_ * s**2 + (c + cb_) * s + k_) - c**2 * s
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.asarray(m1_ * c * s**2 / den)
