@@ -187,8 +187,7 @@ def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,
     bv, bx = model.beam_v, model.beam_x
     osc = float(np.max(omega))
     if model.clearance is not None:
-        osc = max(osc, float(np.max(np.sqrt(model.kc * (model.m1 + model.m2)
-                                            / (model.m1 * model.m2)))))
+        osc = max(osc, float(np.max(np.sqrt(model.kc * model.inv_mr_link))))
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
         x = y.reshape(n + 2, b)

@@ -18,7 +18,7 @@ from shakerctl.effects import (
     RodKinematics,
     effects_for,
 )
-from shakerctl.effects.clearance import link_force
+from shakerctl.effects.clearance import contact_damping, link_force
 from shakerctl.effects.rod_kinematics import rod_crank
 from shakerctl.model import linear
 from shakerctl.model.scenario import load_scenario
@@ -68,10 +68,9 @@ def test_clearance_dead_zone_law():
     # damping acts only in contact
     f = link_force(d, 2.0, 0.05, 1e4, 3.0)
     np.testing.assert_allclose(f, [-744.0, -44.0, 0.0, 0.0, 0.0, 56.0, 756.0])
-    c = Clearance(0.05, 4e4)
     m1, m2 = 0.268, 0.445
-    assert c.contact_damping(m1, m2) == pytest.approx(2 * 0.05 * math.sqrt(4e4 * m1 * m2
-                                                                         / (m1 + m2)))
+    assert contact_damping(4e4, m1 * m2 / (m1 + m2)) == pytest.approx(
+        2 * 0.05 * math.sqrt(4e4 * m1 * m2 / (m1 + m2)))
 
 
 def test_rod_kinematics_formula_and_limit():
@@ -158,9 +157,9 @@ def test_orifice_describing_function_limit():
 
 
 def test_effect_on_wrong_machine_is_rejected():
-    with pytest.raises(ValueError, match="does not apply"):
+    with pytest.raises(ValueError, match="acts on a valve dashpot and this machine has none"):
         steady_state(CON.plant(38.0), 325.0, None, CoulombFriction(50.0), MEAS)
-    with pytest.raises(ValueError, match="both fill"):
+    with pytest.raises(ValueError, match="both act on the damper element"):
         steady_state(VAR.plant(68.0), 325.0, 2.0,
                      (CoulombFriction(50.0), FluidCompliance(1e3)), MEAS)
 

@@ -94,7 +94,8 @@ def test_nlsys_is_a_python_control_system():
     sys_ = nlsys(VAR.plant(68.0), 3.0, FluidCompliance(2000.0), MEAS, freq_cpm=408.0)
     assert sys_.ninputs == 0
     assert sys_.output_labels == ["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"]
-    assert sys_.state_labels == ["v2", "x3", "v3", "s", "a_filt", "a_filt_dot"]
+    assert sys_.state_labels == ["x_rod", "v_housing", "v_rod", "s_cylinder", "a_filt",
+                                 "a_filt_dot"]
     dx = sys_._rhs(0.0, np.zeros(sys_.nstates), np.zeros(0))
     assert dx.shape == (6,) and np.all(np.isfinite(dx))
 

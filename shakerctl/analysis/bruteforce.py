@@ -19,7 +19,6 @@ import numpy as np
 
 from shakerctl.analysis.dynamics import FArray, Model, build_model, rhs
 from shakerctl.effects.base import Effect
-from shakerctl.model import linear
 from shakerctl.model.params import Plant
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
@@ -29,8 +28,6 @@ EffectArg = Effect | Sequence[Effect] | None
 
 def _model(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg) -> Model:
     damp = None if damping_lb_s_in is None else np.array([float(damping_lb_s_in)])
-    if plant.machine == "constant":
-        damp = None
     return build_model([plant], damp, effect)
 
 
@@ -62,13 +59,15 @@ def make_nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
     return control.nlsys(updfcn, outfcn, inputs=0,
                          outputs=["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"],
                          states=model.state_names + ["a_filt", "a_filt_dot"],
-                         params={"freq_cpm": freq_cpm}, name=f"{plant.machine}-nonlinear")
+                         params={"freq_cpm": freq_cpm}, name="shaker-nonlinear")
 
 
 def settle_seconds(plant: Plant, damping_lb_s_in: float | None, decay: float = 1e-3) -> float:
     """Time for the slowest mode of the linear (baseline) model to decay by ``decay``."""
-    c = None if plant.machine == "constant" else max(float(damping_lb_s_in or 1.0), 1e-3)
-    poles = np.linalg.eigvals(linear.statespace(plant, c).A)
+    c = max(float(damping_lb_s_in or 1.0), 1e-3)
+    model = build_model([plant], np.array([c]), None)
+    a, _ = model.linear_matrices()
+    poles = np.linalg.eigvals(a[:, :, 0])
     sigma = float(np.min(-poles.real[poles.real < -1e-9])) if np.any(poles.real < -1e-9) \
         else 0.05
     return math.log(1.0 / decay) / sigma
@@ -88,8 +87,7 @@ def bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
         period / samples_per_cycle)
     t_eval[-1] = min(t_eval[-1], t_end)
     model = _model(plant, damping_lb_s_in, effect)
-    osc = max(omega, math.sqrt(float(model.kc[0]) / (float(model.m1[0] * model.m2[0])
-                                                     / float(model.m1[0] + model.m2[0])))
+    osc = max(omega, math.sqrt(float(model.kc[0] * model.inv_mr_link[0]))
               if model.clearance is not None else omega)
     x0 = np.concatenate([np.asarray(x0_mech, float), [0.0, 0.0]])
     resp = control.input_output_response(

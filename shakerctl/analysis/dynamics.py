@@ -1,42 +1,52 @@
-"""The nonlinear equations of motion, built from the same :class:`Plant` as the linear model.
+"""The equations of motion of any machine's network with its effects, for the time domain.
 
-Coordinates (absolute displacements, in): housing ``x1`` (M1), boom/slide ``x2`` (M2), rod and
-beam ``x3`` (M3, variable machine).  The crank ``u(t)`` (effect slot *kinematics*), the crank
-link between M1 and M2 (slot *link*: rigid ``x2 - x1 = u``, or the clearance contact law) and
-the damper between M2 and M3 (slot *damper*: ``C v``, ``C v + F_c tanh(v/v_eps)``, ``c2 v|v|``
-or the Maxwell element) are taken from the effects; the beam spring ``K`` and the structural
-damping ``c_b`` act on the beam mass.  States (absolute positions that no force depends on are
-left out, so the steady state is an isolated periodic orbit):
+The machine's network (:mod:`shakerctl.model.network`) is assembled once
+(:func:`shakerctl.model.assembly.assemble`) into ``M q'' + C q' + K q = F0 u + F1 u' + F2 u''``
+over its independent coordinates ``q`` (``x = T q + e u`` gives every body; the beam's body is
+always a coordinate).  The effects replace elements (:mod:`shakerctl.effects.base`): the
+crank's kinematics ``u(phi)``; the crank link, rigid or a contact law between its two bodies
+(then every body is a coordinate and the link's force enters as an element force); and the
+valve dashpot's force law, viscous ``C v`` or an effect's law, or the Maxwell element of the
+oil spring in series with it.  States::
 
-* constant, rigid -- states ``x2, v2``: ``Mt v2' = M1 u'' - c_b v2 - K x2``;
-* constant, clearance -- ``e, v1, x2, v2`` (``e = x2 - x1``): ``M1 v1' = f``,
-  ``M2 v2' = -f - c_b v2 - K x2``;
-* variable, rigid -- ``v2, x3, v3``: ``Mt v2' = M1 u'' - F``, ``M3 v3' = F - c_b v3 - K x3``;
-* variable, clearance -- ``e, v1, v2, x3, v3``: ``M1 v1' = f``, ``M2 v2' = -f - F``,
-  ``M3 v3' = F - c_b v3 - K x3``;
-* with ``fluid_compliance`` one more state ``s`` (last): ``F = k_h s``, ``s' = v2 - v3 - F/C``.
+    x = [p, v, s]
 
-``Mt = M1 + M2``; the rigid rows are Kramer (1967), Eq. 6 and 14-15 with ``c_b`` added (the
-same equations as :mod:`shakerctl.model.linear`), ``f`` the link force of
-:mod:`shakerctl.effects.clearance` at ``d = e - u``, ``F`` the damper force at
-``v = v2 - v3``.  Every function here is vectorised over a batch of points: a state array has
-shape ``(n_states, batch)`` and each parameter broadcasts against ``(batch,)``.
+``p`` the positions that some force depends on (the beam's displacement first, then the crank
+link's stretch when it is a contact, then the springs' stretches, each kept when independent of
+the ones before: absolute positions that no force depends on are left out, so the steady state
+is an isolated periodic orbit); ``v = q'`` the coordinates' velocities; ``s`` the oil spring's
+deflection (with ``fluid_compliance``).  With ``K = L W`` (``p = W q``)::
+
+    p' = W v
+    M v' = -L p - C v + F0 u + F1 u' + F2 u'' + T' g_v F(v_rel) - g_c f(d, d')
+    s' = v_rel - F / C,  F = k_h s                     (Maxwell element)
+
+``g_v`` and ``g_c`` are the incidences of the valve dashpot and the contact link
+(:func:`shakerctl.model.assembly.incidence`), ``v_rel = v_a - v_b`` the valve's relative
+velocity, ``F`` the valve's force on its ``b`` end (the effect's
+:meth:`~shakerctl.effects.base.Effect.damper_force`), ``d = x_b - x_a - u`` the link error and
+``f`` its force on the link's ``a`` end (:func:`shakerctl.effects.clearance.contact_force`).
+For the thesis's machines these are Kramer (1967), Eq. 6 and 14-15 with the beam damping
+added (tests compare them with the closed forms).  Every function is vectorised over a batch of
+points: a state array has shape ``(n_states, batch)``; the per-point matrices carry the batch
+as their last axis.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.effects.base import Effect
-from shakerctl.effects.clearance import CONTACT_DAMPING_RATIO, Clearance
-from shakerctl.effects.coulomb_friction import CoulombFriction
+from shakerctl.effects.clearance import Clearance, contact_damping, contact_force
 from shakerctl.effects.fluid_compliance import FluidCompliance
+from shakerctl.model.assembly import Assembly, assemble, incidence
+from shakerctl.model.network import Network, ValveDashpot
 from shakerctl.model.params import Plant
 
 FArray = NDArray[np.float64]
@@ -44,7 +54,8 @@ _BASE = Effect()
 
 
 def split_effects(effect: Effect | Sequence[Effect] | None) -> dict[str, Effect]:
-    """Effects by slot (``kinematics``, ``link``, ``damper``); missing slots are baseline."""
+    """Effects by slot (``kinematics``, ``link``, ``damper``); missing slots are baseline.
+    Two effects on the same element are refused (their laws do not compose)."""
     if effect is None:
         effs: tuple[Effect, ...] = ()
     elif isinstance(effect, Effect):
@@ -54,152 +65,360 @@ def split_effects(effect: Effect | Sequence[Effect] | None) -> dict[str, Effect]
     slots: dict[str, Effect] = {}
     for e in effs:
         if e.slot in slots:
-            raise ValueError(f"effects {slots[e.slot].name!r} and {e.name!r} both fill the "
-                             f"{e.slot} slot and cannot be combined")
+            raise ValueError(f"effects {slots[e.slot].name!r} and {e.name!r} both act on the "
+                             f"{e.slot} element and cannot be combined")
         slots[e.slot] = e
     return slots
 
 
 @dataclass(frozen=True)
-class Model:
-    """Structure (shared by the whole batch) and per-point parameters (arrays ``(batch,)``)."""
+class Layout:
+    """The state layout of one network under one set of effects (shared by a batch).
 
-    machine: str
+    ``w`` maps the coordinates to the position states (``p = W q``); ``keep_body`` names the
+    body of each coordinate; ``beam_x``/``beam_v`` index the beam's position and velocity;
+    ``link`` the contact link's position state (or -1), ``link_va``/``link_vb`` its ends'
+    velocity states; ``valve`` the valve dashpot (or None) with ``vr_row``/``vr_ud``:
+    ``v_rel = vr_row . x + vr_ud u'``.
+    """
+
+    names: tuple[str, ...]
+    bodies: tuple[str, ...]
+    beam: str
+    w: FArray
+    keep_body: tuple[str, ...]
+    beam_x: int
+    beam_v: int
+    link: int
+    link_va: int
+    link_vb: int
+    valve: ValveDashpot | None
+    vr_row: FArray
+    vr_ud: float
+    maxwell: int
+
+
+def _layout(asm: Assembly, net: Network, contact: bool, maxwell: bool) -> Layout:
+    n = asm.n
+    rows: list[tuple[str, FArray]] = [(f"x_{net.beam}", asm.t[asm.index(net.beam)])]
+    if contact:
+        c = net.crank
+        rows.append((f"e_{c.name}", incidence(asm, c.a, c.b) @ asm.t))
+    for el in net.elements:
+        if hasattr(el, "stiffness_lb_in"):
+            rows.append((f"x_{el.name}", incidence(asm, el.a, el.b) @ asm.t))
+    chosen: list[tuple[str, FArray]] = []
+    for name, row in rows:
+        trial = np.array([r for _, r in chosen] + [row])
+        if np.linalg.matrix_rank(trial) > len(chosen):
+            chosen.append((name, row))
+    w = np.array([r for _, r in chosen])
+    r = len(chosen)
+    names = [nm.replace(" ", "_") for nm, _ in chosen] + [f"v_{b}" for b in asm.coords]
+    valve = next((el for el in net.elements if isinstance(el, ValveDashpot)), None)
+    ns = r + n + (1 if maxwell else 0)
+    vr_row = np.zeros(ns)
+    vr_ud = 0.0
+    if valve is not None:
+        g = incidence(asm, valve.a, valve.b)
+        vr_row[r:r + n] = -(g @ asm.t)
+        vr_ud = -float(g @ asm.e)
+        if maxwell:
+            names.append(f"s_{valve.name}".replace(" ", "_"))
+    link = va = vb = -1
+    if contact:
+        link = 1
+        va = r + asm.coords.index(net.crank.a)
+        vb = r + asm.coords.index(net.crank.b)
+    return Layout(tuple(names), asm.bodies, net.beam, w, asm.coords, 0,
+                  r + asm.coords.index(net.beam), link, va, vb, valve, vr_row, vr_ud,
+                  ns - 1 if maxwell else -1)
+
+
+@dataclass(frozen=True)
+class Model:
+    """A batch of points of one network with its effects: the structure (shared) and the
+    per-point matrices and parameters (last axis the batch).
+
+    ``a`` ``(n, n, B)`` and ``g`` ``(n, 3, B)``: the fixed linear elements,
+    ``x' = a x + g [u, u', u'']`` without the valve and the contact; ``col_valve`` and
+    ``col_link`` ``(n, B)``: the state derivative per unit valve force and per unit contact
+    force; ``inv_mr_valve``/``inv_mr_link`` the inverse reduced masses the two elements see.
+    ``coeff`` is the valve's coefficient per point (the viscous ``C``, or what the damper
+    effect's law takes), updated in place by a simulation of a moving valve.
+    """
+
+    layout: Layout
     kin: Effect
     damper: Effect
     clearance: Clearance | None
     maxwell: bool
-    m1: FArray
-    m2: FArray
-    m3: FArray
-    k: FArray
-    cb: FArray
     r: float
-    coeff: FArray            # per-point damper coefficient (C, or c2)
-    k_h: FArray              # hydraulic stiffness (inf when absent)
+    a: FArray
+    g: FArray
+    col_valve: FArray
+    col_link: FArray
+    inv_mr_valve: FArray
+    inv_mr_link: FArray
+    coeff: FArray
+    k_h: FArray
     gap: FArray
     kc: FArray
-    cc: FArray               # contact damping
-    fric: FArray = field(default_factory=lambda: np.zeros(0))  # Coulomb friction per point
-
-    @cached_property
-    def law(self) -> Effect:
-        """The damper effect with its per-point parameters (Coulomb friction per point)."""
-        if isinstance(self.damper, CoulombFriction) and self.fric.size:
-            return replace(self.damper, friction_lb=self.fric)  # type: ignore[arg-type]
-        return self.damper
-
-    @cached_property
-    def inv(self) -> dict[str, FArray]:
-        """Reciprocal masses and half gap, precomputed for :func:`rhs`."""
-        return {"m1": 1.0 / self.m1, "m2": 1.0 / self.m2, "m3": 1.0 / self.m3,
-                "mt": 1.0 / (self.m1 + self.m2), "half_gap": 0.5 * self.gap,
-                "neg_half_gap": -0.5 * self.gap,
-                "nan": np.full(self.m1.shape, np.nan)}
+    cc: FArray
+    fric: FArray
+    body_x: FArray    # (n_bodies, n): body displacement = body_x @ q + body_e u
+    body_e: FArray
+    rigid: Model | None = None  #: the same points with the crank link rigid (contact models)
 
     @property
     def n_states(self) -> int:
-        n = 2 if self.machine == "constant" else 3
-        return n + (2 if self.clearance is not None else 0) + (1 if self.maxwell else 0)
+        return len(self.layout.names)
 
     @property
     def state_names(self) -> list[str]:
-        if self.machine == "constant":
-            names = ["x2", "v2"] if self.clearance is None else ["e", "v1", "x2", "v2"]
-        else:
-            names = ["v2", "x3", "v3"] if self.clearance is None else ["e", "v1", "v2", "x3",
-                                                                        "v3"]
-        return names + (["s"] if self.maxwell else [])
+        return list(self.layout.names)
 
     @property
     def beam_x(self) -> int:
-        return self.state_names.index("x2" if self.machine == "constant" else "x3")
+        return self.layout.beam_x
 
     @property
     def beam_v(self) -> int:
-        return self.beam_x + 1
+        return self.layout.beam_v
+
+    @property
+    def has_valve(self) -> bool:
+        return self.layout.valve is not None
+
+    @cached_property
+    def law(self) -> Effect:
+        """The valve's force law with its per-point parameters (seal friction per point)."""
+        if self.fric.size and hasattr(self.damper, "friction_lb"):
+            return replace(self.damper, friction_lb=self.fric)  # type: ignore[call-arg]
+        return self.damper
+
+    @cached_property
+    def nonzero(self) -> tuple[tuple[tuple[int, int], ...], tuple[tuple[int, int], ...],
+                               tuple[int, ...], tuple[int, ...]]:
+        """The structurally nonzero entries of ``a`` and ``g`` and rows of ``col_valve`` and
+        ``col_link``."""
+        def pairs(m: FArray) -> tuple[tuple[int, int], ...]:
+            return tuple((int(i), int(j)) for i, j in zip(*np.nonzero(np.any(m != 0, axis=2)),
+                                                          strict=True))
+
+        def rows(m: FArray) -> tuple[int, ...]:
+            return tuple(int(i) for i in np.flatnonzero(np.any(m != 0, axis=1)))
+
+        return pairs(self.a), pairs(self.g), rows(self.col_valve), rows(self.col_link)
+
+    @cached_property
+    def half_gap(self) -> FArray:
+        return np.asarray(0.5 * self.gap)
 
     def is_linear(self) -> bool:
         if self.clearance is not None and not self.clearance.is_off():
             return False
-        return self.damper.linear or self.damper.is_off()
+        return not self.has_valve or self.maxwell or self.damper.linear or self.damper.is_off()
 
     def take(self, idx: NDArray[np.intp]) -> Model:
         """The same model restricted to the batch columns ``idx``."""
-        kw = {f: getattr(self, f)[idx] for f in PER_POINT if getattr(self, f).size}
+        kw: dict[str, object] = {f: getattr(self, f)[..., idx] for f in PER_POINT
+                                 if getattr(self, f).size}
+        if self.rigid is not None:
+            kw["rigid"] = self.rigid.take(idx)
         return replace(self, **kw)  # type: ignore[arg-type]
 
     def tile(self, reps: int) -> Model:
         """The model with its batch repeated ``reps`` times (``np.tile`` order)."""
-        kw = {f: np.tile(getattr(self, f), reps) for f in PER_POINT if getattr(self, f).size}
+        kw: dict[str, object] = {}
+        for f in PER_POINT:
+            v = getattr(self, f)
+            if v.size:
+                kw[f] = np.tile(v, (1,) * (v.ndim - 1) + (reps,))
+        if self.rigid is not None:
+            kw["rigid"] = self.rigid.tile(reps)
         return replace(self, **kw)  # type: ignore[arg-type]
 
+    def with_coefficient(self, coeff: ArrayLike) -> Model:
+        """The model with the valve's coefficient replaced (per point)."""
+        c = np.broadcast_to(np.asarray(coeff, float), self.coeff.shape).copy()
+        rigid = None if self.rigid is None else self.rigid.with_coefficient(c)
+        return replace(self, coeff=c, rigid=rigid)
 
-PER_POINT = ("m1", "m2", "m3", "k", "cb", "coeff", "k_h", "gap", "kc", "cc", "fric")
-PER_POINT_PARAMS = {"gap_in": "gap", "contact_stiffness_lb_in": "kc", "friction_lb": "fric",
-                    "hydraulic_stiffness_lb_in": "k_h"}
+    def state_from_bodies(self, x_bodies: FArray, v_bodies: FArray,
+                          s: FArray | None = None) -> FArray:
+        """The state of this layout from every body's displacement and velocity
+        (``(n_bodies, ...)``; ``s`` the oil spring's deflection): ``p = W q``, ``v = q'``."""
+        lay = self.layout
+        ix = [lay.bodies.index(b) for b in lay.keep_body]
+        q = x_bodies[ix]
+        rows = [np.tensordot(lay.w, q, axes=1), v_bodies[ix]]
+        if self.maxwell:
+            rows.append(np.asarray(s)[None])
+        return np.concatenate(rows)
+
+    def linear_matrices(self) -> tuple[FArray, FArray]:
+        """``a`` and ``g`` with the valve's viscous coefficient (or its Maxwell element)
+        folded in: the whole model when it is linear (:meth:`is_linear`, rigid link)."""
+        a, g = self.a.copy(), self.g.copy()
+        if not self.has_valve:
+            return a, g
+        lay = self.layout
+        cv = self.col_valve
+        if self.maxwell:
+            m = lay.maxwell
+            a[:, m, :] += cv * self.k_h
+            a[m, :, :] += lay.vr_row[:, None]
+            a[m, m, :] -= self.k_h / self.coeff
+            g[m, 1, :] += lay.vr_ud
+        else:
+            a += cv[:, None, :] * lay.vr_row[None, :, None] * self.coeff
+            g[:, 1, :] += cv * lay.vr_ud * self.coeff
+        return a, g
 
 
-def build_model(plants: Sequence[Plant], damping: FArray | None,
-                effect: Effect | Sequence[Effect] | None,
-                effect_params: Mapping[str, ArrayLike] | None = None) -> Model:
-    """Batch model of ``plants`` (one per point, same machine and crank throw).
+PER_POINT = ("a", "g", "col_valve", "col_link", "inv_mr_valve", "inv_mr_link", "coeff", "k_h",
+             "gap", "kc", "cc", "fric")
 
-    ``effect_params`` optionally gives per-point values (arrays ``(n,)``) of the effects'
-    global parameters, overriding the instances' values: ``gap_in``,
-    ``contact_stiffness_lb_in``, ``friction_lb``, ``hydraulic_stiffness_lb_in`` (the
-    effect must be present; ``rod_length_in`` cannot vary within a batch).
+
+def _matrices(asm: Assembly, net: Network, lay: Layout, contact: bool
+              ) -> tuple[FArray, FArray, FArray, FArray, float, float]:
+    """``a``, ``g``, ``col_valve``, ``col_link`` and the inverse reduced masses of one point."""
+    n, r, ns = asm.n, lay.w.shape[0], len(lay.names)
+    minv = np.linalg.inv(asm.m)
+    lmat = asm.k @ np.linalg.pinv(lay.w)
+    a = np.zeros((ns, ns))
+    a[:r, r:r + n] = lay.w
+    a[r:r + n, :r] = -minv @ lmat
+    a[r:r + n, r:r + n] = -minv @ asm.c
+    g = np.zeros((ns, 3))
+    g[r:r + n, 0] = minv @ asm.f0
+    g[r:r + n, 1] = minv @ asm.f1
+    g[r:r + n, 2] = minv @ asm.f2
+    col_valve = np.zeros(ns)
+    inv_v = math.nan
+    if lay.valve is not None:
+        tg = asm.t.T @ incidence(asm, lay.valve.a, lay.valve.b)
+        col_valve[r:r + n] = minv @ tg
+        inv_v = float(tg @ minv @ tg)
+    col_link = np.zeros(ns)
+    inv_l = math.nan
+    if contact:
+        gc = asm.t.T @ incidence(asm, net.crank.a, net.crank.b)
+        col_link[r:r + n] = -(minv @ gc)
+        inv_l = float(gc @ minv @ gc)
+    return a, g, col_valve, col_link, inv_v, inv_l
+
+
+def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
+                damping: ArrayLike | None, effect: Effect | Sequence[Effect] | None,
+                effect_params: Mapping[str, ArrayLike] | None = None,
+                _rigid: bool = False) -> Model:
+    """Batch model of one network at many points (one plant per point).
+
+    Parameters
+    ----------
+    plants
+        per point, a :class:`~shakerctl.model.params.Plant` or ``(network, spring_lb_in,
+        added_weight_lb)``; every point has the same network layout and crank throw.
+    damping
+        the valve's coefficient per point (``None`` for a machine without a valve).
+    effect
+        ``None``, one effect or effects on different elements.
+    effect_params
+        per-point values (arrays ``(n,)``) of the effects' parameters that may vary within a
+        batch (each effect's ``per_point``), overriding the instances' values.
     """
-    machine = plants[0].machine
-    if any(p.machine != machine for p in plants):
-        raise ValueError("a batch must hold one machine")
-    r = plants[0].crank_throw_in
-    if any(p.crank_throw_in != r for p in plants):
+    unique = {p: _network(p) for p in dict.fromkeys(plants)}
+    nets = [unique[p] for p in plants]
+    net0 = nets[0][0]
+    shape = _shape(net0)
+    if any(_shape(nt) != shape for nt, _, _ in unique.values()):
+        raise ValueError("a batch must hold one machine layout")
+    r = net0.crank_throw_in
+    if any(nt.crank_throw_in != r for nt, _, _ in unique.values()):
         raise ValueError("a batch must share the crank throw")
     slots = split_effects(effect)
-    for e in slots.values():
-        if machine not in e.machines:
-            raise ValueError(f"effect {e.name!r} does not apply to the {machine} machine")
-    n = len(plants)
-    m1 = np.array([p.m1 for p in plants], float)
-    m2 = np.array([p.m2 for p in plants], float)
-    m3 = np.array([p.m3 if p.m3 is not None else np.nan for p in plants], float)
-    if machine == "variable":
-        if damping is None:
-            raise ValueError("the variable machine needs a damping coefficient per point")
-        coeff = np.broadcast_to(np.asarray(damping, float), (n,)).copy()
-    else:
-        coeff = np.full(n, np.nan)
+    if "damper" in slots and not net0.has_valve:
+        raise ValueError(f"effect {slots['damper'].name!r} acts on a valve dashpot and this "
+                         "machine has none")
     damper = slots.get("damper", _BASE)
     maxwell = isinstance(damper, FluidCompliance) and not damper.is_off()
-    k_h = np.full(n, damper.hydraulic_stiffness_lb_in if maxwell else np.inf)  # type: ignore[attr-defined]
     link = slots.get("link")
-    clear = link if isinstance(link, Clearance) and not link.is_off() else None
-    if clear is not None:
-        gap = np.full(n, clear.gap_in)
-        kc = np.full(n, clear.contact_stiffness_lb_in)
-        cc = np.array([clear.contact_damping(a, b) for a, b in zip(m1, m2, strict=True)])
+    clear = link if isinstance(link, Clearance) and not link.is_off() and not _rigid else None
+    contact = clear is not None
+    b = len(nets)
+    per = _per_point_values(slots, effect_params, b, contact, maxwell)
+    asms: dict[tuple[Network, float, float], tuple[Assembly, tuple[object, ...]]] = {}
+    cols: dict[str, list[object]] = {k: [] for k in ("a", "g", "cv", "cl", "iv", "il")}
+    lay: Layout | None = None
+    for key in nets:
+        if key not in asms:
+            net, k, w = key
+            asm = assemble(net, k, w, keep=net.beam, crank_rigid=not contact)
+            if lay is None:
+                lay = _layout(asm, net, contact, maxwell)
+            asms[key] = (asm, _matrices(asm, net, lay, contact))
+        for name, v in zip(cols, asms[key][1], strict=True):
+            cols[name].append(v)
+    assert lay is not None
+    asm0 = next(iter(asms.values()))[0]
+    if not net0.has_valve:
+        coeff = np.full(b, np.nan)
+    elif damping is None:
+        raise ValueError("a machine with a valve needs the valve's coefficient per point")
     else:
-        gap, kc, cc = np.zeros(n), np.full(n, np.inf), np.zeros(n)
-    fric = np.full(n, damper.friction_lb) if isinstance(damper, CoulombFriction) \
-        else np.zeros(0)  # type: ignore[attr-defined]
-    arrays = {"gap": gap, "kc": kc, "k_h": k_h, "fric": fric}
-    present = {"gap": clear is not None, "kc": clear is not None, "k_h": maxwell,
-               "fric": fric.size > 0}
-    for name, values in (effect_params or {}).items():
-        if name not in PER_POINT_PARAMS:
+        coeff = np.broadcast_to(np.asarray(damping, float), (b,)).copy()
+    inv_l = np.array(cols["il"], float)
+    cc = (contact_damping(per["contact_stiffness_lb_in"], 1.0 / inv_l) if contact
+          else np.zeros(b))
+    return Model(lay, slots.get("kinematics", _BASE), damper, clear, maxwell, r,
+                 np.stack(cols["a"], axis=-1), np.stack(cols["g"], axis=-1),  # type: ignore[arg-type]
+                 np.stack(cols["cv"], axis=-1), np.stack(cols["cl"], axis=-1),  # type: ignore[arg-type]
+                 np.array(cols["iv"], float), inv_l, coeff,
+                 per["hydraulic_stiffness_lb_in"], per["gap_in"], per["contact_stiffness_lb_in"],
+                 cc, per["friction_lb"], asm0.t, asm0.e,
+                 build_model(plants, damping, effect, _rigid_params(effect_params), True)
+                 if contact else None)
+
+
+def _rigid_params(given: Mapping[str, ArrayLike] | None) -> dict[str, ArrayLike]:
+    return {k: v for k, v in (given or {}).items()
+            if k not in Clearance.per_point}
+
+
+def _network(p: Plant | tuple[Network, float, float]) -> tuple[Network, float, float]:
+    if isinstance(p, Plant):
+        return p.network, p.k, 0.0
+    return p
+
+
+def _shape(net: Network) -> tuple[object, ...]:
+    return (tuple(b.name for b in net.bodies),
+            tuple((type(e).__name__, e.name, e.a, e.b) for e in net.elements), net.beam)
+
+
+def _per_point_values(slots: Mapping[str, Effect], given: Mapping[str, ArrayLike] | None,
+                      b: int, contact: bool, maxwell: bool) -> dict[str, FArray]:
+    """Every per-point parameter of the effects present, from the instances or ``given``."""
+    out = {"gap_in": np.zeros(b), "contact_stiffness_lb_in": np.full(b, np.inf),
+           "hydraulic_stiffness_lb_in": np.full(b, np.inf), "friction_lb": np.zeros(0)}
+    present = set()
+    for e in slots.values():
+        if (e.slot == "link" and not contact) or (isinstance(e, FluidCompliance)
+                                                  and not maxwell):
+            continue
+        for name in e.per_point:
+            out[name] = np.full(b, float(getattr(e, name)))
+            present.add(name)
+    for name, values in (given or {}).items():
+        if name not in out:
             raise ValueError(f"no per-point parameter {name!r} (per-point: "
-                             f"{', '.join(PER_POINT_PARAMS)})")
-        field_name = PER_POINT_PARAMS[name]
-        if not present[field_name]:
+                             f"{', '.join(sorted(out))})")
+        if name not in present:
             raise ValueError(f"per-point {name!r} given but its effect is not in the model")
-        arrays[field_name] = np.broadcast_to(np.asarray(values, float), (n,)).copy()
-    if clear is not None and effect_params and "contact_stiffness_lb_in" in effect_params:
-        cc = 2.0 * CONTACT_DAMPING_RATIO * np.sqrt(arrays["kc"] * m1 * m2 / (m1 + m2))
-    return Model(machine, slots.get("kinematics", _BASE), damper, clear, maxwell, m1, m2, m3,
-                 np.array([p.k for p in plants], float),
-                 np.array([p.c_beam for p in plants], float), r, coeff, arrays["k_h"],
-                 arrays["gap"], arrays["kc"], cc, arrays["fric"])
+        out[name] = np.broadcast_to(np.asarray(values, float), (b,)).copy()
+    return out
 
 
 CrankValues = tuple[float | FArray, float | FArray, float | FArray]
@@ -222,105 +441,90 @@ def crank(model: Model, t: FArray, omega: FArray,
 
 def link_error(model: Model, t: FArray, x: FArray, omega: FArray,
                cv: CrankValues | None = None) -> tuple[FArray, FArray]:
-    """Link error ``d = x2 - x1 - u`` and its rate (clearance models)."""
+    """Link error ``d = x_b - x_a - u`` and its rate (contact models)."""
+    lay = model.layout
     u, ud, _ = crank(model, t, omega, cv)
-    v2 = x[3] if model.machine == "constant" else x[2]
-    return x[0] - u, v2 - x[1] - ud
+    return x[lay.link] - u, x[lay.link_vb] - x[lay.link_va] - ud
 
 
 def contact_mode(model: Model, d: FArray) -> NDArray[np.int8]:
     """``+1`` / ``-1`` in contact on either side of the gap, ``0`` inside it."""
-    inv = model.inv
-    return np.asarray((d > inv["half_gap"]).view(np.int8)
-                      - (d < inv["neg_half_gap"]).view(np.int8))
+    h = model.half_gap
+    return np.asarray((d > h).view(np.int8) - (d < -h).view(np.int8))
+
+
+def valve_velocity(model: Model, x: FArray, ud: FArray | float) -> FArray:
+    """``v_rel = v_a - v_b`` across the valve dashpot (NaN without one)."""
+    lay = model.layout
+    if lay.valve is None:
+        return np.full(x.shape[1:], np.nan)
+    out = lay.vr_ud * np.asarray(ud) + np.zeros(x.shape[1:])
+    for j in np.flatnonzero(lay.vr_row):
+        out = out + lay.vr_row[j] * x[j]
+    return np.asarray(out)
 
 
 def rhs(model: Model, t: FArray, x: FArray, omega: FArray,
         mode: NDArray[np.int8] | None = None,
         cv: CrankValues | None = None) -> tuple[FArray, FArray]:
-    """State derivative ``x'`` (shape of ``x``) and the piston relative velocity ``v2 - v3``.
+    """State derivative ``x'`` (shape of ``x``) and the valve's relative velocity.
 
     ``x`` has shape ``(n_states, batch)``; ``t`` and ``omega`` broadcast to ``(batch,)``.
-    ``mode`` (clearance models) freezes the contact state (:func:`contact_mode`) instead of
+    ``mode`` (contact models) freezes the contact state (:func:`contact_mode`) instead of
     taking it from ``x``: within a mode the link law is linear (the shooting solver steps
     mode by mode and locates the switches).  ``cv``: see :func:`crank`.
     """
     u, ud, udd = crank(model, t, omega, cv)
-    k, cb = model.k, model.cb
-    inv = model.inv
-    out = np.empty_like(x)
-    if model.clearance is not None:
-        e, v1 = x[0], x[1]
-        d = e - u
-        md = contact_mode(model, d) if mode is None else mode
-        v2_link = x[3] if model.machine == "constant" else x[2]
-        # Kelvin-Voigt while in contact (Clearance.link_force), nothing inside the gap
-        f = (md != 0) * (model.kc * (d - md * inv["half_gap"])
-                         + model.cc * (v2_link - v1 - ud))
-        if model.machine == "constant":
-            x2, v2 = x[2], x[3]
-            out[0] = v2 - v1
-            out[1] = f * inv["m1"]
-            out[2] = v2
-            out[3] = (-f - cb * v2 - k * x2) * inv["m2"]
-            return out, inv["nan"]
-        v2, x3, v3 = x[2], x[3], x[4]
-        vr = v2 - v3
-        fd = _damper(model, x, vr)
-        out[0] = v2 - v1
-        out[1] = f * inv["m1"]
-        out[2] = (-f - fd) * inv["m2"]
-        out[3] = v3
-        out[4] = (fd - cb * v3 - k * x3) * inv["m3"]
+    na, ng, rv, rl = model.nonzero
+    a, g = model.a, model.g
+    out = np.zeros_like(x)
+    for i, j in na:
+        out[i] += a[i, j] * x[j]
+    inputs = (u, ud, udd)
+    for i, q in ng:
+        out[i] += g[i, q] * inputs[q]
+    lay = model.layout
+    vr = valve_velocity(model, x, ud)
+    if lay.valve is not None:
         if model.maxwell:
-            out[5] = vr - fd / model.coeff
-        return out, vr
-    if model.machine == "constant":
-        x2, v2 = x[0], x[1]
-        out[0] = v2
-        out[1] = (model.m1 * udd - cb * v2 - k * x2) * inv["mt"]
-        return out, inv["nan"]
-    v2, x3, v3 = x[0], x[1], x[2]
-    vr = v2 - v3
-    fd = _damper(model, x, vr)
-    out[0] = (model.m1 * udd - fd) * inv["mt"]
-    out[1] = v3
-    out[2] = (fd - cb * v3 - k * x3) * inv["m3"]
-    if model.maxwell:
-        out[3] = vr - fd / model.coeff
+            force = model.k_h * x[lay.maxwell]
+            out[lay.maxwell] = vr - force / model.coeff
+        else:
+            force = model.law.damper_force(vr, model.coeff)
+        for i in rv:
+            out[i] += model.col_valve[i] * force
+    if model.clearance is not None:
+        d, dd = link_error(model, t, x, omega, cv)
+        md = contact_mode(model, d) if mode is None else mode
+        f = contact_force(d, dd, md, model.half_gap, model.kc, model.cc)
+        for i in rl:
+            out[i] += model.col_link[i] * f
     return out, vr
-
-
-def _damper(model: Model, x: FArray, vr: FArray) -> FArray:
-    if model.maxwell:
-        return model.k_h * x[-1]
-    return model.law.damper_force(vr, model.coeff)
 
 
 def fastest_rates(model: Model, omega: FArray, v_rel_amp: FArray) -> tuple[FArray, FArray]:
     """Fastest local rates (1/s) per point, for the step size: ``(oscillatory, decaying)``.
 
     Oscillatory (accuracy-limited): the contact frequency ``sqrt(k_c / m_r)`` and the Maxwell
-    spring's ``sqrt(k_h / m_r)``.  Decaying (stability-limited, real eigenvalues): the damper's
+    spring's ``sqrt(k_h / m_r)``, ``m_r`` the reduced mass the element sees.  Decaying
+    (stability-limited, real eigenvalues): the contact damping's ``c_c / m_r``, the valve law's
     ``dF/dv / m_r`` at rest and at the expected relative velocity (friction: ``F_c / v_eps``)
-    and the Maxwell relaxation ``k_h / C``.
+    and the Maxwell relaxation ``k_h / C + C / m_r``.
     """
-    osc = np.asarray(omega, float) * np.ones_like(model.k)
-    dec = np.zeros_like(model.k)
+    osc = np.asarray(omega, float) * np.ones_like(model.coeff)
+    dec = np.zeros_like(model.coeff)
     if model.clearance is not None:
-        mr = model.m1 * model.m2 / (model.m1 + model.m2)
-        osc = np.maximum(osc, np.sqrt(model.kc / mr))
-        dec = np.maximum(dec, model.cc / mr)
-    if model.machine == "variable":
-        mslide = model.m2 if model.clearance is not None else model.m1 + model.m2
-        mr = mslide * model.m3 / (mslide + model.m3)
+        osc = np.maximum(osc, np.sqrt(model.kc * model.inv_mr_link))
+        dec = np.maximum(dec, model.cc * model.inv_mr_link)
+    if model.has_valve:
+        inv = model.inv_mr_valve
         if model.maxwell:
-            osc = np.maximum(osc, np.sqrt(model.k_h / mr))
-            dec = np.maximum(dec, model.k_h / model.coeff + model.coeff / mr)
+            osc = np.maximum(osc, np.sqrt(model.k_h * inv))
+            dec = np.maximum(dec, model.k_h / model.coeff + model.coeff * inv)
         else:
             slope = np.maximum(model.law.damper_slope(0.0, model.coeff),
                                model.law.damper_slope(v_rel_amp, model.coeff))
-            dec = np.maximum(dec, slope / mr)
+            dec = np.maximum(dec, slope * inv)
     return np.asarray(osc), np.asarray(dec)
 
 

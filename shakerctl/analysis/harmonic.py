@@ -1,19 +1,21 @@
 """Exact frequency-domain steady state of the linear models, and the measurement readings.
 
 Why: a linear model driven by a periodic crank motion has a periodic steady state that is the
-superposition of the harmonics of ``u`` through the FRF (no transient, no time stepping).  The
-crank motion (sinusoid, or the finite rod's ``u(phi)``, whose harmonics fall off like
-``(R / 2L)^k``) is sampled at ``N`` phases and FFT'd; each harmonic ``k`` is multiplied by the
-beam FRF ``H(j k w)`` (Kramer (1967), Eq. 8 and 10; the damper coefficient replaced by the
-Maxwell impedance ``Z(jw)`` under ``fluid_compliance``), the acceleration by ``-(k w)^2`` and the
-measurement low-pass ``L(j k w)`` -- all exact.  The readings are taken on a band-limited
-(zero-padded) reconstruction of one period with ``upsample`` times the samples, so the peak of a
-sampled sinusoid is not missed.  Cost: a few FFTs per batch (microseconds per point).
+superposition of the harmonics of ``u`` through the model (no transient, no time stepping).
+The crank motion (sinusoid, or the finite rod's ``u(phi)``, whose harmonics fall off like
+``(R / 2L)^k``) is sampled at ``N`` phases and FFT'd; each harmonic ``k`` that is not zero to
+rounding is solved through the state space of :mod:`shakerctl.analysis.dynamics`,
+``(j k w I - A) X = G [1, j k w, -(k w)^2] U_k`` (the valve's Maxwell element included), which
+for the thesis's machines is Kramer (1967), Eq. 8 and 10.  The acceleration is ``-(k w)^2`` times
+the displacement and the measurement low-pass ``L(j k w)`` is applied per harmonic -- all exact.
+The readings are taken on a band-limited (zero-padded) reconstruction of one period with
+``upsample`` times the samples, so the peak of a sampled sinusoid is not missed.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,44 +24,94 @@ from shakerctl.analysis.dynamics import FArray, Model, lowpass_frf
 from shakerctl.model.scenario import MeasurementModel
 
 CArray = NDArray[np.complex128]
+HARMONIC_RTOL = 1e-14  #: harmonics of ``u`` below this share of the largest are rounding
 
 
-def damper_impedance(model: Model, omega_k: FArray, c_eq: FArray | None = None) -> CArray:
-    """Complex damper impedance per point and harmonic (``(batch, K)``)."""
-    c = (model.coeff if c_eq is None else c_eq)[:, None]
-    if not model.maxwell:
-        return np.asarray(c + 0j * omega_k)
-    kh = model.k_h[:, None]
-    return np.asarray(c * kh / (kh + 1j * omega_k * c))
+@dataclass(frozen=True)
+class Spectra:
+    """The steady state's harmonics ``k`` (``(B, K)``, rfft of ``n`` samples, unnormalised):
+    every body's displacement (``(B, n_bodies, K)``), the valve's relative velocity, the oil
+    spring's deflection (zeros without it) and the crank's ``U``."""
+
+    n: int
+    k: NDArray[np.intp]
+    s: CArray                 # j k w, (B, K)
+    bodies: CArray
+    v_rel: CArray
+    spring: CArray
+    u: CArray
+
+    def take(self, idx: NDArray[np.intp]) -> Spectra:
+        """The points ``idx``."""
+        return Spectra(self.n, self.k, self.s[idx], self.bodies[idx], self.v_rel[idx],
+                       self.spring[idx], self.u[idx])
 
 
-def beam_and_slide_frf(model: Model, omega_k: FArray,
-                       c_eq: FArray | None = None) -> tuple[CArray, CArray]:
-    """Beam and slide displacement per unit crank displacement (rigid link), ``(batch, K)``.
-
-    Constant: ``H = M1 s^2 / (Mt s^2 + c_b s + K)`` (slide = beam).  Variable, damper
-    impedance ``Z``: ``H = M1 Z s^2 / ((Mt s + Z)(M3 s^2 + (Z + c_b) s + K) - Z^2 s)`` and the
-    slide ``X2 = (M1 s^2 U + Z s X3) / (Mt s^2 + Z s)`` (Kramer (1967), Eq. 14-15).
-    """
-    s = 1j * omega_k
-    m1, m2, k, cb = (a[:, None] for a in (model.m1, model.m2, model.k, model.cb))
-    mt = m1 + m2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if model.machine == "constant":
-            hc = np.asarray(m1 * s**2 / (mt * s**2 + cb * s + k), dtype=complex)
-            return hc, hc
-        z = damper_impedance(model, omega_k, c_eq)
-        m3 = model.m3[:, None]
-        h = m1 * z * s**2 / ((mt * s + z) * (m3 * s**2 + (z + cb) * s + k) - z**2 * s)
-        h2 = (m1 * s**2 + z * s * h) / (mt * s**2 + z * s)
-    return np.asarray(h), np.asarray(h2)
-
-
-def crank_spectrum(model: Model, n: int) -> tuple[FArray, CArray]:
-    """Phases ``2 pi i / n`` and the rfft of ``u`` there (unnormalised)."""
+def crank_spectrum(model: Model, n: int) -> CArray:
+    """The rfft of ``u`` at the phases ``2 pi i / n`` (unnormalised)."""
     ph = 2.0 * math.pi * np.arange(n) / n
     u, _, _ = model.kin.crank(ph, model.r)
-    return ph, np.fft.rfft(np.asarray(u))
+    return np.asarray(np.fft.rfft(np.asarray(u)))
+
+
+def spectra(model: Model, omega: FArray, n: int, c_eq: FArray | None = None) -> Spectra:
+    """The steady state of the model's linear part (rigid link; the valve's law replaced by
+    the viscous ``c_eq`` when given) harmonic by harmonic."""
+    lin = model.rigid if model.rigid is not None else model
+    if c_eq is not None:
+        lin = lin.with_coefficient(c_eq)
+    a, g = lin.linear_matrices()
+    uspec = crank_spectrum(model, n)
+    kk = np.arange(uspec.size)
+    keep = np.flatnonzero((np.abs(uspec) > HARMONIC_RTOL * np.abs(uspec).max()) & (kk > 0))
+    omega = np.asarray(omega, float)
+    b, ns = omega.size, a.shape[0]
+    s_all: CArray = np.asarray(1j * omega[:, None] * kk[None, :], dtype=complex)
+    sk = s_all[:, keep]                                   # (B, Kk)
+    uk = uspec[keep][None, :]
+    mat = sk[:, :, None, None] * np.eye(ns) - a.transpose(2, 0, 1)[:, None]
+    gt = g.transpose(2, 0, 1)                             # (B, ns, 3)
+    rhs = (gt[:, None, :, 0] + gt[:, None, :, 1] * sk[..., None]
+           + gt[:, None, :, 2] * (sk * sk)[..., None]) * uk[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = np.linalg.solve(mat, rhs[..., None])[..., 0]  # (B, Kk, ns)
+    lay = lin.layout
+    r = lay.w.shape[0]
+    nq = len(lay.keep_body)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = x[..., r:r + nq] / sk[..., None]
+    bodies_k = np.einsum("ij,bkj->bik", lin.body_x, q) + lin.body_e[None, :, None] * uk[:, None]
+    vr = x @ lay.vr_row + lay.vr_ud * sk * uk if lay.valve is not None else np.zeros_like(sk)
+    spring = x[..., lay.maxwell] if lin.maxwell else np.zeros_like(sk)
+    nk = uspec.size
+    out_b = np.zeros((b, len(lay.bodies), nk), complex)
+    out_b[:, :, keep] = bodies_k
+    # the crank's mean (a finite rod's) moves the body it drives; the coordinates' means are 0
+    out_b[:, :, 0] = lin.body_e[None, :] * uspec[0]
+    out_v = np.zeros((b, nk), complex)
+    out_v[:, keep] = vr
+    out_s = np.zeros((b, nk), complex)
+    out_s[:, keep] = spring
+    return Spectra(n, kk, s_all, out_b, out_v, out_s, np.broadcast_to(uspec, (b, nk)))
+
+
+def at_phases(spec: CArray, n: int, phases: FArray) -> FArray:
+    """The band-limited signal of the rfft ``spec`` (``(..., K)`` of ``n`` samples) at the
+    crank phases ``phases``: ``(..., len(phases))`` (the samples of :func:`upsampled`)."""
+    k = np.arange(spec.shape[-1])
+    e = np.exp(1j * np.outer(k, np.asarray(phases, float)))
+    w = np.full(k.size, 2.0)
+    w[0] = 1.0
+    return np.asarray(((spec * w) @ e).real / n)
+
+
+def states_at(model: Model, sp: Spectra, phases: FArray) -> FArray:
+    """The state of ``model``'s layout on the steady state ``sp`` at the crank phases:
+    ``(n_states, B, len(phases))`` (a contact model's link at rest in its rigid position)."""
+    xb = np.moveaxis(at_phases(sp.bodies, sp.n, phases), 1, 0)
+    vb = np.moveaxis(at_phases(sp.bodies * sp.s[:, None], sp.n, phases), 1, 0)
+    sp_s = at_phases(sp.spring, sp.n, phases) if model.maxwell else None
+    return model.state_from_bodies(xb, vb, sp_s)
 
 
 def upsampled(spec: CArray, n: int, m: int) -> FArray:
@@ -72,55 +124,32 @@ def linear_periodic(model: Model, omega: FArray, measurement: MeasurementModel, 
     """Steady state of a linear model (rigid link), exact; arrays ``(batch, n * upsample)``.
 
     Returns readings ``stroke``, ``accel``, ``accel_raw``, ``v_rel_amp`` (``(batch,)``), signals
-    ``x_beam``, ``a_beam``, ``a_filt``, ``v_rel`` and ``state0`` (``(n_states, batch)``, the
-    state at phase 0 in the layout of :mod:`shakerctl.analysis.dynamics`, with the link rigid
-    (``e = u``) for clearance models: the shooting solver's first guess).
+    ``x_beam``, ``a_beam``, ``a_filt``, ``v_rel``, ``state0`` (``(n_states, batch)``, the state
+    of ``model``'s layout at phase 0, with the link at rest in its rigid position for contact
+    models: the shooting solver's first guess) and ``spectra`` (:class:`Spectra`).
     """
-    _, uspec = crank_spectrum(model, n)
-    kk = np.arange(uspec.shape[-1])
+    sp = spectra(model, omega, n, c_eq)
+    lay = model.layout
+    xs = sp.bodies[:, lay.bodies.index(lay.beam), :]
+    a_s = sp.s**2 * xs
     omega = np.asarray(omega, float)
-    omega_k = omega[:, None] * kk[None, :]
-    h, h2 = beam_and_slide_frf(model, omega_k, c_eq)
-    h[:, 0] = 0.0
-    h2[:, 0] = 0.0
-    xs = h * uspec[None, :]
-    x2s = h2 * uspec[None, :]
-    s = 1j * omega_k
-    a_s = s**2 * xs
-    fs = kk[None, :] * omega[:, None] / (2.0 * math.pi)
+    fs = sp.k[None, :] * omega[:, None] / (2.0 * math.pi)
     lp = lowpass_frf(fs, measurement.accel_lowpass_hz, measurement.accel_lowpass_damping_ratio)
     m = n * upsample
     x_beam = upsampled(xs, n, m)
     a_beam = upsampled(a_s, n, m)
     a_filt = upsampled(a_s * lp, n, m)
-    vr_s = s * (x2s - xs)
-    v_rel = upsampled(vr_s, n, m)
+    v_rel = upsampled(sp.v_rel, n, m)
     out = {
         "stroke": x_beam.max(axis=1) - x_beam.min(axis=1),
         "accel": np.abs(a_filt).max(axis=1),
         "accel_raw": np.abs(a_beam).max(axis=1),
-        "v_rel_amp": 0.5 * (v_rel.max(axis=1) - v_rel.min(axis=1)),
+        "v_rel_amp": (0.5 * (v_rel.max(axis=1) - v_rel.min(axis=1)) if model.has_valve
+                      else np.full(omega.size, np.nan)),
         "x_beam": x_beam, "a_beam": a_beam, "a_filt": a_filt, "v_rel": v_rel,
+        "state0": states_at(model, sp, np.zeros(1))[..., 0],
     }
-    # state at phase 0 (sample 0 of each signal)
-    x3_0 = x_beam[:, 0]
-    v3_0 = upsampled(s * xs, n, m)[:, 0]
-    x2_0 = upsampled(x2s, n, m)[:, 0]
-    v2_0 = upsampled(s * x2s, n, m)[:, 0]
-    u0, du0, _ = model.kin.crank(np.zeros(1), model.r)
-    ud0 = du0[0] * omega
-    rows: list[FArray]
-    if model.machine == "constant":
-        rows = [x2_0, v2_0] if model.clearance is None else [
-            np.full_like(x2_0, u0[0]), v2_0 - ud0, x2_0, v2_0]
-    else:
-        rows = [v2_0, x3_0, v3_0] if model.clearance is None else [
-            np.full_like(x2_0, u0[0]), v2_0 - ud0, v2_0, x3_0, v3_0]
-        if model.maxwell:
-            z = damper_impedance(model, omega_k, c_eq)
-            f0 = upsampled(z * vr_s, n, m)[:, 0]
-            rows.append(f0 / model.k_h)
-    out["state0"] = np.vstack(rows)
+    out["spectra"] = sp  # type: ignore[assignment]
     return out
 
 
@@ -140,4 +169,5 @@ def readings(x_beam: FArray, a_beam: FArray, omega: FArray, measurement: Measure
     xs = upsampled(np.fft.rfft(x_beam, axis=-1), n, m)
     af = upsampled(np.fft.rfft(a_beam, axis=-1) * lp, n, m)
     return {"stroke": xs.max(axis=1) - xs.min(axis=1), "accel": np.abs(af).max(axis=1),
-            "accel_raw": np.abs(a_beam).max(axis=1), "a_filt": af[:, ::upsample]}
+            "accel_raw": np.abs(a_beam).max(axis=1),
+            "a_filt": af[:, ::upsample]}

@@ -20,8 +20,9 @@ The equations are not written again here: within contact mode ``m`` the state de
 affine in the state and in the crank values, ``x' = A_m x + G_m [u, du/dphi, d2u/dphi2, 1]``,
 and :func:`affine_rhs` reads ``A_m`` and ``G_m`` off :func:`shakerctl.analysis.dynamics.rhs`
 itself (at unit states and unit crank values), exact up to rounding.  Only the link error
-``d = e - u`` and its rate ``v2 - v1 - u'`` (:func:`shakerctl.analysis.dynamics.link_error`)
-are restated, as the state indices and the crank's first two values.
+``d = x_b - x_a - u`` and its rate (:func:`shakerctl.analysis.dynamics.link_error`) and the
+valve's relative velocity are restated, as the layout's state indices and row and the crank's
+first two values.
 
 The kernels compile with numba's ``error_model="numpy"``: a division by zero gives inf or NaN
 as in the numpy steps (the Hermite root's Newton iteration then falls back to bisection), not
@@ -71,8 +72,8 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
         raise ValueError("the compiled march needs a contact model with a linear damper and "
                          "the sinusoidal crank")
     a, g = affine_rhs(model, omega)
-    v2 = 3 if model.machine == "constant" else 2
-    v3 = -1 if model.machine == "constant" else 4
+    lay = model.layout
+    vrow = np.ascontiguousarray(lay.vr_row if model.has_valve else np.zeros(model.n_states))
     x = np.ascontiguousarray(np.asarray(x0, dtype=float).T)
     total = cycles * n_steps
     rx = np.empty((record, total))
@@ -81,7 +82,8 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
     _march(np.ascontiguousarray(a.transpose(1, 0, 2, 3)),
            np.ascontiguousarray(g.transpose(1, 0, 2, 3)),
            np.ascontiguousarray(0.5 * model.gap), np.ascontiguousarray(omega, dtype=float),
-           float(model.r), n_steps, total, x, model.beam_x, model.beam_v, v2, v3, rx, ra, rv)
+           float(model.r), n_steps, total, x, model.beam_x, model.beam_v, lay.link,
+           lay.link_va, lay.link_vb, vrow, model.has_valve, rx, ra, rv)
     return x.T.copy(), rx, ra, rv
 
 
@@ -94,7 +96,8 @@ def warm() -> None:
     n = 4
     z = np.zeros((1, 3, n, n))
     _march(z, np.zeros((1, 3, n, 4)), np.ones(1), np.ones(1), 1.0, 2, 2, np.zeros((1, n)),
-           2, 3, 3, -1, np.empty((1, 2)), np.empty((1, 2)), np.empty((1, 2)))
+           0, 3, 1, 2, 3, np.zeros(n), True, np.empty((1, 2)), np.empty((1, 2)),
+           np.empty((1, 2)))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -171,7 +174,8 @@ def _hermite_root(g0: float, g1: float, s0: float, s1: float) -> float:
 
 @numba.njit(cache=True, error_model="numpy")
 def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_steps: int,
-           total: int, x: FArray, bx: int, bv: int, v2: int, v3: int, rx: FArray, ra: FArray,
+           total: int, x: FArray, bx: int, bv: int, il: int, iva: int, ivb: int,
+           vrow: FArray, has_vr: bool, rx: FArray, ra: FArray,
            rv: FArray) -> None:  # pragma: no cover - compiled
     b, n = x.shape
     nrec = rx.shape[0]  # the first nrec columns are recorded
@@ -198,21 +202,27 @@ def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_st
         for i in range(total):
             jj = i % n_steps
             phi = jj * dphi
-            m0 = _mode(xc[0] - r * sn[jj, 0], half)
+            m0 = _mode(xc[il] - r * sn[jj, 0], half)
             _rk4(a[c, m0 + 1], g[c, m0 + 1], xc, h, r, sn[jj, 0], cs[jj, 0], sn[jj, 1],
                  cs[jj, 1], sn[jj, 2], cs[jj, 2], xn, k1, w)
             if c < nrec:
                 rx[c, i] = xc[bx]
                 ra[c, i] = k1[bv]
-                rv[c, i] = xc[v2] - xc[v3] if v3 >= 0 else math.nan
-            m1 = _mode(xn[0] - r * sn[jj, 2], half)
+                if has_vr:
+                    acc = 0.0
+                    for j in range(n):
+                        acc += vrow[j] * xc[j]
+                    rv[c, i] = acc
+                else:
+                    rv[c, i] = math.nan
+            m1 = _mode(xn[il] - r * sn[jj, 2], half)
             if m1 != m0:
                 # the switch: the link error and its rate at both ends of the (sub)step
                 tt, hh = phi / om, h
-                d0 = xc[0] - r * sn[jj, 0]
-                dd0 = xc[v2] - xc[1] - r * cs[jj, 0] * om
-                d1 = xn[0] - r * sn[jj, 2]
-                dd1 = xn[v2] - xn[1] - r * cs[jj, 2] * om
+                d0 = xc[il] - r * sn[jj, 0]
+                dd0 = xc[ivb] - xc[iva] - r * cs[jj, 0] * om
+                d1 = xn[il] - r * sn[jj, 2]
+                dd1 = xn[ivb] - xn[iva] - r * cs[jj, 2] * om
                 xs = xc.copy()
                 for _ in range(4):
                     bnd = ((half if m1 > 0 else -half) if m0 == 0 else m0 * half)
@@ -225,14 +235,14 @@ def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_st
                     _rk4_at(a[c, new + 1], g[c, new + 1], xm, om * tt, om * hh, hh, r, xn,
                             junk, w)
                     pe = om * (tt + hh)
-                    d1 = xn[0] - r * math.sin(pe)
-                    dd1 = xn[v2] - xn[1] - r * math.cos(pe) * om
+                    d1 = xn[il] - r * math.sin(pe)
+                    dd1 = xn[ivb] - xn[iva] - r * math.cos(pe) * om
                     m1 = _mode(d1, half)
                     if m1 == new:
                         break
                     pt = om * tt
-                    d0 = xm[0] - r * math.sin(pt)
-                    dd0 = xm[v2] - xm[1] - r * math.cos(pt) * om
+                    d0 = xm[il] - r * math.sin(pt)
+                    dd0 = xm[ivb] - xm[iva] - r * math.cos(pt) * om
                     xs[:] = xm
                     m0 = new
             xc[:] = xn

@@ -57,6 +57,7 @@ from shakerctl.analysis.dynamics import (
     contact_mode,
     link_error,
     rhs,
+    valve_velocity,
 )
 
 STEP_RATE = 0.7
@@ -164,7 +165,7 @@ def step(model: Model, t: FArray, x: FArray, h: FArray,
     if model.clearance is None:
         return rk4(model, t, x, h, omega, None, cvs)
     if aff is not None and cvs is not None:
-        mode = contact_mode(model, x[0] - cvs[0][0])
+        mode = contact_mode(model, x[model.layout.link] - cvs[0][0])
         i = aff.shift + mode.astype(np.intp) * len(aff.shift)
         xt = x.T[:, :, None]
         scalar = isinstance(node, int)
@@ -176,8 +177,8 @@ def step(model: Model, t: FArray, x: FArray, h: FArray,
             gj = aff.g[2 * node].take(ir, axis=0) if scalar else aff.g[
                 2 * np.asarray(node)[:nrec], ir]
             k1 = (aff.a.take(ir, axis=0) @ xt[:nrec])[:, :, 0].T + gj.T
-        vr = model.inv["nan"] if model.machine == "constant" else x[2] - x[4]
-        mn = contact_mode(model, xn[0] - cvs[2][0])
+        vr = valve_velocity(model, x, cvs[0][1] * omega)
+        mn = contact_mode(model, xn[model.layout.link] - cvs[2][0])
         switched = mn != mode
         if not switched.any():
             return xn, k1, vr

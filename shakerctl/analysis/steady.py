@@ -189,9 +189,10 @@ def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
 
 
 def _guess(model: Model, omega: FArray, measurement: MeasurementModel) -> dict[str, FArray]:
-    """Linear steady state with the damper replaced by its describing-function equivalent."""
+    """Linear steady state with the valve's law replaced by its describing-function
+    equivalent (and a contact link rigid)."""
     lin = _hb.linear_periodic(model, omega, measurement, n=128, upsample=2)
-    if model.machine == "variable" and not model.maxwell and not model.damper.linear:
+    if model.has_valve and not model.maxwell and not model.damper.linear:
         c_eq = np.maximum(model.law.equivalent_viscous(
             0.5 * model.r * omega, model.coeff), 1e-3)
         for _ in range(8):
@@ -203,46 +204,24 @@ def _guess(model: Model, omega: FArray, measurement: MeasurementModel) -> dict[s
 
 
 def _segment_guess(model: Model, omega: FArray, lin: dict[str, FArray], nseg: int) -> FArray:
-    """The guess ``lin`` (:func:`_guess`) at the phases ``k / nseg``: ``(n_states, B, nseg)``.
-
-    The states are read off the band-limited signals (velocities by spectral differentiation
-    of the beam displacement), with the link rigid (``e = u``) as in ``lin["state0"]``.
-    """
-    xb = lin["x_beam"]
-    m = xb.shape[1]
-    idx = np.arange(nseg) * (m // nseg)
-    kk = np.arange(m // 2 + 1)
-    vb = np.fft.irfft(np.fft.rfft(xb, axis=1) * (1j * kk[None, :] * omega[:, None]), n=m,
-                      axis=1)
-    x_beam, v_beam = xb[:, idx], vb[:, idx]
-    u, du, _ = model.kin.crank(2.0 * math.pi * idx / m, model.r)
-    u = np.broadcast_to(np.asarray(u, float)[None, :], x_beam.shape)
-    ud = np.asarray(du, float)[None, :] * omega[:, None]
-    if model.machine == "constant":
-        rows = [x_beam, v_beam]
-        v2 = v_beam
-    else:
-        v2 = lin["v_rel"][:, idx] + v_beam
-        rows = [v2, x_beam, v_beam]
-    if model.clearance is not None:
-        rows = [u, v2 - ud] + rows
-    return np.stack(rows)
+    """The guess ``lin`` (:func:`_guess`) at the phases ``k / nseg``: ``(n_states, B, nseg)``
+    (a contact link at rest in its rigid position, as in ``lin["state0"]``)."""
+    phases = 2.0 * math.pi * np.arange(nseg) / nseg
+    return _hb.states_at(model, lin["spectra"], phases)  # type: ignore[arg-type]
 
 
 def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect: EffectArg,
            measurement: MeasurementModel, signals: bool,
            effect_params: Mapping[str, ArrayLike] | None = None
            ) -> tuple[SteadyReadings, list[SteadyState]]:
-    machine = plants[0].machine
-    damp = None if (machine == "constant" or damping is None) else np.broadcast_to(
-        np.asarray(damping, dtype=float), freq.shape)
-    model = (build_model(plants, damp, effect) if effect_params is None
-             else build_model(plants, damp, effect, effect_params))
+    damp = None if damping is None else np.broadcast_to(np.asarray(damping, dtype=float),
+                                                        freq.shape)
+    model = build_model(plants, damp, effect, effect_params)
     omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
     b = len(freq)
     if model.is_linear():
         lin = _hb.linear_periodic(model, omega, measurement)
-        vr = lin["v_rel_amp"] if machine == "variable" else np.full(b, np.nan)
+        vr = lin["v_rel_amp"]
         out = SteadyReadings(freq, lin["stroke"], lin["accel"], lin["accel_raw"], vr,
                              np.ones(b, bool), ("frequency-domain",) * b)
         states: list[SteadyState] = []
@@ -280,7 +259,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
             if signals:
                 sig[i] = (part["x_beam"][j], part["a_beam"][j], part["a_filt"][j],
                           int(part["n_cycles"][j]), n, int(part["iterations"]))
-    if machine == "constant":
+    if not model.has_valve:
         vamp[:] = np.nan
     out = SteadyReadings(freq, stroke, accel, raw, vamp, good.copy(), tuple(methods))
     if signals:
@@ -296,7 +275,8 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
 
 def _take_guess(guess: dict[str, FArray], ix: NDArray[np.intp]) -> dict[str, FArray]:
     """The describing-function guess (:func:`_guess`) of the points ``ix``."""
-    return {k: (v[:, ix] if k == "state0" else v[ix]) for k, v in guess.items()}
+    return {k: (v[:, ix] if k == "state0" else v.take(ix) if k == "spectra" else v[ix])
+            for k, v in guess.items()}
 
 
 def _solve_nonlinear(model: Model, omega: FArray, guess: dict[str, FArray], n_steps: int,
@@ -321,7 +301,9 @@ def _solve_nonlinear(model: Model, omega: FArray, guess: dict[str, FArray], n_st
         rd = _hb.readings(orb.x_beam[gi], orb.a_beam[gi], omega[gi], measurement)
         out["stroke"][gi], out["accel"][gi] = rd["stroke"], rd["accel"]
         out["accel_raw"][gi] = rd["accel_raw"]
-        out["v_rel_amp"][gi] = 0.5 * (orb.v_rel[gi].max(axis=1) - orb.v_rel[gi].min(axis=1))
+        with np.errstate(invalid="ignore"):
+            out["v_rel_amp"][gi] = 0.5 * (orb.v_rel[gi].max(axis=1)
+                                          - orb.v_rel[gi].min(axis=1))
         for j, i in enumerate(map(int, gi)):
             out["x_beam"][i], out["a_beam"][i] = orb.x_beam[i], orb.a_beam[i]
             out["a_filt"][i] = rd["a_filt"][j]
@@ -386,8 +368,9 @@ def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | 
     The low-pass is integrated as two extra states.  Slow (seconds per point): for checks and
     test-data generation.
     """
-    damp = None if plant.machine == "constant" else damping_lb_s_in
-    model = build_model([plant], None if damp is None else np.array([float(damp)]), effect)
+    model = build_model([plant], None if damping_lb_s_in is None
+                        else np.array([float(damping_lb_s_in)]), effect)
+    damp = damping_lb_s_in if model.has_valve else None
     omega = np.asarray(cpm_to_rad_s([freq_cpm]), dtype=float)
     if start == "linear":
         x0 = _guess(model, omega, measurement)["state0"][:, 0]
@@ -415,7 +398,7 @@ def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | 
     t = res["t"][(cycles - 1) * spc:cycles * spc] - res["t"][(cycles - 1) * spc]
     return SteadyState(float(freq_cpm), m_st, m_ac, float(np.median(rw)), t,
                        last[0, :spc], last[1, :spc], last[2, :spc],
-                       float(np.median(va)) if plant.machine == "variable" else float("nan"),
+                       float(np.median(va)) if model.has_valve else float("nan"),
                        periodic, "bruteforce", cycles,
                        {"seconds": float(res["t"][-1]), "cycle_strokes": st.tolist(),
                         "cycle_accels": ac.tolist()})
@@ -429,8 +412,8 @@ def nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
     No inputs; parameter ``params["freq_cpm"]`` (default ``freq_cpm``) sets the crank speed and
     ``u(t)`` follows the effect's kinematics (phase 0 at ``t = 0``).  Outputs ``["x_beam",
     "a_beam", "a_beam_filtered", "u", "v_rel"]``.  States (named on the system): the mechanical
-    states of :mod:`shakerctl.analysis.dynamics` (``x2, v2`` / ``v2, x3, v3``, with clearance
-    ``e = x2 - x1`` and ``v1`` first, with ``fluid_compliance`` the spring deflection ``s``
-    last) and the two low-pass states ``a_filt, a_filt_dot``.
+    states of :mod:`shakerctl.analysis.dynamics` (positions ``x_<beam>``, with clearance the
+    link's stretch ``e_<crank>``, the velocities ``v_<body>``, with ``fluid_compliance`` the oil
+    spring's deflection ``s_<valve>``) and the two low-pass states ``a_filt, a_filt_dot``.
     """
     return _bf.make_nlsys(plant, damping_lb_s_in, effect, measurement, freq_cpm)

@@ -67,6 +67,9 @@ class Effect:
         a starting value per parameter (geometric mean of the range).
     damping_meaning
         what ``damping_lb_s_in`` means under this effect (variable machine).
+    per_point
+        the parameters that may take one value per point of a batch (a fit evaluates a
+        table of parameter sets in one batch).
     """
 
     name: ClassVar[str] = ""
@@ -77,6 +80,7 @@ class Effect:
     param_bounds: ClassVar[dict[str, tuple[float, float]]] = {}
     initial: ClassVar[dict[str, float]] = {}
     damping_meaning: ClassVar[str] = "viscous coefficient C (lb-s/in), damper force C v"
+    per_point: ClassVar[tuple[str, ...]] = ()
 
     def params(self) -> dict[str, float]:
         """The global parameters as a plain dict (JSON-ready), in declaration order."""

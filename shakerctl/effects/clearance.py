@@ -11,7 +11,9 @@ baseline (Kramer (1967), Eq. 1) becomes a contact law on the link error
 
 ``f`` acts on M1 as ``+f`` and on M2 as ``-f``; ``k_c`` is ``contact_stiffness_lb_in`` and the
 contact damping ``c_c = 2 zeta_c sqrt(k_c m_r)`` with ``zeta_c = 0.05`` on the reduced mass
-``m_r = M1 M2 / (M1 + M2)`` of the two bodies in contact (housing and boom/slide).  The law is
+``m_r = M1 M2 / (M1 + M2)`` of the two bodies in contact (housing and boom/slide).  On any
+network the law replaces the crank link between its ends ``a`` and ``b``:
+``d = x_b - x_a - u`` and ``m_r`` the reduced mass the link sees.  The law is
 Kelvin-Voigt (linear spring-damper while in contact): piecewise linear, so that with ``g = 0``
 the link is a linear spring-damper and the model is linear; ``g -> 0, k_c -> inf`` is the
 rigid baseline.  The housing becomes a separate degree of freedom.
@@ -24,7 +26,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.effects.base import Effect, FArray, Slot, register
 
@@ -50,23 +52,43 @@ class Clearance(Effect):
     initial: ClassVar[dict[str, float]] = {"gap_in": 0.0316, "contact_stiffness_lb_in": 3.16e4}
     contact_damping_ratio: ClassVar[float] = CONTACT_DAMPING_RATIO
 
+    per_point: ClassVar[tuple[str, ...]] = ("gap_in", "contact_stiffness_lb_in")
+
     def is_off(self) -> bool:
         return self.gap_in == 0.0 and math.isinf(self.contact_stiffness_lb_in)
 
-    def contact_damping(self, m1: float, m2: float) -> float:
-        """``c_c = 2 zeta_c sqrt(k_c m1 m2 / (m1 + m2))`` (lb-s/in)."""
-        return 2.0 * CONTACT_DAMPING_RATIO * math.sqrt(
-            self.contact_stiffness_lb_in * m1 * m2 / (m1 + m2))
-
     def link_force(self, d: ArrayLike, d_dot: ArrayLike, c_contact: ArrayLike) -> FArray:
-        """Contact force ``f`` (on M1; ``-f`` on M2) for link error ``d`` and its rate."""
+        """Contact force ``f`` (on the link's ``a`` end, ``-f`` on ``b``) for link error
+        ``d`` and its rate."""
         return link_force(d, d_dot, self.gap_in, self.contact_stiffness_lb_in, c_contact)
+
+
+def contact_damping(k_c: ArrayLike, reduced_mass_lb_s2_in: ArrayLike) -> FArray:
+    """``c_c = 2 zeta_c sqrt(k_c m_r)`` (lb-s/in), ``m_r`` the reduced mass of the two bodies
+    in contact."""
+    return np.asarray(2.0 * CONTACT_DAMPING_RATIO * np.sqrt(
+        np.asarray(k_c, float) * np.asarray(reduced_mass_lb_s2_in, float)))
+
+
+def contact_mode_of(d: ArrayLike, half_gap: ArrayLike) -> NDArray[np.int8]:
+    """``+1`` / ``-1`` in contact on either side of the gap, ``0`` inside it."""
+    d = np.asarray(d, float)
+    h = np.asarray(half_gap, float)
+    return np.asarray((d > h).view(np.int8) - (d < -h).view(np.int8))
+
+
+def contact_force(d: ArrayLike, d_dot: ArrayLike, mode: ArrayLike, half_gap: ArrayLike,
+                  k_c: ArrayLike, c_c: ArrayLike) -> FArray:
+    """The Kelvin-Voigt law within the contact mode ``mode`` (see the module docstring):
+    ``k_c (d - mode g/2) + c_c d'`` in contact, 0 inside the gap.  Linear within a mode,
+    which the solvers step mode by mode."""
+    md = np.asarray(mode)
+    return np.asarray((md != 0) * (np.asarray(k_c) * (np.asarray(d) - md * np.asarray(half_gap))
+                                   + np.asarray(c_c) * np.asarray(d_dot)))
 
 
 def link_force(d: ArrayLike, d_dot: ArrayLike, gap_in: ArrayLike, k_c: ArrayLike,
                c_c: ArrayLike) -> FArray:
     """Vectorised Kelvin-Voigt dead-zone law (see the module docstring)."""
-    d = np.asarray(d, dtype=float)
-    h = 0.5 * np.asarray(gap_in, dtype=float)
-    p = np.where(d > h, d - h, np.where(d < -h, d + h, 0.0))
-    return np.asarray(np.where(p != 0.0, np.asarray(k_c) * p + np.asarray(c_c) * d_dot, 0.0))
+    half = 0.5 * np.asarray(gap_in, dtype=float)
+    return contact_force(d, d_dot, contact_mode_of(d, half), half, k_c, c_c)

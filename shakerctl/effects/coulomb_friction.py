@@ -44,6 +44,8 @@ class CoulombFriction(Effect):
     initial: ClassVar[dict[str, float]] = {"friction_lb": 63.2}
     v_eps_in_s: ClassVar[float] = V_EPS_IN_S
 
+    per_point: ClassVar[tuple[str, ...]] = ("friction_lb",)
+
     def is_off(self) -> bool:
         return self.friction_lb == 0.0
 

@@ -40,6 +40,8 @@ class FluidCompliance(Effect):
         "hydraulic_stiffness_lb_in": (100.0, 4.0e4)}
     initial: ClassVar[dict[str, float]] = {"hydraulic_stiffness_lb_in": 1790.0}
 
+    per_point: ClassVar[tuple[str, ...]] = ("hydraulic_stiffness_lb_in",)
+
     def is_off(self) -> bool:
         return math.isinf(self.hydraulic_stiffness_lb_in)
 

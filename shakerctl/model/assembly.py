@@ -82,7 +82,8 @@ def _stamp(mat: Arr, ia: int | None, ib: int | None, value: float) -> None:
             mat[i, j] += sgn * value
 
 
-def assemble(net: Network, spring_lb_in: float, added_weight_lb: float = 0.0) -> Assembly:
+def assemble(net: Network, spring_lb_in: float, added_weight_lb: float = 0.0, *,
+             keep: str | None = None, crank_rigid: bool = True) -> Assembly:
     """The equations of ``net`` with the beam spring ``spring_lb_in`` (lb/in) and the steel
     blocks ``added_weight_lb`` (lb) clamped to the body that carries them.
 
@@ -94,6 +95,13 @@ def assemble(net: Network, spring_lb_in: float, added_weight_lb: float = 0.0) ->
         the configuration's beam spring ``K`` (springs without a stiffness of their own).
     added_weight_lb
         the configuration's added weight, mass ``W / g``.
+    keep
+        a body that must stay an independent coordinate: when it is the one the crank drives
+        (``b``), the crank's other end ``a`` is eliminated instead (``x_a = x_b - u``).  The
+        time-domain models keep the beam's body, so that its motion is a state.
+    crank_rigid
+        False: the crank is not a constraint (an effect replaces it by a contact law between
+        its two bodies), every body is a coordinate and the input maps are zero.
 
     Returns
     -------
@@ -122,15 +130,21 @@ def assemble(net: Network, spring_lb_in: float, added_weight_lb: float = 0.0) ->
         elif isinstance(el, ValveDashpot):
             _stamp(cv, ia, ib, 1.0)
     crank = net.crank
-    driven = idx[crank.b]
-    keep = [i for i in range(nb) if i != driven]
-    t = np.zeros((nb, nb - 1))
-    for j, i in enumerate(keep):
-        t[i, j] = 1.0
-    t[driven] = t[idx[crank.a]]
     e = np.zeros(nb)
-    e[driven] = 1.0
-    return Assembly(names, tuple(names[i] for i in keep), t.T @ mb @ t, t.T @ cb @ t,
+    if crank_rigid:
+        driven, other, sign = idx[crank.b], idx[crank.a], 1.0
+        if keep is not None and keep == crank.b:
+            driven, other, sign = other, driven, -1.0
+        kept = [i for i in range(nb) if i != driven]
+        t = np.zeros((nb, nb - 1))
+        for j, i in enumerate(kept):
+            t[i, j] = 1.0
+        t[driven] = t[other]
+        e[driven] = sign
+    else:
+        kept = list(range(nb))
+        t = np.eye(nb)
+    return Assembly(names, tuple(names[i] for i in kept), t.T @ mb @ t, t.T @ cb @ t,
                     t.T @ cv @ t, t.T @ kb @ t, -t.T @ kb @ e, -t.T @ cb @ e, -t.T @ cv @ e,
                     -t.T @ mb @ e, t, e, net.crank_throw_in)
 
@@ -330,3 +344,14 @@ def state_space(asm: Assembly, valve_lb_s_in: float | None = None, name: str = "
     return control.ss(a, b, c, d, inputs=["u"], outputs=[f"x_{n}" for n in asm.bodies],
                       states=[f"y_{n}" for n in asm.coords] + [f"v_{n}" for n in asm.coords],
                       name=name)
+
+
+def incidence(asm: Assembly, a: str, b: str) -> Arr:
+    """The element joining ``a`` to ``b`` as a row over the bodies: its stretch is
+    ``g . x = x_b - x_a`` (ground has no entry)."""
+    g = np.zeros(len(asm.bodies))
+    if b != GROUND:
+        g[asm.index(b)] += 1.0
+    if a != GROUND:
+        g[asm.index(a)] -= 1.0
+    return g
