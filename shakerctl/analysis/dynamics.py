@@ -39,6 +39,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -198,18 +199,9 @@ class Model:
         return self.damper
 
     @cached_property
-    def nonzero(self) -> tuple[tuple[tuple[int, int], ...], tuple[tuple[int, int], ...],
-                               tuple[int, ...], tuple[int, ...]]:
-        """The structurally nonzero entries of ``a`` and ``g`` and rows of ``col_valve`` and
-        ``col_link``."""
-        def pairs(m: FArray) -> tuple[tuple[int, int], ...]:
-            return tuple((int(i), int(j)) for i, j in zip(*np.nonzero(np.any(m != 0, axis=2)),
-                                                          strict=True))
-
-        def rows(m: FArray) -> tuple[int, ...]:
-            return tuple(int(i) for i in np.flatnonzero(np.any(m != 0, axis=1)))
-
-        return pairs(self.a), pairs(self.g), rows(self.col_valve), rows(self.col_link)
+    def plan(self) -> Plan:
+        """The structurally nonzero terms of the equations, for :func:`rhs`."""
+        return _plan(self)
 
     @cached_property
     def half_gap(self) -> FArray:
@@ -436,7 +428,7 @@ def crank(model: Model, t: FArray, omega: FArray,
         u, du, d2u = model.kin.crank(omega * t, model.r)
     else:
         u, du, d2u = cv  # type: ignore[assignment]
-    return u, du * omega, d2u * omega**2
+    return u, du * omega, d2u * (omega * omega)
 
 
 def link_error(model: Model, t: FArray, x: FArray, omega: FArray,
@@ -453,15 +445,38 @@ def contact_mode(model: Model, d: FArray) -> NDArray[np.int8]:
     return np.asarray((d > h).view(np.int8) - (d < -h).view(np.int8))
 
 
+@dataclass(frozen=True)
+class Plan:
+    """The structurally nonzero entries of ``a``; the rows of ``col_valve`` and ``col_link``
+    with their coefficients; the terms of ``v_rel`` (state index, coefficient)."""
+
+    nz: NDArray[np.bool_]
+    valve_rows: tuple[tuple[int, FArray], ...]
+    link_rows: tuple[tuple[int, FArray], ...]
+    vr_terms: tuple[tuple[int, float], ...]
+
+
+def _plan(model: Model) -> Plan:
+    ns = model.a.shape[0]
+    vrow = model.layout.vr_row
+    return Plan(np.any(model.a != 0, axis=2),
+                tuple((i, model.col_valve[i]) for i in range(ns)
+                      if np.any(model.col_valve[i] != 0)),
+                tuple((i, model.col_link[i]) for i in range(ns)
+                      if np.any(model.col_link[i] != 0)),
+                tuple((int(j), float(vrow[j])) for j in np.flatnonzero(vrow)))
+
+
 def valve_velocity(model: Model, x: FArray, ud: FArray | float) -> FArray:
     """``v_rel = v_a - v_b`` across the valve dashpot (NaN without one)."""
     lay = model.layout
-    if lay.valve is None:
-        return np.full(x.shape[1:], np.nan)
-    out = lay.vr_ud * np.asarray(ud) + np.zeros(x.shape[1:])
-    for j in np.flatnonzero(lay.vr_row):
-        out = out + lay.vr_row[j] * x[j]
-    return np.asarray(out)
+    out = np.full(x.shape[1:], np.nan if lay.valve is None else 0.0)
+    if lay.valve is not None:
+        for j, c in model.plan.vr_terms:
+            out += c * x[j]
+        if lay.vr_ud != 0.0:
+            out += lay.vr_ud * np.asarray(ud)
+    return out
 
 
 def rhs(model: Model, t: FArray, x: FArray, omega: FArray,
@@ -475,31 +490,58 @@ def rhs(model: Model, t: FArray, x: FArray, omega: FArray,
     mode by mode and locates the switches).  ``cv``: see :func:`crank`.
     """
     u, ud, udd = crank(model, t, omega, cv)
-    na, ng, rv, rl = model.nonzero
-    a, g = model.a, model.g
-    out = np.zeros_like(x)
-    for i, j in na:
-        out[i] += a[i, j] * x[j]
-    inputs = (u, ud, udd)
-    for i, q in ng:
-        out[i] += g[i, q] * inputs[q]
+    plan = model.plan
+    out = np.empty(x.shape)
     lay = model.layout
-    vr = valve_velocity(model, x, ud)
-    if lay.valve is not None:
+    vr = np.empty(x.shape[1])
+    _linear_part(model.a, model.g, plan.nz, np.ascontiguousarray(x, dtype=float), _vec(u),
+                 _vec(ud), _vec(udd), lay.vr_row, lay.vr_ud, out, vr)
+    if lay.valve is None:
+        vr[:] = np.nan
+    else:
         if model.maxwell:
             force = model.k_h * x[lay.maxwell]
             out[lay.maxwell] = vr - force / model.coeff
         else:
             force = model.law.damper_force(vr, model.coeff)
-        for i in rv:
-            out[i] += model.col_valve[i] * force
+        for i, c in plan.valve_rows:
+            out[i] += c * force
     if model.clearance is not None:
-        d, dd = link_error(model, t, x, omega, cv)
+        d = x[lay.link] - u
+        dd = x[lay.link_vb] - x[lay.link_va] - ud
         md = contact_mode(model, d) if mode is None else mode
         f = contact_force(d, dd, md, model.half_gap, model.kc, model.cc)
-        for i in rl:
-            out[i] += model.col_link[i] * f
+        for i, c in plan.link_rows:
+            out[i] += c * f
     return out, vr
+
+
+def _vec(v: FArray | float) -> FArray:
+    return np.asarray(v, dtype=float).reshape(-1)
+
+
+@numba.njit(cache=True)
+def _linear_part(a: FArray, g: FArray, nz: NDArray[np.bool_], x: FArray, u: FArray,
+                 ud: FArray, udd: FArray, vr_row: FArray, vr_ud: float, out: FArray,
+                 vr: FArray) -> None:  # pragma: no cover - compiled
+    """``out = a x + g [u, u', u'']`` (the structurally nonzero ``a[i, j]`` of ``nz``) and
+    ``vr = vr_row . x + vr_ud u'`` per column (the inputs of size 1 or the batch)."""
+    ns, b = x.shape
+    nu, nd, ndd = u.size, ud.size, udd.size
+    for c in range(b):
+        vr[c] = vr_ud * ud[c if nd > 1 else 0]
+    for j in range(ns):
+        if vr_row[j] != 0.0:
+            for c in range(b):
+                vr[c] += vr_row[j] * x[j, c]
+    for i in range(ns):
+        for c in range(b):
+            out[i, c] = (g[i, 0, c] * u[c if nu > 1 else 0] + g[i, 1, c] * ud[c if nd > 1 else 0]
+                         + g[i, 2, c] * udd[c if ndd > 1 else 0])
+        for j in range(ns):
+            if nz[i, j]:
+                for c in range(b):
+                    out[i, c] += a[i, j, c] * x[j, c]
 
 
 def fastest_rates(model: Model, omega: FArray, v_rel_amp: FArray) -> tuple[FArray, FArray]:
