@@ -47,10 +47,11 @@ def _tables(res: ValveSchedule) -> tuple[Table, Table]:
         model_txt = (f"extended model ({d.get('effect')}" + (f": {params}" if params else "")
                      + f", beam damping ratio {d.get('beam_damping_ratio', 0.0):g})")
     else:
-        model_txt = "shared linear model"
+        model_txt = "network's linear model"
     head = Table(title=(f"Valve schedule: {res.start_pp_in:.3f} -> {res.end_pp_in:.3f} in p-p "
                         f"in {res.ramp_s:g} s ({res.profile}), hold {res.hold_s:g} s; "
-                        f"{res.freq_cpm:g} cpm, {res.added_weight_lb:g} lb added, "
+                        f"machine {res.machine}, {res.freq_cpm:g} cpm, "
+                        f"{res.added_weight_lb:g} lb added, "
                         f"K {res.spring_lb_in:g} lb/in"))
     for name in ("program", "rms error (in)", "rms / end", "max error (in)",
                  "max rate (deg/s)", "solve (s)"):
@@ -102,6 +103,10 @@ def schedule(
         "--out", parser=path_value, metavar="DIR",
         help="Directory for schedule.csv, schedule.json and schedule.svg (written as one "
              "set).")] = None,
+    machine: Annotated[str | None, typer.Option(
+        "--machine", help="The scenario's machine whose valve is scheduled (default: the "
+                          "thesis's variable machine, else the only machine with a valve "
+                          "dashpot).")] = None,
     json_out: JsonOpt = False,
     scenario: ScenarioOpt = None,
 ) -> None:
@@ -134,7 +139,7 @@ def schedule(
              if model == "extended" else "Planning and simulating the valve program")
         res = run_schedule(r, freq_cpm=freq, added_weight_lb=weight, spring_lb_in=spring,
                            hold_s=hold, profile=profile, max_rate_deg_s=max_rate, model=model,
-                           scenario=sc)
+                           scenario=sc, machine=machine)
     written: list[Path] = []
     if out is not None:
         import io

@@ -3,11 +3,15 @@
 "The rotation of the metering valve could be programmed to give a controlled rate of change of
 stroke."  Given a ramp of peak-to-peak strokes, this computes the valve angle against time by
 sequential convex programming on the envelope model (:mod:`.program`, :mod:`.envelope`),
-compares it with the naive program, and verifies both in a time-domain simulation of the shared
-model with a time-varying damping (:mod:`.simulate`).  With ``model="extended"`` and a fluid
-compliance (the Maxwell element, a linear effect) the envelope, the steady stroke map, the naive
-program and the SCP use the 4-state Maxwell realisation (:mod:`.maxwell`); other effects are
-planned on the linear model; either way the check is the extended simulation (:mod:`.extended`).
+compares it with the naive program, and verifies both in a time-domain simulation with a
+time-varying damping (:mod:`.simulate`).  Every model is derived from the machine's network: the
+linear parameter-varying realisation of :mod:`.realisation` gives the envelope, the simulation
+and (through the network's frequency response) the steady stroke map, for any machine of the
+scenario with a valve dashpot (``machine``).  With ``model="extended"`` and a fluid compliance
+(the Maxwell element, a linear effect) the envelope, the steady stroke map, the naive program
+and the SCP use the Maxwell realisation (:mod:`.maxwell`); other effects are planned on the
+network's realisation; either way the check is the extended simulation (:mod:`.extended`, the
+thesis's machines).
 
 Default slew limit, :data:`DEFAULT_RATE_DEG_S` = 30 deg/s (a quarter turn in 3 s).  The thesis's
 spool was turned by hand; a programmed valve needs an actuator, and small electric quarter-turn
@@ -30,10 +34,17 @@ from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict, steady_ma
 from shakerctl.analysis.schedule.extended import chosen_effect, simulate_extended
 from shakerctl.analysis.schedule.maxwell import maxwell_effect, planning_model
 from shakerctl.analysis.schedule.program import naive_program, scp_program
+from shakerctl.analysis.schedule.realisation import (
+    configuration,
+    lpv_realisation,
+    valved_machine,
+)
 from shakerctl.analysis.schedule.result import ProgramStats, ValveSchedule
 from shakerctl.analysis.schedule.simulate import Simulation, simulate_linear
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.errors import InputError
+from shakerctl.model.assembly import body_polynomials
+from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 
@@ -121,7 +132,8 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
              hold_s: float = DEFAULT_HOLD_S, profile: str = "linear",
              max_rate_deg_s: float = DEFAULT_RATE_DEG_S, model: str = "linear",
              scenario: Scenario | None = None, solver: str = "CLARABEL",
-             max_iter: int = 15, effect: Any = "diagnose") -> ValveSchedule:
+             max_iter: int = 15, effect: Any = "diagnose",
+             machine: str | None = None) -> ValveSchedule:
     """Valve schedule for the stroke ramp ``(start_pp_in, end_pp_in, seconds)``.
 
     Parameters
@@ -129,7 +141,8 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     ramp
         Target peak-to-peak strokes at the start and end (in) and the ramp time (s).
     freq_cpm, added_weight_lb, spring_lb_in
-        Operating point of the variable machine (spring: the scenario's first, 68 lb/in).
+        Operating point of the machine (spring: the first of its grid, 68 lb/in for the
+        thesis's).
     hold_s
         Time held at the end stroke after the ramp (included in the tracking error).
     profile
@@ -137,25 +150,35 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     max_rate_deg_s
         Valve slew limit; see the module docstring for the default.
     model
-        Verification model: ``linear`` (the shared model) or ``extended`` (the equations of
-        motion of :mod:`shakerctl.analysis.dynamics` with ``effect``).  The schedule is planned
-        on the extended model (Maxwell envelope, :mod:`.maxwell`, with the diagnosed beam
-        damping) when ``effect`` is a fluid compliance, else on the linear envelope model.
+        Verification model: ``linear`` (the network's realisation) or ``extended`` (the
+        equations of motion of :mod:`shakerctl.analysis.dynamics` with ``effect``; the thesis's
+        machines).  The schedule is planned on the extended model (Maxwell envelope,
+        :mod:`.maxwell`, with the diagnosed beam damping) when ``effect`` is a fluid
+        compliance, else on the network's envelope model.
     effect
         With ``model="extended"``: an effect of the catalogue (or a tuple of them, or None for
         the baseline), or ``"diagnose"`` for the one ``diagnose`` chooses for the scenario's
         measured data (then also its beam damping ratio).
+    machine
+        The scenario's machine whose valve is scheduled (:func:`.realisation.valved_machine`:
+        default the thesis's machine with a valve, else the only machine with one).
     """
     _validate(ramp, freq_cpm, added_weight_lb, hold_s, profile, max_rate_deg_s, model)
     sc = scenario if scenario is not None else load_scenario()
+    which = valved_machine(sc, machine)
+    mach = sc.machine(which)
     detail: dict[str, Any] = {}
     ext_effect: Any = None
     ext_zeta: float | None = None
     if model == "extended":
+        if isinstance(mach, NetworkMachine):
+            raise InputError(f"--model extended: the extended equations of motion take the "
+                             f"thesis's machines; machine {which!r} is a network "
+                             "([machines]); use --model linear", path=str(sc.source))
         if isinstance(effect, str):
             if effect != "diagnose":
                 raise InputError(f"effect: expected an Effect or 'diagnose', got {effect!r}")
-            ext_effect, ext_zeta, name = chosen_effect(sc)
+            ext_effect, ext_zeta, name = chosen_effect(sc, which)
         else:
             ext_effect = effect
             name = "none" if effect is None else "+".join(
@@ -164,19 +187,20 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
             ext_effect if isinstance(ext_effect, tuple | list) else (ext_effect,))
         detail = {"effect": name, "params": {e.name: e.params() for e in effs},
                   "beam_damping_ratio": (ext_zeta if ext_zeta is not None
-                                         else sc.variable.beam_damping_ratio)}
-    machine = sc.variable
-    valve = machine.valve
-    spring = float(spring_lb_in) if spring_lb_in is not None else sc.variable_grid.spring_lb_in[0]
+                                         else getattr(mach, "beam_damping_ratio", 0.0))}
+    valve = mach.valve
+    assert valve is not None  # a machine with a valve dashpot has its valve law
+    spring = float(spring_lb_in) if spring_lb_in is not None else sc.grid(which).spring_lb_in[0]
     if not spring > 0:
         raise InputError(f"--spring: must be positive, got {spring!r} lb/in")
-    plant = machine.plant(spring, added_weight_lb)
-    ext_plant = plant if ext_zeta is None else replace(
-        machine, beam_damping_ratio=ext_zeta).plant(spring, added_weight_lb)
+    net, asm = configuration(mach, spring, added_weight_lb)
+    ext_mach = mach if ext_zeta is None or isinstance(mach, NetworkMachine) else replace(
+        mach, beam_damping_ratio=ext_zeta)
     fc = maxwell_effect(ext_effect) if model == "extended" else None
-    plan_plant = plant if fc is None else ext_plant
+    plan_net, plan_asm = (net, asm) if fc is None else configuration(
+        ext_mach, spring, added_weight_lb)
     omega = float(cpm_to_rad_s(freq_cpm))
-    env = planning_model(plan_plant, omega, fc)
+    env = planning_model(plan_net, plan_asm, omega, fc)
     period = 2.0 * np.pi / omega
     start, end, seconds = (float(v) for v in ramp)
     total = seconds + hold_s
@@ -193,7 +217,9 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     t: NDArray[np.float64] = np.arange(n + 1, dtype=float) * h
     step = max_rate_deg_s * h
 
-    map_deg, map_pp = steady_map(plan_plant, valve, omega, env=None if fc is None else env)
+    map_deg, map_pp = steady_map(body_polynomials(plan_asm, plan_net.beam),
+                                 plan_asm.crank_throw_in, valve, omega,
+                                 env=None if fc is None else env)
     if np.any(np.diff(map_pp) < 0):
         raise InputError(f"the steady stroke is not monotone in the valve angle at "
                          f"{freq_cpm:g} cpm (near a beam resonance); no schedule")
@@ -217,11 +243,14 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
 
     t0 = time.perf_counter()
     if model == "extended":
+        assert not isinstance(ext_mach, NetworkMachine)  # refused above
+        ext_plant = ext_mach.plant(spring, added_weight_lb)
         sim = simulate_extended(ext_plant, valve, omega, t, res.theta, ext_effect)
         sim_naive = simulate_extended(ext_plant, valve, omega, t, naive, ext_effect)
     else:
-        sim = simulate_linear(plant, valve, omega, t, res.theta)
-        sim_naive = simulate_linear(plant, valve, omega, t, naive)
+        real = env.real if fc is None else lpv_realisation(net, asm)
+        sim = simulate_linear(real, valve, omega, t, res.theta)
+        sim_naive = simulate_linear(real, valve, omega, t, naive)
     sim_s = time.perf_counter() - t0
     tc = sim.cycle_mid_s
     target_c = np.clip(ramp_profile(tc, start, end, seconds, profile), lo, hi)
@@ -233,21 +262,25 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
          "(pre-roll from rest)"),
         f"decision grid: {n + 1} knots, {h * 1e3:.1f} ms apart ({h / period:.2f} crank "
         "revolutions)",
+        f"machine {which!r}: models derived from its network ({env.n_states} states; "
+        f"beam body {net.beam!r})",
         ("predicted = max - min over each revolution of the envelope model's beam displacement "
-         "Im(Q_x3 e^{jwt})" if env.revolution_stroke else
-         "predicted = envelope model 2|Q_x3| (exact complex amplitude of the LPV model)"),
+         "Im(X e^{jwt})" if env.revolution_stroke else
+         "predicted = envelope model 2|X| (exact complex amplitude of the LPV model's beam)"),
         "simulated = max - min of the beam displacement over each crank revolution",
     ]
     if model == "extended":
         notes.append(f"verified open loop in the extended model ({detail['effect']}); " + (
             "planned on the linear envelope model (only a fluid compliance is planned on)"
             if fc is None else
-            "planned on the extended envelope model: Maxwell realisation [pi, x3, v3, F], "
+            "planned on the extended envelope model: Maxwell realisation (the network's states "
+            "and the force through the valve's series spring), "
             f"k_h = {fc.hydraulic_stiffness_lb_in:g} lb/in, diagnosed beam damping "
             "(steady map, reachable range, naive program and SCP)"))
     if res.status != "optimal":
         notes.append(f"SCP stopped early ({res.status}); best iterate kept")
     return ValveSchedule(
+        machine=which,
         freq_cpm=float(freq_cpm), added_weight_lb=float(added_weight_lb), spring_lb_in=spring,
         model=model, profile=profile,
         requested_start_pp_in=start, requested_end_pp_in=end,
@@ -278,13 +311,15 @@ def naive_predicted(result: ValveSchedule, scenario: Scenario | None = None
     params = detail.get("params", {}) if result.model == "extended" else {}
     fc = (FluidCompliance(**params["fluid_compliance"])
           if set(params) == {"fluid_compliance"} else None)
-    machine = sc.variable if fc is None else replace(
-        sc.variable, beam_damping_ratio=float(detail["beam_damping_ratio"]))
-    plant = machine.plant(result.spring_lb_in, result.added_weight_lb)
+    mach = sc.machine(result.machine)
+    valve = mach.valve
+    assert valve is not None
+    if fc is not None and not isinstance(mach, NetworkMachine):
+        mach = replace(mach, beam_damping_ratio=float(detail["beam_damping_ratio"]))
+    net, asm = configuration(mach, result.spring_lb_in, result.added_weight_lb)
     omega = float(cpm_to_rad_s(result.freq_cpm))
     h = float(result.t_knots_s[1] - result.t_knots_s[0])
     period = 2.0 * np.pi / omega
-    env = planning_model(plant, omega, fc)
+    env = planning_model(net, asm, omega, fc)
     substeps = _substeps(env, h, period)
-    return predict(env, sc.variable.valve, result.naive_valve_deg,
-                   h, substeps=substeps).pp_in
+    return predict(env, valve, result.naive_valve_deg, h, substeps=substeps).pp_in

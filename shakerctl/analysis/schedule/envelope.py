@@ -1,45 +1,39 @@
-"""The stroke envelope of the variable machine under a time-varying valve (the optimiser's model).
+"""The stroke envelope of a machine under a time-varying valve (the optimiser's model).
 
-The damper law is Kramer (1967) Eq. 14-15 with a damping coefficient that changes in time,
-``C(t) = damping_lb_s_in(theta(t))``::
+The machine is the network's linear parameter-varying realisation (:mod:`.realisation`),
+``x' = A(C(t)) x + B(C(t)) [u, u']`` with ``C(t) = damping_lb_s_in(theta(t))``, exact for a
+moving valve since no state depends on ``C`` (for the thesis's variable machine, Kramer (1967)
+Eq. 14-15 with a time-varying ``C``).
 
-    Mt x2'' + C(t) (x2' - x3') = M1 u''
-    M3 x3'' + C(t) (x3' - x2') + c_b x3' + K x3 = 0
+Envelope (complex amplitude).  For the crank ``u = R sin(wt) = Im(R e^{jwt})``,
+``u' = Im(jwR e^{jwt})``; with ``x = Im(Q(t) e^{jwt})`` the real system is *exactly*
+equivalent to ``Q' = (A(C(t)) - jw I) Q + B(C(t)) [R, jwR]`` (``A``, ``B`` real), so the
+beam's instantaneous amplitude ``X = out . Q + feed R`` carries the whole transient: the slow
+pole of the boom, and the lightly damped beam mode (time constant ``1 / |Re(lambda)|``, up to
+about 2 s with the valve closed) that appears as a beat.  ``2 |X|`` is the predicted
+peak-to-peak stroke.  The optimiser discretises it with ``C`` constant on each interval
+between knots (exact matrix exponential).  :class:`LpvEnvelope` wraps any realisation (the
+fluid compliance's Maxwell one of :mod:`.maxwell` too); :func:`predict` can also read the
+stroke as the gauge does, ``max - min`` over each revolution.  :func:`steady_map` is the
+network's frequency response (:func:`shakerctl.model.assembly.body_polynomials`).
 
-The shared realisation (:func:`shakerctl.model.linear.statespace`) uses a state that contains
-``C`` (``y = M3 x3' + c_b x3 - C (x2 - x3)``), which is exact for a constant ``C`` only.  For a
-moving valve this module uses the velocity-level realisation, states
-``q = [pi, x3, v3]`` with ``pi = Mt x2' - M1 u'`` (no state depends on ``C``), input ``u'``::
-
-    pi' = -C (v2 - v3),   v2 = (pi + M1 u') / Mt
-    x3' = v3
-    v3' = (C (v2 - v3) - c_b v3 - K x3) / M3
-
-It has the same poles and, for a constant ``C``, the same beam response as the shared model
-(checked against :func:`shakerctl.model.linear.frf_variable` in the tests).
-
-Envelope (complex amplitude).  For the crank ``u = R sin(wt)``, ``u' = Im(jwR e^{jwt})``; with
-``q = Im(Q(t) e^{jwt})`` the real system is *exactly* equivalent to
-``Q' = (A(C(t)) - jw I) Q + B(C(t)) jwR`` (``A``, ``B`` real), so the beam's instantaneous
-amplitude ``|Q_x3|`` carries the whole transient: the slow pole of the boom, and the lightly
-damped beam mode (time constant ``1 / |Re(lambda)|``, up to about 2 s with the valve closed)
-that appears as a beat.  ``2 |Q_x3|`` is the predicted peak-to-peak stroke.  The optimiser
-discretises it with ``C`` constant on each interval between knots (exact matrix exponential).
-:class:`LpvEnvelope` holds the part common to every realisation (the 4-state Maxwell one of
-:mod:`.maxwell` for the fluid compliance); :func:`predict` can also read the stroke as the
-gauge does, ``max - min`` over each revolution.
+References
+----------
+Kramer, J. R. (1967). A hydraulic damping approach to variable stroke tree shaker design.
+Theoretical Analysis, Eq. 10 and 14-15.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from shakerctl.model import linear
-from shakerctl.model.params import Plant, ValveParams
+from shakerctl.analysis.schedule.realisation import Realisation
+from shakerctl.model.assembly import Polynomials
+from shakerctl.model.params import ValveParams
 from shakerctl.model.valve import damping_lb_s_in
 
 _DEG_STEP = 1e-3  # central-difference step of the valve law, deg
@@ -79,82 +73,81 @@ def damping_and_slope(valve_deg: ArrayLike, valve: ValveParams
 
 @dataclass(frozen=True)
 class LpvEnvelope:
-    """Common part of the envelope models: ``q' = A(C) q + B(C) u'`` with ``u' = R w cos(wt)``.
+    """The envelope ``Q' = (A(C) - jw I) Q + B(C) [R, jwR]`` of a realisation at ``omega``.
 
-    ``A = a0 + g(C) a1`` and the input column ``b`` as a subclass's :meth:`matrices` combines
-    them (at a stack of damping values); the beam displacement ``x3`` is state 1 in every
-    realisation.
+    Parameters
+    ----------
+    real
+        the machine's realisation (:mod:`.realisation`, or :mod:`.maxwell`'s).
+    omega
+        the crank speed, rad/s.
+    substeps_per_half_cycle
+        envelope steps (C held) per half revolution that the planner uses.
+    revolution_stroke
+        predicted stroke: the gauge's revolution ``max - min`` (True) or ``2 |X|`` (False).
     """
 
-    a0: NDArray[np.float64]
-    a1: NDArray[np.float64]
-    b: NDArray[np.float64]
+    real: Realisation
     omega: float
-    crank_throw_in: float
-    n_states: ClassVar[int]
-    #: envelope steps (C held) per half revolution that the planner uses
-    substeps_per_half_cycle: ClassVar[int] = 1
-    #: predicted stroke: the gauge's revolution ``max - min`` (True) or ``2 |Q_x3|`` (False)
-    revolution_stroke: ClassVar[bool] = False
-
-    def matrices(self, damping: NDArray[np.float64]
-                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``A`` (``(..., n, n)``) and ``B`` (``(..., n)``) at the damping values (lb-s/in)."""
-        raise NotImplementedError
+    substeps_per_half_cycle: int = 1
+    revolution_stroke: bool = False
 
     @property
-    def u_env(self) -> complex:
-        """Envelope of the input ``u' = R w cos(wt)``: ``jwR``."""
-        return 1j * self.omega * self.crank_throw_in
+    def n_states(self) -> int:
+        return self.real.n_states
+
+    @property
+    def crank_throw_in(self) -> float:
+        return self.real.crank_throw_in
+
+    @property
+    def u_env(self) -> NDArray[np.complex128]:
+        """Envelope of the inputs ``[u, u']``: ``[R, jwR]``."""
+        r = self.real.crank_throw_in
+        return np.array([r, 1j * self.omega * r])
+
+    @cached_property
+    def _input(self) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+        return self.real.b0 @ self.u_env, self.real.b1 @ self.u_env
+
+    @property
+    def beam_feed(self) -> complex:
+        """The beam's direct share of the crank, ``feed R``."""
+        return complex(self.real.feed * self.real.crank_throw_in)
+
+    def matrices(self, damping: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.complex128]]:
+        """``A`` (``(..., n, n)``) and the input ``B [R, jwR]`` (``(..., n)``) at the damping
+        values (lb-s/in)."""
+        p = self.real.parameter(damping)
+        bu0, bu1 = self._input
+        return (self.real.a0 + p[..., None, None] * self.real.a1,
+                bu0 + p[..., None] * bu1)
+
+    def beam(self, q: NDArray[np.complex128]) -> NDArray[np.complex128]:
+        """The beam's complex amplitude ``out . Q + feed R`` of envelopes ``q`` (``(..., n)``)."""
+        return np.asarray(q @ self.real.out + self.beam_feed)
 
     def steady(self, damping: ArrayLike) -> NDArray[np.complex128]:
-        """Steady complex amplitudes ``Q = (jw - A)^-1 B jwR`` (shape ``(..., n)``)."""
-        a, b = self.matrices(np.asarray(damping, dtype=float))
+        """Steady complex amplitudes ``Q = (jw - A)^-1 B [R, jwR]`` (shape ``(..., n)``)."""
+        a, bu = self.matrices(np.asarray(damping, dtype=float))
         m = 1j * self.omega * np.eye(self.n_states) - a
-        rhs = b * self.u_env
-        return np.asarray(np.linalg.solve(m, rhs[..., None])[..., 0], dtype=complex)
+        return np.asarray(np.linalg.solve(m, bu[..., None])[..., 0], dtype=complex)
 
     def steady_pp_in(self, damping: ArrayLike) -> NDArray[np.float64]:
-        return np.asarray(2.0 * np.abs(self.steady(damping)[..., 1]))
+        return np.asarray(2.0 * np.abs(self.beam(self.steady(damping))))
 
     def step_maps(self, damping: NDArray[np.float64], h: float
                   ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
-        """Per-interval ``Phi = e^{Mh}``, ``Gam = int_0^h e^{Ms} ds B jwR`` with C constant."""
+        """Per-interval ``Phi = e^{Mh}``, ``Gam = int_0^h e^{Ms} ds B [R, jwR]`` with C
+        constant (``M = A - jw I``)."""
         n, ns = damping.shape[0], self.n_states
-        a, b = self.matrices(damping)
+        a, bu = self.matrices(damping)
         aug = np.zeros((n, ns + 1, ns + 1), dtype=complex)
         aug[:, :ns, :ns] = (a - 1j * self.omega * np.eye(ns)) * h
-        aug[:, :ns, ns] = b * self.u_env * h
+        aug[:, :ns, ns] = bu * h
         e = expm_batch(aug)
         return e[:, :ns, :ns], e[:, :ns, ns]
-
-
-@dataclass(frozen=True)
-class VelocityModel(LpvEnvelope):
-    """Affine-in-C matrices of the velocity-level realisation: ``A = A0 + C A1``, ``B = C B1``."""
-
-    n_states: ClassVar[int] = 3
-
-    @property
-    def b1(self) -> NDArray[np.float64]:
-        """``B = C B1``."""
-        return self.b
-
-    @classmethod
-    def of(cls, plant: Plant, omega_rad_s: float) -> VelocityModel:
-        if plant.m3 is None:
-            raise ValueError("the valve schedule needs the variable machine")
-        mt = plant.m1 + plant.m2
-        m3, k, cb, m1 = plant.m3, plant.k, plant.c_beam, plant.m1
-        a0 = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -k / m3, -cb / m3]])
-        a1 = np.array([[-1.0 / mt, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0 / (mt * m3), 0.0, -1.0 / m3]])
-        b1 = np.array([-m1 / mt, 0.0, m1 / (mt * m3)])
-        return cls(a0, a1, b1, float(omega_rad_s), float(plant.crank_throw_in))
-
-    def matrices(self, damping: NDArray[np.float64]
-                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        c = np.asarray(damping, dtype=float)
-        return self.a0 + c[..., None, None] * self.a1, c[..., None] * self.b
 
 
 @dataclass(frozen=True)
@@ -174,14 +167,13 @@ def predict(model: LpvEnvelope, valve: ValveParams, theta: NDArray[np.float64], 
     into ``substeps`` equal steps; on each the damping is held at ``C`` of the linearly
     interpolated angle at the step's midpoint (``C((theta_k + theta_{k+1}) / 2)`` for one).
 
-    The stroke is ``2 |Q_x3(t_k)|``; with ``revolution`` (default: the model's
-    ``revolution_stroke``; knots half a revolution apart only, so that the odd knots' windows
-    are the gauge's revolutions; else ignored) it is the gauge's reading instead,
-    ``max - min`` of ``x3 = Im(Q e^{jwt})`` over the revolution centred on each inner knot
-    (:func:`_revolution_pp`).  The two differ
-    while the stroke ramps: the peak and the trough of a revolution straddle a point up to a
-    quarter revolution off its middle, and a slow drift of the beam's mean position enters
-    ``|Q|`` but not ``max - min``.
+    The stroke is ``2 |X(t_k)|`` (``X`` the beam's amplitude); with ``revolution`` (default:
+    the model's ``revolution_stroke``; knots half a revolution apart only, so that the odd
+    knots' windows are the gauge's revolutions; else ignored) it is the gauge's reading
+    instead, ``max - min`` of the beam's ``x = Im(X e^{jwt})`` over the revolution centred on
+    each inner knot (:func:`_revolution_pp`).  The two differ while the stroke ramps: the peak
+    and the trough of a revolution straddle a point up to a quarter revolution off its middle,
+    and a slow drift of the beam's mean position enters ``|X|`` but not ``max - min``.
     """
     n = theta.shape[0] - 1
     m = max(int(substeps), 1)
@@ -197,13 +189,15 @@ def predict(model: LpvEnvelope, valve: ValveParams, theta: NDArray[np.float64], 
     for k in range(ns):
         qs[k + 1] = phi[k] @ qs[k] + gam[k]
     q = qs[::m]
-    amp = np.abs(q[:, 1])
+    xs = model.beam(qs)
+    x_knots = xs[::m]
+    amp = np.abs(x_knots)
     pp = 2.0 * amp
     if revolution is None:
         revolution = model.revolution_stroke
     revolution = revolution and n >= 2 and abs(h * model.omega / np.pi - 1.0) < 1e-9
     if revolution:
-        pp[1:-1] = _revolution_pp(qs[:, 1], hs, model.omega, m)[0]
+        pp[1:-1] = _revolution_pp(xs, hs, model.omega, m)[0]
     if not with_jac:
         return EnvelopeRun(pp, None)
     # sensitivities: forward differences in C of the step maps and the start state
@@ -219,11 +213,12 @@ def predict(model: LpvEnvelope, valve: ValveParams, theta: NDArray[np.float64], 
     sens = np.zeros((model.n_states, n + 1), dtype=complex)  # d q / d theta_j
     sens[:, 0] = dq0
     jac = np.zeros((n + 1, n + 1))
-    unit = np.conj(q[:, 1]) / np.maximum(amp, 1e-12)
-    jac[0] = 2.0 * np.real(unit[0] * sens[1])
-    sens_x3 = np.zeros((ns + 1, n + 1), dtype=complex) if revolution else None
-    if sens_x3 is not None:
-        sens_x3[0] = sens[1]
+    out = model.real.out
+    unit = np.conj(x_knots) / np.maximum(amp, 1e-12)
+    jac[0] = 2.0 * np.real(unit[0] * (out @ sens))
+    sens_x = np.zeros((ns + 1, n + 1), dtype=complex) if revolution else None
+    if sens_x is not None:
+        sens_x[0] = out @ sens
     for k in range(ns):
         knot = k // m
         # only columns <= knot + 1 are non-zero (causality): propagate just those
@@ -231,29 +226,32 @@ def predict(model: LpvEnvelope, valve: ValveParams, theta: NDArray[np.float64], 
         sens[:, :cols] = phi[k] @ sens[:, :cols]
         sens[:, knot] += w_lo[k] * g[k]
         sens[:, knot + 1] += w_hi[k] * g[k]
-        if sens_x3 is not None:
-            sens_x3[k + 1, :cols] = sens[1, :cols]
-        if (k + 1) % m == 0:
-            jac[knot + 1] = 2.0 * np.real(unit[knot + 1] * sens[1])
-    if sens_x3 is not None:
-        jac[1:-1] = _revolution_pp(qs[:, 1], hs, model.omega, m, sens_x3)[1]
+        if sens_x is not None or (k + 1) % m == 0:
+            row = out @ sens[:, :cols]
+            if sens_x is not None:
+                sens_x[k + 1, :cols] = row
+            if (k + 1) % m == 0:
+                jac[knot + 1, :cols] = 2.0 * np.real(unit[knot + 1] * row)
+    if sens_x is not None:
+        jac[1:-1] = _revolution_pp(xs, hs, model.omega, m, sens_x)[1]
     return EnvelopeRun(pp, jac)
 
 
-_FINE = 8  #: samples of x3 per envelope step in :func:`_revolution_pp`
+_FINE = 8  #: samples of the beam per envelope step in :func:`_revolution_pp`
 
 
-def _revolution_pp(q_x3: NDArray[np.complex128], hs: float, omega: float, m: int,
-                   sens_x3: NDArray[np.complex128] | None = None
+def _revolution_pp(q_x: NDArray[np.complex128], hs: float, omega: float, m: int,
+                   sens_x: NDArray[np.complex128] | None = None
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``max - min`` of ``x3(t) = Im(Q(t) e^{jwt})`` over the revolution about each inner knot.
+    """``max - min`` of the beam's ``x(t) = Im(X(t) e^{jwt})`` over the revolution about each
+    inner knot.
 
-    ``q_x3``: the envelope at the steps ``i hs`` (``m`` per knot interval, two intervals a
-    revolution); between steps ``Q`` is interpolated linearly and ``x3`` sampled
-    :data:`_FINE` times per step.  With ``sens_x3`` (``dQ_x3 / d theta`` at the steps) also the
+    ``q_x``: the beam's envelope at the steps ``i hs`` (``m`` per knot interval, two intervals a
+    revolution); between steps ``X`` is interpolated linearly and ``x`` sampled
+    :data:`_FINE` times per step.  With ``sens_x`` (``dX / d theta`` at the steps) also the
     Jacobian rows (that of the extreme samples; ``max - min`` is piecewise smooth).
     """
-    ns = q_x3.shape[0] - 1
+    ns = q_x.shape[0] - 1
     n = ns // m
     tau = np.arange(_FINE) / _FINE
     rot = np.exp(1j * omega * hs * (np.arange(ns)[:, None] + tau)).ravel()
@@ -267,32 +265,47 @@ def _revolution_pp(q_x3: NDArray[np.complex128], hs: float, omega: float, m: int
         return np.asarray(np.imag(((1.0 - w_hi[i]) * v[lo_idx[i]] + w_hi[i] * v[hi_idx[i]])
                                   * rot[i]))
 
-    x = np.imag((q_x3[lo_idx] * (1.0 - w_hi) + q_x3[hi_idx] * w_hi) * rot)
+    x = np.imag((q_x[lo_idx] * (1.0 - w_hi) + q_x[hi_idx] * w_hi) * rot)
     span = 2 * m * _FINE
     pp = np.empty(n - 1)
-    jac = np.zeros((n - 1, sens_x3.shape[1] if sens_x3 is not None else 0))
+    jac = np.zeros((n - 1, sens_x.shape[1] if sens_x is not None else 0))
     for k in range(1, n):
         a = (k - 1) * m * _FINE
         win = x[a:a + span + 1]
         i_max, i_min = a + int(np.argmax(win)), a + int(np.argmin(win))
         pp[k - 1] = x[i_max] - x[i_min]
-        if sens_x3 is not None:
-            jac[k - 1] = at(sens_x3, i_max) - at(sens_x3, i_min)
+        if sens_x is not None:
+            jac[k - 1] = at(sens_x, i_max) - at(sens_x, i_min)
     return pp, jac
 
 
-def steady_map(plant: Plant, valve: ValveParams, omega_rad_s: float, n: int = 2001,
-               env: LpvEnvelope | None = None
+def steady_map(response: Polynomials, crank_throw_in: float, valve: ValveParams,
+               omega_rad_s: float, n: int = 2001, env: LpvEnvelope | None = None
                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Steady stroke against angle on ``[0, closed_deg]``.
+    """Steady stroke against angle on ``[0, closed_deg]``: ``2 R |H(jw, C(theta))|``.
 
-    The shared closed form (Eq. 10) by default; with ``env`` that envelope model's steady
-    amplitude (e.g. the Maxwell realisation of :mod:`.maxwell` when planning on it).
+    Parameters
+    ----------
+    response
+        the beam's frequency response from the network
+        (:func:`shakerctl.model.assembly.body_polynomials`), a function of the valve
+        coefficient.
+    crank_throw_in
+        the crank throw ``R``, in.
+    valve, omega_rad_s
+        the valve law and the crank speed (rad/s).
+    n
+        grid points on ``[0, closed_deg]``.
+    env
+        an envelope model whose steady amplitude replaces the network's response (the
+        Maxwell realisation of :mod:`.maxwell` when planning on it).
+
+    References
+    ----------
+    Kramer (1967), Eq. 10 (the thesis's variable machine).
     """
     grid = np.linspace(0.0, valve.closed_deg, n)
+    c = damping_lb_s_in(grid, valve)
     if env is not None:
-        return grid, env.steady_pp_in(damping_lb_s_in(grid, valve))
-    assert plant.m3 is not None
-    h = linear.frf_variable(omega_rad_s, plant.m1, plant.m2, plant.m3, plant.k,
-                            damping_lb_s_in(grid, valve), plant.c_beam)
-    return grid, linear.stroke_pp_in(h, plant.crank_throw_in)
+        return grid, env.steady_pp_in(c)
+    return grid, np.asarray(2.0 * crank_throw_in * np.abs(response(omega_rad_s, c)))

@@ -1,7 +1,7 @@
 """Verification in the extended model (``--model extended``): the schedule played open loop.
 
-The schedule is planned on the linear envelope model, or, for a fluid compliance (the Maxwell
-element, a linear effect), on its 4-state envelope (:mod:`.maxwell`); here it is played into the
+The schedule is planned on the network's envelope model, or, for a fluid compliance (the Maxwell
+element, a linear effect), on its Maxwell envelope (:mod:`.maxwell`); here it is played into the
 equations of motion of :mod:`shakerctl.analysis.dynamics` with an effect of the catalogue (the
 one ``shakerctl diagnose`` chooses for the scenario's measured data, or one given explicitly),
 an independent check that shows what any model mismatch costs.  Those equations use velocity-level
@@ -11,8 +11,16 @@ coefficient of the one-point batch model is updated at every evaluation.
 Angle -> damper coefficient: the valve law (:func:`shakerctl.model.valve.damping_lb_s_in`);
 under ``orifice_quadratic`` (force ``c2 v|v|``) the viscous ``C`` is converted with the
 describing-function inverse ``c2 = 3 pi C / (8 V)`` (:meth:`OrificeQuadratic.c2_for`) at the
-relative-velocity amplitude ``V`` of the linear steady state at that angle.  The machine is
-settled at the first angle before ``t = 0`` (pre-roll from rest, at most :data:`MAX_PREROLL_S`).
+relative-velocity amplitude ``V`` across the valve dashpot in the network's steady state at
+that angle (:mod:`.realisation`).  The machine is settled at the first angle before ``t = 0``
+(pre-roll from rest over the time its slowest mode takes to decay by 1e-3, at most
+:data:`MAX_PREROLL_S`).  Those equations take the thesis's machines (a
+:class:`~shakerctl.model.params.Plant`).
+
+References
+----------
+Kramer, J. R. (1967). A hydraulic damping approach to variable stroke tree shaker design.
+Theoretical Analysis, Eq. 14-15.
 """
 
 from __future__ import annotations
@@ -23,17 +31,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.schedule.envelope import VelocityModel, damping_and_slope
+from shakerctl.analysis.schedule.envelope import LpvEnvelope, damping_and_slope
+from shakerctl.analysis.schedule.realisation import decay_s, lpv_realisation
 from shakerctl.analysis.schedule.simulate import SAMPLES_PER_CYCLE, Simulation
 from shakerctl.errors import InputError
+from shakerctl.model.assembly import assemble
 from shakerctl.model.params import Plant, ValveParams
 from shakerctl.model.scenario import Scenario
 
 MAX_PREROLL_S = 6.0
 
 
-def chosen_effect(scenario: Scenario) -> tuple[Any, float, str]:
-    """The extended model ``diagnose`` chooses for the scenario's measured data.
+def chosen_effect(scenario: Scenario, machine: str) -> tuple[Any, float, str]:
+    """The extended model ``diagnose`` chooses for the scenario's measured data of ``machine``.
 
     Returns ``(effect or None, beam_damping_ratio, name)``; raises :class:`InputError` when the
     diagnosis is not available or fails.
@@ -47,9 +57,9 @@ def chosen_effect(scenario: Scenario) -> tuple[Any, float, str]:
         from shakerctl.analysis.diagnose.candidates import catalogue
         from shakerctl.effects import EFFECTS
 
-        md = diagnose(path, scenario, cv=False)["variable"]
+        md = diagnose(path, scenario, cv=False)[machine]
         chosen = md.chosen
-        cand = next((c for c in catalogue("variable") if c.name == md.best_effect), None)
+        cand = next((c for c in catalogue(machine) if c.name == md.best_effect), None)
         if cand is not None and cand.effect is not None:
             # the physical effect of the chosen model (an "effect+sensor_gain" combination's
             # gain scales the recorded accelerations only)
@@ -80,18 +90,18 @@ def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
     from scipy.integrate import solve_ivp
 
     from shakerctl.analysis import dynamics
-    from shakerctl.analysis.bruteforce import settle_seconds
 
     c0 = float(damping_and_slope(theta[0], valve)[0])
+    net = plant.network
+    real = lpv_realisation(net, assemble(net, plant.k))
     model = dynamics.build_model([plant], np.array([c0]), effect)
     quadratic = getattr(model.damper, "name", "") == "orifice_quadratic"
     grid = np.linspace(0.0, valve.max_deg, 9001)
     c_grid = damping_and_slope(grid, valve)[0]
     if quadratic:
-        env = VelocityModel.of(plant, omega_rad_s)
+        env = LpvEnvelope(real, omega_rad_s)
         q = env.steady(c_grid)
-        v2 = (q[:, 0] + plant.m1 * env.u_env) / (plant.m1 + plant.m2)
-        v_amp = np.abs(v2 - q[:, 2])
+        v_amp = np.abs(q @ real.vrel_out + real.vrel_du * env.u_env[1])
         c_grid = np.asarray(model.damper.c2_for(c_grid, v_amp))  # type: ignore[attr-defined]
     coeff_tab = c_grid.tolist()
     d_deg = float(grid[1] - grid[0])
@@ -115,7 +125,7 @@ def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
         dx, _ = dynamics.rhs(model, np.array([t]), x[:, None], om)
         return np.asarray(dx[:, 0])
 
-    t_pre = min(settle_seconds(plant, c0, 1e-3), MAX_PREROLL_S)
+    t_pre = min(decay_s(real, max(c0, 1e-3), 1e-3), MAX_PREROLL_S)
     period = 2.0 * math.pi / omega_rad_s
     t_pre = math.ceil(t_pre / period) * period
     n_cyc = int(np.floor(float(t_knots[-1]) / period + 1e-9))

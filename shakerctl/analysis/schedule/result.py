@@ -41,8 +41,10 @@ class ValveSchedule:
     Knot arrays (``t_knots_s``, ``valve_deg``, ...) are the decision grid (half a crank
     revolution apart, angle piecewise linear between knots); ``cycle_*`` arrays are one value
     per shaking cycle (its mid-time), where the simulated stroke is read as max - min.
+    ``machine`` names the scenario's machine whose valve is scheduled.
     """
 
+    machine: str
     freq_cpm: float
     added_weight_lb: float
     spring_lb_in: float
@@ -106,6 +108,7 @@ class ValveSchedule:
     def summary(self) -> dict[str, Any]:
         """Plain JSON-ready dict (the flat summary keys, plus the naive program and details)."""
         return {
+            "machine": self.machine,
             "freq_cpm": self.freq_cpm,
             "added_weight_lb": self.added_weight_lb,
             "spring_lb_in": self.spring_lb_in,
