@@ -1,4 +1,8 @@
-"""The convex valve schedule: envelope model, verification sim, tracking, CLI."""
+"""The convex valve schedule: envelope model, verification sim, tracking, CLI.
+
+The thesis's variable machine, through its network (:mod:`shakerctl.analysis.schedule.realisation`),
+checked against the closed forms of Kramer (1967), Eq. 10 and 14-15 (``tests.closed_forms``).
+"""
 
 from __future__ import annotations
 
@@ -11,15 +15,18 @@ from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
 from shakerctl.analysis.schedule import ValveSchedule, ramp_profile, schedule
-from shakerctl.analysis.schedule.envelope import VelocityModel, predict, steady_map
-from shakerctl.analysis.schedule.simulate import LpvShared, angle_path, simulate_linear
+from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict, steady_map
+from shakerctl.analysis.schedule.maxwell import planning_model
+from shakerctl.analysis.schedule.realisation import configuration, lpv_realisation
+from shakerctl.analysis.schedule.simulate import angle_path, simulate_linear
 from shakerctl.cli.app import app
 from shakerctl.errors import InputError
 from shakerctl.io import dumps
-from shakerctl.model import linear
+from shakerctl.model.assembly import body_polynomials
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in
+from tests.closed_forms import frf_variable
 
 SC = load_scenario()
 VALVE = SC.variable.valve
@@ -33,8 +40,27 @@ def _plant(weight: float = 0.0):  # noqa: ANN202
     return SC.variable.plant(68.0, weight)
 
 
+def _config(weight: float = 0.0, zeta: float | None = None):  # noqa: ANN202
+    from dataclasses import replace
+
+    mach = SC.variable if zeta is None else replace(SC.variable, beam_damping_ratio=zeta)
+    return configuration(mach, 68.0, weight)
+
+
+def _env(weight: float, omega: float) -> LpvEnvelope:
+    return LpvEnvelope(lpv_realisation(*_config(weight)), omega)
+
+
+def _closed_form_pp(omega: float, c: np.ndarray, weight: float = 0.0) -> np.ndarray:
+    p = _plant(weight)
+    return 2.0 * p.crank_throw_in * np.abs(frf_variable(omega, p.m1, p.m2, p.m3, p.k, c,
+                                                        p.c_beam))
+
+
 def _reachable(freq: float, weight: float) -> tuple[float, float]:
-    _, pp = steady_map(_plant(weight), VALVE, float(cpm_to_rad_s(freq)))
+    net, asm = _config(weight)
+    _, pp = steady_map(body_polynomials(asm, net.beam), asm.crank_throw_in, VALVE,
+                       float(cpm_to_rad_s(freq)))
     return float(pp[0]), float(pp[-1])
 
 
@@ -53,24 +79,28 @@ def _slew_ok(res: ValveSchedule) -> bool:
 # --- the envelope model ---------------------------------------------------------------------
 
 @pytest.mark.parametrize("weight", [0.0, 35.0])
-def test_velocity_realisation_matches_shared_model(weight: float) -> None:
+def test_network_realisation_matches_closed_form(weight: float) -> None:
+    """Steady state = Eq. 10; poles = the roots of its denominator (the free drift of the
+    housing and slide dropped: no pole at s = 0)."""
     plant = _plant(weight)
     om = float(cpm_to_rad_s(457.0))
-    env = VelocityModel.of(plant, om)
+    env = _env(weight, om)
     c = damping_lb_s_in(np.array([0.0, 30.0, 55.0, 62.0, 69.0]), VALVE)
     assert plant.m3 is not None
-    h = linear.frf_variable(om, plant.m1, plant.m2, plant.m3, plant.k, c, plant.c_beam)
-    np.testing.assert_allclose(env.steady_pp_in(c), linear.stroke_pp_in(h, 2.0), rtol=1e-10)
+    np.testing.assert_allclose(env.steady_pp_in(c), _closed_form_pp(om, c, weight), rtol=1e-10)
+    mt, m3, k, cb = plant.m1 + plant.m2, plant.m3, plant.k, plant.c_beam
     for cc in c:
-        ev = np.sort_complex(np.linalg.eigvals(env.a0 + cc * env.a1))
-        es = np.sort_complex(np.linalg.eigvals(linear.statespace(plant, float(cc)).A))
+        ev = np.sort_complex(np.linalg.eigvals(env.matrices(np.asarray(cc))[0]))
+        # (Mt s + C)(M3 s^2 + (C + c_b) s + K) - C^2 s
+        den = np.polysub(np.polymul([mt, cc], [m3, cc + cb, k]), [cc**2, 0.0])
+        es = np.sort_complex(np.roots(den))
         np.testing.assert_allclose(ev, es, rtol=1e-8, atol=1e-9)
 
 
 @pytest.mark.parametrize("substeps", [1, 3])
 def test_envelope_jacobian_matches_finite_differences(substeps: int) -> None:
     om = float(cpm_to_rad_s(408.0))
-    env = VelocityModel.of(_plant(35.0), om)
+    env = _env(35.0, om)
     h = np.pi / om * substeps
     theta = np.linspace(45.0, 70.0, 25)
     run = predict(env, VALVE, theta, h, with_jac=True, substeps=substeps)
@@ -84,38 +114,57 @@ def test_envelope_jacobian_matches_finite_differences(substeps: int) -> None:
     np.testing.assert_allclose(run.jac, fd, atol=1e-5 * np.abs(fd).max())
 
 
-def test_shared_model_is_affine_in_damping_and_holds_steady_state() -> None:
+def test_realisation_is_affine_in_damping_and_holds_steady_state() -> None:
     plant = _plant(0.0)
     om = float(cpm_to_rad_s(325.0))
-    LpvShared.of(plant)  # raises if not affine
+    net, asm = _config(0.0)
+    real = lpv_realisation(net, asm)
+    # affine in C: the realisation of the assembly with the valve at 3.7 lb-s/in
+    c37, f37 = asm.damping(3.7)
+    from dataclasses import replace
+
+    fixed = lpv_realisation(net, replace(asm, c=c37, f1=f37, c_valve=0.0 * asm.c_valve,
+                                         f1_valve=0.0 * asm.f1_valve))
+    a, b = real.matrices(np.asarray(3.7))
+    np.testing.assert_allclose(a, fixed.a0, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(b, fixed.b0, rtol=1e-12, atol=1e-9)
     t = np.arange(0, 13) * (np.pi / om)
     theta = np.full(t.size, 58.0)
-    sim = simulate_linear(plant, VALVE, om, t, theta)
+    sim = simulate_linear(real, VALVE, om, t, theta)
     c = damping_lb_s_in(58.0, VALVE)
     assert plant.m3 is not None
-    want = linear.stroke_pp_in(linear.frf_variable(om, plant.m1, plant.m2, plant.m3, plant.k,
-                                                   c, plant.c_beam), 2.0)
-    np.testing.assert_allclose(sim.pp_in, want, rtol=2e-3)
+    np.testing.assert_allclose(sim.pp_in, _closed_form_pp(om, c), rtol=2e-3)
 
 
-def test_lpv_correction_matches_independent_velocity_realisation() -> None:
-    """Shared realisation + C'(t) terms == velocity-level realisation, for a fast valve ramp."""
-    plant = _plant(0.0)
+def test_moving_valve_simulation_matches_second_order_equations() -> None:
+    """The realisation with C(t) == M q'' + C(t) q' + K q = F0 u + F1(t) u' + F2 u'' integrated
+    directly, for a fast valve ramp."""
     om = float(cpm_to_rad_s(325.0))
     h = np.pi / om
     t = np.arange(0, 16) * h
     theta = np.clip(np.linspace(40.0, 75.0, t.size), 0, 90)
-    sim = simulate_linear(plant, VALVE, om, t, theta)
-    env = VelocityModel.of(plant, om)
+    net, asm = _config(0.0)
+    real = lpv_realisation(net, asm)
+    sim = simulate_linear(real, VALVE, om, t, theta)
     path = angle_path(t, theta)
+    minv = np.linalg.inv(asm.m)
+    n, r = asm.n, asm.crank_throw_in
 
-    def rhs(tt: float, q: np.ndarray) -> np.ndarray:
-        c = float(damping_lb_s_in(path(tt)[0], VALVE))
-        return (env.a0 + c * env.a1) @ q + c * env.b1 * (2.0 * om * np.cos(om * tt))
+    def rhs(tt: float, z: np.ndarray) -> np.ndarray:
+        c, f1 = asm.damping(float(damping_lb_s_in(path(tt)[0], VALVE)))
+        u, du, ddu = (r * np.sin(om * tt), r * om * np.cos(om * tt),
+                      -r * om**2 * np.sin(om * tt))
+        q, qd = z[:n], z[n:]
+        qdd = minv @ (asm.f0 * u + f1 * du + asm.f2 * ddu - c @ qd - asm.k @ q)
+        return np.r_[qd, qdd]
 
-    q0 = np.imag(env.steady(damping_lb_s_in(theta[0], VALVE)))
-    sol = solve_ivp(rhs, (0, sim.t_s[-1]), q0, t_eval=sim.t_s, rtol=1e-9, atol=1e-11)
-    np.testing.assert_allclose(sim.x_beam_in, sol.y[1], atol=2e-4)
+    x0 = np.imag(LpvEnvelope(real, om).steady(damping_lb_s_in(theta[0], VALVE)))
+    q0, qd0 = real.coordinates(x0, np.asarray(0.0), np.asarray(r * om))
+    sol = solve_ivp(rhs, (0, sim.t_s[-1]), np.r_[q0, qd0], t_eval=sim.t_s, rtol=1e-9,
+                    atol=1e-11)
+    ib = asm.index(net.beam)
+    beam = asm.t[ib] @ sol.y[:n] + asm.e[ib] * r * np.sin(om * sol.t)
+    np.testing.assert_allclose(sim.x_beam_in, beam, atol=2e-4)
 
 
 # --- tracking (quality targets) ---------------------------------------------------------------
@@ -290,7 +339,7 @@ def test_cli_extended_uses_the_diagnosis(monkeypatch: pytest.MonkeyPatch) -> Non
     from shakerctl.analysis.schedule import core
     from shakerctl.effects import EFFECTS
 
-    monkeypatch.setattr(core, "chosen_effect", lambda sc: (
+    monkeypatch.setattr(core, "chosen_effect", lambda sc, machine: (
         EFFECTS["rod_kinematics"].default(), 0.02, "rod_kinematics"))
     r = runner.invoke(app, ["schedule", "--ramp", "0.4:1.1:1", "--hold", "0.5", "--model",
                             "extended", "--json"])
@@ -304,7 +353,7 @@ def test_cli_extended_uses_the_diagnosis(monkeypatch: pytest.MonkeyPatch) -> Non
 def test_cli_extended_unavailable_exit_2(monkeypatch: pytest.MonkeyPatch) -> None:
     from shakerctl.analysis.schedule import core
 
-    def fail(sc):  # noqa: ANN001, ANN202
+    def fail(sc, machine):  # noqa: ANN001, ANN202
         raise InputError("--model extended: the extended model chosen by `shakerctl "
                          "diagnose` is not available (test)")
 
@@ -325,7 +374,7 @@ def test_reading_only_diagnosis_keeps_baseline_dynamics(monkeypatch: pytest.Monk
                          chosen=SimpleNamespace(effect="sensor_gain",
                                                 params={"accel_gain": 2.8}))
     monkeypatch.setattr(diag_pkg, "diagnose", lambda path, sc, cv=False: {"variable": md})
-    effect, zeta, name = chosen_effect(SC)
+    effect, zeta, name = chosen_effect(SC, "variable")
     assert effect is None and zeta == 0.02
     assert name.startswith("sensor_gain") and "dynamics unchanged" in name
 
@@ -344,7 +393,7 @@ def test_combined_diagnosis_keeps_the_effect_drops_the_gain(
                                                 params={"hydraulic_stiffness_lb_in": 900.0,
                                                         "accel_gain": 3.1}))
     monkeypatch.setattr(diag_pkg, "diagnose", lambda path, sc, cv=False: {"variable": md})
-    effect, zeta, name = chosen_effect(SC)
+    effect, zeta, name = chosen_effect(SC, "variable")
     assert effect == FluidCompliance(900.0) and zeta == 0.02
     assert name == "fluid_compliance+sensor_gain"
 
@@ -357,20 +406,25 @@ def _zeta_plant(weight: float = 0.0, zeta: float = 0.02):  # noqa: ANN202
     return replace(SC.variable, beam_damping_ratio=zeta).plant(68.0, weight)
 
 
+def _maxwell_env(weight: float, omega: float, k_h: float, zeta: float = 0.02) -> LpvEnvelope:
+    from shakerctl.effects import FluidCompliance
+
+    return planning_model(*_config(weight, zeta), omega, FluidCompliance(k_h))
+
+
 @pytest.mark.parametrize("k_h", [800.0, 1800.0, 4000.0, 2.0e4])
 @pytest.mark.parametrize("freq,weight", [(408.0, 0.0), (535.0, 35.0)])
 def test_maxwell_envelope_steady_state_matches_shared_solver(k_h: float, freq: float,
                                                              weight: float) -> None:
     """Constant C: the 4-state envelope is the fluid-compliance steady state of the solver."""
     from shakerctl.analysis import dynamics, harmonic
-    from shakerctl.analysis.schedule.maxwell import MaxwellModel
     from shakerctl.analysis.steady import steady_states
     from shakerctl.effects import FluidCompliance
 
     plant = _zeta_plant(weight)
     om = float(cpm_to_rad_s(freq))
     c = damping_lb_s_in(np.array([0.0, 40.0, 55.0, 62.0, 66.0, 69.0, 90.0]), VALVE)
-    env = MaxwellModel.of(plant, om, k_h)
+    env = _maxwell_env(weight, om, k_h)
     mine = env.steady_pp_in(c)
     model = dynamics.build_model([plant] * c.size, c, FluidCompliance(k_h))
     h, _ = harmonic.beam_and_slide_frf(model, np.full((c.size, 1), om))
@@ -384,11 +438,9 @@ def test_maxwell_envelope_steady_state_matches_shared_solver(k_h: float, freq: f
 @pytest.mark.parametrize("k_h", [1e6, 1e8])
 def test_maxwell_envelope_stiff_spring_is_the_three_state_model(k_h: float) -> None:
     """``k_h -> inf``: steady map, ramp envelope and slow poles tend to the 3-state model."""
-    from shakerctl.analysis.schedule.maxwell import MaxwellModel
-
-    plant = _zeta_plant(0.0)
     om = float(cpm_to_rad_s(408.0))
-    env4, env3 = MaxwellModel.of(plant, om, k_h), VelocityModel.of(plant, om)
+    env4 = _maxwell_env(0.0, om, k_h)
+    env3 = LpvEnvelope(lpv_realisation(*_config(0.0, 0.02)), om)
     c = damping_lb_s_in(np.linspace(0.0, 90.0, 19), VALVE)
     # first-order term of Z = C k_h / (k_h + jwC) = C (1 - jwC / k_h + ...)
     bound = om * float(c.max()) / k_h
@@ -406,10 +458,9 @@ def test_maxwell_envelope_stiff_spring_is_the_three_state_model(k_h: float) -> N
 
 
 def test_revolution_stroke_jacobian_matches_finite_differences() -> None:
-    from shakerctl.analysis.schedule.maxwell import MaxwellModel
 
     om = float(cpm_to_rad_s(408.0))
-    env = MaxwellModel.of(_zeta_plant(35.0), om, 800.0)
+    env = _maxwell_env(35.0, om, 800.0)
     h = np.pi / om
     theta = np.linspace(45.0, 68.0, 25)
     run = predict(env, VALVE, theta, h, with_jac=True, substeps=4)
@@ -432,10 +483,9 @@ def test_fluid_compliance_is_planned_on_the_extended_model(
     """
     from shakerctl.analysis.schedule import core
     from shakerctl.analysis.schedule.extended import simulate_extended
-    from shakerctl.analysis.schedule.maxwell import MaxwellModel
     from shakerctl.effects import FluidCompliance
 
-    monkeypatch.setattr(core, "chosen_effect", lambda sc: (
+    monkeypatch.setattr(core, "chosen_effect", lambda sc, machine: (
         FluidCompliance(800.0), 0.02, "fluid_compliance+sensor_gain"))
     ramp = (0.3, 1.2, 4.0)
     res = schedule(ramp, freq_cpm=408.0, model="extended", scenario=SC)
@@ -448,7 +498,7 @@ def test_fluid_compliance_is_planned_on_the_extended_model(
     e = (res.cycle_predicted_pp_in - res.cycle_simulated_pp_in)[2:]
     assert np.sqrt(np.mean(e**2)) <= 1e-4 * res.end_pp_in
     # the reachable range is the fluid-compliance model's (closed valve 2.14 in, linear 1.43)
-    env = MaxwellModel.of(_zeta_plant(0.0), float(cpm_to_rad_s(408.0)), 800.0)
+    env = _maxwell_env(0.0, float(cpm_to_rad_s(408.0)), 800.0)
     ends = env.steady_pp_in(damping_lb_s_in(np.array([0.0, VALVE.closed_deg]), VALVE))
     assert res.reachable_pp_in == pytest.approx(tuple(ends), rel=1e-12)
     assert res.reachable_pp_in[1] > 1.4 * _reachable(408.0, 0.0)[1]
@@ -469,7 +519,7 @@ def test_fluid_compliance_other_ramp(monkeypatch: pytest.MonkeyPatch) -> None:
     from shakerctl.analysis.schedule import core
     from shakerctl.effects import FluidCompliance
 
-    monkeypatch.setattr(core, "chosen_effect", lambda sc: (
+    monkeypatch.setattr(core, "chosen_effect", lambda sc, machine: (
         FluidCompliance(800.0), 0.02, "fluid_compliance+sensor_gain"))
     res = schedule((0.3, 1.2, 2.0), freq_cpm=535.0, model="extended", scenario=SC)
     assert res.status == "optimal" and _slew_ok(res)
