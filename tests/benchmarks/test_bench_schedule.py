@@ -16,7 +16,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from shakerctl.analysis.schedule import schedule
-from shakerctl.analysis.schedule.envelope import VelocityModel, predict, steady_map
+from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict, steady_map
 from shakerctl.analysis.schedule.program import (
     MU_RATE,
     MU_SMOOTH,
@@ -24,6 +24,8 @@ from shakerctl.analysis.schedule.program import (
     naive_program,
     scp_program,
 )
+from shakerctl.analysis.schedule.realisation import configuration, lpv_realisation
+from shakerctl.model.assembly import body_polynomials
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 
@@ -33,10 +35,11 @@ RATE = 30.0
 
 def _problem(weight: float) -> tuple:  # noqa: ANN401
     sc = load_scenario()
-    plant = sc.variable.plant(68.0, weight)
+    net, asm = configuration(sc.variable, 68.0, weight)
     om = float(cpm_to_rad_s(FREQ))
-    env = VelocityModel.of(plant, om)
-    g, pp = steady_map(plant, sc.variable.valve, om)
+    env = LpvEnvelope(lpv_realisation(net, asm), om)
+    g, pp = steady_map(body_polynomials(asm, net.beam), asm.crank_throw_in, sc.variable.valve,
+                       om)
     lo, hi = float(pp[0]), float(pp[-1])
     h = np.pi / om
     t = np.arange(int(np.ceil(9.0 / h)) + 1) * h

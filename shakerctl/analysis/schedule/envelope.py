@@ -214,11 +214,15 @@ def predict(model: LpvEnvelope, valve: ValveParams, theta: NDArray[np.float64], 
     sens[:, 0] = dq0
     jac = np.zeros((n + 1, n + 1))
     out = model.real.out
-    unit = np.conj(x_knots) / np.maximum(amp, 1e-12)
-    jac[0] = 2.0 * np.real(unit[0] * (out @ sens))
+    nz = np.flatnonzero(out)
+    # the beam's sensitivity: one state's row (scaled) when the beam reads a single state
+    one = int(nz[0]) if nz.size == 1 else -1
+    gain = float(out[one]) if one >= 0 else 1.0
+    unit = gain * np.conj(x_knots) / np.maximum(amp, 1e-12)
+    jac[0] = 2.0 * np.real(unit[0] * (sens[one] if one >= 0 else out @ sens))
     sens_x = np.zeros((ns + 1, n + 1), dtype=complex) if revolution else None
     if sens_x is not None:
-        sens_x[0] = out @ sens
+        sens_x[0] = sens[one] if one >= 0 else out @ sens
     for k in range(ns):
         knot = k // m
         # only columns <= knot + 1 are non-zero (causality): propagate just those
@@ -227,11 +231,13 @@ def predict(model: LpvEnvelope, valve: ValveParams, theta: NDArray[np.float64], 
         sens[:, knot] += w_lo[k] * g[k]
         sens[:, knot + 1] += w_hi[k] * g[k]
         if sens_x is not None or (k + 1) % m == 0:
-            row = out @ sens[:, :cols]
+            row = sens[one, :cols] if one >= 0 else out @ sens[:, :cols]
             if sens_x is not None:
                 sens_x[k + 1, :cols] = row
             if (k + 1) % m == 0:
                 jac[knot + 1, :cols] = 2.0 * np.real(unit[knot + 1] * row)
+    if sens_x is not None and one >= 0:
+        sens_x *= gain
     if sens_x is not None:
         jac[1:-1] = _revolution_pp(xs, hs, model.omega, m, sens_x)[1]
     return EnvelopeRun(pp, jac)
