@@ -96,9 +96,9 @@ def schedule(
         "--max-rate", help="Valve slew limit, deg/s (default: a small electric quarter-turn "
                            "actuator, 90 deg in 3 s).")] = DEFAULT_RATE_DEG_S,
     model: Annotated[str, typer.Option(
-        "--model", help="Verification model: linear (shared model) or extended (the model "
-                        "`shakerctl diagnose` chooses for the scenario's measured data; runs "
-                        "the diagnosis, which takes about half a minute).")] = "linear",
+        "--model", help="Verification model: linear (the network's model) or extended (the "
+                        "model `shakerctl diagnose` chooses for the scenario's measured data; "
+                        "runs the diagnosis, which takes about half a minute).")] = "linear",
     out: Annotated[Path | None, typer.Option(
         "--out", parser=path_value, metavar="DIR",
         help="Directory for schedule.csv, schedule.json and schedule.svg (written as one "
