@@ -299,3 +299,12 @@ def test_extended_baseline_through_the_network_matches() -> None:
     lin = simulate_linear(real, mach.valve, om, t, theta)
     ext = simulate_extended(mach.plant(68.0, 0.0), mach.valve, om, t, theta, None)
     np.testing.assert_allclose(ext.pp_in, lin.pp_in, atol=3e-3)
+
+
+def test_stroke_falling_with_the_valve_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    from shakerctl.analysis.schedule import core
+
+    monkeypatch.setattr(core, "steady_map", lambda *a, **k: (np.linspace(0.0, 69.0, 5),
+                                                              np.linspace(2.0, 1.0, 5)))
+    with pytest.raises(InputError, match="falls as the valve closes on machine 'hitch'"):
+        schedule((0.3, 1.0, 4.0), scenario=HITCH)

@@ -187,7 +187,7 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
             ext_effect if isinstance(ext_effect, tuple | list) else (ext_effect,))
         detail = {"effect": name, "params": {e.name: e.params() for e in effs},
                   "beam_damping_ratio": (ext_zeta if ext_zeta is not None
-                                         else getattr(mach, "beam_damping_ratio", 0.0))}
+                                         else mach.beam_damping_ratio)}
     valve = mach.valve
     assert valve is not None  # a machine with a valve dashpot has its valve law
     spring = float(spring_lb_in) if spring_lb_in is not None else sc.grid(which).spring_lb_in[0]
@@ -221,8 +221,11 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
                                  plan_asm.crank_throw_in, valve, omega,
                                  env=None if fc is None else env)
     if np.any(np.diff(map_pp) < 0):
-        raise InputError(f"the steady stroke is not monotone in the valve angle at "
-                         f"{freq_cpm:g} cpm (near a beam resonance); no schedule")
+        why = (f"falls as the valve closes on machine {which!r}; the schedule needs a stroke "
+               "that grows with the valve angle" if np.all(np.diff(map_pp) <= 0) else
+               f"is not monotone in the valve angle of machine {which!r} (near a beam "
+               "resonance)")
+        raise InputError(f"the steady stroke at {freq_cpm:g} cpm {why}; no schedule")
     lo, hi = float(map_pp[0]), float(map_pp[-1])
     requested = ramp_profile(t, start, end, seconds, profile)
     target = np.clip(requested, lo, hi)
