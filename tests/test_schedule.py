@@ -416,7 +416,7 @@ def _maxwell_env(weight: float, omega: float, k_h: float, zeta: float = 0.02) ->
 @pytest.mark.parametrize("freq,weight", [(408.0, 0.0), (535.0, 35.0)])
 def test_maxwell_envelope_steady_state_matches_shared_solver(k_h: float, freq: float,
                                                              weight: float) -> None:
-    """Constant C: the 4-state envelope is the fluid-compliance steady state of the solver."""
+    """Constant C: the Maxwell envelope is the fluid-compliance steady state of the solver."""
     from shakerctl.analysis import dynamics, harmonic
     from shakerctl.analysis.steady import steady_states
     from shakerctl.effects import FluidCompliance
@@ -437,7 +437,7 @@ def test_maxwell_envelope_steady_state_matches_shared_solver(k_h: float, freq: f
 
 @pytest.mark.parametrize("k_h", [1e6, 1e8])
 def test_maxwell_envelope_stiff_spring_is_the_three_state_model(k_h: float) -> None:
-    """``k_h -> inf``: steady map, ramp envelope and slow poles tend to the 3-state model."""
+    """``k_h -> inf``: steady map, ramp envelope and slow poles tend to the network's model."""
     om = float(cpm_to_rad_s(408.0))
     env4 = _maxwell_env(0.0, om, k_h)
     env3 = LpvEnvelope(lpv_realisation(*_config(0.0, 0.02)), om)

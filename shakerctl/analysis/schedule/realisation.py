@@ -18,9 +18,10 @@ Kramer (1967) Fig. 14) gives displacement directions ``z`` with ``K z = 0``: the
 are pure integrals of the velocities and act on nothing (``K y`` does not see them).  When the
 beam does not see them either (``T_beam z = 0``) they are dropped: with ``W`` an orthonormal
 basis of the range of ``K`` the position states are ``a = W' y`` (``y = W a`` up to the
-drift) and ``K y = K W a``.  The reduced system has the same beam response and no pole at
-``s = 0``, so the steady map and the integration see only the modes the crank can move the
-beam with.  When the beam does see a free direction the positions are kept whole.
+drift) and ``K y = K W a``.  The reduced system has the same beam response without the
+drift's poles at ``s = 0`` (unobservable from the beam), so the steady map and the integration
+see only the modes that move the beam.  When the beam does see a free direction the positions
+are kept whole (the steady map, at ``w > 0``, is unaffected by a pole at ``s = 0``).
 
 The same realisation serves the stroke envelope (:mod:`.envelope`, the optimiser's model) and
 the verification simulation (:mod:`.simulate`); :mod:`.maxwell` adds the fluid compliance's
