@@ -427,8 +427,10 @@ def test_maxwell_envelope_steady_state_matches_shared_solver(k_h: float, freq: f
     env = _maxwell_env(weight, om, k_h)
     mine = env.steady_pp_in(c)
     model = dynamics.build_model([plant] * c.size, c, FluidCompliance(k_h))
-    h, _ = harmonic.beam_and_slide_frf(model, np.full((c.size, 1), om))
-    np.testing.assert_allclose(mine, 2.0 * np.abs(h[:, 0]) * plant.crank_throw_in, rtol=1e-9)
+    # the solver's first harmonic of the beam: rfft of R sin has |U_1| = n R / 2
+    sp = harmonic.spectra(model, np.full(c.size, om), 256)
+    beam = sp.bodies[:, model.layout.bodies.index(model.layout.beam), 1]
+    np.testing.assert_allclose(mine, 4.0 * np.abs(beam) / 256, rtol=1e-9)
     r = steady_states(plant, np.full(c.size, freq), c, FluidCompliance(k_h), SC.measurement)
     # the solver reads max - min of 1024 samples a period: low by at most 1 - cos(pi / 1024)
     np.testing.assert_allclose(mine, r.stroke_pp_in, rtol=1.0 - np.cos(np.pi / 1024))
