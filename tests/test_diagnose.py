@@ -92,7 +92,8 @@ def test_harmonic_engine_matches_steady_state() -> None:
     """rod_kinematics and fluid_compliance: the candidates' evaluators (a table with a
     different parameter per point) give :func:`shakerctl.analysis.steady.steady_states` (the
     shared model) point by point."""
-    from shakerctl.analysis.diagnose.candidates import Context, catalogue
+    from shakerctl.analysis.diagnose.candidates import catalogue
+    from shakerctl.analysis.diagnose.context import Context
     from shakerctl.analysis.steady import steady_states
     from shakerctl.effects import FluidCompliance, RodKinematics
 
@@ -106,7 +107,7 @@ def test_harmonic_engine_matches_steady_state() -> None:
              np.array([1.0, 5.0, 30.0, 2.0]))):
         mach = sc.constant if machine == "constant" else sc.variable
         ctx = Context(mach, gen.BEAM_DAMPING_RATIO, sc.measurement)
-        cand = next(c for c in catalogue(machine) if c.name == effect.name)
+        cand = next(c for c in catalogue(machine, machine == "variable") if c.name == effect.name)
         s, a = cand.evaluate(ctx, f, k, w, local, np.array(values)[:, None])
         mach = dataclasses.replace(mach, beam_damping_ratio=gen.BEAM_DAMPING_RATIO)
         for i in range(len(f)):
@@ -128,11 +129,12 @@ def _dataset(machine: str, effect: str, seed: int) -> gen.Dataset:
 def _true_score(ds: gen.Dataset, md: MachineDiagnosis) -> float:
     """The score of the TRUE model (hidden parameters and the generator's per-angle damping,
     exact fast steady state), with the parameter count of the fitted effect."""
-    from shakerctl.analysis.diagnose.candidates import Context, catalogue
+    from shakerctl.analysis.diagnose.candidates import catalogue
+    from shakerctl.analysis.diagnose.context import Context
     from shakerctl.analysis.diagnose.core import _chi2, score
 
     prob = md.problem
-    cand = next(c for c in catalogue(ds.machine) if c.name == ds.effect)
+    cand = next(c for c in catalogue(ds.machine, ds.machine == "variable") if c.name == ds.effect)
     ctx = Context(ds.scenario.machine(ds.machine), gen.BEAM_DAMPING_RATIO,
                   ds.scenario.measurement)
     theta = np.tile([ds.params[p.name] for p in cand.params], (prob.n, 1)).reshape(
@@ -222,7 +224,8 @@ def test_rod_kinematics_unidentifiable_from_strokes() -> None:
 def test_table_cache_changes_no_result() -> None:
     """A whole-range table (the one cache of the diagnosis) is bitwise the table a fresh
     build gives, after other builds: the cache only saves time."""
-    from shakerctl.analysis.diagnose.candidates import Context, catalogue
+    from shakerctl.analysis.diagnose.candidates import catalogue
+    from shakerctl.analysis.diagnose.context import Context
     from shakerctl.analysis.diagnose.fit import build_table, clear_table_cache, make_problem
 
     ds = _dataset("constant", "clearance", 0)
@@ -230,7 +233,7 @@ def test_table_cache_changes_no_result() -> None:
     ctx = Context(dataclasses.replace(ds.scenario.constant,
                                       beam_damping_ratio=gen.BEAM_DAMPING_RATIO),
                   gen.BEAM_DAMPING_RATIO, ds.scenario.measurement)
-    cand = next(c for c in catalogue("constant") if c.name == "clearance")
+    cand = next(c for c in catalogue("constant", False) if c.name == "clearance")
     first = build_table(cand, prob, ctx)
     build_table(cand, prob, ctx, box=((0.2, 0.6), (0.1, 0.5)), nodes=4)  # another build
     clear_table_cache()
@@ -442,13 +445,14 @@ def test_score_is_the_floored_gaussian_likelihood() -> None:
 def test_combined_table_is_the_effects_with_a_gain() -> None:
     """``fluid_compliance+sensor_gain``: its table (built from the effect's, no steady state
     of its own) equals the combination evaluated directly at the nodes."""
-    from shakerctl.analysis.diagnose.candidates import Context, catalogue
+    from shakerctl.analysis.diagnose.candidates import catalogue
+    from shakerctl.analysis.diagnose.context import Context
     from shakerctl.analysis.diagnose.fit import build_table, make_problem
 
     ds = _dataset("variable", "fluid_compliance", 0)
     prob = make_problem(parse_measured(ds.csv_text, "gen")["variable"], ds.scenario.measurement)
     ctx = Context(ds.scenario.variable, gen.BEAM_DAMPING_RATIO, ds.scenario.measurement)
-    cand = next(c for c in catalogue("variable") if c.name == "fluid_compliance+sensor_gain")
+    cand = next(c for c in catalogue("variable", True) if c.name == "fluid_compliance+sensor_gain")
     assert cand.effect == "fluid_compliance" and cand.base is not None
     tab = build_table(cand, prob, ctx)
     ln_c, phi_h, phi_g = tab.axes

@@ -46,8 +46,9 @@ def baseline(plant, freq, damping):
 def test_registry_names_machines_params():
     assert set(EFFECTS) == {"clearance", "rod_kinematics", "coulomb_friction",
                             "orifice_quadratic", "fluid_compliance"}
-    assert {c.name for c in effects_for("constant")} == {"clearance", "rod_kinematics"}
-    assert len(effects_for("variable")) == 5
+    assert {c.name for c in effects_for(CON.plant(38.0).network)} == {"clearance",
+                                                                       "rod_kinematics"}
+    assert len(effects_for(VAR.plant(68.0).network)) == 5
     names = {"clearance": ["gap_in", "contact_stiffness_lb_in"],
              "rod_kinematics": ["rod_length_in"], "coulomb_friction": ["friction_lb"],
              "orifice_quadratic": [], "fluid_compliance": ["hydraulic_stiffness_lb_in"]}
@@ -109,9 +110,9 @@ def test_damper_laws():
                                     CoulombFriction(0.0), FluidCompliance(math.inf)])
 @pytest.mark.parametrize("machine", ["constant", "variable"])
 def test_switched_off_is_exactly_the_baseline(effect, machine):
-    if effect is not None and machine not in effect.machines:
-        pytest.skip("effect does not apply")
     mach = CON if machine == "constant" else VAR
+    if effect is not None and not effect.applies_to(mach.plant(68.0).network):
+        pytest.skip("effect does not apply")
     plant = mach.plant(68.0, 35.0)
     damping = None if machine == "constant" else 4.0
     r = steady_states(plant, FREQ, damping, effect, MEAS)
@@ -130,9 +131,9 @@ def test_switched_off_is_exactly_the_baseline(effect, machine):
 ])
 @pytest.mark.parametrize("machine", ["constant", "variable"])
 def test_effect_limit_approaches_the_baseline(effect, rtol, machine):
-    if machine not in effect.machines:
-        pytest.skip("effect does not apply")
     mach = CON if machine == "constant" else VAR
+    if not effect.applies_to(mach.plant(68.0).network):
+        pytest.skip("effect does not apply")
     plant = mach.plant(52.0 if machine == "constant" else 68.0, 0.0)
     damping = None if machine == "constant" else 3.0
     freq = FREQ[[0, 2, 4]]

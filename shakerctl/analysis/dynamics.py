@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.effects.base import Effect
 from shakerctl.effects.clearance import Clearance, contact_damping, contact_force
-from shakerctl.effects.fluid_compliance import FluidCompliance
+from shakerctl.effects.fluid_compliance import FluidCompliance, maxwell_rates
 from shakerctl.model.assembly import Assembly, assemble, incidence
 from shakerctl.model.network import Network, ValveDashpot
 from shakerctl.model.params import Plant
@@ -257,15 +257,21 @@ class Model:
             return a, g
         lay = self.layout
         cv = self.col_valve
+        one, zero = np.ones_like(self.coeff), np.zeros_like(self.coeff)
         if self.maxwell:
+            # the Maxwell law's coefficients, read off the law at unit values
             m = lay.maxwell
-            a[:, m, :] += cv * self.k_h
-            a[m, :, :] += lay.vr_row[:, None]
-            a[m, m, :] -= self.k_h / self.coeff
-            g[m, 1, :] += lay.vr_ud
+            f_s, ds_s = maxwell_rates(zero, one, self.k_h, self.coeff)
+            _, ds_v = maxwell_rates(one, zero, self.k_h, self.coeff)
+            a[:, m, :] += cv * f_s
+            a[m, :, :] += lay.vr_row[:, None] * ds_v
+            a[m, m, :] += ds_s
+            g[m, 1, :] += lay.vr_ud * ds_v
         else:
-            a += cv[:, None, :] * lay.vr_row[None, :, None] * self.coeff
-            g[:, 1, :] += cv * lay.vr_ud * self.coeff
+            # a linear law's force per unit relative velocity (the viscous C)
+            c = (self.damper if self.damper.linear else _BASE).damper_force(one, self.coeff)
+            a += cv[:, None, :] * lay.vr_row[None, :, None] * c
+            g[:, 1, :] += cv * lay.vr_ud * c
         return a, g
 
 
@@ -500,8 +506,7 @@ def rhs(model: Model, t: FArray, x: FArray, omega: FArray,
         vr[:] = np.nan
     else:
         if model.maxwell:
-            force = model.k_h * x[lay.maxwell]
-            out[lay.maxwell] = vr - force / model.coeff
+            force, out[lay.maxwell] = maxwell_rates(vr, x[lay.maxwell], model.k_h, model.coeff)
         else:
             force = model.law.damper_force(vr, model.coeff)
         for i, c in plan.valve_rows:
@@ -542,6 +547,15 @@ def _linear_part(a: FArray, g: FArray, nz: NDArray[np.bool_], x: FArray, u: FArr
             if nz[i, j]:
                 for c in range(b):
                     out[i, c] += a[i, j, c] * x[j, c]
+
+
+def warm() -> None:
+    """Compile (or load from numba's cache) the kernel of :func:`rhs` in this process (before
+    forking workers, which then inherit it)."""
+    x = np.zeros((2, 1))
+    _linear_part(np.zeros((2, 2, 1)), np.zeros((2, 3, 1)), np.zeros((2, 2), bool), x,
+                 np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(2), 0.0, np.empty((2, 1)),
+                 np.empty(1))
 
 
 def fastest_rates(model: Model, omega: FArray, v_rel_amp: FArray) -> tuple[FArray, FArray]:

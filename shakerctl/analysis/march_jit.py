@@ -38,6 +38,7 @@ import numpy as np
 
 from shakerctl.analysis.affine import is_affine, mode_jacobians
 from shakerctl.analysis.dynamics import FArray, Model, rhs
+from shakerctl.analysis.dynamics import warm as warm_rhs
 from shakerctl.effects.base import Effect
 
 
@@ -93,6 +94,7 @@ def warm() -> None:
     Called before forking workers: a forked worker inherits the compiled kernel, where
     otherwise every worker of every pool would load it again (about 2 s each here).
     """
+    warm_rhs()
     n = 4
     z = np.zeros((1, 3, n, n))
     _march(z, np.zeros((1, 3, n, 4)), np.ones(1), np.ones(1), 1.0, 2, 2, np.zeros((1, n)),

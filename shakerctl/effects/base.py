@@ -35,10 +35,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import ClassVar, Literal
+from typing import TYPE_CHECKING, ClassVar, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from shakerctl.model.network import Network
 
 Slot = Literal["kinematics", "link", "damper"]
 FArray = NDArray[np.float64]
@@ -52,8 +55,6 @@ class Effect:
 
     name
         the fixed catalogue name (``"clearance"``, ...).
-    machines
-        the machines it applies to (``("constant", "variable")`` or ``("variable",)``).
     slot
         which part of the model it replaces: ``"kinematics"``, ``"link"`` or ``"damper"``.
     linear
@@ -73,7 +74,6 @@ class Effect:
     """
 
     name: ClassVar[str] = ""
-    machines: ClassVar[tuple[str, ...]] = ()
     slot: ClassVar[Slot] = "damper"
     linear: ClassVar[bool] = True
     param_ranges: ClassVar[dict[str, tuple[float, float]]] = {}
@@ -96,8 +96,11 @@ class Effect:
         """The effect at its :attr:`initial` parameter values."""
         return cls(**cls.initial)
 
-    def applies_to(self, machine: str) -> bool:
-        return machine in self.machines
+    @classmethod
+    def applies_to(cls, network: Network) -> bool:
+        """Whether the machine has the element the effect acts on: every machine has a crank
+        (kinematics, link); a damper law needs a valve dashpot."""
+        return cls.slot != "damper" or network.has_valve
 
     def is_off(self) -> bool:
         """True when the parameters put the effect in its exact linear/baseline limit."""
@@ -149,9 +152,9 @@ def register(cls: type[Effect]) -> type[Effect]:
     return cls
 
 
-def effects_for(machine: str) -> list[type[Effect]]:
-    """The registered effects that apply to ``machine`` (``"constant"`` or ``"variable"``)."""
-    return [cls for cls in EFFECTS.values() if machine in cls.machines]
+def effects_for(network: Network) -> list[type[Effect]]:
+    """The registered effects that apply to the machine of ``network``."""
+    return [cls for cls in EFFECTS.values() if cls.applies_to(network)]
 
 
 def geometric_mid(lo: float, hi: float) -> float:

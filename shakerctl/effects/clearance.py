@@ -42,7 +42,6 @@ class Clearance(Effect):
     contact_stiffness_lb_in: float = 3.0e4
 
     name: ClassVar[str] = "clearance"
-    machines: ClassVar[tuple[str, ...]] = ("constant", "variable")
     slot: ClassVar[Slot] = "link"
     linear: ClassVar[bool] = False
     param_ranges: ClassVar[dict[str, tuple[float, float]]] = {

@@ -36,7 +36,6 @@ class CoulombFriction(Effect):
     friction_lb: float = 60.0
 
     name: ClassVar[str] = "coulomb_friction"
-    machines: ClassVar[tuple[str, ...]] = ("variable",)
     slot: ClassVar[Slot] = "damper"
     linear: ClassVar[bool] = False
     param_ranges: ClassVar[dict[str, tuple[float, float]]] = {"friction_lb": (40.0, 100.0)}

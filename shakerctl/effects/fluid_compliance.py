@@ -31,7 +31,6 @@ class FluidCompliance(Effect):
     hydraulic_stiffness_lb_in: float = 1800.0
 
     name: ClassVar[str] = "fluid_compliance"
-    machines: ClassVar[tuple[str, ...]] = ("variable",)
     slot: ClassVar[Slot] = "damper"
     linear: ClassVar[bool] = True
     param_ranges: ClassVar[dict[str, tuple[float, float]]] = {
@@ -48,6 +47,14 @@ class FluidCompliance(Effect):
     def impedance(self, omega: ArrayLike, damping_lb_s_in: ArrayLike) -> NDArray[np.complex128]:
         """``Z(jw) = C k_h / (k_h + jw C)`` (lb-s/in, complex), broadcasting."""
         return maxwell_impedance(omega, damping_lb_s_in, self.hydraulic_stiffness_lb_in)
+
+
+def maxwell_rates(v_rel: ArrayLike, s: ArrayLike, k_h: ArrayLike, c: ArrayLike
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The Maxwell element's force and its spring's deflection rate:
+    ``F = k_h s``, ``s' = v_rel - F / C`` (the time-domain law; see the module docstring)."""
+    force = np.asarray(np.asarray(k_h) * np.asarray(s))
+    return force, np.asarray(np.asarray(v_rel) - force / np.asarray(c))
 
 
 def maxwell_impedance(omega: ArrayLike, c: ArrayLike, k_h: float) -> NDArray[np.complex128]:

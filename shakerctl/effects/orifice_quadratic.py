@@ -29,7 +29,6 @@ class OrificeQuadratic(Effect):
     """Quadratic damper law; ``damping_lb_s_in`` carries ``c2`` (lb-s^2/in^2)."""
 
     name: ClassVar[str] = "orifice_quadratic"
-    machines: ClassVar[tuple[str, ...]] = ("variable",)
     slot: ClassVar[Slot] = "damper"
     linear: ClassVar[bool] = False
     damping_meaning: ClassVar[str] = ("quadratic coefficient c2 (lb-s^2/in^2), "

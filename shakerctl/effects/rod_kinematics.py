@@ -33,7 +33,6 @@ class RodKinematics(Effect):
     rod_length_in: float = 7.0
 
     name: ClassVar[str] = "rod_kinematics"
-    machines: ClassVar[tuple[str, ...]] = ("constant", "variable")
     slot: ClassVar[Slot] = "kinematics"
     linear: ClassVar[bool] = True
     param_ranges: ClassVar[dict[str, tuple[float, float]]] = {"rod_length_in": (4.0, 12.0)}

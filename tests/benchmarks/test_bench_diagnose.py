@@ -21,7 +21,8 @@ import time
 import numpy as np
 
 from shakerctl.analysis.diagnose import diagnose
-from shakerctl.analysis.diagnose.candidates import Context, catalogue
+from shakerctl.analysis.diagnose.candidates import catalogue
+from shakerctl.analysis.diagnose.context import Context
 from shakerctl.analysis.diagnose.fit import clear_table_cache, make_problem
 from shakerctl.analysis.measured import load_measured
 from shakerctl.model.scenario import default_scenario_path, load_scenario
@@ -40,7 +41,7 @@ def _straightforward_estimate() -> float:
         ctx = Context(dataclasses.replace(sc.thesis_machine(name), beam_damping_ratio=0.02), 0.02,
                       sc.measurement)
         n_freq = len(np.unique(prob.freq))
-        for cand in catalogue(name):
+        for cand in catalogue(name, name == "variable"):
             theta = np.tile([p.to_phys(0.5) for p in cand.params], (prob.n, 1)).reshape(
                 prob.n, cand.n_global)
             local = None if cand.local is None else np.full(prob.n, float(

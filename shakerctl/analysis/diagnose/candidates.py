@@ -21,16 +21,15 @@ state (:mod:`.nonlinear`).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from shakerctl.analysis.diagnose import nonlinear
+from shakerctl.analysis.diagnose.context import Context, Evaluator
 from shakerctl.effects import EFFECTS, FluidCompliance, RodKinematics
 from shakerctl.effects.base import Effect
-from shakerctl.model.params import ConstantMachine, VariableMachine
-from shakerctl.model.scenario import MeasurementModel
 
 Arr = NDArray[np.float64]
 
@@ -64,17 +63,6 @@ class ParamSpec:
         return self.hi - self.lo
 
 
-@dataclass(frozen=True)
-class Context:
-    """What every evaluation needs besides the parameters."""
-
-    machine: ConstantMachine | VariableMachine
-    beam_damping_ratio: float
-    measurement: MeasurementModel
-
-
-# evaluate(ctx, freq_cpm, spring_lb_in, added_weight_lb, local (n,) or None, theta (n, d))
-Evaluator = Callable[[Context, Arr, Arr, Arr, Arr | None, Arr], tuple[Arr, Arr]]
 
 
 #: numerical tolerance of a score: how far it moves when the rounding of the machine changes
@@ -208,10 +196,10 @@ def with_gain(base: Candidate) -> Candidate:
         prior_penalty=base.prior_penalty + SENSOR_PRIOR_PENALTY, base=base)
 
 
-#: the combinations evaluated on each machine (the effects the thesis's data point to:
-#: clearance for the constant machine's accelerations, fluid compliance for the variable
-#: machine's closed-valve strokes), each with a gain error of the acceleration chain
-COMBINED = {"constant": ("clearance",), "variable": ("clearance", "fluid_compliance")}
+#: the combinations evaluated on a machine without and with a valve (the effects the thesis's
+#: data point to: clearance for the constant machine's accelerations, fluid compliance for the
+#: variable machine's closed-valve strokes), each with a gain error of the acceleration chain
+COMBINED = {False: ("clearance",), True: ("clearance", "fluid_compliance")}
 
 
 # --- nonlinear evaluators (fast periodic steady state) ----------------------------------------
@@ -219,8 +207,6 @@ COMBINED = {"constant": ("clearance",), "variable": ("clearance", "fluid_complia
 def _nonlinear(effect: str) -> Evaluator:
     def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
            th: Arr) -> tuple[Arr, Arr]:
-        from shakerctl.analysis.diagnose import nonlinear
-
         return nonlinear.evaluate_parallel(effect, ctx, f, k, w, local, th)
 
     return ev
@@ -230,16 +216,17 @@ _CLEARANCE = ("gap (dead zone) in the crank link with a contact spring and conta
               "(damping ratio 0.05)")
 
 
-def catalogue(machine: str) -> tuple[Candidate, ...]:
-    """Baseline first, then every effect that applies to ``machine``, the sensor-gain
-    alternative, and the combinations of :data:`COMBINED` with a gain error."""
-    single = _single(machine)
+def catalogue(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
+    """Baseline first, then every effect that applies to the machine (a damper law needs the
+    valve), the sensor-gain alternative, and the combinations of :data:`COMBINED` with a gain
+    error."""
+    single = _single(machine, has_valve)
     by_name = {c.name: c for c in single}
-    return single + tuple(with_gain(by_name[n]) for n in COMBINED[machine])
+    return single + tuple(with_gain(by_name[n]) for n in COMBINED[has_valve])
 
 
-def _single(machine: str) -> tuple[Candidate, ...]:
-    if machine == "constant":
+def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
+    if not has_valve:
         return (
             Candidate("baseline", machine, (), None, _baseline,
                       "linear two-mass model, Kramer (1967) Eq. 6, with structural beam damping",
@@ -255,31 +242,29 @@ def _single(machine: str) -> tuple[Candidate, ...]:
                       "accelerations only, the same factor at every point",
                       SENSOR_PRIOR_PENALTY),
         )
-    if machine == "variable":
-        return (
-            Candidate("baseline", machine, (), DAMPING, _baseline,
-                      "linear three-mass model, Kramer (1967) Eq. 14-15, one viscous damping "
-                      "coefficient per valve angle, structural beam damping", "-"),
-            Candidate("clearance", machine, (GAP, CONTACT), DAMPING_NL, _nonlinear("clearance"),
-                      _CLEARANCE, "impacts: acceleration peaks, strokes at closed valve",
-                      nonlinear=True, score_tol=SCORE_TOL_IMPACT),
-            Candidate("rod_kinematics", machine, (ROD,), DAMPING, _rod,
-                      "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
-                      "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
-            Candidate("coulomb_friction", machine, (FRICTION,), DAMPING_NL,
-                      _nonlinear("coulomb_friction"),
-                      "dry seal friction on the piston in addition to the valve's viscous damping",
-                      "stroke vs frequency and weight at one angle (partly absorbed by C)",
-                      nonlinear=True),
-            Candidate("orifice_quadratic", machine, (), C2, _nonlinear("orifice_quadratic"),
-                      "turbulent valve flow: damper force c2 v|v| (c2 per valve angle)",
-                      "apparent damping that changes with frequency and weight at one angle",
-                      nonlinear=True),
-            Candidate("fluid_compliance", machine, (HYDRAULIC,), DAMPING, _fluid,
-                      "hydraulic spring in series with the valve's damping (Maxwell element)",
-                      "strokes at closed valve (a resonance of the boom on the oil spring)"),
-            Candidate("sensor_gain", machine, (SENSOR,), DAMPING, _GAIN, SENSOR_PHYSICS,
-                      "accelerations only, the same factor at every point",
-                      SENSOR_PRIOR_PENALTY),
-        )
-    raise ValueError(f"unknown machine {machine!r}")
+    return (
+        Candidate("baseline", machine, (), DAMPING, _baseline,
+                  "linear three-mass model, Kramer (1967) Eq. 14-15, one viscous damping "
+                  "coefficient per valve angle, structural beam damping", "-"),
+        Candidate("clearance", machine, (GAP, CONTACT), DAMPING_NL, _nonlinear("clearance"),
+                  _CLEARANCE, "impacts: acceleration peaks, strokes at closed valve",
+                  nonlinear=True, score_tol=SCORE_TOL_IMPACT),
+        Candidate("rod_kinematics", machine, (ROD,), DAMPING, _rod,
+                  "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
+                  "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
+        Candidate("coulomb_friction", machine, (FRICTION,), DAMPING_NL,
+                  _nonlinear("coulomb_friction"),
+                  "dry seal friction on the piston in addition to the valve's viscous damping",
+                  "stroke vs frequency and weight at one angle (partly absorbed by C)",
+                  nonlinear=True),
+        Candidate("orifice_quadratic", machine, (), C2, _nonlinear("orifice_quadratic"),
+                  "turbulent valve flow: damper force c2 v|v| (c2 per valve angle)",
+                  "apparent damping that changes with frequency and weight at one angle",
+                  nonlinear=True),
+        Candidate("fluid_compliance", machine, (HYDRAULIC,), DAMPING, _fluid,
+                  "hydraulic spring in series with the valve's damping (Maxwell element)",
+                  "strokes at closed valve (a resonance of the boom on the oil spring)"),
+        Candidate("sensor_gain", machine, (SENSOR,), DAMPING, _GAIN, SENSOR_PHYSICS,
+                  "accelerations only, the same factor at every point",
+                  SENSOR_PRIOR_PENALTY),
+    )

@@ -37,7 +37,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.diagnose.candidates import Candidate, Context, catalogue
+from shakerctl.analysis.diagnose.candidates import Candidate, catalogue
+from shakerctl.analysis.diagnose.context import Context
 from shakerctl.analysis.diagnose.fit import (
     Fit,
     Problem,
@@ -261,7 +262,7 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
     machine = scenario.thesis_machine(prob.machine)
     ctx = Context(dataclasses.replace(machine, beam_damping_ratio=beam_damping_ratio),
                   beam_damping_ratio, scenario.measurement)
-    cands = catalogue(prob.machine)
+    cands = catalogue(prob.machine, prob.has_valve)
     base_fd = _fit(cands[0], prob, ctx)
     base = _result(_cross_validated(base_fd, prob) if cv else base_fd, prob, ctx, exact=True)
     fitted = {c.name: _fit(c, prob, ctx) for c in cands[1:]

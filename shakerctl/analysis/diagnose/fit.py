@@ -39,7 +39,8 @@ from numpy.typing import NDArray
 from scipy.interpolate import make_interp_spline
 from scipy.optimize import least_squares
 
-from shakerctl.analysis.diagnose.candidates import Candidate, Context
+from shakerctl.analysis.diagnose.candidates import Candidate
+from shakerctl.analysis.diagnose.context import Context
 from shakerctl.analysis.diagnose.surrogate import TensorSpline
 from shakerctl.analysis.measured import MachineData
 from shakerctl.model.scenario import MeasurementModel
@@ -70,6 +71,7 @@ class Problem:
     sig_a: Arr
     stroke_res: float
     accel_res: float
+    has_valve: bool = False  #: readings at valve angles: one damping coefficient per angle
 
     @property
     def n(self) -> int:
@@ -97,7 +99,8 @@ def make_problem(data: MachineData, meas: MeasurementModel) -> Problem:
     keys = np.column_stack([d.freq_cpm, d.spring_lb_in, d.added_weight_lb])
     cfg = np.array([int(np.flatnonzero((uniq == row).all(axis=1))[0]) for row in keys],
                    dtype=np.int64)
-    if d.machine == "variable":
+    has_valve = bool(np.isfinite(d.valve_deg).any())
+    if has_valve:
         groups, group = np.unique(d.valve_deg, return_inverse=True)
     else:
         groups, group = np.array([np.nan]), np.zeros(len(d), dtype=np.int64)
@@ -108,7 +111,8 @@ def make_problem(data: MachineData, meas: MeasurementModel) -> Problem:
                     + ACCEL_READING_REL**2)
     return Problem(d.machine, uniq[:, 0], uniq[:, 1], uniq[:, 2], cfg.ravel().astype(np.int64),
                    group.ravel().astype(np.int64), groups, d.freq_cpm, d.spring_lb_in,
-                   d.added_weight_lb, d.valve_deg, d.stroke_pp_in, a, sig_s, sig_a, qs, qa)
+                   d.added_weight_lb, d.valve_deg, d.stroke_pp_in, a, sig_s, sig_a, qs, qa,
+                   has_valve)
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,9 @@
 """Nonlinear candidates through the fast periodic steady state of :mod:`shakerctl.analysis.steady`.
 
-A fit's table holds many global-parameter sets.  For ``clearance`` the whole table is one batch:
-:func:`~shakerctl.analysis.steady.steady_states` takes the per-point gap and contact stiffness
-as ``effect_params`` (about 3x faster than one call per set, the shooting is vectorised over
+A fit's table holds many global-parameter sets.  For an effect whose parameters may all vary
+per point (its ``per_point``: ``clearance``, ``coulomb_friction``) the whole table is one batch:
+:func:`~shakerctl.analysis.steady.steady_states` takes the per-point values as
+``effect_params`` (about 3x faster than one call per set, the shooting is vectorised over
 points).  The other effects are grouped by parameter set, one call per set.
 """
 
@@ -14,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.diagnose.candidates import Context
+from shakerctl.analysis.diagnose.context import Context
 from shakerctl.effects import EFFECTS
 
 Arr = NDArray[np.float64]
@@ -32,7 +33,8 @@ def evaluate(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | Non
     th = np.asarray(theta, dtype=float).reshape(n, len(names))
     damping_all = None if local is None else np.asarray(local, dtype=float)
     plants_all = [machine.plant(float(k[i]), float(w[i])) for i in range(n)]
-    if effect == "clearance":
+    if names and set(names) <= set(cls.per_point):
+        # every parameter may vary per point: the whole table in one batch
         eff = cls(**{nm: float(np.median(th[:, q])) for q, nm in enumerate(names)})
         r = steady_states(plants_all, f, damping_all, eff, ctx.measurement,
                           effect_params={nm: th[:, q] for q, nm in enumerate(names)})

@@ -24,7 +24,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.diagnose.candidates import Candidate, Context
+from shakerctl.analysis.diagnose.candidates import Candidate
+from shakerctl.analysis.diagnose.context import Context
 from shakerctl.analysis.diagnose.fit import Fit, Problem, Table
 
 Arr = NDArray[np.float64]

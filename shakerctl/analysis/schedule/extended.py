@@ -59,7 +59,8 @@ def chosen_effect(scenario: Scenario, machine: str) -> tuple[Any, float, str]:
 
         md = diagnose(path, scenario, cv=False)[machine]
         chosen = md.chosen
-        cand = next((c for c in catalogue(machine) if c.name == md.best_effect), None)
+        cand = next((c for c in catalogue(machine, scenario.machine(machine).has_valve)
+                     if c.name == md.best_effect), None)
         if cand is not None and cand.effect is not None:
             # the physical effect of the chosen model (an "effect+sensor_gain" combination's
             # gain scales the recorded accelerations only)
