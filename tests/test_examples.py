@@ -19,10 +19,10 @@ from typer.testing import CliRunner
 
 from shakerctl.cli.app import app
 from shakerctl.errors import InputError
-from shakerctl.model.linear import frf_constant
 from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.network import Dashpot, Spring
 from shakerctl.model.scenario import default_scenario_path, load_scenario
+from tests.closed_forms import frf_constant
 
 EXAMPLES = default_scenario_path().parent / "examples"
 HITCH = EXAMPLES / "hitch_mount.toml"

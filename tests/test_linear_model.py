@@ -15,8 +15,6 @@ from shakerctl.analysis.inverse import solve_damping
 from shakerctl.model.linear import (
     accel_0p_in_s2,
     beam_acceleration,
-    frf_constant,
-    frf_variable,
     plant_frf,
     statespace,
     stroke_pp_in,
@@ -24,6 +22,7 @@ from shakerctl.model.linear import (
 from shakerctl.model.params import Plant
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
+from tests.closed_forms import frf_constant, frf_variable
 
 DATA = Path(__file__).resolve().parents[1] / "scenarios" / "data"
 SC = load_scenario()

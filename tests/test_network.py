@@ -16,7 +16,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from shakerctl.model.assembly import G_IN_S2, assemble, body_polynomials, state_space
-from shakerctl.model.linear import frf_constant, frf_variable
 from shakerctl.model.network import (
     GROUND,
     Body,
@@ -29,6 +28,7 @@ from shakerctl.model.network import (
     ValveDashpot,
     validate,
 )
+from tests.closed_forms import frf_constant, frf_variable
 
 M1, M2C, M2V, M3 = 0.268, 0.445, 0.228, 0.272
 CONSTANT = Network((Body("housing", M1), Body("boom", M2C, True)),
@@ -76,13 +76,18 @@ def test_state_space_is_the_frequency_response() -> None:
     polynomial response, for every body (no derivative of the crank input enters)."""
     asm = assemble(VARIABLE, 68.0, 35.0)
     sys_ = state_space(asm, 3.0)
-    assert sys_.ninputs == 1 and sys_.output_labels == ["x_housing", "x_slide", "x_rod"]
+    assert sys_.ninputs == 1 and sys_.output_labels == [
+        "x_beam", "x_housing", "x_slide", "x_rod", "x_cylinder"]
+    # minimal: the floating boom's free drift is not a state (Kramer's z, x3, y)
+    assert sys_.state_labels == ["z_housing", "y_rod", "p_rod"]
     resp = sys_(1j * OMEGA)  # (outputs, inputs, frequencies)
     for i, body in enumerate(asm.bodies):
-        np.testing.assert_allclose(resp[i, 0], body_polynomials(asm, body)(OMEGA, 3.0),
+        np.testing.assert_allclose(resp[i + 1, 0], body_polynomials(asm, body)(OMEGA, 3.0),
                                    rtol=1e-10)
-    # the crank: slide - housing = u
-    np.testing.assert_allclose(resp[1, 0] - resp[0, 0], 1.0, atol=1e-12)
+    np.testing.assert_allclose(resp[0, 0], resp[3, 0], rtol=1e-14)  # the beam is the rod
+    # the crank: slide - housing = u; the cylinder's stretch: rod - slide
+    np.testing.assert_allclose(resp[2, 0] - resp[1, 0], 1.0, atol=1e-12)
+    np.testing.assert_allclose(resp[4, 0], resp[3, 0] - resp[2, 0], rtol=1e-12)
 
 
 def test_time_domain_steady_state_equals_frequency_response() -> None:
@@ -93,7 +98,7 @@ def test_time_domain_steady_state_equals_frequency_response() -> None:
     w = 408.0 * 2 * np.pi / 60
     t = np.linspace(0.0, 60.0, 60001)
     out = control.forced_response(sys_, t, 2.0 * np.sin(w * t))
-    x = out.outputs[1][t > 55.0]
+    x = out.outputs[0][t > 55.0]  # x_beam
     h = body_polynomials(asm, "boom")(w)
     assert np.ptp(x) == pytest.approx(2 * 2.0 * abs(h), rel=2e-3)
 

@@ -10,7 +10,7 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "accel_0p_in_s2": "linear", "beam_acceleration": "linear", "frf_constant": "linear",
+    "accel_0p_in_s2": "linear", "beam_acceleration": "linear",
     "frf_variable": "linear", "plant_frf": "linear", "statespace": "linear",
     "stroke_pp_in": "linear",
     "ConstantMachine": "params", "Plant": "params", "ValveParams": "params",

@@ -36,6 +36,10 @@ from shakerctl.model.network import (
     StructuralDamping,
     ValveDashpot,
 )
+from shakerctl.model.polynomials import Poly, Polynomials, entry, on_pole, padd, pdet
+
+__all__ = ["Assembly", "Polynomials", "Realisation", "assemble", "body_polynomials", "on_pole",
+           "realise", "state_matrices", "state_space"]
 
 G_IN_S2 = 386.088  #: standard gravity, in/s^2 (an added weight in lb -> mass in lb-s^2/in)
 Arr = NDArray[np.float64]
@@ -62,6 +66,13 @@ class Assembly:
     t: Arr  #: (n_bodies, n) map from ``q`` to every body
     e: Arr  #: (n_bodies,) the crank's direct share of every body's displacement
     crank_throw_in: float
+    beam: str = ""  #: the body at the clamp (its displacement is the stroke)
+    #: every valve dashpot: its name and the indices of its ends ``a, b`` (None: ground)
+    valves: tuple[tuple[str, int | None, int | None], ...] = ()
+
+    @property
+    def has_valve(self) -> bool:
+        return bool(self.valves)
 
     @property
     def n(self) -> int:
@@ -130,152 +141,31 @@ def assemble(net: Network, spring_lb_in: float, added_weight_lb: float = 0.0) ->
     t[driven] = t[idx[crank.a]]
     e = np.zeros(nb)
     e[driven] = 1.0
+    valves = tuple((el.name, None if el.a == GROUND else idx[el.a],
+                    None if el.b == GROUND else idx[el.b])
+                   for el in net.elements if isinstance(el, ValveDashpot))
     return Assembly(names, tuple(names[i] for i in keep), t.T @ mb @ t, t.T @ cb @ t,
                     t.T @ cv @ t, t.T @ kb @ t, -t.T @ kb @ e, -t.T @ cb @ e, -t.T @ cv @ e,
-                    -t.T @ mb @ e, t, e, net.crank_throw_in)
+                    -t.T @ mb @ e, t, e, net.crank_throw_in, net.beam, valves)
 
 
 # --- frequency response: polynomials in s and the valve coefficient ----------------------------
-
-Poly = NDArray[np.float64]  # P[i, j]: coefficient of s^i c^j
-
-
-def _pmul(a: Poly, b: Poly) -> Poly:
-    out = np.zeros((a.shape[0] + b.shape[0] - 1, a.shape[1] + b.shape[1] - 1))
-    for (i, j), v in np.ndenumerate(a):
-        if v != 0.0:
-            out[i:i + b.shape[0], j:j + b.shape[1]] += v * b
-    return out
-
-
-def _padd(a: Poly, b: Poly, sign: float = 1.0) -> Poly:
-    out = np.zeros((max(a.shape[0], b.shape[0]), max(a.shape[1], b.shape[1])))
-    out[:a.shape[0], :a.shape[1]] += a
-    out[:b.shape[0], :b.shape[1]] += sign * b
-    return out
-
-
-def _pdet(mat: list[list[Poly]]) -> Poly:
-    """Determinant of a matrix of polynomials (Laplace expansion; small matrices)."""
-    n = len(mat)
-    if n == 1:
-        return mat[0][0]
-    out = np.zeros((1, 1))
-    for j in range(n):
-        minor = [row[:j] + row[j + 1:] for row in mat[1:]]
-        out = _padd(out, _pmul(mat[0][j], _pdet(minor)), 1.0 if j % 2 == 0 else -1.0)
-    return out
-
-
-def _entry(m: float, c: float, cv: float, k: float) -> Poly:
-    """``m s^2 + (c + cv c_valve) s + k`` as a polynomial in (s, c_valve)."""
-    p = np.zeros((3, 2))
-    p[0, 0], p[1, 0], p[1, 1], p[2, 0] = k, c, cv, m
-    return p
-
-
-@dataclass(frozen=True)
-class Polynomials:
-    """``X_body(s) / U(s) = num(s, c) / den(s, c)`` with ``c`` the valve's coefficient."""
-
-    num: Poly
-    den: Poly
-
-    def __call__(self, omega: ArrayLike, valve_lb_s_in: ArrayLike = 0.0
-                 ) -> NDArray[np.complex128]:
-        """The response at ``s = j omega`` (broadcasts ``omega`` against the coefficient)."""
-        nr, ni, dr, di = self.parts(omega, valve_lb_s_in)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.asarray((nr + 1j * ni) / (dr + 1j * di))
-
-    def parts(self, omega: ArrayLike, valve_lb_s_in: ArrayLike = 0.0
-              ) -> tuple[Arr, Arr, Arr, Arr]:
-        """Real and imaginary parts of the numerator and the denominator at ``s = j omega``
-        (real arithmetic: even powers of ``s`` are real, odd ones imaginary)."""
-        w = np.asarray(omega, dtype=float)
-        c = np.asarray(valve_lb_s_in, dtype=float)
-        return (*_peval_jw(self.num, w, c), *_peval_jw(self.den, w, c))
-
-
-def on_pole(p: Polynomials, w: Arr, c: Arr, nr: Arr, ni: Arr, dr: Arr, di: Arr,
-            rtol: float = 1e-6) -> NDArray[np.bool_]:
-    """Where the denominator vanishes to ``rtol`` of the sum of its terms' magnitudes and the
-    numerator does not (an undamped resonance, where the response is unbounded), from the
-    parts at ``s = j w`` already evaluated (:meth:`Polynomials.parts`).
-
-    The terms' scale is evaluated only where the denominator is below ``rtol`` times its
-    largest possible scale (at the largest ``|c|``): usually nowhere."""
-    wa, ca = np.abs(w), np.abs(c)
-    d2 = dr * dr + di * di
-    bound = rtol * _pabs(p.den, wa, np.full((1,) * ca.ndim, ca.max(initial=0.0)))
-    cand = np.flatnonzero(np.broadcast_to(d2 <= bound * bound, d2.shape))
-    out = np.zeros(d2.shape, dtype=bool)
-    if cand.size:
-        shape = d2.shape
-        wi = np.broadcast_to(wa, shape).ravel()[cand]
-        ci = np.broadcast_to(ca, shape).ravel()[cand]
-        scale = _pabs(p.den, wi, ci)
-        hit = (d2.ravel()[cand] <= (rtol * scale) ** 2) & (
-            (np.broadcast_to(nr, shape).ravel()[cand] != 0.0)
-            | (np.broadcast_to(ni, shape).ravel()[cand] != 0.0))
-        out.ravel()[cand[hit]] = True
-    return out
-
-
-def _coefficients(p: Poly, c: Arr) -> list[Arr]:
-    """The coefficient of every power of ``s``: a polynomial in ``c`` (Horner)."""
-    out = []
-    for i in range(p.shape[0]):
-        ci = np.full(c.shape, p[i, -1])
-        for j in range(p.shape[1] - 2, -1, -1):
-            ci = ci * c + p[i, j]
-        out.append(ci)
-    return out
-
-
-def _peval_jw(p: Poly, w: Arr, c: Arr) -> tuple[Arr, Arr]:
-    """``P(j w, c)`` as its real and imaginary parts: the even and odd powers of ``s``, each a
-    polynomial in ``-w^2`` (Horner)."""
-    co = _coefficients(p, c)
-    neg_w2 = -(w * w)
-    shape = np.broadcast_shapes(w.shape, c.shape)
-    parts = []
-    for first in (0, 1):
-        terms = co[first::2]
-        if not terms:
-            parts.append(np.zeros(shape))
-            continue
-        acc = np.broadcast_to(terms[-1], shape)
-        for ci in reversed(terms[:-1]):
-            acc = acc * neg_w2 + ci
-        parts.append(np.broadcast_to(acc, shape))
-    return parts[0], parts[1] * w
-
-
-def _pabs(p: Poly, w: Arr, c: Arr) -> Arr:
-    """The sum of the magnitudes of ``P``'s terms at ``|s| = w`` (its scale)."""
-    co = _coefficients(np.abs(p), c)
-    out: Arr = np.zeros(np.broadcast_shapes(w.shape, c.shape))
-    for ci in reversed(co):
-        out = out * w + ci
-    return out
-
 
 def body_polynomials(asm: Assembly, body: str) -> Polynomials:
     """The frequency response of ``body``'s displacement per unit crank displacement, as a
     ratio of polynomials in ``s`` and the valve's coefficient (Cramer's rule on
     ``(M s^2 + C s + K) q = F0 + F1 s + F2 s^2``, ``x = T q + e``)."""
     n = asm.n
-    a = [[_entry(asm.m[i, j], asm.c[i, j], asm.c_valve[i, j], asm.k[i, j]) for j in range(n)]
+    a = [[entry(asm.m[i, j], asm.c[i, j], asm.c_valve[i, j], asm.k[i, j]) for j in range(n)]
          for i in range(n)]
-    f = [_entry(asm.f2[i], asm.f1[i], asm.f1_valve[i], asm.f0[i]) for i in range(n)]
-    den = _pdet(a)
+    f = [entry(asm.f2[i], asm.f1[i], asm.f1_valve[i], asm.f0[i]) for i in range(n)]
+    den = pdet(a)
     row = asm.t[asm.index(body)]
     num = asm.e[asm.index(body)] * den
     for j in range(n):
         if row[j] != 0.0:
             aj = [[f[r] if col == j else a[r][col] for col in range(n)] for r in range(n)]
-            num = _padd(num, row[j] * _pdet(aj))
+            num = padd(num, row[j] * pdet(aj))
     num, den = _trim(num), _trim(den)
     # a common power of s (a free drift of a floating body: a pole and a zero at s = 0)
     low = min(_lowest_power(num), _lowest_power(den))
@@ -298,35 +188,171 @@ def _trim(p: Poly) -> Poly:
 
 # --- the state space -------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class Realisation:
+    """A state-space realisation of one configuration at one valve coefficient (see
+    :func:`realise`): ``s' = A s + B u``, every body's displacement ``x = C s + D u``.
+
+    ``full`` maps the states to the coordinates ``[y, p]`` of the unreduced realisation
+    (``y = q - M^-1 F2 u``, ``p = M y' + C y - G u``).
+    """
+
+    asm: Assembly
+    valve_lb_s_in: float | None
+    a: Arr
+    b: Arr
+    c: Arr
+    d: Arr
+    states: tuple[str, ...]
+    full: Arr
+
+    def accelerations(self, states: ArrayLike, u: ArrayLike, udot: ArrayLike,
+                      uddot: ArrayLike) -> Arr:
+        """Every body's acceleration, shape ``(n_bodies, n_t)``, along a state trajectory
+        ``states`` (``(n_states, n_t)``) with the crank displacement ``u`` and its derivatives
+        at the same instants: ``x'' = T q'' + e u''``, ``q''`` from the equations of motion
+        ``M q'' = F0 u + F1 u' + F2 u'' - C q' - K q``."""
+        asm = self.asm
+        n = asm.n
+        c, f1 = asm.damping(self.valve_lb_s_in)
+        minv = np.linalg.inv(asm.m)
+        d2 = minv @ asm.f2
+        g = f1 - c @ d2
+        u_, ud, udd = (np.asarray(v, dtype=float) for v in (u, udot, uddot))
+        yp = self.full @ np.asarray(states, dtype=float)
+        y, p = yp[:n], yp[n:]
+        q = y + np.outer(d2, u_)
+        ydot = minv @ (p - c @ y + np.outer(g, u_))
+        qdot = ydot + np.outer(d2, ud)
+        rhs = (np.outer(asm.f0, u_) + np.outer(f1, ud) + np.outer(asm.f2, udd)
+               - c @ qdot - asm.k @ q)
+        return np.asarray(asm.t @ (minv @ rhs) + np.outer(asm.e, udd))
+
+
+def _floating_groups(asm: Assembly, h: Arr) -> list[list[int]]:
+    """The groups of coordinates joined to ground by no spring and pushed by no spring force
+    of the crank: components of the stiffness graph whose rows of ``K`` and of ``h`` sum to
+    zero, so that their total momentum ``sum_g p`` is conserved."""
+    n = asm.n
+    scale = max(float(np.max(np.abs(asm.k), initial=0.0)), 1e-300)
+    seen: set[int] = set()
+    groups = []
+    for start in range(n):
+        if start in seen:
+            continue
+        comp, todo = [start], [start]
+        seen.add(start)
+        while todo:
+            i = todo.pop()
+            for j in range(n):
+                if j not in seen and (asm.k[i, j] != 0.0 or asm.k[j, i] != 0.0):
+                    seen.add(j)
+                    comp.append(j)
+                    todo.append(j)
+        comp.sort()
+        if (np.max(np.abs(asm.k[comp].sum(axis=0)), initial=0.0) <= 1e-12 * scale
+                and abs(float(h[comp].sum())) <= 1e-12 * max(float(np.abs(h).max()), 1e-300)):
+            groups.append(comp)
+    return groups
+
+
+def realise(asm: Assembly, valve_lb_s_in: float | None = None) -> Realisation:
+    """A realisation with the crank displacement ``u`` as input and no derivative of it.
+
+    With ``y = q - D2 u`` (``D2 = M^-1 F2``) the equations become
+    ``M y'' + C y' + K y = H u + G u'`` (``G = F1 - C D2``, ``H = F0 - K D2``), and with the
+    momenta ``p = M y' + C y - G u``::
+
+        y' = M^-1 (p - C y + G u),    p' = H u - K y.
+
+    A group of bodies joined to ground by no spring (the thesis's boom, floating on the
+    cylinder) has a conserved total momentum ``sum_g p``: a free drift that ``u`` cannot
+    excite.  It is set to zero and dropped, the group's position replaced by its
+    mass-weighted displacement ``z = sum_g (M y)`` (state ``z_<first body>``), so that the
+    realisation is minimal: for the variable machine its states are Kramer's ``z = M1 x1 +
+    M2 x2``, ``x3`` and ``y = M3 x3' + c_b x3 - C (x2 - x3)`` (Eq. 14-15).  Other states:
+    ``y_<body>``, ``p_<body>``.
+
+    References
+    ----------
+    Kramer (1967), Eq. 6 and 14-15.
+    """
+    if asm.has_valve and valve_lb_s_in is None:
+        raise ValueError("a machine with a valve dashpot needs its damping coefficient")
+    c, f1 = asm.damping(valve_lb_s_in)
+    n = asm.n
+    minv = np.linalg.inv(asm.m)
+    d2 = minv @ asm.f2
+    g = f1 - c @ d2
+    h = asm.f0 - asm.k @ d2
+    a_full = np.block([[-minv @ c, minv], [-asm.k, np.zeros((n, n))]])
+    b_full = np.concatenate([minv @ g, h])
+    rows, names, conserved = [], [], []
+    groups = _floating_groups(asm, h)
+    first = {grp[0]: grp for grp in groups}
+    for i in range(n):
+        row = np.zeros(2 * n)
+        if i in first:
+            row[:n] = asm.m[first[i]].sum(axis=0)
+            names.append(f"z_{asm.coords[i]}")
+        else:
+            row[i] = 1.0
+            names.append(f"y_{asm.coords[i]}")
+        rows.append(row)
+    for i in range(n):
+        row = np.zeros(2 * n)
+        if i in first:
+            row[[n + j for j in first[i]]] = 1.0
+            conserved.append(row)
+            continue
+        row[n + i] = 1.0
+        rows.append(row)
+        names.append(f"p_{asm.coords[i]}")
+    p = np.array(rows)
+    full = np.linalg.inv(np.vstack([p, *conserved]))[:, :p.shape[0]]
+    out = np.hstack([asm.t, np.zeros((len(asm.bodies), n))]) @ full
+    return Realisation(asm, valve_lb_s_in, p @ a_full @ full, (p @ b_full)[:, None], out,
+                       (asm.t @ d2 + asm.e)[:, None], tuple(names), full)
+
+
 def state_matrices(asm: Assembly, valve_lb_s_in: float | None = None
                    ) -> tuple[Arr, Arr, Arr, Arr]:
-    """``A, B, C, D`` of a realisation with the crank displacement ``u`` as input and no
-    derivative of it.
+    """``A, B, C, D`` of :func:`realise`, outputs every body's displacement."""
+    r = realise(asm, valve_lb_s_in)
+    return r.a, r.b, r.c, r.d
 
-    With ``q = y + D2 u`` (``D2 = M^-1 F2``) and ``y' = v + D1 u``
-    (``D1 = M^-1 (F1 - C D2)``) the input's derivatives cancel: states ``[y, v]``,
-    ``y' = v + D1 u``, ``v' = M^-1 ((F0 - K D2 - C D1) u - C v - K y)``; outputs every body's
-    displacement ``x = T y + (T D2 + e) u``.
-    """
-    c, f1 = asm.damping(valve_lb_s_in)
-    minv = np.linalg.inv(asm.m)
-    n = asm.n
-    d2 = minv @ asm.f2
-    d1 = minv @ (f1 - c @ d2)
-    a = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ asm.k, -minv @ c]])
-    b = np.concatenate([d1, minv @ (asm.f0 - asm.k @ d2 - c @ d1)])[:, None]
-    cc = np.hstack([asm.t, np.zeros((len(asm.bodies), n))])
-    d = (asm.t @ d2 + asm.e)[:, None]
-    return a, b, cc, d
+
+def output_map(asm: Assembly, real: Realisation) -> tuple[list[str], Arr, Arr]:
+    """The outputs of :func:`state_space`: names and the rows of ``C`` and ``D``.
+
+    ``x_<beam>`` is repeated first as ``x_beam`` (the clamp); then every body; then the
+    stretch ``x_b - x_a`` of every valve dashpot (``x_<element name>``, the cylinder's
+    extension)."""
+    names = [f"x_{b}" for b in asm.bodies]
+    c_rows, d_rows = list(real.c), list(real.d)
+    for name, ia, ib in asm.valves:
+        cr, dr = np.zeros(real.c.shape[1]), np.zeros(1)
+        for i, sgn in ((ib, 1.0), (ia, -1.0)):
+            if i is not None:
+                cr, dr = cr + sgn * real.c[i], dr + sgn * real.d[i]
+        names.append(f"x_{name}")
+        c_rows.append(cr)
+        d_rows.append(dr)
+    if asm.beam:
+        ib = asm.index(asm.beam)
+        names.insert(0, "x_beam")
+        c_rows.insert(0, real.c[ib])
+        d_rows.insert(0, real.d[ib])
+    return names, np.array(c_rows), np.array(d_rows)
 
 
 def state_space(asm: Assembly, valve_lb_s_in: float | None = None, name: str = "shaker"):  # type: ignore[no-untyped-def]
-    """The python-control ``StateSpace`` of the configuration: input ``u`` (crank
-    displacement, in), outputs ``x_<body>`` (in) for every body; states ``y_<body>``,
-    ``v_<body>`` of the independent coordinates."""
+    """The python-control ``StateSpace`` of the configuration (:func:`realise`): input ``u``
+    (crank displacement, in); outputs (in) ``x_beam``, ``x_<body>`` for every body and the
+    stretch ``x_<element>`` of every valve dashpot (:func:`output_map`)."""
     import control
 
-    a, b, c, d = state_matrices(asm, valve_lb_s_in)
-    return control.ss(a, b, c, d, inputs=["u"], outputs=[f"x_{n}" for n in asm.bodies],
-                      states=[f"y_{n}" for n in asm.coords] + [f"v_{n}" for n in asm.coords],
-                      name=name)
+    real = realise(asm, valve_lb_s_in)
+    outs, c, d = output_map(asm, real)
+    return control.ss(real.a, real.b, c, d, inputs=["u"], outputs=outs,
+                      states=list(real.states), name=name)

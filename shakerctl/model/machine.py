@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from shakerctl.model.assembly import Polynomials, assemble, body_polynomials
+from shakerctl.model.assembly import Assembly, Polynomials, assemble, body_polynomials
 from shakerctl.model.network import Network
-from shakerctl.model.params import ConstantMachine, ValveParams, VariableMachine
+from shakerctl.model.params import ConstantMachine, Plant, ValveParams, VariableMachine
 
 
 @dataclass(frozen=True)
@@ -25,6 +25,30 @@ class Grid:
     added_weight_lb: tuple[float, ...]
     freq_cpm: tuple[float, ...]
     valve_deg: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """One test configuration of a :class:`NetworkMachine`: its network with a beam spring and
+    an added weight (the counterpart of :class:`~shakerctl.model.params.Plant`)."""
+
+    machine: str  #: the machine's name in its scenario
+    network: Network
+    k: float  #: the beam spring, lb/in
+    added_weight_lb: float = 0.0
+
+    @property
+    def crank_throw_in(self) -> float:
+        return self.network.crank_throw_in
+
+    def assembly(self) -> Assembly:
+        """The configuration's equations (:func:`shakerctl.model.assembly.assemble`)."""
+        return assemble(self.network, self.k, self.added_weight_lb)
+
+    def response(self) -> Polynomials:
+        """The beam's displacement per unit crank displacement (polynomials in ``s`` and the
+        valve's coefficient)."""
+        return body_polynomials(self.assembly(), self.network.beam)
 
 
 @dataclass(frozen=True)
@@ -56,12 +80,18 @@ class NetworkMachine:
     def crank_throw_in(self) -> float:
         return self.network.crank_throw_in
 
+    def plant(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Configuration:
+        """One test configuration (the beam spring and the added weight)."""
+        return Configuration(self.name, self.network, float(spring_lb_in),
+                             float(added_weight_lb))
+
     def response(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Polynomials:
         """The beam's displacement per unit crank displacement of a configuration: polynomials
         in ``s`` and the valve's damping coefficient."""
-        return body_polynomials(assemble(self.network, spring_lb_in, added_weight_lb),
-                                self.network.beam)
+        return self.plant(spring_lb_in, added_weight_lb).response()
 
 
 #: every kind of machine a scenario can hold
 AnyMachine = ConstantMachine | VariableMachine | NetworkMachine
+#: one configuration of any machine
+AnyConfiguration = Plant | Configuration

@@ -9,12 +9,20 @@ lb/in, damping in lb-s/in, the crank throw in in.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, ClassVar, Literal
+from typing import ClassVar, Literal
 
-if TYPE_CHECKING:
-    from shakerctl.model.assembly import Polynomials
-    from shakerctl.model.network import Network
+from shakerctl.model.assembly import Assembly, Polynomials, assemble, body_polynomials
+from shakerctl.model.network import (
+    GROUND,
+    Body,
+    CrankLink,
+    Dashpot,
+    Network,
+    Spring,
+    ValveDashpot,
+)
 
 G_IN_S2 = 386.088  #: standard gravity, in/s^2 (converts added weight in lb to mass in lb-s^2/in)
 
@@ -73,16 +81,14 @@ class ConstantMachine:
 
     def response(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Polynomials:
         """The beam's frequency response of a configuration (from its network)."""
-        from shakerctl.model.linear import beam_response
-
-        return beam_response(self.plant(spring_lb_in, added_weight_lb))
+        return self.plant(spring_lb_in, added_weight_lb).response()
 
     def plant(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Plant:
         m2 = self.boom_mass_lb_s2_in + added_mass_lb_s2_in(added_weight_lb)
         m1 = self.housing_mass_lb_s2_in
         cb = beam_damping_lb_s_in(self.beam_damping_ratio, spring_lb_in, m1 + m2)
         return Plant("constant", m1, m2, None, spring_lb_in, cb, self.crank_throw_in,
-                     added_weight_lb)
+                     added_weight_lb, two_mass_network)
 
 
 @dataclass(frozen=True)
@@ -101,9 +107,7 @@ class VariableMachine:
     def response(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Polynomials:
         """The beam's frequency response of a configuration (from its network), a function
         of the valve's damping coefficient."""
-        from shakerctl.model.linear import beam_response
-
-        return beam_response(self.plant(spring_lb_in, added_weight_lb))
+        return self.plant(spring_lb_in, added_weight_lb).response()
 
     def plant(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Plant:
         m1 = self.housing_mass_lb_s2_in
@@ -111,14 +115,16 @@ class VariableMachine:
         m3 = self.rod_mass_lb_s2_in + added_mass_lb_s2_in(added_weight_lb)
         cb = beam_damping_lb_s_in(self.beam_damping_ratio, spring_lb_in, m1 + m2 + m3)
         return Plant("variable", m1, m2, m3, spring_lb_in, cb, self.crank_throw_in,
-                     added_weight_lb)
+                     added_weight_lb, three_mass_network)
 
 
 @dataclass(frozen=True)
 class Plant:
     """One concrete configuration: masses, beam spring and damping, crank throw.
 
-    ``m3`` is ``None`` for the constant machine (its beam is carried by M2).
+    ``m3`` is ``None`` for the constant machine (its beam is carried by M2).  ``layout``
+    builds the configuration's network from these numbers (:func:`two_mass_network`,
+    :func:`three_mass_network`): the one place of the machine's topology.
     """
 
     machine: MachineName
@@ -129,51 +135,53 @@ class Plant:
     c_beam: float
     crank_throw_in: float
     added_weight_lb: float = 0.0
-
-    @property
-    def beam_mass(self) -> float:
-        """Mass carried at the clamp: M2 (constant) or M3 (variable)."""
-        return self.m2 if self.m3 is None else self.m3
-
-    @property
-    def rigid_mass(self) -> float:
-        """Total mass when the boom is rigid (damper locked)."""
-        return self.m1 + self.m2 + (self.m3 or 0.0)
+    layout: Callable[[Plant], Network] | None = field(default=None, compare=False, repr=False)
 
     def with_(self, **changes: float) -> Plant:
         return replace(self, **changes)  # type: ignore[arg-type]
 
     @property
     def network(self) -> Network:
-        """The configuration as a lumped network (Kramer (1967) Fig. 11 and 14): the housing
-        M1, the crank to the boom (constant machine: boom + beam M2) or to the slide M2, the
-        cylinder-valve dashpot from the slide to the piston rod + beam M3 (variable machine),
-        and the beam spring ``K`` with its structural damping ``c_b`` to ground.  The added
+        """The configuration as a lumped network (Kramer (1967) Fig. 11 and 14); the added
         weight is already in the beam body's mass."""
-        from shakerctl.model.network import (
-            GROUND,
-            Body,
-            CrankLink,
-            Dashpot,
-            Network,
-            Spring,
-            ValveDashpot,
-        )
+        if self.layout is None:
+            raise ValueError("a plant needs its machine's layout (ConstantMachine.plant, "
+                             "VariableMachine.plant)")
+        return self.layout(self)
 
-        bodies: tuple[Body, ...]
-        if self.m3 is None:
-            bodies = (Body("housing", self.m1), Body("boom", self.m2))
-            crank = CrankLink("crank", "housing", "boom")
-            extra: tuple[ValveDashpot, ...] = ()
-            beam = "boom"
-        else:
-            bodies = (Body("housing", self.m1), Body("slide", self.m2), Body("rod", self.m3))
-            crank = CrankLink("crank", "housing", "slide")
-            extra = (ValveDashpot("cylinder", "slide", "rod"),)
-            beam = "rod"
-        return Network(bodies, (crank, *extra, Spring("beam", beam, GROUND, self.k),
-                                Dashpot("beam damping", beam, GROUND, self.c_beam)),
-                       beam, self.crank_throw_in)
+    def assembly(self) -> Assembly:
+        """The configuration's equations (:func:`shakerctl.model.assembly.assemble`)."""
+        return assemble(self.network, self.k)
+
+    def response(self) -> Polynomials:
+        """The beam's displacement per unit crank displacement: polynomials in ``s`` and the
+        valve's coefficient (:func:`shakerctl.model.assembly.body_polynomials`)."""
+        return body_polynomials(self.assembly(), self.network.beam)
+
+
+def _beam_elements(plant: Plant, beam: str) -> tuple[Spring, Dashpot]:
+    return (Spring("beam", beam, GROUND, plant.k),
+            Dashpot("beam damping", beam, GROUND, plant.c_beam))
+
+
+def two_mass_network(plant: Plant) -> Network:
+    """Kramer (1967) Fig. 11: the housing M1, the crank to the boom + beam M2, the beam spring
+    ``K`` with its structural damping ``c_b`` to ground."""
+    return Network((Body("housing", plant.m1), Body("boom", plant.m2)),
+                   (CrankLink("crank", "housing", "boom"), *_beam_elements(plant, "boom")),
+                   "boom", plant.crank_throw_in)
+
+
+def three_mass_network(plant: Plant) -> Network:
+    """Kramer (1967) Fig. 14: the housing M1, the crank to the slide M2, the cylinder-valve
+    dashpot from the slide to the piston rod + beam M3, the beam spring ``K`` with its
+    structural damping ``c_b`` to ground."""
+    if not plant.m3:
+        raise ValueError("the three-mass network needs a positive rod mass M3")
+    return Network((Body("housing", plant.m1), Body("slide", plant.m2), Body("rod", plant.m3)),
+                   (CrankLink("crank", "housing", "slide"),
+                    ValveDashpot("cylinder", "slide", "rod"), *_beam_elements(plant, "rod")),
+                   "rod", plant.crank_throw_in)
 
 
 Machine = ConstantMachine | VariableMachine

@@ -217,33 +217,34 @@ def _matrix_table(caption: str, m: np.ndarray, rows: Sequence[str], cols: Sequen
                  key=key)
 
 
+def _ss_tables(label: str, key: str, sys: object) -> list[Block]:
+    states = list(sys.state_labels)  # type: ignore[attr-defined]
+    outs = list(sys.output_labels)  # type: ignore[attr-defined]
+    return [_matrix_table(f"{label}: {name}", np.asarray(getattr(sys, name)), r, cl,
+                          f"ss.{key}.{name}")
+            for name, r, cl in (("A", states, states), ("B", states, ["u"]),
+                                ("C", outs, states), ("D", outs, ["u"]))]
+
+
 def _statespace_blocks(scn: Scenario) -> list[Block]:
     blocks: list[Block] = []
     k_c = scn.constant_grid.spring_lb_in[0]
     pc = scn.constant.plant(k_c, 0.0)
-    sc = statespace(pc)
-    states, outs = ["z", "p"], ["x_beam", "x_housing"]
     blocks.append(Para(f"Constant machine, K = {fmt(k_c, 'spring_lb_in')} lb/in, no added "
-                       "weight: states z = M1 x1 + M2 x2 (momentum-like), p = z' + c_b x2; "
-                       "input u (in)."))
-    for name, m, r, cl in (("A", sc.A, states, states), ("B", sc.B, states, ["u"]),
-                           ("C", sc.C, outs, states), ("D", sc.D, outs, ["u"])):
-        blocks.append(_matrix_table(f"Constant machine: {name}", np.asarray(m), r, cl,
-                                    f"ss.constant.{name}"))
+                       "weight, derived from its network: states y_housing = (M1 x1 + M2 x2) "
+                       "/ (M1 + M2), p_housing = (M1 + M2) y' + c_b x2; input u (in)."))
+    blocks += _ss_tables("Constant machine", "constant", statespace(pc))
     k_v = scn.variable_grid.spring_lb_in[0]
     theta = 50.0 if 50.0 in scn.variable_grid.valve_deg else scn.variable_grid.valve_deg[0]
     cdamp = float(damping_lb_s_in(theta, scn.variable.valve))
     pv = scn.variable.plant(k_v, 0.0)
-    sv = statespace(pv, cdamp)
-    states, outs = ["z", "x3", "y"], ["x_beam", "x_slide", "x_housing", "x_piston"]
     blocks.append(Para(f"Variable machine, K = {fmt(k_v, 'spring_lb_in')} lb/in, no added "
                        f"weight, valve {fmt(theta, 'valve_deg')} deg (C = {fmt(cdamp)} lb-s/in "
-                       "from the valve law): states z, x3 (beam), "
-                       "y = M3 x3' + c_b x3 - C (x2 - x3)."))
-    for name, m, r, cl in (("A", sv.A, states, states), ("B", sv.B, states, ["u"]),
-                           ("C", sv.C, outs, states), ("D", sv.D, outs, ["u"])):
-        blocks.append(_matrix_table(f"Variable machine: {name}", np.asarray(m), r, cl,
-                                    f"ss.variable.{name}"))
+                       "from the valve law), derived from its network: states z_housing = "
+                       "M1 x1 + M2 x2 (the floating boom's mass-weighted displacement; its free "
+                       "drift is not a state), y_rod = x3 (beam), p_rod = M3 x3' + c_b x3 - "
+                       "C (x2 - x3); output x_cylinder = x3 - x2, the cylinder's extension."))
+    blocks += _ss_tables("Variable machine", "variable", statespace(pv, cdamp))
     return blocks
 
 
