@@ -160,3 +160,37 @@ def test_plot() -> None:
     p = SC.variable.plant(68.0, 0.0)
     fig = solve_damping(p, [325.0, 325.0], [0.31, 2.25]).plot()
     assert len(fig.axes) == 1 and len(fig.axes[0].lines) >= 6
+
+
+@pytest.mark.parametrize("example", ["hitch_mount", "cylinder_at_housing"])
+def test_network_machine_roundtrip(example: str) -> None:
+    """The inverse of a machine that is not in the thesis: the coefficient is recovered from
+    the stroke its network gives, and the bound is never below a stroke some C reaches."""
+    from shakerctl.model.scenario import default_scenario_path
+
+    sc = load_scenario(default_scenario_path().parent / "examples" / f"{example}.toml")
+    m = sc.machine(sc.machine_names[0])
+    cfg = m.plant(68.0, 35.0)
+    f = np.array([325.0, 408.0, 535.0])
+    c = np.array([0.7, 2.5, 9.0])
+    s = stroke_vs_damping(cfg, f, c)
+    res = solve_damping(cfg, f, s)
+    assert set(res.status) <= {STATUS_OK, STATUS_TWO}
+    for i in range(3):
+        assert any(r == pytest.approx(c[i], rel=1e-7) for r in res.roots(i))
+    grid = stroke_vs_damping(cfg, f[:, None], np.logspace(-3, 4, 2001))
+    assert np.all(res.bound_pp_in >= grid.max(axis=1) * (1 - 1e-9))
+
+
+def test_thesis_inverse_is_the_closed_form() -> None:
+    """Against the thesis's closed form (Eq. 10, ``tests/closed_forms.py``): the stroke the
+    found coefficient gives is the target."""
+    from tests.closed_forms import frf_variable
+
+    p = SC.variable.plant(68.0, 35.0)
+    f = np.array([325.0, 408.0, 457.0, 535.0])
+    res = solve_damping(p, f, [0.2, 0.3, 0.4, 0.5])
+    om = 2 * np.pi * f / 60
+    h = frf_variable(om, p.m1, p.m2, p.m3, p.k, res.damping_lb_s_in, p.c_beam)
+    np.testing.assert_allclose(2 * p.crank_throw_in * np.abs(h), [0.2, 0.3, 0.4, 0.5],
+                               rtol=1e-10)

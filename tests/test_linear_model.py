@@ -196,3 +196,36 @@ def test_stroke_bounded_by_rigid_limit(f: float, c: float, k: float, w: float,
     assert s <= rigid * (1 + 1e-9)
     bound = float(solve_damping(p, f, 0.0).bound_pp_in)
     assert bound == pytest.approx(rigid, rel=1e-9)
+
+
+@pytest.mark.parametrize("example", ["hitch_mount", "cylinder_at_housing"])
+def test_network_machine_time_domain(example: str) -> None:
+    """A machine that is not in the thesis: its state space is its frequency response, and the
+    time-domain acceleration from the equations of motion is the simulated beam's second
+    derivative and, in steady state, ``w^2 R |H|``."""
+    from shakerctl.model.scenario import default_scenario_path
+
+    sc = load_scenario(default_scenario_path().parent / "examples" / f"{example}.toml")
+    cfg = sc.machine(sc.machine_names[0]).plant(68.0, 0.0)
+    c = 2.0
+    sys_ = statespace(cfg, c)
+    assert sys_.output_labels[0] == "x_beam"
+    om = cpm_to_rad_s(np.linspace(150, 800, 27))
+    h_ss = np.asarray(control.frequency_response(sys_, om).complex)[0, 0]
+    np.testing.assert_allclose(h_ss, plant_frf(cfg, om, c), rtol=1e-9)
+    f = 408.0
+    w = float(cpm_to_rad_s(f))
+    t = np.linspace(0.0, 40 * 60.0 / f, 40 * 400 + 1)
+    r = cfg.crank_throw_in
+    u, ud, udd = r * np.sin(w * t), r * w * np.cos(w * t), -r * w**2 * np.sin(w * t)
+    resp = control.forced_response(sys_, t, u, return_states=True)
+    x = np.asarray(resp.outputs)[0]
+    acc = beam_acceleration(cfg, np.asarray(resp.states), u, ud, udd, c)
+    dt = t[1] - t[0]
+    fd = (x[2:] - 2 * x[1:-1] + x[:-2]) / dt**2
+    assert np.max(np.abs(fd - acc[1:-1])) < 2e-3 * np.max(np.abs(acc))
+    eig = np.linalg.eigvals(np.asarray(sys_.A)).real
+    if -1.0 / eig.max() < t[-1] / 8:  # settled within the run: the frequency domain
+        h = plant_frf(cfg, w, c)
+        assert np.max(np.abs(acc[-401:])) == pytest.approx(
+            float(accel_0p_in_s2(h, w, r)), rel=2e-3)

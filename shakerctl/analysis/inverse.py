@@ -2,27 +2,34 @@
 
 Kramer (1967) found the cylinder-valve damping coefficient of each test point by trial and error:
 his program evaluated the mobility result (Eq. 10) for increasing C until the theoretical stroke
-was within 0.001 in of the test stroke (Tables 5 and 6).  Here the inverse is solved in closed
-form.  The beam FRF of the variable machine (:func:`shakerctl.model.linear.frf_variable`) is a
-Moebius transform of C::
+was within 0.001 in of the test stroke (Tables 5 and 6).  Here the inverse is solved from the
+configuration's network: its beam response is a ratio of polynomials in ``s`` and ``C``
+(:func:`shakerctl.model.linear.beam_response`), ``H = N(jw, C) / D(jw, C)``, so at one frequency
+``|N|^2`` and ``|D|^2`` are real polynomials ``P(C)``, ``Q(C)`` and a target stroke ``S`` is a
+root of the polynomial equation::
 
-    H(C) = M1 s^2 C / (A + C B),   A = Mt s (M3 s^2 + c_b s + K),
-                                   B = (Mt + M3) s^2 + c_b s + K,   s = jw, Mt = M1 + M2,
+    F(C) = P(C) - (S / 2R)^2 Q(C) = 0,     C >= 0,
 
-so with ``t = 1/C`` the squared stroke is ``S^2 = (2 R M1 w^2)^2 / q(t)`` where
-``q(t) = |A|^2 t^2 + 2 beta t + |B|^2`` and ``beta = Re(A conj(B))``.  Solving
-``q(t) = (2 R M1 w^2 / S)^2`` is a quadratic in ``t``:
+solved by the eigenvalues of its companion matrix (every point at once) and polished by
+Newton's method.  The supremum of the stroke over ``C`` in ``[0, inf)`` is the largest of the
+open valve (``C = 0``), the locked damper (``C -> inf``, the rigid boom: the ratio of the
+leading coefficients) and the stationary points, the positive roots of ``P' Q - P Q'``:
 
-* ``beta >= 0``: ``S(C)`` rises monotonically from 0 (C = 0) to the rigid-boom limit
-  ``2 R M1 w^2 / |B|`` (C -> inf, the damper locked); each stroke below that bound has exactly
-  one coefficient and none exists above it.  For this model ``beta = Mt^2 c_b w^4 >= 0``, so
-  the curve is always monotone (checked numerically in ``tests/test_inverse.py``);
-* ``beta < 0`` (kept for generality): ``S(C)`` peaks above the rigid limit at
-  ``C* = |A|^2 / (-beta)``; strokes between the rigid limit and the peak have two
-  coefficients, and both are reported.
+* for the thesis's machine ``N = M1 s^2 C``, ``D = A + C B`` (a Moebius transform of ``C``),
+  ``F`` is a quadratic and ``P' Q - P Q' = |M1 w^2|^2 (2 |A|^2 C + 2 Re(A conj B) C^2)``;
+  ``Re(A conj B) = Mt^2 c_b w^4 >= 0``, so ``S(C)`` rises monotonically from 0 to the rigid
+  limit and each stroke below it has exactly one coefficient (``tests/test_inverse.py``);
+* where ``S(C)`` peaks above the rigid limit (e.g. a negative beam damping), strokes between
+  the rigid limit and the peak have two coefficients, and both are reported.
 
-A stroke above the supremum over C returns ``status = "above_bound"`` with the bound and no
-coefficient: nothing is clipped.
+A stroke above the supremum returns ``status = "above_bound"`` with the bound and no
+coefficient, one below the infimum ``"below_bound"``: nothing is clipped.  Where the response
+does not depend on ``C`` at all (``N`` and ``D`` proportional, the thesis's ``K = M3 w^2`` with
+no beam damping) the status is ``"independent_of_damping"``.
+
+References
+----------
+Kramer (1967), Eq. 10 and Tables 5-6.
 """
 
 from __future__ import annotations
@@ -34,8 +41,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.errors import InputError
-from shakerctl.model.linear import frf_variable, stroke_pp_in
-from shakerctl.model.params import Plant
+from shakerctl.model.linear import Config, beam_response, stroke_pp_in
+from shakerctl.model.machine import AnyConfiguration
+from shakerctl.model.polynomials import Polynomials, column_parts
 from shakerctl.model.units import cpm_to_rad_s
 
 if TYPE_CHECKING:
@@ -45,32 +53,28 @@ if TYPE_CHECKING:
 STATUS_OK = "ok"  #: exactly one coefficient reproduces the stroke
 STATUS_TWO = "two_roots"  #: non-monotone curve, two coefficients (both reported)
 STATUS_ABOVE = "above_bound"  #: stroke above the supremum over C: no coefficient exists
+STATUS_BELOW = "below_bound"  #: stroke below the infimum over C: no coefficient exists
 STATUS_ZERO = "zero"  #: zero stroke: C = 0 (no damping couples the boom)
-STATUS_FLAT = "independent_of_damping"  #: K = M3 w^2 (undamped beam): stroke does not depend on C
+STATUS_FLAT = "independent_of_damping"  #: the stroke does not depend on C
 
 _FLAT_RTOL = 1e-12
+_ROOT_ITMAG = 1e-7  #: a root counts as real when its imaginary part is below this share
 
 
-def _moebius(plant: Plant, omega: NDArray[np.float64]) -> tuple[NDArray[Any], NDArray[Any]]:
-    """``A`` and ``B`` of ``H = M1 s^2 C / (A + C B)`` (see the module docstring)."""
-    if plant.m3 is None:
-        raise ValueError("the inverse needs the variable machine (a plant with M3)")
-    s = 1j * omega
-    mt = plant.m1 + plant.m2
-    p3 = plant.m3 * s**2 + plant.c_beam * s + plant.k
-    a = mt * s * p3
-    b = (mt + plant.m3) * s**2 + plant.c_beam * s + plant.k
-    return a, b
+def _response(config: Config) -> Polynomials:
+    resp = beam_response(config)
+    if resp.den.shape[1] < 2:
+        raise ValueError("the inverse needs a machine with a valve dashpot")
+    return resp
 
 
-def stroke_vs_damping(plant: Plant, freq_cpm: ArrayLike,
+def stroke_vs_damping(config: Config, freq_cpm: ArrayLike,
                       damping_lb_s_in: ArrayLike) -> NDArray[np.float64]:
-    """Peak-to-peak stroke of the variable machine for given C (broadcasts; Kramer Eq. 10)."""
+    """Peak-to-peak stroke of a machine with a valve for given C (broadcasts; for the thesis's
+    machine Kramer (1967) Eq. 10)."""
     omega = cpm_to_rad_s(freq_cpm)
-    if plant.m3 is None:
-        raise ValueError("the inverse needs the variable machine (a plant with M3)")
-    h = frf_variable(omega, plant.m1, plant.m2, plant.m3, plant.k, damping_lb_s_in, plant.c_beam)
-    return stroke_pp_in(h, plant.crank_throw_in)
+    h = _response(config)(omega, damping_lb_s_in)
+    return stroke_pp_in(h, config.crank_throw_in)
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,7 +100,7 @@ class InverseResult:
         One of ``ok``, ``two_roots``, ``above_bound``, ``zero``, ``independent_of_damping``.
     """
 
-    plant: Plant
+    plant: AnyConfiguration
     freq_cpm: NDArray[np.float64]
     stroke_target_pp_in: NDArray[np.float64]
     damping_lb_s_in: NDArray[np.float64]
@@ -181,26 +185,64 @@ class InverseResult:
                 "points": self.points()}
 
 
-def solve_damping(plant: Plant, freq_cpm: ArrayLike, stroke_pp_in: ArrayLike) -> InverseResult:
-    """Damping coefficient(s) C that reproduce ``stroke_pp_in`` at ``freq_cpm`` (vectorised).
+def _mag2(re: NDArray[np.float64], im: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``|sum_j c^j (re_j + i im_j)|^2`` as coefficients in ``c`` (ascending, first axis)."""
+    n = re.shape[0]
+    out = np.zeros((2 * n - 1, *re.shape[1:]))
+    for i in range(n):
+        for j in range(n):
+            out[i + j] += re[i] * re[j] + im[i] * im[j]
+    return out
+
+
+def _real_roots(coeffs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The real roots ``>= 0`` of one polynomial (ascending coefficients), found as the
+    eigenvalues of its companion matrix (:func:`numpy.roots`) and polished by Newton's
+    method; ascending."""
+    if not np.any(coeffs):
+        return np.zeros(0)
+    r = np.roots(coeffs[::-1])
+    r = r[np.abs(r.imag) <= _ROOT_ITMAG * np.maximum(np.abs(r), 1e-300)].real
+    r = r[r > 0.0]
+    der = coeffs[1:] * np.arange(1, coeffs.size)
+    for _ in range(4):
+        f = np.polynomial.polynomial.polyval(r, coeffs)
+        d = np.polynomial.polynomial.polyval(r, der)
+        step = np.where(d != 0.0, f / np.where(d != 0.0, d, 1.0), 0.0)
+        r = np.where(np.abs(step) < 0.5 * r, r - step, r)
+    return np.sort(r)
+
+
+def _top(coeffs: NDArray[np.float64]) -> tuple[int, float]:
+    nz = np.flatnonzero(coeffs)
+    return (int(nz[-1]), float(coeffs[nz[-1]])) if nz.size else (-1, 0.0)
+
+
+def solve_damping(plant: AnyConfiguration, freq_cpm: ArrayLike,
+                  stroke_pp_in: ArrayLike) -> InverseResult:
+    """Damping coefficient(s) C that reproduce ``stroke_pp_in`` at ``freq_cpm`` (broadcast).
 
     Parameters
     ----------
     plant
-        A variable-machine plant (``VariableMachine.plant(spring, added_weight)``).
+        A configuration of a machine with a valve dashpot (``VariableMachine.plant(spring,
+        added_weight)`` or a network machine's ``plant``).
     freq_cpm, stroke_pp_in
         Test frequencies and measured peak-to-peak strokes; broadcast together.
 
     Returns
     -------
     InverseResult
-        Closed-form solution of ``|H(C)| = S / 2R`` (Kramer (1967), Eq. 10 inverted; see the
-        module docstring), with the supremum over C and a status per point.
+        The roots of ``|N(jw, C)|^2 = (S / 2R)^2 |D(jw, C)|^2`` in ``C >= 0`` (Kramer (1967),
+        Eq. 10 inverted; see the module docstring), with the supremum over C and a status per
+        point.
 
     Raises
     ------
     InputError
         On a negative or non-finite stroke or a non-positive frequency.
+    ValueError
+        For a machine without a valve dashpot.
     """
     f, s_target = np.broadcast_arrays(np.asarray(freq_cpm, dtype=float),
                                       np.asarray(stroke_pp_in, dtype=float))
@@ -210,53 +252,74 @@ def solve_damping(plant: Plant, freq_cpm: ArrayLike, stroke_pp_in: ArrayLike) ->
         raise InputError(f"stroke must be a finite number >= 0 in, got {s_target!r}")
     if not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise InputError(f"frequency must be positive, got {f!r}")
-    omega = cpm_to_rad_s(f)
-    a_c, b_c = _moebius(plant, omega)
-    aa = np.abs(a_c) ** 2
-    bb = np.abs(b_c) ** 2
-    beta = np.real(a_c * np.conj(b_c))
-    num = 2.0 * plant.crank_throw_in * plant.m1 * omega**2  # stroke = num / sqrt(q(t))
-    m3 = float(plant.m3) if plant.m3 is not None else 0.0
-    scale = (plant.m1 + plant.m2) * omega * (m3 * omega**2 + plant.k)
-    flat = np.abs(a_c) <= _FLAT_RTOL * scale
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        rigid = num / np.sqrt(bb)
-        # supremum over t = 1/C >= 0 of num / sqrt(q(t))
-        qmin = np.where(beta < 0, bb - beta**2 / np.where(flat, 1.0, aa), bb)
-        bound = np.where(qmin > 0, num / np.sqrt(np.maximum(qmin, 0.0)), np.inf)
-        c_at_bound = np.where(beta < 0, aa / -np.where(beta < 0, beta, -1.0), np.inf)
-        qq = (num / s_target) ** 2  # target q
-        disc = beta**2 + aa * (qq - bb)
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        # t_plus: larger root of aa t^2 + 2 beta t + (bb - qq) = 0, in a cancellation-free form
-        t_plus = np.where(beta < 0, (-beta + sq) / np.where(flat, 1.0, aa),
-                          (qq - bb) / (beta + sq))
-        t_minus = (bb - qq) / (np.where(flat, 1.0, aa) * t_plus)
-        above = (s_target > bound) | (disc < 0)
-        two = ~above & (beta < 0) & (qq < bb) & (t_minus > 0)
-        zero = s_target == 0
-        c_main = np.where(above | flat, np.nan, 1.0 / t_plus)  # the smaller C (larger t)
-        c_main = np.where(zero, 0.0, c_main)
-        c_alt = np.where(two & ~zero & ~flat, 1.0 / np.where(two, t_minus, 1.0), np.nan)
-    status = np.full(f.shape, STATUS_OK, dtype="<U24")
-    status[two] = STATUS_TWO
-    status[above] = STATUS_ABOVE
-    status[zero] = STATUS_ZERO
-    status[flat & ~zero] = STATUS_FLAT
-    # an exact hit of the rigid limit (C = inf) is "ok" with C = inf; the bound itself for a
-    # monotone curve is not attained by any finite C
+    resp = _response(plant)
+    two_r = 2.0 * plant.crank_throw_in
+    omega = np.asarray(cpm_to_rad_s(f), dtype=float).ravel()
+    nr, ni, ns = column_parts(resp.num, omega)
+    dr, di, ds = column_parts(resp.den, omega)
+    width = max(nr.shape[0], dr.shape[0])
+    nr, ni, ns, dr, di, ds = (np.concatenate([x, np.zeros((width - x.shape[0], omega.size))])
+                              for x in (nr, ni, ns, dr, di, ds))
+    p_c, q_c = _mag2(nr, ni), _mag2(dr, di)  # |N|^2, |D|^2 as polynomials in C
+    # N and D proportional (every 2x2 minor of their coefficients vanishes): H independent of C
+    flat = np.ones(omega.size, dtype=bool)
+    for i in range(width):
+        for j in range(i + 1, width):
+            minor = np.hypot(nr[i] * dr[j] - ni[i] * di[j] - nr[j] * dr[i] + ni[j] * di[i],
+                             nr[i] * di[j] + ni[i] * dr[j] - nr[j] * di[i] - ni[j] * dr[i])
+            flat &= minor <= _FLAT_RTOL * (ns[i] * ds[j] + ns[j] * ds[i])
+    g2 = (s_target.ravel() / two_r) ** 2
+    kk = np.arange(p_c.shape[0])
+    n_pts = omega.size
+    c_main, c_alt = np.full(n_pts, np.nan), np.full(n_pts, np.nan)
+    bound, rigid, c_bound = np.empty(n_pts), np.empty(n_pts), np.empty(n_pts)
+    status = np.full(n_pts, STATUS_OK, dtype="<U24")
+    for n in range(n_pts):
+        pc, qc = p_c[:, n], q_c[:, n]
+        (dp, pt), (dq, qt) = _top(pc), _top(qc)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rig = np.inf if dp > dq or qt == 0.0 else (0.0 if dp < dq else np.sqrt(pt / qt))
+            at_zero = np.sqrt(pc[0] / qc[0]) if qc[0] > 0 else np.inf
+        # stationary points of |H|^2 = P / Q: roots of P' Q - P Q' (top term exactly zero
+        # when P and Q have one degree)
+        w_c = np.zeros(max(2 * kk.size - 2, 1))
+        for i in range(kk.size):
+            for j in range(kk.size):
+                if i + j >= 1:
+                    w_c[i + j - 1] += (i - j) * pc[i] * qc[j]
+        best, c_best = rig, np.inf
+        for cs in _real_roots(w_c):
+            v = float(np.sqrt(np.polynomial.polynomial.polyval(cs, pc)
+                              / np.polynomial.polynomial.polyval(cs, qc)))
+            if v > best * (1.0 + 1e-12):
+                best, c_best = v, float(cs)
+        if at_zero > best * (1.0 + 1e-12):
+            best, c_best = at_zero, 0.0
+        rigid[n], bound[n], c_bound[n] = two_r * rig, two_r * best, c_best
+        if flat[n]:
+            status[n] = STATUS_ZERO if (g2[n] == 0.0 and at_zero == 0.0) else STATUS_FLAT
+            c_main[n] = 0.0 if status[n] == STATUS_ZERO else np.nan
+            continue
+        if g2[n] == 0.0 and pc[0] == 0.0:
+            status[n], c_main[n] = STATUS_ZERO, 0.0
+            continue
+        roots = _real_roots(pc - g2[n] * qc)
+        if roots.size == 0:
+            status[n] = STATUS_BELOW if np.sqrt(g2[n]) < min(at_zero, rig) else STATUS_ABOVE
+        else:
+            c_main[n] = roots[0]
+            if roots.size > 1:
+                status[n], c_alt[n] = STATUS_TWO, roots[1]
+    shape = f.shape
     return InverseResult(
         plant=plant, freq_cpm=f, stroke_target_pp_in=s_target,
-        damping_lb_s_in=np.asarray(c_main, dtype=float),
-        damping_alt_lb_s_in=np.asarray(c_alt, dtype=float),
-        bound_pp_in=np.asarray(bound, dtype=float),
-        rigid_limit_pp_in=np.asarray(rigid, dtype=float),
-        damping_at_bound_lb_s_in=np.asarray(c_at_bound, dtype=float),
-        status=status,
+        damping_lb_s_in=c_main.reshape(shape), damping_alt_lb_s_in=c_alt.reshape(shape),
+        bound_pp_in=bound.reshape(shape), rigid_limit_pp_in=rigid.reshape(shape),
+        damping_at_bound_lb_s_in=c_bound.reshape(shape), status=status.reshape(shape),
     )
 
 
-def damping_band(plant: Plant, freq_cpm: ArrayLike, stroke_pp_in: ArrayLike,
+def damping_band(plant: AnyConfiguration, freq_cpm: ArrayLike, stroke_pp_in: ArrayLike,
                  half_width_in: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Coefficients reproducing ``stroke +/- half_width_in`` (a reading's precision).
 

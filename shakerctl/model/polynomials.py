@@ -142,3 +142,18 @@ def _pabs(p: Poly, w: Arr, c: Arr) -> Arr:
     for ci in reversed(co):
         out = out * w + ci
     return out
+
+
+def column_parts(p: Poly, w: ArrayLike) -> tuple[Arr, Arr, Arr]:
+    """Every power of ``c`` of ``P`` at ``s = j w`` separately: real and imaginary parts, and
+    the sum of its terms' magnitudes (its scale), each of shape ``(n_powers_of_c, *w.shape)``.
+    """
+    wa = np.asarray(w, dtype=float)
+    zero = np.zeros(1)
+    re, im, sc = [], [], []
+    for j in range(p.shape[1]):
+        r, i = _peval_jw(p[:, j:j + 1], wa, zero)
+        re.append(np.broadcast_to(r, wa.shape))
+        im.append(np.broadcast_to(i, wa.shape))
+        sc.append(np.broadcast_to(_pabs(p[:, j:j + 1], np.abs(wa), zero), wa.shape))
+    return np.array(re), np.array(im), np.array(sc)
