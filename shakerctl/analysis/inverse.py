@@ -199,9 +199,12 @@ def _real_roots(coeffs: NDArray[np.float64]) -> NDArray[np.float64]:
     """The real roots ``>= 0`` of one polynomial (ascending coefficients), found as the
     eigenvalues of its companion matrix (:func:`numpy.roots`) and polished by Newton's
     method; ascending."""
-    if not np.any(coeffs):
+    big = float(np.max(np.abs(coeffs), initial=0.0))
+    if not big > 0.0:
         return np.zeros(0)
-    r = np.roots(coeffs[::-1])
+    # leading terms below 1e-200 of the largest only move roots beyond C = 1e200
+    keep = np.flatnonzero(np.abs(coeffs) > 1e-200 * big)
+    r = np.roots(coeffs[:keep[-1] + 1][::-1] / big)
     r = r[np.abs(r.imag) <= _ROOT_ITMAG * np.maximum(np.abs(r), 1e-300)].real
     r = r[r > 0.0]
     der = coeffs[1:] * np.arange(1, coeffs.size)
