@@ -28,7 +28,7 @@ from shakerctl.report.sections import (
 )
 
 if TYPE_CHECKING:
-    from shakerctl.report.build import Context
+    from shakerctl.report.context import Context
 
 
 def records_table(records: list[dict[str, Any]], caption: str, key: str,

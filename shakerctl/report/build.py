@@ -25,7 +25,7 @@ import datetime as _dt
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -36,27 +36,12 @@ from shakerctl.errors import InputError
 from shakerctl.io import write_atomic
 from shakerctl.model.scenario import Scenario, default_scenario_path, load_scenario
 from shakerctl.report import analyses, fitted
+from shakerctl.report.context import Context
 from shakerctl.report.sections import Para, Section, model_section
 
 Progress = Callable[[str, int, int], None]
 """``progress(label, done, total)``: called before each step (``done`` steps finished) and
 once at the end with ``done == total``."""
-
-
-@dataclass
-class Context:
-    """What the section builders share: the scenario, the data file, and result objects
-    already computed (so that two sections reading one analysis run it once)."""
-
-    scenario: Scenario
-    data_path: Path | None
-    results: dict[str, Any] = field(default_factory=dict)
-    data_given: bool = False  #: the data file came from ``--data``, not the scenario
-
-    def get(self, key: str, make: Callable[[], Any]) -> Any:
-        if key not in self.results:
-            self.results[key] = make()
-        return self.results[key]
 
 
 @dataclass(frozen=True)

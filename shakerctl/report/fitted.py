@@ -25,7 +25,7 @@ from shakerctl.report.sections import (
 )
 
 if TYPE_CHECKING:
-    from shakerctl.report.build import Context
+    from shakerctl.report.context import Context
 
 
 def _g(value: Any) -> str:
