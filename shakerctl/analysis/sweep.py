@@ -28,18 +28,23 @@ from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.errors import InputError
 from shakerctl.io import write_atomic
-from shakerctl.model.assembly import on_pole
 from shakerctl.model.machine import AnyMachine
+from shakerctl.model.polynomials import Polynomials, on_pole, parts_into
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in as valve_damping
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+Arr = NDArray[np.float64]
+
 #: Keys of one sweep record, in order (the ``--json`` contract of ``shakerctl sweep``).
 #: Relative distance ``|K - (M1+M2) w^2| / (K + (M1+M2) w^2)`` within which an undamped
 #: constant-machine grid point counts as resonant (its linear stroke would exceed ~1e5 in).
 RESONANCE_RTOL = 1e-6
+
+#: points evaluated together in run_sweep (a block of damping rows of about 256 kB per array)
+_BLOCK_POINTS = 1 << 15
 
 RECORD_KEYS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
                "damping_lb_s_in", "stroke_pp_in", "accel_0p_in_s2", "phase_deg")
@@ -214,6 +219,43 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
     return write_atomic(p, buf.getvalue())
 
 
+def _block(resp: Polynomials, w_row: Arr, cc: Arr, scratch: list[Arr], stroke: Arr,
+           accel: Arr, phase: Arr, res: NDArray[np.bool_], r: float, acc_gain: Arr) -> None:
+    """One block of damping rows: ``H = N / D`` from the parts at ``s = j w``
+    (``H = N conj(D) / |D|^2``), its magnitude and phase, the resonances flagged NaN; every
+    intermediate in the eight arrays ``scratch``."""
+    nr, ni, dr, di, d2, t1, t2, t3 = scratch
+    parts_into(resp, w_row, cc, (nr, ni, dr, di))
+    np.multiply(dr, dr, out=d2)
+    np.multiply(di, di, out=t1)
+    d2 += t1
+    res[...] = on_pole(resp, w_row, cc, nr, ni, dr, di, RESONANCE_RTOL, d2=d2)
+    np.divide(1.0, d2, out=d2)  # 1 / |D|^2
+    np.multiply(nr, dr, out=t1)
+    np.multiply(ni, di, out=t2)
+    t1 += t2
+    t1 *= d2  # Re H
+    np.multiply(ni, dr, out=t2)
+    np.multiply(nr, di, out=t3)
+    t2 -= t3
+    t2 *= d2  # Im H
+    mag = stroke  # |H| first, in the stroke's place
+    np.multiply(t1, t1, out=mag)
+    np.multiply(t2, t2, out=t3)
+    mag += t3
+    np.sqrt(mag, out=mag)
+    np.arctan2(t2, t1, out=phase)
+    np.degrees(phase, out=phase)
+    res |= ~np.isfinite(mag)
+    phase[phase <= -180.0 + 1e-9] = 180.0  # one branch for the real negative axis
+    phase += 0.0  # no -0.0
+    if res.any():
+        mag[res] = np.nan
+        phase[res] = np.nan
+    np.multiply(mag, acc_gain, out=accel)
+    mag *= 2.0 * r
+
+
 def run_sweep(machine: AnyMachine, freq_cpm: ArrayLike,
               spring_lb_in: ArrayLike, added_weight_lb: ArrayLike = (0.0,), *,
               damping_lb_s_in: ArrayLike | None = None,
@@ -264,29 +306,22 @@ def run_sweep(machine: AnyMachine, freq_cpm: ArrayLike,
             damps = _vec(damping_lb_s_in, "--damping")
     coeff = (np.zeros(1) if damps is None else damps)[:, None]
     shape = (nk, nw, coeff.shape[0], f.size)
-    mag = np.empty(shape)
-    phase = np.empty(shape)
+    stroke, accel, phase = np.empty(shape), np.empty(shape), np.empty(shape)
     res = np.empty(shape, dtype=bool)
     w_row = omega[None, :]
-    for i, k in enumerate(ks):
-        for j, w in enumerate(ws):
-            resp = machine.response(float(k), float(w))
-            nr, ni, dr, di = resp.parts(w_row, coeff)
-            res[i, j] = on_pole(resp, w_row, coeff, nr, ni, dr, di, RESONANCE_RTOL)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                inv = 1.0 / (dr * dr + di * di)
-                hr = (nr * dr + ni * di) * inv
-                hi = (ni * dr - nr * di) * inv
-            mag[i, j] = np.sqrt(hr * hr + hi * hi)
-            phase[i, j] = np.degrees(np.arctan2(hi, hr))
-    res |= ~np.isfinite(mag)
-    phase[phase <= -180.0 + 1e-9] = 180.0  # one branch for the real negative axis
-    phase += 0.0  # no -0.0
-    if res.any():
-        mag[res] = np.nan
-        phase[res] = np.nan
-    stroke = mag * (2.0 * r)
-    accel = np.multiply(mag, r * omega**2, out=mag)  # reuses mag
+    acc_gain = r * omega**2
+    # blocks of damping rows small enough to stay in the processor's cache
+    rows = max(1, _BLOCK_POINTS // f.size)
+    buf = [np.empty((min(rows, coeff.shape[0]), f.size)) for _ in range(8)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for i, k in enumerate(ks):
+            for j, w in enumerate(ws):
+                resp = machine.response(float(k), float(w))
+                for m0 in range(0, coeff.shape[0], rows):
+                    cc = coeff[m0:m0 + rows]
+                    sl = (i, j, slice(m0, m0 + cc.shape[0]))
+                    _block(resp, w_row, cc, [b[:cc.shape[0]] for b in buf], stroke[sl],
+                           accel[sl], phase[sl], res[sl], r, acc_gain)
     return SweepResult(
         machine=machine.name, freq_cpm=f, spring_lb_in=ks, added_weight_lb=ws,
         valve_deg=valves, damping_lb_s_in=damps,

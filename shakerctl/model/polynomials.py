@@ -80,16 +80,41 @@ class Polynomials:
         return (*_peval_jw(self.num, w, c), *_peval_jw(self.den, w, c))
 
 
+def parts_into(p: Polynomials, w: Arr, c: Arr, out: tuple[Arr, Arr, Arr, Arr]) -> None:
+    """:meth:`Polynomials.parts` written into the four arrays ``out`` (shape
+    ``(c.size, w.size)`` for a column ``c`` and a row ``w``), with the same operations in the
+    same order, so the same numbers, and no temporary of the grid's size."""
+    neg_w2 = -(w * w)
+    for poly, (re, im) in ((p.num, out[:2]), (p.den, out[2:])):
+        co = _coefficients(poly, c)
+        for first, acc in ((0, re), (1, im)):
+            terms = co[first::2]
+            if not terms:
+                acc[...] = 0.0
+                continue
+            if len(terms) == 1:
+                acc[...] = terms[0]
+                continue
+            np.multiply(terms[-1], neg_w2, out=acc)
+            acc += terms[-2]
+            for ci in reversed(terms[:-2]):
+                acc *= neg_w2
+                acc += ci
+        im *= w
+
+
 def on_pole(p: Polynomials, w: Arr, c: Arr, nr: Arr, ni: Arr, dr: Arr, di: Arr,
-            rtol: float = 1e-6) -> NDArray[np.bool_]:
+            rtol: float = 1e-6, d2: Arr | None = None) -> NDArray[np.bool_]:
     """Where the denominator vanishes to ``rtol`` of the sum of its terms' magnitudes and the
     numerator does not (an undamped resonance, where the response is unbounded), from the
     parts at ``s = j w`` already evaluated (:meth:`Polynomials.parts`).
 
     The terms' scale is evaluated only where the denominator is below ``rtol`` times its
-    largest possible scale (at the largest ``|c|``): usually nowhere."""
+    largest possible scale (at the largest ``|c|``): usually nowhere.  ``d2``: ``dr^2 + di^2``
+    if already evaluated."""
     wa, ca = np.abs(w), np.abs(c)
-    d2 = dr * dr + di * di
+    if d2 is None:
+        d2 = dr * dr + di * di
     bound = rtol * _pabs(p.den, wa, np.full((1,) * ca.ndim, ca.max(initial=0.0)))
     cand = np.flatnonzero(np.broadcast_to(d2 <= bound * bound, d2.shape))
     out = np.zeros(d2.shape, dtype=bool)

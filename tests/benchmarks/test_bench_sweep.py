@@ -7,7 +7,7 @@ variable machine.  The straightforward alternative builds ``statespace(plant, C)
 ``control.frequency_response`` once per damping value and configuration (1000 calls of 1001
 frequencies), then takes stroke, acceleration and phase from the response.  Both produce the
 same numbers (checked); the printed ratio is measured in the same run.
-Targets: >= 100x the loop and >= 1e7 points per second.
+Targets: >= 100x the loop and >= 1.2e7 points per second.
 """
 
 from __future__ import annotations
@@ -71,6 +71,6 @@ def test_bench_sweep() -> None:
           f"(best of {len(times)}; median {np.median(times) * 1e3:.1f} ms)")
     print(f"  python-control loop  : {t_loop * 1e3:8.1f} ms  {rate_loop:12.3e} points/s "
           f"({len(SPRINGS) * len(WEIGHTS) * len(DAMPING)} frequency_response calls)")
-    print(f"  ratio                : {ratio:8.1f} x   (targets: >= 100 x, >= 1e7 points/s)")
+    print(f"  ratio                : {ratio:8.1f} x   (targets: >= 100 x, >= 1.2e7 points/s)")
     assert ratio >= 100, f"vectorised sweep only {ratio:.0f}x the loop"
-    assert rate_vec >= 1e7, f"vectorised sweep {rate_vec:.2e} points/s"
+    assert rate_vec >= 1.2e7, f"vectorised sweep {rate_vec:.2e} points/s"
