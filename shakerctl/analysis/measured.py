@@ -34,6 +34,8 @@ from shakerctl.model.ranges import RANGES
 COLUMNS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg", "stroke_pp_in",
            "accel_0p_in_s2")
 MACHINES = ("constant", "variable")
+#: whether each machine of the file has a valve (its rows then need a valve angle)
+HAS_VALVE = {"constant": False, "variable": True}
 _REQUIRED_VALUE = ("freq_cpm", "spring_lb_in", "added_weight_lb")
 #: more data rows than this are refused (``shakerctl diagnose --max-rows`` raises it): the
 #: diagnosis of 1,000 rows takes about a minute and several hundred MB
@@ -182,12 +184,12 @@ def parse_measured(text: str, path: str = "<data>", *,
         for col in _REQUIRED_VALUE:
             if math.isnan(vals[col]):
                 raise _fail(path, line, col, "a value is required")
-        if machine == "constant" and not math.isnan(vals["valve_deg"]):
+        if not HAS_VALVE[machine] and not math.isnan(vals["valve_deg"]):
             raise _fail(path, line, "valve_deg",
-                        "the constant-stroke machine has no valve; leave valve_deg blank")
-        if machine == "variable" and math.isnan(vals["valve_deg"]):
+                        f"the {machine} machine has no valve; leave valve_deg blank")
+        if HAS_VALVE[machine] and math.isnan(vals["valve_deg"]):
             raise _fail(path, line, "valve_deg",
-                        "the variable-stroke machine needs a valve angle")
+                        f"the {machine} machine needs a valve angle")
         for c, v in vals.items():
             if not (math.isnan(v) or RANGES[c].is_typical(v)):
                 unusual[c].append((line, v))

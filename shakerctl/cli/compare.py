@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -200,10 +201,16 @@ def _inverse(r: Row) -> str:
     return _f(r.get("damping_inverse_lb_s_in"))
 
 
+def _at_valve_angle(r: Row) -> bool:
+    v = r.get("valve_deg")
+    return v is not None and math.isfinite(v)
+
+
 def _measured(res: ThesisComparison) -> list[Block]:
     rows = res.measured.rows
-    const = tuple(r for r in rows if r["machine"] == "constant")
-    var = tuple(r for r in rows if r["machine"] == "variable")
+    # rows at a valve angle are the valve machine's (NaN / None: no valve)
+    const = tuple(r for r in rows if not _at_valve_angle(r))
+    var = tuple(r for r in rows if _at_valve_angle(r))
     resid = "residual: measured - predicted"
     out: list[Block] = []
     if const:

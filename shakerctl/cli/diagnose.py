@@ -49,7 +49,8 @@ def _candidates(md: MeasuredData) -> dict[str, list[str] | None]:
         if n_freq < 2:
             raise InputError(f"the {name} machine has readings at {n_freq} frequency "
                              f"({lines}); a diagnosis needs two or more", path=md.path)
-        n_angles = len(np.unique(d.valve_deg)) if name == "variable" else 0
+        angles = d.valve_deg[np.isfinite(d.valve_deg)]  # none where the machine has no valve
+        n_angles = len(np.unique(angles))
         sizes = {c.name: c.n_global + (n_angles if c.local is not None else 0)
                  for c in catalogue(name)[1:]}
         smallest = min(sizes.values())

@@ -185,6 +185,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
             raise InputError("must be a table", path=str(p), key=sect)
     if "measurement" not in raw:
         raise InputError("missing required section", path=str(p), key="measurement")
+    # the file's section names: the thesis's two machines have sections of their own
     if not any(sect in raw for sect in ("constant", "variable", "machines")):
         raise InputError("no machine: give [constant], [variable] or [machines.NAME]",
                          path=str(p), key="machines")

@@ -61,10 +61,16 @@ def _valve_map_figure(res: Any, closed_deg: float) -> Any:
     return fig
 
 
+def _has_valve_angle(row: dict[str, Any]) -> bool:
+    """A measured row taken at a valve angle (the machine has a valve)."""
+    v = row.get("valve_deg")
+    return v is not None and bool(np.isfinite(v))
+
+
 def _bode(res: Any, caption: str, weight_index: int = 0) -> Fig:
     """A Bode family of one sweep (coincident curves merged, a flat phase left out)."""
     curves = []
-    if res.machine == "constant":
+    if res.damping_lb_s_in is None:  # no valve: one curve per configuration
         for i, k in enumerate(res.spring_lb_in):
             for j, w in enumerate(res.added_weight_lb):
                 curves.append((f"K = {k:g} lb/in, W = {w:g} lb", res.stroke_pp_in[i, j, 0],
@@ -253,8 +259,8 @@ def measured_section(ctx: Context) -> Section:
                  f"{fmt(meas.accel_resolution_in_s2, 'accel_0p_in_s2')} in/s^2 (0.25 g, "
                  "Visicorder chart); the "
                  "grey bands in the residual plots are +/- one resolution step."))
-    const = [r for r in rows if r.get("machine") == "constant"]
-    var = [r for r in rows if r.get("machine") == "variable"]
+    const = [r for r in rows if not _has_valve_angle(r)]
+    var = [r for r in rows if _has_valve_angle(r)]
     if const:
         sec.add(table("Constant machine: measured vs this model vs the thesis's theory "
                       "(Table 4)", MC_COLS, [[r.get(c) for c in MC_COLS] for r in const],

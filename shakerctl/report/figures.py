@@ -296,15 +296,16 @@ def _ground(x: float, y: float, w: float = 60.0) -> str:
             f'stroke-width="2"/>{hatch}')
 
 
-def schematic_svg(machine: str) -> str:
+def schematic_svg(has_valve: bool) -> str:
     """Lumped-mass schematic (Kramer (1967) Fig. 11 and 14) as SVG text.
 
-    Constant: housing M1 -crank- boom M2, beam spring K (and beam damping c_b) to ground.
-    Variable: housing M1 -crank- slide M2 -dashpot C(valve)- rod M3, beam spring K to ground.
+    No valve (constant machine): housing M1 -crank- boom M2, beam spring K (and beam damping
+    c_b) to ground.  With the valve (variable machine): housing M1 -crank- slide M2 -dashpot
+    C(valve)- rod M3, beam spring K to ground.
     All text here is fixed (no user input).
     """
     parts: list[str] = []
-    if machine == "constant":
+    if not has_valve:
         width, height = 330, 250
         parts.append(_mass(20, 30, 110, 60, "M1", "housing, crank"))
         parts.append(_mass(200, 30, 110, 60, "M2", "boom + beam"))

@@ -273,10 +273,10 @@ def model_section(scn: Scenario) -> Section:
                                                              "linear.statespace, valve)"])
     const, var = _param_rows(scn)
     sec.add(Para(scn.notes) if scn.notes else Para("(no notes in the scenario)", "note"))
-    sec.add(Fig(figures.svg_data_uri(figures.schematic_svg("constant")),
+    sec.add(Fig(figures.svg_data_uri(figures.schematic_svg(scn.constant.has_valve)),
                 "Constant-stroke machine (Kramer (1967) Fig. 11): housing and boom joined by "
                 "the crank, the beam spring to ground.", "schematic of the constant machine"),
-            Fig(figures.svg_data_uri(figures.schematic_svg("variable")),
+            Fig(figures.svg_data_uri(figures.schematic_svg(scn.variable.has_valve)),
                 "Variable-stroke machine (Fig. 14): the cylinder-valve dashpot C between "
                 "slide and piston rod.", "schematic of the variable machine"))
     sec.add(table("Constant-stroke machine parameters", ["symbol", "parameter", "value",
