@@ -506,3 +506,23 @@ def test_cli_bad_input(tmp_path: Path, args: list[str], needle: str) -> None:
     assert needle in res.output
     assert "Traceback" not in res.output
     assert not (tmp_path / "x.html").exists()
+
+
+def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> None:
+    """A scenario of network machines only: the sections built on the thesis's two machines
+    are left out with a note saying why, the sweeps are of its own machines, exit 0."""
+    from typer.testing import CliRunner
+
+    from shakerctl.cli.app import app
+    from shakerctl.model.scenario import default_scenario_path
+
+    scen = default_scenario_path().parent / "examples" / "hitch_mount.toml"
+    out = tmp_path / "hitch.html"
+    res = CliRunner().invoke(app, ["report", "--scenario", str(scen), "--out", str(out),
+                                   "--quiet"])
+    assert res.exit_code == 0, res.output
+    html = out.read_text(encoding="utf-8")
+    assert html.count("left out.  This section is built on the thesis") == 5
+    assert "no [constant], [variable] machine (its machines: hitch)" in html
+    assert "Bode family against valve angle: hitch" in html
+    assert html.count("<img") >= 2  # one Bode family per added weight of its grid

@@ -67,8 +67,9 @@ def _has_valve_angle(row: dict[str, Any]) -> bool:
     return v is not None and bool(np.isfinite(v))
 
 
-def _bode(res: Any, caption: str, weight_index: int = 0) -> Fig:
+def _bode(res: Any, caption: str, weight_index: int = 0, title: str | None = None) -> Fig:
     """A Bode family of one sweep (coincident curves merged, a flat phase left out)."""
+    override = title
     curves = []
     if res.damping_lb_s_in is None:  # no valve: one curve per configuration
         for i, k in enumerate(res.spring_lb_in):
@@ -85,13 +86,46 @@ def _bode(res: Any, caption: str, weight_index: int = 0) -> Fig:
         legend = "valve angle (C, lb-s/in)" if res.valve_deg is not None else "C (lb-s/in)"
         title = (f"Bode family, variable-stroke machine, K = {res.spring_lb_in[0]:g} lb/in, "
                  f"W = {res.added_weight_lb[weight_index]:g} lb")
-    fig, note = figures.bode_figure(res.freq_cpm, curves, title, legend)
+    fig, note = figures.bode_figure(res.freq_cpm, curves, title if override is None
+                                    else override, legend)
     return figure(fig, caption + (" " + note if note else ""))
 
 
 def _cli_list(values: Any) -> str:
     """Settings as typed on the command line: ``325,408``."""
     return ",".join(f"{float(v):g}" for v in values)
+
+
+def network_sweep_section(ctx: Context, note: Para | None = None) -> Section:
+    """Bode families of the scenario's network machines (:func:`run_sweep`): one curve per
+    valve angle of the machine's grid (first spring, every added weight: one figure each), or
+    per spring x added weight without a valve."""
+    from shakerctl.model.units import parse_freq
+
+    sec = Section("sweeps", "Frequency sweeps")
+    sec.sources.append("shakerctl.analysis.sweep.run_sweep -> SweepResult")
+    if note is not None:
+        sec.add(note)
+    scn = ctx.scenario
+    freq = parse_freq(BODE_FREQ)
+    for name, m in scn.networks.items():
+        g = scn.grid(name)
+        sec.add(Para(f"{name}: {m.description or 'a machine given as a network'}; steady-state "
+                     "response derived from its network."))
+        if m.has_valve and g.valve_deg:
+            res = run_sweep(m, freq, g.spring_lb_in[:1], g.added_weight_lb,
+                            valve_deg=g.valve_deg)
+            for j, w in enumerate(g.added_weight_lb):
+                sec.add(_bode(res, f"Bode family against valve angle: {name}, K = "
+                                   f"{fmt(g.spring_lb_in[0], 'spring_lb_in')} lb/in, W = "
+                                   f"{fmt(w, 'added_weight_lb')} lb.", j,
+                              f"Bode family, {name}, K = {g.spring_lb_in[0]:g} lb/in, "
+                              f"W = {w:g} lb"))
+        elif not m.has_valve:
+            res = run_sweep(m, freq, g.spring_lb_in, g.added_weight_lb)
+            sec.add(_bode(res, f"Bode family: {name}, every spring and added weight.",
+                          title=f"Bode family, {name}"))
+    return sec
 
 
 def sweep_section(ctx: Context) -> Section:

@@ -26,6 +26,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -85,6 +86,22 @@ STEPS: tuple[Step, ...] = (
     ("Valve schedule", fitted.schedule_section),
 )
 SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule")
+#: the thesis's two machines in their parameter form, which every section is built on
+THESIS_MACHINES = ("constant", "variable")
+
+
+def _left_out(sid: str, label: str, scn: Scenario) -> Section | None:
+    """The note of a section left out because the scenario lacks the thesis's machines (its
+    analyses reproduce and extend Kramer (1967) on them), or None."""
+    absent = [m for m in THESIS_MACHINES if m not in scn.thesis]
+    if not absent:
+        return None
+    sec = Section(sid, label, missing=[f"left out: no [{'], ['.join(absent)}] machine"])
+    sec.add(Para(f"{label}: left out.  This section is built on the thesis's two machines, "
+                 f"the constant- and the variable-stroke machine of Kramer (1967), with their "
+                 f"tables; the scenario has no [{'], ['.join(absent)}] machine (its machines: "
+                 f"{', '.join(scn.machine_names)}).", "missing"))
+    return sec
 
 
 def _timestamp() -> str:
@@ -189,8 +206,16 @@ def build_report(scenario: Scenario | str | Path | None = None,
         if progress is not None:
             progress(label, i, total)
         ts = time.perf_counter()
+        left_out = _left_out(sid, label, scn)
+        if left_out is not None and sid == "sweeps" and scn.networks:
+            # the network machines have sweeps of their own
+            make = partial(analyses.network_sweep_section, note=Para(
+                "The sweeps of the thesis's two machines are left out (the scenario has no "
+                f"{left_out.missing[0].split('no ', 1)[1]}); the sweeps below are of its "
+                "machines given as networks.", "missing"))
+            left_out = None
         try:
-            sec = make(ctx)
+            sec = make(ctx) if left_out is None else left_out
         except InputError:
             raise  # bad user input (e.g. a malformed data file): the CLI says so, exit 2
         except Exception as exc:  # a failing analysis must not take the report down
