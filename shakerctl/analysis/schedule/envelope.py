@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.analysis.schedule.realisation import Realisation
-from shakerctl.model.assembly import Polynomials
+from shakerctl.model.polynomials import Polynomials
 from shakerctl.model.params import ValveParams
 from shakerctl.model.valve import damping_lb_s_in
 
