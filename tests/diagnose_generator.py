@@ -164,7 +164,8 @@ def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,
     from scipy.integrate import solve_ivp
 
     from shakerctl.analysis import bruteforce as bf
-    from shakerctl.analysis.dynamics import build_model, rhs
+    from shakerctl.analysis.build import build_model
+    from shakerctl.analysis.dynamics import rhs
     from shakerctl.analysis.steady import _guess
 
     model = build_model(plants, damping, effect)  # type: ignore[arg-type]

@@ -6,7 +6,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from shakerctl.analysis.dynamics import FArray, Model, build_model
+from shakerctl.analysis.build import build_model
+from shakerctl.analysis.dynamics import FArray, Model
 from shakerctl.analysis.steady import _guess
 from shakerctl.effects import Clearance
 from shakerctl.model.params import ConstantMachine, VariableMachine

@@ -21,11 +21,7 @@ PACKAGE = ROOT / "shakerctl"
 MAX_LINES = 500
 
 #: cycles still present, each with its reason
-KNOWN_CYCLES: dict[frozenset[str], str] = {
-    frozenset({"shakerctl.analysis.diagnose.candidates", "shakerctl.analysis.diagnose.nonlinear"}):
-        "the candidate effects and their nonlinear evaluation call each other; another "
-        "engineer's modules",
-}
+KNOWN_CYCLES: dict[frozenset[str], str] = {}
 #: modules over MAX_LINES lines, each with its reason
 KNOWN_LONG: dict[str, str] = {}
 

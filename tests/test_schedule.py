@@ -417,7 +417,8 @@ def _maxwell_env(weight: float, omega: float, k_h: float, zeta: float = 0.02) ->
 def test_maxwell_envelope_steady_state_matches_shared_solver(k_h: float, freq: float,
                                                              weight: float) -> None:
     """Constant C: the Maxwell envelope is the fluid-compliance steady state of the solver."""
-    from shakerctl.analysis import dynamics, harmonic
+    from shakerctl.analysis import harmonic
+    from shakerctl.analysis.build import build_model
     from shakerctl.analysis.steady import steady_states
     from shakerctl.effects import FluidCompliance
 
@@ -426,7 +427,7 @@ def test_maxwell_envelope_steady_state_matches_shared_solver(k_h: float, freq: f
     c = damping_lb_s_in(np.array([0.0, 40.0, 55.0, 62.0, 66.0, 69.0, 90.0]), VALVE)
     env = _maxwell_env(weight, om, k_h)
     mine = env.steady_pp_in(c)
-    model = dynamics.build_model([plant] * c.size, c, FluidCompliance(k_h))
+    model = build_model([plant] * c.size, c, FluidCompliance(k_h))
     # the solver's first harmonic of the beam: rfft of R sin has |U_1| = n R / 2
     sp = harmonic.spectra(model, np.full(c.size, om), 256)
     beam = sp.bodies[:, model.layout.bodies.index(model.layout.beam), 1]

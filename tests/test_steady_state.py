@@ -230,7 +230,7 @@ def test_compiled_march_is_the_numpy_integration(mach: str) -> None:
     vectorised numpy integration, switches included: equal to rounding over 3 impacting
     cycles (a chaotic point's rounding differences grow, so short)."""
     from shakerctl.analysis import march_jit
-    from shakerctl.analysis.dynamics import build_model
+    from shakerctl.analysis.build import build_model
     from tests.impacting import impacting_batch
 
     plants, damp, model, omega, x0 = impacting_batch(CON if mach == "constant" else VAR, MEAS,

@@ -17,7 +17,8 @@ from typing import Any
 import control
 import numpy as np
 
-from shakerctl.analysis.dynamics import FArray, Model, build_model, rhs
+from shakerctl.analysis.build import build_model
+from shakerctl.analysis.dynamics import FArray, Model, rhs
 from shakerctl.effects.base import Effect
 from shakerctl.model.params import Plant
 from shakerctl.model.scenario import MeasurementModel

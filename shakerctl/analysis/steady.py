@@ -61,7 +61,7 @@ steps and the compiled kernel are the same RK4 steps up to rounding). Results de
 the inputs: no state survives a call, and every point is solved with its own RK4 step count
 (:func:`.shooting.n_steps_each`) in a batch of the points that share it, every column iterating
 on its own, so a point's readings do not depend on the other points of the call, their order or
-the call history. The internals :func:`_guess`, ``dynamics.Model``, ``dynamics.build_model``
+the call history. The internals :func:`_guess`, ``dynamics.Model``, ``build.build_model``
 and ``dynamics.rhs`` are used by the test-data generator: keep them.
 """
 
@@ -80,7 +80,8 @@ from shakerctl.analysis import bruteforce as _bf
 from shakerctl.analysis import harmonic as _hb
 from shakerctl.analysis import multishoot as _ms
 from shakerctl.analysis import shooting as _sh
-from shakerctl.analysis.dynamics import Model, build_model, fastest_rates
+from shakerctl.analysis.build import build_model
+from shakerctl.analysis.dynamics import Model, fastest_rates
 from shakerctl.effects.base import Effect
 from shakerctl.model.params import Plant
 from shakerctl.model.scenario import MeasurementModel

@@ -33,9 +33,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.model.assembly import Assembly, body_polynomials, realise, state_space
-from shakerctl.model.polynomials import Polynomials
 from shakerctl.model.machine import AnyConfiguration
-from shakerctl.model.params import Plant, three_mass_network
+from shakerctl.model.polynomials import Polynomials
 
 Config = AnyConfiguration | Assembly
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from shakerctl.model.assembly import Assembly, assemble, body_polynomials
-from shakerctl.model.polynomials import Polynomials
 from shakerctl.model.network import Network
 from shakerctl.model.params import ConstantMachine, Plant, ValveParams, VariableMachine
+from shakerctl.model.polynomials import Polynomials
 
 
 @dataclass(frozen=True)

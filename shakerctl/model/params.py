@@ -14,7 +14,6 @@ from dataclasses import dataclass, field, replace
 from typing import ClassVar, Literal
 
 from shakerctl.model.assembly import Assembly, assemble, body_polynomials
-from shakerctl.model.polynomials import Polynomials
 from shakerctl.model.network import (
     GROUND,
     Body,
@@ -24,6 +23,7 @@ from shakerctl.model.network import (
     Spring,
     ValveDashpot,
 )
+from shakerctl.model.polynomials import Polynomials
 
 G_IN_S2 = 386.088  #: standard gravity, in/s^2 (converts added weight in lb to mass in lb-s^2/in)
 

@@ -91,8 +91,7 @@ class Problem:
 
 
 def make_problem(data: MachineData, meas: MeasurementModel) -> Problem:
-    # configurations of every row (also the blank ones): the tables of one test grid are the
-    # same for every dataset taken on it (see _TABLE_CACHE)
+    # configurations of every row (also the blank ones): one test grid, one set of tables
     all_keys = np.column_stack([data.freq_cpm, data.spring_lb_in, data.added_weight_lb])
     uniq = np.unique(all_keys, axis=0)
     d = data.informative()

@@ -32,8 +32,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.analysis.schedule.realisation import Realisation
-from shakerctl.model.polynomials import Polynomials
 from shakerctl.model.params import ValveParams
+from shakerctl.model.polynomials import Polynomials
 from shakerctl.model.valve import damping_lb_s_in
 
 _DEG_STEP = 1e-3  # central-difference step of the valve law, deg

@@ -91,11 +91,12 @@ def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
     from scipy.integrate import solve_ivp
 
     from shakerctl.analysis import dynamics
+    from shakerctl.analysis.build import build_model
 
     c0 = float(damping_and_slope(theta[0], valve)[0])
     net = plant.network
     real = lpv_realisation(net, assemble(net, plant.k))
-    model = dynamics.build_model([plant], np.array([c0]), effect)
+    model = build_model([plant], np.array([c0]), effect)
     quadratic = getattr(model.damper, "name", "") == "orifice_quadratic"
     grid = np.linspace(0.0, valve.max_deg, 9001)
     c_grid = damping_and_slope(grid, valve)[0]
