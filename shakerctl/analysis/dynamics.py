@@ -13,7 +13,7 @@ oil spring in series with it.  States::
 
 ``p`` the positions that some force depends on (the beam's displacement first, then the crank
 link's stretch when it is a contact, then the springs' stretches, each kept when independent of
-the ones before: absolute positions that no force depends on are left out, so the steady state
+the preceding ones; absolute positions that no force depends on are left out, so the steady state
 is an isolated periodic orbit); ``v = q'`` the coordinates' velocities; ``s`` the oil spring's
 deflection (with ``fluid_compliance``).  With ``K = L W`` (``p = W q``)::
 
