@@ -1,0 +1,547 @@
+"""Calibrating the valve law to a user's own measurements.
+
+The law (:mod:`shakerctl.model.valve`)::
+
+    C(theta) = c_floor + c_orifice / (a(theta) + a_leak)^n
+
+is fitted by least squares in ``ln C`` to measured damping coefficients, given in one of two
+CSV layouts (extra columns, such as ``source``, are ignored)::
+
+    valve_deg,damping_lb_s_in                                       (damping mode)
+    valve_deg,freq_cpm,spring_lb_in,added_weight_lb,stroke_pp_in    (stroke mode)
+
+In stroke mode each stroke is turned into a coefficient through the machine's linear model,
+with the closed-form inverse :func:`shakerctl.analysis.inverse.solve_damping` (Kramer (1967),
+Eq. 10 inverted).  A stroke above the largest one any coefficient gives has no root: the point
+is reported with that bound and left out of the fit.  Where the stroke-damping curve is not
+monotone a stroke can have two roots; the one kept is the one nearer, in ``ln C``, to the law
+fitted to the single-root points -- the law rises monotonically with the angle, so this is the
+branch that keeps ``C`` rising as the valve closes.  For the thesis's network the curve is
+always monotone (``beta >= 0`` in :mod:`shakerctl.analysis.inverse`), so every stroke below
+the bound has one root.
+
+The fit frees ``c_floor_lb_s_in``, ``c_orifice_lb_s_in``, ``leak_area_frac`` and, on request,
+``closed_deg``; ``area_exponent``, ``passage_diameter_in`` and ``max_deg`` stay the machine's.
+The bounds are the plausible ranges of :data:`shakerctl.model.ranges.RANGES` (``closed_deg``
+at most ``max_deg``), so a fitted law always loads back as a scenario's valve table.  Standard
+errors and correlations come from the Jacobian at the optimum, scaled by the residual variance
+(the lmfit convention); a parameter at a bound is flagged and gets none.
+
+References
+----------
+Kramer, J. A. (1967). *A hydraulic damping approach to variable stroke tree shaker design.*
+Tables 5-6: the damping coefficient the thesis fitted per test point (trial and error on the
+mobility result, Eq. 10, to 0.001 in of the test stroke).
+
+The turbulent-orifice law: the pressure drop across an orifice of area ``A`` at flow ``Q`` is
+``dp = rho Q^2 / (2 Cd^2 A^2)``, so the damping of the cylinder-valve pair grows as ``1/A^2``
+(``n = 2``), linearised about the operating flow.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from shakerctl.errors import InputError
+from shakerctl.io import read_user_text
+from shakerctl.model.params import ValveParams, VariableMachine
+from shakerctl.model.ranges import RANGES
+from shakerctl.model.valve import FitParam, damping_lb_s_in, open_area_fraction
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from shakerctl.model.scenario import Scenario
+
+DAMPING_COLUMNS = ("valve_deg", "damping_lb_s_in")
+STROKE_COLUMNS = ("valve_deg", "freq_cpm", "spring_lb_in", "added_weight_lb", "stroke_pp_in")
+#: the law's parameters a fit can free, in this order
+FIT_NAMES = ("c_floor_lb_s_in", "c_orifice_lb_s_in", "leak_area_frac", "closed_deg")
+#: more data rows than this are refused; a file larger than MAX_BYTES is refused unread
+MAX_ROWS = 10_000
+MAX_BYTES = 2_000_000
+#: point status: used in the fit; no coefficient gives the stroke; the coefficient is 0 or inf
+USED, NO_ROOT, UNUSABLE = "used", "no_root", "unusable"
+
+
+@dataclass(frozen=True, eq=False)
+class ValveMeasurements:
+    """The rows of a valve-measurement CSV (arrays of equal length; NaN = column absent)."""
+
+    path: str
+    mode: str  #: ``damping`` or ``stroke``
+    line: NDArray[np.int64]  #: 1-based line of each row in the file
+    valve_deg: NDArray[np.float64]
+    damping_lb_s_in: NDArray[np.float64]
+    freq_cpm: NDArray[np.float64]
+    spring_lb_in: NDArray[np.float64]
+    added_weight_lb: NDArray[np.float64]
+    stroke_pp_in: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return len(self.line)
+
+
+def _fail(path: str, line: int, column: str | None, message: str) -> InputError:
+    where = f"column {column!r}: " if column is not None else ""
+    return InputError(f"{where}{message}", path=path, line=line)
+
+
+def _cell(text: str, path: str, line: int, column: str, max_deg: float) -> float:
+    t = text.strip()
+    if t == "":
+        raise _fail(path, line, column, "a value is required")
+    try:
+        v = float(t)
+    except ValueError:
+        raise _fail(path, line, column, f"not a number: {text!r}"[:200]) from None
+    if not math.isfinite(v):
+        raise _fail(path, line, column, f"not a finite number: {text!r}"[:200])
+    if v < 0:
+        raise _fail(path, line, column, f"must not be negative, got {t}"[:200])
+    if column == "valve_deg" and v > max_deg:
+        raise _fail(path, line, column, f"{v:g} deg is outside the valve's travel 0 to "
+                    f"max_deg = {max_deg:g} deg")
+    if column == "damping_lb_s_in" and v == 0:
+        raise _fail(path, line, column, "must be positive (the fit is in ln C)")
+    return RANGES[column].check(v, what=f"column {column!r}", path=path, line=line, warn=False)
+
+
+def parse_measurements(text: str, path: str = "<data>", *,
+                       max_deg: float = 90.0) -> ValveMeasurements:
+    """Parse valve-measurement CSV text (see the module docstring for the layouts).
+
+    Parameters
+    ----------
+    text
+        The CSV text.
+    path
+        The file's name, for messages.
+    max_deg
+        The spool's travel: an angle above it is refused.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the line and the column: no header, a missing column (or both
+        layouts at once), a cell that is blank, not a number, negative, outside its plausible
+        range (:data:`RANGES`) or, for an angle, outside ``[0, max_deg]``; a zero damping;
+        a row with more fields than the header; a quoted field running over a line end.
+    """
+    physical = list(io.StringIO(text, newline=""))
+    reader = csv.reader(physical)
+    try:
+        header = next(reader)
+    except StopIteration:
+        raise _fail(path, 1, None, "empty file; expected a header "
+                    + ",".join(DAMPING_COLUMNS) + " or " + ",".join(STROKE_COLUMNS)) from None
+    except csv.Error as exc:
+        raise _fail(path, 1, None, f"not readable as CSV: {exc}") from None
+    names = [h.strip() for h in header]
+    has_damping = "damping_lb_s_in" in names
+    has_stroke = "stroke_pp_in" in names
+    if has_damping and has_stroke:
+        raise _fail(path, 1, None, "both damping_lb_s_in and stroke_pp_in are given; give "
+                    "one layout (damping measured directly, or strokes)")
+    mode = "stroke" if has_stroke else "damping"
+    columns = STROKE_COLUMNS if has_stroke else DAMPING_COLUMNS
+    for col in columns:
+        if col not in names:
+            raise _fail(path, 1, col, "missing column (expected " + ",".join(DAMPING_COLUMNS)
+                        + " or " + ",".join(STROKE_COLUMNS) + ")")
+        if names.count(col) > 1:
+            raise _fail(path, 1, col, "column given twice")
+    idx = {c: names.index(c) for c in columns}
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    last = reader.line_num
+    while True:
+        try:
+            cells = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            raise _fail(path, reader.line_num, None, f"not readable as CSV: {exc}") from None
+        line, last = last + 1, reader.line_num
+        if reader.line_num != line:
+            raise _fail(path, line, None, f"a quoted field runs from line {line} on to line "
+                        f"{reader.line_num}: a quote is not closed on its line")
+        if not cells or all(c.strip() == "" for c in cells):
+            continue
+        if len(cells) > len(names) and any(c.strip() for c in cells[len(names):]):
+            raise _fail(path, line, None, f"{len(cells)} fields, but the header has "
+                        f"{len(names)}")
+        cells = cells + [""] * (len(names) - len(cells))
+        rows.append([_cell(cells[idx[c]], path, line, c, max_deg) for c in columns])
+        lines.append(line)
+        if len(rows) > MAX_ROWS:
+            raise _fail(path, line, None, f"more than {MAX_ROWS} data rows")
+    if not rows:
+        raise _fail(path, 2, None, "no data rows")
+    a = np.array(rows, dtype=float)
+    nan = np.full(len(rows), np.nan)
+    col = {c: a[:, i] for i, c in enumerate(columns)}
+    return ValveMeasurements(
+        path=path, mode=mode, line=np.array(lines, dtype=np.int64),
+        valve_deg=col["valve_deg"], damping_lb_s_in=col.get("damping_lb_s_in", nan),
+        freq_cpm=col.get("freq_cpm", nan), spring_lb_in=col.get("spring_lb_in", nan),
+        added_weight_lb=col.get("added_weight_lb", nan), stroke_pp_in=col.get("stroke_pp_in", nan))
+
+
+def load_measurements(path: str | Path, *, max_deg: float = 90.0) -> ValveMeasurements:
+    """Read and validate a valve-measurement CSV file (see :func:`parse_measurements`)."""
+    text = read_user_text(path, "data", MAX_BYTES, encoding="utf-8-sig")
+    return parse_measurements(text, str(Path(path)), max_deg=max_deg)
+
+
+@dataclass(frozen=True)
+class ValvedMachine:
+    """The machine whose valve is calibrated: its name, its valve law, where that law lives in
+    a scenario file (``variable.valve`` or ``machines.NAME.valve``), and the thesis parameter
+    form when it has one (the stroke mode's inverse needs it)."""
+
+    name: str
+    valve: ValveParams
+    section: str
+    thesis: VariableMachine | None = None
+
+
+def valved_machine(scenario: Scenario, name: str | None = None) -> ValvedMachine:
+    """The scenario's machine with a valve: ``name``, or the ``[variable]`` machine, or the
+    only network machine with a valve dashpot.
+
+    Raises
+    ------
+    InputError
+        No such machine, a machine without a valve, or several valved machines and no name.
+    """
+    valved = [n for n in scenario.machine_names if scenario.machine(n).has_valve]
+    if name is None:
+        if "variable" in valved:
+            name = "variable"
+        elif len(valved) == 1:
+            name = valved[0]
+        else:
+            raise InputError("give --machine: the scenario's machines with a valve are "
+                             + (", ".join(valved) or "none"), path=str(scenario.source))
+    m = scenario.machine(name)
+    if not m.has_valve or m.valve is None:
+        raise InputError(f"the machine {name!r} has no valve (machines with one: "
+                         f"{', '.join(valved) or 'none'})", path=str(scenario.source))
+    if isinstance(m, VariableMachine):
+        return ValvedMachine(name, m.valve, "variable.valve", m)
+    return ValvedMachine(name, m.valve, f"machines.{name}.valve")
+
+
+@dataclass(frozen=True, eq=False)
+class StrokeDamping:
+    """Damping coefficients from strokes, per row: the chosen root, the other root (NaN when
+    there is one), the largest stroke any coefficient gives, and a status."""
+
+    damping_lb_s_in: NDArray[np.float64]
+    damping_alt_lb_s_in: NDArray[np.float64]
+    bound_pp_in: NDArray[np.float64]
+    status: NDArray[np.str_]  #: ``ok``, ``two_roots``, ``no_root`` or ``unusable``
+    message: tuple[str, ...]
+
+
+def damping_from_strokes(machine: VariableMachine, meas: ValveMeasurements) -> StrokeDamping:
+    """Invert each stroke through the machine's linear model (Kramer (1967), Eq. 10).
+
+    Rows are grouped by their beam spring and added weight (one plant each) and solved with
+    :func:`shakerctl.analysis.inverse.solve_damping`.  Of two roots the smaller is kept here;
+    :func:`calibrate_valve` then keeps the one nearer the law (see the module docstring).
+    """
+    from shakerctl.analysis.inverse import STATUS_ABOVE, STATUS_OK, STATUS_TWO, solve_damping
+
+    n = len(meas)
+    c = np.full(n, np.nan)
+    c_alt = np.full(n, np.nan)
+    bound = np.full(n, np.nan)
+    status = np.full(n, UNUSABLE, dtype="<U16")
+    msg = [""] * n
+    configs = {(float(k), float(w)) for k, w in zip(meas.spring_lb_in, meas.added_weight_lb,
+                                                     strict=True)}
+    for k, w in sorted(configs):
+        rows = np.flatnonzero((meas.spring_lb_in == k) & (meas.added_weight_lb == w))
+        inv = solve_damping(machine.plant(k, w), meas.freq_cpm[rows], meas.stroke_pp_in[rows])
+        for j, i in enumerate(rows):
+            st = str(inv.status[j])
+            bound[i] = inv.bound_pp_in[j]
+            roots = [r for r in inv.roots(j) if 0 < r < math.inf]
+            if st == STATUS_ABOVE:
+                status[i] = NO_ROOT
+                msg[i] = (f"no damping coefficient gives {meas.stroke_pp_in[i]:.4g} in; the "
+                          f"largest stroke any gives here is {bound[i]:.4g} in")
+            elif st in (STATUS_OK, STATUS_TWO) and roots:
+                status[i] = "two_roots" if len(roots) == 2 else "ok"
+                c[i] = roots[0]
+                c_alt[i] = roots[1] if len(roots) == 2 else np.nan
+            else:
+                msg[i] = {"zero": "a zero stroke gives C = 0, outside the law",
+                          "independent_of_damping": "the stroke does not depend on C here",
+                          }.get(st, "the stroke is the rigid-boom limit (C infinite)")
+    return StrokeDamping(c, c_alt, bound, status, tuple(msg))
+
+
+@dataclass(frozen=True)
+class LawFit:
+    """A least-squares fit of the law in ln C: the fitted law, its parameters and covariance."""
+
+    valve: ValveParams
+    params: tuple[FitParam, ...]
+    at_bound: tuple[bool, ...]
+    correlation: dict[str, float]  #: ``"a|b"`` -> correlation of the free parameters
+    rms_log: float
+    n_points: int
+
+
+def _bounds(start: ValveParams, names: tuple[str, ...]) -> tuple[NDArray[Any], NDArray[Any]]:
+    lo = np.array([RANGES[n].lo for n in names], dtype=float)
+    hi = np.array([min(RANGES[n].hi, start.max_deg) if n == "closed_deg" else RANGES[n].hi
+                   for n in names], dtype=float)
+    return lo, hi
+
+
+def fit_law(valve_deg: NDArray[np.float64], damping: NDArray[np.float64], start: ValveParams,
+            *, fit_closed: bool = False) -> LawFit:
+    """Least squares of ``ln C_model - ln C_data`` over the free parameters.
+
+    The same objective as :func:`shakerctl.model.valve.calibrate`, with ``closed_deg``
+    optionally held at ``start.closed_deg``, the plausible ranges as bounds and the
+    correlations reported.  Two starts (``start`` and one read off the data) are tried and
+    the lower cost kept.
+
+    Raises
+    ------
+    InputError
+        Fewer points than free parameters.
+    """
+    names = FIT_NAMES if fit_closed else FIT_NAMES[:3]
+    th = np.asarray(valve_deg, dtype=float)
+    cd = np.asarray(damping, dtype=float)
+    if len(cd) < len(names):
+        raise InputError(f"{len(cd)} usable point(s) for {len(names)} parameters "
+                         f"({', '.join(names)}); the fit needs at least {len(names)}")
+    lo, hi = _bounds(start, names)
+
+    def law(p: NDArray[np.float64]) -> ValveParams:
+        return replace(start, **dict(zip(names, map(float, p), strict=True)))
+
+    def resid(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(np.log(damping_lb_s_in(th, law(p))) - np.log(cd))
+
+    x_law = np.array([getattr(start, n) for n in names], dtype=float)
+    # a start read off the data: the floor below the smallest C, the orifice term through
+    # the largest C with the start's leak
+    c_floor0 = 0.5 * float(cd.min())
+    a_max = float(open_area_fraction(th[np.argmax(cd)], start.closed_deg))
+    c_orifice0 = max(float(cd.max()) - c_floor0, 1e-3) * (a_max + start.leak_area_frac) ** 2
+    x_data = x_law.copy()
+    x_data[:2] = c_floor0, c_orifice0
+    best = None
+    for x0 in (x_law, x_data):
+        sol = least_squares(resid, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale="jac")
+        if best is None or sol.cost < best.cost:
+            best = sol
+    assert best is not None
+    span = hi - lo
+    at_bound = (best.active_mask != 0) | (np.abs(best.x - lo) <= 1e-9 * span) \
+        | (np.abs(hi - best.x) <= 1e-9 * span)
+    free = np.flatnonzero(~at_bound)
+    dof = len(cd) - len(names)
+    errs: list[float | None] = [None] * len(names)
+    corr: dict[str, float] = {}
+    jac = best.jac[:, free]
+    if dof > 0 and len(free) and np.linalg.matrix_rank(jac) == len(free):
+        s2 = float(np.sum(best.fun**2)) / dof
+        cov = np.linalg.inv(jac.T @ jac) * s2
+        sd = np.sqrt(np.diag(cov))
+        for j, i in enumerate(free):
+            errs[i] = float(sd[j])
+        for a in range(len(free)):
+            for b in range(a + 1, len(free)):
+                corr[f"{names[free[a]]}|{names[free[b]]}"] = float(cov[a, b] / (sd[a] * sd[b]))
+    params = tuple(FitParam(n, float(v), e, float(lo_), float(hi_))
+                   for n, v, e, lo_, hi_ in zip(names, best.x, errs, lo, hi, strict=True))
+    return LawFit(law(best.x), params, tuple(bool(b) for b in at_bound), corr,
+                  float(np.sqrt(np.mean(best.fun**2))), len(cd))
+
+
+@dataclass(frozen=True, eq=False)
+class ValveFit:
+    """The calibration of one machine's valve law to one measurement file.
+
+    ``points`` has one row per CSV row (JSON-ready dicts): its line, angle, inputs, the
+    damping (measured or inverted), the fitted law's damping and the ln-residual, and its
+    status (``used``, ``no_root``, ``unusable``) with a message where it was left out.
+    """
+
+    machine: ValvedMachine
+    measurements: ValveMeasurements
+    fit: LawFit
+    start: ValveParams
+    points: tuple[dict[str, Any], ...] = field(default_factory=tuple)
+
+    @property
+    def valve(self) -> ValveParams:
+        return self.fit.valve
+
+    def summary(self) -> dict[str, Any]:
+        """Plain JSON-ready dict: the fitted law, the parameters, the points."""
+        fixed = [n for n in FIT_NAMES + ("area_exponent", "passage_diameter_in", "max_deg")
+                 if n not in {p.name for p in self.fit.params}]
+        status = [p["status"] for p in self.points]
+        return {
+            "machine": self.machine.name,
+            "section": self.machine.section,
+            "data": self.measurements.path,
+            "mode": self.measurements.mode,
+            "law": "C = c_floor + c_orifice / (a + leak_area_frac)^area_exponent",
+            "n_rows": len(self.points),
+            "n_used": status.count(USED),
+            "n_no_root": status.count(NO_ROOT),
+            "n_unusable": status.count(UNUSABLE),
+            "params": [{**p.summary(), "at_bound": b}
+                       for p, b in zip(self.fit.params, self.fit.at_bound, strict=True)],
+            "fixed": {n: getattr(self.valve, n) for n in fixed},
+            "correlations": dict(self.fit.correlation),
+            "rms_log_residual": self.fit.rms_log,
+            "valve": {f.name: getattr(self.valve, f.name) for f in fields(ValveParams)},
+            "points": [dict(p) for p in self.points],
+        }
+
+    def toml_fragment(self) -> str:
+        """The fitted law as a scenario's valve table (``[variable.valve]`` or
+        ``[machines.NAME.valve]``), with the fit's figures in comments."""
+        v = self.valve
+        err = {p.name: p.stderr for p in self.fit.params}
+        out = [f"# valve law fitted by shakerctl calibrate to {Path(self.measurements.path).name}"
+               f" ({self.fit.n_points} points, rms ln-residual {self.fit.rms_log:.4f})",
+               f"[{self.machine.section}]"]
+        for f in fields(ValveParams):
+            val = float(getattr(v, f.name))
+            note = ""
+            if f.name in err:
+                e = err[f.name]
+                note = "  # +/- " + (f"{e:.3g}" if e is not None else "? (at a bound)")
+            out.append(f"{f.name} = {val!r}{note}")
+        return "\n".join(out) + "\n"
+
+
+def calibrate_valve(meas: ValveMeasurements, machine: ValvedMachine, *,
+                    fit_closed: bool = False) -> ValveFit:
+    """Fit the machine's valve law to the measurements (see the module docstring).
+
+    Raises
+    ------
+    InputError
+        Stroke mode for a machine without the thesis's parameter form, or fewer usable points
+        than free parameters.
+    """
+    start = machine.valve
+    n = len(meas)
+    if meas.mode == "stroke":
+        if machine.thesis is None:
+            raise InputError(f"strokes can be turned into damping for the [variable] machine "
+                             f"only (the closed-form inverse); for {machine.name!r} give "
+                             "valve_deg,damping_lb_s_in", path=meas.path)
+        sd = damping_from_strokes(machine.thesis, meas)
+        c = sd.damping_lb_s_in.copy()
+        ok = np.isin(sd.status, ("ok", "two_roots"))
+        single = sd.status == "ok"
+        two = np.flatnonzero(sd.status == "two_roots")
+        if len(two):
+            ref = start
+            if single.sum() >= 3:
+                ref = fit_law(meas.valve_deg[single], c[single], start).valve
+            pred = np.log(damping_lb_s_in(meas.valve_deg[two], ref))
+            alt = sd.damping_alt_lb_s_in[two]
+            swap = np.abs(np.log(alt) - pred) < np.abs(np.log(c[two]) - pred)
+            c[two] = np.where(swap, alt, c[two])
+    else:
+        sd = None
+        c = meas.damping_lb_s_in
+        ok = np.ones(n, dtype=bool)
+    if not ok.any():
+        raise InputError("no point gives a damping coefficient: every stroke is above what "
+                         "any coefficient gives (see the bound of each row with --json)",
+                         path=meas.path)
+    try:
+        fit = fit_law(meas.valve_deg[ok], c[ok], start, fit_closed=fit_closed)
+    except InputError as exc:
+        raise InputError(exc.message, path=meas.path) from None
+    model = damping_lb_s_in(meas.valve_deg, fit.valve)
+    stroke_model = np.full(n, np.nan)
+    if meas.mode == "stroke" and machine.thesis is not None:
+        from shakerctl.analysis.inverse import stroke_vs_damping
+
+        for i in range(n):
+            plant = machine.thesis.plant(float(meas.spring_lb_in[i]),
+                                         float(meas.added_weight_lb[i]))
+            stroke_model[i] = float(stroke_vs_damping(plant, meas.freq_cpm[i], model[i]))
+    points = []
+    for i in range(n):
+        p: dict[str, Any] = {"line": int(meas.line[i]), "valve_deg": float(meas.valve_deg[i])}
+        if sd is not None:
+            p.update(freq_cpm=float(meas.freq_cpm[i]), spring_lb_in=float(meas.spring_lb_in[i]),
+                     added_weight_lb=float(meas.added_weight_lb[i]),
+                     stroke_pp_in=float(meas.stroke_pp_in[i]),
+                     stroke_model_pp_in=float(stroke_model[i]),
+                     stroke_bound_pp_in=float(sd.bound_pp_in[i]),
+                     damping_roots_lb_s_in=[float(x) for x in
+                                            (sd.damping_lb_s_in[i], sd.damping_alt_lb_s_in[i])
+                                            if np.isfinite(x)])
+        p.update(damping_lb_s_in=float(c[i]), damping_model_lb_s_in=float(model[i]),
+                 log_residual=float(np.log(c[i] / model[i])) if ok[i] else None,
+                 status=USED if ok[i] or sd is None else str(sd.status[i]),
+                 message="" if ok[i] or sd is None else sd.message[i])
+        points.append(p)
+    return ValveFit(machine, meas, fit, start, tuple(points))
+
+
+def figure(result: ValveFit) -> Figure:
+    """Damping against valve angle: the measured points (used and left out) and the fitted
+    law, on a log axis.  Selects matplotlib's Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    v = result.valve
+    fig = Figure(figsize=(7.0, 4.5), layout="constrained")
+    ax = fig.subplots()
+    grid = np.linspace(0.0, v.max_deg, 361)
+    ax.plot(grid, damping_lb_s_in(grid, v), lw=1.6, color="C0", label="fitted law")
+    ax.plot(grid, damping_lb_s_in(grid, result.start), lw=1.0, ls="--", color="0.5",
+            label="the scenario's law")
+    used = [p for p in result.points if p["status"] == USED]
+    ax.plot([p["valve_deg"] for p in used], [p["damping_lb_s_in"] for p in used], "o",
+            color="C1", ms=4, label=f"measured ({len(used)} used)")
+    left = [p for p in result.points if p["status"] != USED]
+    if left:
+        ax.plot([p["valve_deg"] for p in left], [p["damping_model_lb_s_in"] for p in left],
+                "x", color="C3", label=f"no coefficient ({len(left)}; on the law)")
+    ax.set_yscale("log")
+    ax.set(xlabel="valve angle (deg, 0 = open)", ylabel="damping coefficient C (lb-s/in)",
+           title=f"Valve law of {result.machine.name}: rms ln-residual "
+                 f"{result.fit.rms_log:.3f}")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def figure_svg(result: ValveFit) -> bytes:
+    """:func:`figure` as SVG bytes."""
+    buf = io.BytesIO()
+    figure(result).savefig(buf, format="svg")
+    return buf.getvalue()
