@@ -189,12 +189,12 @@ def parse_measurements(text: str, path: str = "<data>", *,
         raise _fail(path, 2, None, "no data rows")
     a = np.array(rows, dtype=float)
     nan = np.full(len(rows), np.nan)
-    col = {c: a[:, i] for i, c in enumerate(columns)}
+    by_col = {c: a[:, i] for i, c in enumerate(columns)}
     return ValveMeasurements(
         path=path, mode=mode, line=np.array(lines, dtype=np.int64),
-        valve_deg=col["valve_deg"], damping_lb_s_in=col.get("damping_lb_s_in", nan),
-        freq_cpm=col.get("freq_cpm", nan), spring_lb_in=col.get("spring_lb_in", nan),
-        added_weight_lb=col.get("added_weight_lb", nan), stroke_pp_in=col.get("stroke_pp_in", nan))
+        valve_deg=by_col["valve_deg"], damping_lb_s_in=by_col.get("damping_lb_s_in", nan),
+        freq_cpm=by_col.get("freq_cpm", nan), spring_lb_in=by_col.get("spring_lb_in", nan),
+        added_weight_lb=by_col.get("added_weight_lb", nan), stroke_pp_in=by_col.get("stroke_pp_in", nan))
 
 
 def load_measurements(path: str | Path, *, max_deg: float = 90.0) -> ValveMeasurements:
@@ -291,6 +291,29 @@ def damping_from_strokes(machine: VariableMachine, meas: ValveMeasurements) -> S
                           "independent_of_damping": "the stroke does not depend on C here",
                           }.get(st, "the stroke is the rigid-boom limit (C infinite)")
     return StrokeDamping(c, c_alt, bound, status, tuple(msg))
+
+
+def pick_roots(valve_deg: NDArray[np.float64], sd: StrokeDamping,
+               start: ValveParams) -> NDArray[np.float64]:
+    """One coefficient per row: the only root, or of two the one nearer in ``ln C`` to the law
+    fitted to the single-root rows (``start`` when there are fewer than three of them).
+
+    The law rises monotonically with the angle; the root nearer to it is the branch on which
+    ``C`` rises as the valve closes.  NaN where there is no root.
+    """
+    c = sd.damping_lb_s_in.copy()
+    two = np.flatnonzero(sd.status == "two_roots")
+    if len(two) == 0:
+        return c
+    single = sd.status == "ok"
+    ref = start
+    if single.sum() >= 3:
+        ref = fit_law(valve_deg[single], c[single], start).valve
+    pred = np.log(damping_lb_s_in(valve_deg[two], ref))
+    alt = sd.damping_alt_lb_s_in[two]
+    swap = np.abs(np.log(alt) - pred) < np.abs(np.log(c[two]) - pred)
+    c[two] = np.where(swap, alt, c[two])
+    return c
 
 
 @dataclass(frozen=True)
@@ -456,18 +479,8 @@ def calibrate_valve(meas: ValveMeasurements, machine: ValvedMachine, *,
                              f"only (the closed-form inverse); for {machine.name!r} give "
                              "valve_deg,damping_lb_s_in", path=meas.path)
         sd = damping_from_strokes(machine.thesis, meas)
-        c = sd.damping_lb_s_in.copy()
+        c = pick_roots(meas.valve_deg, sd, start)
         ok = np.isin(sd.status, ("ok", "two_roots"))
-        single = sd.status == "ok"
-        two = np.flatnonzero(sd.status == "two_roots")
-        if len(two):
-            ref = start
-            if single.sum() >= 3:
-                ref = fit_law(meas.valve_deg[single], c[single], start).valve
-            pred = np.log(damping_lb_s_in(meas.valve_deg[two], ref))
-            alt = sd.damping_alt_lb_s_in[two]
-            swap = np.abs(np.log(alt) - pred) < np.abs(np.log(c[two]) - pred)
-            c[two] = np.where(swap, alt, c[two])
     else:
         sd = None
         c = meas.damping_lb_s_in
@@ -528,9 +541,10 @@ def figure(result: ValveFit) -> Figure:
     ax.plot([p["valve_deg"] for p in used], [p["damping_lb_s_in"] for p in used], "o",
             color="C1", ms=4, label=f"measured ({len(used)} used)")
     left = [p for p in result.points if p["status"] != USED]
-    if left:
-        ax.plot([p["valve_deg"] for p in left], [p["damping_model_lb_s_in"] for p in left],
-                "x", color="C3", label=f"no coefficient ({len(left)}; on the law)")
+    if left:  # no coefficient to plot: the angle alone, marked at the top of the axes
+        ax.plot([p["valve_deg"] for p in left], [0.97] * len(left), "v", color="C3",
+                transform=ax.get_xaxis_transform(), clip_on=False,
+                label=f"left out ({len(left)}): angle only")
     ax.set_yscale("log")
     ax.set(xlabel="valve angle (deg, 0 = open)", ylabel="damping coefficient C (lb-s/in)",
            title=f"Valve law of {result.machine.name}: rms ln-residual "

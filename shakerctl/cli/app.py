@@ -12,7 +12,7 @@ from typing import Annotated
 import typer
 
 from shakerctl import __version__
-from shakerctl.cli import compare, diagnose, report, schedule, sweep
+from shakerctl.cli import calibrate, compare, diagnose, report, schedule, sweep
 
 app = typer.Typer(
     name="shakerctl",
@@ -43,6 +43,7 @@ app.command("compare")(compare.compare)
 app.command("diagnose")(diagnose.diagnose)
 app.command("schedule")(schedule.schedule)
 app.command("report")(report.report)
+app.command("calibrate")(calibrate.calibrate)
 
 
 def main() -> None:
