@@ -393,7 +393,9 @@ def fit_law(valve_deg: NDArray[np.float64], damping: NDArray[np.float64], start:
             errs[i] = float(sd[j])
         for a in range(len(free)):
             for b in range(a + 1, len(free)):
-                corr[f"{names[free[a]]}|{names[free[b]]}"] = float(cov[a, b] / (sd[a] * sd[b]))
+                if sd[a] > 0 and sd[b] > 0:  # an exact fit has no scatter to correlate
+                    corr[f"{names[free[a]]}|{names[free[b]]}"] = float(cov[a, b]
+                                                                       / (sd[a] * sd[b]))
     params = tuple(FitParam(n, float(v), e, float(lo_), float(hi_))
                    for n, v, e, lo_, hi_ in zip(names, best.x, errs, lo, hi, strict=True))
     return LawFit(law(best.x), params, tuple(bool(b) for b in at_bound), corr,

@@ -74,11 +74,11 @@ def calibrate(
     console.print()
     console.print("Points: C and C law in lb-s/in, ln res = ln(C / C law)"
                   + ("; cpm, K lb/in, W lb, strokes in" if meas.mode == "stroke" else ""),
-                  markup=False, soft_wrap=True)
+                  markup=False)
     console.print(_points_table(result), crop=False)
     for p in result.points:
         if p["message"]:
-            console.print(f"line {p['line']}: {p['message']}", markup=False, soft_wrap=True)
+            console.print(f"line {p['line']}: {p['message']}", markup=False)
     for target, what in ((out, "valve table"), (plot, "plot")):
         if target is not None:
             console.print(f"wrote {what}: {target}", markup=False, soft_wrap=True)
