@@ -260,7 +260,8 @@ def test_table_fits_80_columns_and_plot_is_written(tmp_path: Path) -> None:
     code, out, _ = run(str(STROKES), "--fit-closed", "--plot", str(svg))
     assert code == 0
     assert "…" not in out
-    assert max(len(line) for line in out.splitlines()) <= 80
+    # every line within 80 columns but the one naming the written file (a path is not wrapped)
+    assert max(len(line) for line in out.splitlines() if not line.startswith("wrote")) <= 80
     assert "no root" in out and "line 7: no damping coefficient gives 1.62 in" in out
     assert svg.read_bytes().lstrip().startswith(b"<?xml")
 
