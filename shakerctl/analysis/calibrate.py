@@ -58,8 +58,6 @@ from shakerctl.model.ranges import RANGES
 from shakerctl.model.valve import FitParam, damping_lb_s_in, open_area_fraction
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
     from shakerctl.model.scenario import Scenario
 
 DAMPING_COLUMNS = ("valve_deg", "damping_lb_s_in")
@@ -190,11 +188,9 @@ def parse_measurements(text: str, path: str = "<data>", *,
     a = np.array(rows, dtype=float)
     nan = np.full(len(rows), np.nan)
     by_col = {c: a[:, i] for i, c in enumerate(columns)}
-    return ValveMeasurements(
-        path=path, mode=mode, line=np.array(lines, dtype=np.int64),
-        valve_deg=by_col["valve_deg"], damping_lb_s_in=by_col.get("damping_lb_s_in", nan),
-        freq_cpm=by_col.get("freq_cpm", nan), spring_lb_in=by_col.get("spring_lb_in", nan),
-        added_weight_lb=by_col.get("added_weight_lb", nan), stroke_pp_in=by_col.get("stroke_pp_in", nan))
+    arrays = {c: by_col.get(c, nan) for c in set(STROKE_COLUMNS + DAMPING_COLUMNS)}
+    return ValveMeasurements(path=path, mode=mode, line=np.array(lines, dtype=np.int64),
+                             **arrays)
 
 
 def load_measurements(path: str | Path, *, max_deg: float = 90.0) -> ValveMeasurements:
@@ -497,12 +493,11 @@ def calibrate_valve(meas: ValveMeasurements, machine: ValvedMachine, *,
         raise InputError(exc.message, path=meas.path) from None
     model = damping_lb_s_in(meas.valve_deg, fit.valve)
     stroke_model = np.full(n, np.nan)
-    if meas.mode == "stroke" and machine.thesis is not None:
+    if sd is not None and machine.thesis is not None:
         from shakerctl.analysis.inverse import stroke_vs_damping
 
-        for i in range(n):
-            plant = machine.thesis.plant(float(meas.spring_lb_in[i]),
-                                         float(meas.added_weight_lb[i]))
+        for i in range(n):  # the fitted law's stroke at every row
+            plant = machine.thesis.plant(meas.spring_lb_in[i], meas.added_weight_lb[i])
             stroke_model[i] = float(stroke_vs_damping(plant, meas.freq_cpm[i], model[i]))
     points = []
     for i in range(n):
@@ -522,42 +517,3 @@ def calibrate_valve(meas: ValveMeasurements, machine: ValvedMachine, *,
                  message="" if ok[i] or sd is None else sd.message[i])
         points.append(p)
     return ValveFit(machine, meas, fit, start, tuple(points))
-
-
-def figure(result: ValveFit) -> Figure:
-    """Damping against valve angle: the measured points (used and left out) and the fitted
-    law, on a log axis.  Selects matplotlib's Agg backend."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    v = result.valve
-    fig = Figure(figsize=(7.0, 4.5), layout="constrained")
-    ax = fig.subplots()
-    grid = np.linspace(0.0, v.max_deg, 361)
-    ax.plot(grid, damping_lb_s_in(grid, v), lw=1.6, color="C0", label="fitted law")
-    ax.plot(grid, damping_lb_s_in(grid, result.start), lw=1.0, ls="--", color="0.5",
-            label="the scenario's law")
-    used = [p for p in result.points if p["status"] == USED]
-    ax.plot([p["valve_deg"] for p in used], [p["damping_lb_s_in"] for p in used], "o",
-            color="C1", ms=4, label=f"measured ({len(used)} used)")
-    left = [p for p in result.points if p["status"] != USED]
-    if left:  # no coefficient to plot: the angle alone, marked at the top of the axes
-        ax.plot([p["valve_deg"] for p in left], [0.97] * len(left), "v", color="C3",
-                transform=ax.get_xaxis_transform(), clip_on=False,
-                label=f"left out ({len(left)}): angle only")
-    ax.set_yscale("log")
-    ax.set(xlabel="valve angle (deg, 0 = open)", ylabel="damping coefficient C (lb-s/in)",
-           title=f"Valve law of {result.machine.name}: rms ln-residual "
-                 f"{result.fit.rms_log:.3f}")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig
-
-
-def figure_svg(result: ValveFit) -> bytes:
-    """:func:`figure` as SVG bytes."""
-    buf = io.BytesIO()
-    figure(result).savefig(buf, format="svg")
-    return buf.getvalue()

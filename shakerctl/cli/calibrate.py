@@ -13,6 +13,8 @@ from rich.table import Table
 from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors, path_value
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from shakerctl.analysis.calibrate import ValveFit
 
 DataArg = Annotated[
@@ -44,12 +46,7 @@ def calibrate(
     json: JsonOpt = False,
 ) -> None:
     """Fit the valve law C = c_floor + c_orifice / (a + leak)^2 to measured damping or strokes."""
-    from shakerctl.analysis.calibrate import (
-        calibrate_valve,
-        figure_svg,
-        load_measurements,
-        valved_machine,
-    )
+    from shakerctl.analysis.calibrate import calibrate_valve, load_measurements, valved_machine
     from shakerctl.io import check_out_file, dumps, write_atomic
     from shakerctl.model.scenario import load_scenario
 
@@ -149,3 +146,48 @@ def _points_table(r: ValveFit) -> Table:
             row += [_g(p["stroke_model_pp_in"])]
         t.add_row(*row, style=None if used else "dim")
     return t
+
+
+def figure(result: ValveFit) -> Figure:
+    """Damping against valve angle: the measured points (used and left out) and the fitted
+    law, on a log axis.  Selects matplotlib's Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from shakerctl.analysis.calibrate import USED
+    from shakerctl.model.valve import damping_lb_s_in
+
+    v = result.valve
+    fig = Figure(figsize=(7.0, 4.5), layout="constrained")
+    ax = fig.subplots()
+    grid = np.linspace(0.0, v.max_deg, 361)
+    ax.plot(grid, damping_lb_s_in(grid, v), lw=1.6, color="C0", label="fitted law")
+    ax.plot(grid, damping_lb_s_in(grid, result.start), lw=1.0, ls="--", color="0.5",
+            label="the scenario's law")
+    used = [p for p in result.points if p["status"] == USED]
+    ax.plot([p["valve_deg"] for p in used], [p["damping_lb_s_in"] for p in used], "o",
+            color="C1", ms=4, label=f"measured ({len(used)} used)")
+    left = [p for p in result.points if p["status"] != USED]
+    if left:  # no coefficient to plot: the angle alone, marked at the top of the axes
+        ax.plot([p["valve_deg"] for p in left], [0.97] * len(left), "v", color="C3",
+                transform=ax.get_xaxis_transform(), clip_on=False,
+                label=f"left out ({len(left)}): angle only")
+    ax.set_yscale("log")
+    ax.set(xlabel="valve angle (deg, 0 = open)", ylabel="damping coefficient C (lb-s/in)",
+           title=f"Valve law of {result.machine.name}: rms ln-residual "
+                 f"{result.fit.rms_log:.3f}")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def figure_svg(result: ValveFit) -> bytes:
+    """:func:`figure` as SVG bytes."""
+    import io
+
+    buf = io.BytesIO()
+    figure(result).savefig(buf, format="svg")
+    return buf.getvalue()
