@@ -8,7 +8,6 @@ TOML and error exits hold.
 
 from __future__ import annotations
 
-import csv
 import json
 import re
 import tomllib
@@ -22,7 +21,6 @@ from typer.testing import CliRunner
 from shakerctl.analysis.calibrate import (
     StrokeDamping,
     calibrate_valve,
-    fit_law,
     load_measurements,
     parse_measurements,
     pick_roots,
@@ -33,7 +31,7 @@ from shakerctl.cli.app import app
 from shakerctl.errors import InputError
 from shakerctl.model.params import ValveParams
 from shakerctl.model.scenario import default_scenario_path, load_scenario
-from shakerctl.model.valve import calibrate, damping_lb_s_in
+from shakerctl.model.valve import damping_lb_s_in, fit_law
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLES_5_6 = ROOT / "scenarios" / "data" / "kramer1967_damping.csv"
@@ -82,19 +80,6 @@ def test_tables_5_6_give_back_the_scenario_law(fit_closed: bool) -> None:
     else:
         assert err["c_floor_lb_s_in"] == pytest.approx(0.0624, abs=5e-4)
     assert not any(res.fit.at_bound)
-
-
-def test_same_objective_as_the_models_calibration() -> None:
-    """With all four parameters free the fit is :func:`shakerctl.model.valve.calibrate`'s."""
-    rows = list(csv.DictReader(TABLES_5_6.open()))
-    th = np.array([float(r["valve_deg"]) for r in rows])
-    c = np.array([float(r["damping_lb_s_in"]) for r in rows])
-    ours = fit_law(th, c, ValveParams(), fit_closed=True)
-    theirs = calibrate(th, c, ValveParams())
-    for p, q in zip(ours.params, theirs.params, strict=True):
-        assert p.name == q.name
-        assert p.value == pytest.approx(q.value, rel=1e-4)
-        assert p.stderr == pytest.approx(q.stderr, rel=1e-3)
 
 
 # -- (b) a known law with noise ----------------------------------------------------------------

@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 from shakerctl.model.params import ValveParams
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.valve import (
-    calibrate,
     closed_damping_lb_s_in,
     damping_lb_s_in,
+    fit_law,
     open_area_fraction,
     open_damping_lb_s_in,
     valve_deg_for_damping,
@@ -68,15 +68,14 @@ def test_calibration_reproduces_scenario_and_reports_residuals() -> None:
     th, c, f, w = _table56()
     scen = load_scenario().variable.valve
     start = replace(ValveParams(), area_exponent=scen.area_exponent)
-    cal = calibrate(th, c, start, freq_cpm=f, added_weight_lb=w)
+    cal = fit_law(th, c, start, fit_closed=True)
     for name in ("c_floor_lb_s_in", "c_orifice_lb_s_in", "leak_area_frac", "closed_deg"):
         assert getattr(cal.valve, name) == pytest.approx(getattr(scen, name), rel=2e-3), name
     # residuals are reported, not hidden: 46 points, rms ln-residual 0.333
-    s = cal.summary()
-    assert len(s["points"]) == 46  # type: ignore[arg-type]
+    assert cal.n_points == 46
     assert cal.rms_log == pytest.approx(0.333, abs=0.002)
+    assert not any(cal.at_bound)
     # the fit passes the closed-valve points (70 deg, 28.6 and 28.4 lb-s/in) within 1 %
     closed = th == 70
-    np.testing.assert_allclose(cal.damping_model[closed], 28.5, rtol=0.01)
-    assert "c_floor_lb_s_in" in cal.fit_report()
+    np.testing.assert_allclose(damping_lb_s_in(th[closed], cal.valve), 28.5, rtol=0.01)
     assert all(p.stderr is not None and p.stderr > 0 for p in cal.params)

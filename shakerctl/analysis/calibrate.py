@@ -43,19 +43,18 @@ from __future__ import annotations
 import csv
 import io
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from shakerctl.errors import InputError
 from shakerctl.io import read_user_text
 from shakerctl.model.params import ValveParams, VariableMachine
 from shakerctl.model.ranges import RANGES
-from shakerctl.model.valve import FitParam, damping_lb_s_in, open_area_fraction
+from shakerctl.model.valve import FIT_NAMES, LawFit, damping_lb_s_in, fit_law
 
 if TYPE_CHECKING:
     from shakerctl.model.scenario import Scenario
@@ -63,7 +62,6 @@ if TYPE_CHECKING:
 DAMPING_COLUMNS = ("valve_deg", "damping_lb_s_in")
 STROKE_COLUMNS = ("valve_deg", "freq_cpm", "spring_lb_in", "added_weight_lb", "stroke_pp_in")
 #: the law's parameters a fit can free, in this order
-FIT_NAMES = ("c_floor_lb_s_in", "c_orifice_lb_s_in", "leak_area_frac", "closed_deg")
 #: more data rows than this are refused; a file larger than MAX_BYTES is refused unread
 MAX_ROWS = 10_000
 MAX_BYTES = 2_000_000
@@ -310,92 +308,6 @@ def pick_roots(valve_deg: NDArray[np.float64], sd: StrokeDamping,
     swap = np.abs(np.log(alt) - pred) < np.abs(np.log(c[two]) - pred)
     c[two] = np.where(swap, alt, c[two])
     return c
-
-
-@dataclass(frozen=True)
-class LawFit:
-    """A least-squares fit of the law in ln C: the fitted law, its parameters and covariance."""
-
-    valve: ValveParams
-    params: tuple[FitParam, ...]
-    at_bound: tuple[bool, ...]
-    correlation: dict[str, float]  #: ``"a|b"`` -> correlation of the free parameters
-    rms_log: float
-    n_points: int
-
-
-def _bounds(start: ValveParams, names: tuple[str, ...]) -> tuple[NDArray[Any], NDArray[Any]]:
-    lo = np.array([RANGES[n].lo for n in names], dtype=float)
-    hi = np.array([min(RANGES[n].hi, start.max_deg) if n == "closed_deg" else RANGES[n].hi
-                   for n in names], dtype=float)
-    return lo, hi
-
-
-def fit_law(valve_deg: NDArray[np.float64], damping: NDArray[np.float64], start: ValveParams,
-            *, fit_closed: bool = False) -> LawFit:
-    """Least squares of ``ln C_model - ln C_data`` over the free parameters.
-
-    The same objective as :func:`shakerctl.model.valve.calibrate`, with ``closed_deg``
-    optionally held at ``start.closed_deg``, the plausible ranges as bounds and the
-    correlations reported.  Two starts (``start`` and one read off the data) are tried and
-    the lower cost kept.
-
-    Raises
-    ------
-    InputError
-        Fewer points than free parameters.
-    """
-    names = FIT_NAMES if fit_closed else FIT_NAMES[:3]
-    th = np.asarray(valve_deg, dtype=float)
-    cd = np.asarray(damping, dtype=float)
-    if len(cd) < len(names):
-        raise InputError(f"{len(cd)} usable point(s) for {len(names)} parameters "
-                         f"({', '.join(names)}); the fit needs at least {len(names)}")
-    lo, hi = _bounds(start, names)
-
-    def law(p: NDArray[np.float64]) -> ValveParams:
-        return replace(start, **dict(zip(names, map(float, p), strict=True)))
-
-    def resid(p: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.asarray(np.log(damping_lb_s_in(th, law(p))) - np.log(cd))
-
-    x_law = np.array([getattr(start, n) for n in names], dtype=float)
-    # a start read off the data: the floor below the smallest C, the orifice term through
-    # the largest C with the start's leak
-    c_floor0 = 0.5 * float(cd.min())
-    a_max = float(open_area_fraction(th[np.argmax(cd)], start.closed_deg))
-    c_orifice0 = max(float(cd.max()) - c_floor0, 1e-3) * (a_max + start.leak_area_frac) ** 2
-    x_data = x_law.copy()
-    x_data[:2] = c_floor0, c_orifice0
-    best = None
-    for x0 in (x_law, x_data):
-        sol = least_squares(resid, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale="jac")
-        if best is None or sol.cost < best.cost:
-            best = sol
-    assert best is not None
-    span = hi - lo
-    at_bound = (best.active_mask != 0) | (np.abs(best.x - lo) <= 1e-9 * span) \
-        | (np.abs(hi - best.x) <= 1e-9 * span)
-    free = np.flatnonzero(~at_bound)
-    dof = len(cd) - len(names)
-    errs: list[float | None] = [None] * len(names)
-    corr: dict[str, float] = {}
-    jac = best.jac[:, free]
-    if dof > 0 and len(free) and np.linalg.matrix_rank(jac) == len(free):
-        s2 = float(np.sum(best.fun**2)) / dof
-        cov = np.linalg.inv(jac.T @ jac) * s2
-        sd = np.sqrt(np.diag(cov))
-        for j, i in enumerate(free):
-            errs[i] = float(sd[j])
-        for a in range(len(free)):
-            for b in range(a + 1, len(free)):
-                if sd[a] > 0 and sd[b] > 0:  # an exact fit has no scatter to correlate
-                    corr[f"{names[free[a]]}|{names[free[b]]}"] = float(cov[a, b]
-                                                                       / (sd[a] * sd[b]))
-    params = tuple(FitParam(n, float(v), e, float(lo_), float(hi_))
-                   for n, v, e, lo_, hi_ in zip(names, best.x, errs, lo, hi, strict=True))
-    return LawFit(law(best.x), params, tuple(bool(b) for b in at_bound), corr,
-                  float(np.sqrt(np.mean(best.fun**2))), len(cd))
 
 
 @dataclass(frozen=True, eq=False)

@@ -17,12 +17,15 @@ Every part of shakerctl that speaks of a valve angle goes through :func:`damping
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
+from shakerctl.errors import InputError
 from shakerctl.model.params import ValveParams
+from shakerctl.model.ranges import RANGES
 
 
 def open_area_fraction(valve_deg: ArrayLike, closed_deg: float = 65.0) -> NDArray[np.float64]:
@@ -77,93 +80,96 @@ class FitParam:
                 "min": self.min, "max": self.max}
 
 
+FIT_NAMES = ("c_floor_lb_s_in", "c_orifice_lb_s_in", "leak_area_frac", "closed_deg")
+
+
 @dataclass(frozen=True)
-class ValveCalibration:
-    """Least-squares fit of the valve law to tabulated damping coefficients."""
+class LawFit:
+    """A least-squares fit of the law in ln C: the fitted law, its parameters and covariance."""
 
     valve: ValveParams
     params: tuple[FitParam, ...]
-    valve_deg: NDArray[np.float64]
-    freq_cpm: NDArray[np.float64]
-    added_weight_lb: NDArray[np.float64]
-    damping_data: NDArray[np.float64]
-    damping_model: NDArray[np.float64]
-
-    @property
-    def log_residuals(self) -> NDArray[np.float64]:
-        """``ln(C_data / C_model)`` per point."""
-        return np.asarray(np.log(self.damping_data / self.damping_model))
-
-    @property
-    def rms_log(self) -> float:
-        return float(np.sqrt(np.mean(self.log_residuals**2)))
-
-    def summary(self) -> dict[str, object]:
-        return {
-            "params": [p.summary() for p in self.params],
-            "rms_log_residual": self.rms_log,
-            "points": [
-                {"freq_cpm": float(f), "added_weight_lb": float(w), "valve_deg": float(a),
-                 "damping_thesis_lb_s_in": float(d), "damping_model_lb_s_in": float(m),
-                 "log_residual": float(r)}
-                for f, w, a, d, m, r in zip(self.freq_cpm, self.added_weight_lb, self.valve_deg,
-                                            self.damping_data, self.damping_model,
-                                            self.log_residuals, strict=True)
-            ],
-        }
-
-    def fit_report(self) -> str:
-        lines = ["[[Valve calibration]]  C = c_floor + c_orifice / (a + a_leak)^2",
-                 f"    points = {len(self.damping_data)}, rms ln-residual = {self.rms_log:.3f}",
-                 "[[Variables]]"]
-        for p in self.params:
-            err = f"+/- {p.stderr:.3g}" if p.stderr is not None else "(no stderr)"
-            lines.append(f"    {p.name:<22} {p.value:10.5g} {err}  bounds [{p.min:g}, {p.max:g}]")
-        return "\n".join(lines)
+    at_bound: tuple[bool, ...]
+    correlation: dict[str, float]  #: ``"a|b"`` -> correlation of the free parameters
+    rms_log: float
+    n_points: int
 
 
-_FIT_NAMES = ("c_floor_lb_s_in", "c_orifice_lb_s_in", "leak_area_frac", "closed_deg")
-_FIT_BOUNDS = ((0.0, 10.0), (1e-6, 100.0), (1e-6, 1.0), (40.0, 90.0))
+def _bounds(start: ValveParams, names: tuple[str, ...]) -> tuple[NDArray[Any], NDArray[Any]]:
+    """The plausible ranges of the scenario's valve keys (the closure within the valve's
+    travel)."""
+    lo = np.array([RANGES[n].lo for n in names], dtype=float)
+    hi = np.array([min(RANGES[n].hi, start.max_deg) if n == "closed_deg" else RANGES[n].hi
+                   for n in names], dtype=float)
+    return lo, hi
 
 
-def calibrate(valve_deg: ArrayLike, damping: ArrayLike, start: ValveParams,
-              freq_cpm: ArrayLike | None = None,
-              added_weight_lb: ArrayLike | None = None) -> ValveCalibration:
-    """Fit ``c_floor``, ``c_orifice``, ``a_leak`` and the closing angle to (angle, C) data.
+def fit_law(valve_deg: NDArray[np.float64], damping: NDArray[np.float64], start: ValveParams,
+            *, fit_closed: bool = False) -> LawFit:
+    """Fit ``c_floor``, ``c_orifice``, ``a_leak`` and (``fit_closed``) the closing angle to
+    (angle, C) data: least squares of ``ln C_model - ln C_data``.
 
-    The fit is in ln C (the tabulated coefficients scatter multiplicatively, by a factor up
-    to 2 between frequencies at one angle); ``n`` stays at ``start.area_exponent``.
-    Standard errors come from the Jacobian, scaled by the residual variance.
+    The fit is in ln C (the tabulated coefficients of Kramer (1967) Tables 5-6 scatter
+    multiplicatively, by a factor up to 2 between frequencies at one angle); ``n`` stays at
+    ``start.area_exponent``, ``closed_deg`` at ``start.closed_deg`` unless fitted.  Bounds: the
+    plausible ranges of the scenario's keys.  Standard errors in the lmfit manner (the
+    covariance ``(J'J)^-1`` scaled by the reduced chi-square, over the parameters not at a
+    bound), with their correlations.  Two starts (``start`` and one read off the data) are
+    tried and the lower cost kept.
+
+    Raises
+    ------
+    InputError
+        Fewer points than free parameters.
     """
+    names = FIT_NAMES if fit_closed else FIT_NAMES[:3]
     th = np.asarray(valve_deg, dtype=float)
     cd = np.asarray(damping, dtype=float)
+    if len(cd) < len(names):
+        raise InputError(f"{len(cd)} usable point(s) for {len(names)} parameters "
+                         f"({', '.join(names)}); the fit needs at least {len(names)}")
+    lo, hi = _bounds(start, names)
 
-    def model(p: NDArray[np.float64]) -> ValveParams:
-        return replace(start, **dict(zip(_FIT_NAMES, map(float, p), strict=True)))
+    def law(p: NDArray[np.float64]) -> ValveParams:
+        return replace(start, **dict(zip(names, map(float, p), strict=True)))
 
     def resid(p: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.asarray(np.log(damping_lb_s_in(th, model(p))) - np.log(cd))
+        return np.asarray(np.log(damping_lb_s_in(th, law(p))) - np.log(cd))
 
-    x0 = np.array([getattr(start, n) for n in _FIT_NAMES], dtype=float)
-    lo = np.array([b[0] for b in _FIT_BOUNDS])
-    hi = np.array([b[1] for b in _FIT_BOUNDS])
-    sol = least_squares(resid, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale="jac")
-    dof = max(len(cd) - len(x0), 1)
-    s2 = float(np.sum(sol.fun**2)) / dof
-    try:
-        cov = np.linalg.inv(sol.jac.T @ sol.jac) * s2
-        errs: list[float | None] = [float(np.sqrt(v)) if v >= 0 else None for v in np.diag(cov)]
-    except np.linalg.LinAlgError:
-        errs = [None] * len(x0)
-    fitted = model(sol.x)
-    nan = np.full(th.shape, np.nan)
-    return ValveCalibration(
-        valve=fitted,
-        params=tuple(FitParam(n, float(v), e, b[0], b[1])
-                     for n, v, e, b in zip(_FIT_NAMES, sol.x, errs, _FIT_BOUNDS, strict=True)),
-        valve_deg=th,
-        freq_cpm=nan if freq_cpm is None else np.asarray(freq_cpm, dtype=float),
-        added_weight_lb=nan if added_weight_lb is None else np.asarray(added_weight_lb, float),
-        damping_data=cd,
-        damping_model=damping_lb_s_in(th, fitted),
-    )
+    x_law = np.array([getattr(start, n) for n in names], dtype=float)
+    # a start read off the data: the floor below the smallest C, the orifice term through
+    # the largest C with the start's leak
+    c_floor0 = 0.5 * float(cd.min())
+    a_max = float(open_area_fraction(th[np.argmax(cd)], start.closed_deg))
+    c_orifice0 = max(float(cd.max()) - c_floor0, 1e-3) * (a_max + start.leak_area_frac) ** 2
+    x_data = x_law.copy()
+    x_data[:2] = c_floor0, c_orifice0
+    best = None
+    for x0 in (x_law, x_data):
+        sol = least_squares(resid, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale="jac")
+        if best is None or sol.cost < best.cost:
+            best = sol
+    assert best is not None
+    span = hi - lo
+    at_bound = (best.active_mask != 0) | (np.abs(best.x - lo) <= 1e-9 * span) \
+        | (np.abs(hi - best.x) <= 1e-9 * span)
+    free = np.flatnonzero(~at_bound)
+    dof = len(cd) - len(names)
+    errs: list[float | None] = [None] * len(names)
+    corr: dict[str, float] = {}
+    jac = best.jac[:, free]
+    if dof > 0 and len(free) and np.linalg.matrix_rank(jac) == len(free):
+        s2 = float(np.sum(best.fun**2)) / dof
+        cov = np.linalg.inv(jac.T @ jac) * s2
+        sd = np.sqrt(np.diag(cov))
+        for j, i in enumerate(free):
+            errs[i] = float(sd[j])
+        for a in range(len(free)):
+            for b in range(a + 1, len(free)):
+                if sd[a] > 0 and sd[b] > 0:  # an exact fit has no scatter to correlate
+                    corr[f"{names[free[a]]}|{names[free[b]]}"] = float(cov[a, b]
+                                                                       / (sd[a] * sd[b]))
+    params = tuple(FitParam(n, float(v), e, float(lo_), float(hi_))
+                   for n, v, e, lo_, hi_ in zip(names, best.x, errs, lo, hi, strict=True))
+    return LawFit(law(best.x), params, tuple(bool(b) for b in at_bound), corr,
+                  float(np.sqrt(np.mean(best.fun**2))), len(cd))
