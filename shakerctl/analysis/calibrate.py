@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from shakerctl.analysis.measured import csv_rows
 from shakerctl.errors import InputError
 from shakerctl.io import read_user_text
 from shakerctl.model.params import ValveParams, VariableMachine
@@ -159,24 +160,7 @@ def parse_measurements(text: str, path: str = "<data>", *,
     idx = {c: names.index(c) for c in columns}
     rows: list[list[float]] = []
     lines: list[int] = []
-    last = reader.line_num
-    while True:
-        try:
-            cells = next(reader)
-        except StopIteration:
-            break
-        except csv.Error as exc:
-            raise _fail(path, reader.line_num, None, f"not readable as CSV: {exc}") from None
-        line, last = last + 1, reader.line_num
-        if reader.line_num != line:
-            raise _fail(path, line, None, f"a quoted field runs from line {line} on to line "
-                        f"{reader.line_num}: a quote is not closed on its line")
-        if not cells or all(c.strip() == "" for c in cells):
-            continue
-        if len(cells) > len(names) and any(c.strip() for c in cells[len(names):]):
-            raise _fail(path, line, None, f"{len(cells)} fields, but the header has "
-                        f"{len(names)}")
-        cells = cells + [""] * (len(names) - len(cells))
+    for line, cells in csv_rows(reader, path, len(names), [reader.line_num]):
         rows.append([_cell(cells[idx[c]], path, line, c, max_deg) for c in columns])
         lines.append(line)
         if len(rows) > MAX_ROWS:

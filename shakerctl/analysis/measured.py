@@ -21,8 +21,10 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -100,6 +102,37 @@ def _fail(path: str, line: int, column: str | None, message: str) -> InputError:
     return InputError(f"{where}{message}", path=path, line=line)
 
 
+def csv_rows(reader: Any, path: str, n_fields: int,
+             last: list[int]) -> Iterator[tuple[int, list[str]]]:
+    """The data rows of a ``csv.reader`` after its header: ``(line, cells)``, blank rows
+    skipped, short rows padded with empty cells to ``n_fields``; ``last[0]`` follows the last
+    physical line read.
+
+    Raises
+    ------
+    InputError
+        A row csv cannot read, a quoted field that runs on past its line (it would swallow the
+        rows after it), or more fields than the header.
+    """
+    while True:
+        try:
+            cells = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            raise _fail(path, reader.line_num, None, f"not readable as CSV: {exc}") from None
+        line, last[0] = last[0] + 1, reader.line_num
+        if reader.line_num != line:
+            raise _fail(path, line, None, f"a quoted field runs from line {line} on to line "
+                        f"{reader.line_num}: a quote is not closed on its line (it would "
+                        "swallow the rows after it)")
+        if not cells or all(c.strip() == "" for c in cells):
+            continue
+        if len(cells) > n_fields and any(c.strip() for c in cells[n_fields:]):
+            raise _fail(path, line, None, f"{len(cells)} fields, but the header has {n_fields}")
+        yield line, cells + [""] * (n_fields - len(cells))
+
+
 def _number(text: str, path: str, line: int, column: str) -> float:
     t = text.strip()
     if t == "":
@@ -156,26 +189,8 @@ def parse_measured(text: str, path: str = "<data>", *,
     rows: dict[str, list[tuple[float, ...]]] = {m: [] for m in MACHINES}
     lines: dict[str, list[int]] = {m: [] for m in MACHINES}
     unusual: dict[str, list[tuple[int, float]]] = {c: [] for c in COLUMNS[1:]}
-    last = reader.line_num
-    while True:
-        try:
-            cells = next(reader)
-        except StopIteration:
-            break
-        except csv.Error as exc:
-            raise _fail(path, reader.line_num, None, f"not readable as CSV: {exc}") from None
-        line, last = last + 1, reader.line_num
-        if reader.line_num != line:
-            raise _fail(path, line, None, f"a quoted field runs from line {line} on to line "
-                        f"{reader.line_num}: a quote is not closed on its line (it would "
-                        "swallow the rows after it)")
-        if not cells or all(c.strip() == "" for c in cells):
-            continue
-        if len(cells) < len(names):
-            cells = cells + [""] * (len(names) - len(cells))
-        elif len(cells) > len(names) and any(c.strip() for c in cells[len(names):]):
-            raise _fail(path, line, None,
-                        f"{len(cells)} fields, but the header has {len(names)}")
+    last = [reader.line_num]
+    for line, cells in csv_rows(reader, path, len(names), last):
         machine = cells[idx["machine"]].strip()
         if machine not in MACHINES:
             raise _fail(path, line, "machine",
@@ -196,7 +211,7 @@ def parse_measured(text: str, path: str = "<data>", *,
         rows[machine].append(tuple(vals[c] for c in COLUMNS[1:]))
         lines[machine].append(line)
     if reader.line_num != len(physical):
-        raise _fail(path, last, None, f"{reader.line_num} lines read as rows, but the file has "
+        raise _fail(path, last[0], None, f"{reader.line_num} lines read as rows, but the file has "
                     f"{len(physical)} lines")
     for c, hits in unusual.items():
         if hits:

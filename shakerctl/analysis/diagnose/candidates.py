@@ -225,46 +225,41 @@ def catalogue(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
     return single + tuple(with_gain(by_name[n]) for n in COMBINED[has_valve])
 
 
+_BASELINE = {False: "linear two-mass model, Kramer (1967) Eq. 6, with structural beam damping",
+             True: "linear three-mass model, Kramer (1967) Eq. 14-15, one viscous damping "
+                   "coefficient per valve angle, structural beam damping"}
+_CLEARANCE_SIGNATURE = {
+    False: "impacts: acceleration peaks (through the 500 Hz recording), little stroke",
+    True: "impacts: acceleration peaks, strokes at closed valve"}
+
+
 def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
-    if not has_valve:
-        return (
-            Candidate("baseline", machine, (), None, _baseline,
-                      "linear two-mass model, Kramer (1967) Eq. 6, with structural beam damping",
-                      "-"),
-            Candidate("clearance", machine, (GAP, CONTACT), None, _nonlinear("clearance"),
-                      _CLEARANCE,
-                      "impacts: acceleration peaks (through the 500 Hz recording), little stroke",
-                      nonlinear=True, score_tol=SCORE_TOL_IMPACT),
-            Candidate("rod_kinematics", machine, (ROD,), None, _rod,
-                      "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
-                      "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
-            Candidate("sensor_gain", machine, (SENSOR,), None, _GAIN, SENSOR_PHYSICS,
-                      "accelerations only, the same factor at every point",
-                      SENSOR_PRIOR_PENALTY),
-        )
-    return (
-        Candidate("baseline", machine, (), DAMPING, _baseline,
-                  "linear three-mass model, Kramer (1967) Eq. 14-15, one viscous damping "
-                  "coefficient per valve angle, structural beam damping", "-"),
-        Candidate("clearance", machine, (GAP, CONTACT), DAMPING_NL, _nonlinear("clearance"),
-                  _CLEARANCE, "impacts: acceleration peaks, strokes at closed valve",
-                  nonlinear=True, score_tol=SCORE_TOL_IMPACT),
-        Candidate("rod_kinematics", machine, (ROD,), DAMPING, _rod,
+    local, local_nl = (DAMPING, DAMPING_NL) if has_valve else (None, None)
+    out = [
+        Candidate("baseline", machine, (), local, _baseline, _BASELINE[has_valve], "-"),
+        Candidate("clearance", machine, (GAP, CONTACT), local_nl, _nonlinear("clearance"),
+                  _CLEARANCE, _CLEARANCE_SIGNATURE[has_valve], nonlinear=True,
+                  score_tol=SCORE_TOL_IMPACT),
+        Candidate("rod_kinematics", machine, (ROD,), local, _rod,
                   "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                   "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
-        Candidate("coulomb_friction", machine, (FRICTION,), DAMPING_NL,
-                  _nonlinear("coulomb_friction"),
-                  "dry seal friction on the piston in addition to the valve's viscous damping",
-                  "stroke vs frequency and weight at one angle (partly absorbed by C)",
-                  nonlinear=True),
-        Candidate("orifice_quadratic", machine, (), C2, _nonlinear("orifice_quadratic"),
-                  "turbulent valve flow: damper force c2 v|v| (c2 per valve angle)",
-                  "apparent damping that changes with frequency and weight at one angle",
-                  nonlinear=True),
-        Candidate("fluid_compliance", machine, (HYDRAULIC,), DAMPING, _fluid,
-                  "hydraulic spring in series with the valve's damping (Maxwell element)",
-                  "strokes at closed valve (a resonance of the boom on the oil spring)"),
-        Candidate("sensor_gain", machine, (SENSOR,), DAMPING, _GAIN, SENSOR_PHYSICS,
-                  "accelerations only, the same factor at every point",
-                  SENSOR_PRIOR_PENALTY),
-    )
+    ]
+    if has_valve:  # the laws of the valve dashpot
+        out += [
+            Candidate("coulomb_friction", machine, (FRICTION,), DAMPING_NL,
+                      _nonlinear("coulomb_friction"),
+                      "dry seal friction on the piston in addition to the valve's viscous damping",
+                      "stroke vs frequency and weight at one angle (partly absorbed by C)",
+                      nonlinear=True),
+            Candidate("orifice_quadratic", machine, (), C2, _nonlinear("orifice_quadratic"),
+                      "turbulent valve flow: damper force c2 v|v| (c2 per valve angle)",
+                      "apparent damping that changes with frequency and weight at one angle",
+                      nonlinear=True),
+            Candidate("fluid_compliance", machine, (HYDRAULIC,), DAMPING, _fluid,
+                      "hydraulic spring in series with the valve's damping (Maxwell element)",
+                      "strokes at closed valve (a resonance of the boom on the oil spring)"),
+        ]
+    out.append(Candidate("sensor_gain", machine, (SENSOR,), local, _GAIN, SENSOR_PHYSICS,
+                         "accelerations only, the same factor at every point",
+                         SENSOR_PRIOR_PENALTY))
+    return tuple(out)
