@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shakerctl.analysis.sweep import run_sweep
+from shakerctl.analyses.sweep import run_sweep
 from shakerctl.model.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -3,7 +3,7 @@
 ``generate(machine, effect, seed)`` makes a dataset on the thesis's test grid (the points of
 ``scenarios/data/kramer1967_measured.csv`` for that machine) with one hidden effect whose global
 parameters are drawn at random inside their ranges of interest (or none), by plain time integration
-of the full nonlinear equations (:func:`shakerctl.analysis.steady.simulate_bruteforce`:
+of the full nonlinear equations (:func:`shakerctl.solvers.steady.simulate_bruteforce`:
 python-control's ``input_output_response``, independent of the fast periodic solver the
 diagnosis uses), followed by the measurement model:
 
@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shakerctl.analysis.measured import COLUMNS, load_measured
+from shakerctl.analyses.measured import COLUMNS, load_measured
 from shakerctl.effects import EFFECTS
 from shakerctl.model.linear import plant_frf
 from shakerctl.model.params import VariableMachine
@@ -152,21 +152,21 @@ def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,
                      ) -> tuple[np.ndarray, np.ndarray]:
     """Plain time integration of the full equations for a batch of points at once.
 
-    The same brute-force principle as :func:`shakerctl.analysis.steady.simulate_bruteforce`
+    The same brute-force principle as :func:`shakerctl.solvers.steady.simulate_bruteforce`
     (adaptive ``solve_ivp`` from the linear steady state for the settling time of the slowest
     linear mode, the 2nd-order low-pass integrated as two more states, readings = medians over
     the last ``cycles`` crank cycles read on a dense grid), but one ODE system for all points
     of a dataset (the per-point python-control route takes 4-300 s per point).  Equations:
-    :func:`shakerctl.analysis.dynamics.rhs`, the shared model's; nothing of the fast solver
+    :func:`shakerctl.solvers.dynamics.rhs`, the shared model's; nothing of the fast solver
     (no shooting, no Newton, no fixed step).  Checked against ``simulate_bruteforce`` in
     ``tests/test_diagnose.py``.
     """
     from scipy.integrate import solve_ivp
 
-    from shakerctl.analysis import bruteforce as bf
-    from shakerctl.analysis.build import build_model
-    from shakerctl.analysis.dynamics import rhs
-    from shakerctl.analysis.steady import _guess
+    from shakerctl.solvers import bruteforce as bf
+    from shakerctl.solvers.build import build_model
+    from shakerctl.solvers.dynamics import rhs
+    from shakerctl.solvers.steady import _guess
 
     model = build_model(plants, damping, effect)  # type: ignore[arg-type]
     omega = np.asarray(cpm_to_rad_s(freq), dtype=float)

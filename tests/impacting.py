@@ -6,13 +6,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from shakerctl.analysis.build import build_model
-from shakerctl.analysis.dynamics import FArray, Model
-from shakerctl.analysis.steady import _guess
 from shakerctl.effects import Clearance
 from shakerctl.model.params import ConstantMachine, VariableMachine
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.solvers.build import build_model
+from shakerctl.solvers.dynamics import FArray, Model
+from shakerctl.solvers.steady import _guess
 
 FREQ_CPM = (325.0, 408.0, 457.0, 535.0, 600.0, 700.0)
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import re
 from html.parser import HTMLParser
 
-from shakerctl.analysis.diagnose.candidates import SCORE_TOL_IMPACT
+from shakerctl.analyses.diagnose.candidates import SCORE_TOL_IMPACT
 
 NUMBER = re.compile(r"(?<![\w.])[-+\u2212]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 #: relative tolerance of an impact model's printed figures other than its score (measured:

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from shakerctl.analysis.calibrate import (
+from shakerctl.analyses.calibrate import (
     StrokeDamping,
     calibrate_valve,
     load_measurements,
@@ -26,7 +26,7 @@ from shakerctl.analysis.calibrate import (
     pick_roots,
     valved_machine,
 )
-from shakerctl.analysis.inverse import stroke_vs_damping
+from shakerctl.analyses.inverse import stroke_vs_damping
 from shakerctl.cli.app import app
 from shakerctl.errors import InputError
 from shakerctl.model.params import ValveParams

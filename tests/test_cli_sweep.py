@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from shakerctl.analysis.sweep import RECORD_KEYS, run_sweep
+from shakerctl.analyses.sweep import RECORD_KEYS, run_sweep
 from shakerctl.cli.app import app
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.valve import damping_lb_s_in
@@ -151,6 +151,6 @@ def test_grid_is_fully_vectorised_and_shaped() -> None:
     recs = r.records()
     assert len(recs) == 1200 and recs[-1]["freq_cpm"] == 800 and recs[-1]["spring_lb_in"] == 68
     p = SC.variable.plant(38.0, 70.0)
-    from shakerctl.analysis.inverse import stroke_vs_damping
+    from shakerctl.analyses.inverse import stroke_vs_damping
 
     np.testing.assert_allclose(r.stroke_pp_in[0, 2, 1], stroke_vs_damping(p, f, 1.0), rtol=1e-12)

@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from shakerctl.analysis.diagnose import MARGIN, CandidateResult, MachineDiagnosis, diagnose
-from shakerctl.analysis.diagnose.core import decide
-from shakerctl.analysis.diagnose.result import Decision
-from shakerctl.analysis.measured import COLUMNS, load_measured, parse_measured
+from shakerctl.analyses.diagnose import MARGIN, CandidateResult, MachineDiagnosis, diagnose
+from shakerctl.analyses.diagnose.core import decide
+from shakerctl.analyses.diagnose.result import Decision
+from shakerctl.analyses.measured import COLUMNS, load_measured, parse_measured
 from shakerctl.cli.app import app
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import default_scenario_path, load_scenario
@@ -90,12 +90,12 @@ def test_missing_data_file_exit_2(tmp_path: Path) -> None:
 
 def test_harmonic_engine_matches_steady_state() -> None:
     """rod_kinematics and fluid_compliance: the candidates' evaluators (a table with a
-    different parameter per point) give :func:`shakerctl.analysis.steady.steady_states` (the
+    different parameter per point) give :func:`shakerctl.solvers.steady.steady_states` (the
     shared model) point by point."""
-    from shakerctl.analysis.diagnose.candidates import catalogue
-    from shakerctl.analysis.diagnose.context import Context
-    from shakerctl.analysis.steady import steady_states
+    from shakerctl.analyses.diagnose.candidates import catalogue
+    from shakerctl.analyses.diagnose.context import Context
     from shakerctl.effects import FluidCompliance, RodKinematics
+    from shakerctl.solvers.steady import steady_states
 
     sc = gen.test_scenario()
     f = np.array([325.0, 408.0, 535.0, 408.0])
@@ -129,9 +129,9 @@ def _dataset(machine: str, effect: str, seed: int) -> gen.Dataset:
 def _true_score(ds: gen.Dataset, md: MachineDiagnosis) -> float:
     """The score of the TRUE model (hidden parameters and the generator's per-angle damping,
     exact fast steady state), with the parameter count of the fitted effect."""
-    from shakerctl.analysis.diagnose.candidates import catalogue
-    from shakerctl.analysis.diagnose.context import Context
-    from shakerctl.analysis.diagnose.core import _chi2, score
+    from shakerctl.analyses.diagnose.candidates import catalogue
+    from shakerctl.analyses.diagnose.context import Context
+    from shakerctl.analyses.diagnose.core import _chi2, score
 
     prob = md.problem
     cand = next(c for c in catalogue(ds.machine, ds.machine == "variable") if c.name == ds.effect)
@@ -224,9 +224,9 @@ def test_rod_kinematics_unidentifiable_from_strokes() -> None:
 def test_table_cache_changes_no_result() -> None:
     """A whole-range table (the one cache of the diagnosis) is bitwise the table a fresh
     build gives, after other builds: the cache only saves time."""
-    from shakerctl.analysis.diagnose.candidates import catalogue
-    from shakerctl.analysis.diagnose.context import Context
-    from shakerctl.analysis.diagnose.fit import build_table, clear_table_cache, make_problem
+    from shakerctl.analyses.diagnose.candidates import catalogue
+    from shakerctl.analyses.diagnose.context import Context
+    from shakerctl.analyses.diagnose.fit import build_table, clear_table_cache, make_problem
 
     ds = _dataset("constant", "clearance", 0)
     prob = make_problem(parse_measured(ds.csv_text, "gen")["constant"], ds.scenario.measurement)
@@ -388,8 +388,8 @@ def test_cli_real_data_default_file() -> None:
 def test_generator_reproduces_committed_truth() -> None:
     """The committed truth re-integrates (batch brute force) and agrees with python-control's
     ``simulate_bruteforce`` (the per-point route)."""
-    from shakerctl.analysis.steady import simulate_bruteforce
     from shakerctl.effects import EFFECTS
+    from shakerctl.solvers.steady import simulate_bruteforce
 
     path = gen.truth_path("variable", "clearance", 0)
     if not path.exists():
@@ -428,7 +428,7 @@ def test_no_accelerations_gives_null_and_says_so() -> None:
 def test_score_is_the_floored_gaussian_likelihood() -> None:
     """Below the resolution the chi-square counts as is; above, n + n ln(X/n); continuous
     with a continuous slope at X = n; plus k ln(n_s + n_a)."""
-    from shakerctl.analysis.diagnose import score
+    from shakerctl.analyses.diagnose import score
 
     n = 40
     assert score(10.0, 0.0, n, 0, 0) == pytest.approx(10.0)
@@ -445,9 +445,9 @@ def test_score_is_the_floored_gaussian_likelihood() -> None:
 def test_combined_table_is_the_effects_with_a_gain() -> None:
     """``fluid_compliance+sensor_gain``: its table (built from the effect's, no steady state
     of its own) equals the combination evaluated directly at the nodes."""
-    from shakerctl.analysis.diagnose.candidates import catalogue
-    from shakerctl.analysis.diagnose.context import Context
-    from shakerctl.analysis.diagnose.fit import build_table, make_problem
+    from shakerctl.analyses.diagnose.candidates import catalogue
+    from shakerctl.analyses.diagnose.context import Context
+    from shakerctl.analyses.diagnose.fit import build_table, make_problem
 
     ds = _dataset("variable", "fluid_compliance", 0)
     prob = make_problem(parse_measured(ds.csv_text, "gen")["variable"], ds.scenario.measurement)

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from shakerctl.analysis.steady import steady_state, steady_states
 from shakerctl.effects import (
     EFFECTS,
     Clearance,
@@ -23,6 +22,7 @@ from shakerctl.effects.rod_kinematics import rod_crank
 from shakerctl.model import linear
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.solvers.steady import steady_state, steady_states
 
 SC = load_scenario()
 MEAS = SC.measurement

@@ -25,7 +25,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from shakerctl.analysis.measured import parse_measured
+from shakerctl.analyses.measured import parse_measured
 from shakerctl.errors import InputError
 from shakerctl.model.ranges import RANGES
 from shakerctl.model.scenario import NUMERIC_KEYS, load_scenario

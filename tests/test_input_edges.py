@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from shakerctl.analysis.measured import MAX_DATA_ROWS, parse_measured
+from shakerctl.analyses.measured import MAX_DATA_ROWS, parse_measured
 from shakerctl.errors import InputError, InputWarning
 from shakerctl.model.ranges import RANGES
 from shakerctl.model.scenario import NUMERIC_KEYS, load_scenario
@@ -233,7 +233,7 @@ def test_full_disk_writes_none_of_the_set(tmp_path: Path,
 def test_compare_out_is_one_set(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """compare --out writes its figure, CSV and JSON as a set: all three, or on a full disk
     none of them; a file in the way of the directory is refused before any work."""
-    import shakerctl.analysis.sweep as sweep_mod
+    import shakerctl.analyses.sweep as sweep_mod
     import shakerctl.cli.compare as compare_mod
 
     out = tmp_path / "cmp"
@@ -429,7 +429,7 @@ def test_nul_byte_is_refused_with_its_line() -> None:
 
 
 def test_every_machine_of_the_thesis_file_is_read() -> None:
-    from shakerctl.analysis.measured import load_measured
+    from shakerctl.analyses.measured import load_measured
 
     md = load_measured(MEASURED)
     n_lines = len([ln for ln in MEASURED.read_text().splitlines() if ln.strip()]) - 1

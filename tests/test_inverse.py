@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from shakerctl.analysis.inverse import (
+from shakerctl.analyses.inverse import (
     STATUS_ABOVE,
     STATUS_FLAT,
     STATUS_OK,

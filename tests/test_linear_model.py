@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from shakerctl.analysis.inverse import solve_damping
+from shakerctl.analyses.inverse import solve_damping
 from shakerctl.model.linear import (
     accel_0p_in_s2,
     beam_acceleration,

@@ -1,19 +1,19 @@
-"""The exact polish of a zoomed fit (:mod:`shakerctl.analysis.diagnose.polish`)."""
+"""The exact polish of a zoomed fit (:mod:`shakerctl.analyses.diagnose.polish`)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from shakerctl.analysis.diagnose.candidates import (
+from shakerctl.analyses.diagnose.candidates import (
     Candidate,
     Context,
     ParamSpec,
     with_gain,
 )
-from shakerctl.analysis.diagnose.fit import Fit, Table, make_problem
-from shakerctl.analysis.diagnose.polish import MIN_STEP, best_gain, polish
-from shakerctl.analysis.measured import parse_measured
+from shakerctl.analyses.diagnose.fit import Fit, Table, make_problem
+from shakerctl.analyses.diagnose.polish import MIN_STEP, best_gain, polish
+from shakerctl.analyses.measured import parse_measured
 from shakerctl.model.scenario import load_scenario
 
 CSV = ("machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,stroke_pp_in,accel_0p_in_s2\n"

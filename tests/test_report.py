@@ -273,7 +273,8 @@ def test_no_code_or_field_names(built: tuple[Any, str, ReportParser]) -> None:
     """Headers, first columns and captions are words: no field names, no module names."""
     _, html, p = built
     text = "".join(p.text)
-    for needle in ("shakerctl.analysis", "shakerctl.model", "Reads:", "result objects",
+    for needle in ("shakerctl.analyses", "shakerctl.solvers", "shakerctl.model", "Reads:",
+                   "result objects",
                    "SweepResult", "ThesisComparison"):
         assert needle not in text, needle
     field = re.compile(r"\b[a-z0-9]+_[a-z0-9_]+\b")

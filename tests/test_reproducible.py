@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from shakerctl.analysis.measured import COLUMNS, parse_measured
+from shakerctl.analyses.measured import COLUMNS, parse_measured
 from shakerctl.model.scenario import default_scenario_path
 from tests import diagnose_generator as gen
 from tests.report_content import IMPACT_REL
@@ -42,8 +42,8 @@ PARAM_REL = 1e-4
 _DIAGNOSE = """
 import json, sys
 sys.path.insert(0, {root!r})
-from shakerctl.analysis.diagnose import diagnose
-from shakerctl.analysis.measured import load_measured
+from shakerctl.analyses.diagnose import diagnose
+from shakerctl.analyses.measured import load_measured
 scenario = None
 if {case!r}:
     from tests import diagnose_generator as gen
@@ -165,14 +165,14 @@ def test_compiled_kernel_equals_reference_steps(monkeypatch: pytest.MonkeyPatch)
     ones (medians over cycles) within their reading scatter (the score within its tolerance)."""
     import dataclasses
 
-    from shakerctl.analysis import march_jit
-    from shakerctl.analysis.diagnose.candidates import SCORE_TOL_IMPACT
-    from shakerctl.analysis.diagnose.core import _chi2, score
-    from shakerctl.analysis.diagnose.fit import make_problem
-    from shakerctl.analysis.measured import load_measured
-    from shakerctl.analysis.steady import steady_states
+    from shakerctl.analyses.diagnose.candidates import SCORE_TOL_IMPACT
+    from shakerctl.analyses.diagnose.core import _chi2, score
+    from shakerctl.analyses.diagnose.fit import make_problem
+    from shakerctl.analyses.measured import load_measured
     from shakerctl.effects import Clearance
     from shakerctl.model.scenario import load_scenario
+    from shakerctl.solvers import march_jit
+    from shakerctl.solvers.steady import steady_states
 
     sc = load_scenario()
     prob = make_problem(load_measured(MEASURED)["constant"], sc.measurement)

@@ -1,6 +1,6 @@
 """The convex valve schedule: envelope model, verification sim, tracking, CLI.
 
-The thesis's variable machine, through its network (:mod:`shakerctl.analysis.schedule.realisation`),
+The thesis's variable machine, through its network (:mod:`shakerctl.analyses.schedule.realisation`),
 checked against the closed forms of Kramer (1967), Eq. 10 and 14-15 (``tests.closed_forms``).
 """
 
@@ -14,11 +14,11 @@ import pytest
 from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
-from shakerctl.analysis.schedule import ValveSchedule, ramp_profile, schedule
-from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict, steady_map
-from shakerctl.analysis.schedule.maxwell import planning_model
-from shakerctl.analysis.schedule.realisation import configuration, lpv_realisation
-from shakerctl.analysis.schedule.simulate import angle_path, simulate_linear
+from shakerctl.analyses.schedule import ValveSchedule, ramp_profile, schedule
+from shakerctl.analyses.schedule.envelope import LpvEnvelope, predict, steady_map
+from shakerctl.analyses.schedule.maxwell import planning_model
+from shakerctl.analyses.schedule.realisation import configuration, lpv_realisation
+from shakerctl.analyses.schedule.simulate import angle_path, simulate_linear
 from shakerctl.cli.app import app
 from shakerctl.errors import InputError
 from shakerctl.io import dumps
@@ -336,7 +336,7 @@ def test_extended_effect_is_reported() -> None:
 
 
 def test_cli_extended_uses_the_diagnosis(monkeypatch: pytest.MonkeyPatch) -> None:
-    from shakerctl.analysis.schedule import core
+    from shakerctl.analyses.schedule import core
     from shakerctl.effects import EFFECTS
 
     monkeypatch.setattr(core, "chosen_effect", lambda sc, machine: (
@@ -351,7 +351,7 @@ def test_cli_extended_uses_the_diagnosis(monkeypatch: pytest.MonkeyPatch) -> Non
 
 
 def test_cli_extended_unavailable_exit_2(monkeypatch: pytest.MonkeyPatch) -> None:
-    from shakerctl.analysis.schedule import core
+    from shakerctl.analyses.schedule import core
 
     def fail(sc, machine):  # noqa: ANN001, ANN202
         raise InputError("--model extended: the extended model chosen by `shakerctl "
@@ -367,8 +367,8 @@ def test_reading_only_diagnosis_keeps_baseline_dynamics(monkeypatch: pytest.Monk
     """A diagnosis that names a reading-only cause (sensor_gain) leaves the dynamics linear."""
     from types import SimpleNamespace
 
-    import shakerctl.analysis.diagnose as diag_pkg
-    from shakerctl.analysis.schedule.extended import chosen_effect
+    import shakerctl.analyses.diagnose as diag_pkg
+    from shakerctl.analyses.schedule.extended import chosen_effect
 
     md = SimpleNamespace(best_effect="sensor_gain", beam_damping_ratio=0.02,
                          chosen=SimpleNamespace(effect="sensor_gain",
@@ -384,8 +384,8 @@ def test_combined_diagnosis_keeps_the_effect_drops_the_gain(
     """``effect+sensor_gain``: the dynamics carry the effect; the gain scales readings only."""
     from types import SimpleNamespace
 
-    import shakerctl.analysis.diagnose as diag_pkg
-    from shakerctl.analysis.schedule.extended import chosen_effect
+    import shakerctl.analyses.diagnose as diag_pkg
+    from shakerctl.analyses.schedule.extended import chosen_effect
     from shakerctl.effects import FluidCompliance
 
     md = SimpleNamespace(best_effect="fluid_compliance+sensor_gain", beam_damping_ratio=0.02,
@@ -417,10 +417,10 @@ def _maxwell_env(weight: float, omega: float, k_h: float, zeta: float = 0.02) ->
 def test_maxwell_envelope_steady_state_matches_shared_solver(k_h: float, freq: float,
                                                              weight: float) -> None:
     """Constant C: the Maxwell envelope is the fluid-compliance steady state of the solver."""
-    from shakerctl.analysis import harmonic
-    from shakerctl.analysis.build import build_model
-    from shakerctl.analysis.steady import steady_states
     from shakerctl.effects import FluidCompliance
+    from shakerctl.solvers import harmonic
+    from shakerctl.solvers.build import build_model
+    from shakerctl.solvers.steady import steady_states
 
     plant = _zeta_plant(weight)
     om = float(cpm_to_rad_s(freq))
@@ -484,8 +484,8 @@ def test_fluid_compliance_is_planned_on_the_extended_model(
     Measured (0.3 -> 1.2 in in 4 s, 408 cpm): rms_error_rel 1.0e-4 (naive program on the same
     model 2.3e-3); the linear plan played into the same extended model 0.160.
     """
-    from shakerctl.analysis.schedule import core
-    from shakerctl.analysis.schedule.extended import simulate_extended
+    from shakerctl.analyses.schedule import core
+    from shakerctl.analyses.schedule.extended import simulate_extended
     from shakerctl.effects import FluidCompliance
 
     monkeypatch.setattr(core, "chosen_effect", lambda sc, machine: (
@@ -519,7 +519,7 @@ def test_fluid_compliance_is_planned_on_the_extended_model(
 
 def test_fluid_compliance_other_ramp(monkeypatch: pytest.MonkeyPatch) -> None:
     """Measured (0.3 -> 1.2 in in 2 s, 535 cpm): rms_error_rel 2e-4, naive 2.4e-3."""
-    from shakerctl.analysis.schedule import core
+    from shakerctl.analyses.schedule import core
     from shakerctl.effects import FluidCompliance
 
     monkeypatch.setattr(core, "chosen_effect", lambda sc, machine: (

@@ -1,6 +1,6 @@
 """The valve schedule on any machine of a scenario with a valve dashpot, from its network.
 
-The network's realisation (:mod:`shakerctl.analysis.schedule.realisation`) against the
+The network's realisation (:mod:`shakerctl.analyses.schedule.realisation`) against the
 thesis's closed forms (Kramer (1967), Eq. 10 and 14-15, ``tests.closed_forms``), the
 network's own frequency response, python-control's ``forced_response`` and ``solve_ivp`` of
 the second-order equations; the Maxwell realisation against ``Z = C k_h / (k_h + jwC)``; and
@@ -18,16 +18,16 @@ import pytest
 from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
-from shakerctl.analysis.schedule import schedule
-from shakerctl.analysis.schedule.envelope import LpvEnvelope, steady_map
-from shakerctl.analysis.schedule.maxwell import maxwell_realisation, planning_model
-from shakerctl.analysis.schedule.realisation import (
+from shakerctl.analyses.schedule import schedule
+from shakerctl.analyses.schedule.envelope import LpvEnvelope, steady_map
+from shakerctl.analyses.schedule.maxwell import maxwell_realisation, planning_model
+from shakerctl.analyses.schedule.realisation import (
     Realisation,
     configuration,
     lpv_realisation,
     valved_machine,
 )
-from shakerctl.analysis.schedule.simulate import angle_path, simulate_linear
+from shakerctl.analyses.schedule.simulate import angle_path, simulate_linear
 from shakerctl.cli.app import app
 from shakerctl.effects import FluidCompliance
 from shakerctl.errors import InputError
@@ -291,7 +291,7 @@ def test_extended_baseline_through_the_network_matches() -> None:
     mach = replace(SC.variable, beam_damping_ratio=0.03)
     net, asm = configuration(mach, 68.0, 0.0)
     real = lpv_realisation(net, asm)
-    from shakerctl.analysis.schedule.extended import simulate_extended
+    from shakerctl.analyses.schedule.extended import simulate_extended
 
     om = float(cpm_to_rad_s(408.0))
     t = np.arange(0, 25) * (np.pi / om)
@@ -302,7 +302,7 @@ def test_extended_baseline_through_the_network_matches() -> None:
 
 
 def test_stroke_falling_with_the_valve_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
-    from shakerctl.analysis.schedule import core
+    from shakerctl.analyses.schedule import core
 
     monkeypatch.setattr(core, "steady_map", lambda *a, **k: (np.linspace(0.0, 69.0, 5),
                                                               np.linspace(2.0, 1.0, 5)))

@@ -15,14 +15,6 @@ import math
 import numpy as np
 import pytest
 
-from shakerctl.analysis import multishoot, shooting
-from shakerctl.analysis.steady import (
-    SteadyState,
-    nlsys,
-    simulate_bruteforce,
-    steady_state,
-    steady_states,
-)
 from shakerctl.effects import (
     Clearance,
     CoulombFriction,
@@ -33,6 +25,14 @@ from shakerctl.effects import (
 from shakerctl.model import linear
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.solvers import multishoot, shooting
+from shakerctl.solvers.steady import (
+    SteadyState,
+    nlsys,
+    simulate_bruteforce,
+    steady_state,
+    steady_states,
+)
 
 SC = load_scenario()
 MEAS = SC.measurement
@@ -226,11 +226,11 @@ def test_per_point_effect_params_equal_separate_calls(effect, name, values):
 
 @pytest.mark.parametrize("mach", ["constant", "variable"])
 def test_compiled_march_is_the_numpy_integration(mach: str) -> None:
-    """The compiled march (:mod:`shakerctl.analysis.march_jit`) takes the same steps as the
+    """The compiled march (:mod:`shakerctl.solvers.march_jit`) takes the same steps as the
     vectorised numpy integration, switches included: equal to rounding over 3 impacting
     cycles (a chaotic point's rounding differences grow, so short)."""
-    from shakerctl.analysis import march_jit
-    from shakerctl.analysis.build import build_model
+    from shakerctl.solvers import march_jit
+    from shakerctl.solvers.build import build_model
     from tests.impacting import impacting_batch
 
     plants, damp, model, omega, x0 = impacting_batch(CON if mach == "constant" else VAR, MEAS,
@@ -246,7 +246,7 @@ def test_compiled_march_is_the_numpy_integration(mach: str) -> None:
             continue
         assert np.max(np.abs(g - r)) <= 1e-9 * np.max(np.abs(r)), name
     # a small batch recording its first columns (the shooting's call; numpy takes the exact
-    # affine steps of :mod:`shakerctl.analysis.affine` there)
+    # affine steps of :mod:`shakerctl.solvers.affine` there)
     few = np.arange(5)
     ref = shooting.integrate(model.take(few), omega[few], x0[:, few], 256, cycles=2, record=2,
                              compiled=False)

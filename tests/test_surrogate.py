@@ -1,4 +1,4 @@
-"""The fit's surrogate (:mod:`shakerctl.analysis.diagnose.surrogate`) is the tensor-product
+"""The fit's surrogate (:mod:`shakerctl.analyses.diagnose.surrogate`) is the tensor-product
 not-a-knot cubic interpolant of the table, per configuration."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline, make_interp_spline
 
-from shakerctl.analysis.diagnose.surrogate import TensorSpline, _basis
+from shakerctl.analyses.diagnose.surrogate import TensorSpline, _basis
 
 SHAPES = [(True, (18,)), (True, (9, 5, 4)), (False, (5, 4)), (False, (8,)),
           (False, (5, 4, 6)), (True, (9, 5, 4, 6))]

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shakerctl.analysis.thesis import ThesisComparison, compare_thesis
+from shakerctl.analyses.thesis.compare import ThesisComparison, compare_thesis
 from shakerctl.io import dumps
 
 DATA = Path(__file__).resolve().parents[1] / "scenarios" / "data"

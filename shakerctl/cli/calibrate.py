@@ -15,7 +15,7 @@ from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_e
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from shakerctl.analysis.calibrate import ValveFit
+    from shakerctl.analyses.calibrate import ValveFit
 
 DataArg = Annotated[
     Path,
@@ -46,7 +46,7 @@ def calibrate(
     json: JsonOpt = False,
 ) -> None:
     """Fit the valve law C = c_floor + c_orifice / (a + leak)^2 to measured damping or strokes."""
-    from shakerctl.analysis.calibrate import calibrate_valve, load_measurements, valved_machine
+    from shakerctl.analyses.calibrate import calibrate_valve, load_measurements, valved_machine
     from shakerctl.io import check_out_file, dumps, write_atomic
     from shakerctl.model.scenario import load_scenario
 
@@ -157,7 +157,7 @@ def figure(result: ValveFit) -> Figure:
     import numpy as np
     from matplotlib.figure import Figure
 
-    from shakerctl.analysis.calibrate import USED
+    from shakerctl.analyses.calibrate import USED
     from shakerctl.model.valve import damping_lb_s_in
 
     v = result.valve

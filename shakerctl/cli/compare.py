@@ -1,10 +1,10 @@
 """``shakerctl compare``: the thesis reproduced, and measured vs this model vs the thesis's theory.
 
-Thin: every number comes from :func:`shakerctl.analysis.thesis.compare_thesis`.  Every table is
-described once (:class:`Block`: its title, caption and columns) and printed from that one
-description three ways: a rich table on the terminal, CSV (``--csv``) or JSON (``--json``).
-The rich tables are narrow enough for an 80-column terminal: each thesis table is printed as
-a stroke block and an acceleration (or damping) block.
+Thin: every number comes from :func:`shakerctl.analyses.thesis.compare.compare_thesis`. Every
+table is described once (:class:`Block`: its title, caption and columns) and printed from that
+one description three ways: a rich table on the terminal, CSV (``--csv``) or JSON (``--json``).
+The rich tables are narrow enough for an 80-column terminal: each thesis table is printed as a
+stroke block and an acceleration (or damping) block.
 
 Residuals are measured minus model throughout; against a printed thesis table, whose numbers
 are the reference there, thesis minus model.
@@ -30,7 +30,7 @@ from shakerctl.errors import InputError
 from shakerctl.io import dumps, jsonable, write_atomic
 
 if TYPE_CHECKING:
-    from shakerctl.analysis.thesis import ThesisComparison
+    from shakerctl.analyses.thesis.compare import ThesisComparison
 
 SECTIONS = ("all", "headline", "table4", "damping", "table7", "measured")
 
@@ -313,8 +313,8 @@ def compare(
 
     if out is not None:
         check_out_dir(out)
-    from shakerctl.analysis.sweep import save_figure
-    from shakerctl.analysis.thesis import compare_thesis
+    from shakerctl.analyses.sweep import save_figure
+    from shakerctl.analyses.thesis.compare import compare_thesis
 
     res = compare_thesis(scenario)
     written: list[Path] = []

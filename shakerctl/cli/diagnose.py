@@ -13,8 +13,8 @@ from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_e
 from shakerctl.errors import InputError
 
 if TYPE_CHECKING:
-    from shakerctl.analysis.diagnose.result import MachineDiagnosis
-    from shakerctl.analysis.measured import MeasuredData
+    from shakerctl.analyses.diagnose.result import MachineDiagnosis
+    from shakerctl.analyses.measured import MeasuredData
 
 DataArg = Annotated[
     Path | None,
@@ -37,7 +37,7 @@ def _candidates(md: MeasuredData) -> dict[str, list[str] | None]:
     """
     import numpy as np
 
-    from shakerctl.analysis.diagnose.candidates import catalogue
+    from shakerctl.analyses.diagnose.candidates import catalogue
     from shakerctl.errors import warn_input
 
     plan: dict[str, list[str] | None] = {}
@@ -79,7 +79,7 @@ def diagnose(
     from shakerctl.cli.progress import steps
 
     with steps("Loading the model libraries") as step:
-        from shakerctl.analysis.diagnose import diagnose as run
+        from shakerctl.analyses.diagnose import diagnose as run
         from shakerctl.io import dumps
         from shakerctl.model.scenario import load_scenario
 
@@ -90,7 +90,7 @@ def diagnose(
             if data is None:
                 raise InputError("no DATA file given and the scenario names no [data] "
                                  "measured file", path=str(sc.source))
-        from shakerctl.analysis.measured import MAX_DATA_ROWS, MeasuredData, load_measured
+        from shakerctl.analyses.measured import MAX_DATA_ROWS, MeasuredData, load_measured
 
         measured = load_measured(data, max_rows=max_rows if max_rows is not None else MAX_DATA_ROWS)
         plan = _candidates(measured)
@@ -99,7 +99,7 @@ def diagnose(
             step(f"Diagnosing {data.name} (fitting every candidate cause; 15-30 s)")
             result = run(measured, sc)
         else:  # one machine at a time: its own candidates, and progress per machine
-            from shakerctl.analysis.diagnose.result import Diagnosis
+            from shakerctl.analyses.diagnose.result import Diagnosis
 
             parts: dict[str, MachineDiagnosis] = {}
             for i, (name, d) in enumerate(measured.machines.items(), start=1):

@@ -49,7 +49,7 @@ def report(
                              + ", ".join(SECTION_IDS) + ")")
     scn = load_scenario(scenario)
     if data is not None:  # a bad data file is refused before the report is built
-        from shakerctl.analysis.measured import load_measured
+        from shakerctl.analyses.measured import load_measured
 
         load_measured(data)
     from shakerctl.io import check_out_file

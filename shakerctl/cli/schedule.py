@@ -1,7 +1,7 @@
 """``shakerctl schedule --ramp START:END:SECONDS``: a programmed valve for a stroke ramp.
 
 Thin: options are parsed here, the numbers come from
-:func:`shakerctl.analysis.schedule.schedule` (Kramer (1967), recommendation 5).
+:func:`shakerctl.analyses.schedule.schedule` (Kramer (1967), recommendation 5).
 """
 
 from __future__ import annotations
@@ -13,13 +13,13 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from shakerctl.analysis.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
+from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors, path_value
 from shakerctl.errors import InputError
 from shakerctl.io import dumps, write_atomic
 
 if TYPE_CHECKING:
-    from shakerctl.analysis.schedule import ValveSchedule
+    from shakerctl.analyses.schedule import ValveSchedule
 
 _MAX_ROWS = 30
 
@@ -131,7 +131,7 @@ def schedule(
     from shakerctl.cli.progress import steps
 
     with steps("Loading the model libraries") as step:
-        from shakerctl.analysis.schedule import schedule as run_schedule
+        from shakerctl.analyses.schedule import schedule as run_schedule
         from shakerctl.model.scenario import load_scenario
 
         sc = load_scenario(scenario)

@@ -1,6 +1,6 @@
 """``shakerctl sweep``: frequency sweeps, a table of stroke / acceleration / phase, Bode families.
 
-Thin: options are parsed here, the numbers come from :func:`shakerctl.analysis.sweep.run_sweep`.
+Thin: options are parsed here, the numbers come from :func:`shakerctl.analyses.sweep.run_sweep`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from shakerctl.analysis.defaults import DEFAULT_DAMPING
+from shakerctl.analyses.defaults import DEFAULT_DAMPING
 from shakerctl.cli.common import (
     JsonOpt,
     ScenarioOpt,
@@ -25,7 +25,7 @@ from shakerctl.errors import InputError
 from shakerctl.io import dumps
 
 if TYPE_CHECKING:
-    from shakerctl.analysis.sweep import SweepResult
+    from shakerctl.analyses.sweep import SweepResult
 
 DEFAULT_FREQ = "100:800:701"
 _MAX_ROWS = 40
@@ -173,7 +173,7 @@ def sweep(
                          "has none")
     if out is not None:
         check_out_dir(out)
-    from shakerctl.analysis.sweep import run_sweep  # python-control: after the checks
+    from shakerctl.analyses.sweep import run_sweep  # python-control: after the checks
 
     res = run_sweep(mach, freqs, springs, weights, **kwargs)
     written: list[Path] = []

@@ -3,7 +3,7 @@
 Every effect is a frozen dataclass whose fields are its *global* parameters (inch-pound-second
 units, names fixed by the diagnosis catalogue).  The per-point quantity that every variable-machine
 model carries -- one damper coefficient per valve angle -- is NOT an effect parameter: it is
-the ``damping_lb_s_in`` argument of :mod:`shakerctl.analysis.steady`.  Its meaning depends on
+the ``damping_lb_s_in`` argument of :mod:`shakerctl.solvers.steady`.  Its meaning depends on
 the effect (see :attr:`Effect.damping_meaning`):
 
 * baseline, ``clearance``, ``rod_kinematics``, ``coulomb_friction``, ``fluid_compliance``:

@@ -8,7 +8,7 @@ The damper force ``F`` on the rod M3 (minus on the slide M2) passes through a sp
 The model stays linear: in the frequency domain the dashpot ``C`` of Kramer (1967), Eq. 10 and
 14-15, is replaced by the complex impedance ``Z(jw) = C k_h / (k_h + jw C)`` (exact), and
 ``k_h -> inf`` gives ``Z = C``, the baseline.  The extra state ``s`` appears in the time-domain
-model (:func:`shakerctl.analysis.steady.nlsys`).
+model (:func:`shakerctl.solvers.steady.nlsys`).
 """
 
 from __future__ import annotations

@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from shakerctl.analysis.defaults import DEFAULT_DAMPING
-from shakerctl.analysis.sweep import run_sweep
-from shakerctl.analysis.thesis import ThesisComparison, compare_thesis
+from shakerctl.analyses.defaults import DEFAULT_DAMPING
+from shakerctl.analyses.sweep import run_sweep
+from shakerctl.analyses.thesis.compare import ThesisComparison, compare_thesis
 from shakerctl.report import figures
 from shakerctl.report.sections import (
     Fig,
@@ -103,7 +103,7 @@ def network_sweep_section(ctx: Context, note: Para | None = None) -> Section:
     from shakerctl.model.units import parse_freq
 
     sec = Section("sweeps", "Frequency sweeps")
-    sec.sources.append("shakerctl.analysis.sweep.run_sweep -> SweepResult")
+    sec.sources.append("shakerctl.analyses.sweep.run_sweep -> SweepResult")
     if note is not None:
         sec.add(note)
     scn = ctx.scenario
@@ -130,7 +130,7 @@ def network_sweep_section(ctx: Context, note: Para | None = None) -> Section:
 
 def sweep_section(ctx: Context) -> Section:
     sec = Section("sweeps", "Frequency sweeps")
-    sec.sources.append("shakerctl.analysis.sweep.run_sweep -> SweepResult")
+    sec.sources.append("shakerctl.analyses.sweep.run_sweep -> SweepResult")
     from shakerctl.model.units import parse_freq, parse_grid
 
     scn = ctx.scenario
@@ -187,7 +187,7 @@ def _thesis(ctx: Context) -> ThesisComparison:
     return res
 
 
-THESIS_SOURCE = "shakerctl.analysis.thesis.compare_thesis -> ThesisComparison"
+THESIS_SOURCE = "shakerctl.analyses.thesis.compare.compare_thesis -> ThesisComparison"
 
 
 def thesis_section(ctx: Context) -> Section:

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
-from shakerctl.analysis.diagnose import diagnose
-from shakerctl.analysis.schedule import DEFAULT_FREQ_CPM, schedule
+from shakerctl.analyses.diagnose import diagnose
+from shakerctl.analyses.schedule import DEFAULT_FREQ_CPM, schedule
 from shakerctl.report.analyses import records_table
 from shakerctl.report.sections import (
     Para,
@@ -57,7 +57,7 @@ def diagnosis_section(ctx: Context) -> Section:
         sec.add(Para("The diagnosis: the scenario names no measured data (data.measured) and "
                      "no --data was given, so this part is left out.", "missing"))
         return sec
-    sec.sources.append("shakerctl.analysis.diagnose.diagnose -> Diagnosis")
+    sec.sources.append("shakerctl.analyses.diagnose.diagnose -> Diagnosis")
     res = ctx.get("diagnose", lambda: diagnose(data_path, ctx.scenario))
     from shakerctl.model.scenario import default_scenario_path
 
@@ -151,7 +151,7 @@ def _timing(what: str, seconds: dict[str, Any]) -> Para:
 
 def schedule_section(ctx: Context) -> Section:
     sec = Section("schedule", "Valve schedule")
-    sec.sources.append("shakerctl.analysis.schedule.schedule -> ValveSchedule")
+    sec.sources.append("shakerctl.analyses.schedule.schedule -> ValveSchedule")
     freq = DEFAULT_FREQ_CPM
     sec.add(Para("A valve program for a target stroke ramp (Kramer (1967), recommendation 5): "
                  "a convex program (cvxpy, sequential convex programming) on an envelope model "

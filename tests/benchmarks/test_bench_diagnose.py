@@ -20,11 +20,11 @@ import time
 
 import numpy as np
 
-from shakerctl.analysis.diagnose import diagnose
-from shakerctl.analysis.diagnose.candidates import catalogue
-from shakerctl.analysis.diagnose.context import Context
-from shakerctl.analysis.diagnose.fit import clear_table_cache, make_problem
-from shakerctl.analysis.measured import load_measured
+from shakerctl.analyses.diagnose import diagnose
+from shakerctl.analyses.diagnose.candidates import catalogue
+from shakerctl.analyses.diagnose.context import Context
+from shakerctl.analyses.diagnose.fit import clear_table_cache, make_problem
+from shakerctl.analyses.measured import load_measured
 from shakerctl.model.scenario import default_scenario_path, load_scenario
 
 MEASURED = default_scenario_path().parent / "data" / "kramer1967_measured.csv"

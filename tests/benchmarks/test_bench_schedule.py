@@ -15,16 +15,16 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from shakerctl.analysis.schedule import schedule
-from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict, steady_map
-from shakerctl.analysis.schedule.program import (
+from shakerctl.analyses.schedule import schedule
+from shakerctl.analyses.schedule.envelope import LpvEnvelope, predict, steady_map
+from shakerctl.analyses.schedule.program import (
     MU_RATE,
     MU_SMOOTH,
     _cost,
     naive_program,
     scp_program,
 )
-from shakerctl.analysis.schedule.realisation import configuration, lpv_realisation
+from shakerctl.analyses.schedule.realisation import configuration, lpv_realisation
 from shakerctl.model.assembly import body_polynomials
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s

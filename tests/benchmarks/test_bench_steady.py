@@ -20,11 +20,6 @@ import time
 import numpy as np
 import pytest
 
-from shakerctl.analysis.steady import (
-    simulate_bruteforce,
-    steady_state,
-    steady_states,
-)
 from shakerctl.effects import (
     Clearance,
     CoulombFriction,
@@ -34,6 +29,11 @@ from shakerctl.effects import (
 )
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.valve import damping_lb_s_in
+from shakerctl.solvers.steady import (
+    simulate_bruteforce,
+    steady_state,
+    steady_states,
+)
 
 SC = load_scenario()
 MEAS = SC.measurement
@@ -136,7 +136,7 @@ def test_compiled_march_vs_numpy(machine):
     """The fallback march of chaotic contact points: the compiled kernel (``march_jit``)
     against the vectorised numpy integration it replaces (``shooting.integrate``, the same
     steps), on a batch of impacting points for ``FALLBACK_CYCLES`` cycles."""
-    from shakerctl.analysis import march_jit, shooting
+    from shakerctl.solvers import march_jit, shooting
     from tests.impacting import impacting_batch
 
     _, _, model, omega, x0 = impacting_batch(CON if machine == "constant" else VAR, MEAS, 20)

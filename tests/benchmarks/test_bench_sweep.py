@@ -17,7 +17,7 @@ import time
 import control
 import numpy as np
 
-from shakerctl.analysis.sweep import run_sweep
+from shakerctl.analyses.sweep import run_sweep
 from shakerctl.model.linear import statespace
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s

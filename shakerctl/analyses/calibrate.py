@@ -11,13 +11,13 @@ CSV layouts (extra columns, such as ``source``, are ignored)::
     valve_deg,freq_cpm,spring_lb_in,added_weight_lb,stroke_pp_in    (stroke mode)
 
 In stroke mode each stroke is turned into a coefficient through the machine's linear model,
-with the closed-form inverse :func:`shakerctl.analysis.inverse.solve_damping` (Kramer (1967),
+with the closed-form inverse :func:`shakerctl.analyses.inverse.solve_damping` (Kramer (1967),
 Eq. 10 inverted).  A stroke above the largest one any coefficient gives has no root: the point
 is reported with that bound and left out of the fit.  Where the stroke-damping curve is not
 monotone a stroke can have two roots; the one kept is the one nearer, in ``ln C``, to the law
 fitted to the single-root points -- the law rises monotonically with the angle, so this is the
 branch that keeps ``C`` rising as the valve closes.  For the thesis's network the curve is
-always monotone (``beta >= 0`` in :mod:`shakerctl.analysis.inverse`), so every stroke below
+always monotone (``beta >= 0`` in :mod:`shakerctl.analyses.inverse`), so every stroke below
 the bound has one root.
 
 The fit frees ``c_floor_lb_s_in``, ``c_orifice_lb_s_in``, ``leak_area_frac`` and, on request,
@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.measured import csv_rows
+from shakerctl.analyses.measured import csv_rows
 from shakerctl.errors import InputError
 from shakerctl.io import read_user_text
 from shakerctl.model.params import ValveParams, VariableMachine
@@ -236,10 +236,10 @@ def damping_from_strokes(machine: VariableMachine, meas: ValveMeasurements) -> S
     """Invert each stroke through the machine's linear model (Kramer (1967), Eq. 10).
 
     Rows are grouped by their beam spring and added weight (one plant each) and solved with
-    :func:`shakerctl.analysis.inverse.solve_damping`.  Of two roots the smaller is kept here;
+    :func:`shakerctl.analyses.inverse.solve_damping`.  Of two roots the smaller is kept here;
     :func:`calibrate_valve` then keeps the one nearer the law (see the module docstring).
     """
-    from shakerctl.analysis.inverse import STATUS_ABOVE, STATUS_OK, STATUS_TWO, solve_damping
+    from shakerctl.analyses.inverse import STATUS_ABOVE, STATUS_OK, STATUS_TWO, solve_damping
 
     n = len(meas)
     c = np.full(n, np.nan)
@@ -390,7 +390,7 @@ def calibrate_valve(meas: ValveMeasurements, machine: ValvedMachine, *,
     model = damping_lb_s_in(meas.valve_deg, fit.valve)
     stroke_model = np.full(n, np.nan)
     if sd is not None and machine.thesis is not None:
-        from shakerctl.analysis.inverse import stroke_vs_damping
+        from shakerctl.analyses.inverse import stroke_vs_damping
 
         for i in range(n):  # the fitted law's stroke at every row
             plant = machine.thesis.plant(meas.spring_lb_in[i], meas.added_weight_lb[i])

@@ -31,8 +31,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.dynamics import FArray, Model
-from shakerctl.analysis.shooting import (
+from shakerctl.solvers.dynamics import FArray, Model
+from shakerctl.solvers.shooting import (
     MAX_NEWTON,
     NEWTON_TOL,
     Orbit,

@@ -1,10 +1,10 @@
 """Thesis Tables 5-6: the printed damping coefficients against the inverse of the measured strokes.
 
-Part of :mod:`shakerctl.analysis.thesis` (which re-exports everything).  Kramer (1967) fitted C
-per test point by trial and error on Eq. 10 (stopping within 0.001 in of the test stroke); here
-the inverse is exact (:func:`shakerctl.analysis.inverse.solve_damping`), the printed precision of
-the strokes (+/- 0.005 in) and the 1/32 in gauge resolution are carried along, and the
-disagreement at 408-535 cpm is measured and explained (:attr:`DampingCheck.finding`).
+Read by :mod:`shakerctl.analyses.thesis.compare`. Kramer (1967) fitted C per test point by
+trial and error on Eq. 10 (stopping within 0.001 in of the test stroke); here the inverse is
+exact (:func:`shakerctl.analyses.inverse.solve_damping`), the printed precision of the strokes
+(+/- 0.005 in) and the 1/32 in gauge resolution are carried along, and the disagreement at
+408-535 cpm is measured and explained (:attr:`DampingCheck.finding`).
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.inverse import damping_band, solve_damping, stroke_vs_damping
-from shakerctl.analysis.measured import load_measured
-from shakerctl.analysis.thesis_tables import (
+from shakerctl.analyses.inverse import damping_band, solve_damping, stroke_vs_damping
+from shakerctl.analyses.measured import load_measured
+from shakerctl.analyses.thesis.tables import (
     K_VARIABLE,
     PRINTED_HALF_WIDTH_IN,
     THESIS_TOLERANCE_IN,

@@ -3,7 +3,7 @@
 :func:`compare_thesis` returns one :class:`ThesisComparison` holding
 
 * :class:`Table4Check` - the constant machine's closed form (Eq. 3/8 and 4/9) against Table 4;
-* :class:`DampingCheck` - Tables 5-6: the inverse (:mod:`shakerctl.analysis.inverse`) applied to
+* :class:`DampingCheck` - Tables 5-6: the inverse (:mod:`shakerctl.analyses.inverse`) applied to
   the measured strokes against the printed coefficients, per-point deviations, the printed
   coefficient's consistency with the stroke's printed precision (2 decimals, +/- 0.005 in) and
   with the gauge's 1/32 in resolution, the "apparent frequency" at which the printed coefficient
@@ -16,8 +16,8 @@
   theory (constant: Table 4; variable: Table 7 where it exists), the variable machine evaluated
   with the printed (Table 5-6) coefficient, the inverse-fitted one and the valve law.
 
-Table 4 and Table 7 live in :mod:`shakerctl.analysis.thesis_tables`, Tables 5-6 in
-:mod:`shakerctl.analysis.thesis_damping`; this module re-exports them (import from here).
+Table 4 and Table 7 live in :mod:`shakerctl.analyses.thesis.tables`, Tables 5-6 in
+:mod:`shakerctl.analyses.thesis.damping`; this module re-exports them (import from here).
 Everything is computed once in :func:`compare_thesis`; ``summary()`` methods return plain
 JSON-ready dicts and :meth:`ThesisComparison.plot` a matplotlib Figure (the CLI and the HTML
 report read these objects and never recompute).
@@ -31,19 +31,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from shakerctl.analysis.inverse import STATUS_ABOVE, solve_damping
-from shakerctl.analysis.measured import load_measured
-from shakerctl.analysis.thesis_damping import DampingCheck, check_damping
-from shakerctl.analysis.thesis_tables import (
-    K_VARIABLE,
+from shakerctl.analyses.inverse import STATUS_ABOVE, solve_damping
+from shakerctl.analyses.measured import load_measured
+from shakerctl.analyses.thesis.damping import DampingCheck, check_damping
+from shakerctl.analyses.thesis.tables import (
     PRINTED_HALF_WIDTH_IN,
-    THESIS_TOLERANCE_IN,
     Table4Check,
     Table7Check,
     check_table4,
     check_table7,
     data_path,
-    simulate_steady_state,
 )
 from shakerctl.model.linear import (
     accel_0p_in_s2,
@@ -57,11 +54,7 @@ from shakerctl.model.valve import damping_lb_s_in as valve_damping
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = [
-    "K_VARIABLE", "PRINTED_HALF_WIDTH_IN", "THESIS_TOLERANCE_IN", "DampingCheck",
-    "MeasuredComparison", "Table4Check", "Table7Check", "ThesisComparison", "check_damping",
-    "check_table4", "check_table7", "compare_measured", "compare_thesis", "simulate_steady_state",
-]
+__all__ = ["MeasuredComparison", "ThesisComparison", "compare_measured", "compare_thesis"]
 
 # --------------------------------------------------------------------------- measured points
 

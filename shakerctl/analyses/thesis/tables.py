@@ -1,6 +1,6 @@
 """Thesis tables 4 and 7 (and the shared readers of the thesis CSV files).
 
-Part of :mod:`shakerctl.analysis.thesis` (which re-exports everything): Table 4 against the
+Part of :mod:`shakerctl.analyses.thesis.compare` (which re-exports everything): Table 4 against the
 constant machine's closed form, Kramer (1967) Eq. 3/8 and 4/9; Table 7 against a python-control
 ``forced_response`` simulation of :func:`shakerctl.model.linear.statespace` run to steady state.
 """

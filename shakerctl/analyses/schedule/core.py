@@ -29,18 +29,18 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
-from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict, steady_map
-from shakerctl.analysis.schedule.extended import chosen_effect, simulate_extended
-from shakerctl.analysis.schedule.maxwell import maxwell_effect, planning_model
-from shakerctl.analysis.schedule.program import naive_program, scp_program
-from shakerctl.analysis.schedule.realisation import (
+from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
+from shakerctl.analyses.schedule.envelope import LpvEnvelope, predict, steady_map
+from shakerctl.analyses.schedule.extended import chosen_effect, simulate_extended
+from shakerctl.analyses.schedule.maxwell import maxwell_effect, planning_model
+from shakerctl.analyses.schedule.program import naive_program, scp_program
+from shakerctl.analyses.schedule.realisation import (
     configuration,
     lpv_realisation,
     valved_machine,
 )
-from shakerctl.analysis.schedule.result import ProgramStats, ValveSchedule
-from shakerctl.analysis.schedule.simulate import Simulation, simulate_linear
+from shakerctl.analyses.schedule.result import ProgramStats, ValveSchedule
+from shakerctl.analyses.schedule.simulate import Simulation, simulate_linear
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.errors import InputError
 from shakerctl.model.assembly import body_polynomials
@@ -151,7 +151,7 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         Valve slew limit; see the module docstring for the default.
     model
         Verification model: ``linear`` (the network's realisation) or ``extended`` (the
-        equations of motion of :mod:`shakerctl.analysis.dynamics` with ``effect``; the thesis's
+        equations of motion of :mod:`shakerctl.solvers.dynamics` with ``effect``; the thesis's
         machines).  The schedule is planned on the extended model (Maxwell envelope,
         :mod:`.maxwell`, with the diagnosed beam damping) when ``effect`` is a fluid
         compliance, else on the network's envelope model.

@@ -1,10 +1,10 @@
-"""From a network and its effects to a batch :class:`~shakerctl.analysis.dynamics.Model`.
+"""From a network and its effects to a batch :class:`~shakerctl.solvers.dynamics.Model`.
 
 The machine's network is assembled (:func:`shakerctl.model.assembly.assemble`, the beam's body
 kept as a coordinate; every body a coordinate when an effect replaces the rigid crank by a
 contact law), the effects are placed on the elements they act on (:func:`split_effects`), the
 state layout is chosen (:func:`layout`) and the per-point matrices of the equations of
-:mod:`shakerctl.analysis.dynamics` are built once per distinct configuration of the batch.
+:mod:`shakerctl.solvers.dynamics` are built once per distinct configuration of the batch.
 """
 
 from __future__ import annotations
@@ -15,13 +15,13 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from shakerctl.analysis.dynamics import FArray, Layout, Model
 from shakerctl.effects.base import Effect
 from shakerctl.effects.clearance import Clearance, contact_damping
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.model.assembly import Assembly, assemble, incidence
 from shakerctl.model.network import Network, ValveDashpot
 from shakerctl.model.params import Plant
+from shakerctl.solvers.dynamics import FArray, Layout, Model
 
 _BASE = Effect()
 

@@ -31,7 +31,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from shakerctl.analysis.schedule.realisation import Realisation
+from shakerctl.analyses.schedule.realisation import Realisation
 from shakerctl.model.params import ValveParams
 from shakerctl.model.polynomials import Polynomials
 from shakerctl.model.valve import damping_lb_s_in

@@ -39,10 +39,10 @@ from numpy.typing import NDArray
 from scipy.interpolate import make_interp_spline
 from scipy.optimize import least_squares
 
-from shakerctl.analysis.diagnose.candidates import Candidate
-from shakerctl.analysis.diagnose.context import Context
-from shakerctl.analysis.diagnose.surrogate import TensorSpline
-from shakerctl.analysis.measured import MachineData
+from shakerctl.analyses.diagnose.candidates import Candidate
+from shakerctl.analyses.diagnose.context import Context
+from shakerctl.analyses.diagnose.surrogate import TensorSpline
+from shakerctl.analyses.measured import MachineData
 from shakerctl.model.scenario import MeasurementModel
 
 Arr = NDArray[np.float64]

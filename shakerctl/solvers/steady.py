@@ -76,16 +76,16 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from shakerctl.analysis import bruteforce as _bf
-from shakerctl.analysis import harmonic as _hb
-from shakerctl.analysis import multishoot as _ms
-from shakerctl.analysis import shooting as _sh
-from shakerctl.analysis.build import build_model
-from shakerctl.analysis.dynamics import Model, fastest_rates
 from shakerctl.effects.base import Effect
 from shakerctl.model.params import Plant
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.solvers import bruteforce as _bf
+from shakerctl.solvers import harmonic as _hb
+from shakerctl.solvers import multishoot as _ms
+from shakerctl.solvers import shooting as _sh
+from shakerctl.solvers.build import build_model
+from shakerctl.solvers.dynamics import Model, fastest_rates
 
 EffectArg = Effect | Sequence[Effect] | None
 FArray = NDArray[np.float64]
@@ -152,8 +152,8 @@ def steady_state(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
 
     Linear models (baseline, ``rod_kinematics``, ``fluid_compliance``): exact superposition of
     the harmonics of the crank motion through the closed-form FRF and the low-pass
-    (:mod:`shakerctl.analysis.harmonic`).  Nonlinear models: shooting (Newton on the period
-    map, batched RK4, :mod:`shakerctl.analysis.shooting`), falling back to many cycles and
+    (:mod:`shakerctl.solvers.harmonic`).  Nonlinear models: shooting (Newton on the period
+    map, batched RK4, :mod:`shakerctl.solvers.shooting`), falling back to many cycles and
     medians when no stable periodic orbit is found.
     """
     damp = None if damping_lb_s_in is None else [damping_lb_s_in]
@@ -413,7 +413,7 @@ def nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
     No inputs; parameter ``params["freq_cpm"]`` (default ``freq_cpm``) sets the crank speed and
     ``u(t)`` follows the effect's kinematics (phase 0 at ``t = 0``).  Outputs ``["x_beam",
     "a_beam", "a_beam_filtered", "u", "v_rel"]``.  States (named on the system): the mechanical
-    states of :mod:`shakerctl.analysis.dynamics` (positions ``x_<beam>``, with clearance the
+    states of :mod:`shakerctl.solvers.dynamics` (positions ``x_<beam>``, with clearance the
     link's stretch ``e_<crank>``, the velocities ``v_<body>``, with ``fluid_compliance`` the oil
     spring's deflection ``s_<valve>``) and the two low-pass states ``a_filt, a_filt_dot``.
     """

@@ -44,8 +44,8 @@ from typing import Any
 
 import numpy as np
 
-from shakerctl.analysis.schedule.envelope import LpvEnvelope
-from shakerctl.analysis.schedule.realisation import (
+from shakerctl.analyses.schedule.envelope import LpvEnvelope
+from shakerctl.analyses.schedule.realisation import (
     Realisation,
     lpv_realisation,
     reduce,

@@ -3,7 +3,7 @@
 This is the straightforward route (the thesis integrated 4 s at 1 ms; here
 ``control.input_output_response`` with adaptive ``solve_ivp``): integrate from an initial state
 until the transient has died, then read the last cycles.  It shares the equations of motion
-(:func:`shakerctl.analysis.dynamics.rhs`, called with a batch of one) with the fast solver but
+(:func:`shakerctl.solvers.dynamics.rhs`, called with a batch of one) with the fast solver but
 nothing of its method: no shooting, no fixed step, the low-pass integrated as two ODE states,
 peaks read on a dense time grid of the adaptive solution.
 """
@@ -17,12 +17,12 @@ from typing import Any
 import control
 import numpy as np
 
-from shakerctl.analysis.build import build_model
-from shakerctl.analysis.dynamics import FArray, Model, rhs
 from shakerctl.effects.base import Effect
 from shakerctl.model.params import Plant
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.solvers.build import build_model
+from shakerctl.solvers.dynamics import FArray, Model, rhs
 
 EffectArg = Effect | Sequence[Effect] | None
 
@@ -35,7 +35,7 @@ def _model(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg) -> Mo
 def make_nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
                measurement: MeasurementModel, freq_cpm: float = math.nan
                ) -> control.NonlinearIOSystem:
-    """See :func:`shakerctl.analysis.steady.nlsys`."""
+    """See :func:`shakerctl.solvers.steady.nlsys`."""
     model = _model(plant, damping_lb_s_in, effect)
     n = model.n_states
     wf = 2.0 * math.pi * measurement.accel_lowpass_hz

@@ -4,7 +4,7 @@ Why: a linear model driven by a periodic crank motion has a periodic steady stat
 superposition of the harmonics of ``u`` through the model (no transient, no time stepping).
 The crank motion (sinusoid, or the finite rod's ``u(phi)``, whose harmonics fall off like
 ``(R / 2L)^k``) is sampled at ``N`` phases and FFT'd; each harmonic ``k`` that is not zero to
-rounding is solved through the state space of :mod:`shakerctl.analysis.dynamics`,
+rounding is solved through the state space of :mod:`shakerctl.solvers.dynamics`,
 ``(j k w I - A) X = G [1, j k w, -(k w)^2] U_k`` (the valve's Maxwell element included), which
 for the thesis's machines is Kramer (1967), Eq. 8 and 10.  The acceleration is ``-(k w)^2`` times
 the displacement and the measurement low-pass ``L(j k w)`` is applied per harmonic -- all exact.
@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.dynamics import FArray, Model, lowpass_frf
 from shakerctl.model.scenario import MeasurementModel
+from shakerctl.solvers.dynamics import FArray, Model, lowpass_frf
 
 CArray = NDArray[np.complex128]
 HARMONIC_RTOL = 1e-14  #: harmonics of ``u`` below this share of the largest are rounding

@@ -14,7 +14,7 @@ Integrator: classical RK4 with a fixed step ``h = T / N``, vectorised over all p
 finite-difference columns at once (numpy arrays ``(n_states, batch * (n + 1))``), so the
 Python overhead is paid per step, not per point.  ``N`` follows the fastest local rate of the
 model (contact frequency ``sqrt(k_c / m_r)``, friction/damper stiffness ``dF/dv / m_r``,
-Maxwell ``k_h / C``; :func:`shakerctl.analysis.dynamics.fastest_rate`) with ``h * rate <=
+Maxwell ``k_h / C``; :func:`shakerctl.solvers.dynamics.fastest_rate`) with ``h * rate <=
 STEP_RATE`` (and at least ``MIN_STEPS`` per period), well inside RK4's stability limit (2.8) and
 accurate to ~1e-4 in the readings (checked against adaptive brute-force integration in
 ``tests/test_steady_state.py``).  A periodic orbit whose Floquet multipliers leave the unit
@@ -48,9 +48,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis import march_jit
-from shakerctl.analysis.affine import AFFINE_MAX_COLUMNS, Affine, affine_tables, is_affine
-from shakerctl.analysis.dynamics import (
+from shakerctl.solvers import march_jit
+from shakerctl.solvers.affine import AFFINE_MAX_COLUMNS, Affine, affine_tables, is_affine
+from shakerctl.solvers.dynamics import (
     CrankValues,
     FArray,
     Model,

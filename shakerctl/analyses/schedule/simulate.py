@@ -25,8 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from shakerctl.analysis.schedule.envelope import damping_and_slope
-from shakerctl.analysis.schedule.realisation import Realisation
+from shakerctl.analyses.schedule.envelope import damping_and_slope
+from shakerctl.analyses.schedule.realisation import Realisation
 from shakerctl.model.params import ValveParams
 
 SAMPLES_PER_CYCLE = 128

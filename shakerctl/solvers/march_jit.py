@@ -1,16 +1,16 @@
 """Compiled march of a contact model that is linear within each contact mode.
 
 Why: a chaotic point of the clearance model (an impacting link with no stable periodic orbit)
-is integrated for :data:`shakerctl.analysis.shooting.FALLBACK_CYCLES` crank cycles and read as
+is integrated for :data:`shakerctl.solvers.shooting.FALLBACK_CYCLES` crank cycles and read as
 medians over cycles.  Those ``cycles x N`` steps are sequential, so in numpy their cost is the
 Python overhead of each step (about 2 ms per step for any batch size: measured by cProfile, the
 24-cycle marches take 36 of the 68 s of a diagnosis of the thesis's file).  This kernel runs the
 same algorithm per column in compiled code (numba).
 
-The shooting's periods have the same cost structure, so :func:`shakerctl.analysis.shooting.
+The shooting's periods have the same cost structure, so :func:`shakerctl.solvers.shooting.
 integrate` hands them here too.  What :func:`integrate` computes is that function's (whole
 periods from grid phase 0, recording the first ``record`` columns) for models where
-:func:`shakerctl.analysis.affine.is_affine` holds and the crank is
+:func:`shakerctl.solvers.affine.is_affine` holds and the crank is
 the baseline ``u = R sin(wt)``: classical RK4 on the fixed grid ``h = T / N``, mode by mode,
 with a step that ends in another contact mode cut at the switch (root of the cubic Hermite
 interpolant of the boundary distance, Newton from the secant root, bisection where Newton
@@ -18,9 +18,9 @@ misses) and continued in the new mode, up to four switches per step.
 
 The equations are not written again here: within contact mode ``m`` the state derivative is
 affine in the state and in the crank values, ``x' = A_m x + G_m [u, du/dphi, d2u/dphi2, 1]``,
-and :func:`affine_rhs` reads ``A_m`` and ``G_m`` off :func:`shakerctl.analysis.dynamics.rhs`
+and :func:`affine_rhs` reads ``A_m`` and ``G_m`` off :func:`shakerctl.solvers.dynamics.rhs`
 itself (at unit states and unit crank values), exact up to rounding.  Only the link error
-``d = x_b - x_a - u`` and its rate (:func:`shakerctl.analysis.dynamics.link_error`) and the
+``d = x_b - x_a - u`` and its rate (:func:`shakerctl.solvers.dynamics.link_error`) and the
 valve's relative velocity are restated, as the layout's state indices and row and the crank's
 first two values.
 
@@ -36,10 +36,10 @@ import math
 import numba
 import numpy as np
 
-from shakerctl.analysis.affine import is_affine, mode_jacobians
-from shakerctl.analysis.dynamics import FArray, Model, rhs
-from shakerctl.analysis.dynamics import warm as warm_rhs
 from shakerctl.effects.base import Effect
+from shakerctl.solvers.affine import is_affine, mode_jacobians
+from shakerctl.solvers.dynamics import FArray, Model, rhs
+from shakerctl.solvers.dynamics import warm as warm_rhs
 
 
 def supported(model: Model) -> bool:
@@ -49,7 +49,7 @@ def supported(model: Model) -> bool:
 
 def affine_rhs(model: Model, omega: FArray) -> tuple[FArray, FArray]:
     """``A`` ``(3, B, n, n)`` and ``G`` ``(3, B, n, 4)`` with ``x' = A[m+1] x + G[m+1] c``,
-    ``c = (u, du/dphi, d2u/dphi2, 1)``, from :func:`~shakerctl.analysis.dynamics.rhs`."""
+    ``c = (u, du/dphi, d2u/dphi2, 1)``, from :func:`~shakerctl.solvers.dynamics.rhs`."""
     nst, b = model.n_states, omega.size
     zero = np.zeros(b)
     one = np.ones(b)
@@ -66,7 +66,7 @@ def affine_rhs(model: Model, omega: FArray) -> tuple[FArray, FArray]:
 
 def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int = 1,
               record: int = 0) -> tuple[FArray, FArray, FArray, FArray]:
-    """:func:`shakerctl.analysis.shooting.integrate` (grid phase 0, whole periods) compiled:
+    """:func:`shakerctl.solvers.shooting.integrate` (grid phase 0, whole periods) compiled:
     ``cycles`` periods from ``x0``, recording the first ``record`` columns at every step;
     returns ``(x_end, x_beam, a_beam, v_rel)`` (``v_rel`` NaN on the constant machine)."""
     if not supported(model):
@@ -150,7 +150,7 @@ def _mode(d: float, half: float) -> int:
 
 @numba.njit(cache=True, error_model="numpy")
 def _hermite_root(g0: float, g1: float, s0: float, s1: float) -> float:
-    """:func:`shakerctl.analysis.shooting._hermite_root` for one interval."""
+    """:func:`shakerctl.solvers.shooting._hermite_root` for one interval."""
     ca = 2.0 * g0 + s0 - 2.0 * g1 + s1
     cb = -3.0 * g0 - 2.0 * s0 + 3.0 * g1 - s1
     tau = g0 / (g0 - g1) if g0 != g1 else math.nan

@@ -1,8 +1,8 @@
-"""Nonlinear candidates through the fast periodic steady state of :mod:`shakerctl.analysis.steady`.
+"""Nonlinear candidates through the fast periodic steady state of :mod:`shakerctl.solvers.steady`.
 
 A fit's table holds many global-parameter sets.  For an effect whose parameters may all vary
 per point (its ``per_point``: ``clearance``, ``coulomb_friction``) the whole table is one batch:
-:func:`~shakerctl.analysis.steady.steady_states` takes the per-point values as
+:func:`~shakerctl.solvers.steady.steady_states` takes the per-point values as
 ``effect_params`` (about 3x faster than one call per set, the shooting is vectorised over
 points).  The other effects are grouped by parameter set, one call per set.
 """
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.diagnose.context import Context
+from shakerctl.analyses.diagnose.context import Context
 from shakerctl.effects import EFFECTS
 
 Arr = NDArray[np.float64]
@@ -24,7 +24,7 @@ Arr = NDArray[np.float64]
 def evaluate(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
              theta: Arr) -> tuple[Arr, Arr]:
     """Stroke p-p and filtered acceleration 0-p of ``effect`` at a batch of points."""
-    from shakerctl.analysis.steady import steady_states
+    from shakerctl.solvers.steady import steady_states
 
     cls = EFFECTS[effect]
     names = list(cls.param_ranges)
@@ -76,7 +76,7 @@ def evaluate_parallel(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: 
 
     Chunks hold whole parameter sets, largest stiffness first (the stiffest sets take the most
     RK4 steps).  A point's readings do not depend on its chunk
-    (:func:`shakerctl.analysis.steady.steady_states` solves every point on its own step count).
+    (:func:`shakerctl.solvers.steady.steady_states` solves every point on its own step count).
     """
     n_work = workers()
     th = np.asarray(theta, dtype=float).reshape(len(f), -1)
@@ -101,7 +101,7 @@ def evaluate_parallel(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: 
         ctx_mp = mp.get_context("fork")
     except ValueError:  # no fork on this platform
         return evaluate(effect, ctx, f, k, w, local, th)
-    from shakerctl.analysis import march_jit
+    from shakerctl.solvers import march_jit
 
     march_jit.warm()  # the workers inherit the compiled kernel (no reload each)
     with ProcessPoolExecutor(max_workers=n_work, mp_context=ctx_mp) as pool:

@@ -37,9 +37,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.diagnose.candidates import Candidate, catalogue
-from shakerctl.analysis.diagnose.context import Context
-from shakerctl.analysis.diagnose.fit import (
+from shakerctl.analyses.diagnose.candidates import Candidate, catalogue
+from shakerctl.analyses.diagnose.context import Context
+from shakerctl.analyses.diagnose.fit import (
     Fit,
     Problem,
     Table,
@@ -53,14 +53,14 @@ from shakerctl.analysis.diagnose.fit import (
     surrogate_predict,
     zoom,
 )
-from shakerctl.analysis.diagnose.polish import best_gain, polish
-from shakerctl.analysis.diagnose.result import (
+from shakerctl.analyses.diagnose.polish import best_gain, polish
+from shakerctl.analyses.diagnose.result import (
     CandidateResult,
     Decision,
     Diagnosis,
     MachineDiagnosis,
 )
-from shakerctl.analysis.measured import MeasuredData, load_measured
+from shakerctl.analyses.measured import MeasuredData, load_measured
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
 
@@ -345,7 +345,7 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
     Parameters
     ----------
     data
-        measured readings (:func:`shakerctl.analysis.measured.load_measured` or a path).
+        measured readings (:func:`shakerctl.analyses.measured.load_measured` or a path).
     scenario
         the machines and the measurement model (default: the embedded Kramer (1967) one).
     beam_damping_ratio

@@ -3,14 +3,14 @@
 ``schedule(ramp, ...)`` -> :class:`ValveSchedule` (``summary()``, ``plot()``, ``write_csv()``).
 """
 
-from shakerctl.analysis.schedule.core import (
+from shakerctl.analyses.schedule.core import (
     DEFAULT_FREQ_CPM,
     DEFAULT_HOLD_S,
     DEFAULT_RATE_DEG_S,
     ramp_profile,
     schedule,
 )
-from shakerctl.analysis.schedule.result import ProgramStats, ValveSchedule
+from shakerctl.analyses.schedule.result import ProgramStats, ValveSchedule
 
 __all__ = ["DEFAULT_FREQ_CPM", "DEFAULT_HOLD_S", "DEFAULT_RATE_DEG_S", "ProgramStats",
            "ValveSchedule", "ramp_profile", "schedule"]

@@ -12,9 +12,9 @@ A candidate has
   weight at that angle; the constant machine has none;
 * ``evaluate``: stroke p-p (in) and filtered acceleration 0-p (in/s^2) at a batch of points.
 
-Every candidate is evaluated by :func:`shakerctl.analysis.steady.steady_states`: the linear ones
+Every candidate is evaluated by :func:`shakerctl.solvers.steady.steady_states`: the linear ones
 (baseline, ``rod_kinematics``, ``fluid_compliance``) exactly, by its harmonic superposition
-(:mod:`shakerctl.analysis.harmonic`); the others through its fast nonlinear periodic steady
+(:mod:`shakerctl.solvers.harmonic`); the others through its fast nonlinear periodic steady
 state (:mod:`.nonlinear`).
 """
 
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.diagnose import nonlinear
-from shakerctl.analysis.diagnose.context import Context, Evaluator
+from shakerctl.analyses.diagnose import nonlinear
+from shakerctl.analyses.diagnose.context import Context, Evaluator
 from shakerctl.effects import EFFECTS, FluidCompliance, RodKinematics
 from shakerctl.effects.base import Effect
 
@@ -132,7 +132,7 @@ HYDRAULIC = _range("fluid_compliance", "hydraulic_stiffness_lb_in", True, 8)
 def _linear(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
             effect: Effect | None = None, **effect_params: Arr) -> tuple[Arr, Arr]:
     """Exact steady state of a linear model at a batch of points (the shared solver's)."""
-    from shakerctl.analysis.steady import steady_states
+    from shakerctl.solvers.steady import steady_states
 
     machine = dataclasses.replace(ctx.machine, beam_damping_ratio=ctx.beam_damping_ratio)
     plants = [machine.plant(float(ki), float(wi)) for ki, wi in zip(k, w, strict=True)]

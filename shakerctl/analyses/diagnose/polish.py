@@ -9,7 +9,7 @@ as often as on its floor.  Off the floor the readings of the impacting points ar
 way, which an acceleration gain partly absorbs: the ``clearance+sensor_gain`` combination then
 wins by the bias, not by a gain in the data.
 
-The polish is a compass search on the exact model (:func:`shakerctl.analysis.steady.
+The polish is a compass search on the exact model (:func:`shakerctl.solvers.steady.
 steady_states`) along each physical parameter in turn, stiffness first, with halving steps from
 half the zoomed table's node spacing; a combination's gain is not searched but solved at every
 evaluation (the weighted mean of the ln-residuals of the accelerations, the least-squares gain,
@@ -24,9 +24,9 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.diagnose.candidates import Candidate
-from shakerctl.analysis.diagnose.context import Context
-from shakerctl.analysis.diagnose.fit import Fit, Problem, Table
+from shakerctl.analyses.diagnose.candidates import Candidate
+from shakerctl.analyses.diagnose.context import Context
+from shakerctl.analyses.diagnose.fit import Fit, Problem, Table
 
 Arr = NDArray[np.float64]
 #: smallest step, unit coordinate (about 0.25 % of the value for a parameter spanning a

@@ -23,12 +23,12 @@ Result: one :class:`Diagnosis` -- ``summary()`` (the JSON summary per machine), 
 per-point model readings, metrics, ``score``), ``best_effect``, ``chosen``, ``gain``.
 
 Modules: :mod:`.fit` (tables, surrogate, profile fits, cross-validation), :mod:`.candidates`,
-:mod:`.nonlinear` (fast nonlinear steady states of :mod:`shakerctl.analysis.steady`),
+:mod:`.nonlinear` (fast nonlinear steady states of :mod:`shakerctl.solvers.steady`),
 :mod:`.core`, :mod:`.result`, :mod:`.report`.
 """
 
-from shakerctl.analysis.diagnose.core import MARGIN, diagnose, diagnose_machine, score
-from shakerctl.analysis.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
+from shakerctl.analyses.diagnose.core import MARGIN, diagnose, diagnose_machine, score
+from shakerctl.analyses.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
 
 __all__ = ["MARGIN", "CandidateResult", "Diagnosis", "MachineDiagnosis", "diagnose",
            "diagnose_machine", "score"]

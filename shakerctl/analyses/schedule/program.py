@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
-from shakerctl.analysis.schedule.envelope import LpvEnvelope, predict
+from shakerctl.analyses.schedule.envelope import LpvEnvelope, predict
 from shakerctl.model.params import ValveParams
 
 MU_RATE = 1e-5  #: weight of the first-difference (rate) penalty

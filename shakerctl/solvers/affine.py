@@ -2,8 +2,8 @@
 
 Contact models with a linear damper are linear within each contact mode, so their grid RK4
 step is an affine map ``x -> P_m x + f_{m,j}`` (:func:`affine_tables`, built once per
-:func:`shakerctl.analysis.shooting.integrate` call from
-:func:`shakerctl.analysis.dynamics.rhs` itself, exact up to rounding): one batched matrix
+:func:`shakerctl.solvers.shooting.integrate` call from
+:func:`shakerctl.solvers.dynamics.rhs` itself, exact up to rounding): one batched matrix
 product per step instead of four ``rhs`` calls; steps that cross a mode boundary still go
 through the located-switch sub-steps.  Used up to :data:`AFFINE_MAX_COLUMNS` columns (whole
 periods of these models run in the compiled kernel of :mod:`.march_jit`; these steps are the
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.dynamics import FArray, Model, rhs
+from shakerctl.solvers.dynamics import FArray, Model, rhs
 
 
 @dataclass

@@ -2,7 +2,7 @@
 
 The schedule is planned on the network's envelope model, or, for a fluid compliance (the Maxwell
 element, a linear effect), on its Maxwell envelope (:mod:`.maxwell`); here it is played into the
-equations of motion of :mod:`shakerctl.analysis.dynamics` with an effect of the catalogue (the
+equations of motion of :mod:`shakerctl.solvers.dynamics` with an effect of the catalogue (the
 one ``shakerctl diagnose`` chooses for the scenario's measured data, or one given explicitly),
 an independent check that shows what any model mismatch costs.  Those equations use velocity-level
 states (no state contains the damper coefficient), so a time-varying coefficient is exact: the
@@ -31,9 +31,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.schedule.envelope import LpvEnvelope, damping_and_slope
-from shakerctl.analysis.schedule.realisation import decay_s, lpv_realisation
-from shakerctl.analysis.schedule.simulate import SAMPLES_PER_CYCLE, Simulation
+from shakerctl.analyses.schedule.envelope import LpvEnvelope, damping_and_slope
+from shakerctl.analyses.schedule.realisation import decay_s, lpv_realisation
+from shakerctl.analyses.schedule.simulate import SAMPLES_PER_CYCLE, Simulation
 from shakerctl.errors import InputError
 from shakerctl.model.assembly import assemble
 from shakerctl.model.params import Plant, ValveParams
@@ -53,8 +53,8 @@ def chosen_effect(scenario: Scenario, machine: str) -> tuple[Any, float, str]:
         raise InputError("--model extended: the scenario names no measured data "
                          "(data.measured) to diagnose", path=str(scenario.source))
     try:
-        from shakerctl.analysis.diagnose import diagnose
-        from shakerctl.analysis.diagnose.candidates import catalogue
+        from shakerctl.analyses.diagnose import diagnose
+        from shakerctl.analyses.diagnose.candidates import catalogue
         from shakerctl.effects import EFFECTS
 
         md = diagnose(path, scenario, cv=False)[machine]
@@ -90,8 +90,8 @@ def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
 
     from scipy.integrate import solve_ivp
 
-    from shakerctl.analysis import dynamics
-    from shakerctl.analysis.build import build_model
+    from shakerctl.solvers import dynamics
+    from shakerctl.solvers.build import build_model
 
     c0 = float(damping_and_slope(theta[0], valve)[0])
     net = plant.network

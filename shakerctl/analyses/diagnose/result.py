@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analysis.diagnose.fit import ParamEstimate, Problem
+from shakerctl.analyses.diagnose.fit import ParamEstimate, Problem
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
