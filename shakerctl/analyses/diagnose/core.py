@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from shakerctl.analyses.diagnose import checks
 from shakerctl.analyses.diagnose.candidates import Candidate, catalogue
 from shakerctl.analyses.diagnose.context import Context
 from shakerctl.analyses.diagnose.fit import (
@@ -59,6 +60,7 @@ from shakerctl.analyses.diagnose.result import (
     Decision,
     Diagnosis,
     MachineDiagnosis,
+    groups,
 )
 from shakerctl.analyses.measured import MeasuredData, load_measured
 from shakerctl.errors import InputError
@@ -294,8 +296,14 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
             results[i] = _result(fitted[r.effect], prob, ctx, exact=True)
     results.sort(key=lambda r: (r.score, order[r.effect]))
     dec = decide(base, results, [c.name for c in cands])
-    return MachineDiagnosis(prob.machine, prob, base, tuple(results), dec.best_effect, MARGIN,
-                            beam_damping_ratio, dec)
+    md = MachineDiagnosis(prob.machine, prob, base, tuple(results), dec.best_effect, MARGIN,
+                          beam_damping_ratio, dec)
+    closed = machine.valve.closed_deg if machine.valve is not None else None
+    ch = md.chosen
+    return dataclasses.replace(md, checks={
+        "model_free": {"accel_ratio": checks.accel_ratio(prob)},
+        "floor": checks.floor(prob, closed),
+        "verdict": checks.verdict(prob, ch.stroke_model, ch.accel_model, groups(prob))})
 
 
 def decide(base: CandidateResult, results: Sequence[CandidateResult],
@@ -367,4 +375,12 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
         if zeta is None:
             zeta = sc.thesis_machine(name).beam_damping_ratio or DEFAULT_BEAM_DAMPING_RATIO
         out[name] = diagnose_machine(prob, sc, beam_damping_ratio=zeta, effects=effects, cv=cv)
+    # one accelerometer chain records every machine of a file (Kramer (1967), Test Apparatus):
+    # a gain error is at most the smallest of the machines' bounds
+    bounds = [d.checks["model_free"]["accel_ratio"]["gain_upper_bound"] for d in out.values()]
+    shared = min((b for b in bounds if b is not None), default=None)
+    if len(out) > 1 and shared is not None:
+        for name, d in out.items():
+            mf = {**d.checks["model_free"], "shared_gain_upper_bound": shared}
+            out[name] = dataclasses.replace(d, checks={**d.checks, "model_free": mf})
     return Diagnosis(md.path, str(sc.source), out)

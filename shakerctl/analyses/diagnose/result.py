@@ -3,7 +3,7 @@ the readable account (:func:`render`)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -59,9 +59,17 @@ class CandidateResult:
         return {"stroke_rms_in": self.stroke_rms_in, "accel_log_rms": self.accel_log_rms,
                 "cv_stroke_rms_in": self.cv_stroke_rms_in}
 
+    @property
+    def at_bound(self) -> list[str]:
+        """The fitted parameters at a bound of their fitting range (per-angle ones with their
+        angle): the data want a value the range does not allow."""
+        return [e.name if e.group is None else f"{e.name}[{e.group:g} deg]"
+                for e in self.estimates if e.at_bound]
+
     def summary(self) -> dict[str, Any]:
         return {"effect": self.effect, "params": dict(self.params), **self.metrics(),
-                "score": self.score, "score_tolerance": self.score_tol}
+                "score": self.score, "score_tolerance": self.score_tol,
+                "at_bound": self.at_bound}
 
 
 @dataclass(frozen=True)
@@ -87,6 +95,8 @@ class MachineDiagnosis:
     margin: float
     beam_damping_ratio: float
     decision: Decision
+    #: model-free checks, floors and the verdict (:mod:`.checks`)
+    checks: dict[str, Any] = field(default_factory=dict)
 
     @property
     def chosen(self) -> CandidateResult:
@@ -119,7 +129,12 @@ class MachineDiagnosis:
                 "not_separable": [e for e in self.decision.tied if e != self.best_effect],
                 "decision_robust": self.decision.robust,
                 "baseline": self.baseline.metrics(),
-                "candidates": [c.summary() for c in self.candidates], "gain": self.gain}
+                "candidates": [c.summary() for c in self.candidates], "gain": self.gain,
+                "verdict": self.checks.get("verdict", {}).get("verdict"),
+                "misfit": self.checks.get("verdict", {}).get("misfit", []),
+                "verdict_test": self.checks.get("verdict", {}),
+                "floor": self.checks.get("floor"),
+                "model_free": self.checks.get("model_free")}
 
 
 @dataclass(frozen=True)
@@ -186,7 +201,7 @@ def _has_valve(prob: Problem) -> bool:
     return bool(np.any(np.isfinite(prob.valve)))
 
 
-def _groups(prob: Problem) -> list[tuple[str, np.ndarray]]:
+def groups(prob: Problem) -> list[tuple[str, np.ndarray]]:
     """Point groups to look for systematic patterns in."""
     out: list[tuple[str, np.ndarray]] = []
     for f in np.unique(prob.freq):
@@ -218,7 +233,7 @@ def _baseline_lines(md: MachineDiagnosis) -> list[str]:
                      f"{int(np.sum(np.abs(r[hs]) > 2 * p.sig_s))} of {int(hs.sum())} points "
                      f"beyond 2 sigma ({p.sig_s:.3f} in)")
         worst = []
-        for name, m in _groups(p):
+        for name, m in groups(p):
             mm = m & hs
             if mm.sum() >= 2:
                 mean = float(np.mean(r[mm]))
@@ -244,7 +259,7 @@ def _baseline_lines(md: MachineDiagnosis) -> list[str]:
                      f"rms ln-ratio {_f(b.accel_log_rms)}; chi2/n = {red:.1f} ({verdict}); "
                      f"resolution 0.25 g = {p.accel_res:g} in/s^2")
         worst = []
-        for name, m in _groups(p):
+        for name, m in groups(p):
             mm = m & ha
             if mm.sum() >= 2:
                 mean = float(np.mean(lr[mm]))
@@ -366,6 +381,7 @@ def render_machine(md: MachineDiagnosis) -> str:
                    + (f"{red_a:.1f} (accelerations)" if ch.n_accel else "no accelerations")
                    + " against 1 for reading noise: it does not explain everything; "
                    "parameters at a bound mean the data want more than the range allows.")
+    out += _verdict_lines(md)
     out.append("")
     out += fit_report(md.chosen)
     g = md.gain
@@ -374,6 +390,34 @@ def render_machine(md: MachineDiagnosis) -> str:
             f"x{_f(g['accel_log_rms_ratio'])}, cross-validated stroke rms "
             f"x{_f(g['cv_stroke_rms_ratio'])}"]
     return "\n".join(out)
+
+
+def _verdict_lines(md: MachineDiagnosis) -> list[str]:
+    """The verdict, the floors and the model-free checks in words."""
+    v, fl, mf = (md.checks.get(k) for k in ("verdict", "floor", "model_free"))
+    if not v or not fl or not mf:
+        return []
+    out = [f"  Verdict: {v['verdict']} ({v['test']})."]
+    for m in v["misfit"][:4]:
+        out.append(f"    misfit: {m['reading']} at {m['group']} ({m['n_points']} points, "
+                   f"{m['z']:+.1f} standard errors)")
+    acc = fl["accel_log_rms"]
+    out.append(f"  Floor (reading noise, repeated readings): stroke rms {fl['stroke_rms_in']:.3f} "
+               "in" + (f", acceleration ln-rms {acc:.3f}" if acc is not None else ""))
+    ar = mf["accel_ratio"]
+    if ar["n_points"]:
+        out.append(f"  Model-free: a / (w^2 s / 2) = {ar['min']:.2f} .. {ar['max']:.2f} "
+                   f"(median {ar['median']:.2f}; at least 1 for a true reading); an "
+                   f"acceleration gain is at most {ar['gain_upper_bound']:.2f}"
+                   + (f", {mf['shared_gain_upper_bound']:.2f} for the chain shared by the "
+                      "file's machines" if mf.get("shared_gain_upper_bound") is not None
+                      else ""))
+    unexplained = [c.effect for c in md.candidates if c.at_bound and c.effect == md.best_effect]
+    if unexplained:
+        out.append(f"  The chosen model has parameters at a bound of their fitting range "
+                   f"({', '.join(md.chosen.at_bound)}): the data want more than the range "
+                   "allows.")
+    return out
 
 
 def render(diag: Diagnosis) -> str:
