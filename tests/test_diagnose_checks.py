@@ -1,4 +1,4 @@
-"""Model-free checks, floors and verdicts of the diagnosis (:mod:`shakerctl.analyses.diagnose.checks`)."""
+"""Model-free checks, floors and verdicts of the diagnosis (:mod:`.diagnose.checks`)."""
 
 from __future__ import annotations
 
