@@ -46,8 +46,9 @@ LOG_PARAMS = {"gap_in", "contact_stiffness_lb_in", "rod_length_in", "hydraulic_s
 #: the catalogue's extra candidates, fitted alongside the effects: the sensor-gain alternative
 #: and the combinations of an effect with it
 EXTRA_CANDIDATES = {
-    "constant": ("sensor_gain", "clearance+sensor_gain"),
-    "variable": ("sensor_gain", "clearance+sensor_gain", "fluid_compliance+sensor_gain"),
+    "constant": ("support_stiffness", "crank_throw", "sensor_gain", "clearance+sensor_gain"),
+    "variable": ("support_stiffness", "crank_throw", "sensor_gain", "clearance+sensor_gain",
+                 "fluid_compliance+sensor_gain"),
 }
 
 EFFECTS_BY_MACHINE = {

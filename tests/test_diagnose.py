@@ -323,13 +323,15 @@ def test_cli_json_and_text(tmp_path: Path) -> None:
     assert list(doc) == ["constant"]
     m = doc["constant"]
     assert set(m) == {"best_effect", "not_separable", "decision_robust", "baseline",
-                      "candidates", "gain"}
+                      "candidates", "gain", "verdict", "misfit", "verdict_test", "floor",
+                      "model_free"}
+    assert m["verdict"] in ("explained", "unexplained")
     assert isinstance(m["decision_robust"], bool) and m["best_effect"] not in m["not_separable"]
     assert set(m["baseline"]) == {"stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in"}
     assert set(m["gain"]) == {"stroke_rms_ratio", "accel_log_rms_ratio", "cv_stroke_rms_ratio"}
     assert [c["effect"] for c in m["candidates"]] and all(
         set(c) == {"effect", "params", "stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in",
-                   "score", "score_tolerance"} for c in m["candidates"])
+                   "score", "score_tolerance", "at_bound"} for c in m["candidates"])
     scores = [c["score"] for c in m["candidates"]]
     assert scores == sorted(scores)
     assert set(m["candidates"][[c["effect"] for c in m["candidates"]].index("clearance")]

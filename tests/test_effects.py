@@ -45,13 +45,16 @@ def baseline(plant, freq, damping):
 
 def test_registry_names_machines_params():
     assert set(EFFECTS) == {"clearance", "rod_kinematics", "coulomb_friction",
-                            "orifice_quadratic", "fluid_compliance"}
-    assert {c.name for c in effects_for(CON.plant(38.0).network)} == {"clearance",
-                                                                       "rod_kinematics"}
-    assert len(effects_for(VAR.plant(68.0).network)) == 5
+                            "orifice_quadratic", "fluid_compliance", "support_stiffness",
+                            "crank_throw"}
+    # a damper law needs the valve dashpot; the others act on elements every machine has
+    assert {c.name for c in effects_for(CON.plant(38.0).network)} == {
+        "clearance", "rod_kinematics", "support_stiffness", "crank_throw"}
+    assert len(effects_for(VAR.plant(68.0).network)) == 7
     names = {"clearance": ["gap_in", "contact_stiffness_lb_in"],
              "rod_kinematics": ["rod_length_in"], "coulomb_friction": ["friction_lb"],
-             "orifice_quadratic": [], "fluid_compliance": ["hydraulic_stiffness_lb_in"]}
+             "orifice_quadratic": [], "fluid_compliance": ["hydraulic_stiffness_lb_in"],
+             "support_stiffness": ["support_stiffness_lb_in"], "crank_throw": ["throw_scale"]}
     for name, cls in EFFECTS.items():
         eff = cls.default()
         assert list(eff.params()) == names[name]

@@ -3,16 +3,20 @@
 from shakerctl.effects import (  # noqa: F401  (importing registers them)
     clearance,
     coulomb_friction,
+    crank_throw,
     fluid_compliance,
     orifice_quadratic,
     rod_kinematics,
+    support_stiffness,
 )
 from shakerctl.effects.base import EFFECTS, Effect, effects_for
 from shakerctl.effects.clearance import Clearance
 from shakerctl.effects.coulomb_friction import CoulombFriction
+from shakerctl.effects.crank_throw import CrankThrow
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.effects.orifice_quadratic import OrificeQuadratic
 from shakerctl.effects.rod_kinematics import RodKinematics
+from shakerctl.effects.support_stiffness import SupportStiffness
 
-__all__ = ["EFFECTS", "Clearance", "CoulombFriction", "Effect", "FluidCompliance",
-           "OrificeQuadratic", "RodKinematics", "effects_for"]
+__all__ = ["EFFECTS", "Clearance", "CoulombFriction", "CrankThrow", "Effect", "FluidCompliance",
+           "OrificeQuadratic", "RodKinematics", "SupportStiffness", "effects_for"]

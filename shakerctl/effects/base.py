@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 if TYPE_CHECKING:
     from shakerctl.model.network import Network
 
-Slot = Literal["kinematics", "link", "damper"]
+Slot = Literal["kinematics", "link", "damper", "support", "throw"]
 FArray = NDArray[np.float64]
 
 
@@ -107,6 +107,12 @@ class Effect:
         return False
 
     # --- slot hooks (vectorised: every argument broadcasts) -------------------------------
+    def extend(self, network: Network) -> Network:
+        """The machine's network with the effect's elements added or changed (an extra
+        spring, a body, the crank's throw); the baseline and the effects that replace a law
+        leave it as it is."""
+        return network
+
     def crank(self, phase: ArrayLike, crank_throw_in: float) -> tuple[FArray, FArray, FArray]:
         """Crank displacement ``u`` and its derivatives with respect to the phase ``wt``.
 

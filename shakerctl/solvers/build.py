@@ -10,7 +10,7 @@ state layout is chosen (:func:`layout`) and the per-point matrices of the equati
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -129,7 +129,8 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
         per-point values (arrays ``(n,)``) of the effects' parameters that may vary within a
         batch (each effect's ``per_point``), overriding the instances' values.
     """
-    unique = {p: _network(p) for p in dict.fromkeys(plants)}
+    slots = split_effects(effect)
+    unique = {p: _extended(_network(p), slots.values()) for p in dict.fromkeys(plants)}
     nets = [unique[p] for p in plants]
     net0 = nets[0][0]
     shape = _shape(net0)
@@ -138,7 +139,6 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
     r = net0.crank_throw_in
     if any(nt.crank_throw_in != r for nt, _, _ in unique.values()):
         raise ValueError("a batch must share the crank throw")
-    slots = split_effects(effect)
     if "damper" in slots and not net0.has_valve:
         raise ValueError(f"effect {slots['damper'].name!r} acts on a valve dashpot and this "
                          "machine has none")
@@ -185,6 +185,15 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
 def _rigid_params(given: Mapping[str, ArrayLike] | None) -> dict[str, ArrayLike]:
     return {k: v for k, v in (given or {}).items()
             if k not in Clearance.per_point}
+
+
+def _extended(cfg: tuple[Network, float, float], effects: Iterable[Effect]
+              ) -> tuple[Network, float, float]:
+    """The configuration's network with every effect's elements (:meth:`Effect.extend`)."""
+    net, k, w = cfg
+    for e in effects:
+        net = e.extend(net)
+    return net, k, w
 
 
 def _network(p: Plant | tuple[Network, float, float]) -> tuple[Network, float, float]:

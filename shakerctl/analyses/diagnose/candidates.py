@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from shakerctl.analyses.diagnose import nonlinear
 from shakerctl.analyses.diagnose.context import Context, Evaluator
-from shakerctl.effects import EFFECTS, FluidCompliance, RodKinematics
+from shakerctl.effects import EFFECTS, FluidCompliance
 from shakerctl.effects.base import Effect
 
 Arr = NDArray[np.float64]
@@ -123,6 +123,8 @@ def _range(effect: str, name: str, log: bool, nodes: int) -> ParamSpec:
 GAP = _range("clearance", "gap_in", True, 5)
 CONTACT = _range("clearance", "contact_stiffness_lb_in", True, 4)
 ROD = _range("rod_kinematics", "rod_length_in", True, 8)
+SUPPORT = _range("support_stiffness", "support_stiffness_lb_in", True, 8)
+THROW = _range("crank_throw", "throw_scale", False, 6)
 FRICTION = _range("coulomb_friction", "friction_lb", False, 4)
 HYDRAULIC = _range("fluid_compliance", "hydraulic_stiffness_lb_in", True, 8)
 
@@ -146,17 +148,28 @@ def _baseline(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
     return _linear(ctx, f, k, w, local)
 
 
-def _rod(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-         th: Arr) -> tuple[Arr, Arr]:
-    # the rod length is one value per solver call: one call per rod length in the batch
-    stroke = np.full(len(f), np.nan)
-    accel = np.full(len(f), np.nan)
-    for length in np.unique(th[:, 0]):
-        sel = np.flatnonzero(th[:, 0] == length)
-        stroke[sel], accel[sel] = _linear(ctx, f[sel], k[sel], w[sel],
-                                          None if local is None else local[sel],
-                                          RodKinematics(float(length)))
-    return stroke, accel
+def _per_set(effect: str) -> Evaluator:
+    """A linear effect whose parameters are one value per solver call: one call per parameter
+    set of the batch."""
+    cls = EFFECTS[effect]
+    names = list(cls.param_ranges)
+
+    def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+           th: Arr) -> tuple[Arr, Arr]:
+        stroke = np.full(len(f), np.nan)
+        accel = np.full(len(f), np.nan)
+        uniq, inv = np.unique(th, axis=0, return_inverse=True)
+        for u, row in enumerate(uniq):
+            sel = np.flatnonzero(inv.ravel() == u)
+            stroke[sel], accel[sel] = _linear(
+                ctx, f[sel], k[sel], w[sel], None if local is None else local[sel],
+                cls(**{nm: float(v) for nm, v in zip(names, row, strict=True)}))
+        return stroke, accel
+
+    return ev
+
+
+_rod = _per_set("rod_kinematics")
 
 
 def _fluid(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
@@ -243,6 +256,17 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
         Candidate("rod_kinematics", machine, (ROD,), local, _rod,
                   "finite connecting rod: u = R sin wt + sqrt(L^2 - R^2 cos^2 wt) - L",
                   "2nd and higher harmonics: acceleration peaks only; no p-p stroke change"),
+    ]
+    out += [
+        Candidate("support_stiffness", machine, (SUPPORT,), local,
+                  _per_set("support_stiffness"),
+                  "extra stiffness to ground at the beam (boom suspension, clamp restraint), "
+                  "parallel to the beam spring",
+                  "strokes and accelerations near the beam's resonance (the mode moves up)"),
+        Candidate("crank_throw", machine, (THROW,), local, _per_set("crank_throw"),
+                  "the crank's throw off its printed value: every stroke and acceleration "
+                  "scaled by the same factor",
+                  "strokes and accelerations alike, the same factor at every point"),
     ]
     if has_valve:  # the laws of the valve dashpot
         out += [
