@@ -23,7 +23,7 @@ from shakerctl.io import read_user_text
 from shakerctl.model.machine import Grid, NetworkMachine
 from shakerctl.model.network_toml import load_networks
 from shakerctl.model.params import ConstantMachine, ValveParams, VariableMachine
-from shakerctl.model.ranges import VALVE_SCHEMA, Schema, check, check_valve
+from shakerctl.model.ranges import VALVE_SCHEMA, Schema, check, check_valve, line_of
 
 DEFAULT_NAME = "kramer1967.toml"
 #: a scenario file larger than this is refused before it is parsed (bytes)
@@ -63,8 +63,11 @@ _DATA: Schema = {
     "theory_constant": ("path", None, False),
     "theory_variable": ("path", None, False),
 }
+#: the hardware the machines of one measured file share (Kramer (1967), Test Apparatus: one
+#: accelerometer chain recorded both machines): "shared" fits one acceleration gain to all
+_DIAGNOSE: Schema = {"accelerometer_chain": ("str", None, False)}
 _SECTIONS = {"constant": _CONSTANT, "variable": _VARIABLE, "measurement": _MEASUREMENT,
-             "data": _DATA, "machines": {}}
+             "data": _DATA, "machines": {}, "diagnose": _DIAGNOSE}
 #: every numeric scenario key (dotted) and the range it is checked against
 NUMERIC_KEYS: dict[str, str] = {
     f"{prefix}{key}": rng
@@ -107,6 +110,9 @@ class Scenario:
     source: Path
     networks: dict[str, NetworkMachine] = field(default_factory=dict)
     network_grids: dict[str, Grid] = field(default_factory=dict)
+    #: one accelerometer chain records every machine of a measured file (``[diagnose]
+    #: accelerometer_chain = "shared"``, the default; ``"per_machine"`` otherwise)
+    shared_accelerometer: bool = True
 
     @property
     def constant(self) -> ConstantMachine:
@@ -222,6 +228,12 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         grids["variable"] = Grid(v["spring_lb_in"], v["added_weight_lb"], v["freq_cpm"],
                                  v["valve_deg"])
     networks, network_grids = load_networks(raw.get("machines", {}), p, text, set(thesis))
+    dg = check(raw.get("diagnose", {}), _DIAGNOSE, p, "diagnose.", text)
+    chain = dg.get("accelerometer_chain", "shared")
+    if chain not in ("shared", "per_machine"):
+        raise InputError(f"must be 'shared' or 'per_machine', got {chain!r}"[:200], path=str(p),
+                         line=line_of(text, "diagnose", "accelerometer_chain"),
+                         key="diagnose.accelerometer_chain")
     return Scenario(
         name=t["name"],
         notes=t.get("notes", ""),
@@ -232,4 +244,5 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         source=p.resolve(),
         networks=networks,
         network_grids=network_grids,
+        shared_accelerometer=chain == "shared",
     )

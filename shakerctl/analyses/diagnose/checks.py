@@ -43,17 +43,23 @@ Z_GROUP = 3.0  #: a group's mean residual beyond this many standard errors carri
 SIGMAS = 2.0  #: the reading tolerance of the gain bound, in standard deviations
 
 
-def accel_ratio(prob: Problem) -> dict[str, Any]:
-    """``r = a / (w^2 s / 2)`` at every point with both readings, and the gain bound."""
+def gain_bounds(prob: Problem) -> tuple[NDArray[np.bool_], Arr, Arr]:
+    """Where both readings exist, ``r = a / (w^2 s / 2)`` there and the gain bound
+    ``r exp(2 sigma)`` of each point (see the module docstring)."""
     ok = prob.has_s & prob.has_a & (np.nan_to_num(prob.stroke) > 0)
-    if not ok.any():
-        return {"n_points": 0, "min": None, "median": None, "max": None,
-                "gain_upper_bound": None}
     w = np.asarray(cpm_to_rad_s(prob.freq[ok]), float)
     s, a = prob.stroke[ok], prob.accel[ok]
     r = a / (w * w * s / 2.0)
     sig = np.sqrt(prob.sig_a[ok] ** 2 + (prob.sig_s / s) ** 2)
-    bound = r * np.exp(SIGMAS * sig)
+    return ok, r, r * np.exp(SIGMAS * sig)
+
+
+def accel_ratio(prob: Problem) -> dict[str, Any]:
+    """``r = a / (w^2 s / 2)`` at every point with both readings, and the gain bound."""
+    ok, r, bound = gain_bounds(prob)
+    if not ok.any():
+        return {"n_points": 0, "min": None, "median": None, "max": None,
+                "gain_upper_bound": None}
     i = int(np.argmin(bound))
     return {"n_points": int(ok.sum()), "min": float(r.min()), "median": float(np.median(r)),
             "max": float(r.max()), "below_one": int(np.sum(bound < 1.0)),

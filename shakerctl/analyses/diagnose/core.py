@@ -30,15 +30,20 @@ name another cause of the tied set.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analyses.diagnose import checks
-from shakerctl.analyses.diagnose.candidates import Candidate, catalogue
+from shakerctl.analyses.diagnose import checks, joint
+from shakerctl.analyses.diagnose.candidates import (
+    SENSOR,
+    SENSOR_PRIOR_PENALTY,
+    Candidate,
+    catalogue,
+)
 from shakerctl.analyses.diagnose.context import Context
 from shakerctl.analyses.diagnose.fit import (
     Fit,
@@ -204,10 +209,13 @@ def _chi2_total(prob: Problem, s: Arr, a: Arr) -> float:
     return x_s + x_a
 
 
-def _fit(cand: Candidate, prob: Problem, ctx: Context) -> _Fitted:
+def _fit(cand: Candidate, prob: Problem, ctx: Context,
+         tables: Mapping[str, Table] | None = None) -> _Fitted:
     """The candidate fitted on its whole-range table (no cross-validation yet); a zoomable
-    one also evaluated exactly at the fit (it is scored exactly, before and after a zoom)."""
-    tab = build_table(cand, prob, ctx)
+    one also evaluated exactly at the fit (it is scored exactly, before and after a zoom).
+    ``tables``: whole-range tables already built on the same test grid (they do not depend
+    on the readings)."""
+    tab = tables[cand.name] if tables and cand.name in tables else build_table(cand, prob, ctx)
     fit = fit_candidate(tab, prob)
     exact = exact_predict(cand, prob, ctx, fit) if _zoomable(cand) else None
     return _in_sample(cand, tab, tab, fit, prob, exact)
@@ -261,13 +269,22 @@ def _result(fd: _Fitted, prob: Problem, ctx: Context, exact: bool) -> CandidateR
 def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: float,
                      effects: Sequence[str] | None = None, cv: bool = True) -> MachineDiagnosis:
     """Diagnose one machine's readings (see :func:`diagnose`)."""
+    return _diagnose_machine(prob, scenario, beam_damping_ratio, effects, cv)[0]
+
+
+def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: float,
+                      effects: Sequence[str] | None, cv: bool,
+                      tables: Mapping[str, Table] | None = None
+                      ) -> tuple[MachineDiagnosis, dict[str, _Fitted]]:
+    """:func:`diagnose_machine` and the fitted candidates (the baseline under its name), whose
+    whole-range tables a second pass on the same test grid reuses (``tables``)."""
     machine = scenario.thesis_machine(prob.machine)
     ctx = Context(dataclasses.replace(machine, beam_damping_ratio=beam_damping_ratio),
                   beam_damping_ratio, scenario.measurement)
     cands = catalogue(prob.machine, prob.has_valve)
-    base_fd = _fit(cands[0], prob, ctx)
+    base_fd = _fit(cands[0], prob, ctx, tables)
     base = _result(_cross_validated(base_fd, prob) if cv else base_fd, prob, ctx, exact=True)
-    fitted = {c.name: _fit(c, prob, ctx) for c in cands[1:]
+    fitted = {c.name: _fit(c, prob, ctx, tables) for c in cands[1:]
               if effects is None or c.name in effects}
     # the zoom (5 tables) is spent on the candidates that lead, or trail the lead by less than
     # ZOOM_WINDOW, after the whole-range fit (zoomable ones scored exactly, as after the zoom)
@@ -300,10 +317,11 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
                           beam_damping_ratio, dec)
     closed = machine.valve.closed_deg if machine.valve is not None else None
     ch = md.chosen
-    return dataclasses.replace(md, checks={
+    md = dataclasses.replace(md, checks={
         "model_free": {"accel_ratio": checks.accel_ratio(prob)},
         "floor": checks.floor(prob, closed),
         "verdict": checks.verdict(prob, ch.stroke_model, ch.accel_model, groups(prob))})
+    return md, {**fitted, cands[0].name: base_fd}
 
 
 def decide(base: CandidateResult, results: Sequence[CandidateResult],
@@ -367,6 +385,7 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     md = data if isinstance(data, MeasuredData) else load_measured(data)
     out: dict[str, MachineDiagnosis] = {}
+    passes: dict[str, tuple[Problem, float, dict[str, _Fitted]]] = {}
     for name, mdata in md.machines.items():
         prob = make_problem(mdata, sc.measurement)
         if prob.n == 0 or not (prob.has_s.any() or prob.has_a.any()):
@@ -374,7 +393,8 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
         zeta = beam_damping_ratio
         if zeta is None:
             zeta = sc.thesis_machine(name).beam_damping_ratio or DEFAULT_BEAM_DAMPING_RATIO
-        out[name] = diagnose_machine(prob, sc, beam_damping_ratio=zeta, effects=effects, cv=cv)
+        out[name], fitted = _diagnose_machine(prob, sc, zeta, effects, cv)
+        passes[name] = (prob, zeta, fitted)
     # one accelerometer chain records every machine of a file (Kramer (1967), Test Apparatus):
     # a gain error is at most the smallest of the machines' bounds
     bounds = [d.checks["model_free"]["accel_ratio"]["gain_upper_bound"] for d in out.values()]
@@ -383,4 +403,94 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
         for name, d in out.items():
             mf = {**d.checks["model_free"], "shared_gain_upper_bound": shared}
             out[name] = dataclasses.replace(d, checks={**d.checks, "model_free": mf})
+    if len(out) > 1 and effects is None and sc.shared_accelerometer:
+        out = _joint_gain(out, passes, sc, cv)
     return Diagnosis(md.path, str(sc.source), out)
+
+
+def _surrogate_score(fd: _Fitted, prob: Problem) -> float:
+    """The candidate's score when fitted to ``prob`` on its whole-range table."""
+    fit = fit_candidate(fd.coarse, prob)
+    s, lna = surrogate_predict(fd.coarse, prob, np.arange(prob.n), fit.phi, fit.lnlocal)
+    x_s, x_a, n_s, n_a = _chi2(prob, s, np.exp(lna))
+    cand = fd.cand
+    k = cand.n_global + (int(np.isfinite(fit.lnlocal).sum()) if cand.local is not None else 0)
+    return score(x_s, x_a, n_s, n_a, k) + cand.prior_penalty
+
+
+def _scaled(prob: Problem, gain: float) -> Problem:
+    """The readings with every acceleration divided by ``gain`` (their standard deviations
+    unchanged: a model's accelerations times the gain are scored exactly so)."""
+    return dataclasses.replace(prob, accel=prob.accel / gain)
+
+
+def _joint_gain(out: dict[str, MachineDiagnosis],
+                passes: Mapping[str, tuple[Problem, float, dict[str, _Fitted]]],
+                sc: Scenario, cv: bool) -> dict[str, MachineDiagnosis]:
+    """Every machine diagnosed again with the one gain of the shared accelerometer chain
+    (:mod:`.joint`): the physical candidates at the joint gain, or at 1 where the gain does not
+    earn its place."""
+    phys = {m: [fd for fd in fitted.values() if fd.cand.base is None
+                and fd.cand.name != "sensor_gain"] for m, (_, _, fitted) in passes.items()}
+
+    def objective(g: float) -> float:
+        return sum(min(_surrogate_score(fd, _scaled(passes[m][0], g)) for fd in phys[m])
+                   for m in passes)
+
+    g_best, j_best, grid = joint.minimise_log(objective, SENSOR.lo, SENSOR.hi)
+    j_one = objective(1.0)
+    n_all = sum(int(p.has_s.sum() + p.has_a.sum()) for p, _, _ in passes.values())
+    penalty = float(np.log(n_all)) + SENSOR_PRIOR_PENALTY
+    kept = j_best + penalty < j_one - MARGIN
+    shared = joint.SharedGain(g_best, j_best, j_one, penalty, kept, tuple(passes),
+                              tuple(grid))
+    gain = g_best if kept else 1.0
+    new: dict[str, MachineDiagnosis] = {}
+    for m, (prob, zeta, fitted) in passes.items():
+        tables = {n: fd.coarse for n, fd in fitted.items()}
+        names = [fd.cand.name for fd in phys[m] if fd.cand.name != "baseline"]
+        md2, _ = _diagnose_machine(_scaled(prob, gain), sc, zeta, names, cv, tables)
+        new[m] = _with_gain(md2, out[m], prob, gain, kept, shared)
+    return new
+
+
+def _with_gain(md: MachineDiagnosis, separate: MachineDiagnosis, prob: Problem, gain: float,
+               kept: bool, shared: joint.SharedGain) -> MachineDiagnosis:
+    """The second pass's diagnosis named as the joint model: with a kept gain every candidate
+    is ``<effect>+sensor_gain`` (the baseline at the gain ``sensor_gain``) with the shared
+    ``accel_gain`` in its parameters and its accelerations; the plain baseline stays the
+    reference of the gains."""
+    n = int(prob.has_s.sum() + prob.has_a.sum())
+
+    def named(r: CandidateResult) -> CandidateResult:
+        if not kept:
+            return r
+        eff = "sensor_gain" if r.effect == "baseline" else f"{r.effect}+sensor_gain"
+        return dataclasses.replace(
+            r, effect=eff, params={**r.params, "accel_gain": gain},
+            accel_model=r.accel_model * gain, n_params=r.n_params + 1,
+            score=r.score + float(np.log(max(n, 1))) + SENSOR_PRIOR_PENALTY,
+            prior_penalty=r.prior_penalty + SENSOR_PRIOR_PENALTY)
+
+    def name_of(e: str) -> str:
+        if not kept:
+            return e
+        return "sensor_gain" if e in ("none", "baseline") else f"{e}+sensor_gain"
+
+    cands = [named(r) for r in md.candidates]
+    if kept:
+        cands.append(named(md.baseline))
+        cands.sort(key=lambda r: r.score)
+    dec = Decision(name_of(md.decision.best_effect),
+                   tuple(name_of(e) for e in md.decision.tied), md.decision.robust)
+    chosen = next((c for c in cands if c.effect == dec.best_effect), separate.baseline)
+    verdict = checks.verdict(prob, chosen.stroke_model, chosen.accel_model, groups(prob))
+    _, _, bounds = checks.gain_bounds(prob)
+    joint_info = {**shared.summary(), "separate_best_effect": separate.best_effect,
+                  "separate_params": dict(separate.chosen.params),
+                  # readings no periodic motion can give at this gain (model-free bound)
+                  "points_above_bound": int(np.sum(bounds < gain))}
+    return dataclasses.replace(
+        md, problem=prob, baseline=separate.baseline, candidates=tuple(cands),
+        best_effect=dec.best_effect, decision=dec,
+        checks={**separate.checks, "verdict": verdict, "joint": joint_info})

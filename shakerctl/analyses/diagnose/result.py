@@ -134,7 +134,8 @@ class MachineDiagnosis:
                 "misfit": self.checks.get("verdict", {}).get("misfit", []),
                 "verdict_test": self.checks.get("verdict", {}),
                 "floor": self.checks.get("floor"),
-                "model_free": self.checks.get("model_free")}
+                "model_free": self.checks.get("model_free"),
+                "joint": self.checks.get("joint")}
 
 
 @dataclass(frozen=True)
@@ -412,6 +413,19 @@ def _verdict_lines(md: MachineDiagnosis) -> list[str]:
                    + (f", {mf['shared_gain_upper_bound']:.2f} for the chain shared by the "
                       "file's machines" if mf.get("shared_gain_upper_bound") is not None
                       else ""))
+    jt = md.checks.get("joint")
+    if jt:
+        if jt["kept"]:
+            out.append(f"  Joint with the file's other machines (one accelerometer chain): "
+                       f"acceleration gain {jt['accel_gain']:.3g} for all; alone this machine "
+                       f"names {jt['separate_best_effect']}"
+                       + (f"; {jt['points_above_bound']} readings here are above what any "
+                          "periodic motion gives at that gain" if jt["points_above_bound"]
+                          else ""))
+        else:
+            out.append("  Joint with the file's other machines (one accelerometer chain): no "
+                       f"gain error earns its place (alone this machine names "
+                       f"{jt['separate_best_effect']})")
     unexplained = [c.effect for c in md.candidates if c.at_bound and c.effect == md.best_effect]
     if unexplained:
         out.append(f"  The chosen model has parameters at a bound of their fitting range "

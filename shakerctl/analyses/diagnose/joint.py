@@ -1,0 +1,77 @@
+"""Shared hardware: one acceleration gain for every machine of a file.
+
+Both of the thesis's machines were recorded with one accelerometer chain (Kramer (1967), Test
+Apparatus: one Endevco 2219E accelerometer, Kistler charge and power amplifiers, one
+Visicorder).  A gain error of that chain is one number for both machines, so a diagnosis of
+a file with both fits it jointly: the joint objective at a gain ``g`` is the sum over the
+machines of the best score any candidate reaches with every acceleration reading divided by
+``g`` (the readings' standard deviations unchanged, so a model's accelerations times ``g`` are
+scored exactly as the gain candidate scores them)::
+
+    J(g) = sum_m min_c S_{m,c}(a / g)
+
+minimised over ``g`` in the gain's range (a log-spaced grid, then golden-section search in
+``ln g`` around the best node).  The gain is kept only when it earns its place like any other
+parameter: ``J(g*) + ln N + prior < J(1) - margin`` (``N`` the file's readings, the prior the
+sensor-gain candidate's; :mod:`.candidates`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+GRID_NODES = 13
+GOLDEN_STEPS = 14
+
+
+@dataclass(frozen=True)
+class SharedGain:
+    """The joint gain: its value, the joint objective there and at 1, and whether kept."""
+
+    value: float
+    objective: float
+    objective_at_one: float
+    penalty: float
+    kept: bool
+    machines: tuple[str, ...]
+    grid: tuple[tuple[float, float], ...]  #: (gain, J) at the grid's nodes
+
+    def summary(self) -> dict[str, Any]:
+        return {"accel_gain": self.value if self.kept else 1.0, "fitted_gain": self.value,
+                "kept": self.kept, "machines": list(self.machines),
+                "joint_score": self.objective + (self.penalty if self.kept else 0.0),
+                "joint_score_without_gain": self.objective_at_one,
+                "profile": [{"accel_gain": g, "joint_objective": j} for g, j in self.grid]}
+
+
+def minimise_log(f: Callable[[float], float], lo: float, hi: float,
+                 nodes: int = GRID_NODES, steps: int = GOLDEN_STEPS
+                 ) -> tuple[float, float, list[tuple[float, float]]]:
+    """Minimum of ``f`` on ``[lo, hi]``: a log-spaced grid, then golden-section search in
+    ``ln x`` between the best node's neighbours.  Returns ``(x*, f(x*), grid)``."""
+    xs = np.geomspace(lo, hi, nodes)
+    vals = [f(float(x)) for x in xs]
+    i = int(np.argmin(vals))
+    a, b = math.log(xs[max(i - 1, 0)]), math.log(xs[min(i + 1, nodes - 1)])
+    best_x, best_v = float(xs[i]), float(vals[i])
+    r = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - r * (b - a), a + r * (b - a)
+    fc, fd = f(math.exp(c)), f(math.exp(d))
+    for _ in range(steps):
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - r * (b - a)
+            fc = f(math.exp(c))
+        else:
+            a, c, fc = c, d, fd
+            d = a + r * (b - a)
+            fd = f(math.exp(d))
+    for x, v in ((math.exp(c), fc), (math.exp(d), fd)):
+        if v < best_v:
+            best_x, best_v = x, v
+    return best_x, best_v, [(float(x), float(v)) for x, v in zip(xs, vals, strict=True)]
