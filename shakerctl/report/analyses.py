@@ -61,16 +61,33 @@ def _valve_map_figure(res: Any, closed_deg: float) -> Any:
     return fig
 
 
+def _valve_map(ctx: Context, name: str, machine: Any, grid: Any) -> Fig:
+    """Stroke against the valve's whole travel at the grid's crank speeds and added weights
+    (first spring); the sweep is kept for the summary's stroke range."""
+    valve = machine.valve
+    res = run_sweep(machine, grid.freq_cpm, grid.spring_lb_in[:1], grid.added_weight_lb,
+                    valve_deg=np.linspace(0.0, valve.max_deg, 181))
+    ctx.results.setdefault("sweep.valve_map", {})[name] = (res, valve.closed_deg)
+    who = "" if name == "variable" else f"{name}: "
+    return figure(_valve_map_figure(res, valve.closed_deg),
+                  f"{who}Stroke against valve angle at the test frequencies: the range the "
+                  "valve controls, from the open-valve stroke to the rigid-boom stroke at "
+                  f"closure ({fmt(valve.closed_deg, 'valve_deg')} deg, dotted).")
+
+
 def _has_valve_angle(row: dict[str, Any]) -> bool:
     """A measured row taken at a valve angle (the machine has a valve)."""
     v = row.get("valve_deg")
     return v is not None and bool(np.isfinite(v))
 
 
-def _bode(res: Any, caption: str, weight_index: int = 0, title: str | None = None) -> Fig:
-    """A Bode family of one sweep (coincident curves merged, a flat phase left out)."""
+def _bode(res: Any, caption: str, weight_index: int = 0, title: str | None = None,
+          closed_deg: float | None = None) -> Fig:
+    """A Bode family of one sweep (coincident curves merged, a flat phase left out); with
+    ``closed_deg``, the valve angles at or past it are marked closed where they coincide."""
     override = title
     curves = []
+    closed: list[str] = []
     if res.damping_lb_s_in is None:  # no valve: one curve per configuration
         for i, k in enumerate(res.spring_lb_in):
             for j, w in enumerate(res.added_weight_lb):
@@ -83,11 +100,14 @@ def _bode(res: Any, caption: str, weight_index: int = 0, title: str | None = Non
                      else f"{c:g}")
             curves.append((label, res.stroke_pp_in[0, weight_index, m],
                            res.phase_deg[0, weight_index, m]))
+            if (closed_deg is not None and res.valve_deg is not None
+                    and res.valve_deg[m] >= closed_deg):
+                closed.append(label)
         legend = "valve angle (C, lb-s/in)" if res.valve_deg is not None else "C (lb-s/in)"
         title = (f"Bode family, variable-stroke machine, K = {res.spring_lb_in[0]:g} lb/in, "
                  f"W = {res.added_weight_lb[weight_index]:g} lb")
     fig, note = figures.bode_figure(res.freq_cpm, curves, title if override is None
-                                    else override, legend)
+                                    else override, legend, closed)
     return figure(fig, caption + (" " + note if note else ""))
 
 
@@ -120,7 +140,10 @@ def network_sweep_section(ctx: Context, note: Para | None = None) -> Section:
                                    f"{fmt(g.spring_lb_in[0], 'spring_lb_in')} lb/in, W = "
                                    f"{fmt(w, 'added_weight_lb')} lb.", j,
                               f"Bode family, {name}, K = {g.spring_lb_in[0]:g} lb/in, "
-                              f"W = {w:g} lb"))
+                              f"W = {w:g} lb",
+                              m.valve.closed_deg if m.valve is not None else None))
+            if m.valve is not None and g.freq_cpm:
+                sec.add(_valve_map(ctx, name, m, g))
         elif not m.has_valve:
             res = run_sweep(m, freq, g.spring_lb_in, g.added_weight_lb)
             sec.add(_bode(res, f"Bode family: {name}, every spring and added weight.",
@@ -153,15 +176,13 @@ def sweep_section(ctx: Context) -> Section:
     for j, w in enumerate(vg.added_weight_lb):
         sec.add(_bode(by_valve, f"Bode family against valve angle (through the valve law): "
                                 f"variable machine, K = {fmt(vg.spring_lb_in[0], 'spring_lb_in')} "
-                                f"lb/in, added weight {fmt(w, 'added_weight_lb')} lb.", j))
-    valve_map = run_sweep(scn.variable, vg.freq_cpm, vg.spring_lb_in[:1], vg.added_weight_lb,
-                    valve_deg=np.linspace(0.0, scn.variable.valve.max_deg, 181))
-    sec.add(figure(_valve_map_figure(valve_map, scn.variable.valve.closed_deg),
-                   "Stroke against valve angle at the test frequencies: the range the valve "
-                   "controls, from the open-valve stroke to the rigid-boom stroke at closure."))
+                                f"lb/in, added weight {fmt(w, 'added_weight_lb')} lb.", j,
+                      closed_deg=scn.variable.valve.closed_deg))
+    sec.add(_valve_map(ctx, "variable", scn.variable, vg))
     const = run_sweep(scn.constant, freq, cg.spring_lb_in, cg.added_weight_lb)
     sec.add(_bode(const, "Constant-stroke machine: one curve per spring constant and added "
-                         "weight (undamped beam: unbounded at resonance)."))
+                         "weight; the stroke rises toward the beam's resonance, below this "
+                         "range of crank speeds."))
     ctx.results["sweep.bode"] = (by_damping, by_valve, const)
     at_valves = run_sweep(scn.variable, vg.freq_cpm, vg.spring_lb_in, vg.added_weight_lb,
                     valve_deg=vg.valve_deg)
@@ -202,8 +223,9 @@ def thesis_section(ctx: Context) -> Section:
     head = sm.get("headline") or {}
     sec.add(kv_table("Worst errors against each thesis table", head.items(),
                      "same numbers: shakerctl compare --json (headline)", "thesis.headline"))
-    sec.add(figure(res.plot(), "Table 4 (model vs thesis), Tables 5-6 (inverse vs printed "
-                               "coefficients; stroke deviations) and the measured points."))
+    sec.add(figure(figures.legends_off_data(res.plot()),
+                   "Table 4 (model vs thesis), Tables 5-6 (inverse vs printed "
+                   "coefficients; stroke deviations) and the measured points."))
     t4 = sm.get("table4") or {}
     sec.add(table("Table 4 (constant machine): thesis vs this model",
                   T4_COLS, [[r.get(c) for c in T4_COLS] for r in t4.get("rows", [])],

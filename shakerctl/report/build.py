@@ -39,6 +39,7 @@ from shakerctl.model.scenario import Scenario, default_scenario_path, load_scena
 from shakerctl.report import analyses, fitted
 from shakerctl.report.context import Context
 from shakerctl.report.sections import Para, Section, model_section
+from shakerctl.report.summary import designer_summary
 
 Progress = Callable[[str, int, int], None]
 """``progress(label, done, total)``: called before each step (``done`` steps finished) and
@@ -148,7 +149,7 @@ def library_versions() -> str:
 
 
 def render(sections: Sequence[Section], scenario: Scenario, data_path: Path | None,
-           generated: str, findings: Sequence[Para] = ()) -> str:
+           generated: str, summary: Section | None = None) -> str:
     """The HTML text of the report (autoescaped)."""
     from shakerctl import __version__
 
@@ -160,7 +161,7 @@ def render(sections: Sequence[Section], scenario: Scenario, data_path: Path | No
         sections=sections, scenario_name=scenario.name, scenario_file=scenario_file,
         data_file=data_path.name if data_path is not None else "(none)",
         generated=generated, version=__version__, libraries=library_versions(),
-        findings=findings,
+        summary=summary,
     )
 
 
@@ -231,8 +232,8 @@ def build_report(scenario: Scenario | str | Path | None = None,
                                       tuple(sec.missing), time.perf_counter() - ts))
     if progress is not None:
         progress("Writing HTML", total - 1, total)
-    findings = fitted.key_findings(ctx)
-    html = render(built, scn, ctx.data_path, _timestamp(), findings)
+    summary = designer_summary(ctx, len(fitted.SCHEDULE_RAMPS))
+    html = render(built, scn, ctx.data_path, _timestamp(), summary)
     path = write_atomic(out_path, html)
     if progress is not None:
         progress("Done", total, total)

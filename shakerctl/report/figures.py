@@ -191,11 +191,13 @@ def _plain_log_axis(ax: Any, values: Any) -> None:
 
 
 def bode_figure(freq_cpm: Any, curves: Sequence[tuple[str, Any, Any]], title: str,
-                legend_title: str = "") -> tuple[Figure, str]:
+                legend_title: str = "", closed: Sequence[str] = ()) -> tuple[Figure, str]:
     """Bode family: stroke and phase against crank speed, one curve per setting.
 
     Curves that coincide (:func:`merge_coincident`) are drawn once, with every member in its
-    legend entry.  A phase that is the same flat line for every curve gets no panel of its own;
+    legend entry; where every member is a curve of ``closed`` (labels of valve angles at or
+    past the valve's closure) the legend and the note say that they coincide because the valve
+    is closed.  A phase that is the same flat line for every curve gets no panel of its own;
     the returned note says so (and which curves were merged), for the caption.
     """
     import numpy as np
@@ -214,8 +216,17 @@ def bode_figure(freq_cpm: Any, curves: Sequence[tuple[str, Any, Any]], title: st
 
     cmap = colormaps["viridis"]
     colours = [cmap(x) for x in np.linspace(0.0, 0.9, max(len(groups), 1))]
+    shut = set(closed)
+
+    def entry(labels: list[str]) -> str:
+        text = merged_label(labels)
+        if len(labels) > 1 and all(lab in shut for lab in labels):
+            head, _, rest = text.partition(" deg")
+            return f"{head} deg: closed{rest}"
+        return text
+
     for n, (labels, mag, ph) in enumerate(groups):
-        label = merged_label(labels)
+        label = entry(labels)
         ax_m.plot(freq_cpm, mag, color=colours[n], label=label, lw=1.4)
         if ax_p is not None:
             ax_p.plot(freq_cpm, ph, color=colours[n], lw=1.4)
@@ -235,10 +246,16 @@ def bode_figure(freq_cpm: Any, curves: Sequence[tuple[str, Any, Any]], title: st
                 title=legend_title or None, title_fontsize=7)
     fig.suptitle(title, fontsize=10)
     notes = []
-    merged = [merged_label(labels) for labels, _, _ in groups if len(labels) > 1]
-    if merged:
-        notes.append("Curves within 1 % of each other at every speed are drawn as one: "
-                     + "; ".join(merged) + ".")
+    for labels, _, _ in groups:
+        if len(labels) < 2:
+            continue
+        if all(lab in shut for lab in labels):
+            head = merged_label(labels).partition(" deg")[0]
+            notes.append(f"{head} deg coincide: the valve is closed, so these angles give "
+                         "one curve.")
+        else:
+            notes.append("Within 1 % of each other at every speed, drawn as one curve: "
+                         f"{merged_label(labels)}.")
     if flat:
         notes.append(f"The phase is {float(np.median(finite)):.0f} deg for every curve over "
                      "this range, so it has no panel.")
@@ -343,3 +360,27 @@ def schematic_svg(has_valve: bool) -> str:
     return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
             f'viewBox="0 0 {width} {height}" font-family="sans-serif">'
             f'<rect width="{width}" height="{height}" fill="#fff"/>{body}</svg>')
+
+
+def legends_off_data(fig: Figure, rename: dict[str, str] | None = None) -> Figure:
+    """Each axes' legend moved outside its plot, to the right (off the data), its entries
+    renamed by ``rename`` (e.g. an effect's name in words).  When the panels of a row have the
+    same entries, the row keeps one legend, beside its last panel."""
+    rename = rename or {}
+    rows: dict[tuple[float, float], list[tuple[Any, Any, list[str]]]] = {}
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is not None:
+            handles, labels = ax.get_legend_handles_labels()
+            legend.remove()
+            pos = ax.get_position()
+            rows.setdefault((round(pos.y0, 3), round(pos.y1, 3)), []).append(
+                (ax, handles, labels))
+    for row in rows.values():
+        row.sort(key=lambda r: r[0].get_position().x0)
+        if all(r[2] == row[0][2] for r in row):
+            row = row[-1:]
+        for ax, handles, labels in row:
+            ax.legend(handles, [rename.get(lab, lab) for lab in labels], fontsize=7,
+                      loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    return fig

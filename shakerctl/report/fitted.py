@@ -1,4 +1,4 @@
-"""Report sections wired to the diagnosis and the valve schedule, and the key findings.
+"""Report sections wired to the diagnosis and the valve schedule.
 
 Like :mod:`shakerctl.report.analyses`: each builder runs the analysis through the entry point
 its CLI command uses and renders only the result object's ``summary()``, fields and ``plot()``.
@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from shakerctl.analyses.diagnose import diagnose
 from shakerctl.analyses.schedule import DEFAULT_FREQ_CPM, schedule
+from shakerctl.report import figures
 from shakerctl.report.analyses import records_table
 from shakerctl.report.sections import (
     Para,
@@ -125,9 +126,12 @@ def diagnosis_section(ctx: Context) -> Section:
                        for i in range(p.n)], "strokes in p-p, accelerations in/s^2 0-p",
                       f"diagnosis.{machine}.points"))
         sec.subsections.append(sub)
-    sec.add(figure(res.plot(), "Before and after: residuals of the baseline and of the chosen "
-                               "model (stroke in units of the 1/32 in resolution; "
-                               "acceleration as ln(measured/model))."))
+    names = {f"chosen: {md.best_effect}": f"chosen: {_effect(md.best_effect)}"
+             for md in res.machines.values()}
+    sec.add(figure(figures.legends_off_data(res.plot(), names),
+                   "Before and after: residuals of the baseline and of the chosen "
+                   "model (stroke in units of the 1/32 in resolution; "
+                   "acceleration as ln(measured/model))."))
     report = getattr(res, "report", None)
     if callable(report):
         text = str(report())
@@ -202,8 +206,9 @@ def schedule_section(ctx: Context) -> Section:
         for u in sm.get("unreachable") or []:
             sub.add(Para("Unreachable: " + "; ".join(f"{k} {fmt(v)}" for k, v in u.items()),
                          "finding"))
-        sub.add(figure(res.plot(), "Target, predicted (envelope model) and simulated stroke, "
-                                   "and the valve angle, against time."))
+        sub.add(figure(figures.legends_off_data(res.plot()),
+                       "Target, predicted (envelope model) and simulated stroke, "
+                       "and the valve angle, against time."))
         samples = sm.get("samples") or []
         if samples:
             cols = tuple(samples[0].keys())
@@ -218,40 +223,3 @@ def schedule_section(ctx: Context) -> Section:
                                           "RMS error naive (in)", "largest rate (deg/s)",
                                           "status"], compare_rows, key="schedule.ramps"))
     return sec
-
-
-def key_findings(ctx: Context) -> list[Para]:
-    """One line per analysis that ran, from the result objects already in the context."""
-    out: list[Para] = []
-    thesis = ctx.results.get("thesis")
-    if thesis is not None:
-        h = thesis.summary().get("headline", {})
-        out.append(Para(
-            "Thesis reproduced: Table 4 within "
-            f"{fmt(h.get('table4_worst_stroke_error_in'))} in (stroke) and "
-            f"{fmt(h.get('table4_worst_accel_rel_error'))} (relative acceleration); Table 7 "
-            f"simulation within {fmt(h.get('table7_worst_stroke_td_vs_thesis_in'))} in of the "
-            "thesis's integration."))
-    diag = ctx.results.get("diagnose")
-    if diag is not None:
-        for machine, d in diag.summary().items():
-            g = d.get("gain") or {}
-            out.append(Para(
-                f"Diagnosis, {machine} machine: named cause {d.get('best_effect')}; gain "
-                f"(baseline over extended) stroke RMS x{fmt(g.get('stroke_rms_ratio'))}, "
-                f"acceleration log-RMS x{fmt(g.get('accel_log_rms_ratio'))}, cross-validated "
-                f"stroke RMS x{fmt(g.get('cv_stroke_rms_ratio'))}."))
-    for n in range(len(SCHEDULE_RAMPS)):
-        sched = ctx.results.get(f"schedule.{n}")
-        if sched is None:
-            continue
-        sm = sched.summary()
-        naive = sm.get("naive") or {}
-        t = sm["target"]
-        out.append(Para(
-            f"Valve schedule, {_g(t['start'])} to {_g(t['end'])} in p-p over {_g(t['seconds'])} s "
-            f"at {_g(sm['freq_cpm'])} cpm: RMS tracking error {fmt(sm['rms_error_in'])} in "
-            f"({fmt(sm['rms_error_rel'])} of the end stroke; naive program "
-            f"{fmt(naive.get('rms_error_in'))} in), largest slew "
-            f"{fmt(sm['max_rate_deg_s'])} deg/s of {fmt(sm['rate_limit_deg_s'])}."))
-    return out

@@ -1,0 +1,298 @@
+"""The report's opening summary, for a shaker designer: what the model predicts, where it is
+wrong against the thesis's measurements and why, and which valve program to use.
+
+Every number is read from a result object that a section of the report has already built and
+kept in the build context (the sweep of stroke against valve angle, the thesis comparison, the
+diagnosis, the valve schedules); nothing is solved here.  A part whose result is absent (its
+section left out or failed) says so.  Numbers are formatted by :func:`fmt` with the field of
+the quantity, so that each quantity reads the same here as in the tables below.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from shakerctl.report.numbers import fmt, label
+from shakerctl.report.sections import Para, Section, Table, table
+
+if TYPE_CHECKING:
+    from shakerctl.report.context import Context
+
+#: what each cause of the diagnosis catalogue means on the machine, in a designer's words
+CAUSES: dict[str, str] = {
+    "sensor_gain": "an acceleration gain error (the accelerometer or its chart recording reads "
+                   "high; a fault of the instrument, not of the machine)",
+    "clearance": "clearance (backlash) in the crank link",
+    "rod_kinematics": "the finite length of the connecting rod",
+    "coulomb_friction": "dry friction in the cylinder",
+    "orifice_quadratic": "turbulent flow through the valve orifice (damping rising with speed)",
+    "fluid_compliance": "oil compliance in series with the valve (the oil column acts as a "
+                        "spring)",
+}
+
+
+def cause_words(effect: str) -> str:
+    """A cause of the catalogue (``fluid_compliance+sensor_gain``) in words."""
+    parts = effect.split("+")
+    return " together with ".join(CAUSES.get(p, p.replace("_", " ")) for p in parts)
+
+
+def quantity_text(name: str, value: Any, stderr: Any = None) -> str:
+    """``oil stiffness 800 lb/in`` (``+/- stderr`` when given): the label, the value, the unit."""
+    m = re.fullmatch(r"(.*) \((.*)\)", label(name))
+    words, unit = (m.group(1), " " + m.group(2)) if m else (label(name), "")
+    err = f" +/- {fmt(stderr, name)}" if stderr is not None else ""
+    return f"{words} {fmt(value, name)}{err}{unit}"
+
+
+def _missing(sec: Section, what: str, why: str) -> Section:
+    sec.missing.append(what)
+    sec.add(Para(f"{what}: left out ({why}).", "missing"))
+    return sec
+
+
+# --- what the model predicts -------------------------------------------------------------
+
+def reach_rows(res: Any) -> list[list[Any]]:
+    """Per crank speed and added weight of a stroke-against-valve-angle sweep: the lowest and
+    highest stroke over the valve's travel, and the valve angles they are reached at."""
+    rows = []
+    for j, w in enumerate(res.added_weight_lb):
+        for n, f in enumerate(res.freq_cpm):
+            stroke = np.asarray(res.stroke_pp_in[0, j, :, n], dtype=float)
+            lo, hi = int(np.nanargmin(stroke)), int(np.nanargmax(stroke))
+            rows.append([f, w, stroke[lo], res.valve_deg[lo], stroke[hi], res.valve_deg[hi]])
+    return rows
+
+
+REACH_COLS = ("freq_cpm", "added_weight_lb", "reachable_low_pp_in", "valve_low_deg",
+              "reachable_high_pp_in", "valve_high_deg")
+
+
+def predictions(ctx: Context) -> Section:
+    sec = Section("summary-predictions", "What the model predicts")
+    maps: dict[str, tuple[Any, float]] = ctx.results.get("sweep.valve_map") or {}
+    if not maps:
+        return _missing(sec, "Stroke range of the valve", "no machine with a valve was swept")
+    for name, (res, closed_deg) in maps.items():
+        rows = reach_rows(res)
+        lo = min(rows, key=lambda r: r[2])
+        hi = max(rows, key=lambda r: r[4])
+        who = "the variable-stroke machine" if name == "variable" else f"machine {name}"
+        sec.add(Para(
+            f"With {who} on a beam spring of {fmt(res.spring_lb_in[0], 'spring_lb_in')} lb/in, "
+            f"the valve sets the stroke anywhere between its open-valve and closed-valve "
+            f"values: over the test crank speeds and added weights, from "
+            f"{fmt(lo[2], 'stroke_pp_in')} in p-p ({fmt(lo[0], 'freq_cpm')} cpm, "
+            f"{fmt(lo[1], 'added_weight_lb')} lb added) to {fmt(hi[4], 'stroke_pp_in')} in p-p "
+            f"({fmt(hi[0], 'freq_cpm')} cpm, {fmt(hi[1], 'added_weight_lb')} lb added).  The "
+            f"valve closes at {fmt(closed_deg, 'valve_deg')} deg; past that the stroke no "
+            "longer changes.", "finding"))
+        sec.add(table(f"Stroke range the valve reaches, {who}", REACH_COLS, rows,
+                      "lowest and highest stroke over the valve's whole travel, with the valve "
+                      "angle each is reached at; from the sweep of stroke against valve angle "
+                      "(Frequency sweeps)", f"summary.reach.{name}"))
+    thesis = ctx.results.get("thesis")
+    if thesis is not None:
+        h = thesis.summary().get("headline") or {}
+        sec.add(Para(
+            "The model reproduces the thesis's own theory: Table 4 (constant machine) within "
+            f"{fmt(h.get('table4_worst_stroke_error_in'), 'stroke_residual_in')} in of stroke "
+            f"and {fmt(h.get('table4_worst_accel_rel_error'), 'accel_rel_residual')} of "
+            "acceleration, Table 7 (the thesis's time integration of the variable machine) "
+            f"within {fmt(h.get('table7_worst_stroke_td_vs_thesis_in'), 'stroke_residual_in')} "
+            "in of stroke.  Where it disagrees with the measurements (below), the thesis's "
+            "theory disagrees with them too."))
+    return sec
+
+
+# --- where the model is wrong ------------------------------------------------------------
+
+def _misfit(c: Any) -> tuple[float, float | None]:
+    """The chosen model's misfit per reading (chi-square over the number of readings; 1 is
+    reading noise), as the diagnosis's own account states it."""
+    s = c.chi2_stroke / max(c.n_stroke, 1)
+    a = c.chi2_accel / c.n_accel if c.n_accel else None
+    return s, a
+
+
+def _machine_words(machine: str) -> str:
+    return {"constant": "Constant-stroke machine",
+            "variable": "Variable-stroke machine"}.get(machine, f"Machine {machine}")
+
+
+def model_errors(ctx: Context) -> Section:
+    sec = Section("summary-errors", "Where the model is wrong, and why")
+    diag = ctx.results.get("diagnose")
+    if diag is None:
+        return _missing(sec, "The diagnosis", "no measured data, or the diagnosis did not run")
+    sm = diag.summary()
+    sec.add(Para("Against the thesis's measurements (strokes read to 1/32 in, accelerations to "
+                 "0.25 g), each machine's linear model is compared with the same model plus "
+                 "each candidate cause; the cause named is the simplest that the data clearly "
+                 "prefer.  \"Rms log-ratio\" is the rms of ln(measured / model) of the "
+                 "accelerations: 0 is a perfect fit."))
+    for machine, d in sm.items():
+        md = diag.machines[machine]
+        b, g = d["baseline"], d["gain"]
+        text = (f"{_machine_words(machine)}: the linear model misses the measured strokes by "
+                f"{fmt(b['stroke_rms_in'], 'stroke_rms_in')} in rms")
+        if b.get("accel_log_rms") is not None:
+            text += (f" and the accelerations by an rms log-ratio of "
+                     f"{fmt(b['accel_log_rms'], 'accel_log_rms')}")
+        text += ".  "
+        best = d["best_effect"]
+        if best == "none":
+            text += ("No cause of the catalogue improves the fit by more than its extra "
+                     "parameters and the reading noise explain.")
+            sec.add(Para(text, "finding"))
+            continue
+        ch = md.chosen
+        glob = [e for e in ch.estimates if e.group is None]
+        fitted = "; ".join(quantity_text(e.name, e.value, e.stderr) for e in glob)
+        cm = ch.metrics()
+        text += (f"Named cause: {cause_words(best)}" + (f", fitted {fitted}" if fitted else "")
+                 + ".  With it, the stroke rms is "
+                 f"{fmt(cm['stroke_rms_in'], 'stroke_rms_in')} in (gain "
+                 f"x{fmt(g['stroke_rms_ratio'], 'stroke_rms_ratio')})")
+        if cm.get("accel_log_rms") is not None:
+            text += (f" and the acceleration rms log-ratio "
+                     f"{fmt(cm['accel_log_rms'], 'accel_log_rms')} (gain "
+                     f"x{fmt(g['accel_log_rms_ratio'], 'accel_log_rms_ratio')})")
+        text += (f"; left-one-speed-out, the stroke rms goes from "
+                 f"{fmt(b['cv_stroke_rms_in'], 'cv_stroke_rms_in')} to "
+                 f"{fmt(cm['cv_stroke_rms_in'], 'cv_stroke_rms_in')} in.")
+        sec.add(Para(text, "finding"))
+        if not d.get("decision_robust", True):
+            sec.add(Para("The choice is close: a score lies within its numerical tolerance of "
+                         "a threshold of the rule, so another computer's rounding may name "
+                         "another of the causes the data cannot separate.", "note"))
+        others = d.get("not_separable") or []
+        if others:
+            sec.add(Para("These data cannot tell it apart from "
+                         + "; ".join(cause_words(e) for e in others) + ".", "note"))
+        s_mis, a_mis = _misfit(ch)
+        unexplained = [f"the misfit left is {fmt(s_mis)} per stroke reading"
+                       + (f" and {fmt(a_mis)} per acceleration reading" if a_mis is not None
+                          else "")
+                       + " (chi-square per reading; reading noise alone gives 1)"]
+        if g.get("stroke_rms_ratio") is not None and abs(g["stroke_rms_ratio"] - 1.0) < 0.005:
+            unexplained.append("the named cause does not change the strokes at all")
+            by_stroke = min(d["candidates"], key=lambda c: c["stroke_rms_in"])
+            if by_stroke["stroke_rms_in"] < b["stroke_rms_in"]:
+                # an impact model's figures move with the machine's rounding (its score
+                # tolerance): named here, its numbers are in the diagnosis's tables
+                unexplained.append(
+                    f"of the candidates, {cause_words(by_stroke['effect'])} lowers the stroke "
+                    "rms most, but fits the readings as a whole worse (see the Diagnosis)")
+        at_bound = [e for e in ch.estimates if e.at_bound]
+        if at_bound:
+            unexplained.append(
+                "fitted at the edge of the allowed range (the data want more than it allows): "
+                + "; ".join(quantity_text(e.name, e.value)
+                            + (f" at {fmt(e.group, 'valve_deg')} deg" if e.group is not None
+                               else "") for e in at_bound))
+        above = _strokes_above_viscous(ctx, machine)
+        if above:
+            unexplained.append(f"{above} measured strokes are larger than any viscous damper "
+                               "in the valve can give (see Measured vs model)")
+        sec.add(Para("Not explained: " + "; ".join(unexplained) + ".", "note"))
+    return sec
+
+
+def _strokes_above_viscous(ctx: Context, machine: str) -> int:
+    """How many measured rows of ``machine`` the comparison marks as beyond any viscous
+    damper (their note)."""
+    thesis = ctx.results.get("thesis")
+    if thesis is None or machine != "variable":
+        return 0
+    rows = thesis.measured.summary().get("rows", [])
+    return sum(1 for r in rows if r.get("machine") == machine and r.get("note")
+               and r.get("stroke_bound_pp_in") is not None)
+
+
+# --- the valve program -------------------------------------------------------------------
+
+def _g(v: Any) -> str:
+    return f"{float(v):g}"
+
+
+def _program_rows(samples: list[dict[str, Any]], ramp_s: float) -> list[list[Any]]:
+    """The per-cycle samples nearest the start, quarter points and end of the ramp, and the
+    last one (the hold)."""
+    if not samples:
+        return []
+    t = np.array([s["t_s"] for s in samples])
+    picks: list[int] = []
+    for x in (0.0, 0.25, 0.5, 0.75, 1.0):
+        i = int(np.argmin(np.abs(t - x * ramp_s)))
+        if i not in picks:
+            picks.append(i)
+    if len(samples) - 1 not in picks:
+        picks.append(len(samples) - 1)
+    return [[samples[i]["t_s"], samples[i]["valve_deg"], samples[i]["target_pp_in"],
+             samples[i]["simulated_pp_in"]] for i in picks]
+
+
+def valve_program(ctx: Context, n_ramps: int) -> Section:
+    sec = Section("summary-program", "Which valve program to use")
+    found = [ctx.results[f"schedule.{n}"] for n in range(n_ramps)
+             if f"schedule.{n}" in ctx.results]
+    if not found:
+        return _missing(sec, "The valve program", "the valve schedule did not run")
+    for n, res in enumerate(found):
+        sm = res.summary()
+        t, naive = sm["target"], sm.get("naive") or {}
+        samples = sm.get("samples") or []
+        angles = [s["valve_deg"] for s in samples]
+        ramp = (f"from {_g(t['start'])} to {_g(t['end'])} in p-p over {_g(t['seconds'])} s at "
+                f"{fmt(sm['freq_cpm'], 'freq_cpm')} cpm, "
+                f"{fmt(sm['added_weight_lb'], 'added_weight_lb')} lb added")
+        text = f"{'Use the convex program' if n == 0 else 'Faster'}: to take the stroke {ramp}, "
+        if angles:
+            text += (f"it moves the valve from {fmt(angles[0], 'valve_deg')} deg to "
+                     f"{fmt(angles[-1], 'valve_deg')} deg "
+                     f"(fastest {fmt(sm['max_rate_deg_s'], 'max_rate_deg_s')} deg/s of the "
+                     f"{fmt(sm['rate_limit_deg_s'], 'rate_limit_deg_s')} deg/s the valve "
+                     "allows).  ")
+        text += ("Simulated end to end, its stroke follows the target within "
+                 f"{fmt(sm['rms_error_in'], 'rms_error_in')} in rms "
+                 f"({fmt(sm['rms_error_rel'], 'rms_error_rel')} of the end stroke; largest "
+                 f"error {fmt(sm.get('max_error_in'), 'max_error_in')} in)")
+        if naive:
+            text += ("; the naive program (the steady-state valve angle of each target "
+                     "stroke, limited to the slew rate) "
+                     f"{fmt(naive.get('rms_error_in'), 'rms_error_in')} in rms "
+                     f"({fmt(naive.get('rms_error_rel'), 'rms_error_rel')}; largest "
+                     f"{fmt(naive.get('max_error_in'), 'max_error_in')} in, fastest "
+                     f"{fmt(naive.get('max_rate_deg_s'), 'max_rate_deg_s')} deg/s)")
+        text += "."
+        sec.add(Para(text, "finding"))
+        for u in sm.get("unreachable") or []:
+            sec.add(Para("Out of reach: " + "; ".join(f"{label(k)} {fmt(v, k)}"
+                                                         for k, v in u.items())
+                         + "; the program holds the closest stroke it can reach.", "note"))
+        rows = _program_rows(samples, float(t["seconds"]))
+        if rows and n == 0:
+            sec.add(program_table(rows, ramp, n))
+    return sec
+
+
+def program_table(rows: list[list[Any]], ramp: str, n: int) -> Table:
+    return table(f"Valve program, stroke {ramp}",
+                 ("t_s", "valve_deg", "target_pp_in", "simulated_pp_in"), rows,
+                 "at the start, the quarter points and the end of the ramp, and the end of the "
+                 "hold; every shaking cycle is in the Valve schedule section",
+                 f"summary.program.{n}")
+
+
+def designer_summary(ctx: Context, n_ramps: int) -> Section:
+    """The opening section: three parts, each from the results the sections built."""
+    sec = Section("summary", "Summary for the designer")
+    for part in (predictions(ctx), model_errors(ctx), valve_program(ctx, n_ramps)):
+        sec.subsections.append(part)
+        sec.missing.extend(part.missing)
+    return sec
