@@ -59,7 +59,9 @@ EXAMPLES = readme_examples(README.read_text(encoding="utf-8"))
 
 def test_readme_has_examples_of_every_command() -> None:
     commands = {e.args[0] for e in EXAMPLES}
-    assert commands == {"sweep", "compare", "diagnose", "schedule", "report"}
+    assert commands == {"sweep", "compare", "diagnose", "schedule", "calibrate", "report"}
+    machines = [e for e in EXAMPLES if e.args[0] == "schedule" and "--machine" in e.args]
+    assert machines, "no example of `shakerctl schedule --machine NAME`"
 
 
 def _strip(text: str) -> str:
