@@ -182,7 +182,7 @@ def hostile_scenario(tmp_path: Path) -> Path:
 
 def test_every_section_present(built: tuple[Any, str, ReportParser]) -> None:
     result, html, p = built
-    assert list(p.sections) == ["contents-status", *SECTION_IDS]
+    assert list(p.sections) == ["summary", "contents-status", *SECTION_IDS]
     assert [s["id"] for s in result["sections"]] == list(SECTION_IDS)
     assert not result["warnings"], result["warnings"]
     for sid in SECTION_IDS:
@@ -283,6 +283,62 @@ def test_no_code_or_field_names(built: tuple[Any, str, ReportParser]) -> None:
         for row in t["shown"][:1]:  # the header
             bad = [h for h in row if field.search(h)]
             assert not bad, f"{t['key']}: field names in the header: {bad}"
+
+
+def _summary_text(html: str) -> str:
+    """The words of the designer's summary (the section before the contents)."""
+    chunk = html[html.index('id="summary"'):html.index('id="contents-status"')]
+    import html as _html
+
+    return _html.unescape(re.sub(r"<[^>]+>", " ", chunk))
+
+
+def test_summary_for_the_designer(built: tuple[Any, str, ReportParser]) -> None:
+    """The summary states the stroke range, the diagnosis and the valve program with the same
+    numbers as the report's own tables (and the sweep), in words, not field names."""
+    import numpy as np
+
+    from shakerctl.analyses.sweep import run_sweep
+    from shakerctl.model.scenario import load_scenario
+
+    _, html, p = built
+    text = _summary_text(html)
+    for part in ("What the model predicts", "Where the model is wrong, and why",
+                 "Which valve program to use"):
+        assert part in text
+    assert not re.search(r"\b[a-z0-9]+_[a-z0-9_]+\b", text), "field names in the summary"
+    # the stroke range: the lowest and highest stroke over the valve's travel, per speed
+    scn = load_scenario(None)
+    vg = scn.variable_grid
+    res = run_sweep(scn.variable, vg.freq_cpm, vg.spring_lb_in[:1], vg.added_weight_lb,
+                    valve_deg=np.linspace(0.0, scn.variable.valve.max_deg, 181))
+    reach = table_by_key(p, "summary.reach.variable")
+    assert len(reach["rows"]) == len(vg.freq_cpm) * len(vg.added_weight_lb)
+    cells = {(r[0], r[1]): r for r in reach["rows"]}
+    for j, w in enumerate(vg.added_weight_lb):
+        for n, f in enumerate(vg.freq_cpm):
+            row = cells[(fmt(f, "freq_cpm"), fmt(w, "added_weight_lb"))]
+            stroke = res.stroke_pp_in[0, j, :, n]
+            assert row[2] == fmt(stroke.min(), "stroke_pp_in")
+            assert row[4] == fmt(stroke.max(), "stroke_pp_in")
+    # the README's ramp: its numbers are the schedule section's
+    kv = _kv(table_by_key(p, "schedule.0.summary"))
+    assert f"within {kv['rms_error_in']} in rms ({kv['rms_error_rel']} of the end stroke" in text
+    naive = table_by_key(p, "schedule.0.naive")
+    assert "the naive program" in text and f"{naive['rows'][1][1]} in rms" in text
+    program = table_by_key(p, "summary.program.0")
+    samples = table_by_key(p, "schedule.0.samples")
+    first = dict(zip(samples["header"][0], samples["rows"][0], strict=True))
+    assert program["rows"][0][1] == first["valve_deg"]
+    assert f"moves the valve from {first['valve_deg']} deg" in text
+    # the diagnosis: named cause in words, its gain and what it leaves unexplained
+    for machine in ("constant", "variable"):
+        gain = _kv(table_by_key(p, f"diagnosis.{machine}.gain"))
+        assert f"x{gain['accel_log_rms_ratio']}" in text, machine
+    assert "acceleration gain error" in text and "oil compliance in series with the valve" in text
+    assert text.count("Not explained:") == 2
+    assert "the named cause does not change the strokes at all" in text
+    assert "edge of the allowed range" in text
 
 
 # --- escaping -------------------------------------------------------------------------------
@@ -527,3 +583,6 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> Non
     assert "no [constant], [variable] machine (its machines: hitch)" in html
     assert "Bode family against valve angle: hitch" in html
     assert html.count("<img") >= 2  # one Bode family per added weight of its grid
+    # the summary: the hitch machine's stroke range; the thesis-based parts left out
+    assert "Stroke range the valve reaches, machine hitch" in html
+    assert "The diagnosis: left out" in html and "The valve program: left out" in html

@@ -247,8 +247,10 @@ def test_report_boxes_fit(browser: Page) -> None:
 
 def test_figure_text_legible(browser: Page) -> None:
     """No two text elements of a figure overlap, and none runs past the figure's edge."""
-    figures = _figures(REPORT.read_text(encoding="utf-8"))
+    page = REPORT.read_text(encoding="utf-8")
+    figures = _figures(page)
     assert len(figures) >= 3
+    assert len(figures) == page.count("<img "), "every figure of the report is checked"
     report: list[str] = []
     for alt, svg in figures:
         overlaps, clipped, n = text_problems(browser, svg)

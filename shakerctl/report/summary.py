@@ -48,6 +48,10 @@ def quantity_text(name: str, value: Any, stderr: Any = None) -> str:
     return f"{words} {fmt(value, name)}{err}{unit}"
 
 
+def _thesis_machines(ctx: Context) -> bool:
+    return all(m in ctx.scenario.thesis for m in ("constant", "variable"))
+
+
 def _missing(sec: Section, what: str, why: str) -> Section:
     sec.missing.append(what)
     sec.add(Para(f"{what}: left out ({why}).", "missing"))
@@ -128,7 +132,9 @@ def model_errors(ctx: Context) -> Section:
     sec = Section("summary-errors", "Where the model is wrong, and why")
     diag = ctx.results.get("diagnose")
     if diag is None:
-        return _missing(sec, "The diagnosis", "no measured data, or the diagnosis did not run")
+        return _missing(sec, "The diagnosis", "no measured data, or the diagnosis did not run"
+                        if _thesis_machines(ctx) else "it is built on the thesis's two "
+                        "machines, which this scenario does not have")
     sm = diag.summary()
     sec.add(Para("Against the thesis's measurements (strokes read to 1/32 in, accelerations to "
                  "0.25 g), each machine's linear model is compared with the same model plus "
@@ -242,7 +248,10 @@ def valve_program(ctx: Context, n_ramps: int) -> Section:
     found = [ctx.results[f"schedule.{n}"] for n in range(n_ramps)
              if f"schedule.{n}" in ctx.results]
     if not found:
-        return _missing(sec, "The valve program", "the valve schedule did not run")
+        return _missing(sec, "The valve program", "the valve schedule did not run"
+                        if _thesis_machines(ctx) else "the report schedules the thesis's "
+                        "variable machine, which this scenario does not have; shakerctl "
+                        "schedule --machine NAME schedules one of its own")
     for n, res in enumerate(found):
         sm = res.summary()
         t, naive = sm["target"], sm.get("naive") or {}
