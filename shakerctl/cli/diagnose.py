@@ -1,4 +1,5 @@
-"""`shakerctl diagnose DATA.csv [--scenario FILE] [--json]`: name what the model gets wrong."""
+"""`shakerctl diagnose DATA.csv [--scenario FILE] [--json] [--save FILE.toml]`: name what the
+model gets wrong; ``--save`` writes the scenario with the fitted models (``[fitted.MACHINE]``)."""
 
 from __future__ import annotations
 
@@ -9,12 +10,13 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors
+from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors, path_value
 from shakerctl.errors import InputError
 
 if TYPE_CHECKING:
-    from shakerctl.analyses.diagnose.result import MachineDiagnosis
+    from shakerctl.analyses.diagnose.result import Diagnosis, MachineDiagnosis
     from shakerctl.analyses.measured import MeasuredData
+    from shakerctl.model.scenario import Scenario
 
 DataArg = Annotated[
     Path | None,
@@ -74,10 +76,18 @@ def diagnose(
     max_rows: Annotated[int | None, typer.Option(
         "--max-rows", min=1, help="Largest data file diagnosed, in rows (default: the limit in "
                                   "docs/scenario-format.md).")] = None,
+    save: Annotated[Path | None, typer.Option(
+        "--save", parser=path_value, metavar="FILE.toml",
+        help="Write the scenario with the fitted models ([fitted.MACHINE] tables), for "
+             "--scenario of every command.")] = None,
 ) -> None:
     """Find what the baseline gets wrong in measured data, name the cause, measure the gain."""
     from shakerctl.cli.progress import steps
 
+    if save is not None:
+        from shakerctl.io import check_out_file
+
+        check_out_file(save, "--save")
     with steps("Loading the model libraries") as step:
         from shakerctl.analyses.diagnose import diagnose as run
         from shakerctl.io import dumps
@@ -108,6 +118,9 @@ def diagnose(
                 one = MeasuredData(measured.path, {name: d})
                 parts[name] = run(one, sc, effects=plan[name]).machines[name]
             result = Diagnosis(measured.path, str(sc.source), parts)
+        if save is not None:
+            step(f"Writing {save}")
+            _save(result, sc, Path(data), save)
     if json:
         echo_json(dumps(result.summary()))
         return
@@ -116,6 +129,24 @@ def diagnose(
         console.print(_machine_table(md), crop=False)
     console.print()
     console.print(result.report(), markup=False, crop=False, overflow="ignore", soft_wrap=True)
+
+
+def _save(result: Diagnosis, sc: Scenario, data: Path, out: Path) -> None:
+    """Write the scenario ``sc`` with the fitted models of ``result`` to ``out``, atomically
+    (its text kept; the data file named relative to ``out`` with its SHA-256)."""
+    import hashlib
+
+    from shakerctl.io import write_atomic
+    from shakerctl.model.fitted_toml import FittedSource, relative_to, saved_text
+
+    try:
+        digest = hashlib.sha256(data.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise InputError(f"cannot read the data file: {exc.strerror or exc}",
+                         path=str(data)) from None
+    source = FittedSource(relative_to(data, out.resolve().parent), digest)
+    models = {name: md.fitted_model(source) for name, md in result.machines.items()}
+    write_atomic(out, saved_text(sc.text, sc.source, out, models))
 
 
 def _machine_table(md: MachineDiagnosis) -> Table:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from shakerctl.errors import InputError
 from shakerctl.io import read_user_text
+from shakerctl.model.fitted_toml import FittedModel, load_fitted
 from shakerctl.model.machine import Grid, NetworkMachine
 from shakerctl.model.network_toml import load_networks
 from shakerctl.model.params import ConstantMachine, ValveParams, VariableMachine
@@ -64,7 +65,7 @@ _DATA: Schema = {
     "theory_variable": ("path", None, False),
 }
 _SECTIONS = {"constant": _CONSTANT, "variable": _VARIABLE, "measurement": _MEASUREMENT,
-             "data": _DATA, "machines": {}}
+             "data": _DATA, "machines": {}, "fitted": {}}
 #: every numeric scenario key (dotted) and the range it is checked against
 NUMERIC_KEYS: dict[str, str] = {
     f"{prefix}{key}": rng
@@ -95,7 +96,9 @@ class Scenario:
 
     ``constant`` and ``variable`` are the thesis's two machines in their parameter form
     (``[constant]``, ``[variable]``); ``networks`` the machines given as networks
-    (``[machines.NAME]``).  A file holds either or both.
+    (``[machines.NAME]``).  A file holds either or both.  ``fitted_models`` are the models
+    ``shakerctl diagnose --save`` wrote (``[fitted.MACHINE]``, :mod:`.fitted_toml`);
+    ``text`` is the file's text.
     """
 
     name: str
@@ -107,6 +110,12 @@ class Scenario:
     source: Path
     networks: dict[str, NetworkMachine] = field(default_factory=dict)
     network_grids: dict[str, Grid] = field(default_factory=dict)
+    fitted_models: dict[str, FittedModel] = field(default_factory=dict)
+    text: str = field(default="", repr=False)
+
+    def fitted(self, machine: str) -> FittedModel | None:
+        """The saved fitted model of ``machine`` (``[fitted.MACHINE]``), None without one."""
+        return self.fitted_models.get(machine)
 
     @property
     def constant(self) -> ConstantMachine:
@@ -222,6 +231,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         grids["variable"] = Grid(v["spring_lb_in"], v["added_weight_lb"], v["freq_cpm"],
                                  v["valve_deg"])
     networks, network_grids = load_networks(raw.get("machines", {}), p, text, set(thesis))
+    fitted = load_fitted(raw.get("fitted", {}), p, text, (*thesis, *networks))
     return Scenario(
         name=t["name"],
         notes=t.get("notes", ""),
@@ -232,4 +242,6 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         source=p.resolve(),
         networks=networks,
         network_grids=network_grids,
+        fitted_models=fitted,
+        text=text,
     )

@@ -89,6 +89,10 @@ from shakerctl.solvers.dynamics import Model, fastest_rates
 
 EffectArg = Effect | Sequence[Effect] | None
 FArray = NDArray[np.float64]
+#: a Floquet multiplier of modulus below ``1 + STABLE_TOL`` counts as inside the unit circle
+#: (the shooting's own test); a linear model's multipliers lie strictly inside when its poles
+#: are in the left half-plane
+STABLE_TOL = 1e-4
 
 
 @dataclass(frozen=True)
@@ -138,12 +142,24 @@ class SteadyReadings:
     v_rel_amp_in_s: FArray
     periodic: NDArray[np.bool_]
     method: tuple[str, ...]
+    #: largest modulus of the period-1 orbit's Floquet multipliers per point (NaN where no
+    #: orbit converged): from the shooting's monodromy, for a linear model ``exp(T max Re p)``
+    #: over its poles ``p`` (``T`` the period)
+    floquet_max_abs: FArray = field(default_factory=lambda: np.empty(0))
+
+    @property
+    def stable(self) -> tuple[bool | None, ...]:
+        """Per point: the period-1 orbit is asymptotically stable (every Floquet multiplier
+        inside the unit circle, to the shooting's 1e-4); None where no orbit converged."""
+        return tuple(None if not np.isfinite(m) else bool(m < 1.0 + STABLE_TOL)
+                     for m in self.floquet_max_abs.tolist())
 
     def summary(self) -> dict[str, Any]:
         return {"freq_cpm": self.freq_cpm.tolist(), "stroke_pp_in": self.stroke_pp_in.tolist(),
                 "accel_0p_in_s2": self.accel_0p_in_s2.tolist(),
                 "accel_0p_raw_in_s2": self.accel_0p_raw_in_s2.tolist(),
-                "periodic": self.periodic.tolist(), "method": list(self.method)}
+                "periodic": self.periodic.tolist(), "method": list(self.method),
+                "stable": list(self.stable)}
 
 
 def steady_state(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
@@ -224,7 +240,8 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
         lin = _hb.linear_periodic(model, omega, measurement)
         vr = lin["v_rel_amp"]
         out = SteadyReadings(freq, lin["stroke"], lin["accel"], lin["accel_raw"], vr,
-                             np.ones(b, bool), ("frequency-domain",) * b)
+                             np.ones(b, bool), ("frequency-domain",) * b,
+                             _linear_floquet(model, omega))
         states: list[SteadyState] = []
         if signals:
             m = lin["x_beam"].shape[1]
@@ -246,6 +263,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     raw = np.full(b, np.nan)
     vamp = np.full(b, np.nan)
     good = np.zeros(b, bool)
+    floquet = np.full(b, np.nan)
     methods = ["shooting"] * b
     states = []
     sig: dict[int, tuple[FArray, FArray, FArray, int, int, int]] = {}
@@ -255,6 +273,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
         stroke[ix], accel[ix], raw[ix], vamp[ix] = (part["stroke"], part["accel"],
                                                     part["accel_raw"], part["v_rel_amp"])
         good[ix] = part["periodic"]
+        floquet[ix] = part["floquet_max_abs"]
         for j, i in enumerate(map(int, ix)):
             methods[i] = "shooting" if part["periodic"][j] else "cycles-median"
             if signals:
@@ -262,7 +281,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
                           int(part["n_cycles"][j]), n, int(part["iterations"]))
     if not model.has_valve:
         vamp[:] = np.nan
-    out = SteadyReadings(freq, stroke, accel, raw, vamp, good.copy(), tuple(methods))
+    out = SteadyReadings(freq, stroke, accel, raw, vamp, good.copy(), tuple(methods), floquet)
     if signals:
         for i in range(b):
             sx, sa, sf, ncyc, n_steps, iters = sig[i]
@@ -272,6 +291,24 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
                                       bool(good[i]), methods[i], ncyc,
                                       {"n_steps": n_steps, "newton_iterations": iters}))
     return out, states
+
+
+def _floquet(mono: FArray, converged: NDArray[np.bool_]) -> FArray:
+    """The largest Floquet multiplier modulus of each converged orbit (NaN elsewhere)."""
+    out = np.full(converged.shape, np.nan)
+    ok = np.flatnonzero(converged & np.all(np.isfinite(mono), axis=(1, 2)))
+    if ok.size:
+        out[ok] = np.abs(np.linalg.eigvals(mono[ok])).max(axis=1)
+    return out
+
+
+def _linear_floquet(model: Model, omega: FArray) -> FArray:
+    """``exp(T max Re p)`` over the poles ``p`` of a linear model, per point (``T = 2 pi / w``):
+    the largest modulus of the Floquet multipliers ``exp(p T)`` of its periodic response."""
+    a, _ = (model.rigid if model.rigid is not None else model).linear_matrices()
+    poles = np.linalg.eigvals(np.moveaxis(a, -1, 0))
+    with np.errstate(over="ignore"):
+        return np.asarray(np.exp(poles.real.max(axis=1) * 2.0 * np.pi / omega))
 
 
 def _take_guess(guess: dict[str, FArray], ix: NDArray[np.intp]) -> dict[str, FArray]:
@@ -296,6 +333,7 @@ def _solve_nonlinear(model: Model, omega: FArray, guess: dict[str, FArray], n_st
     out: dict[str, Any] = {k: np.full(b, np.nan) for k in ("stroke", "accel", "accel_raw",
                                                             "v_rel_amp")}
     out.update(periodic=good.copy(), n_cycles=np.ones(b, int), iterations=orb.iterations,
+               floquet_max_abs=_floquet(orb.mono, orb.converged),
                x_beam=[np.empty(0)] * b, a_beam=[np.empty(0)] * b, a_filt=[np.empty(0)] * b)
     if np.any(good):
         gi = np.flatnonzero(good)

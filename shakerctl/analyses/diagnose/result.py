@@ -14,6 +14,8 @@ from shakerctl.analyses.diagnose.fit import ParamEstimate, Problem
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from shakerctl.model.fitted_toml import FittedModel, FittedSource
+
 Arr = NDArray[np.float64]
 
 
@@ -113,6 +115,40 @@ class MachineDiagnosis:
     def undecided(self) -> tuple[str, ...]:
         """Candidates the data cannot separate from the named one (the named one first)."""
         return self.decision.tied
+
+    def fitted_model(self, source: FittedSource) -> FittedModel:
+        """The chosen model as saved in a scenario's ``[fitted.MACHINE]`` table.
+
+        The physical effect of the chosen candidate (``X`` of ``X+sensor_gain``; none for the
+        baseline and ``sensor_gain``) with its parameters' values and standard errors, the
+        reading-only acceleration gain where the model has one, the per-angle parameter, the
+        beam damping ratio and the data file ``source``.
+        """
+        from shakerctl.effects import EFFECTS
+        from shakerctl.model.fitted_toml import Estimate, FittedModel, PerAngle
+
+        ch = self.chosen
+        base = self.best_effect.split("+", 1)[0]
+        glob = {e.name: Estimate(e.value, e.stderr) for e in ch.estimates if e.group is None}
+        effects, estimates = [], {}
+        if base in EFFECTS:
+            names = EFFECTS[base].param_bounds
+            estimates[base] = {k: glob.get(k, Estimate(ch.params[k])) for k in names}
+            effects.append(EFFECTS[base].from_params({k: e.value
+                                                      for k, e in estimates[base].items()}))
+        gain = None
+        if "accel_gain" in ch.params:
+            gain = glob.get("accel_gain", Estimate(ch.params["accel_gain"]))
+        local = [e for e in ch.estimates if e.group is not None]
+        per = None
+        if local:
+            errs = [e.stderr for e in local]
+            known = [float(x) for x in errs if x is not None and np.isfinite(x)]
+            per = PerAngle(local[0].name, tuple(float(e.group or 0.0) for e in local),
+                           tuple(e.value for e in local),
+                           tuple(known) if len(known) == len(errs) else None)
+        return FittedModel(self.machine, self.best_effect, tuple(effects), estimates,
+                           float(self.beam_damping_ratio), source, gain, per)
 
     def summary(self) -> dict[str, Any]:
         return {"best_effect": self.best_effect,
