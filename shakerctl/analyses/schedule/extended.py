@@ -3,7 +3,9 @@
 The schedule is planned on the network's envelope model, or, for a fluid compliance (the Maxwell
 element, a linear effect), on its Maxwell envelope (:mod:`.maxwell`); here it is played into the
 equations of motion of :mod:`shakerctl.solvers.dynamics` with an effect of the catalogue (the
-one ``shakerctl diagnose`` chooses for the scenario's measured data, or one given explicitly),
+one ``shakerctl diagnose`` chose for the scenario's measured data -- read from the scenario's
+``[fitted.MACHINE]`` table when ``diagnose --save`` wrote one, else by running the diagnosis --
+or one given explicitly),
 an independent check that shows what any model mismatch costs.  Those equations use velocity-level
 states (no state contains the damper coefficient), so a time-varying coefficient is exact: the
 coefficient of the one-point batch model is updated at every evaluation.
@@ -45,9 +47,19 @@ MAX_PREROLL_S = 6.0
 def chosen_effect(scenario: Scenario, machine: str) -> tuple[Any, float, str]:
     """The extended model ``diagnose`` chooses for the scenario's measured data of ``machine``.
 
+    The scenario's saved fit (``[fitted.MACHINE]``, :meth:`Scenario.fitted`) when it has one:
+    no diagnosis is run (a warning when the scenario's measured file is not the one fitted).
+    Without one, the diagnosis of the scenario's measured data is run (about 15-30 s).
+
     Returns ``(effect or None, beam_damping_ratio, name)``; raises :class:`InputError` when the
     diagnosis is not available or fails.
     """
+    fm = scenario.fitted(machine)
+    if fm is not None:
+        _check_source(scenario, fm.source.sha256)
+        name = (fm.model if fm.is_extended or fm.model == "none"
+                else f"{fm.model} (reading only; dynamics unchanged)")
+        return fm.effect, fm.beam_damping_ratio, name
     path = scenario.data.get("measured")
     if path is None:
         raise InputError("--model extended: the scenario names no measured data "
@@ -80,6 +92,25 @@ def chosen_effect(scenario: Scenario, machine: str) -> tuple[Any, float, str]:
         raise InputError(
             "--model extended: the extended model chosen by `shakerctl diagnose` is not "
             f"available ({type(exc).__name__}: {exc}); use --model linear") from None
+
+
+def _check_source(scenario: Scenario, sha256: str) -> None:
+    """Warn when the scenario's measured data file is not the one the saved fit came from."""
+    import hashlib
+
+    from shakerctl.errors import warn_input
+
+    path = scenario.data.get("measured")
+    if path is None:
+        return
+    try:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return
+    if digest != sha256:
+        warn_input("the saved fitted model came from another data file than data.measured "
+                   "(SHA-256 differs); using the saved fit", path=str(scenario.source),
+                   key="fitted")
 
 
 def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
