@@ -1,12 +1,15 @@
 """``shakerctl sweep``: frequency sweeps, a table of stroke / acceleration / phase, Bode families.
 
-Thin: options are parsed here, the numbers come from :func:`shakerctl.analyses.sweep.run_sweep`.
+Thin: options are parsed here, the numbers come from :func:`shakerctl.analyses.sweep.run_sweep`,
+and for a machine with a fitted model that has effects (``[fitted.MACHINE]``, written by
+``shakerctl diagnose --save``) from :func:`shakerctl.analyses.extended_sweep.run_extended_sweep`
+(the extended model's periodic steady states beside the linear sweep).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
@@ -25,6 +28,7 @@ from shakerctl.errors import InputError
 from shakerctl.io import dumps
 
 if TYPE_CHECKING:
+    from shakerctl.analyses.extended_sweep import ExtendedSweepResult
     from shakerctl.analyses.sweep import SweepResult
 
 DEFAULT_FREQ = "100:800:701"
@@ -102,6 +106,10 @@ def sweep(
                                     "docs/scenario-format.md); checked before any work.")] = None,
     json_out: JsonOpt = False,
     scenario: ScenarioOpt = None,
+    model: Annotated[str, typer.Option(
+        "--model", help="auto: the extended model beside the linear one where the scenario "
+                        "has a fitted model with effects ([fitted.MACHINE]), else linear; "
+                        "linear: the linear sweep only.")] = "auto",
 ) -> None:
     """Frequency sweep: stroke (p-p), acceleration (0-p) and phase over a grid; Bode families."""
     import numpy as np
@@ -117,6 +125,8 @@ def sweep(
         split_freq_unit,
     )
 
+    if model not in ("auto", "linear"):
+        raise InputError(f"--model: expected auto or linear, got {model!r}")
     for value, what in ((freq, "--freq"), (spring, "--spring"), (weight, "--weight"),
                         (damping, "--damping"), (valve, "--valve"), (fig_format, "--fig-format")):
         nonempty(value, what)
@@ -173,6 +183,10 @@ def sweep(
                          "has none")
     if out is not None:
         check_out_dir(out)
+    fitted = sc.fitted(machine) if model == "auto" else None
+    if fitted is not None and fitted.is_extended:
+        _extended(sc, machine, fitted, freqs, springs, weights, kwargs, out, formats, json_out)
+        return
     from shakerctl.analyses.sweep import run_sweep  # python-control: after the checks
 
     res = run_sweep(mach, freqs, springs, weights, **kwargs)
@@ -198,3 +212,79 @@ def sweep(
     console.print(_table(res))
     for p in written:
         console.print(f"wrote {p}")
+
+
+def _extended(sc: Any, machine: str, fitted: Any, freqs: Any, springs: Any, weights: Any,
+              kwargs: dict[str, Any], out: Path | None, formats: list[str],
+              json_out: bool) -> None:
+    """The sweep of a machine with a fitted extended model: linear and extended records,
+    the CSV and the overlaid Bode families."""
+    from shakerctl.analyses.extended_sweep import run_extended_sweep
+    from shakerctl.analyses.extended_sweep_plot import plot_bode
+    from shakerctl.analyses.sweep import save_figure
+    from shakerctl.io import output_set, write_atomic
+
+    mach = sc.machine(machine)
+    res = run_extended_sweep(mach, fitted, sc.measurement, freqs, springs, weights, **kwargs)
+    written: list[Path] = []
+    if out is not None:
+        family = "valve" if "valve_deg" in kwargs else ("damping" if mach.has_valve
+                                                        else "configs")
+        names = [f"sweep_{machine}_extended.csv"]
+        with output_set(out) as stage:
+            write_atomic(stage / names[0], res.to_csv())
+            for f in formats:
+                for i in range(res.shape[0] if mach.has_valve else 1):
+                    for j in range(res.shape[1] if mach.has_valve else 1):
+                        tag = ("" if not mach.has_valve else
+                               f"_K{res.linear.spring_lb_in[i]:g}"
+                               f"_W{res.linear.added_weight_lb[j]:g}")
+                        names.append(f"bode_{machine}_{family}{tag}_extended.{f}")
+                        save_figure(plot_bode(res, spring_index=i, weight_index=j),
+                                    stage / names[-1])
+        written = [out / n for n in names]
+    if json_out:
+        echo_json(dumps(res.summary()))
+        return
+    console = Console(highlight=False)
+    console.print(_extended_table(res))
+    for p in written:
+        console.print(f"wrote {p}")
+
+
+def _extended_table(res: ExtendedSweepResult) -> Table:
+    """A few frequencies of the linear and extended strokes side by side."""
+    c = res.counts()
+    table = Table(title=f"{res.linear.machine} machine, extended model {c['model']}: "
+                        f"{c['points']} grid points, {c['periodic']} periodic, {c['stable']} "
+                        f"stable, {c['unstable']} unstable orbits, {c['jumps']} jumps "
+                        f"({c['solve_s']:.1f} s)")
+    for name in ("freq", "K", "W", "valve", "C", "linear stroke", "extended stroke",
+                 "method", "stable"):
+        table.add_column(name, justify="right")
+    nk, nw, nd, nf = res.shape
+    fi = _shown_freq_indices(res.linear)
+    lin = res.linear
+    st = res.stable
+    rows = 0
+    for i in range(nk):
+        for j in range(nw):
+            for m in range(nd):
+                for n in fi:
+                    if rows >= _MAX_ROWS * 4:
+                        break
+                    rows += 1
+                    ix = (i, j, m, n)
+                    table.add_row(f"{lin.freq_cpm[n]:.1f}", f"{lin.spring_lb_in[i]:g}",
+                                  f"{lin.added_weight_lb[j]:g}",
+                                  "-" if lin.valve_deg is None else f"{lin.valve_deg[m]:g}",
+                                  "-" if lin.damping_lb_s_in is None
+                                  else f"{lin.damping_lb_s_in[m]:.4g}",
+                                  f"{lin.stroke_pp_in[ix]:.4f}",
+                                  f"{res.stroke_pp_in[ix]:.4f}" + (" jump" if res.jump[ix]
+                                                                   else ""),
+                                  str(res.method[ix]), "-" if st[ix] is None else str(st[ix]))
+    table.caption = ("units: freq cpm, K lb/in, W lb, valve deg, C lb-s/in, stroke in p-p; "
+                     "--json or --out DIR gives every point")
+    table.caption_justify = "left"
+    return table
