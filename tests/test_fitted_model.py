@@ -1,0 +1,152 @@
+"""The fitted model saved in a scenario (``[fitted.MACHINE]``): written by ``diagnose --save``,
+read and validated by ``load_scenario``, used by ``schedule --model extended`` and ``sweep``
+without fitting again."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from shakerctl.analyses.schedule import extended
+from shakerctl.cli.app import app
+from shakerctl.effects import Clearance, FluidCompliance
+from shakerctl.errors import InputError
+from shakerctl.model.fitted_toml import Estimate, FittedModel, FittedSource, PerAngle, saved_text
+from shakerctl.model.scenario import default_scenario_path, load_scenario
+
+SC = load_scenario()
+DATA = SC.data["measured"]
+SHA = hashlib.sha256(DATA.read_bytes()).hexdigest()
+
+
+def _models() -> dict[str, FittedModel]:
+    src = FittedSource("data.csv", SHA)
+    con = FittedModel("constant", "clearance+sensor_gain", (Clearance(0.0312, 31600.0),),
+                      {"clearance": {"gap_in": Estimate(0.0312, 0.004),
+                                     "contact_stiffness_lb_in": Estimate(31600.0, 5200.0)}},
+                      0.02, src, Estimate(1.31, 0.04))
+    var = FittedModel("variable", "fluid_compliance", (FluidCompliance(420.5),),
+                      {"fluid_compliance": {"hydraulic_stiffness_lb_in": Estimate(420.5)}},
+                      0.035, src, None,
+                      PerAngle("damping_lb_s_in", (0.0, 60.0), (0.98, 2.7), (0.01, 0.2)))
+    return {"constant": con, "variable": var}
+
+
+def _save(tmp_path: Path, models: dict[str, FittedModel] | None = None) -> Path:
+    out = tmp_path / "fitted.toml"
+    out.write_text(saved_text(SC.text, SC.source, out, models or _models()), encoding="utf-8")
+    return out
+
+
+def test_round_trip_values_errors_hash(tmp_path: Path) -> None:
+    sc = load_scenario(_save(tmp_path))
+    con, var = sc.fitted("constant"), sc.fitted("variable")
+    assert con is not None and var is not None
+    assert con.effects == (Clearance(0.0312, 31600.0),)
+    assert con.estimates["clearance"]["gap_in"] == Estimate(0.0312, 0.004)
+    assert con.estimates["clearance"]["contact_stiffness_lb_in"].stderr == 5200.0
+    assert con.accel_gain == Estimate(1.31, 0.04)
+    assert con.beam_damping_ratio == 0.02 and con.model == "clearance+sensor_gain"
+    assert con.source == FittedSource("data.csv", SHA)
+    assert var.effects == (FluidCompliance(420.5),) and var.accel_gain is None
+    assert var.estimates["fluid_compliance"]["hydraulic_stiffness_lb_in"].stderr is None
+    assert var.per_angle == PerAngle("damping_lb_s_in", (0.0, 60.0), (0.98, 2.7), (0.01, 0.2))
+    # the input's keys survive, and its data files still resolve from the new directory
+    assert sc.variable == SC.variable and sc.constant == SC.constant
+    assert sc.data == SC.data
+    text = (tmp_path / "fitted.toml").read_text(encoding="utf-8")
+    assert "# M1, crankshaft housing and internal parts (printed)" in text
+    # saving the saved file again replaces its fitted tables instead of adding more
+    again = tmp_path / "again.toml"
+    again.write_text(saved_text(sc.text, sc.source, again, {"constant": con}), "utf-8")
+    sc2 = load_scenario(again)
+    assert sc2.fitted("variable") is None and sc2.fitted("constant") == con
+
+
+def test_default_scenario_has_no_fit() -> None:
+    assert SC.fitted("variable") is None and SC.fitted_models == {}
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ("[fitted.constant.effects.clearance]", "[fitted.constant.effects.backlash]",
+     "fitted.constant.effects.backlash"),
+    ("gap_in = {", "gap_mm = {", "fitted.constant.effects.clearance.gap_mm"),
+    ("gap_in = { value = 0.0312", "gap_in = { value = nan",
+     "fitted.constant.effects.clearance.gap_in"),
+    ("beam_damping_ratio = 0.02", "beam_damping_ratio = inf",
+     "fitted.constant.beam_damping_ratio"),
+    ("[fitted.variable]", "[fitted.hitch]", "fitted.hitch"),
+])
+def test_bad_fitted_table_is_one_message(tmp_path: Path, old: str, new: str, key: str) -> None:
+    p = _save(tmp_path)
+    text = p.read_text(encoding="utf-8")
+    assert old in text
+    p.write_text(text.replace(old, new, 1), encoding="utf-8")
+    with pytest.raises(InputError) as exc:
+        load_scenario(p)
+    assert exc.value.key == key and exc.value.path == str(p)
+    assert exc.value.line is not None
+    res = CliRunner().invoke(app, ["sweep", "--scenario", str(p), "--freq", "400"])
+    assert res.exit_code == 2 and key in res.output and str(p) in res.output
+
+
+def test_schedule_uses_the_saved_fit_without_diagnosis(tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    import shakerctl.analyses.diagnose as diag
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the diagnosis was run")
+
+    monkeypatch.setattr(diag, "diagnose", refuse)
+    sc = load_scenario(_save(tmp_path))
+    effect, zeta, name = extended.chosen_effect(sc, "variable")
+    assert effect == FluidCompliance(420.5) and zeta == 0.035 and name == "fluid_compliance"
+    # the fallback (no saved fit) runs the diagnosis: here the refusing stand-in
+    with pytest.raises(InputError, match="the diagnosis was run"):
+        extended.chosen_effect(SC, "variable")
+    from shakerctl.analyses.schedule import schedule
+
+    res = schedule((0.3, 1.2, 6.0), freq_cpm=408.0, scenario=sc, model="extended")
+    assert res.model_detail["effect"] == "fluid_compliance"
+    assert res.model_detail["params"] == {
+        "fluid_compliance": {"hydraulic_stiffness_lb_in": 420.5}}
+    assert res.model_detail["beam_damping_ratio"] == 0.035
+    assert all(math.isfinite(float(v)) for v in res.cycle_simulated_pp_in)
+
+
+@pytest.mark.slow
+def test_diagnose_save_then_every_command(tmp_path: Path) -> None:
+    out = tmp_path / "sub" / "fitted.toml"
+    run = CliRunner().invoke
+    res = run(app, ["diagnose", "--save", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    sc = load_scenario(out)
+    for machine in ("constant", "variable"):
+        fm = sc.fitted(machine)
+        assert fm is not None and fm.model == doc[machine]["best_effect"]
+        assert fm.source.sha256 == SHA
+        assert (out.parent / fm.source.data).resolve() == DATA.resolve()
+        chosen = next((c for c in doc[machine]["candidates"]
+                       if c["effect"] == fm.model), None)
+        if chosen is not None:
+            for est in fm.estimates.values():
+                for k, e in est.items():
+                    assert e.value == pytest.approx(chosen["params"][k], rel=1e-12)
+            if fm.accel_gain is not None:
+                assert fm.accel_gain.value == pytest.approx(chosen["params"]["accel_gain"])
+    assert default_scenario_path().read_text(encoding="utf-8").splitlines()[0] in \
+        out.read_text(encoding="utf-8")
+    for args in (["sweep", "--freq", "300:600:7"],
+                 ["sweep", "--machine", "constant", "--freq", "400"],
+                 ["compare"],
+                 ["schedule", "--ramp", "0.3:1.2:6", "--model", "extended"],
+                 ["report", "--section", "models", "--out", str(tmp_path / "r.html")],
+                 ["diagnose", "--json"]):
+        res = run(app, [*args, "--scenario", str(out)])
+        assert res.exit_code == 0, (args, res.output)
