@@ -37,6 +37,7 @@ from shakerctl.analyses.sweep import SweepResult, run_sweep
 from shakerctl.errors import InputError
 from shakerctl.model.fitted_toml import FittedModel
 from shakerctl.model.machine import AnyMachine
+from shakerctl.model.params import ConstantMachine, Plant, VariableMachine
 from shakerctl.model.scenario import MeasurementModel
 
 Arr = NDArray[np.float64]
@@ -144,7 +145,7 @@ class ExtendedSweepResult:
                 "periodic": int(self.periodic.sum()),
                 "stable": int(np.sum(st == True)),  # noqa: E712 (object array)
                 "unstable": int(np.sum(st == False)),  # noqa: E712
-                "not_computed": int(np.sum(np.equal(st, None))),
+                "not_computed": int(sum(x is None for x in st.ravel().tolist())),
                 "jumps": int(self.jump.sum()), "solve_s": self.solve_s}
 
 
@@ -176,14 +177,15 @@ def run_extended_sweep(machine: AnyMachine, fitted: FittedModel,
 
     from shakerctl.solvers.steady import steady_states
 
-    if not hasattr(machine, "beam_damping_ratio"):
+    if not isinstance(machine, ConstantMachine | VariableMachine):
         raise InputError(f"the extended model's equations take the thesis's machines; "
                          f"{machine.name!r} is a network")
-    mach = dataclasses.replace(machine, beam_damping_ratio=fitted.beam_damping_ratio)
+    mach: ConstantMachine | VariableMachine = dataclasses.replace(
+        machine, beam_damping_ratio=fitted.beam_damping_ratio)
     lin = run_sweep(mach, freq_cpm, spring_lb_in, added_weight_lb,
                     damping_lb_s_in=damping_lb_s_in, valve_deg=valve_deg)
     nk, nw, nd, nf = lin.shape
-    plants = [mach.plant(float(k), float(w)) for k in lin.spring_lb_in
+    plants: list[Plant] = [mach.plant(float(k), float(w)) for k in lin.spring_lb_in
               for w in lin.added_weight_lb]
     per_point = [p for p in plants for _ in range(nd * nf)]
     freq = np.tile(lin.freq_cpm, nk * nw * nd)
