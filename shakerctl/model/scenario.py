@@ -20,6 +20,7 @@ from pathlib import Path
 
 from shakerctl.errors import InputError
 from shakerctl.io import read_user_text
+from shakerctl.model.fitted_toml import FittedModel, load_fitted
 from shakerctl.model.machine import Grid, NetworkMachine
 from shakerctl.model.network_toml import load_networks
 from shakerctl.model.params import ConstantMachine, ValveParams, VariableMachine
@@ -67,7 +68,7 @@ _DATA: Schema = {
 #: accelerometer chain recorded both machines): "shared" fits one acceleration gain to all
 _DIAGNOSE: Schema = {"accelerometer_chain": ("str", None, False)}
 _SECTIONS = {"constant": _CONSTANT, "variable": _VARIABLE, "measurement": _MEASUREMENT,
-             "data": _DATA, "machines": {}, "diagnose": _DIAGNOSE}
+             "data": _DATA, "machines": {}, "diagnose": _DIAGNOSE, "fitted": {}}
 #: every numeric scenario key (dotted) and the range it is checked against
 NUMERIC_KEYS: dict[str, str] = {
     f"{prefix}{key}": rng
@@ -98,7 +99,9 @@ class Scenario:
 
     ``constant`` and ``variable`` are the thesis's two machines in their parameter form
     (``[constant]``, ``[variable]``); ``networks`` the machines given as networks
-    (``[machines.NAME]``).  A file holds either or both.
+    (``[machines.NAME]``).  A file holds either or both.  ``fitted_models`` are the models
+    ``shakerctl diagnose --save`` wrote (``[fitted.MACHINE]``, :mod:`.fitted_toml`);
+    ``text`` is the file's text.
     """
 
     name: str
@@ -113,6 +116,12 @@ class Scenario:
     #: one accelerometer chain records every machine of a measured file (``[diagnose]
     #: accelerometer_chain = "shared"``, the default; ``"per_machine"`` otherwise)
     shared_accelerometer: bool = True
+    fitted_models: dict[str, FittedModel] = field(default_factory=dict)
+    text: str = field(default="", repr=False)
+
+    def fitted(self, machine: str) -> FittedModel | None:
+        """The saved fitted model of ``machine`` (``[fitted.MACHINE]``), None without one."""
+        return self.fitted_models.get(machine)
 
     @property
     def constant(self) -> ConstantMachine:
@@ -234,6 +243,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         raise InputError(f"must be 'shared' or 'per_machine', got {chain!r}"[:200], path=str(p),
                          line=line_of(text, "diagnose", "accelerometer_chain"),
                          key="diagnose.accelerometer_chain")
+    fitted = load_fitted(raw.get("fitted", {}), p, text, (*thesis, *networks))
     return Scenario(
         name=t["name"],
         notes=t.get("notes", ""),
@@ -245,4 +255,6 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         networks=networks,
         network_grids=network_grids,
         shared_accelerometer=chain == "shared",
+        fitted_models=fitted,
+        text=text,
     )
