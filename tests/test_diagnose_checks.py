@@ -107,3 +107,13 @@ def test_thesis_file_gain_contradiction_is_reported() -> None:
             assert isinstance(c["at_bound"], list)
     # the closed valve's repeated readings (70, 80, 90 deg) scatter far beyond the gauge
     assert doc["variable"]["floor"]["repeats"]["stroke_sd_in"] > 0.1
+    # one chain: both machines carry the same joint gain; a gain as large as the constant
+    # machine's readings want leaves readings of the variable one above the model-free bound
+    jc, jv = doc["constant"]["joint"], doc["variable"]["joint"]
+    assert jc["accel_gain"] == jv["accel_gain"] and jc["kept"] == jv["kept"]
+    for m in ("constant", "variable"):
+        gains = {c["params"]["accel_gain"] for c in doc[m]["candidates"]
+                 if "accel_gain" in c["params"]}
+        assert gains <= {jc["accel_gain"]}
+    if jc["kept"] and jc["accel_gain"] > var["gain_upper_bound"]:
+        assert jv["points_above_bound"] >= 1
