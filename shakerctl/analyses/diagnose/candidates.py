@@ -132,7 +132,8 @@ HYDRAULIC = _range("fluid_compliance", "hydraulic_stiffness_lb_in", True, 8)
 # --- linear evaluators (exact) ---------------------------------------------------------------
 
 def _linear(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-            effect: Effect | None = None, **effect_params: Arr) -> tuple[Arr, Arr]:
+            effect: Effect | tuple[Effect, ...] | None = None,
+            **effect_params: Arr) -> tuple[Arr, Arr]:
     """Exact steady state of a linear model at a batch of points (the shared solver's)."""
     from shakerctl.solvers.steady import steady_states
 
@@ -176,6 +177,38 @@ def _fluid(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
            th: Arr) -> tuple[Arr, Arr]:
     return _linear(ctx, f, k, w, local, FluidCompliance(float(np.median(th[:, 0]))),
                    hydraulic_stiffness_lb_in=th[:, 0])
+
+
+def pair(a: Candidate, b: Candidate) -> Candidate:
+    """Two effects on different elements of the machine, ``a+b`` (names in alphabetical
+    order): both effects' global parameters, the per-angle parameter of the one whose law
+    sets its meaning (the turbulent orifice's ``c2``, else a nonlinear one's range, else the
+    first's).  Evaluated one parameter set per solver call."""
+    a, b = sorted((a, b), key=lambda c: c.name)
+    if EFFECTS[a.name].slot == EFFECTS[b.name].slot:
+        raise ValueError(f"{a.name} and {b.name} act on the same element")
+    ca, cb = EFFECTS[a.name], EFFECTS[b.name]
+    na, nb = [p.name for p in a.params], [p.name for p in b.params]
+    locals_: list[ParamSpec | None] = [c.local for c in (a, b) if c.local is C2] or [
+        c.local for c in (a, b) if c.nonlinear] or [a.local]
+
+    def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+           th: Arr) -> tuple[Arr, Arr]:
+        stroke = np.full(len(f), np.nan)
+        accel = np.full(len(f), np.nan)
+        uniq, inv = np.unique(th, axis=0, return_inverse=True)
+        for u, row in enumerate(uniq):
+            sel = np.flatnonzero(inv.ravel() == u)
+            effects = (ca(**dict(zip(na, map(float, row[:len(na)]), strict=True))),
+                       cb(**dict(zip(nb, map(float, row[len(na):]), strict=True))))
+            stroke[sel], accel[sel] = _linear(
+                ctx, f[sel], k[sel], w[sel], None if local is None else local[sel], effects)
+        return stroke, accel
+
+    return Candidate(f"{a.name}+{b.name}", a.machine, a.params + b.params, locals_[0], ev,
+                     f"{a.physics}; and {b.physics}", f"{a.signature}; {b.signature}",
+                     a.prior_penalty + b.prior_penalty, a.nonlinear or b.nonlinear,
+                     score_tol=max(a.score_tol, b.score_tol))
 
 
 def _gain(base: Evaluator) -> Evaluator:

@@ -43,6 +43,7 @@ from shakerctl.analyses.diagnose.candidates import (
     SENSOR_PRIOR_PENALTY,
     Candidate,
     catalogue,
+    pair,
 )
 from shakerctl.analyses.diagnose.context import Context
 from shakerctl.analyses.diagnose.fit import (
@@ -68,6 +69,7 @@ from shakerctl.analyses.diagnose.result import (
     groups,
 )
 from shakerctl.analyses.measured import MeasuredData, load_measured
+from shakerctl.effects import EFFECTS
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
 
@@ -80,6 +82,8 @@ MAX_ZOOMS = 5
 #: whole-range fit, its score trails the lead by less than this ("very strong" evidence
 #: against it on the 2 ln B scale of Kass & Raftery (1995) is > 10): five tables are not
 #: spent on a candidate the data already reject
+#: forward selection: the leading effect is paired with at most this many others
+PAIR_SECONDS = 3
 ZOOM_WINDOW = 10.0
 DEFAULT_BEAM_DAMPING_RATIO = 0.02  #: structural damping of the 2x4 beam when the scenario has 0
 
@@ -274,21 +278,29 @@ def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: f
 
 def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: float,
                       effects: Sequence[str] | None, cv: bool,
-                      tables: Mapping[str, Table] | None = None
+                      tables: Mapping[str, Table] | None = None, physical_only: bool = False
                       ) -> tuple[MachineDiagnosis, dict[str, _Fitted]]:
     """:func:`diagnose_machine` and the fitted candidates (the baseline under its name), whose
-    whole-range tables a second pass on the same test grid reuses (``tables``)."""
+    whole-range tables a second pass on the same test grid reuses (``tables``);
+    ``physical_only``: without the acceleration-gain candidates (a gain fixed outside)."""
     machine = scenario.thesis_machine(prob.machine)
     ctx = Context(dataclasses.replace(machine, beam_damping_ratio=beam_damping_ratio),
                   beam_damping_ratio, scenario.measurement)
     cands = catalogue(prob.machine, prob.has_valve)
+    if physical_only:
+        cands = tuple(c for c in cands if c.base is None and c.name != "sensor_gain")
     base_fd = _fit(cands[0], prob, ctx, tables)
     base = _result(_cross_validated(base_fd, prob) if cv else base_fd, prob, ctx, exact=True)
     fitted = {c.name: _fit(c, prob, ctx, tables) for c in cands[1:]
               if effects is None or c.name in effects}
+    pre = {n: _result(fd, prob, ctx, exact=_exact_metrics(fd)) for n, fd in fitted.items()}
+    for c in _pairs(cands, pre, base.score, effects):
+        fitted[c.name] = _fit(c, prob, ctx, tables)
+        pre[c.name] = _result(fitted[c.name], prob, ctx, exact=_exact_metrics(fitted[c.name]))
+    cands = cands + tuple(fd.cand for n, fd in fitted.items() if n not in
+                          {c.name for c in cands})
     # the zoom (5 tables) is spent on the candidates that lead, or trail the lead by less than
     # ZOOM_WINDOW, after the whole-range fit (zoomable ones scored exactly, as after the zoom)
-    pre = {n: _result(fd, prob, ctx, exact=_exact_metrics(fd)) for n, fd in fitted.items()}
     lead = min([r.score for r in pre.values()] + [base.score])
     # an effect and its combination with the gain are refined together (the combination's
     # extra parameter absorbs part of the whole-range table's error, so it can lead the
@@ -322,6 +334,27 @@ def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: flo
         "floor": checks.floor(prob, closed),
         "verdict": checks.verdict(prob, ch.stroke_model, ch.accel_model, groups(prob))})
     return md, {**fitted, cands[0].name: base_fd}
+
+
+def _pairs(cands: Sequence[Candidate], pre: Mapping[str, CandidateResult], base_score: float,
+           effects: Sequence[str] | None) -> list[Candidate]:
+    """Forward selection's second step: the leading single physical effect joined by each of
+    the :data:`PAIR_SECONDS` best others that act on another element and beat the baseline
+    (each pair is then scored with its extra parameters' penalty like any candidate).  Pairs
+    of linear effects only: a pair's table is the product of its effects' nodes, which a
+    nonlinear effect makes too costly.  With ``effects`` given, exactly the pairs it names."""
+    by = {c.name: c for c in cands}
+    single = [n for n in pre if n in EFFECTS and n in by]
+    if effects is not None:
+        named = [n.split("+") for n in effects if n not in by and "+" in n]
+        return [pair(by[a], by[b]) for a, b in named if a in by and b in by]
+    linear = sorted((n for n in single if not by[n].nonlinear and pre[n].score < base_score),
+                    key=lambda n: (pre[n].score, n))
+    if not linear or min(pre[n].score for n in single) < pre[linear[0]].score:
+        return []  # a nonlinear effect leads: no pair
+    lead = linear[0]
+    seconds = [n for n in linear[1:] if EFFECTS[n].slot != EFFECTS[lead].slot][:PAIR_SECONDS]
+    return [pair(by[lead], by[n]) for n in seconds]
 
 
 def decide(base: CandidateResult, results: Sequence[CandidateResult],
@@ -448,8 +481,8 @@ def _joint_gain(out: dict[str, MachineDiagnosis],
     new: dict[str, MachineDiagnosis] = {}
     for m, (prob, zeta, fitted) in passes.items():
         tables = {n: fd.coarse for n, fd in fitted.items()}
-        names = [fd.cand.name for fd in phys[m] if fd.cand.name != "baseline"]
-        md2, _ = _diagnose_machine(_scaled(prob, gain), sc, zeta, names, cv, tables)
+        md2, _ = _diagnose_machine(_scaled(prob, gain), sc, zeta, None, cv, tables,
+                                   physical_only=True)
         new[m] = _with_gain(md2, out[m], prob, gain, kept, shared)
     return new
 
