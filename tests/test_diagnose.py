@@ -324,7 +324,8 @@ def test_cli_json_and_text(tmp_path: Path) -> None:
     m = doc["constant"]
     assert set(m) == {"best_effect", "not_separable", "decision_robust", "baseline",
                       "candidates", "gain", "verdict", "misfit", "verdict_test", "floor",
-                      "model_free"}
+                      "model_free", "joint"}
+    assert m["joint"] is None  # one machine in the file: nothing shared
     assert m["verdict"] in ("explained", "unexplained")
     assert isinstance(m["decision_robust"], bool) and m["best_effect"] not in m["not_separable"]
     assert set(m["baseline"]) == {"stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in"}
