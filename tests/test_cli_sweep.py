@@ -16,7 +16,8 @@ from shakerctl.model.scenario import load_scenario
 from shakerctl.model.valve import damping_lb_s_in
 
 KEYS = ["machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
-        "damping_lb_s_in", "stroke_pp_in", "accel_0p_in_s2", "phase_deg"]
+        "damping_lb_s_in", "stroke_pp_in", "accel_0p_in_s2", "phase_deg", "model", "periodic",
+        "stable"]
 SC = load_scenario()
 
 
@@ -44,6 +45,7 @@ def test_json_keys_exactly_variable() -> None:
     assert all(list(d) == KEYS for d in doc)
     assert tuple(KEYS) == RECORD_KEYS
     d = doc[0]
+    assert d["model"] == "linear" and d["periodic"] is True and d["stable"] is None
     assert d["machine"] == "variable" and d["valve_deg"] is None
     assert d["spring_lb_in"] == 68.0 and d["damping_lb_s_in"] == 1.059
     assert d["stroke_pp_in"] == pytest.approx(0.3087, abs=1e-4)

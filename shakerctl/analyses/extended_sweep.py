@@ -126,7 +126,7 @@ class ExtendedSweepResult:
 
         from shakerctl.analyses.sweep import RECORD_KEYS
 
-        cols = [*RECORD_KEYS, "model", "periodic", "stable", "jump"]
+        cols = [*RECORD_KEYS, "jump"]
         buf = io.StringIO()
         wr = csv.writer(buf, lineterminator="\n")
         wr.writerow(cols)

@@ -46,8 +46,13 @@ RESONANCE_RTOL = 1e-6
 #: points evaluated together in run_sweep (a block of damping rows of about 256 kB per array)
 _BLOCK_POINTS = 1 << 15
 
+#: ``model`` is ``"linear"`` here (``"extended"`` for a fitted model's nonlinear sweep,
+#: :mod:`.extended_sweep`); ``periodic``: a period-1 steady state exists (False only at an
+#: undamped resonance); ``stable``: Floquet multipliers inside the unit circle (null where not
+#: computed: the linear sweep)
 RECORD_KEYS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
-               "damping_lb_s_in", "stroke_pp_in", "accel_0p_in_s2", "phase_deg")
+               "damping_lb_s_in", "stroke_pp_in", "accel_0p_in_s2", "phase_deg", "model",
+               "periodic", "stable")
 
 
 def _vec(values: ArrayLike, what: str, *, positive: bool = False) -> NDArray[np.float64]:
@@ -121,6 +126,7 @@ class SweepResult:
                             "stroke_pp_in": None if r else stroke[i][j][m][n],
                             "accel_0p_in_s2": None if r else accel[i][j][m][n],
                             "phase_deg": None if r else phase[i][j][m][n],
+                            "model": "linear", "periodic": not r, "stable": None,
                         }
                         if r:
                             rec["resonance"] = True
@@ -137,8 +143,9 @@ class SweepResult:
         wr = csv.writer(buf, lineterminator="\n")
         wr.writerow([*RECORD_KEYS, "resonance"])
         for rec in self.records():
-            wr.writerow(["" if rec[k] is None else (f"{rec[k]:.10g}" if isinstance(rec[k], float)
-                                                    else rec[k]) for k in RECORD_KEYS]
+            wr.writerow(["" if rec[k] is None else ("true" if rec[k] else "false")
+                         if isinstance(rec[k], bool) else (f"{rec[k]:.10g}" if isinstance(
+                             rec[k], float) else rec[k]) for k in RECORD_KEYS]
                         + ["true" if rec.get("resonance") else "false"])
         return buf.getvalue()
 
