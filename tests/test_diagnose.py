@@ -170,8 +170,12 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int) -> None:
     RESULTS[(machine, effect, seed)] = {"found": md.best_effect, "param_err": errs,
                                         "gain": md.gain, "ok": ok_name and ok_par and ok_gain,
                                         "detectable": detectable, "params": ds.params}
-    assert sorted(c.effect for c in md.candidates) == sorted(
-        gen.EFFECTS_BY_MACHINE[machine] + gen.EXTRA_CANDIDATES[machine]), "every applicable effect"
+    names = {c.effect for c in md.candidates}
+    singles = set(gen.EFFECTS_BY_MACHINE[machine] + gen.EXTRA_CANDIDATES[machine])
+    assert singles <= names, "every applicable effect"
+    # and the forward selection's pairs of two of them
+    assert all(len(n.split("+")) == 2 and set(n.split("+")) <= singles
+               for n in names - singles), names - singles
     if not detectable:
         # the data cannot show it: the diagnosis must not name a wrong cause
         assert md.best_effect in ("none", effect), f"undetectable {effect}: {md.best_effect}"
