@@ -337,7 +337,11 @@ def test_summary_for_the_designer(built: tuple[Any, str, ReportParser]) -> None:
         assert f"x{gain['accel_log_rms_ratio']}" in text, machine
     assert "acceleration gain error" in text and "oil compliance in series with the valve" in text
     assert text.count("Not explained:") == 2
-    assert "the named cause does not change the strokes at all" in text
+    # a cause that leaves the strokes as they are is said to; one that changes them is not
+    for machine in ("constant", "variable"):
+        gain = _kv(table_by_key(p, f"diagnosis.{machine}.gain"))
+        unchanged = abs(float(gain["stroke_rms_ratio"]) - 1.0) < 0.005
+        assert ("the named cause does not change the strokes at all" in text) >= unchanged
     assert "edge of the allowed range" in text
 
 

@@ -179,6 +179,8 @@ LABELS: dict[str, str] = {
     "valve_high_deg": "valve angle of the highest (deg)",
     "accel_gain": "acceleration gain",
     "hydraulic_stiffness_lb_in": "oil stiffness in series with the valve (lb/in)",
+    "support_stiffness_lb_in": "stiffness of the beam's restraint to ground (lb/in)",
+    "throw_scale": "crank throw over its printed value",
     "gap_in": "crank-link clearance (in)",
     "contact_stiffness_lb_in": "contact stiffness (lb/in)",
     "rod_length_in": "connecting-rod length (in)",

@@ -31,6 +31,9 @@ CAUSES: dict[str, str] = {
     "orifice_quadratic": "turbulent flow through the valve orifice (damping rising with speed)",
     "fluid_compliance": "oil compliance in series with the valve (the oil column acts as a "
                         "spring)",
+    "support_stiffness": "a restraint of the beam to ground besides its spring (the boom's "
+                         "suspension or the clamp)",
+    "crank_throw": "a crank throw off its printed value",
 }
 
 

@@ -24,11 +24,13 @@ per-point model readings, metrics, ``score``), ``best_effect``, ``chosen``, ``ga
 
 Modules: :mod:`.fit` (tables, surrogate, profile fits, cross-validation), :mod:`.candidates`,
 :mod:`.nonlinear` (fast nonlinear steady states of :mod:`shakerctl.solvers.steady`),
-:mod:`.core`, :mod:`.result`, :mod:`.report`.
+:mod:`.core` (one machine), :mod:`.run` (a file's machines, :mod:`.joint`), :mod:`.checks`,
+:mod:`.result`.
 """
 
-from shakerctl.analyses.diagnose.core import MARGIN, diagnose, diagnose_machine, score
+from shakerctl.analyses.diagnose.core import MARGIN, diagnose_machine, score
 from shakerctl.analyses.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
+from shakerctl.analyses.diagnose.run import diagnose
 
 __all__ = ["MARGIN", "CandidateResult", "Diagnosis", "MachineDiagnosis", "diagnose",
            "diagnose_machine", "score"]

@@ -1,0 +1,165 @@
+"""The diagnosis of a measured file: every machine on its own, then jointly where the machines
+share hardware (:mod:`.joint`: one accelerometer chain)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from shakerctl.analyses.diagnose import checks, joint
+from shakerctl.analyses.diagnose.candidates import SENSOR, SENSOR_PRIOR_PENALTY
+from shakerctl.analyses.diagnose.core import (
+    DEFAULT_BEAM_DAMPING_RATIO,
+    MARGIN,
+    _chi2,
+    _diagnose_machine,
+    _Fitted,
+    score,
+)
+from shakerctl.analyses.diagnose.fit import Problem, fit_candidate, make_problem, surrogate_predict
+from shakerctl.analyses.diagnose.result import (
+    CandidateResult,
+    Decision,
+    Diagnosis,
+    MachineDiagnosis,
+    groups,
+)
+from shakerctl.analyses.measured import MeasuredData, load_measured
+from shakerctl.errors import InputError
+from shakerctl.model.scenario import Scenario, load_scenario
+
+
+def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | None = None,
+             *, beam_damping_ratio: float | None = None,
+             effects: Sequence[str] | None = None, cv: bool = True) -> Diagnosis:
+    """Find what the baseline model gets wrong in measured data and name the cause.
+
+    Parameters
+    ----------
+    data
+        measured readings (:func:`shakerctl.analyses.measured.load_measured` or a path).
+    scenario
+        the machines and the measurement model (default: the embedded Kramer (1967) one).
+    beam_damping_ratio
+        structural damping of the beam in every model; default the scenario's, or
+        :data:`DEFAULT_BEAM_DAMPING_RATIO` where the scenario has 0 (a few percent).
+    effects
+        restrict the candidates (default: every effect that applies to the machine).
+    cv
+        run leave-one-frequency-out cross-validation (otherwise ``cv_*`` are in-sample).
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    md = data if isinstance(data, MeasuredData) else load_measured(data)
+    out: dict[str, MachineDiagnosis] = {}
+    passes: dict[str, tuple[Problem, float, dict[str, _Fitted]]] = {}
+    for name, mdata in md.machines.items():
+        prob = make_problem(mdata, sc.measurement)
+        if prob.n == 0 or not (prob.has_s.any() or prob.has_a.any()):
+            raise InputError(f"no readings for the {name} machine", path=md.path)
+        zeta = beam_damping_ratio
+        if zeta is None:
+            zeta = sc.thesis_machine(name).beam_damping_ratio or DEFAULT_BEAM_DAMPING_RATIO
+        out[name], fitted = _diagnose_machine(prob, sc, zeta, effects, cv)
+        passes[name] = (prob, zeta, fitted)
+    # one accelerometer chain records every machine of a file (Kramer (1967), Test Apparatus):
+    # a gain error is at most the smallest of the machines' bounds
+    bounds = [d.checks["model_free"]["accel_ratio"]["gain_upper_bound"] for d in out.values()]
+    shared = min((b for b in bounds if b is not None), default=None)
+    if len(out) > 1 and shared is not None:
+        for name, d in out.items():
+            mf = {**d.checks["model_free"], "shared_gain_upper_bound": shared}
+            out[name] = dataclasses.replace(d, checks={**d.checks, "model_free": mf})
+    if len(out) > 1 and effects is None and sc.shared_accelerometer:
+        out = _joint_gain(out, passes, sc, cv)
+    return Diagnosis(md.path, str(sc.source), out)
+
+
+def _surrogate_score(fd: _Fitted, prob: Problem) -> float:
+    """The candidate's score when fitted to ``prob`` on its whole-range table."""
+    fit = fit_candidate(fd.coarse, prob)
+    s, lna = surrogate_predict(fd.coarse, prob, np.arange(prob.n), fit.phi, fit.lnlocal)
+    x_s, x_a, n_s, n_a = _chi2(prob, s, np.exp(lna))
+    cand = fd.cand
+    k = cand.n_global + (int(np.isfinite(fit.lnlocal).sum()) if cand.local is not None else 0)
+    return score(x_s, x_a, n_s, n_a, k) + cand.prior_penalty
+
+
+def _scaled(prob: Problem, gain: float) -> Problem:
+    """The readings with every acceleration divided by ``gain`` (their standard deviations
+    unchanged: a model's accelerations times the gain are scored exactly so)."""
+    return dataclasses.replace(prob, accel=prob.accel / gain)
+
+
+def _joint_gain(out: dict[str, MachineDiagnosis],
+                passes: Mapping[str, tuple[Problem, float, dict[str, _Fitted]]],
+                sc: Scenario, cv: bool) -> dict[str, MachineDiagnosis]:
+    """Every machine diagnosed again with the one gain of the shared accelerometer chain
+    (:mod:`.joint`): the physical candidates at the joint gain, or at 1 where the gain does not
+    earn its place."""
+    phys = {m: [fd for fd in fitted.values() if fd.cand.base is None
+                and fd.cand.name != "sensor_gain"] for m, (_, _, fitted) in passes.items()}
+
+    def objective(g: float) -> float:
+        return sum(min(_surrogate_score(fd, _scaled(passes[m][0], g)) for fd in phys[m])
+                   for m in passes)
+
+    g_best, j_best, grid = joint.minimise_log(objective, SENSOR.lo, SENSOR.hi)
+    j_one = objective(1.0)
+    n_all = sum(int(p.has_s.sum() + p.has_a.sum()) for p, _, _ in passes.values())
+    penalty = float(np.log(n_all)) + SENSOR_PRIOR_PENALTY
+    kept = j_best + penalty < j_one - MARGIN
+    shared = joint.SharedGain(g_best, j_best, j_one, penalty, kept, tuple(passes),
+                              tuple(grid))
+    gain = g_best if kept else 1.0
+    new: dict[str, MachineDiagnosis] = {}
+    for m, (prob, zeta, fitted) in passes.items():
+        tables = {n: fd.coarse for n, fd in fitted.items()}
+        md2, _ = _diagnose_machine(_scaled(prob, gain), sc, zeta, None, cv, tables,
+                                   physical_only=True)
+        new[m] = _with_gain(md2, out[m], prob, gain, kept, shared)
+    return new
+
+
+def _with_gain(md: MachineDiagnosis, separate: MachineDiagnosis, prob: Problem, gain: float,
+               kept: bool, shared: joint.SharedGain) -> MachineDiagnosis:
+    """The second pass's diagnosis named as the joint model: with a kept gain every candidate
+    is ``<effect>+sensor_gain`` (the baseline at the gain ``sensor_gain``) with the shared
+    ``accel_gain`` in its parameters and its accelerations; the plain baseline stays the
+    reference of the gains."""
+    n = int(prob.has_s.sum() + prob.has_a.sum())
+
+    def named(r: CandidateResult) -> CandidateResult:
+        if not kept:
+            return r
+        eff = "sensor_gain" if r.effect == "baseline" else f"{r.effect}+sensor_gain"
+        return dataclasses.replace(
+            r, effect=eff, params={**r.params, "accel_gain": gain},
+            accel_model=r.accel_model * gain, n_params=r.n_params + 1,
+            score=r.score + float(np.log(max(n, 1))) + SENSOR_PRIOR_PENALTY,
+            prior_penalty=r.prior_penalty + SENSOR_PRIOR_PENALTY)
+
+    def name_of(e: str) -> str:
+        if not kept:
+            return e
+        return "sensor_gain" if e in ("none", "baseline") else f"{e}+sensor_gain"
+
+    cands = [named(r) for r in md.candidates]
+    if kept:
+        cands.append(named(md.baseline))
+        cands.sort(key=lambda r: r.score)
+    dec = Decision(name_of(md.decision.best_effect),
+                   tuple(name_of(e) for e in md.decision.tied), md.decision.robust)
+    chosen = next((c for c in cands if c.effect == dec.best_effect), separate.baseline)
+    verdict = checks.verdict(prob, chosen.stroke_model, chosen.accel_model, groups(prob))
+    _, _, bounds = checks.gain_bounds(prob)
+    joint_info = {**shared.summary(), "separate_best_effect": separate.best_effect,
+                  "separate_params": dict(separate.chosen.params),
+                  # readings no periodic motion can give at this gain (model-free bound)
+                  "points_above_bound": int(np.sum(bounds < gain))}
+    return dataclasses.replace(
+        md, problem=prob, baseline=separate.baseline, candidates=tuple(cands),
+        best_effect=dec.best_effect, decision=dec,
+        checks={**separate.checks, "verdict": verdict, "joint": joint_info})
