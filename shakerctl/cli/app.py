@@ -12,7 +12,7 @@ from typing import Annotated
 import typer
 
 from shakerctl import __version__
-from shakerctl.cli import calibrate, compare, diagnose, report, schedule, sweep
+from shakerctl.cli import calibrate, compare, control, diagnose, report, schedule, sweep
 
 app = typer.Typer(
     name="shakerctl",
@@ -44,6 +44,7 @@ app.command("diagnose")(diagnose.diagnose)
 app.command("schedule")(schedule.schedule)
 app.command("report")(report.report)
 app.command("calibrate")(calibrate.calibrate)
+app.command("control")(control.control)
 
 
 def main() -> None:

@@ -62,7 +62,7 @@ from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in
 
-N_POINTS = 7  #: scheduled operating points along the ramp
+N_POINTS = 9  #: scheduled operating points along the ramp
 DAMPING_SCALES = (0.7, 1.3)  #: the mismatched damping laws (the valve's C times these)
 
 Arr = NDArray[np.float64]

@@ -57,7 +57,7 @@ class Machine:
     """A machine to integrate: ``x' = rhs(t, x, theta)``, the beam ``beam(x)``, the start."""
 
     rhs: Callable[[float, Arr, float], Arr]
-    beam: Callable[[Arr, Arr], Arr]  #: beam displacement (in) of states ``(n, k)`` at times ``(k,)``
+    beam: Callable[[Arr, Arr], Arr]  #: beam (in) of states ``(n, k)`` at times ``(k,)``
     x0: Arr
     method: str
     rtol: float
@@ -189,7 +189,7 @@ def simulate(machine: Machine, loop: Loop, t_end_s: float) -> Run:
     x = machine.x0
     samples: list[Arr] = []
     for k in (-2, -1):
-        t_eval = (k + np.arange(1, m + 1) / m) * h
+        t_eval = (k + np.arange(1, m + 1, dtype=float) / m) * h
         sol = solve_ivp(lambda t, y: machine.rhs(t, y, theta), (k * h, (k + 1) * h), x,
                         t_eval=t_eval, rtol=machine.rtol, atol=1e-10, method=machine.method)
         x = sol.y[:, -1]
@@ -202,7 +202,7 @@ def simulate(machine: Machine, loop: Loop, t_end_s: float) -> Run:
     r_meas = r0
     integ = 0.0
     step = loop.rate_limit_deg_s * h
-    ts = np.arange(n + 1) * h
+    ts: Arr = np.arange(n + 1, dtype=float) * h
     ff = np.interp(ts, loop.t_ff_s, loop.theta_ff_deg)
     r_late = loop.target(np.maximum(ts - period / 2.0, 0.0))
     r_now = loop.target(ts)
@@ -222,7 +222,7 @@ def simulate(machine: Machine, loop: Loop, t_end_s: float) -> Run:
         th0, th1 = theta, cmd
         t0 = k * h
         slope = (th1 - th0) / h
-        t_eval = t0 + np.arange(1, m + 1) * dt
+        t_eval = t0 + np.arange(1, m + 1, dtype=float) * dt
         sol = solve_ivp(lambda t, y, t0=t0, th0=th0, slope=slope:
                         machine.rhs(t, y, th0 + slope * (t - t0)),
                         (t0, t0 + h), x, t_eval=t_eval, rtol=machine.rtol, atol=1e-10,
@@ -240,8 +240,8 @@ def simulate(machine: Machine, loop: Loop, t_end_s: float) -> Run:
         theta = th1
         valve[k + 1], meas[k + 1], ref[k + 1] = theta, y_meas, r_meas
     xb = np.concatenate(beam_all).reshape(n // 2, 2 * m)
-    pp = xb.max(axis=1) - xb.min(axis=1)
-    mids = (np.arange(n // 2) + 0.5) * period
+    pp: Arr = np.asarray(xb.max(axis=1) - xb.min(axis=1), dtype=float)
+    mids: Arr = (np.arange(n // 2, dtype=float) + 0.5) * period
     rate = float(np.max(np.abs(np.diff(valve))) / h) if n else 0.0
     return Run(ts, valve, meas, ref, mids, pp, rate)
 
