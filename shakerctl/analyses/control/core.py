@@ -3,7 +3,10 @@
 Plant (:mod:`.plant`): the stroke envelope linearised about operating points along the ramp,
 with the envelope detector's lag and the measurement and actuation dead times.  Controller
 (:mod:`.design`): a PI at each of :data:`N_POINTS` operating points (evenly spaced in valve
-angle between the ramp's start and end), gain-scheduled on the target stroke, added to the
+angle between the ramp's start and end), gain-scheduled on the target stroke (the gains
+interpolated in log between the points; where the interpolated gains at the stroke midway
+between two points miss a margin, that midpoint is designed and added, up to
+:data:`MAX_REFINE` passes), added to the
 open-loop schedule's valve program (:func:`shakerctl.analyses.schedule.schedule`) as
 feedforward.  Verification (:mod:`.simulation`): the closed loop and the open-loop schedule,
 both on the same plants: the nominal one and the mismatched ones of :data:`DAMPING_SCALES`
@@ -62,7 +65,9 @@ from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in
 
-N_POINTS = 9  #: scheduled operating points along the ramp
+N_POINTS = 9  #: scheduled operating points along the ramp (to start with)
+MAX_REFINE = 3  #: passes adding the midpoints where the interpolated gains miss the margins
+MAX_POINTS = 40
 DAMPING_SCALES = (0.7, 1.3)  #: the mismatched damping laws (the valve's C times these)
 
 Arr = NDArray[np.float64]
@@ -161,12 +166,17 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
     a0, a1 = (float(np.interp(s, pp, grid)) for s in (s0, s1))
     angles = np.linspace(a0, a1, N_POINTS)
     points = [design_point(linearise(env, valve, float(a), h)) for a in angles]
-    table = gain_table(points)
-    between: list[PointDesign] = []
-    for s_mid in 0.5 * (table.stroke_pp_in[1:] + table.stroke_pp_in[:-1]):
-        kp, ki = table.at(float(s_mid))
-        between.append(evaluate(linearise(env, valve, float(np.interp(s_mid, pp, grid)), h),
-                                kp, ki))
+    for _ in range(MAX_REFINE + 1):  # a failing midpoint becomes a scheduled point
+        table = gain_table(points)
+        between: list[PointDesign] = []
+        for s_mid in 0.5 * (table.stroke_pp_in[1:] + table.stroke_pp_in[:-1]):
+            kp, ki = table.at(float(s_mid))
+            plant = linearise(env, valve, float(np.interp(s_mid, pp, grid)), h)
+            between.append(evaluate(plant, kp, ki))
+        failing = [b for b in between if not b.meets]
+        if not failing or len(points) >= MAX_POINTS:
+            break
+        points += [design_point(b.plant) for b in failing]
 
     start, end, seconds = ramp
     end_pp = ff.end_pp_in
