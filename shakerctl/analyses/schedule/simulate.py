@@ -135,3 +135,166 @@ def run(rhs: Rhs, x0: NDArray[np.float64], omega_rad_s: float, t_end: float,
     pp = full.max(axis=1) - full.min(axis=1)
     mids: NDArray[np.float64] = (np.arange(n_cyc, dtype=float) + 0.5) * period
     return Simulation(mids, pp, sol.t, xb, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class SpeedRamp:
+    """A crank whose speed changes linearly: ``w(t) = w0 + alpha t`` for ``0 <= t <= ramp_s``,
+    then held at ``w1`` for ``hold_s``.
+
+    The crank phase is ``phi(t) = integral of w dt`` (``phi(0) = 0``), so ``u = R sin(phi)`` and
+    ``u' = R w cos(phi)``.  ``w0 < w1`` is an engine run-up, ``w0 > w1`` a coast-down and
+    ``w0 = w1`` a constant speed.  Speeds are rad/s and zero or positive.
+
+    References
+    ----------
+    Affeldt, H. A., Brown, G. K. & Gerrish, J. B. (1989). J. agric. Engng Res. 44 (start-up
+    and shut-down displacements of a trunk shaker on cherry trees, 2-5 times the steady ones).
+    """
+
+    from_rad_s: float
+    to_rad_s: float
+    ramp_s: float
+    hold_s: float = 0.0
+
+    @property
+    def total_s(self) -> float:
+        return self.ramp_s + self.hold_s
+
+    @property
+    def alpha_rad_s2(self) -> float:
+        return (self.to_rad_s - self.from_rad_s) / self.ramp_s if self.ramp_s > 0 else 0.0
+
+    def speed(self, t: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        """``w(t)``, rad/s."""
+        tc = np.clip(np.asarray(t, dtype=float), 0.0, self.ramp_s)
+        return np.asarray(self.from_rad_s + self.alpha_rad_s2 * tc)
+
+    def accel(self, t: float) -> float:
+        """``w'(t)``, rad/s^2."""
+        return self.alpha_rad_s2 if 0.0 <= t < self.ramp_s else 0.0
+
+    def phase(self, t: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        """``phi(t)``, rad."""
+        tt = np.asarray(t, dtype=float)
+        tc = np.clip(tt, 0.0, self.ramp_s)
+        ramp = self.from_rad_s * tc + 0.5 * self.alpha_rad_s2 * tc**2
+        return np.asarray(ramp + self.to_rad_s * np.maximum(tt - self.ramp_s, 0.0))
+
+    def time_at_phase(self, phi: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The inverse of :meth:`phase` (phases the crank reaches; ``w > 0`` there)."""
+        p = np.asarray(phi, dtype=float)
+        p_ramp = float(self.phase(self.ramp_s))
+        w0, a = self.from_rad_s, self.alpha_rad_s2
+        if abs(a) * self.ramp_s <= 1e-12 * max(w0, 1e-300):
+            t_ramp = p / max(w0, 1e-300)
+        else:
+            pr = np.minimum(p, p_ramp)
+            den = w0 + np.sqrt(np.maximum(w0 * w0 + 2.0 * a * pr, 0.0))
+            t_ramp = np.divide(2.0 * pr, den, out=np.zeros_like(pr), where=den > 0)  # stable
+        t_hold = (p - p_ramp) / max(self.to_rad_s, 1e-300)
+        return np.asarray(np.where(p <= p_ramp, t_ramp, self.ramp_s + t_hold))
+
+    def revolutions(self) -> int:
+        """Whole crank revolutions completed in :attr:`total_s`."""
+        return int(np.floor(float(self.phase(self.total_s)) / (2.0 * np.pi) + 1e-9))
+
+
+@dataclass(frozen=True)
+class SweepSimulation:
+    """A run with a time-varying crank speed: per revolution the gauge's stroke, its mid time
+    and the crank speed then, and the raw beam trace (sampled uniformly in crank phase)."""
+
+    rev_mid_s: NDArray[np.float64]
+    rev_speed_rad_s: NDArray[np.float64]
+    pp_in: NDArray[np.float64]
+    t_s: NDArray[np.float64]
+    x_beam_in: NDArray[np.float64]
+    seconds: float
+
+
+def revolution_times(crank: SpeedRamp) -> NDArray[np.float64]:
+    """Sample times: :data:`SAMPLES_PER_CYCLE` per crank revolution, uniform in phase."""
+    n_rev = crank.revolutions()
+    phi = np.linspace(0.0, 2.0 * np.pi * n_rev, n_rev * SAMPLES_PER_CYCLE + 1)
+    return crank.time_at_phase(phi)
+
+
+def gauge(crank: SpeedRamp, t_s: NDArray[np.float64], x_beam_in: NDArray[np.float64],
+          seconds: float) -> SweepSimulation:
+    """The gauge's reading, ``max - min`` over each revolution, of a trace sampled at
+    :func:`revolution_times`."""
+    n_rev = (t_s.shape[0] - 1) // SAMPLES_PER_CYCLE
+    cyc = x_beam_in[: n_rev * SAMPLES_PER_CYCLE].reshape(n_rev, SAMPLES_PER_CYCLE)
+    ends = x_beam_in[SAMPLES_PER_CYCLE::SAMPLES_PER_CYCLE][:n_rev, None]
+    full = np.concatenate([cyc, ends], axis=1)
+    mid_phi = (np.arange(n_rev, dtype=float) + 0.5) * 2.0 * np.pi
+    mids = crank.time_at_phase(mid_phi)
+    return SweepSimulation(mids, crank.speed(mids), full.max(axis=1) - full.min(axis=1),
+                           t_s, x_beam_in, seconds)
+
+
+def steady_start(real: Realisation, damping_lb_s_in: float, omega_rad_s: float
+                 ) -> NDArray[np.float64]:
+    """The periodic steady state at phase 0 (``u = Im(R e^{j phi})``); rest at ``w = 0``."""
+    r = real.crank_throw_in
+    a, b = real.matrices(np.asarray(damping_lb_s_in))
+    xs = np.linalg.solve(1j * omega_rad_s * np.eye(real.n_states) - a,
+                         b @ np.array([r, 1j * omega_rad_s * r]))
+    return np.asarray(np.imag(xs))
+
+
+def simulate_sweep(real: Realisation, valve: ValveParams | None, crank: SpeedRamp,
+                   t_knots: NDArray[np.float64], theta: NDArray[np.float64],
+                   rtol: float = 1e-8) -> SweepSimulation:
+    """Simulate ``real`` with the crank ``crank`` and ``C(t)`` from the piecewise-linear
+    schedule (exact equations: ``u = R sin(phi(t))``, ``u' = R w(t) cos(phi(t))``).
+
+    The machine starts in the periodic steady state of the first angle at the first speed
+    (at rest from ``w = 0``).  ``valve`` None: a machine without a valve (``theta`` unused).
+    """
+    import time
+
+    r = real.crank_throw_in
+    ns = real.n_states
+    g = np.block([[real.a0, real.b0], [real.a1, real.b1]])
+    if valve is None:
+        p_tab, d_deg = [0.0, 0.0, 0.0], 1.0
+    else:
+        d_deg = 0.005
+        grid = np.arange(0.0, valve.max_deg + 2 * d_deg, d_deg)
+        p_tab = real.parameter(damping_and_slope(grid, valve)[0]).tolist()
+    n_tab = len(p_tab) - 2
+    h = float(t_knots[1] - t_knots[0])
+    th_k = [float(v) for v in theta]
+    sl_k = (np.diff(theta) / h).tolist()
+    n_k = len(sl_k)
+    z = np.zeros(ns + 2)
+    w0, alpha, t_r, w1 = crank.from_rad_s, crank.alpha_rad_s2, crank.ramp_s, crank.to_rad_s
+
+    def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        k = min(max(int(t / h), 0), n_k - 1)
+        th = th_k[k] + sl_k[k] * (t - k * h)
+        pos = min(max(th / d_deg, 0.0), float(n_tab))
+        i = int(pos)
+        p = p_tab[i] + (p_tab[i + 1] - p_tab[i]) * (pos - i)
+        if t < t_r:
+            w, phi = w0 + alpha * t, w0 * t + 0.5 * alpha * t * t
+        else:
+            w, phi = w1, w0 * t_r + 0.5 * alpha * t_r * t_r + w1 * (t - t_r)
+        z[:ns] = x
+        z[ns] = r * math.sin(phi)
+        z[ns + 1] = r * w * math.cos(phi)
+        out = g @ z
+        return out[:ns] + p * out[ns:]
+
+    p0 = 0.0 if valve is None else float(damping_and_slope(theta[0], valve)[0])
+    x0 = steady_start(real, p0, crank.from_rad_s)
+    t_eval = revolution_times(crank)
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, float(t_eval[-1])), x0, t_eval=t_eval, rtol=rtol, atol=1e-10,
+                    method="RK45", max_step=0.05)
+    if not sol.success:
+        raise RuntimeError(f"time-domain simulation failed: {sol.message}")
+    xb = real.out @ sol.y + real.feed * r * np.sin(crank.phase(sol.t))
+    return gauge(crank, sol.t, xb, time.perf_counter() - t0)
