@@ -1,7 +1,10 @@
-"""``shakerctl schedule --ramp START:END:SECONDS``: a programmed valve for a stroke ramp.
+"""``shakerctl schedule --ramp START:END:SECONDS``: a programmed valve for a stroke ramp;
+``shakerctl schedule --runup FROM_CPM:TO_CPM:SECONDS --stroke-limit IN``: the valve program
+that keeps the stroke under a limit while the crank speed passes the beam's resonance.
 
 Thin: options are parsed here, the numbers come from
-:func:`shakerctl.analyses.schedule.schedule` (Kramer (1967), recommendation 5).
+:func:`shakerctl.analyses.schedule.schedule` (Kramer (1967), recommendation 5) and
+:func:`shakerctl.analyses.schedule.runup.runup` (Affeldt, Brown & Gerrish (1989)).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from shakerctl.io import dumps, write_atomic
 
 if TYPE_CHECKING:
     from shakerctl.analyses.schedule import ValveSchedule
+    from shakerctl.analyses.schedule.runup import RunupProgram
 
 _MAX_ROWS = 30
 
@@ -36,6 +40,102 @@ def parse_ramp(text: str) -> tuple[float, float, float]:
                          "(peak-to-peak, in) and the ramp time (s) separated by colons, "
                          "e.g. 0.3:1.4:8") from None
     return start, end, seconds
+
+
+def parse_runup(text: str) -> tuple[float, float, float]:
+    """``FROM_CPM:TO_CPM:SECONDS`` (crank speeds in cpm, the ramp time in seconds)."""
+    parts = text.strip().split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        start, end, seconds = (float(p) for p in parts)
+    except ValueError:
+        raise InputError(f"--runup: cannot read {text!r}; give the start and end crank speeds "
+                         "(cpm) and the ramp time (s) separated by colons, e.g. 0:408:5") from None
+    return start, end, seconds
+
+
+def _runup_table(res: RunupProgram) -> Table:
+    what = "run-up" if res.to_cpm > res.from_cpm else "coast-down"
+    head = Table(title=(f"Valve program through resonance: {what} {res.from_cpm:g} -> "
+                        f"{res.to_cpm:g} cpm in {res.ramp_s:g} s, hold {res.hold_s:g} s; machine "
+                        f"{res.machine}, {res.added_weight_lb:g} lb added, "
+                        f"K {res.spring_lb_in:g} lb/in"))
+    for name in ("verification", "peak, program (in)", "peak, valve held (in)"):
+        head.add_column(name, justify="right")
+    for v in (res.linear, res.extended):
+        if v is not None:
+            head.add_row(v.model, f"{v.peak_pp_in:.3f}", f"{v.peak_pp_in_uncontrolled:.3f}")
+    if res.constant_pp_in is not None:
+        head.add_row("constant machine (no valve)", f"{float(res.constant_pp_in.max()):.3f}", "")
+    verdict = ("limit met" if res.reachable else
+               f"limit NOT reachable: smallest peak found {res.peak_stroke_pp_in:.3f} in")
+    head.caption = (f"stroke limit {res.stroke_limit_in:g} in: {verdict}; operating setting "
+                    f"{res.operating_valve_deg:.1f} deg ({res.operating_pp_in:.3f} in steady at "
+                    f"{res.to_cpm:g} cpm); steady peak with the valve held "
+                    f"{res.steady_peak_pp_in_uncontrolled:.2f} in at "
+                    f"{res.steady_peak_cpm_uncontrolled:.0f} cpm; max rate "
+                    f"{res.max_rate_deg_s:.1f} deg/s (limit {res.rate_limit_deg_s:g}); stroke = "
+                    "max - min of the beam over each crank revolution")
+    return head
+
+
+def _run_runup(text: str, limit: float | None, valve: float | None, weight: float,
+               spring: float | None, hold: float, max_rate: float, model: str,
+               out: Path | None, machine: str | None, json_out: bool,
+               scenario: Path | None) -> None:
+    from shakerctl.model.ranges import RANGES
+
+    speeds = parse_runup(text)
+    if limit is None:
+        raise InputError("--runup needs --stroke-limit IN (the largest acceptable stroke, "
+                         "peak-to-peak, in)")
+    for v, what in ((speeds[0], "--runup (start speed)"), (speeds[1], "--runup (end speed)")):
+        if v != 0:
+            RANGES["freq_cpm"].check(v, what=what, warn=False)
+    RANGES["stroke_pp_in"].check(limit, what="--stroke-limit")
+    if limit <= 0:
+        raise InputError(f"--stroke-limit: must be positive, got {limit:g} in")
+    if valve is not None:
+        RANGES["valve_deg"].check(valve, what="--valve")
+    RANGES["added_weight_lb"].check(weight, what="--weight")
+    if spring is not None:
+        RANGES["spring_lb_in"].check(spring, what="--spring")
+    RANGES["valve_rate_deg_s"].check(max_rate, what="--max-rate")
+    from shakerctl.io import check_out_dir, output_set
+
+    if out is not None:
+        check_out_dir(out)
+    from shakerctl.cli.progress import steps
+
+    with steps("Loading the model libraries") as step:
+        from shakerctl.analyses.schedule.runup import runup
+        from shakerctl.model.scenario import load_scenario
+
+        sc = load_scenario(scenario)
+        step("Planning the valve program and simulating the run-up")
+        res = runup(speeds, limit, valve_deg=valve, added_weight_lb=weight,
+                    spring_lb_in=spring, hold_s=hold, max_rate_deg_s=max_rate,
+                    model="auto" if model == "linear" else model, scenario=sc,
+                    machine=machine)
+    written: list[Path] = []
+    if out is not None:
+        import io
+
+        with output_set(out) as stage:
+            write_atomic(stage / "runup.csv", res.csv_text())
+            write_atomic(stage / "runup.json", dumps(res.summary()) + "\n")
+            buf = io.StringIO()
+            res.plot().savefig(buf, format="svg")
+            write_atomic(stage / "runup.svg", buf.getvalue())
+        written = [out / n for n in ("runup.csv", "runup.json", "runup.svg")]
+    if json_out:
+        echo_json(dumps(res.summary()))
+        return
+    console = Console(highlight=False, emoji=False)
+    console.print(_runup_table(res))
+    for p in written:
+        console.print(f"wrote {p}")
 
 
 def _tables(res: ValveSchedule) -> tuple[Table, Table]:
@@ -81,9 +181,9 @@ def _tables(res: ValveSchedule) -> tuple[Table, Table]:
 
 @handle_input_errors
 def schedule(
-    ramp: Annotated[str, typer.Option(
+    ramp: Annotated[str | None, typer.Option(
         "--ramp", help="Target stroke ramp FROM_IN:TO_IN:SECONDS (peak-to-peak "
-                       "strokes in in, ramp time in s), e.g. 0.3:1.4:8.")],
+                       "strokes in in, ramp time in s), e.g. 0.3:1.4:8.")] = None,
     freq: Annotated[float, typer.Option("--freq", help="Crank speed, cpm.")] = DEFAULT_FREQ_CPM,
     weight: Annotated[float, typer.Option("--weight", help="Added beam weight, lb.")] = 0.0,
     spring: Annotated[float | None, typer.Option(
@@ -107,10 +207,34 @@ def schedule(
         "--machine", help="The scenario's machine whose valve is scheduled (default: the "
                           "thesis's variable machine, else the only machine with a valve "
                           "dashpot).")] = None,
+    runup: Annotated[str | None, typer.Option(
+        "--runup", metavar="FROM_CPM:TO_CPM:SECONDS",
+        help="Instead of --ramp: a crank-speed ramp through the beam's resonance (run-up "
+             "FROM < TO, coast-down FROM > TO), e.g. 0:408:5; the valve program keeps the "
+             "stroke under --stroke-limit (verified also in the scenario's fitted model when "
+             "it has one).")] = None,
+    stroke_limit: Annotated[float | None, typer.Option(
+        "--stroke-limit", metavar="IN",
+        help="With --runup: the largest acceptable beam stroke, peak-to-peak over a "
+             "revolution, in.")] = None,
+    valve: Annotated[float | None, typer.Option(
+        "--valve", metavar="DEG",
+        help="With --runup: the valve's operating setting at the top speed (default: "
+             "closed, the largest stroke).")] = None,
     json_out: JsonOpt = False,
     scenario: ScenarioOpt = None,
 ) -> None:
-    """Valve program for a target stroke ramp (convex, verified in a time-domain simulation)."""
+    """Valve program for a target stroke ramp (convex, verified in a time-domain simulation),
+    or, with --runup, for a crank-speed ramp through the beam's resonance."""
+    if runup is not None:
+        if ramp is not None:
+            raise InputError("--ramp and --runup: give one of them")
+        _run_runup(runup, stroke_limit, valve, weight, spring, hold, max_rate, model, out,
+                   machine, json_out, scenario)
+        return
+    if ramp is None:
+        raise InputError("give --ramp FROM_IN:TO_IN:SECONDS (a stroke ramp) or --runup "
+                         "FROM_CPM:TO_CPM:SECONDS --stroke-limit IN (a run-up)")
     r = parse_ramp(ramp)
     if profile not in ("linear", "smoothstep"):
         raise InputError(f"--profile: expected linear or smoothstep, got {profile!r}")

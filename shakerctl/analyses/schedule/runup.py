@@ -35,11 +35,11 @@ iteration linearises ``X`` in the angles and solves the second-order cone progra
 
 (:mod:`.runup_plan`; ``L'`` the limit less ``PLAN_MARGIN`` = 1 %; an exact penalty,
 ``W = PENALTY``): the program closest to the operating setting that meets the limit, or, when
-none does, the one with the smallest peak (``reachable`` false, ``smallest_peak_pp_in``).  Steps are accepted on
-the true (swept-envelope) merit, with a trust region.  The uncontrolled run holds the valve at
-the operating setting throughout; both are verified in the time domain (the linear
-realisation, and the extended model of :mod:`.runup_extended` when the scenario has a fitted
-one, ``[fitted.MACHINE]``).
+none does, the one with the smallest peak (``reachable`` false, ``smallest_peak_pp_in``).
+Steps are accepted on the true (swept-envelope) merit, with a trust region.  The uncontrolled
+run holds the valve at the operating setting throughout; both are verified in the time domain
+(the linear realisation, and the extended model of :mod:`.runup_extended` when the scenario has
+a fitted one, ``[fitted.MACHINE]``).
 
 References
 ----------

@@ -95,7 +95,7 @@ def swept_envelope(real: Realisation, valve: ValveParams, crank: SpeedRamp, h: f
     qs[0] = start(c0)
     for k in range(steps):
         qs[k + 1] = phi[k] @ qs[k] + gam[k]
-    x = qs @ real.out + real.feed * r
+    x = np.asarray(qs @ real.out + real.feed * r, dtype=complex)
     t = np.arange(steps + 1) * hs
     if not with_jac:
         return SweptRun(t, x, None)
