@@ -345,8 +345,9 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
     if model == "extended" or (model == "auto" and sc.fitted(which) is not None):
         from shakerctl.analyses.schedule.runup_extended import verify_extended
 
-        extended, detail = verify_extended(sc, which, spring, added_weight_lb, crank, t,
-                                           plan.theta, unc)
+        pp_c, pp_u, sim_s, detail = verify_extended(sc, which, spring, added_weight_lb, crank,
+                                                    t, plan.theta, unc)
+        extended = Verification("extended", pp_c, pp_u, sim_s)
         notes.append(f"verified open loop in the extended model ({detail['effect']})")
     const_pp = _constant_machine(sc, spring, added_weight_lb, crank, t)
     env_op = steady_peak(real, valve, op, f1, f1, n=1)[0]

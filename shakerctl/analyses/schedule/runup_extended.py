@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,19 +39,15 @@ from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.params import Plant, ValveParams
 from shakerctl.model.scenario import Scenario
 
-if TYPE_CHECKING:
-    from shakerctl.analyses.schedule.runup import Verification
-
 FArray = NDArray[np.float64]
 N_SPEEDS = 25  #: speeds of the quadratic damper's coefficient table
 
 
 def verify_extended(sc: Scenario, machine: str, spring_lb_in: float, added_weight_lb: float,
                     crank: SpeedRamp, t_knots: FArray, theta: FArray, uncontrolled: FArray
-                    ) -> tuple[Verification, dict[str, Any]]:
-    """Both programs in the extended model; returns the verification and the model's detail."""
-    from shakerctl.analyses.schedule.runup import Verification
-
+                    ) -> tuple[FArray, FArray, float, dict[str, Any]]:
+    """Both programs in the extended model: the gauge's stroke per revolution of the program
+    and of the valve held, the integration time (s) and the model's detail."""
     mach = sc.machine(machine)
     if isinstance(mach, NetworkMachine):
         raise InputError(f"--model extended: the extended equations of motion take the "
@@ -66,7 +62,7 @@ def verify_extended(sc: Scenario, machine: str, spring_lb_in: float, added_weigh
     effs = () if effect is None else (effect if isinstance(effect, tuple | list) else (effect,))
     detail = {"effect": name, "params": {e.name: e.params() for e in effs},
               "beam_damping_ratio": zeta}
-    return Verification("extended", ctrl[0], free[0], ctrl[1] + free[1]), detail
+    return ctrl[0], free[0], ctrl[1] + free[1], detail
 
 
 def simulate_extended_sweep(plant: Plant, valve: ValveParams, crank: SpeedRamp,

@@ -14,14 +14,12 @@ Test Apparatus (the stroke gauge).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from shakerctl.analyses.schedule.runup import RunupProgram
+from typing import Any
 
 
-def runup_figure(res: RunupProgram) -> Any:
-    """Four panels: stroke vs time, stroke vs crank speed, valve angle, the constant machine."""
+def runup_figure(res: Any) -> Any:
+    """A :class:`.runup.RunupProgram`'s four panels: stroke vs time, stroke vs crank speed,
+    the valve angle, the constant machine."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(11.0, 7.0), layout="constrained")
