@@ -590,3 +590,29 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> Non
     # the summary: the hitch machine's stroke range; the thesis-based parts left out
     assert "Stroke range the valve reaches, machine hitch" in html
     assert "The diagnosis: left out" in html and "The valve program: left out" in html
+
+
+@pytest.mark.slow
+def test_report_of_the_thesis_machines_without_their_tables(tmp_path: Path) -> None:
+    """The thesis's machines with only measured readings in ``[data]``: the two sections that
+    compare with the thesis's tables are left out naming the missing files, exit 0."""
+    import re
+
+    from typer.testing import CliRunner
+
+    from shakerctl.cli.app import app
+    from shakerctl.model.scenario import default_scenario_path
+
+    src = default_scenario_path()
+    text = "\n".join(line for line in src.read_text(encoding="utf-8").splitlines()
+                     if not re.match(r"^(theory_constant|theory_variable|damping)\s*=", line))
+    text = text.replace('measured = "data/', f'measured = "{src.parent / "data"}/')
+    scen = tmp_path / "mine.toml"
+    scen.write_text(text, encoding="utf-8")
+    out = tmp_path / "mine.html"
+    res = CliRunner().invoke(app, ["report", "--scenario", str(scen), "--out", str(out),
+                                   "--quiet"])
+    assert res.exit_code == 0, res.output
+    html = out.read_text(encoding="utf-8")
+    assert html.count("This section compares the model with the thesis&#39;s tables") == 2
+    assert "names no theory_constant, no theory_variable, no damping file" in html

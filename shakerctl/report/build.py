@@ -91,12 +91,26 @@ SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule"
 THESIS_MACHINES = ("constant", "variable")
 
 
+#: the scenario's data files each section compares with (``[data]`` keys)
+SECTION_DATA = {"thesis": ("theory_constant", "theory_variable", "damping", "measured"),
+                "measured": ("theory_constant", "theory_variable", "damping", "measured"),
+                "diagnosis": ("measured",)}
+
+
 def _left_out(sid: str, label: str, scn: Scenario) -> Section | None:
     """The note of a section left out because the scenario lacks the thesis's machines (its
-    analyses reproduce and extend Kramer (1967) on them), or None."""
+    analyses reproduce and extend Kramer (1967) on them) or the data files it compares with,
+    or None."""
     absent = [m for m in THESIS_MACHINES if m not in scn.thesis]
     if not absent:
-        return None
+        files = [k for k in SECTION_DATA.get(sid, ()) if k not in scn.data]
+        if not files:
+            return None
+        sec = Section(sid, label, missing=[f"left out: no data.{', data.'.join(files)}"])
+        sec.add(Para(f"{label}: left out.  This section compares the model with the thesis's "
+                     f"tables; the scenario's [data] names no {', no '.join(files)} file.",
+                     "missing"))
+        return sec
     sec = Section(sid, label, missing=[f"left out: no [{'], ['.join(absent)}] machine"])
     sec.add(Para(f"{label}: left out.  This section is built on the thesis's two machines, "
                  f"the constant- and the variable-stroke machine of Kramer (1967), with their "
