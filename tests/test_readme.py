@@ -22,7 +22,7 @@ from shakerctl.cli.app import app
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 #: examples that take tens of seconds (the diagnosis of the measured file, the whole report)
-SLOW = ("diagnose", "report")
+SLOW = ("diagnose", "report", "control")
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,8 @@ EXAMPLES = readme_examples(README.read_text(encoding="utf-8"))
 
 def test_readme_has_examples_of_every_command() -> None:
     commands = {e.args[0] for e in EXAMPLES}
-    assert commands == {"sweep", "compare", "diagnose", "schedule", "calibrate", "report"}
+    assert commands == {"sweep", "compare", "diagnose", "schedule", "calibrate", "control",
+                        "report"}
     machines = [e for e in EXAMPLES if e.args[0] == "schedule" and "--machine" in e.args]
     assert machines, "no example of `shakerctl schedule --machine NAME`"
 
