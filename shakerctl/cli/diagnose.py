@@ -1,5 +1,6 @@
-"""`shakerctl diagnose DATA.csv [--scenario FILE] [--json] [--save FILE.toml]`: name what the
-model gets wrong; ``--save`` writes the scenario with the fitted models (``[fitted.MACHINE]``)."""
+"""`shakerctl diagnose DATA.csv [--scenario FILE] [--json] [--save FILE.toml] [--cluster ADDRESS]`:
+name what the model gets wrong; ``--save`` writes the scenario with the fitted models
+(``[fitted.MACHINE]``); ``--cluster`` evaluates the nonlinear tables on a dask cluster."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_e
 from shakerctl.errors import InputError
 
 if TYPE_CHECKING:
+    from shakerctl.analyses.diagnose.executor import DaskCluster
     from shakerctl.analyses.diagnose.result import Diagnosis, MachineDiagnosis
     from shakerctl.analyses.measured import MeasuredData
     from shakerctl.model.scenario import Scenario
@@ -80,6 +82,10 @@ def diagnose(
         "--save", parser=path_value, metavar="FILE.toml",
         help="Write the scenario with the fitted models ([fitted.MACHINE] tables), for "
              "--scenario of every command.")] = None,
+    cluster: Annotated[str | None, typer.Option(
+        "--cluster", metavar="ADDRESS",
+        help="Evaluate the nonlinear tables on the workers of a running dask.distributed "
+             "scheduler, e.g. tcp://host:8786 (needs shakerctl[cluster]; same result).")] = None,
 ) -> None:
     """Find what the baseline gets wrong in measured data, name the cause, measure the gain."""
     from shakerctl.cli.progress import steps
@@ -104,10 +110,14 @@ def diagnose(
 
         measured = load_measured(data, max_rows=max_rows if max_rows is not None else MAX_DATA_ROWS)
         plan = _candidates(measured)
+        executor = None
+        if cluster is not None:
+            step(f"Connecting to the dask scheduler at {cluster}")
+            executor = _connect(cluster)
         n_rows = sum(len(d) for d in measured.machines.values())
         if n_rows <= LARGE_ROWS and all(p is None for p in plan.values()):
             step(f"Diagnosing {data.name} (fitting every candidate cause; 15-30 s)")
-            result = run(measured, sc)
+            result = run(measured, sc, executor=executor)
         else:  # one machine at a time: its own candidates, and progress per machine
             from shakerctl.analyses.diagnose.result import Diagnosis
 
@@ -116,7 +126,7 @@ def diagnose(
                 step(f"Diagnosing {data.name}: the {name} machine, {len(d)} rows "
                      f"({i} of {len(measured.machines)})")
                 one = MeasuredData(measured.path, {name: d})
-                parts[name] = run(one, sc, effects=plan[name]).machines[name]
+                parts[name] = run(one, sc, effects=plan[name], executor=executor).machines[name]
             result = Diagnosis(measured.path, str(sc.source), parts)
         if save is not None:
             step(f"Writing {save}")
@@ -129,6 +139,22 @@ def diagnose(
         console.print(_machine_table(md), crop=False)
     console.print()
     console.print(result.report(), markup=False, crop=False, overflow="ignore", soft_wrap=True)
+
+
+def _connect(address: str) -> DaskCluster:
+    """The client of the dask scheduler at ``address``, closed when the command ends."""
+    import click
+
+    from shakerctl.analyses.diagnose.executor import DaskCluster
+
+    try:
+        ex = DaskCluster(address)
+    except InputError as exc:
+        raise InputError(f"--cluster: {exc.message}") from None
+    ctx = click.get_current_context(silent=True)
+    if ctx is not None:
+        ctx.call_on_close(ex.close)
+    return ex
 
 
 def _save(result: Diagnosis, sc: Scenario, data: Path, out: Path) -> None:

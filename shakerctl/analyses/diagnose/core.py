@@ -45,6 +45,7 @@ from shakerctl.analyses.diagnose.candidates import (
     catalogue,
 )
 from shakerctl.analyses.diagnose.context import Context
+from shakerctl.analyses.diagnose.executor import Executor, with_executor
 from shakerctl.analyses.diagnose.fit import (
     Fit,
     Problem,
@@ -363,9 +364,10 @@ def decide(base: CandidateResult, results: Sequence[CandidateResult],
     return Decision(best, tuple(r.effect for r in tied), robust)
 
 
+@with_executor
 def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | None = None,
-             *, beam_damping_ratio: float | None = None,
-             effects: Sequence[str] | None = None, cv: bool = True) -> Diagnosis:
+             *, beam_damping_ratio: float | None = None, effects: Sequence[str] | None = None,
+             cv: bool = True, executor: Executor | None = None) -> Diagnosis:
     """Find what the baseline model gets wrong in measured data and name the cause.
 
     Parameters
@@ -381,6 +383,8 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
         restrict the candidates (default: every effect that applies to the machine).
     cv
         run leave-one-frequency-out cross-validation (otherwise ``cv_*`` are in-sample).
+    executor
+        where the nonlinear tables run (:mod:`.executor`; None: local processes); same result.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     md = data if isinstance(data, MeasuredData) else load_measured(data)

@@ -5,6 +5,9 @@ per point (its ``per_point``: ``clearance``, ``coulomb_friction``) the whole tab
 :func:`~shakerctl.solvers.steady.steady_states` takes the per-point values as
 ``effect_params`` (about 3x faster than one call per set, the shooting is vectorised over
 points).  The other effects are grouped by parameter set, one call per set.
+
+:func:`evaluate_parallel` splits a table into jobs for an executor (:mod:`.executor`: local
+worker processes by default, or a ``dask.distributed`` cluster).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.analyses.diagnose.context import Context
+from shakerctl.analyses.diagnose.executor import Executor, LocalProcesses, current
 from shakerctl.effects import EFFECTS
 
 Arr = NDArray[np.float64]
@@ -60,31 +64,33 @@ def _job(args: tuple[Any, ...]) -> tuple[Arr, Arr]:
     return evaluate(*args)
 
 
-def workers() -> int:
-    """Processes for table building: ``SHAKERCTL_WORKERS`` or the CPUs (at most 2 by default)."""
-    import os
-
-    env = os.environ.get("SHAKERCTL_WORKERS")
-    if env:
-        return max(1, int(env))
-    return max(1, min(2, os.cpu_count() or 1))
-
-
 def evaluate_parallel(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-                      theta: Arr) -> tuple[Arr, Arr]:
-    """:func:`evaluate` split over worker processes by global-parameter set.
+                      theta: Arr, executor: Executor | None = None) -> tuple[Arr, Arr]:
+    """:func:`evaluate` split into jobs by global-parameter set, run on ``executor``.
 
-    Chunks hold whole parameter sets, largest stiffness first (the stiffest sets take the most
-    RK4 steps).  A point's readings do not depend on its chunk
-    (:func:`shakerctl.solvers.steady.steady_states` solves every point on its own step count).
+    Parameters
+    ----------
+    effect, ctx, f, k, w, local, theta
+        as for :func:`evaluate`.
+    executor
+        where the jobs run; default :func:`.executor.current` (local processes unless a
+        :func:`.executor.using` block sets another).
+
+    Notes
+    -----
+    Tables under 200 points, or of an effect without parameters, are evaluated here in one
+    batch.  Chunks hold whole parameter sets, largest stiffness first (the stiffest sets take
+    the most RK4 steps), about two per worker.  A point's readings do not depend on its chunk
+    (:func:`shakerctl.solvers.steady.steady_states` solves every point on its own step count),
+    so every executor and every number of workers gives the same readings.
     """
-    n_work = workers()
     th = np.asarray(theta, dtype=float).reshape(len(f), -1)
-    if n_work <= 1 or len(f) < 200 or th.shape[1] == 0:
+    if len(f) < 200 or th.shape[1] == 0:
         return evaluate(effect, ctx, f, k, w, local, th)
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
+    ex = current() if executor is None else executor
+    n_work = ex.workers
+    if n_work <= 1 and isinstance(ex, LocalProcesses):
+        return evaluate(effect, ctx, f, k, w, local, th)
     key = th[:, -1]  # contact stiffness (clearance) or the only parameter
     groups = [np.flatnonzero(key == v) for v in np.unique(key)[::-1]]
     if len(groups) < 2 * n_work:  # split further, keeping whole parameter sets together
@@ -97,14 +103,6 @@ def evaluate_parallel(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: 
     accel = np.full(len(f), np.nan)
     jobs = [(effect, ctx, f[g], k[g], w[g], None if local is None else local[g], th[g])
             for g in groups]
-    try:
-        ctx_mp = mp.get_context("fork")
-    except ValueError:  # no fork on this platform
-        return evaluate(effect, ctx, f, k, w, local, th)
-    from shakerctl.solvers import march_jit
-
-    march_jit.warm()  # the workers inherit the compiled kernel (no reload each)
-    with ProcessPoolExecutor(max_workers=n_work, mp_context=ctx_mp) as pool:
-        for g, (s, a) in zip(groups, pool.map(_job, jobs), strict=True):
-            stroke[g], accel[g] = s, a
+    for g, (s, a) in zip(groups, ex.map(_job, jobs), strict=True):
+        stroke[g], accel[g] = s, a
     return stroke, accel
