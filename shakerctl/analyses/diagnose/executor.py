@@ -132,10 +132,11 @@ class DaskCluster:
             raise InputError("a cluster needs dask.distributed: pip install "
                              "'shakerctl[cluster]'") from None
         self.address = _checked(address)
+        _probe(self.address, timeout)
         try:
             self._client = Client(self.address, timeout=timeout, set_as_default=False)
-        except Exception as exc:  # refused, timed out, a service that is no scheduler
-            raise InputError(f"cannot connect to a dask scheduler at {address!r} within "
+        except Exception as exc:
+            raise InputError(f"cannot connect to the dask scheduler at {address!r} within "
                              f"{timeout:g} s ({type(exc).__name__}: {_first_line(exc)})"
                              ) from None
         try:
@@ -178,11 +179,14 @@ def _first_line(exc: BaseException) -> str:
 
 
 def _checked(address: str) -> str:
-    """``address`` if it reads as ``[tcp://]host:port`` with a port in 1-65535."""
+    """``address`` if it reads as ``[tcp://]host:port`` with a port in 1-65535, or another
+    address of a scheme ``dask.distributed`` knows."""
     from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import get_backend
 
     try:
         scheme, loc = parse_address(address.strip())
+        get_backend(scheme)
         if scheme in ("tcp", "tls"):
             host, port = parse_host_port(loc)
             if not host or not 0 < int(port) < 65536:
@@ -191,6 +195,43 @@ def _checked(address: str) -> str:
         raise InputError(f"{address!r} is not a scheduler address like tcp://host:8786 "
                          f"({_first_line(exc)})") from None
     return address.strip()
+
+
+def _probe(address: str, timeout: float) -> None:
+    """Ask ``address`` who it is, within ``timeout`` seconds; refuse all but a scheduler.
+
+    A :class:`distributed.Client` that fails to start (nothing there, or a service that is no
+    scheduler and answers with bytes it cannot read) is left half built and waits 10 s when
+    it is collected; this question, on its own event loop, leaves nothing behind.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity() -> Any:
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        asyncio.get_running_loop()
+        return  # inside a running event loop (a notebook): the client's own timeout applies
+    except RuntimeError:
+        pass
+    try:
+        who = asyncio.run(asyncio.wait_for(identity(), timeout))
+    except Exception as exc:  # refused, timed out, unreadable answer
+        reason = ("no answer" if isinstance(exc, TimeoutError)
+                  else f"{type(exc).__name__}: {_first_line(exc)}")
+        raise InputError(f"cannot connect to a dask scheduler at {address!r} ({reason}; "
+                         f"waited at most {timeout:g} s)") from None
+    kind = who.get("type") if isinstance(who, dict) else None
+    if kind != "Scheduler":
+        raise InputError(f"{address!r} answers, but as {kind or 'no dask service'}, not as a "
+                         "dask scheduler")
 
 
 _CURRENT: contextvars.ContextVar[Executor | None] = contextvars.ContextVar(
