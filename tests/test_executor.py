@@ -150,7 +150,7 @@ def test_cli_malformed_cluster_in_process(tmp_path: Path) -> None:
 def cluster() -> Iterator[Any]:
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as lc:
+                                  dashboard_address=":0") as lc:
         yield lc
 
 
@@ -184,3 +184,12 @@ def test_cluster_diagnosis_is_the_local_one_bit_for_bit(cluster: Any) -> None:
         assert (c.effect, c.score, c.params) == (d.effect, d.score, d.params)
         np.testing.assert_array_equal(c.stroke_model, d.stroke_model)
         np.testing.assert_array_equal(c.accel_model, d.accel_model)
+
+
+def test_scheduler_without_workers_is_refused_within_the_timeout() -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=0, dashboard_address=":0") as lc:
+        t = time.perf_counter()
+        with pytest.raises(InputError, match="has no worker"):
+            DaskCluster(lc.scheduler_address, timeout=1.0)
+        assert time.perf_counter() - t < 5.0
