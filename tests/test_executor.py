@@ -1,4 +1,4 @@
-"""The executors of the nonlinear tables (:mod:`shakerctl.analyses.diagnose.executor`).
+"""The executors of the nonlinear tables (:mod:`shakerctl.solvers.executor`).
 
 A diagnosis on a ``dask.distributed`` cluster gives the local diagnosis bit for bit: every
 point is solved on its own (its readings depend only on its inputs, not on its chunk or its
@@ -7,7 +7,7 @@ run the same compiled code on the same CPU.  Across hosts with other vector inst
 tolerances of ``docs/reproducibility.md`` apply instead.
 
 A bad ``--cluster`` address is one line on stderr and exit status 2, within the connection
-timeout (:data:`~shakerctl.analyses.diagnose.executor.CONNECT_TIMEOUT_S`).
+timeout (:data:`~shakerctl.solvers.executor.CONNECT_TIMEOUT_S`).
 """
 
 from __future__ import annotations
@@ -26,7 +26,12 @@ import pytest
 from typer.testing import CliRunner
 
 from shakerctl.analyses.diagnose import diagnose
-from shakerctl.analyses.diagnose.executor import (
+from shakerctl.analyses.diagnose.fit import clear_table_cache
+from shakerctl.analyses.measured import parse_measured
+from shakerctl.cli.app import app
+from shakerctl.errors import InputError
+from shakerctl.io import dumps
+from shakerctl.solvers.executor import (
     CONNECT_TIMEOUT_S,
     DaskCluster,
     Executor,
@@ -34,11 +39,6 @@ from shakerctl.analyses.diagnose.executor import (
     current,
     using,
 )
-from shakerctl.analyses.diagnose.fit import clear_table_cache
-from shakerctl.analyses.measured import parse_measured
-from shakerctl.cli.app import app
-from shakerctl.errors import InputError
-from shakerctl.io import dumps
 from tests import diagnose_generator as gen
 
 ROOT = Path(__file__).resolve().parents[1]

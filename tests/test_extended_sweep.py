@@ -137,3 +137,18 @@ def test_cli_sweep_of_a_fitted_scenario(tmp_path: Path) -> None:
                                        "--json", *args])
         assert lin.exit_code == 0, lin.output
         assert all(list(d) == list(RECORD_KEYS) for d in json.loads(lin.stdout))
+
+
+def test_worker_processes_give_the_one_process_numbers(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The grid is solved in chunks over the worker processes; a point's steady state does not
+    depend on its chunk, so one process and two give the same numbers, bit for bit."""
+    runs = []
+    for workers in ("1", "2"):
+        monkeypatch.setenv("SHAKERCTL_WORKERS", workers)
+        res = run_extended_sweep(SC.variable, CLEAR, MEAS, np.linspace(300, 600, 40),
+                                 [68.0], [0.0], valve_deg=[40.0, 70.0])
+        runs.append(res)
+    a, b = runs
+    np.testing.assert_array_equal(a.stroke_pp_in, b.stroke_pp_in)
+    np.testing.assert_array_equal(a.accel_0p_in_s2, b.accel_0p_in_s2)
+    np.testing.assert_array_equal(a.method, b.method)

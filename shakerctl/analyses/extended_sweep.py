@@ -3,10 +3,11 @@ sweep grid, beside its linear sweep.
 
 The fitted model is the one ``shakerctl diagnose --save`` wrote into the scenario
 (``[fitted.MACHINE]``, :class:`~shakerctl.model.fitted_toml.FittedModel`): its effects and its
-structural beam damping.  The whole ``spring x weight x damping x frequency`` grid is solved in
-ONE call of the batched steady-state solver (:func:`shakerctl.solvers.steady.steady_states`:
+structural beam damping.  The whole ``spring x weight x damping x frequency`` grid is solved by
+the batched steady-state solver (:func:`shakerctl.solvers.steady.steady_states`:
 frequency-domain superposition for a linear model, Newton shooting with a many-cycles fallback
-for a nonlinear one).  The linear sweep (:func:`shakerctl.analyses.sweep.run_sweep`) of the
+for a nonlinear one), in interleaved chunks over the local worker processes.  The linear
+sweep (:func:`shakerctl.analyses.sweep.run_sweep`) of the
 same machine at the fitted beam damping is computed alongside, so the two can be overlaid.
 
 Per point of the extended model: ``stroke_pp_in`` (peak-to-peak), ``accel_0p_in_s2`` (the
@@ -204,14 +205,48 @@ def run_extended_sweep(machine: AnyMachine, fitted: FittedModel,
 
         v = steady_states(per_point, freq, damp, None, measurement).v_rel_amp_in_s
         damp = np.asarray(OrificeQuadratic.c2_for(damp, np.maximum(v, 1e-9)))
-    r = steady_states(per_point, freq, damp, effect, measurement)
+    cols = _solve_parallel(per_point, freq, damp, effect, measurement)
     solve_s = time.perf_counter() - t0
     shape = (nk, nw, nd, nf)
-    stroke = np.asarray(r.stroke_pp_in).reshape(shape)
+    stroke = cols["stroke"].reshape(shape)
     return ExtendedSweepResult(
         linear=lin, fitted=fitted, stroke_pp_in=stroke,
-        accel_0p_in_s2=np.asarray(r.accel_0p_raw_in_s2).reshape(shape),
-        periodic=np.asarray(r.periodic).reshape(shape),
-        floquet_max_abs=np.asarray(r.floquet_max_abs).reshape(shape),
-        method=np.asarray(r.method).reshape(shape), jump=jumps(stroke),
+        accel_0p_in_s2=cols["accel_raw"].reshape(shape),
+        periodic=cols["periodic"].reshape(shape),
+        floquet_max_abs=cols["floquet"].reshape(shape),
+        method=cols["method"].reshape(shape), jump=jumps(stroke),
         linear_stable=linear_stable, solve_s=solve_s)
+
+
+def _solve_chunk(job: tuple[Any, ...]) -> dict[str, NDArray[Any]]:
+    from shakerctl.solvers.steady import steady_states
+
+    plants, freq, damp, effect, measurement = job
+    r = steady_states(plants, freq, damp, effect, measurement)
+    return {"stroke": np.asarray(r.stroke_pp_in), "accel_raw": np.asarray(r.accel_0p_raw_in_s2),
+            "periodic": np.asarray(r.periodic), "floquet": np.asarray(r.floquet_max_abs),
+            "method": np.asarray(r.method, dtype=object)}
+
+
+def _solve_parallel(plants: list[Plant], freq: NDArray[np.float64],
+                    damp: NDArray[np.float64] | None, effect: Any,
+                    measurement: MeasurementModel) -> dict[str, NDArray[Any]]:
+    """The grid's steady states over the local worker processes
+    (:class:`shakerctl.solvers.executor.LocalProcesses`), in interleaved chunks (neighbouring
+    frequencies cost alike, so every chunk gets its share).  A point's steady state does not
+    depend on the points it is solved with, so the chunks give the one call's numbers."""
+    from shakerctl.solvers.executor import LocalProcesses
+
+    ex = LocalProcesses()
+    n = freq.size
+    n_chunks = 1 if ex.workers <= 1 or n < 64 else 2 * ex.workers
+    parts = [np.arange(c, n, n_chunks) for c in range(n_chunks)]
+    jobs = [([plants[i] for i in ix], freq[ix], None if damp is None else damp[ix], effect,
+             measurement) for ix in parts]
+    out: dict[str, NDArray[Any]] = {}
+    for ix, res in zip(parts, ex.map(_solve_chunk, jobs), strict=True):
+        for k, v in res.items():
+            if k not in out:
+                out[k] = np.empty(n, dtype=v.dtype)
+            out[k][ix] = v
+    return out

@@ -15,10 +15,10 @@ from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_e
 from shakerctl.errors import InputError
 
 if TYPE_CHECKING:
-    from shakerctl.analyses.diagnose.executor import DaskCluster
     from shakerctl.analyses.diagnose.result import Diagnosis, MachineDiagnosis
     from shakerctl.analyses.measured import MeasuredData
     from shakerctl.model.scenario import Scenario
+    from shakerctl.solvers.executor import DaskCluster
 
 DataArg = Annotated[
     Path | None,
@@ -145,7 +145,7 @@ def _connect(address: str) -> DaskCluster:
     """The client of the dask scheduler at ``address``, closed when the command ends."""
     import click
 
-    from shakerctl.analyses.diagnose.executor import DaskCluster
+    from shakerctl.solvers.executor import DaskCluster
 
     try:
         ex = DaskCluster(address)

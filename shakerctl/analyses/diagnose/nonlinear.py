@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.analyses.diagnose.context import Context
-from shakerctl.analyses.diagnose.executor import Executor, LocalProcesses, current
 from shakerctl.effects import EFFECTS
+from shakerctl.solvers.executor import Executor, LocalProcesses, current
 
 Arr = NDArray[np.float64]
 

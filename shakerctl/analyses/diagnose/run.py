@@ -19,7 +19,6 @@ from shakerctl.analyses.diagnose.core import (
     _Fitted,
     score,
 )
-from shakerctl.analyses.diagnose.executor import Executor, with_executor
 from shakerctl.analyses.diagnose.fit import Problem, fit_candidate, make_problem, surrogate_predict
 from shakerctl.analyses.diagnose.result import (
     CandidateResult,
@@ -31,6 +30,7 @@ from shakerctl.analyses.diagnose.result import (
 from shakerctl.analyses.measured import MeasuredData, load_measured
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
+from shakerctl.solvers.executor import Executor, with_executor
 
 
 @with_executor
