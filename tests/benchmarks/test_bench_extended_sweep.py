@@ -6,7 +6,8 @@ Grid: 8 valve angles (0-90 deg) x 701 frequencies (100-800 cpm) = 5,608 points o
 variable machine (K = 68 lb/in, no added weight, beam damping ratio 0.05) with a clearance of
 0.03 in and a contact stiffness of 3e4 lb/in in the crank link, solved by
 :func:`shakerctl.analyses.extended_sweep.run_extended_sweep` (the batched ``steady_states``
-in interleaved chunks over the local worker processes, ``SHAKERCTL_WORKERS``).  The straightforward alternative integrates each point with
+in interleaved chunks over the local worker processes, ``SHAKERCTL_WORKERS``).  The
+straightforward alternative integrates each point with
 ``simulate_bruteforce`` (python-control ``input_output_response`` until the transient has
 died); it is timed on 3 points of the grid and its per-point time compared with the batch's,
 in the same run, and the readings are checked against it.  Target: >= 5,000 steady states per
