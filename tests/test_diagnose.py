@@ -383,12 +383,14 @@ def test_cli_real_data_default_file() -> None:
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     assert set(doc) == {"constant", "variable"}
-    # the thesis's constant machine: accelerations 2-3 x the theory at every point; a gain
-    # error of the acceleration chain and clearance both explain it (see the report)
-    assert doc["constant"]["best_effect"] in ("sensor_gain", "clearance")
+    # the thesis's constant machine: accelerations 2-3 x the theory at every point; the one
+    # accelerometer chain of both machines carries a gain error the joint fit keeps, and the
+    # named model of each machine includes it (see docs/findings.md)
+    for m in ("constant", "variable"):
+        assert doc[m]["joint"]["kept"] and doc[m]["best_effect"].endswith("+sensor_gain")
     assert doc["constant"]["gain"]["accel_log_rms_ratio"] > 2.0
     cands = {c["effect"]: c for c in doc["constant"]["candidates"]}
-    assert cands["clearance"]["score"] < doc["constant"]["candidates"][-1]["score"]
+    assert cands["clearance+sensor_gain"]["score"] < doc["constant"]["candidates"][-1]["score"]
 
 
 @pytest.mark.slow
