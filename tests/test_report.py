@@ -304,7 +304,7 @@ def test_summary_for_the_designer(built: tuple[Any, str, ReportParser]) -> None:
     _, html, p = built
     text = _summary_text(html)
     for part in ("What the model predicts", "Where the model is wrong, and why",
-                 "Which valve program to use"):
+                 "Which valve program to use", "Feedback and run-up"):
         assert part in text
     assert not re.search(r"\b[a-z0-9]+_[a-z0-9_]+\b", text), "field names in the summary"
     # the stroke range: the lowest and highest stroke over the valve's travel, per speed
@@ -343,6 +343,101 @@ def test_summary_for_the_designer(built: tuple[Any, str, ReportParser]) -> None:
         unchanged = abs(float(gain["stroke_rms_ratio"]) - 1.0) < 0.005
         assert ("the named cause does not change the strokes at all" in text) >= unchanged
     assert "edge of the allowed range" in text
+
+
+def test_control_and_runup_match_their_results(built: tuple[Any, str, ReportParser]) -> None:
+    """The control and run-up sections show their result objects' summaries, and the
+    designer's summary says the same numbers in words."""
+    from shakerctl.analyses.control import stroke_control
+    from shakerctl.analyses.schedule.runup import runup
+    from shakerctl.model.scenario import load_scenario
+    from shakerctl.report import dynamics
+
+    _, html, p = built
+    text = _summary_text(html)
+    sc = load_scenario(None)
+    ctl = stroke_control(dynamics.CONTROL_RAMP, freq_cpm=dynamics.CONTROL_FREQ_CPM,
+                         scenario=sc, machine="variable").summary()
+    kv = _kv(table_by_key(p, "control.summary"))
+    for k in ("gain_margin_db", "phase_margin_deg", "crossover_hz", "rms_error_rel_closed",
+              "rms_error_rel_open", "max_rate_deg_s", "rate_limit_deg_s"):
+        assert kv[k] == fmt(ctl[k], k), k
+    points = table_by_key(p, "control.points")
+    assert len(points["rows"]) == len(ctl["operating_points"])
+    for row, pt in zip(points["rows"], ctl["operating_points"], strict=True):
+        cells = dict(zip(points["header"][0], row, strict=True))
+        assert cells["point_stroke_pp_in"] == fmt(pt["stroke_pp_in"], "point_stroke_pp_in")
+        for k in ("valve_deg", "kp_deg_per_in", "gain_margin_db", "phase_margin_deg"):
+            assert cells[k] == fmt(pt[k], k), k
+    mism = table_by_key(p, "control.mismatch")
+    cases = [ctl["nominal"], *ctl["mismatch"]]
+    assert [r[0] for r in mism["rows"]] == ["valve as designed", "valve damping 30 % low",
+                                            "valve damping 30 % high"]
+    for row, c in zip(mism["rows"], cases, strict=True):
+        cells = dict(zip(mism["header"][0], row, strict=True))
+        for k in ("rms_error_rel_open", "rms_error_rel_closed", "max_rate_deg_s_open",
+                  "max_rate_deg_s_closed"):
+            assert cells[k] == fmt(c[k], k), k
+    assert (f"within {fmt(ctl['rms_error_rel_closed'], 'rms_error_rel')} rms of the end stroke "
+            f"where the open-loop program misses by "
+            f"{fmt(ctl['rms_error_rel_open'], 'rms_error_rel')} when the valve's damping is off "
+            "by 30 %") in text
+    ru = runup(dynamics.RUNUP, dynamics.RUNUP_LIMIT_IN, scenario=sc,
+               machine="variable").summary()
+    kv = _kv(table_by_key(p, "runup.summary"))
+    for k in ("peak_stroke_pp_in", "peak_stroke_pp_in_uncontrolled",
+              "constant_machine_peak_pp_in", "stroke_limit_in", "max_rate_deg_s"):
+        assert kv[k] == fmt(ru[k], k), k
+    assert ru["reachable"] and kv["reachable"] == "yes"
+    assert (f"the stroke would peak at {kv['peak_stroke_pp_in_uncontrolled']} in with the valve "
+            f"closed; the program keeps it to {kv['peak_stroke_pp_in']} in") in text
+    assert f"constant-stroke machine peaks at {kv['constant_machine_peak_pp_in']} in" in text
+    for sid in ("control", "runup"):
+        assert p.sections[sid]["status"] == "complete" and p.sections[sid]["imgs"] == 1
+
+
+def test_fitted_sweep_in_the_diagnosis(built: tuple[Any, str, ReportParser]) -> None:
+    """The diagnosis shows the chosen model's Bode family beside the linear one, and the
+    designer's summary its largest stroke difference and periodic points, as in its tables."""
+    _, html, p = built
+    text = _summary_text(html)
+    kv = _kv(table_by_key(p, "diagnosis.variable.fitted"))
+    assert int(kv["periodic_points"]) <= int(kv["points"])
+    assert (f"gives strokes within {kv['largest_stroke_difference_rel']} of the linear "
+            f"model's, with a steady state repeating every revolution at "
+            f"{kv['periodic_points']} of its {kv['points']} points") in text
+    speed = table_by_key(p, "diagnosis.variable.fitted_speed")
+    assert len(speed["rows"]) >= 3
+    assert 'id="diagnosis-variable-fitted"' in html
+
+
+@pytest.mark.slow
+def test_fitted_sweep_matches_its_result(built: tuple[Any, str, ReportParser]) -> None:
+    """The fitted model's sweep, recomputed from a fresh diagnosis: the same counts and
+    strokes as the report's tables."""
+    import numpy as np
+
+    from shakerctl.analyses.diagnose import diagnose
+    from shakerctl.model.scenario import load_scenario
+    from shakerctl.report.context import Context
+    from shakerctl.report.fitted_sweep import SPEED_CPM, fitted_sweep
+    from shakerctl.report.summary import stroke_difference
+
+    _, _, p = built
+    sc = load_scenario(None)
+    data = sc.data["measured"]
+    res = fitted_sweep(Context(sc, data), diagnose(data, sc))
+    assert res is not None
+    kv = _kv(table_by_key(p, "diagnosis.variable.fitted"))
+    c = res.counts()
+    assert (kv["points"], kv["periodic_points"], kv["jump_points"]) == (
+        str(c["points"]), str(c["periodic"]), str(c["jumps"]))
+    assert kv["largest_stroke_difference_rel"] == fmt(stroke_difference(res), "stroke_difference_rel")
+    n = int(np.argmin(np.abs(res.linear.freq_cpm - SPEED_CPM)))
+    rows = table_by_key(p, "diagnosis.variable.fitted_speed")["rows"]
+    for m, row in enumerate(rows):
+        assert row[1] == fmt(res.linear.stroke_pp_in[0, 0, m, n], "stroke_pp_in")
+        assert row[2] == fmt(res.stroke_pp_in[0, 0, m, n], "stroke_pp_in")
 
 
 # --- escaping -------------------------------------------------------------------------------
@@ -583,13 +678,14 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> Non
                                    "--quiet"])
     assert res.exit_code == 0, res.output
     html = out.read_text(encoding="utf-8")
-    assert html.count("left out.  This section is built on the thesis") == 5
+    assert html.count("left out.  This section is built on the thesis") == 7
     assert "no [constant], [variable] machine (its machines: hitch)" in html
     assert "Bode family against valve angle: hitch" in html
     assert html.count("<img") >= 2  # one Bode family per added weight of its grid
     # the summary: the hitch machine's stroke range; the thesis-based parts left out
     assert "Stroke range the valve reaches, machine hitch" in html
     assert "The diagnosis: left out" in html and "The valve program: left out" in html
+    assert "Feedback and run-up: left out" in html
 
 
 @pytest.mark.slow

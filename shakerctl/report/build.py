@@ -36,7 +36,7 @@ import jinja2
 from shakerctl.errors import InputError
 from shakerctl.io import write_atomic
 from shakerctl.model.scenario import Scenario, default_scenario_path, load_scenario
-from shakerctl.report import analyses, fitted
+from shakerctl.report import analyses, dynamics, fitted
 from shakerctl.report.context import Context
 from shakerctl.report.sections import Para, Section, model_section
 from shakerctl.report.summary import designer_summary
@@ -85,8 +85,11 @@ STEPS: tuple[Step, ...] = (
     ("Measured vs model", analyses.measured_section),
     ("Diagnosis", fitted.diagnosis_section),
     ("Valve schedule", fitted.schedule_section),
+    ("Closed-loop stroke control", dynamics.control_section),
+    ("Run-up through resonance", dynamics.runup_section),
 )
-SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule")
+SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule", "control",
+               "runup")
 #: the thesis's two machines in their parameter form, which every section is built on
 THESIS_MACHINES = ("constant", "variable")
 

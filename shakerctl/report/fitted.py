@@ -13,6 +13,7 @@ from shakerctl.analyses.diagnose import diagnose
 from shakerctl.analyses.schedule import DEFAULT_FREQ_CPM, schedule
 from shakerctl.report import figures
 from shakerctl.report.analyses import records_table
+from shakerctl.report.fitted_sweep import fitted_sweep_section
 from shakerctl.report.sections import (
     Para,
     Pre,
@@ -126,6 +127,8 @@ def diagnosis_section(ctx: Context) -> Section:
                        for i in range(p.n)], "strokes in p-p, accelerations in/s^2 0-p",
                       f"diagnosis.{machine}.points"))
         sec.subsections.append(sub)
+    if "variable" in res.machines:
+        sec.subsections.append(fitted_sweep_section(ctx, res))
     names = {f"chosen: {md.best_effect}": f"chosen: {_effect(md.best_effect)}"
              for md in res.machines.values()}
     sec.add(figure(figures.legends_off_data(res.plot(), names),

@@ -19,6 +19,10 @@ SETTINGS = ("freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg")
 """Fields that are settings of a test point: shown as set (``325``, ``457.5``)."""
 
 
+VARIANTS = ("_uncontrolled", "_open", "_closed")
+"""Field endings naming the run a quantity is of (valve held, open and closed loop)."""
+
+
 def quantity(field_name: str) -> str:
     """The kind of quantity a field holds, which sets its format.
 
@@ -26,6 +30,14 @@ def quantity(field_name: str) -> str:
     percent), ``seconds``, ``32nds`` or ``number`` (4 significant digits).
     """
     f = field_name
+    for tail in VARIANTS:  # the same quantity of another run: formatted alike
+        if f.endswith(tail):
+            f = f[: -len(tail)]
+            break
+    if "_deg_s" in f:
+        return "seconds"  # a valve rate: 3 significant digits, as a time
+    if "_per_" in f:
+        return "number"  # a gain (deg per in)
     if f in SETTINGS or f.endswith(("_cpm", "_deg", "_lo", "_hi")) and "damping" not in f:
         return "setting"
     if f.endswith("_in_s2"):
@@ -185,6 +197,37 @@ LABELS: dict[str, str] = {
     "contact_stiffness_lb_in": "contact stiffness (lb/in)",
     "rod_length_in": "connecting-rod length (in)",
     "friction_lb": "dry friction force (lb)",
+    "gain_margin_db": "gain margin (dB)",
+    "phase_margin_deg": "phase margin (deg)",
+    "crossover_hz": "gain crossover (Hz)",
+    "point_stroke_pp_in": "stroke at the operating point, p-p (in)",
+    "kp_deg_per_in": "proportional gain (deg per in)",
+    "ki_deg_per_in_s": "integral gain (deg per in-s)",
+    "stable": "closed loop stable",
+    "rms_error_rel_closed": "RMS error / end stroke, closed loop",
+    "rms_error_rel_open": "RMS error / end stroke, open-loop program",
+    "max_rate_deg_s_closed": "largest valve rate, closed loop (deg/s)",
+    "max_rate_deg_s_open": "largest valve rate, open-loop program (deg/s)",
+    "interval_s": "controller interval (s)",
+    "dead_time_s": "dead time in the loop (s)",
+    "detector_tau_s": "stroke smoothing time constant (s)",
+    "peak_stroke_pp_in": "peak stroke with the valve program, p-p (in)",
+    "peak_stroke_pp_in_uncontrolled": "peak stroke with the valve held, p-p (in)",
+    "constant_machine_peak_pp_in": "peak stroke of the constant machine, p-p (in)",
+    "stroke_limit_in": "stroke limit, p-p (in)",
+    "reachable": "limit met",
+    "operating_valve_deg": "valve's operating setting (deg)",
+    "operating_stroke_pp_in": "steady stroke at the operating speed, p-p (in)",
+    "steady_peak_pp_in_uncontrolled": "largest steady stroke with the valve held, p-p (in)",
+    "steady_peak_cpm_uncontrolled": "crank speed of that steady stroke (cpm)",
+    "periodic_points": "periodic",
+    "stable_points": "stable",
+    "unstable_points": "unstable",
+    "jump_points": "jumps",
+    "largest_stroke_difference_rel": "largest stroke difference, fitted / linear - 1",
+    "stroke_linear_pp_in": "stroke, linear model p-p (in)",
+    "stroke_fitted_pp_in": "stroke, fitted model p-p (in)",
+    "stroke_difference_rel": "fitted / linear - 1",
     "table4_worst_stroke_error_in": "Table 4: largest stroke residual (in)",
     "table4_worst_accel_rel_error": "Table 4: largest acceleration residual",
     "tables56_worst_damping_rel_deviation": "Tables 5-6: largest C difference, inverse vs "

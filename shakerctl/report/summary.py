@@ -301,10 +301,87 @@ def program_table(rows: list[list[Any]], ramp: str, n: int) -> Table:
                  f"summary.program.{n}")
 
 
+# --- the fitted model, feedback and the run-up ----------------------------------------------
+
+def stroke_difference(res: Any) -> float:
+    """The largest relative difference of an extended sweep's strokes from the linear ones
+    (a fraction)."""
+    return float(np.nanmax(np.abs(res.stroke_pp_in / res.linear.stroke_pp_in - 1.0)))
+
+
+def physical_causes(effect: str) -> str:
+    """The causes of a chosen model that act on the machine, in words (a reading-only gain
+    of the accelerometer left out: it does not change the strokes)."""
+    return cause_words("+".join(p for p in effect.split("+") if p != "sensor_gain"))
+
+
+def fitted_sentence(ctx: Context) -> Para | None:
+    """The fitted model against the linear one over the diagnosis's sweep, or None."""
+    res, diag = ctx.results.get("fitted_sweep"), ctx.results.get("diagnose")
+    if res is None or diag is None:
+        return None
+    lin, c = res.linear, res.counts()
+    return Para(
+        f"Swept over {fmt(lin.freq_cpm[0], 'freq_cpm')} to {fmt(lin.freq_cpm[-1], 'freq_cpm')} "
+        f"cpm at {len(lin.valve_deg)} valve angles, the variable machine's fitted model "
+        f"({physical_causes(diag.machines['variable'].best_effect)}) gives strokes within "
+        f"{fmt(stroke_difference(res), 'stroke_difference_rel')} of the linear model's, "
+        f"with a steady state repeating every revolution at {c['periodic']} of its "
+        f"{c['points']} points (see the Diagnosis).", "finding")
+
+
+def feedback_and_runup(ctx: Context) -> Section:
+    sec = Section("summary-motion", "Feedback and run-up")
+    ctl, run = ctx.results.get("control"), ctx.results.get("runup")
+    if ctl is None and run is None:
+        return _missing(sec, "Feedback and run-up", "the control and run-up analyses did not "
+                        "run" if _thesis_machines(ctx) else "they are built on the thesis's "
+                        "variable machine, which this scenario does not have")
+    if ctl is not None:
+        sm = ctl.summary()
+        t = sm["target"]
+        off = max(abs(c["damping_scale"] - 1.0) for c in sm["mismatch"]) * 100
+        sec.add(Para(
+            f"A feedback loop on the measured stroke keeps the ramp from {_g(t['start'])} to "
+            f"{_g(t['end'])} in p-p over {_g(t['seconds'])} s at "
+            f"{fmt(sm['freq_cpm'], 'freq_cpm')} cpm within "
+            f"{fmt(sm['rms_error_rel_closed'], 'rms_error_rel_closed')} rms of the end stroke "
+            f"where the open-loop program misses by "
+            f"{fmt(sm['rms_error_rel_open'], 'rms_error_rel_open')} when the valve's damping "
+            f"is off by {off:.0f} % (the worse of too low and too high), with a gain margin "
+            f"of at least {fmt(sm['gain_margin_db'], 'gain_margin_db')} dB, a phase margin of "
+            f"at least {fmt(sm['phase_margin_deg'], 'phase_margin_deg')} deg and the valve "
+            f"moving at most {fmt(sm['max_rate_deg_s'], 'max_rate_deg_s')} deg/s of the "
+            f"{fmt(sm['rate_limit_deg_s'], 'rate_limit_deg_s')} deg/s it allows.", "finding"))
+    if run is not None:
+        sm = run.summary()
+        ru = sm["runup"]
+        held = ("closed" if abs(sm["operating_valve_deg"]
+                                - ctx.scenario.variable.valve.closed_deg) < 1e-9
+                else f"held at {fmt(sm['operating_valve_deg'], 'valve_deg')} deg")
+        text = (f"Running up from {fmt(ru['from_cpm'], 'freq_cpm')} to "
+                f"{fmt(ru['to_cpm'], 'freq_cpm')} cpm in {_g(ru['seconds'])} s, the stroke "
+                f"would peak at {fmt(sm['peak_stroke_pp_in_uncontrolled'], 'stroke_pp_in')} in "
+                f"with the valve {held}; the program keeps it to "
+                f"{fmt(sm['peak_stroke_pp_in'], 'stroke_pp_in')} in "
+                f"({'under' if sm['reachable'] else 'but not under'} the "
+                f"{fmt(sm['stroke_limit_in'], 'stroke_limit_in')} in limit)")
+        if sm["constant_machine_peak_pp_in"] is not None:
+            text += (f", where the constant-stroke machine peaks at "
+                     f"{fmt(sm['constant_machine_peak_pp_in'], 'stroke_pp_in')} in")
+        sec.add(Para(text + ".", "finding"))
+    return sec
+
+
 def designer_summary(ctx: Context, n_ramps: int) -> Section:
-    """The opening section: three parts, each from the results the sections built."""
+    """The opening section: four parts, each from the results the sections built."""
     sec = Section("summary", "Summary for the designer")
-    for part in (predictions(ctx), model_errors(ctx), valve_program(ctx, n_ramps)):
+    errors = model_errors(ctx)
+    fitted = fitted_sentence(ctx)
+    if fitted is not None:
+        errors.add(fitted)
+    for part in (predictions(ctx), errors, valve_program(ctx, n_ramps),
+                 feedback_and_runup(ctx)):
         sec.subsections.append(part)
         sec.missing.extend(part.missing)
     return sec
