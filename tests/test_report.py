@@ -403,9 +403,10 @@ def test_fitted_sweep_in_the_diagnosis(built: tuple[Any, str, ReportParser]) -> 
     text = _summary_text(html)
     kv = _kv(table_by_key(p, "diagnosis.variable.fitted"))
     assert int(kv["periodic_points"]) <= int(kv["points"])
-    assert (f"gives strokes within {kv['largest_stroke_difference_rel']} of the linear "
-            f"model's, with a steady state repeating every revolution at "
-            f"{kv['periodic_points']} of its {kv['points']} points") in text
+    assert (f"differ from the linear model's by up to {kv['largest_stroke_difference_rel']} "
+            "(at ") in text
+    assert (f"with a steady state repeating every revolution at {kv['periodic_points']} of its "
+            f"{kv['points']} points") in text
     speed = table_by_key(p, "diagnosis.variable.fitted_speed")
     assert len(speed["rows"]) >= 3
     assert 'id="diagnosis-variable-fitted"' in html
@@ -432,7 +433,8 @@ def test_fitted_sweep_matches_its_result(built: tuple[Any, str, ReportParser]) -
     c = res.counts()
     assert (kv["points"], kv["periodic_points"], kv["jump_points"]) == (
         str(c["points"]), str(c["periodic"]), str(c["jumps"]))
-    assert kv["largest_stroke_difference_rel"] == fmt(stroke_difference(res), "stroke_difference_rel")
+    assert kv["largest_stroke_difference_rel"] == fmt(stroke_difference(res),
+                                                      "stroke_difference_rel")
     n = int(np.argmin(np.abs(res.linear.freq_cpm - SPEED_CPM)))
     rows = table_by_key(p, "diagnosis.variable.fitted_speed")["rows"]
     for m, row in enumerate(rows):

@@ -362,6 +362,17 @@ def schematic_svg(has_valve: bool) -> str:
             f'<rect width="{width}" height="{height}" fill="#fff"/>{body}</svg>')
 
 
+def plain_log_ticks(ax: Any) -> None:
+    """Plain numbers (``0.2``, not ``2 x 10^-1``) on a log y axis, at 1, 2 and 5 of each
+    decade."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    if ax.get_yscale() == "log":
+        ax.yaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
+
+
 def legends_off_data(fig: Figure, rename: dict[str, str] | None = None) -> Figure:
     """Each axes' legend moved outside its plot, to the right (off the data), its entries
     renamed by ``rename`` (e.g. an effect's name in words).  When the panels of a row have the

@@ -15,16 +15,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from shakerctl.report import figures
 from shakerctl.report.sections import Para, Section, figure, fmt, kv_table, table
 from shakerctl.report.summary import physical_causes, stroke_difference
 
 if TYPE_CHECKING:
     from shakerctl.report.context import Context
 
-FREQ_CPM = (250.0, 460.0, 43)
-"""The band swept (from, to, points): the thesis's test speeds and a little beyond."""
-VALVE_DEG = (0.0, 30.0, 45.0, 55.0)
-"""Valve angles swept: open, two between, and near closure."""
+FREQ_CPM = (300.0, 540.0, 49)
+"""The band swept (from, to, points): the thesis's test speeds (325 to 535 cpm)."""
+VALVE_DEG = (0.0, 50.0, 60.0, 70.0)
+"""Valve angles swept (of the thesis's tested ones): open, two between, closed."""
 SPEED_CPM = 408.0
 """The crank speed the table compares the two models at."""
 
@@ -63,9 +64,10 @@ def fitted_sweep_section(ctx: Context, diagnosis: Any, machine: str = "variable"
     c = res.counts()
     best = diagnosis.machines[machine].best_effect
     sub.add(Para(
-        f"The variable machine's chosen model ({physical_causes(best)}) swept like the linear "
-        f"model, at {len(lin.valve_deg)} valve angles from {fmt(lin.freq_cpm[0], 'freq_cpm')} "
-        f"to {fmt(lin.freq_cpm[-1], 'freq_cpm')} cpm on the beam spring of "
+        f"The variable machine's chosen model, which adds {physical_causes(best)} to the "
+        f"linear one, swept like the linear model at {len(lin.valve_deg)} valve angles from "
+        f"{fmt(lin.freq_cpm[0], 'freq_cpm')} to {fmt(lin.freq_cpm[-1], 'freq_cpm')} cpm on "
+        "the beam spring of "
         f"{fmt(lin.spring_lb_in[0], 'spring_lb_in')} lb/in, no added weight: the periodic "
         "steady state of its equations at each point, beside the linear model with the same "
         "fitted beam damping.  A reading-only gain of the fit (of the accelerometer) does not "
@@ -84,8 +86,12 @@ def fitted_sweep_section(ctx: Context, diagnosis: Any, machine: str = "variable"
     sub.add(table(f"Stroke at {fmt(lin.freq_cpm[n], 'freq_cpm')} cpm, linear and fitted model",
                   ["valve_deg", "stroke_linear_pp_in", "stroke_fitted_pp_in",
                    "stroke_difference_rel"], rows, key=f"diagnosis.{machine}.fitted_speed"))
-    sub.add(figure(plot_bode(res, title="Bode family, linear (solid) and fitted (dashed) "
-                                        "model, variable-stroke machine"),
+    fig = plot_bode(res, title="Bode family, linear (solid) and fitted (dashed) model, "
+                               "variable-stroke machine")
+    figures.plain_log_ticks(fig.axes[0])
+    fig = figures.legends_off_data(fig, {"linear": "linear model",
+                                         f"extended ({res.fitted.model})": "fitted model"})
+    sub.add(figure(fig,
                    "Stroke against crank speed, linear (solid) and fitted model (dashed), one "
                    "colour per valve angle; crosses mark a fitted point with no steady state "
                    "that repeats every revolution, open circles a jump "

@@ -309,6 +309,13 @@ def stroke_difference(res: Any) -> float:
     return float(np.nanmax(np.abs(res.stroke_pp_in / res.linear.stroke_pp_in - 1.0)))
 
 
+def stroke_difference_where(res: Any) -> tuple[float, float]:
+    """The valve angle (deg) and crank speed (cpm) of :func:`stroke_difference`."""
+    rel = np.abs(res.stroke_pp_in / res.linear.stroke_pp_in - 1.0)
+    ix = np.unravel_index(int(np.nanargmax(rel)), rel.shape)
+    return float(res.linear.valve_deg[ix[2]]), float(res.linear.freq_cpm[ix[3]])
+
+
 def physical_causes(effect: str) -> str:
     """The causes of a chosen model that act on the machine, in words (a reading-only gain
     of the accelerometer left out: it does not change the strokes)."""
@@ -321,13 +328,16 @@ def fitted_sentence(ctx: Context) -> Para | None:
     if res is None or diag is None:
         return None
     lin, c = res.linear, res.counts()
+    valve, speed = stroke_difference_where(res)
     return Para(
-        f"Swept over {fmt(lin.freq_cpm[0], 'freq_cpm')} to {fmt(lin.freq_cpm[-1], 'freq_cpm')} "
-        f"cpm at {len(lin.valve_deg)} valve angles, the variable machine's fitted model "
-        f"({physical_causes(diag.machines['variable'].best_effect)}) gives strokes within "
-        f"{fmt(stroke_difference(res), 'stroke_difference_rel')} of the linear model's, "
-        f"with a steady state repeating every revolution at {c['periodic']} of its "
-        f"{c['points']} points (see the Diagnosis).", "finding")
+        f"The variable machine's fitted model, which adds "
+        f"{physical_causes(diag.machines['variable'].best_effect)} to the linear one, swept "
+        f"over {fmt(lin.freq_cpm[0], 'freq_cpm')} to {fmt(lin.freq_cpm[-1], 'freq_cpm')} cpm "
+        f"at {len(lin.valve_deg)} valve angles, gives strokes that differ from the linear "
+        f"model's by up to {fmt(stroke_difference(res), 'stroke_difference_rel')} (at "
+        f"{fmt(valve, 'valve_deg')} deg and {fmt(speed, 'freq_cpm')} cpm), with a steady state "
+        f"repeating every revolution at {c['periodic']} of its {c['points']} points (see the "
+        "Diagnosis).", "finding")
 
 
 def feedback_and_runup(ctx: Context) -> Section:
