@@ -31,7 +31,7 @@ def report(
              "reports/kramer1967.html for the embedded default).")] = None,
     section: Annotated[list[str] | None, typer.Option(
         "--section", help="Build only these sections (repeatable): models, sweeps, thesis, "
-                          "measured, diagnosis, schedule.")] = None,
+                          "measured, diagnosis, schedule, control, runup.")] = None,
     strict: Annotated[bool, typer.Option(
         "--strict", help="Stop with the analysis's error (exit 1) when one fails, instead of "
                          "reporting its section as failed.")] = False,
@@ -39,7 +39,11 @@ def report(
     json_out: JsonOpt = False,
 ) -> None:
     """Write one self-contained HTML report: machines and models, frequency sweeps, the
-    thesis reproduced, measured vs model, the diagnosis and the valve schedule."""
+    thesis reproduced, measured vs model, the diagnosis, the valve schedule, the feedback loop
+    and the run-up."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # figures to files only
     from shakerctl.model.scenario import load_scenario
     from shakerctl.report import SECTION_IDS, build_report
 
