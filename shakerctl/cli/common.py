@@ -76,3 +76,20 @@ def nonempty(value: str | None, what: str) -> str | None:
 
 def echo_json(text: str) -> None:
     sys.stdout.write(text + "\n")
+
+
+def check_ranges(out: Path | None = None, **values: float | None) -> None:
+    """Refuse option values outside their plausible ranges (``--name`` from the keyword, the
+    range from :data:`shakerctl.model.ranges.RANGES`: ``freq`` -> ``freq_cpm`` and so on), then
+    an output directory that cannot be written, before any work."""
+    from shakerctl.io import check_out_dir
+    from shakerctl.model.ranges import RANGES
+
+    ranges = {"freq": "freq_cpm", "weight": "added_weight_lb", "spring": "spring_lb_in",
+              "max_rate": "valve_rate_deg_s", "rate_limit": "valve_rate_deg_s",
+              "valve": "valve_deg"}
+    for name, value in values.items():
+        if value is not None:
+            RANGES[ranges[name]].check(value, what="--" + name.replace("_", "-"))
+    if out is not None:
+        check_out_dir(out)

@@ -15,7 +15,14 @@ from rich.console import Console
 from rich.table import Table
 
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
-from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors, path_value
+from shakerctl.cli.common import (
+    JsonOpt,
+    ScenarioOpt,
+    check_ranges,
+    echo_json,
+    handle_input_errors,
+    path_value,
+)
 from shakerctl.cli.schedule import parse_ramp
 from shakerctl.io import dumps, write_atomic
 
@@ -72,15 +79,12 @@ def control(
 ) -> None:
     """Closed-loop stroke control: gain-scheduled PI on the valve, verified under mismatch."""
     r = parse_ramp(ramp)
-    from shakerctl.io import check_out_dir, output_set
+    from shakerctl.io import output_set
     from shakerctl.model.ranges import RANGES
 
     RANGES["stroke_pp_in"].check(r[0], what="--ramp (start stroke)")
     RANGES["stroke_pp_in"].check(r[1], what="--ramp (end stroke)")
-    RANGES["freq_cpm"].check(freq, what="--freq")
-    RANGES["valve_rate_deg_s"].check(rate_limit, what="--rate-limit")
-    if out is not None:
-        check_out_dir(out)
+    check_ranges(out, freq=freq, rate_limit=rate_limit)
     from shakerctl.cli.progress import steps
 
     with steps("Loading the model libraries") as step:

@@ -17,7 +17,14 @@ from rich.console import Console
 from rich.table import Table
 
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
-from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors, path_value
+from shakerctl.cli.common import (
+    JsonOpt,
+    ScenarioOpt,
+    check_ranges,
+    echo_json,
+    handle_input_errors,
+    path_value,
+)
 from shakerctl.errors import InputError
 from shakerctl.io import dumps, write_atomic
 
@@ -96,17 +103,9 @@ def _run_runup(text: str, limit: float | None, valve: float | None, weight: floa
     RANGES["stroke_pp_in"].check(limit, what="--stroke-limit")
     if limit <= 0:
         raise InputError(f"--stroke-limit: must be positive, got {limit:g} in")
-    if valve is not None:
-        RANGES["valve_deg"].check(valve, what="--valve")
-    RANGES["added_weight_lb"].check(weight, what="--weight")
-    if spring is not None:
-        RANGES["spring_lb_in"].check(spring, what="--spring")
-    RANGES["valve_rate_deg_s"].check(max_rate, what="--max-rate")
-    from shakerctl.io import check_out_dir, output_set
-
-    if out is not None:
-        check_out_dir(out)
+    check_ranges(out, valve=valve, weight=weight, spring=spring, max_rate=max_rate)
     from shakerctl.cli.progress import steps
+    from shakerctl.io import output_set
 
     with steps("Loading the model libraries") as step:
         from shakerctl.analyses.schedule.runup import runup
@@ -240,18 +239,12 @@ def schedule(
         raise InputError(f"--profile: expected linear or smoothstep, got {profile!r}")
     if model not in ("linear", "extended"):
         raise InputError(f"--model: expected linear or extended, got {model!r}")
-    from shakerctl.io import check_out_dir, output_set
+    from shakerctl.io import output_set
     from shakerctl.model.ranges import RANGES
 
     RANGES["stroke_pp_in"].check(r[0], what="--ramp (start stroke)")
     RANGES["stroke_pp_in"].check(r[1], what="--ramp (end stroke)")
-    RANGES["freq_cpm"].check(freq, what="--freq")
-    RANGES["added_weight_lb"].check(weight, what="--weight")
-    if spring is not None:
-        RANGES["spring_lb_in"].check(spring, what="--spring")
-    RANGES["valve_rate_deg_s"].check(max_rate, what="--max-rate")
-    if out is not None:
-        check_out_dir(out)
+    check_ranges(out, freq=freq, weight=weight, spring=spring, max_rate=max_rate)
     from shakerctl.cli.progress import steps
 
     with steps("Loading the model libraries") as step:
