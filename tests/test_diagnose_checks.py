@@ -117,3 +117,23 @@ def test_thesis_file_gain_contradiction_is_reported() -> None:
         assert gains <= {jc["accel_gain"]}
     if jc["kept"] and jc["accel_gain"] > var["gain_upper_bound"]:
         assert jv["points_above_bound"] >= 1
+
+
+def test_fitted_parameters_carry_their_correlations() -> None:
+    """A hidden clearance's two fitted parameters: standard errors and their correlation in
+    the lmfit manner (symmetric, within [-1, 1]), in the JSON and the fit report."""
+    from shakerctl.analyses.diagnose import diagnose
+    from tests import diagnose_generator as gen
+
+    ds = gen.from_truth("constant", "clearance", 0)
+    md = diagnose(parse_measured(ds.csv_text, "c.csv"), ds.scenario, effects=["clearance"],
+                  cv=False)["constant"]
+    c = md.candidate("clearance")
+    ests = {e.name: e for e in c.estimates}
+    if all(e.stderr is not None for e in ests.values()):
+        r = c.correlations["gap_in|contact_stiffness_lb_in"]
+        assert -1.0 <= r <= 1.0
+        assert ests["gap_in"].correl["contact_stiffness_lb_in"] == pytest.approx(
+            ests["contact_stiffness_lb_in"].correl["gap_in"])
+        assert c.summary()["correlations"] == c.correlations
+    assert set(c.summary()["stderr"]) == {"gap_in", "contact_stiffness_lb_in"}

@@ -43,13 +43,13 @@ from shakerctl.analyses.diagnose.candidates import (
     pair,
 )
 from shakerctl.analyses.diagnose.context import Context
+from shakerctl.analyses.diagnose.estimates import estimates
 from shakerctl.analyses.diagnose.fit import (
     Fit,
     Problem,
     Table,
     build_table,
     cross_validate,
-    estimates,
     exact_predict,
     fit_at,
     fit_candidate,

@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analyses.diagnose.fit import ParamEstimate, Problem
+from shakerctl.analyses.diagnose.estimates import ParamEstimate
+from shakerctl.analyses.diagnose.fit import Problem
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -68,8 +69,17 @@ class CandidateResult:
         return [e.name if e.group is None else f"{e.name}[{e.group:g} deg]"
                 for e in self.estimates if e.at_bound]
 
+    @property
+    def correlations(self) -> dict[str, float]:
+        """Correlations between the fitted global parameters (``"a|b"``, lmfit's correl)."""
+        glob = [e for e in self.estimates if e.group is None]
+        return {f"{a.name}|{b.name}": a.correl[b.name] for i, a in enumerate(glob)
+                for b in glob[i + 1:] if b.name in a.correl}
+
     def summary(self) -> dict[str, Any]:
-        return {"effect": self.effect, "params": dict(self.params), **self.metrics(),
+        return {"effect": self.effect, "params": dict(self.params),
+                "stderr": {e.name: e.stderr for e in self.estimates if e.group is None},
+                "correlations": self.correlations, **self.metrics(),
                 "score": self.score, "score_tolerance": self.score_tol,
                 "at_bound": self.at_bound}
 
@@ -365,6 +375,12 @@ def fit_report(c: CandidateResult) -> list[str]:
         return f"    {name:<30} {e.value:11.5g} {err:<24} bounds [{e.min:g}, {e.max:g}]{bound}"
 
     lines += [line(e) for e in c.estimates] or ["    (no free parameters)"]
+    pairs = sorted({tuple(sorted((e.label, k))): v for e in c.estimates
+                    for k, v in e.correl.items() if abs(v) > 0.1}.items(),
+                   key=lambda kv: -abs(kv[1]))
+    if pairs:
+        lines.append("[[Correlations]] (unreported correlations are < 0.100)")
+        lines += [f"    C({a}, {b}) = {v:+.3f}" for (a, b), v in pairs[:12]]
     return lines
 
 
