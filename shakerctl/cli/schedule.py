@@ -35,31 +35,29 @@ if TYPE_CHECKING:
 _MAX_ROWS = 30
 
 
-def parse_ramp(text: str) -> tuple[float, float, float]:
-    """``START:END:SECONDS`` (strokes peak-to-peak in inches, time in seconds)."""
+def _three(text: str, option: str, what: str, example: str) -> tuple[float, float, float]:
+    """``A:B:C``, three numbers, or one clear message naming ``option``."""
     parts = text.strip().split(":")
     try:
         if len(parts) != 3:
             raise ValueError
         start, end, seconds = (float(p) for p in parts)
     except ValueError:
-        raise InputError(f"--ramp: cannot read {text!r}; give the start and end strokes "
-                         "(peak-to-peak, in) and the ramp time (s) separated by colons, "
-                         "e.g. 0.3:1.4:8") from None
+        raise InputError(f"{option}: cannot read {text!r}; give {what} separated by colons, "
+                         f"e.g. {example}") from None
     return start, end, seconds
+
+
+def parse_ramp(text: str) -> tuple[float, float, float]:
+    """``START:END:SECONDS`` (strokes peak-to-peak in inches, time in seconds)."""
+    return _three(text, "--ramp", "the start and end strokes (peak-to-peak, in) and the ramp "
+                  "time (s)", "0.3:1.4:8")
 
 
 def parse_runup(text: str) -> tuple[float, float, float]:
     """``FROM_CPM:TO_CPM:SECONDS`` (crank speeds in cpm, the ramp time in seconds)."""
-    parts = text.strip().split(":")
-    try:
-        if len(parts) != 3:
-            raise ValueError
-        start, end, seconds = (float(p) for p in parts)
-    except ValueError:
-        raise InputError(f"--runup: cannot read {text!r}; give the start and end crank speeds "
-                         "(cpm) and the ramp time (s) separated by colons, e.g. 0:408:5") from None
-    return start, end, seconds
+    return _three(text, "--runup", "the start and end crank speeds (cpm) and the ramp time (s)",
+                  "0:408:5")
 
 
 def _runup_table(res: RunupProgram) -> Table:

@@ -45,6 +45,31 @@ class Simulation:
     seconds: float
 
 
+def valve_program(real: Realisation, valve: ValveParams | None, t_knots: NDArray[np.float64],
+                  theta: NDArray[np.float64]) -> Callable[[float], float]:
+    """The realisation's valve parameter at time ``t`` for the piecewise-linear valve angle
+    ``theta`` at the knots ``t_knots``: the valve law tabulated every 0.005 deg and
+    interpolated linearly (no valve: 0)."""
+    if valve is None:
+        p_tab, d_deg = [0.0, 0.0, 0.0], 1.0
+    else:
+        d_deg = 0.005
+        grid = np.arange(0.0, valve.max_deg + 2 * d_deg, d_deg)
+        p_tab = real.parameter(damping_and_slope(grid, valve)[0]).tolist()
+    n_tab = float(len(p_tab) - 2)
+    h = float(t_knots[1] - t_knots[0])
+    th_k = [float(v) for v in theta]
+    sl_k = (np.diff(theta) / h).tolist()
+    n_k = len(sl_k)
+
+    def parameter_at(t: float) -> float:
+        k = min(max(int(t / h), 0), n_k - 1)
+        pos = min(max((th_k[k] + sl_k[k] * (t - k * h)) / d_deg, 0.0), n_tab)
+        i = int(pos)
+        return float(p_tab[i] + (p_tab[i + 1] - p_tab[i]) * (pos - i))
+
+    return parameter_at
+
 def angle_path(t_knots: NDArray[np.float64], theta: NDArray[np.float64]
                ) -> Callable[[float], tuple[float, float]]:
     """Piecewise-linear angle through the knots: returns ``(theta(t), theta'(t))``."""
@@ -79,24 +104,12 @@ def simulate_linear(real: Realisation, valve: ValveParams, omega_rad_s: float,
     ns = real.n_states
     # x' = G0 z + p G1 z with z = [x, u, u']: one matrix product per evaluation
     g = np.block([[real.a0, real.b0], [real.a1, real.b1]])
-    # the valve's parameter tabulated finely (0.005 deg), interpolated linearly
-    d_deg = 0.005
-    grid = np.arange(0.0, valve.max_deg + 2 * d_deg, d_deg)
-    p_tab = real.parameter(damping_and_slope(grid, valve)[0]).tolist()
-    n_tab = len(p_tab) - 2
-    h = float(t_knots[1] - t_knots[0])
-    th_k = [float(v) for v in theta]
-    sl_k = (np.diff(theta) / h).tolist()
-    n_k = len(sl_k)
+    parameter_at = valve_program(real, valve, t_knots, theta)
     z = np.zeros(ns + 2)
     rw = r * omega_rad_s
 
     def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        k = min(max(int(t / h), 0), n_k - 1)
-        th = th_k[k] + sl_k[k] * (t - k * h)
-        pos = min(max(th / d_deg, 0.0), float(n_tab))
-        i = int(pos)
-        p = p_tab[i] + (p_tab[i + 1] - p_tab[i]) * (pos - i)
+        p = parameter_at(t)
         z[:ns] = x
         z[ns] = r * math.sin(omega_rad_s * t)
         z[ns + 1] = rw * math.cos(omega_rad_s * t)
@@ -258,26 +271,12 @@ def simulate_sweep(real: Realisation, valve: ValveParams | None, crank: SpeedRam
     r = real.crank_throw_in
     ns = real.n_states
     g = np.block([[real.a0, real.b0], [real.a1, real.b1]])
-    if valve is None:
-        p_tab, d_deg = [0.0, 0.0, 0.0], 1.0
-    else:
-        d_deg = 0.005
-        grid = np.arange(0.0, valve.max_deg + 2 * d_deg, d_deg)
-        p_tab = real.parameter(damping_and_slope(grid, valve)[0]).tolist()
-    n_tab = len(p_tab) - 2
-    h = float(t_knots[1] - t_knots[0])
-    th_k = [float(v) for v in theta]
-    sl_k = (np.diff(theta) / h).tolist()
-    n_k = len(sl_k)
+    parameter_at = valve_program(real, valve, t_knots, theta)
     z = np.zeros(ns + 2)
     w0, alpha, t_r, w1 = crank.from_rad_s, crank.alpha_rad_s2, crank.ramp_s, crank.to_rad_s
 
     def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        k = min(max(int(t / h), 0), n_k - 1)
-        th = th_k[k] + sl_k[k] * (t - k * h)
-        pos = min(max(th / d_deg, 0.0), float(n_tab))
-        i = int(pos)
-        p = p_tab[i] + (p_tab[i + 1] - p_tab[i]) * (pos - i)
+        p = parameter_at(t)
         if t < t_r:
             w, phi = w0 + alpha * t, w0 * t + 0.5 * alpha * t * t
         else:
