@@ -130,6 +130,9 @@ def test_diagnose_save_then_every_command(tmp_path: Path) -> None:
     for machine in ("constant", "variable"):
         fm = sc.fitted(machine)
         assert fm is not None and fm.model == doc[machine]["best_effect"]
+        # every physical effect of the chosen model is saved (a pair keeps both)
+        assert [e.name for e in fm.effects] == [n for n in fm.model.split("+")
+                                                if n != "sensor_gain"]
         assert fm.source.sha256 == SHA
         assert (out.parent / fm.source.data).resolve() == DATA.resolve()
         chosen = next((c for c in doc[machine]["candidates"]

@@ -139,8 +139,8 @@ class MachineDiagnosis:
     def fitted_model(self, source: FittedSource) -> FittedModel:
         """The chosen model as saved in a scenario's ``[fitted.MACHINE]`` table.
 
-        The physical effect of the chosen candidate (``X`` of ``X+sensor_gain``; none for the
-        baseline and ``sensor_gain``) with its parameters' values and standard errors, the
+        The physical effects of the chosen candidate (``X`` and ``Y`` of ``X+Y+sensor_gain``;
+        none for the baseline and ``sensor_gain``) with its parameters' values and standard errors, the
         reading-only acceleration gain where the model has one, the per-angle parameter, the
         beam damping ratio and the data file ``source``.
         """
@@ -148,10 +148,9 @@ class MachineDiagnosis:
         from shakerctl.model.fitted_toml import Estimate, FittedModel, PerAngle
 
         ch = self.chosen
-        base = self.best_effect.split("+", 1)[0]
         glob = {e.name: Estimate(e.value, e.stderr) for e in ch.estimates if e.group is None}
         effects, estimates = [], {}
-        if base in EFFECTS:
+        for base in (n for n in self.best_effect.split("+") if n in EFFECTS):
             names = EFFECTS[base].param_bounds
             estimates[base] = {k: glob.get(k, Estimate(ch.params[k])) for k in names}
             effects.append(EFFECTS[base].from_params({k: e.value
