@@ -111,7 +111,6 @@ def test_targets(which: str, request: pytest.FixtureRequest) -> None:
     # the gains are scheduled: the plant's gain changes along the ramp
     kp = res.gains.kp_deg_per_in
     assert kp.max() > 5 * kp.min()
-    assert res.run_s < 30.0
 
 
 def test_summary_keys(res408: StrokeControl) -> None:

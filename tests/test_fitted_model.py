@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from shakerctl.analyses.schedule import extended
+from shakerctl.analyses.schedule import fitted
 from shakerctl.cli.app import app
 from shakerctl.effects import Clearance, FluidCompliance
 from shakerctl.errors import InputError
@@ -104,11 +104,12 @@ def test_schedule_uses_the_saved_fit_without_diagnosis(tmp_path: Path,
 
     monkeypatch.setattr(diag, "diagnose", refuse)
     sc = load_scenario(_save(tmp_path))
-    effect, zeta, name = extended.chosen_effect(sc, "variable")
-    assert effect == FluidCompliance(420.5) and zeta == 0.035 and name == "fluid_compliance"
+    chosen = fitted.chosen_model(sc, "variable")
+    assert chosen.effect == FluidCompliance(420.5) and chosen.beam_damping_ratio == 0.035
+    assert chosen.name == "fluid_compliance"
     # the fallback (no saved fit) runs the diagnosis: here the refusing stand-in
     with pytest.raises(InputError, match="the diagnosis was run"):
-        extended.chosen_effect(SC, "variable")
+        fitted.chosen_model(SC, "variable")
     from shakerctl.analyses.schedule import schedule
 
     res = schedule((0.3, 1.2, 6.0), freq_cpm=408.0, scenario=sc, model="extended")
@@ -153,3 +154,32 @@ def test_diagnose_save_then_every_command(tmp_path: Path) -> None:
                  ["diagnose", "--json"]):
         res = run(app, [*args, "--scenario", str(out)])
         assert res.exit_code == 0, (args, res.output)
+
+
+@pytest.fixture(scope="module")
+def thesis_fit(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The scenario with the model ``diagnose --save`` fits to the thesis's measured data."""
+    out = tmp_path_factory.mktemp("fit") / "fitted.toml"
+    res = CliRunner().invoke(app, ["diagnose", "--save", str(out)])
+    assert res.exit_code == 0, res.output
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("freq_cpm", [325.0, 408.0, 535.0])
+def test_schedule_on_the_thesis_fit_tracks_within_3_percent(thesis_fit: Path,
+                                                            freq_cpm: float) -> None:
+    """8 s ramps on the model fitted to the thesis's data: planned on its steady map and
+    envelope, verified in its equations of motion.  Measured rms error 0.35 % (naive program
+    2.8 %) at 325 cpm, 0.03 % (0.20 %) at 408, 0.02 % (0.11 %) at 535."""
+    from shakerctl.analyses.schedule import schedule
+
+    sc = load_scenario(thesis_fit)
+    fm = sc.fitted("variable")
+    assert fm is not None
+    res = schedule((0.3, 1.4, 8.0), freq_cpm=freq_cpm, scenario=sc, model="extended")
+    assert res.model_detail["effect"] == fm.model
+    assert set(res.model_detail["params"]) == {e.name for e in fm.effects}
+    assert "valve_law" in res.model_detail  # refitted to the fit's per-angle coefficients
+    assert res.rms_error_rel <= 0.03
+    assert res.rms_error_in <= res.naive_stats.rms_error_in

@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 
 from shakerctl.analyses.schedule import ValveSchedule, ramp_profile, schedule
 from shakerctl.analyses.schedule.envelope import LpvEnvelope, predict, steady_map
+from shakerctl.analyses.schedule.fitted import ChosenModel
 from shakerctl.analyses.schedule.maxwell import planning_model
 from shakerctl.analyses.schedule.realisation import configuration, lpv_realisation
 from shakerctl.analyses.schedule.simulate import angle_path, simulate_linear
@@ -339,7 +340,7 @@ def test_cli_extended_uses_the_diagnosis(monkeypatch: pytest.MonkeyPatch) -> Non
     from shakerctl.analyses.schedule import core
     from shakerctl.effects import EFFECTS
 
-    monkeypatch.setattr(core, "chosen_effect", lambda sc, machine: (
+    monkeypatch.setattr(core, "chosen_model", lambda sc, machine: ChosenModel(
         EFFECTS["rod_kinematics"].default(), 0.02, "rod_kinematics"))
     r = runner.invoke(app, ["schedule", "--ramp", "0.4:1.1:1", "--hold", "0.5", "--model",
                             "extended", "--json"])
@@ -357,45 +358,62 @@ def test_cli_extended_unavailable_exit_2(monkeypatch: pytest.MonkeyPatch) -> Non
         raise InputError("--model extended: the extended model chosen by `shakerctl "
                          "diagnose` is not available (test)")
 
-    monkeypatch.setattr(core, "chosen_effect", fail)
+    monkeypatch.setattr(core, "chosen_model", fail)
     r = runner.invoke(app, ["schedule", "--ramp", "0.4:1.1:1", "--model", "extended"])
     assert r.exit_code == 2
     assert "not available" in r.output
 
 
-def test_reading_only_diagnosis_keeps_baseline_dynamics(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A diagnosis that names a reading-only cause (sensor_gain) leaves the dynamics linear."""
-    from types import SimpleNamespace
+def _fit(model: str, effects: tuple, per_angle=None):  # noqa: ANN001, ANN202
+    from shakerctl.model.fitted_toml import Estimate, FittedModel, FittedSource
 
-    import shakerctl.analyses.diagnose as diag_pkg
-    from shakerctl.analyses.schedule.extended import chosen_effect
-
-    md = SimpleNamespace(best_effect="sensor_gain", beam_damping_ratio=0.02,
-                         chosen=SimpleNamespace(effect="sensor_gain",
-                                                params={"accel_gain": 2.8}))
-    monkeypatch.setattr(diag_pkg, "diagnose", lambda path, sc, cv=False: {"variable": md})
-    effect, zeta, name = chosen_effect(SC, "variable")
-    assert effect is None and zeta == 0.02
-    assert name.startswith("sensor_gain") and "dynamics unchanged" in name
+    est = {e.name: {k: Estimate(v) for k, v in e.params().items()} for e in effects}
+    return FittedModel("variable", model, effects, est, 0.02, FittedSource("d.csv", "0" * 64),
+                       Estimate(2.8), per_angle)
 
 
-def test_combined_diagnosis_keeps_the_effect_drops_the_gain(
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    """``effect+sensor_gain``: the dynamics carry the effect; the gain scales readings only."""
-    from types import SimpleNamespace
+def test_reading_only_diagnosis_keeps_baseline_dynamics() -> None:
+    """A fit that names a reading-only cause (sensor_gain) leaves the dynamics linear."""
+    from shakerctl.analyses.schedule.fitted import from_fitted
 
-    import shakerctl.analyses.diagnose as diag_pkg
-    from shakerctl.analyses.schedule.extended import chosen_effect
+    chosen = from_fitted(_fit("sensor_gain", ()), VALVE)
+    assert chosen.effect is None and chosen.beam_damping_ratio == 0.02
+    assert chosen.name.startswith("sensor_gain") and "dynamics unchanged" in chosen.name
+    assert chosen.valve is None  # no per-angle coefficients: the scenario's law
+
+
+def test_combined_diagnosis_keeps_every_effect_drops_the_gain() -> None:
+    """``a+b+sensor_gain``: the dynamics carry both effects; the gain scales readings only."""
+    from shakerctl.analyses.schedule.fitted import from_fitted
+    from shakerctl.effects import FluidCompliance, RodKinematics
+
+    pair = (FluidCompliance(900.0), RodKinematics(5.0))
+    chosen = from_fitted(_fit("fluid_compliance+rod_kinematics+sensor_gain", pair), VALVE)
+    assert chosen.effect == pair and chosen.name == "fluid_compliance+rod_kinematics+sensor_gain"
+    assert set(chosen.detail()["params"]) == {"fluid_compliance", "rod_kinematics"}
+
+
+def test_fitted_per_angle_coefficients_give_the_valve_law() -> None:
+    """The fit's per-angle coefficients, made by a known law, give that law back."""
+    from dataclasses import replace
+
+    from shakerctl.analyses.schedule.fitted import fitted_valve_law, from_fitted
     from shakerctl.effects import FluidCompliance
+    from shakerctl.model.fitted_toml import PerAngle
 
-    md = SimpleNamespace(best_effect="fluid_compliance+sensor_gain", beam_damping_ratio=0.02,
-                         chosen=SimpleNamespace(effect="fluid_compliance+sensor_gain",
-                                                params={"hydraulic_stiffness_lb_in": 900.0,
-                                                        "accel_gain": 3.1}))
-    monkeypatch.setattr(diag_pkg, "diagnose", lambda path, sc, cv=False: {"variable": md})
-    effect, zeta, name = chosen_effect(SC, "variable")
-    assert effect == FluidCompliance(900.0) and zeta == 0.02
-    assert name == "fluid_compliance+sensor_gain"
+    true = replace(VALVE, closed_deg=72.0, c_floor_lb_s_in=1.1, c_orifice_lb_s_in=0.03,
+                   leak_area_frac=0.04)
+    deg = (0.0, 20.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0)
+    per = PerAngle("damping_lb_s_in", deg, tuple(damping_lb_s_in(np.array(deg), true)))
+    law = fitted_valve_law(per, VALVE)
+    assert law is not None
+    for k in ("closed_deg", "c_floor_lb_s_in", "c_orifice_lb_s_in", "leak_area_frac"):
+        assert getattr(law, k) == pytest.approx(getattr(true, k), rel=1e-5), k
+    chosen = from_fitted(_fit("fluid_compliance", (FluidCompliance(900.0),), per), VALVE)
+    assert chosen.valve == law and chosen.detail()["valve_law"]["closed_deg"] == law.closed_deg
+    # a quadratic damper's c2, or too few angles: no law (the scenario's is used)
+    assert fitted_valve_law(replace(per, name="c2_lb_s2_in2"), VALVE) is None
+    assert fitted_valve_law(replace(per, valve_deg=deg[:3], value=per.value[:3]), VALVE) is None
 
 
 # --- planning on the extended model: fluid compliance (Maxwell element) -----------------------
@@ -488,7 +506,7 @@ def test_fluid_compliance_is_planned_on_the_extended_model(
     from shakerctl.analyses.schedule.extended import simulate_extended
     from shakerctl.effects import FluidCompliance
 
-    monkeypatch.setattr(core, "chosen_effect", lambda sc, machine: (
+    monkeypatch.setattr(core, "chosen_model", lambda sc, machine: ChosenModel(
         FluidCompliance(800.0), 0.02, "fluid_compliance+sensor_gain"))
     ramp = (0.3, 1.2, 4.0)
     res = schedule(ramp, freq_cpm=408.0, model="extended", scenario=SC)
@@ -505,9 +523,9 @@ def test_fluid_compliance_is_planned_on_the_extended_model(
     ends = env.steady_pp_in(damping_lb_s_in(np.array([0.0, VALVE.closed_deg]), VALVE))
     assert res.reachable_pp_in == pytest.approx(tuple(ends), rel=1e-12)
     assert res.reachable_pp_in[1] > 1.4 * _reachable(408.0, 0.0)[1]
-    # naive_predicted rebuilds the planning model from the result
+    # the naive program's prediction is the Maxwell envelope's
     np.testing.assert_allclose(
-        core.naive_predicted(res, SC),
+        res.naive_predicted_knots_pp_in,
         predict(env, VALVE, res.naive_valve_deg, float(res.t_knots_s[1]), substeps=8).pp_in)
     # the linear plan, played into the same extended model, misses badly
     lin = schedule(ramp, freq_cpm=408.0, scenario=SC)
@@ -522,7 +540,7 @@ def test_fluid_compliance_other_ramp(monkeypatch: pytest.MonkeyPatch) -> None:
     from shakerctl.analyses.schedule import core
     from shakerctl.effects import FluidCompliance
 
-    monkeypatch.setattr(core, "chosen_effect", lambda sc, machine: (
+    monkeypatch.setattr(core, "chosen_model", lambda sc, machine: ChosenModel(
         FluidCompliance(800.0), 0.02, "fluid_compliance+sensor_gain"))
     res = schedule((0.3, 1.2, 2.0), freq_cpm=535.0, model="extended", scenario=SC)
     assert res.status == "optimal" and _slew_ok(res)
@@ -530,12 +548,26 @@ def test_fluid_compliance_other_ramp(monkeypatch: pytest.MonkeyPatch) -> None:
     assert res.rms_error_in < 0.2 * res.naive_stats.rms_error_in
 
 
-def test_other_effects_are_planned_on_the_linear_model() -> None:
+@pytest.mark.parametrize("name", ["clearance", "coulomb_friction", "orifice_quadratic"])
+def test_other_effects_are_planned_on_their_steady_map(name: str) -> None:
+    """A nonlinear effect: the reachable range and the naive program come from the extended
+    model's steady map (the solver's), and the plan beats the naive program in the extended
+    simulation.  Measured (0.6 -> 1.2 in in 4 s + 0.5 s at 408 cpm, default parameters):
+    rms error clearance 0.15 % (naive 0.34 %), friction 0.065 % (0.35 %), orifice 0.12 %
+    (0.36 %)."""
+    from shakerctl.analyses.schedule.fitted import extended_map
     from shakerctl.effects import EFFECTS
 
-    lin = schedule((0.4, 1.1, 1.5), freq_cpm=408.0, hold_s=0.5, scenario=SC)
-    ext = schedule((0.4, 1.1, 1.5), freq_cpm=408.0, hold_s=0.5, scenario=SC, model="extended",
-                   effect=EFFECTS["orifice_quadratic"].default())
-    np.testing.assert_allclose(ext.valve_deg, lin.valve_deg)
-    assert ext.reachable_pp_in == pytest.approx(lin.reachable_pp_in)
-    assert any("planned on the linear envelope model" in n for n in ext.notes)
+    eff = EFFECTS[name].default()
+    ext = schedule((0.6, 1.2, 4.0), freq_cpm=408.0, hold_s=0.5, scenario=SC, model="extended",
+                   effect=eff)
+    deg, pp = extended_map(SC.variable.plant(68.0, 0.0), VALVE, float(cpm_to_rad_s(408.0)),
+                           eff, SC.measurement)
+    assert ext.reachable_pp_in == pytest.approx((pp[0], pp[-1]), rel=1e-12)
+    from shakerctl.analyses.schedule.program import naive_program
+
+    step = ext.rate_limit_deg_s * float(ext.t_knots_s[1] - ext.t_knots_s[0])
+    np.testing.assert_allclose(ext.naive_valve_deg,
+                               naive_program(ext.target_knots_pp_in, deg, pp, step), atol=1e-9)
+    assert _slew_ok(ext) and ext.rms_error_rel <= 0.03
+    assert ext.rms_error_in <= ext.naive_stats.rms_error_in

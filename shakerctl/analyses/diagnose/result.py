@@ -139,10 +139,10 @@ class MachineDiagnosis:
     def fitted_model(self, source: FittedSource) -> FittedModel:
         """The chosen model as saved in a scenario's ``[fitted.MACHINE]`` table.
 
-        The physical effects of the chosen candidate (``X`` and ``Y`` of ``X+Y+sensor_gain``;
-        none for the baseline and ``sensor_gain``) with its parameters' values and standard errors, the
-        reading-only acceleration gain where the model has one, the per-angle parameter, the
-        beam damping ratio and the data file ``source``.
+        The physical effects of the chosen candidate (``X`` and ``Y`` of
+        ``X+Y+sensor_gain``; none for the baseline and ``sensor_gain``) with their parameters'
+        values and standard errors, the reading-only acceleration gain where the model has one,
+        the per-angle parameter, the beam damping ratio and the data file ``source``.
         """
         from shakerctl.effects import EFFECTS
         from shakerctl.model.fitted_toml import Estimate, FittedModel, PerAngle

@@ -31,7 +31,8 @@ from numpy.typing import NDArray
 
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.analyses.schedule.envelope import LpvEnvelope, predict, steady_map
-from shakerctl.analyses.schedule.extended import chosen_effect, simulate_extended
+from shakerctl.analyses.schedule.extended import simulate_extended
+from shakerctl.analyses.schedule.fitted import ChosenModel, chosen_model, extended_map
 from shakerctl.analyses.schedule.maxwell import maxwell_effect, planning_model
 from shakerctl.analyses.schedule.program import naive_program, scp_program
 from shakerctl.analyses.schedule.realisation import (
@@ -43,12 +44,15 @@ from shakerctl.analyses.schedule.result import ProgramStats, ValveSchedule
 from shakerctl.analyses.schedule.simulate import Simulation, simulate_linear
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.errors import InputError
-from shakerctl.model.assembly import body_polynomials
-from shakerctl.model.machine import NetworkMachine
+from shakerctl.model.assembly import Assembly, assemble, body_polynomials
+from shakerctl.model.machine import AnyMachine, NetworkMachine
+from shakerctl.model.network import Network
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 
 KNOTS_PER_CYCLE = 2  #: decision knots per crank revolution (short programs)
+MAP_POINTS = 281  #: angles of the steady stroke map on [0, closed_deg]
+MAP_SCATTER_REL = 1e-4  #: the steady-state solver's scatter, relative to the largest stroke
 MAX_KNOTS = 300  #: more knots than this: the knot spacing grows (long, hence slow, ramps)
 MAX_SECONDS = 600.0
 SKIP_CYCLES = 2  #: tracking error is measured after the first two shaking cycles
@@ -167,9 +171,7 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     sc = scenario if scenario is not None else load_scenario()
     which = valved_machine(sc, machine)
     mach = sc.machine(which)
-    detail: dict[str, Any] = {}
-    ext_effect: Any = None
-    ext_zeta: float | None = None
+    chosen: ChosenModel | None = None
     if model == "extended":
         if isinstance(mach, NetworkMachine):
             raise InputError(f"--model extended: the extended equations of motion take the "
@@ -178,29 +180,20 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         if isinstance(effect, str):
             if effect != "diagnose":
                 raise InputError(f"effect: expected an Effect or 'diagnose', got {effect!r}")
-            ext_effect, ext_zeta, name = chosen_effect(sc, which)
+            chosen = chosen_model(sc, which)
         else:
-            ext_effect = effect
             name = "none" if effect is None else "+".join(
                 e.name for e in (effect if isinstance(effect, tuple | list) else (effect,)))
-        effs = () if ext_effect is None else (
-            ext_effect if isinstance(ext_effect, tuple | list) else (ext_effect,))
-        detail = {"effect": name, "params": {e.name: e.params() for e in effs},
-                  "beam_damping_ratio": (ext_zeta if ext_zeta is not None
-                                         else mach.beam_damping_ratio)}
-    valve = mach.valve
-    assert valve is not None  # a machine with a valve dashpot has its valve law
+            chosen = ChosenModel(effect, mach.beam_damping_ratio, name)
+    detail = {} if chosen is None else chosen.detail()
+    assert mach.valve is not None  # a machine with a valve dashpot has its valve law
+    valve = mach.valve if chosen is None or chosen.valve is None else chosen.valve
     spring = float(spring_lb_in) if spring_lb_in is not None else sc.grid(which).spring_lb_in[0]
     if not spring > 0:
         raise InputError(f"--spring: must be positive, got {spring!r} lb/in")
     net, asm = configuration(mach, spring, added_weight_lb)
-    ext_mach = mach if ext_zeta is None or isinstance(mach, NetworkMachine) else replace(
-        mach, beam_damping_ratio=ext_zeta)
-    fc = maxwell_effect(ext_effect) if model == "extended" else None
-    plan_net, plan_asm = (net, asm) if fc is None else configuration(
-        ext_mach, spring, added_weight_lb)
     omega = float(cpm_to_rad_s(freq_cpm))
-    env = planning_model(plan_net, plan_asm, omega, fc)
+    plan_net, plan_asm, env, fc = _plan_model(mach, spring, added_weight_lb, omega, chosen)
     period = 2.0 * np.pi / omega
     start, end, seconds = (float(v) for v in ramp)
     total = seconds + hold_s
@@ -217,18 +210,35 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     t: NDArray[np.float64] = np.arange(n + 1, dtype=float) * h
     step = max_rate_deg_s * h
 
-    map_deg, map_pp = steady_map(body_polynomials(plan_asm, plan_net.beam),
+    map_deg, env_pp = steady_map(body_polynomials(plan_asm, plan_net.beam),
                                  plan_asm.crank_throw_in, valve, omega,
-                                 env=None if fc is None else env)
-    if np.any(np.diff(map_pp) < 0):
-        why = (f"falls as the valve closes on machine {which!r}; the schedule needs a stroke "
-               "that grows with the valve angle" if np.all(np.diff(map_pp) <= 0) else
-               f"is not monotone in the valve angle of machine {which!r} (near a beam "
-               "resonance)")
-        raise InputError(f"the steady stroke at {freq_cpm:g} cpm {why}; no schedule")
+                                 env=None if fc is None else env, n=MAP_POINTS)
+    map_pp = env_pp
+    ext_plant = None
+    if chosen is not None:
+        assert not isinstance(mach, NetworkMachine)  # refused above
+        ext_plant = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(
+            spring, added_weight_lb)
+    if ext_plant is not None and chosen is not None and not chosen.enveloped:
+        map_pp = extended_map(ext_plant, valve, omega, chosen.effect, sc.measurement,
+                              n=MAP_POINTS)[1]
+        # the solver's readings scatter at its tolerance (impacts: medians over cycles): a
+        # dip smaller than MAP_SCATTER_REL of the largest stroke is levelled
+        if np.all(np.diff(map_pp) >= -MAP_SCATTER_REL * float(np.max(map_pp))):
+            map_pp = np.maximum.accumulate(map_pp)
+    for pp in (map_pp, env_pp):
+        if np.any(np.diff(pp) < 0):
+            why = (f"falls as the valve closes on machine {which!r}; the schedule needs a "
+                   "stroke that grows with the valve angle" if np.all(np.diff(pp) <= 0) else
+                   f"is not monotone in the valve angle of machine {which!r} (near a beam "
+                   "resonance)")
+            raise InputError(f"the steady stroke at {freq_cpm:g} cpm {why}; no schedule")
     lo, hi = float(map_pp[0]), float(map_pp[-1])
     requested = ramp_profile(t, start, end, seconds, profile)
     target = np.clip(requested, lo, hi)
+    # the envelope tracks the stroke it has at the angle where the model's map gives the
+    # target (the identity when it plans on the model itself)
+    target_env = np.interp(np.interp(target, map_pp, map_deg), map_deg, env_pp)
     unreachable = _unreachable(requested, t, lo, hi, freq_cpm, added_weight_lb)
     status = "clipped_to_reachable" if unreachable else "optimal"
 
@@ -240,16 +250,17 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     r0 = float(target[0])
     start_range = (float(np.interp(r0 * (1 - START_TOL_REL), map_pp, map_deg)),
                    float(np.interp(r0 * (1 + START_TOL_REL), map_pp, map_deg)))
-    res = scp_program(env, valve, target, h, step, naive, solver=solver, max_iter=max_iter,
-                      substeps=substeps, start_range=start_range)
+    res = scp_program(env, valve, target_env, h, step, naive, solver=solver,
+                      max_iter=max_iter, substeps=substeps, start_range=start_range)
     solve_s = naive_s + (time.perf_counter() - t0)  # the SCP starts from the naive program
+    predicted = np.interp(np.interp(res.predicted_pp, env_pp, map_deg), map_deg, map_pp)
+    naive_pred = predict(env, valve, naive, h, substeps=substeps).pp_in
+    naive_pred = np.interp(np.interp(naive_pred, env_pp, map_deg), map_deg, map_pp)
 
     t0 = time.perf_counter()
-    if model == "extended":
-        assert not isinstance(ext_mach, NetworkMachine)  # refused above
-        ext_plant = ext_mach.plant(spring, added_weight_lb)
-        sim = simulate_extended(ext_plant, valve, omega, t, res.theta, ext_effect)
-        sim_naive = simulate_extended(ext_plant, valve, omega, t, naive, ext_effect)
+    if ext_plant is not None and chosen is not None:
+        sim = simulate_extended(ext_plant, valve, omega, t, res.theta, chosen.effect)
+        sim_naive = simulate_extended(ext_plant, valve, omega, t, naive, chosen.effect)
     else:
         real = env.real if fc is None else lpv_realisation(net, asm)
         sim = simulate_linear(real, valve, omega, t, res.theta)
@@ -272,14 +283,20 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
          "predicted = envelope model 2|X| (exact complex amplitude of the LPV model's beam)"),
         "simulated = max - min of the beam displacement over each crank revolution",
     ]
-    if model == "extended":
-        notes.append(f"verified open loop in the extended model ({detail['effect']}); " + (
-            "planned on the linear envelope model (only a fluid compliance is planned on)"
-            if fc is None else
-            "planned on the extended envelope model: Maxwell realisation (the network's states "
-            "and the force through the valve's series spring), "
-            f"k_h = {fc.hydraulic_stiffness_lb_in:g} lb/in, diagnosed beam damping "
-            "(steady map, reachable range, naive program and SCP)"))
+    if chosen is not None:
+        notes.append(
+            f"verified open loop in the extended model ({detail['effect']}); planned on its "
+            "steady map (" + ("the envelope's, exact for these effects" if chosen.enveloped
+                              else f"{MAP_POINTS} angles of the periodic steady-state solver")
+            + ": reachable range, naive program, the SCP's targets) and on the envelope "
+            "dynamics of " + (
+                "the network's realisation with the fitted effects' elements" if fc is None else
+                "the Maxwell realisation (the network's states and the force through the "
+                f"valve's series spring, k_h = {fc.hydraulic_stiffness_lb_in:g} lb/in)")
+            + ", at the fitted beam damping")
+        if chosen.valve is not None:
+            notes.append(f"valve law refitted to the fit's per-angle coefficients (closed at "
+                         f"{chosen.valve.closed_deg:.1f} deg)")
     if res.status != "optimal":
         notes.append(f"SCP stopped early ({res.status}); best iterate kept")
     return ValveSchedule(
@@ -291,10 +308,11 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         ramp_s=seconds, hold_s=float(hold_s), reachable_pp_in=(lo, hi),
         rate_limit_deg_s=float(max_rate_deg_s),
         t_knots_s=t, valve_deg=res.theta, target_knots_pp_in=target,
-        predicted_knots_pp_in=res.predicted_pp, naive_valve_deg=naive,
+        predicted_knots_pp_in=predicted, naive_valve_deg=naive,
+        naive_predicted_knots_pp_in=naive_pred,
         cycle_t_s=tc, cycle_valve_deg=np.interp(tc, t, res.theta),
         cycle_target_pp_in=target_c,
-        cycle_predicted_pp_in=np.interp(tc, t, res.predicted_pp),
+        cycle_predicted_pp_in=np.interp(tc, t, predicted),
         cycle_simulated_pp_in=sim.pp_in,
         cycle_naive_valve_deg=np.interp(tc, t, naive),
         cycle_naive_simulated_pp_in=sim_naive.pp_in,
@@ -306,23 +324,20 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     )
 
 
-def naive_predicted(result: ValveSchedule, scenario: Scenario | None = None
-                    ) -> NDArray[np.float64]:
-    """Envelope-model stroke of the naive program (for plots and checks), on the planning model."""
-    sc = scenario if scenario is not None else load_scenario()
-    detail = result.model_detail
-    params = detail.get("params", {}) if result.model == "extended" else {}
-    fc = (FluidCompliance(**params["fluid_compliance"])
-          if set(params) == {"fluid_compliance"} else None)
-    mach = sc.machine(result.machine)
-    valve = mach.valve
-    assert valve is not None
-    if fc is not None and not isinstance(mach, NetworkMachine):
-        mach = replace(mach, beam_damping_ratio=float(detail["beam_damping_ratio"]))
-    net, asm = configuration(mach, result.spring_lb_in, result.added_weight_lb)
-    omega = float(cpm_to_rad_s(result.freq_cpm))
-    h = float(result.t_knots_s[1] - result.t_knots_s[0])
-    period = 2.0 * np.pi / omega
-    env = planning_model(net, asm, omega, fc)
-    substeps = _substeps(env, h, period)
-    return predict(env, valve, result.naive_valve_deg, h, substeps=substeps).pp_in
+def _plan_model(mach: AnyMachine, spring: float, weight: float, omega: float,
+                chosen: ChosenModel | None) -> tuple[Network, Assembly, LpvEnvelope,
+                                                     FluidCompliance | None]:
+    """The envelope model planned on: the network's realisation, or for a fitted model the
+    network with its effects' elements (:meth:`Effect.extend`) at the fitted beam damping, as
+    the Maxwell realisation when a fluid compliance is among the effects."""
+    if chosen is None:
+        net, asm = configuration(mach, spring, weight)
+        return net, asm, planning_model(net, asm, omega, None), None
+    assert not isinstance(mach, NetworkMachine)
+    net = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(spring,
+                                                                          weight).network
+    for e in chosen.effects:
+        net = e.extend(net)
+    asm = assemble(net, spring)
+    fc = maxwell_effect(chosen.effect)
+    return net, asm, planning_model(net, asm, omega, fc), fc

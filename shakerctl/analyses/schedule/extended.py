@@ -33,84 +33,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analyses.schedule.envelope import LpvEnvelope, damping_and_slope
+from shakerctl.analyses.schedule.envelope import damping_and_slope
+from shakerctl.analyses.schedule.fitted import damper_coefficients
 from shakerctl.analyses.schedule.realisation import decay_s, lpv_realisation
 from shakerctl.analyses.schedule.simulate import SAMPLES_PER_CYCLE, Simulation
-from shakerctl.errors import InputError
 from shakerctl.model.assembly import assemble
 from shakerctl.model.params import Plant, ValveParams
-from shakerctl.model.scenario import Scenario
 
 MAX_PREROLL_S = 6.0
-
-
-def chosen_effect(scenario: Scenario, machine: str) -> tuple[Any, float, str]:
-    """The extended model ``diagnose`` chooses for the scenario's measured data of ``machine``.
-
-    The scenario's saved fit (``[fitted.MACHINE]``, :meth:`Scenario.fitted`) when it has one:
-    no diagnosis is run (a warning when the scenario's measured file is not the one fitted).
-    Without one, the diagnosis of the scenario's measured data is run (about 15-30 s).
-
-    Returns ``(effect or None, beam_damping_ratio, name)``; raises :class:`InputError` when the
-    diagnosis is not available or fails.
-    """
-    fm = scenario.fitted(machine)
-    if fm is not None:
-        _check_source(scenario, fm.source.sha256)
-        name = (fm.model if fm.is_extended or fm.model == "none"
-                else f"{fm.model} (reading only; dynamics unchanged)")
-        return fm.effect, fm.beam_damping_ratio, name
-    path = scenario.data.get("measured")
-    if path is None:
-        raise InputError("--model extended: the scenario names no measured data "
-                         "(data.measured) to diagnose", path=str(scenario.source))
-    try:
-        from shakerctl.analyses.diagnose import diagnose
-        from shakerctl.analyses.diagnose.candidates import catalogue
-        from shakerctl.effects import EFFECTS
-
-        md = diagnose(path, scenario, cv=False)[machine]
-        chosen = md.chosen
-        cand = next((c for c in catalogue(machine, scenario.machine(machine).has_valve)
-                     if c.name == md.best_effect), None)
-        if cand is not None and cand.effect is not None:
-            # the physical effect of the chosen model (an "effect+sensor_gain" combination's
-            # gain scales the recorded accelerations only)
-            names = EFFECTS[cand.effect].param_ranges
-            effect = EFFECTS[cand.effect].from_params(
-                {k: v for k, v in chosen.params.items() if k in names})
-            return effect, float(md.beam_damping_ratio), str(md.best_effect)
-        # "none", or a reading-only candidate (sensor_gain scales recorded accelerations and
-        # leaves the dynamics alone): the extended dynamics are the baseline's, with the
-        # diagnosed structural beam damping
-        name = ("none" if md.best_effect == "none"
-                else f"{md.best_effect} (reading only; dynamics unchanged)")
-        return None, float(md.beam_damping_ratio), name
-    except InputError:
-        raise
-    except Exception as exc:  # the diagnosis is another module's work in progress
-        raise InputError(
-            "--model extended: the extended model chosen by `shakerctl diagnose` is not "
-            f"available ({type(exc).__name__}: {exc}); use --model linear") from None
-
-
-def _check_source(scenario: Scenario, sha256: str) -> None:
-    """Warn when the scenario's measured data file is not the one the saved fit came from."""
-    import hashlib
-
-    from shakerctl.errors import warn_input
-
-    path = scenario.data.get("measured")
-    if path is None:
-        return
-    try:
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    except OSError:
-        return
-    if digest != sha256:
-        warn_input("the saved fitted model came from another data file than data.measured "
-                   "(SHA-256 differs); using the saved fit", path=str(scenario.source),
-                   key="fitted")
 
 
 def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
@@ -128,14 +58,8 @@ def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
     net = plant.network
     real = lpv_realisation(net, assemble(net, plant.k))
     model = build_model([plant], np.array([c0]), effect)
-    quadratic = getattr(model.damper, "name", "") == "orifice_quadratic"
     grid = np.linspace(0.0, valve.max_deg, 9001)
-    c_grid = damping_and_slope(grid, valve)[0]
-    if quadratic:
-        env = LpvEnvelope(real, omega_rad_s)
-        q = env.steady(c_grid)
-        v_amp = np.abs(q @ real.vrel_out + real.vrel_du * env.u_env[1])
-        c_grid = np.asarray(model.damper.c2_for(c_grid, v_amp))  # type: ignore[attr-defined]
+    c_grid = damper_coefficients(plant, damping_and_slope(grid, valve)[0], omega_rad_s, effect)
     coeff_tab = c_grid.tolist()
     d_deg = float(grid[1] - grid[0])
     h = float(t_knots[1] - t_knots[0])

@@ -106,14 +106,12 @@ def maxwell_realisation(net: Network, asm: Assembly, hydraulic_stiffness_lb_in: 
 
 
 def maxwell_effect(effect: Any) -> FluidCompliance | None:
-    """The fluid compliance when it is the only dynamic effect (planned on), else None."""
+    """The fluid compliance among the effects (planned on as a Maxwell element), else None."""
     if isinstance(effect, FluidCompliance):
         effs: Sequence[Any] = (effect,)
     else:
         effs = effect if isinstance(effect, Sequence) else ()
-    if len(effs) == 1 and isinstance(effs[0], FluidCompliance) and not effs[0].is_off():
-        return effs[0]
-    return None
+    return next((e for e in effs if isinstance(e, FluidCompliance) and not e.is_off()), None)
 
 
 def planning_model(net: Network, asm: Assembly, omega_rad_s: float, effect: Any

@@ -63,6 +63,7 @@ class ValveSchedule:
     target_knots_pp_in: FArray
     predicted_knots_pp_in: FArray
     naive_valve_deg: FArray
+    naive_predicted_knots_pp_in: FArray
     cycle_t_s: FArray
     cycle_valve_deg: FArray
     cycle_target_pp_in: FArray

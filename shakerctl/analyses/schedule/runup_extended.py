@@ -2,7 +2,7 @@
 
 The equations of motion of :mod:`shakerctl.solvers.dynamics` (built by
 :func:`shakerctl.solvers.build.build_model`, with the effect and beam damping of the scenario's
-fitted model, :meth:`Scenario.fitted`, or of the diagnosis, :func:`.extended.chosen_effect`)
+fitted model, :meth:`Scenario.fitted`, or of the diagnosis, :func:`.fitted.chosen_model`)
 are driven by the crank of a speed ramp (:class:`.simulate.SpeedRamp`): at phase
 ``phi(t)`` and speed ``w(t)`` the crank's ``u = u(phi)``, ``u' = w du/dphi`` and
 ``u'' = w^2 d2u/dphi2 + w' du/dphi`` (exact; the crank's kinematics are the model's own).  The
@@ -30,7 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.analyses.schedule.envelope import LpvEnvelope, damping_and_slope
-from shakerctl.analyses.schedule.extended import MAX_PREROLL_S, chosen_effect
+from shakerctl.analyses.schedule.extended import MAX_PREROLL_S
+from shakerctl.analyses.schedule.fitted import chosen_model
 from shakerctl.analyses.schedule.realisation import decay_s, lpv_realisation
 from shakerctl.analyses.schedule.simulate import SpeedRamp, gauge, revolution_times
 from shakerctl.errors import InputError
@@ -53,15 +54,14 @@ def verify_extended(sc: Scenario, machine: str, spring_lb_in: float, added_weigh
         raise InputError(f"--model extended: the extended equations of motion take the "
                          f"thesis's machines; machine {machine!r} is a network ([machines])",
                          path=str(sc.source))
-    effect, zeta, name = chosen_effect(sc, machine)
-    plant = replace(mach, beam_damping_ratio=zeta).plant(spring_lb_in, added_weight_lb)
+    chosen = chosen_model(sc, machine)
+    plant = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(
+        spring_lb_in, added_weight_lb)
     valve = mach.valve
     assert valve is not None
-    ctrl = simulate_extended_sweep(plant, valve, crank, t_knots, theta, effect)
-    free = simulate_extended_sweep(plant, valve, crank, t_knots, uncontrolled, effect)
-    effs = () if effect is None else (effect if isinstance(effect, tuple | list) else (effect,))
-    detail = {"effect": name, "params": {e.name: e.params() for e in effs},
-              "beam_damping_ratio": zeta}
+    ctrl = simulate_extended_sweep(plant, valve, crank, t_knots, theta, chosen.effect)
+    free = simulate_extended_sweep(plant, valve, crank, t_knots, uncontrolled, chosen.effect)
+    detail = {k: v for k, v in chosen.detail().items() if k != "valve_law"}
     return ctrl[0], free[0], ctrl[1] + free[1], detail
 
 
