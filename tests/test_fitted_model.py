@@ -183,3 +183,16 @@ def test_schedule_on_the_thesis_fit_tracks_within_3_percent(thesis_fit: Path,
     assert "valve_law" in res.model_detail  # refitted to the fit's per-angle coefficients
     assert res.rms_error_rel <= 0.03
     assert res.rms_error_in <= res.naive_stats.rms_error_in
+
+
+@pytest.mark.slow
+def test_runup_on_the_thesis_fit_meets_the_limit(thesis_fit: Path) -> None:
+    """A run-up from 60 to 408 cpm in 5 s under 2.5 in, planned on the thesis fit and verified
+    in its equations of motion.  Measured: peak 2.38 in (valve held closed: 3.34 in)."""
+    from shakerctl.analyses.schedule.runup import runup
+
+    res = runup((60.0, 408.0, 5.0), 2.5, scenario=load_scenario(thesis_fit), hold_s=0.5)
+    s = res.summary()
+    assert s["model"] == "extended" and s["reachable"] is True
+    assert s["peak_stroke_pp_in"] <= 2.5 < s["peak_stroke_pp_in_uncontrolled"]
+    assert "valve_law" in s["model_detail"]

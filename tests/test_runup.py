@@ -195,3 +195,42 @@ def test_fitted_scenario_is_verified_in_the_extended_model(tmp_path) -> None:  #
     assert ext["peak_stroke_pp_in"] < ext["peak_stroke_pp_in_uncontrolled"]
     assert lin["peak_stroke_pp_in"] <= 2.5
     assert res.extended is not None and res.extended.pp_in.shape == res.linear.pp_in.shape
+
+
+def test_correction_is_the_stroke_over_the_bound_per_revolution() -> None:
+    """Each envelope step gets its revolution's model stroke over the largest 2|X| of that
+    revolution (interpolated between the revolutions' mid times, within [1/4, 4])."""
+    from shakerctl.analyses.schedule.runup_plan import SweptRun, correction
+
+    crank = _crank(60.0, 60.0, 3.0)  # 1 revolution a second
+    t = np.linspace(0.0, 3.0, 301)
+    x = (1.0 + 0.5 * np.floor(t).clip(0, 2)) / 2.0 + 0j  # bound 2|X|: 1, 1.5, 2 by revolution
+    mids = np.array([0.5, 1.5, 2.5])
+    w = correction(SweptRun(t, x, None), crank, np.array([1.5, 1.5, 20.0]), mids)
+    np.testing.assert_allclose(w[t == 0.5], 1.5)
+    np.testing.assert_allclose(w[t == 1.5], 1.0)
+    np.testing.assert_allclose(w[t == 2.5], 4.0)  # 10, kept at 4
+    np.testing.assert_allclose(w[t == 1.0], 1.25)  # halfway between the mid times
+
+
+def test_exact_envelope_reports_an_unreachable_limit_without_corrections(tmp_path) -> None:  # noqa: ANN001
+    """A fluid compliance alone (420 lb/in) is planned on its exact Maxwell envelope: the
+    limit of 2.5 in cannot be met (measured: smallest peak 3.58 in, held valve 4.20 in), no
+    correction is tried, and the verification's peak is at most the planner's bound."""
+    from shakerctl.effects import FluidCompliance
+    from shakerctl.model.fitted_toml import FittedModel, FittedSource, saved_text
+    from shakerctl.model.parameter import Parameter
+
+    sha = hashlib.sha256(SC.data["measured"].read_bytes()).hexdigest()
+    est = {"fluid_compliance": {"hydraulic_stiffness_lb_in": Parameter(
+        "hydraulic_stiffness_lb_in", 420.5)}}
+    var = FittedModel("variable", "fluid_compliance", (FluidCompliance(420.5),), est, 0.02,
+                      FittedSource("data.csv", sha))
+    out = tmp_path / "fitted.toml"
+    out.write_text(saved_text(SC.text, SC.source, out, {"variable": var}), encoding="utf-8")
+    res = runup((60.0, 408.0, 5.0), 2.5, scenario=load_scenario(out), hold_s=0.5)
+    s = res.summary()
+    assert s["model"] == "extended" and s["plan_corrections"] == 0
+    assert s["reachable"] is False and s["smallest_peak_pp_in"] == s["peak_stroke_pp_in"]
+    assert 2.5 < s["peak_stroke_pp_in"] <= s["predicted_peak_pp_in"] * (1 + 1e-3)
+    assert s["peak_stroke_pp_in"] < s["peak_stroke_pp_in_uncontrolled"]

@@ -32,8 +32,12 @@ from numpy.typing import NDArray
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.analyses.schedule.envelope import LpvEnvelope, predict, steady_map
 from shakerctl.analyses.schedule.extended import simulate_extended
-from shakerctl.analyses.schedule.fitted import ChosenModel, chosen_model, extended_map
-from shakerctl.analyses.schedule.maxwell import maxwell_effect, planning_model
+from shakerctl.analyses.schedule.fitted import (
+    ChosenModel,
+    chosen_model,
+    extended_map,
+    planning_envelope,
+)
 from shakerctl.analyses.schedule.program import naive_program, scp_program
 from shakerctl.analyses.schedule.realisation import (
     configuration,
@@ -42,11 +46,9 @@ from shakerctl.analyses.schedule.realisation import (
 )
 from shakerctl.analyses.schedule.result import ProgramStats, ValveSchedule
 from shakerctl.analyses.schedule.simulate import Simulation, simulate_linear
-from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.errors import InputError
-from shakerctl.model.assembly import Assembly, assemble, body_polynomials
-from shakerctl.model.machine import AnyMachine, NetworkMachine
-from shakerctl.model.network import Network
+from shakerctl.model.assembly import body_polynomials
+from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 
@@ -193,7 +195,7 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         raise InputError(f"--spring: must be positive, got {spring!r} lb/in")
     net, asm = configuration(mach, spring, added_weight_lb)
     omega = float(cpm_to_rad_s(freq_cpm))
-    plan_net, plan_asm, env, fc = _plan_model(mach, spring, added_weight_lb, omega, chosen)
+    plan_net, plan_asm, env, fc = planning_envelope(mach, spring, added_weight_lb, omega, chosen)
     period = 2.0 * np.pi / omega
     start, end, seconds = (float(v) for v in ramp)
     total = seconds + hold_s
@@ -322,22 +324,3 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         status=status, unreachable=tuple(unreachable), simulate_s=sim_s, notes=tuple(notes),
         model_detail=detail,
     )
-
-
-def _plan_model(mach: AnyMachine, spring: float, weight: float, omega: float,
-                chosen: ChosenModel | None) -> tuple[Network, Assembly, LpvEnvelope,
-                                                     FluidCompliance | None]:
-    """The envelope model planned on: the network's realisation, or for a fitted model the
-    network with its effects' elements (:meth:`Effect.extend`) at the fitted beam damping, as
-    the Maxwell realisation when a fluid compliance is among the effects."""
-    if chosen is None:
-        net, asm = configuration(mach, spring, weight)
-        return net, asm, planning_model(net, asm, omega, None), None
-    assert not isinstance(mach, NetworkMachine)
-    net = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(spring,
-                                                                          weight).network
-    for e in chosen.effects:
-        net = e.extend(net)
-    asm = assemble(net, spring)
-    fc = maxwell_effect(chosen.effect)
-    return net, asm, planning_model(net, asm, omega, fc), fc

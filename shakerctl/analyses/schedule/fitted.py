@@ -21,16 +21,22 @@ Theoretical Analysis, Eq. 14-15; Tables 5-6 (the valve's coefficients).
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from shakerctl.analyses.schedule.envelope import LpvEnvelope
+from shakerctl.analyses.schedule.maxwell import maxwell_effect, planning_model
+from shakerctl.analyses.schedule.realisation import configuration, lpv_realisation
 from shakerctl.effects.base import Effect
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.errors import InputError
+from shakerctl.model.assembly import Assembly, assemble
 from shakerctl.model.fitted_toml import FittedModel, FittedSource, PerAngle
+from shakerctl.model.machine import AnyMachine, NetworkMachine
+from shakerctl.model.network import Network
 from shakerctl.model.params import Plant, ValveParams
 from shakerctl.model.scenario import MeasurementModel, Scenario
 from shakerctl.model.valve import damping_lb_s_in, fit_law
@@ -198,10 +204,6 @@ def damper_coefficients(plant: Plant, damping_lb_s_in: FArray, omega_rad_s: floa
     Gelb, A. and Vander Velde, W. E. (1968). Multiple-Input Describing Functions and
     Nonlinear System Design, McGraw-Hill (the describing function of ``v|v|``).
     """
-    from shakerctl.analyses.schedule.envelope import LpvEnvelope
-    from shakerctl.analyses.schedule.realisation import lpv_realisation
-    from shakerctl.model.assembly import assemble
-
     effs = effect if isinstance(effect, tuple | list) else (effect,)
     quad = next((e for e in effs if getattr(e, "name", "") == "orifice_quadratic"), None)
     c = np.asarray(damping_lb_s_in, dtype=float)
@@ -213,3 +215,26 @@ def damper_coefficients(plant: Plant, damping_lb_s_in: FArray, omega_rad_s: floa
     q = env.steady(c)
     v_amp = np.abs(q @ real.vrel_out + real.vrel_du * env.u_env[1])
     return np.asarray(quad.c2_for(c, v_amp))
+
+
+def planning_envelope(mach: AnyMachine, spring: float, weight: float, omega: float,
+                      chosen: ChosenModel | None
+                      ) -> tuple[Network, Assembly, LpvEnvelope, FluidCompliance | None]:
+    """The envelope model planned on: the network's realisation, or for a fitted model the
+    network with its effects' elements (:meth:`Effect.extend`) at the fitted beam damping, as
+    the Maxwell realisation when a fluid compliance is among the effects.
+
+    Returns the network, its assembly, the envelope at ``omega`` (rad/s) and the fluid
+    compliance planned on (None: none).
+    """
+    if chosen is None:
+        net, asm = configuration(mach, spring, weight)
+        return net, asm, planning_model(net, asm, omega, None), None
+    assert not isinstance(mach, NetworkMachine)
+    net = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(spring,
+                                                                          weight).network
+    for e in chosen.effects:
+        net = e.extend(net)
+    asm = assemble(net, spring)
+    fc = maxwell_effect(chosen.effect)
+    return net, asm, planning_model(net, asm, omega, fc), fc

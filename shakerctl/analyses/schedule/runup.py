@@ -52,7 +52,7 @@ Theoretical Analysis, Eq. 10 and 14-15; Test Apparatus (the stroke gauge).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -60,15 +60,18 @@ from numpy.typing import NDArray
 
 from shakerctl.analyses.defaults import DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.analyses.schedule.envelope import damping_and_slope
+from shakerctl.analyses.schedule.fitted import ChosenModel, chosen_model, planning_envelope
+from shakerctl.analyses.schedule.maxwell import maxwell_effect
 from shakerctl.analyses.schedule.realisation import (
     Realisation,
     configuration,
     lpv_realisation,
     valved_machine,
 )
-from shakerctl.analyses.schedule.runup_plan import plan_program
+from shakerctl.analyses.schedule.runup_plan import Plan, correction, plan_program, swept_envelope
 from shakerctl.analyses.schedule.simulate import SpeedRamp, SweepSimulation, simulate_sweep
 from shakerctl.errors import InputError
+from shakerctl.model.machine import AnyMachine, NetworkMachine
 from shakerctl.model.params import ValveParams
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
@@ -79,6 +82,7 @@ KNOT_S = 0.1  #: decision knots this far apart (s), more apart on long runs
 MAX_KNOTS = 200
 STEP_S = 0.01  #: longest swept-envelope step (s)
 MAX_SECONDS = 120.0
+MAX_CORRECTIONS = 3  #: re-plans against the extended model's simulated strokes
 
 
 def steady_peak(real: Realisation, valve: ValveParams | None, valve_deg: float,
@@ -149,6 +153,7 @@ class RunupProgram:
     solve_s: float
     notes: tuple[str, ...] = ()
     model_detail: dict[str, Any] = field(default_factory=dict)
+    plan_corrections: int = 0  #: re-plans against the extended model's simulated strokes
 
     @property
     def check(self) -> Verification:
@@ -210,6 +215,7 @@ class RunupProgram:
             "extended": peaks(self.extended),
             "plan_status": self.plan_status,
             "plan_iterations": self.plan_iterations,
+            "plan_corrections": self.plan_corrections,
             "solve_s": self.solve_s,
             "program": {"t_s": self.t_knots_s.tolist(), "valve_deg": self.valve_deg.tolist()},
             "revolutions": {"t_s": self.rev_t_s.tolist(), "speed_cpm": self.rev_speed_cpm.tolist(),
@@ -318,6 +324,16 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
     spring = float(spring_lb_in) if spring_lb_in is not None else sc.grid(which).spring_lb_in[0]
     net, asm = configuration(mach, spring, added_weight_lb)
     real = lpv_realisation(net, asm)
+    chosen: ChosenModel | None = None
+    if model == "extended" or (model == "auto" and sc.fitted(which) is not None):
+        if isinstance(mach, NetworkMachine):
+            raise InputError(f"--model extended: the extended equations of motion take the "
+                             f"thesis's machines; machine {which!r} is a network ([machines])",
+                             path=str(sc.source))
+        chosen = chosen_model(sc, which)
+    plan_valve = valve if chosen is None or chosen.valve is None else chosen.valve
+    plan_real = real if chosen is None else planning_envelope(
+        mach, spring, added_weight_lb, 1.0, chosen)[2].real
     f0, f1, seconds = (float(v) for v in speeds)
     crank = SpeedRamp(float(cpm_to_rad_s(f0)), float(cpm_to_rad_s(f1)), seconds, float(hold_s))
     total = crank.total_s
@@ -329,10 +345,20 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
     substeps = int(np.ceil(h / min(STEP_S, 2.0 * np.pi / w_max / 16.0) - 1e-9))
     fixed = t >= seconds - 1e-9 if f1 > f0 else np.arange(n + 1) == 0
     t0 = time.perf_counter()
-    plan = plan_program(real, valve, crank, h, n + 1, substeps, stroke_limit_in,
+    plan = plan_program(plan_real, plan_valve, crank, h, n + 1, substeps, stroke_limit_in,
                         max_rate_deg_s, op, fixed, solver=solver)
     solve_s = time.perf_counter() - t0
     unc = np.full(n + 1, op)
+    extended: Verification | None = None
+    detail: dict[str, Any] = {}
+    corrections = 0
+    if chosen is not None:
+        plan, extended, corrections = _corrected(plan, chosen, mach, spring, added_weight_lb,
+                                                 plan_real, plan_valve, crank, t, substeps,
+                                                 stroke_limit_in, max_rate_deg_s, op, fixed,
+                                                 solver)
+        solve_s = time.perf_counter() - t0 - extended.simulate_s
+        detail = chosen.detail()
     ctrl = simulate_sweep(real, valve, crank, t, plan.theta)
     free = simulate_sweep(real, valve, crank, t, unc)
     linear = Verification("linear", ctrl.pp_in, free.pp_in, ctrl.seconds + free.seconds)
@@ -340,15 +366,17 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
              "each; the planner bounds 2|X|, at least the gauge's reading)",
              "verified: max - min of the beam displacement over each crank revolution",
              f"start: {'at rest' if f0 == 0 else f'the periodic steady state at {f0:g} cpm'}"]
-    extended: Verification | None = None
-    detail: dict[str, Any] = {}
-    if model == "extended" or (model == "auto" and sc.fitted(which) is not None):
-        from shakerctl.analyses.schedule.runup_extended import verify_extended
-
-        pp_c, pp_u, sim_s, detail = verify_extended(sc, which, spring, added_weight_lb, crank,
-                                                    t, plan.theta, unc)
-        extended = Verification("extended", pp_c, pp_u, sim_s)
-        notes.append(f"verified open loop in the extended model ({detail['effect']})")
+    if chosen is not None:
+        notes.append(
+            f"verified open loop in the extended model ({detail['effect']}); planned on the "
+            "swept envelope of its network with the effects' elements" + (
+                ", fluid compliance as a Maxwell element" if maxwell_effect(chosen.effect)
+                else "") + f", its bound corrected {corrections} time(s) by the extended "
+            "model's simulated stroke per revolution (the envelope's bound times their ratio)")
+        if chosen.valve is not None:
+            notes.append("valve law refitted to the fit's per-angle coefficients (closed at "
+                         f"{chosen.valve.closed_deg:.1f} deg); the linear check keeps the "
+                         "scenario's")
     const_pp = _constant_machine(sc, spring, added_weight_lb, crank, t)
     env_op = steady_peak(real, valve, op, f1, f1, n=1)[0]
     sp, sp_cpm = steady_peak(real, valve, op, min(f0, f1), max(f0, f1))
@@ -362,7 +390,43 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
         steady_peak_pp_in_uncontrolled=sp, steady_peak_cpm_uncontrolled=sp_cpm,
         predicted_peak_pp_in=plan.predicted_peak_pp_in, plan_status=plan.status,
         plan_iterations=plan.iterations, solve_s=solve_s, notes=tuple(notes),
-        model_detail=detail)
+        model_detail=detail, plan_corrections=corrections)
+
+
+def _corrected(plan: Plan, chosen: ChosenModel, mach: AnyMachine, spring: float,
+               weight: float, real: Realisation, valve: ValveParams, crank: SpeedRamp,
+               t: FArray, substeps: int, limit: float, rate: float, op: float,
+               fixed: NDArray[np.bool_], solver: str) -> tuple[Plan, Verification, int]:
+    """Verify ``plan`` in the extended model and, while its peak exceeds the limit, plan again
+    with the envelope's bound scaled per revolution by the extended stroke over the bound
+    (:func:`.runup_plan.correction`), at most :data:`MAX_CORRECTIONS` times; the program with
+    the smallest extended peak is kept.  Returns it, its verification (with the valve held at
+    the operating setting) and the number of corrections made."""
+    from shakerctl.analyses.schedule.runup_extended import simulate_extended_sweep
+
+    assert not isinstance(mach, NetworkMachine)
+    plant = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(spring, weight)
+    h = float(t[1] - t[0])
+    rev_mid = crank.time_at_phase((np.arange(crank.revolutions(), dtype=float) + 0.5)
+                                  * 2.0 * np.pi)
+    pp, sim_s = simulate_extended_sweep(plant, valve, crank, t, plan.theta, chosen.effect)
+    best, best_pp, made = plan, pp, 0
+    # an envelope that carries the model exactly needs no correction; nor does a plan whose
+    # own envelope cannot meet the limit
+    while (not chosen.enveloped and float(np.max(pp)) > limit and made < MAX_CORRECTIONS
+           and plan.predicted_peak_pp_in <= limit):
+        raw = swept_envelope(real, valve, crank, h, plan.theta, substeps)
+        w = correction(raw, crank, pp, rev_mid)
+        plan = plan_program(real, valve, crank, h, t.size, substeps, limit, rate, op, fixed,
+                            solver=solver, weight=w, start=plan.theta)
+        pp, s = simulate_extended_sweep(plant, valve, crank, t, plan.theta, chosen.effect)
+        sim_s += s
+        made += 1
+        if float(np.max(pp)) < float(np.max(best_pp)):
+            best, best_pp = plan, pp
+    free, s = simulate_extended_sweep(plant, valve, crank, t, np.full(t.size, op),
+                                      chosen.effect)
+    return best, Verification("extended", best_pp, free, sim_s + s), made
 
 
 def _constant_machine(sc: Scenario, spring: float, weight: float, crank: SpeedRamp,

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -31,38 +30,13 @@ from numpy.typing import NDArray
 
 from shakerctl.analyses.schedule.envelope import LpvEnvelope, damping_and_slope
 from shakerctl.analyses.schedule.extended import MAX_PREROLL_S
-from shakerctl.analyses.schedule.fitted import chosen_model
 from shakerctl.analyses.schedule.realisation import decay_s, lpv_realisation
 from shakerctl.analyses.schedule.simulate import SpeedRamp, gauge, revolution_times
-from shakerctl.errors import InputError
 from shakerctl.model.assembly import assemble
-from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.params import Plant, ValveParams
-from shakerctl.model.scenario import Scenario
 
 FArray = NDArray[np.float64]
 N_SPEEDS = 25  #: speeds of the quadratic damper's coefficient table
-
-
-def verify_extended(sc: Scenario, machine: str, spring_lb_in: float, added_weight_lb: float,
-                    crank: SpeedRamp, t_knots: FArray, theta: FArray, uncontrolled: FArray
-                    ) -> tuple[FArray, FArray, float, dict[str, Any]]:
-    """Both programs in the extended model: the gauge's stroke per revolution of the program
-    and of the valve held, the integration time (s) and the model's detail."""
-    mach = sc.machine(machine)
-    if isinstance(mach, NetworkMachine):
-        raise InputError(f"--model extended: the extended equations of motion take the "
-                         f"thesis's machines; machine {machine!r} is a network ([machines])",
-                         path=str(sc.source))
-    chosen = chosen_model(sc, machine)
-    plant = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(
-        spring_lb_in, added_weight_lb)
-    valve = mach.valve
-    assert valve is not None
-    ctrl = simulate_extended_sweep(plant, valve, crank, t_knots, theta, chosen.effect)
-    free = simulate_extended_sweep(plant, valve, crank, t_knots, uncontrolled, chosen.effect)
-    detail = {k: v for k, v in chosen.detail().items() if k != "valve_law"}
-    return ctrl[0], free[0], ctrl[1] + free[1], detail
 
 
 def simulate_extended_sweep(plant: Plant, valve: ValveParams, crank: SpeedRamp,

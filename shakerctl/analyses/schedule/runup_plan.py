@@ -14,6 +14,7 @@ Theoretical Analysis, Eq. 14-15.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -138,18 +139,30 @@ def _merit(run: SweptRun, theta: FArray, target: float, ref: float, span: float)
 def plan_program(real: Realisation, valve: ValveParams, crank: SpeedRamp, h: float,
                  n_knots: int, substeps: int, limit_in: float, rate_deg_s: float,
                  theta_op: float, fixed: NDArray[np.bool_], solver: str = "CLARABEL",
-                 max_iter: int = MAX_ITER, time_budget_s: float = 15.0) -> Plan:
+                 max_iter: int = MAX_ITER, time_budget_s: float = 15.0,
+                 weight: FArray | None = None, start: FArray | None = None) -> Plan:
     """The sequential convex program of the module docstring.
 
     ``fixed``: the knots held at the operating setting ``theta_op`` (at the operating speed).
-    Starts from the open valve wherever it is free (the smallest stroke at every speed below
-    the fixed point), slewed into the operating setting.
+    Starts from ``start``, by default the open valve wherever it is free (the smallest stroke
+    at every speed below the fixed point), slewed into the operating setting.  ``weight``
+    (one factor per envelope step, default 1) scales the bound ``2 |X|``: the correction of
+    the envelope towards a model it does not carry (:func:`correction`).
     """
     span = float(valve.closed_deg)
     step = rate_deg_s * h
     target = limit_in * (1.0 - PLAN_MARGIN)
-    theta = _slew(np.where(fixed, theta_op, 0.0), fixed, step)
-    run = swept_envelope(real, valve, crank, h, theta, substeps, with_jac=True)
+    first = np.where(fixed, theta_op, 0.0) if start is None else np.asarray(start, float)
+    theta = _slew(first, fixed, step, theta_op)
+
+    def envelope(th: FArray) -> SweptRun:
+        run = swept_envelope(real, valve, crank, h, th, substeps, with_jac=True)
+        if weight is None:
+            return run
+        assert run.jac is not None
+        return SweptRun(run.t_s, run.x_beam * weight, run.jac * weight[:, None])
+
+    run = envelope(theta)
     merit = _merit(run, theta, target, theta_op, span)
     delta = 20.0
     status, it = "optimal", 0
@@ -175,7 +188,9 @@ def plan_program(real: Realisation, valve: ValveParams, crank: SpeedRamp, h: flo
             cons.append(th[np.flatnonzero(fixed)] == theta_op)
         prob = cp.Problem(cp.Minimize(obj), cons)
         try:
-            prob.solve(solver=solver)
+            with warnings.catch_warnings():  # an inaccurate solution shows in prob.status
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=solver)
         except cp.error.SolverError:
             status = "solver_error"
             break
@@ -184,7 +199,7 @@ def plan_program(real: Realisation, valve: ValveParams, crank: SpeedRamp, h: flo
             break
         cand = _slew(np.clip(np.asarray(th.value, dtype=float), 0.0, span), fixed, step,
                      theta_op)
-        new = swept_envelope(real, valve, crank, h, cand, substeps, with_jac=True)
+        new = envelope(cand)
         new_merit = _merit(new, cand, target, theta_op, span)
         if new_merit < merit:
             old = merit
@@ -220,3 +235,16 @@ def _slew(theta: FArray, fixed: NDArray[np.bool_], step: float,
         if not fixed[k]:
             out[k] = out[k - 1] + np.clip(out[k] - out[k - 1], -step, step)
     return out
+
+
+def correction(run: SweptRun, crank: SpeedRamp, pp_in: FArray, rev_mid_s: FArray) -> FArray:
+    """Per envelope step of ``run`` (unweighted): a model's stroke per revolution ``pp_in``
+    (at the revolutions' mid times) over the envelope's bound, the largest ``2 |X|`` of that
+    revolution, interpolated between the revolutions and kept within [1/4, 4]."""
+    n_rev = pp_in.shape[0]
+    edges = crank.time_at_phase(2.0 * np.pi * np.arange(n_rev + 1, dtype=float))
+    rev = np.clip(np.searchsorted(edges, run.t_s, side="right") - 1, 0, n_rev - 1)
+    bound = np.zeros(n_rev)
+    np.maximum.at(bound, rev, run.pp_in)
+    ratio = np.where(bound > 0, pp_in / np.where(bound > 0, bound, 1.0), 1.0)
+    return np.clip(np.interp(run.t_s, rev_mid_s, ratio), 0.25, 4.0)
