@@ -95,7 +95,7 @@ def draw_params(effect: str, rng: np.random.Generator) -> dict[str, float]:
     if effect == "none":
         return {}
     out = {}
-    for name, (lo, hi) in EFFECTS[effect].param_ranges.items():
+    for name, (lo, hi) in ((p.name, p.interest) for p in EFFECTS[effect].parameters):
         if name in LOG_PARAMS:
             out[name] = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
         else:

@@ -59,9 +59,11 @@ def test_registry_names_machines_params():
         eff = cls.default()
         assert list(eff.params()) == names[name]
         assert cls.from_params(eff.params()) == eff
-        for p, (lo, hi) in cls.param_ranges.items():
-            blo, bhi = cls.param_bounds[p]
-            assert blo < lo < cls.initial[p] < hi < bhi
+        assert [p.name for p in cls.parameters] == names[name]
+        for p in cls.parameters:
+            lo, hi = p.interest
+            assert p.min < lo < p.value < hi < p.max
+            assert p.stderr is None and p.group is None
         assert cls.damping_meaning
 
 

@@ -8,12 +8,12 @@ import pytest
 from shakerctl.analyses.diagnose.candidates import (
     Candidate,
     Context,
-    ParamSpec,
     with_gain,
 )
 from shakerctl.analyses.diagnose.fit import Fit, Table, make_problem
 from shakerctl.analyses.diagnose.polish import MIN_STEP, best_gain, polish
 from shakerctl.analyses.measured import parse_measured
+from shakerctl.model.parameter import Parameter
 from shakerctl.model.scenario import load_scenario
 
 CSV = ("machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,stroke_pp_in,accel_0p_in_s2\n"
@@ -23,8 +23,8 @@ CSV = ("machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,stroke_pp_in,acc
 SC = load_scenario()
 PROB = make_problem(parse_measured(CSV).machines["constant"], SC.measurement)
 CTX = Context(SC.constant, 0.02, SC.measurement)
-A_SPEC = ParamSpec("a", 0.0, 1.0, log=False)
-B_SPEC = ParamSpec("b", 0.0, 1.0, log=False)
+A_SPEC = Parameter("a", 0.5, 0.0, 1.0, (0.0, 1.0), log=False)
+B_SPEC = Parameter("b", 0.5, 0.0, 1.0, (0.0, 1.0), log=False)
 TRUE_A, TRUE_B = 0.62, 0.37
 
 

@@ -20,7 +20,7 @@ Registry: :data:`EFFECTS` maps the five fixed names to the classes (filled when 
     from shakerctl.effects import EFFECTS
     eff = EFFECTS["clearance"](gap_in=0.05, contact_stiffness_lb_in=3e4)
     eff.params()              # {"gap_in": 0.05, "contact_stiffness_lb_in": 30000.0}
-    type(eff).param_bounds    # fitting bounds per parameter
+    type(eff).parameters      # the declared parameters (start value, bounds, range of interest)
     type(eff).from_params({"gap_in": ..., ...})   # or EFFECTS[name](**params)
 
 How the dynamics use an effect: the model has three slots, each filled by the baseline unless an
@@ -39,6 +39,8 @@ from typing import TYPE_CHECKING, ClassVar, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from shakerctl.model.parameter import Parameter
 
 if TYPE_CHECKING:
     from shakerctl.model.network import Network
@@ -59,28 +61,22 @@ class Effect:
         which part of the model it replaces: ``"kinematics"``, ``"link"`` or ``"damper"``.
     linear
         True when the extended model is still linear (exact frequency-domain steady state).
-    param_ranges
-        the "ranges of interest" per parameter (where hidden effects are drawn).
-    param_bounds
-        fitting bounds per parameter (the ranges widened; all parameters are positive and are
-        best fitted in log space).
-    initial
-        a starting value per parameter (geometric mean of the range).
+    parameters
+        the global parameters, one :class:`~shakerctl.model.parameter.Parameter` per field in
+        declaration order: a start value (near the geometric mean of the range of interest),
+        the fitting bounds, the range of interest (where hidden effects are drawn and the
+        diagnosis fits), the scale and start-table nodes of a fit, and ``per_point`` (may take
+        one value per point of a batch: a fit evaluates a table of parameter sets in one
+        batch).
     damping_meaning
         what ``damping_lb_s_in`` means under this effect (variable machine).
-    per_point
-        the parameters that may take one value per point of a batch (a fit evaluates a
-        table of parameter sets in one batch).
     """
 
     name: ClassVar[str] = ""
     slot: ClassVar[Slot] = "damper"
     linear: ClassVar[bool] = True
-    param_ranges: ClassVar[dict[str, tuple[float, float]]] = {}
-    param_bounds: ClassVar[dict[str, tuple[float, float]]] = {}
-    initial: ClassVar[dict[str, float]] = {}
+    parameters: ClassVar[tuple[Parameter, ...]] = ()
     damping_meaning: ClassVar[str] = "viscous coefficient C (lb-s/in), damper force C v"
-    per_point: ClassVar[tuple[str, ...]] = ()
 
     def params(self) -> dict[str, float]:
         """The global parameters as a plain dict (JSON-ready), in declaration order."""
@@ -93,8 +89,22 @@ class Effect:
 
     @classmethod
     def default(cls) -> Effect:
-        """The effect at its :attr:`initial` parameter values."""
-        return cls(**cls.initial)
+        """The effect at the start values of its :attr:`parameters`."""
+        return cls(**{p.name: p.value for p in cls.parameters})
+
+    @classmethod
+    def parameter(cls, name: str) -> Parameter:
+        """The declared parameter ``name``.
+
+        Raises
+        ------
+        KeyError
+            The effect has no such parameter.
+        """
+        for p in cls.parameters:
+            if p.name == name:
+                return p
+        raise KeyError(f"{cls.name} has no parameter {name!r}")
 
     @classmethod
     def applies_to(cls, network: Network) -> bool:

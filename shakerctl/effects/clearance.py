@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.effects.base import Effect, FArray, Slot, register
+from shakerctl.model.parameter import Parameter
 
 CONTACT_DAMPING_RATIO = 0.05
 
@@ -44,14 +45,11 @@ class Clearance(Effect):
     name: ClassVar[str] = "clearance"
     slot: ClassVar[Slot] = "link"
     linear: ClassVar[bool] = False
-    param_ranges: ClassVar[dict[str, tuple[float, float]]] = {
-        "gap_in": (0.01, 0.10), "contact_stiffness_lb_in": (1.0e4, 1.0e5)}
-    param_bounds: ClassVar[dict[str, tuple[float, float]]] = {
-        "gap_in": (0.002, 0.25), "contact_stiffness_lb_in": (3.0e3, 3.0e5)}
-    initial: ClassVar[dict[str, float]] = {"gap_in": 0.0316, "contact_stiffness_lb_in": 3.16e4}
+    parameters: ClassVar[tuple[Parameter, ...]] = (
+        Parameter("gap_in", 0.0316, 0.002, 0.25, (0.01, 0.10), nodes=5, per_point=True),
+        Parameter("contact_stiffness_lb_in", 3.16e4, 3.0e3, 3.0e5, (1.0e4, 1.0e5), nodes=4,
+                  per_point=True))
     contact_damping_ratio: ClassVar[float] = CONTACT_DAMPING_RATIO
-
-    per_point: ClassVar[tuple[str, ...]] = ("gap_in", "contact_stiffness_lb_in")
 
     def is_off(self) -> bool:
         return self.gap_in == 0.0 and math.isinf(self.contact_stiffness_lb_in)

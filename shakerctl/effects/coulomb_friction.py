@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from shakerctl.effects.base import Effect, FArray, Slot, register
+from shakerctl.model.parameter import Parameter
 
 V_EPS_IN_S = 0.05
 
@@ -38,12 +39,10 @@ class CoulombFriction(Effect):
     name: ClassVar[str] = "coulomb_friction"
     slot: ClassVar[Slot] = "damper"
     linear: ClassVar[bool] = False
-    param_ranges: ClassVar[dict[str, tuple[float, float]]] = {"friction_lb": (40.0, 100.0)}
-    param_bounds: ClassVar[dict[str, tuple[float, float]]] = {"friction_lb": (2.0, 300.0)}
-    initial: ClassVar[dict[str, float]] = {"friction_lb": 63.2}
+    parameters: ClassVar[tuple[Parameter, ...]] = (
+        Parameter("friction_lb", 63.2, 2.0, 300.0, (40.0, 100.0), log=False, nodes=4,
+                  per_point=True),)
     v_eps_in_s: ClassVar[float] = V_EPS_IN_S
-
-    per_point: ClassVar[tuple[str, ...]] = ("friction_lb",)
 
     def is_off(self) -> bool:
         return self.friction_lb == 0.0

@@ -16,6 +16,7 @@ from typing import ClassVar
 
 from shakerctl.effects.base import Effect, Slot, register
 from shakerctl.model.network import Network
+from shakerctl.model.parameter import Parameter
 
 
 @register
@@ -28,9 +29,8 @@ class CrankThrow(Effect):
     name: ClassVar[str] = "crank_throw"
     slot: ClassVar[Slot] = "throw"
     linear: ClassVar[bool] = True
-    param_ranges: ClassVar[dict[str, tuple[float, float]]] = {"throw_scale": (0.95, 1.05)}
-    param_bounds: ClassVar[dict[str, tuple[float, float]]] = {"throw_scale": (0.8, 1.2)}
-    initial: ClassVar[dict[str, float]] = {"throw_scale": 1.0}
+    parameters: ClassVar[tuple[Parameter, ...]] = (
+        Parameter("throw_scale", 1.0, 0.8, 1.2, (0.95, 1.05), log=False, nodes=6),)
 
     def is_off(self) -> bool:
         return self.throw_scale == 1.0

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.effects.base import Effect, Slot, register
+from shakerctl.model.parameter import Parameter
 
 
 @register
@@ -33,13 +34,9 @@ class FluidCompliance(Effect):
     name: ClassVar[str] = "fluid_compliance"
     slot: ClassVar[Slot] = "damper"
     linear: ClassVar[bool] = True
-    param_ranges: ClassVar[dict[str, tuple[float, float]]] = {
-        "hydraulic_stiffness_lb_in": (800.0, 4000.0)}
-    param_bounds: ClassVar[dict[str, tuple[float, float]]] = {
-        "hydraulic_stiffness_lb_in": (100.0, 4.0e4)}
-    initial: ClassVar[dict[str, float]] = {"hydraulic_stiffness_lb_in": 1790.0}
-
-    per_point: ClassVar[tuple[str, ...]] = ("hydraulic_stiffness_lb_in",)
+    parameters: ClassVar[tuple[Parameter, ...]] = (
+        Parameter("hydraulic_stiffness_lb_in", 1790.0, 100.0, 4.0e4, (800.0, 4000.0), nodes=8,
+                  per_point=True),)
 
     def is_off(self) -> bool:
         return math.isinf(self.hydraulic_stiffness_lb_in)

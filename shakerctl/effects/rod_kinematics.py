@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from shakerctl.effects.base import Effect, FArray, Slot, register, sinusoidal_crank
+from shakerctl.model.parameter import Parameter
 
 
 @register
@@ -35,9 +36,8 @@ class RodKinematics(Effect):
     name: ClassVar[str] = "rod_kinematics"
     slot: ClassVar[Slot] = "kinematics"
     linear: ClassVar[bool] = True
-    param_ranges: ClassVar[dict[str, tuple[float, float]]] = {"rod_length_in": (4.0, 12.0)}
-    param_bounds: ClassVar[dict[str, tuple[float, float]]] = {"rod_length_in": (2.5, 60.0)}
-    initial: ClassVar[dict[str, float]] = {"rod_length_in": 6.93}
+    parameters: ClassVar[tuple[Parameter, ...]] = (
+        Parameter("rod_length_in", 6.93, 2.5, 60.0, (4.0, 12.0), nodes=8),)
 
     def is_off(self) -> bool:
         return math.isinf(self.rod_length_in)

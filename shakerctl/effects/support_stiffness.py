@@ -21,6 +21,7 @@ from typing import ClassVar
 
 from shakerctl.effects.base import Effect, Slot, register
 from shakerctl.model.network import GROUND, Network, Spring
+from shakerctl.model.parameter import Parameter
 
 
 @register
@@ -33,11 +34,8 @@ class SupportStiffness(Effect):
     name: ClassVar[str] = "support_stiffness"
     slot: ClassVar[Slot] = "support"
     linear: ClassVar[bool] = True
-    param_ranges: ClassVar[dict[str, tuple[float, float]]] = {
-        "support_stiffness_lb_in": (1.0, 40.0)}
-    param_bounds: ClassVar[dict[str, tuple[float, float]]] = {
-        "support_stiffness_lb_in": (0.1, 200.0)}
-    initial: ClassVar[dict[str, float]] = {"support_stiffness_lb_in": 6.32}
+    parameters: ClassVar[tuple[Parameter, ...]] = (
+        Parameter("support_stiffness_lb_in", 6.32, 0.1, 200.0, (1.0, 40.0), nodes=8),)
 
     def is_off(self) -> bool:
         return self.support_stiffness_lb_in == 0.0

@@ -232,18 +232,20 @@ def _machine(w: _Where, machine: str, tab: dict[str, Any]) -> FittedModel:
         slots[cls.slot] = name
         if not isinstance(params, dict):
             raise w.fail("must be a table of parameters", te)
+        names = [p.name for p in cls.parameters]
         for key in params:
-            if key not in cls.param_bounds:
+            if key not in names:
                 raise w.fail(f"unknown parameter of {name} (it has: "
-                             f"{', '.join(cls.param_bounds)})", te, key)
+                             f"{', '.join(names)})", te, key)
         est: dict[str, Estimate] = {}
-        for key, (lo, hi) in cls.param_bounds.items():
+        for par in cls.parameters:
+            key = par.name
             if key not in params:
                 raise w.fail(f"missing parameter of {name}", te, key)
             e = w.estimate(params[key], te, key)
-            if not lo <= e.value <= hi:
-                raise w.fail(f"{e.value:g} outside the range [{lo:g}, {hi:g}] of {name}", te,
-                             key)
+            if not par.min <= e.value <= par.max:
+                raise w.fail(f"{e.value:g} outside the range [{par.min:g}, {par.max:g}] of "
+                             f"{name}", te, key)
             est[key] = e
         effects.append(cls.from_params({k: e.value for k, e in est.items()}))
         estimates[name] = est

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
 from shakerctl.errors import InputError
+from shakerctl.model.parameter import Parameter, correlations
 from shakerctl.model.params import ValveParams
 from shakerctl.model.ranges import RANGES
 
@@ -65,34 +66,24 @@ def valve_deg_for_damping(damping: ArrayLike, valve: ValveParams) -> NDArray[np.
     return np.interp(np.asarray(damping, dtype=float), table, grid)
 
 
-@dataclass(frozen=True)
-class FitParam:
-    """One fitted parameter in the lmfit manner."""
-
-    name: str
-    value: float
-    stderr: float | None
-    min: float
-    max: float
-
-    def summary(self) -> dict[str, float | str | None]:
-        return {"name": self.name, "value": self.value, "stderr": self.stderr,
-                "min": self.min, "max": self.max}
-
-
 FIT_NAMES = ("c_floor_lb_s_in", "c_orifice_lb_s_in", "leak_area_frac", "closed_deg")
 
 
 @dataclass(frozen=True)
 class LawFit:
-    """A least-squares fit of the law in ln C: the fitted law, its parameters and covariance."""
+    """A least-squares fit of the law in ln C: the fitted law, its parameters (value, bounds,
+    standard error and correlations) and which of them the solver left at a bound."""
 
     valve: ValveParams
-    params: tuple[FitParam, ...]
+    params: tuple[Parameter, ...]
     at_bound: tuple[bool, ...]
-    correlation: dict[str, float]  #: ``"a|b"`` -> correlation of the free parameters
     rms_log: float
     n_points: int
+
+    @property
+    def correlation(self) -> dict[str, float]:
+        """``"a|b"`` -> correlation of the free parameters."""
+        return correlations(self.params)
 
 
 def _bounds(start: ValveParams, names: tuple[str, ...]) -> tuple[NDArray[Any], NDArray[Any]]:
@@ -156,7 +147,7 @@ def fit_law(valve_deg: NDArray[np.float64], damping: NDArray[np.float64], start:
     free = np.flatnonzero(~at_bound)
     dof = len(cd) - len(names)
     errs: list[float | None] = [None] * len(names)
-    corr: dict[str, float] = {}
+    corr: list[dict[str, float]] = [{} for _ in names]
     jac = best.jac[:, free]
     if dof > 0 and len(free) and np.linalg.matrix_rank(jac) == len(free):
         s2 = float(np.sum(best.fun**2)) / dof
@@ -167,9 +158,17 @@ def fit_law(valve_deg: NDArray[np.float64], damping: NDArray[np.float64], start:
         for a in range(len(free)):
             for b in range(a + 1, len(free)):
                 if sd[a] > 0 and sd[b] > 0:  # an exact fit has no scatter to correlate
-                    corr[f"{names[free[a]]}|{names[free[b]]}"] = float(cov[a, b]
-                                                                       / (sd[a] * sd[b]))
-    params = tuple(FitParam(n, float(v), e, float(lo_), float(hi_))
-                   for n, v, e, lo_, hi_ in zip(names, best.x, errs, lo, hi, strict=True))
-    return LawFit(law(best.x), params, tuple(bool(b) for b in at_bound), corr,
+                    r = float(cov[a, b] / (sd[a] * sd[b]))
+                    corr[free[a]][names[free[b]]] = corr[free[b]][names[free[a]]] = r
+    params = tuple(Parameter(n, float(v), float(lo_), float(hi_), _interest(n, lo_, hi_), e,
+                             correl=c)
+                   for n, v, e, c, lo_, hi_ in zip(names, best.x, errs, corr, lo, hi, strict=True))
+    return LawFit(law(best.x), params, tuple(bool(b) for b in at_bound),
                   float(np.sqrt(np.mean(best.fun**2))), len(cd))
+
+
+def _interest(name: str, lo: float, hi: float) -> tuple[float, float]:
+    """The range of interest of a fitted key of the law: its typical range, within the
+    bounds ``[lo, hi]``."""
+    rng = RANGES[name]
+    return max(rng.typical_lo, float(lo)), min(rng.typical_hi, float(hi))

@@ -127,7 +127,8 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
         ``None``, one effect or effects on different elements.
     effect_params
         per-point values (arrays ``(n,)``) of the effects' parameters that may vary within a
-        batch (each effect's ``per_point``), overriding the instances' values.
+        batch (each effect's parameters marked ``per_point``), overriding the instances'
+        values.
     """
     slots = split_effects(effect)
     unique = {p: _extended(_network(p), slots.values()) for p in dict.fromkeys(plants)}
@@ -183,8 +184,8 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
 
 
 def _rigid_params(given: Mapping[str, ArrayLike] | None) -> dict[str, ArrayLike]:
-    return {k: v for k, v in (given or {}).items()
-            if k not in Clearance.per_point}
+    contact = {p.name for p in Clearance.parameters if p.per_point}
+    return {k: v for k, v in (given or {}).items() if k not in contact}
 
 
 def _extended(cfg: tuple[Network, float, float], effects: Iterable[Effect]
@@ -217,9 +218,10 @@ def _per_point_values(slots: Mapping[str, Effect], given: Mapping[str, ArrayLike
         if (e.slot == "link" and not contact) or (isinstance(e, FluidCompliance)
                                                   and not maxwell):
             continue
-        for name in e.per_point:
-            out[name] = np.full(b, float(getattr(e, name)))
-            present.add(name)
+        for par in e.parameters:
+            if par.per_point:
+                out[par.name] = np.full(b, float(getattr(e, par.name)))
+                present.add(par.name)
     for name, values in (given or {}).items():
         if name not in out:
             raise ValueError(f"no per-point parameter {name!r} (per-point: "

@@ -87,13 +87,11 @@ def shifted_effect(fm: FittedModel, sigmas: float) -> tuple[Any, dict[str, dict[
     params: dict[str, dict[str, float]] = {}
     for eff in fm.effects:
         est = fm.estimates.get(eff.name, {})
-        bounds = EFFECTS[eff.name].param_bounds
         vals = eff.params()
-        for k, v in vals.items():
-            se = est[k].stderr if k in est else None
+        for par in EFFECTS[eff.name].parameters:
+            se = est[par.name].stderr if par.name in est else None
             if se is not None and np.isfinite(se):
-                lo, hi = bounds.get(k, (-np.inf, np.inf))
-                vals[k] = float(np.clip(v + sigmas * se, lo, hi))
+                vals[par.name] = par.clip(vals[par.name] + sigmas * se)
         out.append(EFFECTS[eff.name].from_params(vals))
         params[eff.name] = vals
     effect: Any = None if not out else (out[0] if len(out) == 1 else tuple(out))

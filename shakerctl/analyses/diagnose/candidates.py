@@ -30,39 +30,9 @@ from shakerctl.analyses.diagnose import nonlinear
 from shakerctl.analyses.diagnose.context import Context, Evaluator
 from shakerctl.effects import EFFECTS, FluidCompliance
 from shakerctl.effects.base import Effect
+from shakerctl.model.parameter import Parameter
 
 Arr = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """A fitted parameter: name (with units), bounds, scale and the number of table nodes."""
-
-    name: str
-    lo: float
-    hi: float
-    log: bool = True
-    nodes: int = 6
-
-    def to_phys(self, phi: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        p = np.asarray(phi, dtype=float)
-        if self.log:
-            return np.asarray(self.lo * (self.hi / self.lo) ** p)
-        return np.asarray(self.lo + (self.hi - self.lo) * p)
-
-    def to_phi(self, value: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        v = np.asarray(value, dtype=float)
-        if self.log:
-            return np.asarray(np.log(v / self.lo) / np.log(self.hi / self.lo))
-        return np.asarray((v - self.lo) / (self.hi - self.lo))
-
-    def dphys_dphi(self, phi: float) -> float:
-        """Derivative of the physical value with respect to the unit coordinate."""
-        if self.log:
-            return float(self.to_phys(phi)) * float(np.log(self.hi / self.lo))
-        return self.hi - self.lo
-
-
 
 
 #: numerical tolerance of a score: how far it moves when the rounding of the machine changes
@@ -81,8 +51,8 @@ class Candidate:
 
     name: str
     machine: str
-    params: tuple[ParamSpec, ...]
-    local: ParamSpec | None
+    params: tuple[Parameter, ...]
+    local: Parameter | None
     evaluate: Evaluator
     physics: str
     signature: str  # which measured quantities can show the effect (for the report)
@@ -108,25 +78,30 @@ class Candidate:
         return self.name if self.name in EFFECTS else None
 
 
-DAMPING = ParamSpec("damping_lb_s_in", 0.2, 300.0, log=True, nodes=18)
-DAMPING_NL = ParamSpec("damping_lb_s_in", 0.4, 150.0, log=True, nodes=9)
-C2 = ParamSpec("c2_lb_s2_in2", 0.004, 8.0, log=True, nodes=12)
+def _fitted(name: str, lo: float, hi: float, nodes: int) -> Parameter:
+    """A parameter of the diagnosis's own, fitted on a log scale over ``[lo, hi]`` (its range
+    of interest), starting at the geometric mean."""
+    return Parameter(name, float(np.sqrt(lo * hi)), lo, hi, (lo, hi), nodes=nodes)
 
 
-
-def _range(effect: str, name: str, log: bool, nodes: int) -> ParamSpec:
-    """The range of interest for a global parameter (from the effect class)."""
-    lo, hi = EFFECTS[effect].param_ranges[name]
-    return ParamSpec(name, lo, hi, log=log, nodes=nodes)
+DAMPING = _fitted("damping_lb_s_in", 0.2, 300.0, 18)
+DAMPING_NL = _fitted("damping_lb_s_in", 0.4, 150.0, 9)
+C2 = _fitted("c2_lb_s2_in2", 0.004, 8.0, 12)
 
 
-GAP = _range("clearance", "gap_in", True, 5)
-CONTACT = _range("clearance", "contact_stiffness_lb_in", True, 4)
-ROD = _range("rod_kinematics", "rod_length_in", True, 8)
-SUPPORT = _range("support_stiffness", "support_stiffness_lb_in", True, 8)
-THROW = _range("crank_throw", "throw_scale", False, 6)
-FRICTION = _range("coulomb_friction", "friction_lb", False, 4)
-HYDRAULIC = _range("fluid_compliance", "hydraulic_stiffness_lb_in", True, 8)
+def _range(effect: str, name: str) -> Parameter:
+    """A global parameter of an effect, fitted over its range of interest (the effect's
+    declaration: scale and start-table nodes)."""
+    return EFFECTS[effect].parameter(name).within_interest()
+
+
+GAP = _range("clearance", "gap_in")
+CONTACT = _range("clearance", "contact_stiffness_lb_in")
+ROD = _range("rod_kinematics", "rod_length_in")
+SUPPORT = _range("support_stiffness", "support_stiffness_lb_in")
+THROW = _range("crank_throw", "throw_scale")
+FRICTION = _range("coulomb_friction", "friction_lb")
+HYDRAULIC = _range("fluid_compliance", "hydraulic_stiffness_lb_in")
 
 
 # --- linear evaluators (exact) ---------------------------------------------------------------
@@ -153,7 +128,7 @@ def _per_set(effect: str) -> Evaluator:
     """A linear effect whose parameters are one value per solver call: one call per parameter
     set of the batch."""
     cls = EFFECTS[effect]
-    names = list(cls.param_ranges)
+    names = [p.name for p in cls.parameters]
 
     def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
            th: Arr) -> tuple[Arr, Arr]:
@@ -189,7 +164,7 @@ def pair(a: Candidate, b: Candidate) -> Candidate:
         raise ValueError(f"{a.name} and {b.name} act on the same element")
     ca, cb = EFFECTS[a.name], EFFECTS[b.name]
     na, nb = [p.name for p in a.params], [p.name for p in b.params]
-    locals_: list[ParamSpec | None] = [c.local for c in (a, b) if c.local is C2] or [
+    locals_: list[Parameter | None] = [c.local for c in (a, b) if c.local is C2] or [
         c.local for c in (a, b) if c.nonlinear] or [a.local]
 
     def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
@@ -223,7 +198,7 @@ def _gain(base: Evaluator) -> Evaluator:
 
 
 _GAIN = _gain(_baseline)
-SENSOR = ParamSpec("accel_gain", 0.5, 5.0, log=True, nodes=6)
+SENSOR = _fitted("accel_gain", 0.5, 5.0, 6)
 #: an instrument error is taken as e (2.7) times less likely a priori than an effect of the
 #: machine: it is named only on evidence (a score difference of 2 is "not worth more than a
 #: bare mention", Kass & Raftery (1995)), so an exact tie goes to the physical cause

@@ -188,7 +188,7 @@ def _from_base(fd: _Fitted, base_fd: _Fitted, prob: Problem, ctx: Context) -> _F
     assert fd.exact is not None and base_fd.exact is not None
     spec = fd.cand.params[-1]
     s, a = base_fd.exact
-    gain = best_gain(prob, a, spec.lo, spec.hi)
+    gain = best_gain(prob, a, spec.min, spec.max)
     pred = (s, a * gain)
     chi = _chi2_total(prob, *pred)
     if chi >= _chi2_total(prob, *fd.exact):

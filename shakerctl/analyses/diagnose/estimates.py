@@ -1,5 +1,8 @@
 """Fitted parameters in the lmfit manner: value, bounds, standard error and correlations.
 
+Each estimate is the candidate's :class:`~shakerctl.model.parameter.Parameter` with its fitted
+value, standard error and correlations filled in (a per-angle one with its valve angle).
+
 The covariance is ``(J^T J)^-1`` scaled by the reduced chi-square over the parameters not
 pinned at a bound (those get no standard error), in the fit's coordinates (the unit coordinate
 of a global parameter, the log of a per-angle one); standard errors are carried to the
@@ -8,38 +11,13 @@ physical value by the coordinate's derivative, and correlations do not depend on
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from shakerctl.analyses.diagnose.fit import Fit, Problem, Table
+from shakerctl.model.parameter import Parameter
 
 
-@dataclass(frozen=True)
-class ParamEstimate:
-    """A fitted parameter in the lmfit manner."""
-
-    name: str
-    value: float
-    stderr: float | None
-    min: float
-    max: float
-    group: float | None = None  # valve angle for per-angle parameters
-    #: correlations with the other free parameters (lmfit's ``correl``), by their labels
-    correl: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def label(self) -> str:
-        """The name, with its valve angle for a per-angle parameter."""
-        return self.name if self.group is None else f"{self.name}[{self.group:g} deg]"
-
-    @property
-    def at_bound(self) -> bool:
-        span = self.max - self.min
-        return bool(min(abs(self.value - self.min), abs(self.max - self.value)) < 1e-3 * span)
-
-
-def estimates(tab: Table, prob: Problem, fit: Fit) -> list[ParamEstimate]:
+def estimates(tab: Table, prob: Problem, fit: Fit) -> list[Parameter]:
     """Parameter values and standard errors (covariance scaled by the reduced chi-square)."""
     cand = tab.cand
     nglob = cand.n_global
@@ -75,7 +53,7 @@ def estimates(tab: Table, prob: Problem, fit: Fit) -> list[ParamEstimate]:
                     idx = np.flatnonzero(free)
             except np.linalg.LinAlgError:
                 pass
-    out: list[ParamEstimate] = []
+    out: list[Parameter] = []
     labels = [p.name for p in cand.params] + (
         [f"{cand.local.name}[{ang:g} deg]" for g, ang in enumerate(prob.groups) if present[g]]
         if cand.local is not None else [])
@@ -91,8 +69,8 @@ def estimates(tab: Table, prob: Problem, fit: Fit) -> list[ParamEstimate]:
     for q, p in enumerate(cand.params):
         e = errs[q]
         d = p.dphys_dphi(float(fit.phi[q]))
-        out.append(ParamEstimate(p.name, float(p.to_phys(fit.phi[q])),
-                                 None if e is None else e * d, p.lo, p.hi, correl=correl(q)))
+        out.append(p.with_estimate(float(p.to_phys(fit.phi[q])), None if e is None else e * d,
+                                   correl(q)))
     if cand.local is not None:
         k = nglob
         for g, ang in enumerate(prob.groups):
@@ -100,7 +78,7 @@ def estimates(tab: Table, prob: Problem, fit: Fit) -> list[ParamEstimate]:
                 continue
             val = float(np.exp(fit.lnlocal[g]))
             e = errs[k]
-            out.append(ParamEstimate(cand.local.name, val, None if e is None else e * val,
-                                     cand.local.lo, cand.local.hi, float(ang), correl(k)))
+            out.append(cand.local.with_estimate(val, None if e is None else e * val, correl(k),
+                                                float(ang)))
             k += 1
     return out

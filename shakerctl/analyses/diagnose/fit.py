@@ -133,7 +133,7 @@ def _grid_axes(cand: Candidate, box: Box | None = None, nodes: int | None = None
     over its whole range, or over ``box`` (a zoomed table) with ``nodes`` nodes."""
     axes: list[Arr] = []
     if cand.local is not None:
-        axes.append(np.linspace(np.log(cand.local.lo), np.log(cand.local.hi), cand.local.nodes))
+        axes.append(np.linspace(np.log(cand.local.min), np.log(cand.local.max), cand.local.nodes))
     for q, p in enumerate(cand.params):
         lo, hi = (0.0, 1.0) if box is None else box[q]
         axes.append(np.linspace(lo, hi, max(nodes or p.nodes, 4)))

@@ -1,8 +1,8 @@
 """Nonlinear candidates through the fast periodic steady state of :mod:`shakerctl.solvers.steady`.
 
 A fit's table holds many global-parameter sets.  For an effect whose parameters may all vary
-per point (its ``per_point``: ``clearance``, ``coulomb_friction``) the whole table is one batch:
-:func:`~shakerctl.solvers.steady.steady_states` takes the per-point values as
+per point (each marked ``per_point``: ``clearance``, ``coulomb_friction``) the whole table is
+one batch: :func:`~shakerctl.solvers.steady.steady_states` takes the per-point values as
 ``effect_params`` (about 3x faster than one call per set, the shooting is vectorised over
 points).  The other effects are grouped by parameter set, one call per set.
 
@@ -31,13 +31,13 @@ def evaluate(effect: str, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | Non
     from shakerctl.solvers.steady import steady_states
 
     cls = EFFECTS[effect]
-    names = list(cls.param_ranges)
+    names = [p.name for p in cls.parameters]
     machine = dataclasses.replace(ctx.machine, beam_damping_ratio=ctx.beam_damping_ratio)
     n = len(f)
     th = np.asarray(theta, dtype=float).reshape(n, len(names))
     damping_all = None if local is None else np.asarray(local, dtype=float)
     plants_all = [machine.plant(float(k[i]), float(w[i])) for i in range(n)]
-    if names and set(names) <= set(cls.per_point):
+    if names and all(p.per_point for p in cls.parameters):
         # every parameter may vary per point: the whole table in one batch
         eff = cls(**{nm: float(np.median(th[:, q])) for q, nm in enumerate(names)})
         r = steady_states(plants_all, f, damping_all, eff, ctx.measurement,

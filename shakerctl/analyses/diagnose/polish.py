@@ -67,7 +67,7 @@ def polish(cand: Candidate, tab: Table, prob: Problem, ctx: Context, fit: Fit,
         s, a = np.asarray(s, dtype=float), np.asarray(a, dtype=float)
         gain = 1.0
         if gain_spec is not None:
-            gain = best_gain(prob, a, gain_spec.lo, gain_spec.hi)
+            gain = best_gain(prob, a, gain_spec.min, gain_spec.max)
             a = a * gain
         return objective(s, a), s, a, gain
 

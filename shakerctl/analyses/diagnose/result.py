@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analyses.diagnose.estimates import ParamEstimate
 from shakerctl.analyses.diagnose.fit import Problem
+from shakerctl.model.parameter import Parameter, correlations
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -34,7 +34,7 @@ class CandidateResult:
     physics: str
     signature: str
     params: dict[str, float]  # the global parameters (catalogue names)
-    estimates: tuple[ParamEstimate, ...]  # global and per-angle, with stderr and bounds
+    estimates: tuple[Parameter, ...]  # global and per-angle, with stderr and bounds
     stroke_model: Arr  # exact model at the fitted parameters, per point
     accel_model: Arr
     stroke_rms_in: float
@@ -66,15 +66,12 @@ class CandidateResult:
     def at_bound(self) -> list[str]:
         """The fitted parameters at a bound of their fitting range (per-angle ones with their
         angle): the data want a value the range does not allow."""
-        return [e.name if e.group is None else f"{e.name}[{e.group:g} deg]"
-                for e in self.estimates if e.at_bound]
+        return [e.label for e in self.estimates if e.at_bound]
 
     @property
     def correlations(self) -> dict[str, float]:
         """Correlations between the fitted global parameters (``"a|b"``, lmfit's correl)."""
-        glob = [e for e in self.estimates if e.group is None]
-        return {f"{a.name}|{b.name}": a.correl[b.name] for i, a in enumerate(glob)
-                for b in glob[i + 1:] if b.name in a.correl}
+        return correlations(self.estimates)
 
     def summary(self) -> dict[str, Any]:
         return {"effect": self.effect, "params": dict(self.params),
@@ -152,7 +149,7 @@ class MachineDiagnosis:
         glob = {e.name: Estimate(e.value, e.stderr) for e in ch.estimates if e.group is None}
         effects, estimates = [], {}
         if base in EFFECTS:
-            names = EFFECTS[base].param_bounds
+            names = [p.name for p in EFFECTS[base].parameters]
             estimates[base] = {k: glob.get(k, Estimate(ch.params[k])) for k in names}
             effects.append(EFFECTS[base].from_params({k: e.value
                                                       for k, e in estimates[base].items()}))
@@ -366,8 +363,8 @@ def fit_report(c: CandidateResult) -> list[str]:
              f"    chi-square (resolution-normalised) = {c.chi2_stroke + c.chi2_accel:.1f}, "
              f"score = {c.score:.1f}", "[[Variables]]"]
 
-    def line(e: ParamEstimate) -> str:
-        name = e.name if e.group is None else f"{e.name}[{e.group:g} deg]"
+    def line(e: Parameter) -> str:
+        name = e.label
         err = "(stderr n/a)" if e.stderr is None else (
             f"+/- {e.stderr:.3g} ({100 * e.stderr / abs(e.value):.1f}%)" if e.value else
             f"+/- {e.stderr:.3g}")

@@ -110,7 +110,7 @@ def _joint_gain(out: dict[str, MachineDiagnosis],
         return sum(min(_surrogate_score(fd, _scaled(passes[m][0], g)) for fd in phys[m])
                    for m in passes)
 
-    g_best, j_best, grid = joint.minimise_log(objective, SENSOR.lo, SENSOR.hi)
+    g_best, j_best, grid = joint.minimise_log(objective, SENSOR.min, SENSOR.max)
     j_one = objective(1.0)
     n_all = sum(int(p.has_s.sum() + p.has_a.sum()) for p, _, _ in passes.values())
     penalty = float(np.log(n_all)) + SENSOR_PRIOR_PENALTY

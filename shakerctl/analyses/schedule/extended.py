@@ -76,7 +76,7 @@ def chosen_effect(scenario: Scenario, machine: str) -> tuple[Any, float, str]:
         if cand is not None and cand.effect is not None:
             # the physical effect of the chosen model (an "effect+sensor_gain" combination's
             # gain scales the recorded accelerations only)
-            names = EFFECTS[cand.effect].param_ranges
+            names = {p.name for p in EFFECTS[cand.effect].parameters}
             effect = EFFECTS[cand.effect].from_params(
                 {k: v for k, v in chosen.params.items() if k in names})
             return effect, float(md.beam_damping_ratio), str(md.best_effect)
