@@ -153,11 +153,12 @@ def test_extended_model_with_a_saved_fit(tmp_path: Path) -> None:
     import hashlib
 
     from shakerctl.effects import FluidCompliance
-    from shakerctl.model.fitted_toml import Estimate, FittedModel, FittedSource, saved_text
+    from shakerctl.model.fitted_toml import FittedModel, FittedSource, saved_text
 
     sha = hashlib.sha256(SC.data["measured"].read_bytes()).hexdigest()
-    fm = FittedModel("variable", "fluid_compliance", (FluidCompliance(420.5),),
-                     {"fluid_compliance": {"hydraulic_stiffness_lb_in": Estimate(420.5, 40.0)}},
+    eff = FluidCompliance(420.5)
+    fm = FittedModel("variable", "fluid_compliance", (eff,),
+                     {"fluid_compliance": eff.estimated({"hydraulic_stiffness_lb_in": 40.0})},
                      0.035, FittedSource("data.csv", sha))
     path = tmp_path / "fitted.toml"
     path.write_text(saved_text(SC.text, SC.source, path, {"variable": fm}), encoding="utf-8")

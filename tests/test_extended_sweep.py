@@ -16,7 +16,7 @@ from shakerctl.analyses.extended_sweep import JUMP_RATIO, jumps, run_extended_sw
 from shakerctl.analyses.sweep import RECORD_KEYS, run_sweep
 from shakerctl.cli.app import app
 from shakerctl.effects import Clearance, FluidCompliance
-from shakerctl.model.fitted_toml import Estimate, FittedModel, FittedSource, saved_text
+from shakerctl.model.fitted_toml import FittedModel, FittedSource, saved_text
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers import shooting
@@ -29,8 +29,7 @@ SC = load_scenario()
 MEAS = SC.measurement
 SRC = FittedSource("data.csv", "0" * 64)
 CLEAR = FittedModel("variable", "clearance", (Clearance(0.03, 3.0e4),),
-                    {"clearance": {"gap_in": Estimate(0.03), "contact_stiffness_lb_in":
-                                   Estimate(3.0e4)}}, 0.05, SRC)
+                    {"clearance": Clearance(0.03, 3.0e4).estimated()}, 0.05, SRC)
 FREQ = np.linspace(300.0, 600.0, 31)
 
 

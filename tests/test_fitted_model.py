@@ -16,7 +16,8 @@ from shakerctl.analyses.schedule import extended
 from shakerctl.cli.app import app
 from shakerctl.effects import Clearance, FluidCompliance
 from shakerctl.errors import InputError
-from shakerctl.model.fitted_toml import Estimate, FittedModel, FittedSource, PerAngle, saved_text
+from shakerctl.model.fitted_toml import FittedModel, FittedSource, PerAngle, saved_text
+from shakerctl.model.parameter import ACCEL_GAIN
 from shakerctl.model.scenario import default_scenario_path, load_scenario
 
 SC = load_scenario()
@@ -26,12 +27,13 @@ SHA = hashlib.sha256(DATA.read_bytes()).hexdigest()
 
 def _models() -> dict[str, FittedModel]:
     src = FittedSource("data.csv", SHA)
-    con = FittedModel("constant", "clearance+sensor_gain", (Clearance(0.0312, 31600.0),),
-                      {"clearance": {"gap_in": Estimate(0.0312, 0.004),
-                                     "contact_stiffness_lb_in": Estimate(31600.0, 5200.0)}},
-                      0.02, src, Estimate(1.31, 0.04))
-    var = FittedModel("variable", "fluid_compliance", (FluidCompliance(420.5),),
-                      {"fluid_compliance": {"hydraulic_stiffness_lb_in": Estimate(420.5)}},
+    clear, fluid = Clearance(0.0312, 31600.0), FluidCompliance(420.5)
+    con = FittedModel("constant", "clearance+sensor_gain", (clear,),
+                      {"clearance": clear.estimated({"gap_in": 0.004,
+                                                     "contact_stiffness_lb_in": 5200.0})},
+                      0.02, src, ACCEL_GAIN.with_estimate(1.31, 0.04))
+    var = FittedModel("variable", "fluid_compliance", (fluid,),
+                      {"fluid_compliance": fluid.estimated()},
                       0.035, src, None,
                       PerAngle("damping_lb_s_in", (0.0, 60.0), (0.98, 2.7), (0.01, 0.2)))
     return {"constant": con, "variable": var}
@@ -48,9 +50,10 @@ def test_round_trip_values_errors_hash(tmp_path: Path) -> None:
     con, var = sc.fitted("constant"), sc.fitted("variable")
     assert con is not None and var is not None
     assert con.effects == (Clearance(0.0312, 31600.0),)
-    assert con.estimates["clearance"]["gap_in"] == Estimate(0.0312, 0.004)
+    assert con.estimates["clearance"]["gap_in"] == Clearance.parameter("gap_in").with_estimate(
+        0.0312, 0.004)
     assert con.estimates["clearance"]["contact_stiffness_lb_in"].stderr == 5200.0
-    assert con.accel_gain == Estimate(1.31, 0.04)
+    assert con.accel_gain == ACCEL_GAIN.with_estimate(1.31, 0.04)
     assert con.beam_damping_ratio == 0.02 and con.model == "clearance+sensor_gain"
     assert con.source == FittedSource("data.csv", SHA)
     assert var.effects == (FluidCompliance(420.5),) and var.accel_gain is None

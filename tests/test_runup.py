@@ -179,11 +179,11 @@ def test_cli_ramp_alone_still_required_without_runup() -> None:
 
 def test_fitted_scenario_is_verified_in_the_extended_model(tmp_path) -> None:  # noqa: ANN001
     from shakerctl.effects import FluidCompliance
-    from shakerctl.model.fitted_toml import Estimate, FittedModel, FittedSource, saved_text
+    from shakerctl.model.fitted_toml import FittedModel, FittedSource, saved_text
 
     sha = hashlib.sha256(SC.data["measured"].read_bytes()).hexdigest()
     var = FittedModel("variable", "fluid_compliance", (FluidCompliance(420.5),),
-                      {"fluid_compliance": {"hydraulic_stiffness_lb_in": Estimate(420.5)}},
+                      {"fluid_compliance": FluidCompliance(420.5).estimated()},
                       0.035, FittedSource("data.csv", sha))
     out = tmp_path / "fitted.toml"
     out.write_text(saved_text(SC.text, SC.source, out, {"variable": var}), encoding="utf-8")

@@ -34,6 +34,7 @@ a tuple, as long as they fill different slots.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, ClassVar, Literal
 
@@ -81,6 +82,14 @@ class Effect:
     def params(self) -> dict[str, float]:
         """The global parameters as a plain dict (JSON-ready), in declaration order."""
         return {k: float(v) for k, v in asdict(self).items()}
+
+    def estimated(self, stderr: Mapping[str, float | None] | None = None
+                  ) -> dict[str, Parameter]:
+        """The declared :attr:`parameters` with this effect's values as their estimates and the
+        standard errors ``stderr`` (``None`` where not given), by name."""
+        se = stderr or {}
+        return {p.name: p.with_estimate(getattr(self, p.name), se.get(p.name))
+                for p in self.parameters}
 
     @classmethod
     def from_params(cls, params: dict[str, float]) -> Effect:

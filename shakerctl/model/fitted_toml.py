@@ -35,23 +35,13 @@ from typing import Any
 
 from shakerctl.effects import EFFECTS, Effect
 from shakerctl.errors import InputError
+from shakerctl.model.parameter import ACCEL_GAIN, Parameter
 from shakerctl.model.ranges import RANGES
 
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
 _MACHINE_KEYS = {"model", "beam_damping_ratio", "accel_gain", "source", "effects", "per_angle"}
 _PER_ANGLE_KEYS = {"name", "valve_deg", "value", "stderr"}
 _PER_ANGLE_NAMES = ("damping_lb_s_in", "c2_lb_s2_in2")
-
-
-@dataclass(frozen=True)
-class Estimate:
-    """A fitted value and its standard error (``None``: not determined)."""
-
-    value: float
-    stderr: float | None = None
-
-    def summary(self) -> dict[str, float | None]:
-        return {"value": self.value, "stderr": self.stderr}
 
 
 @dataclass(frozen=True)
@@ -77,19 +67,20 @@ class FittedModel:
     """The model the diagnosis chose for one machine, as saved in ``[fitted.MACHINE]``.
 
     ``effects`` are the physical effects of the chosen model (empty: the baseline's dynamics);
-    ``estimates`` their parameters with standard errors (effect name -> parameter ->
-    :class:`Estimate`); ``accel_gain`` the reading-only acceleration gain of a
-    ``...sensor_gain`` model (``None`` without one); ``beam_damping_ratio`` the structural beam
-    damping the fit used.
+    ``estimates`` their parameters with standard errors (effect name -> parameter name -> the
+    effect's :class:`~shakerctl.model.parameter.Parameter` with its value and standard error);
+    ``accel_gain`` the reading-only acceleration gain
+    (:data:`~shakerctl.model.parameter.ACCEL_GAIN`) of a ``...sensor_gain`` model (``None``
+    without one); ``beam_damping_ratio`` the structural beam damping the fit used.
     """
 
     machine: str
     model: str
     effects: tuple[Effect, ...]
-    estimates: dict[str, dict[str, Estimate]]
+    estimates: dict[str, dict[str, Parameter]]
     beam_damping_ratio: float
     source: FittedSource
-    accel_gain: Estimate | None = None
+    accel_gain: Parameter | None = None
     per_angle: PerAngle | None = None
 
     @property
@@ -106,11 +97,15 @@ class FittedModel:
 
     def summary(self) -> dict[str, Any]:
         return {"machine": self.machine, "model": self.model,
-                "effects": {n: {k: e.summary() for k, e in p.items()}
+                "effects": {n: {k: _estimate(e) for k, e in p.items()}
                             for n, p in self.estimates.items()},
                 "beam_damping_ratio": self.beam_damping_ratio,
-                "accel_gain": None if self.accel_gain is None else self.accel_gain.summary(),
+                "accel_gain": None if self.accel_gain is None else _estimate(self.accel_gain),
                 "source": {"data": self.source.data, "sha256": self.source.sha256}}
+
+
+def _estimate(p: Parameter) -> dict[str, float | None]:
+    return {"value": p.value, "stderr": p.stderr}
 
 
 # --- reading ---------------------------------------------------------------------------------
@@ -150,7 +145,9 @@ class _Where:
             raise self.fail(f"must be finite, got {v!r}", table, key)
         return float(v)
 
-    def estimate(self, v: Any, table: str, key: str) -> Estimate:
+    def estimate(self, v: Any, table: str, key: str, par: Parameter) -> Parameter:
+        """The table ``{ value = ..., stderr = ... }`` as the declared parameter ``par`` with
+        that value and standard error."""
         if not isinstance(v, dict):
             raise self.fail("must be a table { value = ..., stderr = ... }", table, key)
         unknown = sorted(set(v) - {"value", "stderr"})
@@ -162,7 +159,7 @@ class _Where:
         stderr = None if "stderr" not in v else self.number(v["stderr"], table, key)
         if stderr is not None and stderr < 0:
             raise self.fail(f"stderr must be zero or positive, got {stderr!r}", table, key)
-        return Estimate(value, stderr)
+        return par.with_estimate(value, stderr)
 
 
 def load_fitted(raw: Any, path: Path, text: str, machines: Sequence[str]
@@ -213,14 +210,15 @@ def _machine(w: _Where, machine: str, tab: dict[str, Any]) -> FittedModel:
         raise w.fail("source.data must name the data file", t, "source")
     if not isinstance(src["sha256"], str) or not _HEX64.match(src["sha256"]):
         raise w.fail("source.sha256 must be 64 lower-case hexadecimal digits", t, "source")
-    gain = None if "accel_gain" not in tab else w.estimate(tab["accel_gain"], t, "accel_gain")
+    gain = None if "accel_gain" not in tab else w.estimate(tab["accel_gain"], t, "accel_gain",
+                                                            ACCEL_GAIN)
     if gain is not None and gain.value <= 0:
         raise w.fail(f"must be positive, got {gain.value!r}", t, "accel_gain")
     effects_raw = tab.get("effects", {})
     if not isinstance(effects_raw, dict):
         raise w.fail("must be a table of effects", t, "effects")
     effects: list[Effect] = []
-    estimates: dict[str, dict[str, Estimate]] = {}
+    estimates: dict[str, dict[str, Parameter]] = {}
     slots: dict[str, str] = {}
     for name, params in effects_raw.items():
         te = f"{t}.effects.{name}"
@@ -237,12 +235,12 @@ def _machine(w: _Where, machine: str, tab: dict[str, Any]) -> FittedModel:
             if key not in names:
                 raise w.fail(f"unknown parameter of {name} (it has: "
                              f"{', '.join(names)})", te, key)
-        est: dict[str, Estimate] = {}
+        est: dict[str, Parameter] = {}
         for par in cls.parameters:
             key = par.name
             if key not in params:
                 raise w.fail(f"missing parameter of {name}", te, key)
-            e = w.estimate(params[key], te, key)
+            e = w.estimate(params[key], te, key, par)
             if not par.min <= e.value <= par.max:
                 raise w.fail(f"{e.value:g} outside the range [{par.min:g}, {par.max:g}] of "
                              f"{name}", te, key)
@@ -292,7 +290,7 @@ def _str(s: str) -> str:
     return '"' + "".join(c if c >= " " else f"\\u{ord(c):04x}" for c in out) + '"'
 
 
-def _est(e: Estimate) -> str:
+def _est(e: Parameter) -> str:
     return ("{ value = " + _num(e.value)
             + ("" if e.stderr is None or not math.isfinite(e.stderr)
                else f", stderr = {_num(e.stderr)}") + " }")

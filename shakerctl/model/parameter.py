@@ -125,6 +125,11 @@ class Parameter:
         return self.max - self.min
 
 
+ACCEL_GAIN = Parameter("accel_gain", 1.0, 0.5, 5.0, (0.5, 5.0), nodes=6)
+"""The reading-only gain of the acceleration chain: every recorded acceleration scaled by it
+(the diagnosis's ``sensor_gain``, a saved model's ``accel_gain``)."""
+
+
 def correlations(params: Iterable[Parameter]) -> dict[str, float]:
     """The correlations of global parameters as ``"a|b"`` -> value, each pair once in the
     parameters' order."""

@@ -23,7 +23,7 @@ import numpy as np
 
 from shakerctl.analyses.extended_sweep import run_extended_sweep
 from shakerctl.effects import Clearance
-from shakerctl.model.fitted_toml import Estimate, FittedModel, FittedSource
+from shakerctl.model.fitted_toml import FittedModel, FittedSource
 from shakerctl.model.scenario import load_scenario
 from shakerctl.solvers.steady import simulate_bruteforce
 
@@ -37,7 +37,7 @@ def test_bench_extended_sweep() -> None:
     sc = load_scenario()
     eff = Clearance(0.03, 3.0e4)
     fm = FittedModel("variable", "clearance", (eff,),
-                     {"clearance": {k: Estimate(v) for k, v in eff.params().items()}}, ZETA,
+                     {"clearance": eff.estimated()}, ZETA,
                      FittedSource("bench", "0" * 64))
     run_extended_sweep(sc.variable, fm, sc.measurement, FREQ[:8], [68.0], [0.0],
                        valve_deg=ANGLES[:2])  # warm-up (compiled kernels)

@@ -30,7 +30,7 @@ from shakerctl.analyses.diagnose import nonlinear
 from shakerctl.analyses.diagnose.context import Context, Evaluator
 from shakerctl.effects import EFFECTS, FluidCompliance
 from shakerctl.effects.base import Effect
-from shakerctl.model.parameter import Parameter
+from shakerctl.model.parameter import ACCEL_GAIN, Parameter
 
 Arr = NDArray[np.float64]
 
@@ -198,7 +198,7 @@ def _gain(base: Evaluator) -> Evaluator:
 
 
 _GAIN = _gain(_baseline)
-SENSOR = _fitted("accel_gain", 0.5, 5.0, 6)
+SENSOR = ACCEL_GAIN
 #: an instrument error is taken as e (2.7) times less likely a priori than an effect of the
 #: machine: it is named only on evidence (a score difference of 2 is "not worth more than a
 #: bare mention", Kass & Raftery (1995)), so an exact tie goes to the physical cause

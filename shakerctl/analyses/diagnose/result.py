@@ -142,20 +142,25 @@ class MachineDiagnosis:
         beam damping ratio and the data file ``source``.
         """
         from shakerctl.effects import EFFECTS
-        from shakerctl.model.fitted_toml import Estimate, FittedModel, PerAngle
+        from shakerctl.model.fitted_toml import FittedModel, PerAngle
+        from shakerctl.model.parameter import ACCEL_GAIN
 
         ch = self.chosen
         base = self.best_effect.split("+", 1)[0]
-        glob = {e.name: Estimate(e.value, e.stderr) for e in ch.estimates if e.group is None}
+        glob = {e.name: e for e in ch.estimates if e.group is None}
+
+        def saved(par: Parameter) -> Parameter:
+            """The declared parameter with the fitted value and standard error."""
+            e = glob.get(par.name)
+            return par.with_estimate(ch.params[par.name] if e is None else e.value,
+                                     None if e is None else e.stderr)
+
         effects, estimates = [], {}
         if base in EFFECTS:
-            names = [p.name for p in EFFECTS[base].parameters]
-            estimates[base] = {k: glob.get(k, Estimate(ch.params[k])) for k in names}
+            estimates[base] = {p.name: saved(p) for p in EFFECTS[base].parameters}
             effects.append(EFFECTS[base].from_params({k: e.value
                                                       for k, e in estimates[base].items()}))
-        gain = None
-        if "accel_gain" in ch.params:
-            gain = glob.get("accel_gain", Estimate(ch.params["accel_gain"]))
+        gain = saved(ACCEL_GAIN) if "accel_gain" in ch.params else None
         local = [e for e in ch.estimates if e.group is not None]
         per = None
         if local:
