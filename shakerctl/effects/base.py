@@ -33,7 +33,6 @@ a tuple, as long as they fill different slots.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, ClassVar, Literal
@@ -180,7 +179,3 @@ def register(cls: type[Effect]) -> type[Effect]:
 def effects_for(network: Network) -> list[type[Effect]]:
     """The registered effects that apply to the machine of ``network``."""
     return [cls for cls in EFFECTS.values() if cls.applies_to(network)]
-
-
-def geometric_mid(lo: float, hi: float) -> float:
-    return math.sqrt(lo * hi)
