@@ -365,11 +365,12 @@ def test_cli_extended_unavailable_exit_2(monkeypatch: pytest.MonkeyPatch) -> Non
 
 
 def _fit(model: str, effects: tuple, per_angle=None):  # noqa: ANN001, ANN202
-    from shakerctl.model.fitted_toml import Estimate, FittedModel, FittedSource
+    from shakerctl.model.fitted_toml import FittedModel, FittedSource
+    from shakerctl.model.parameter import ACCEL_GAIN
 
-    est = {e.name: {k: Estimate(v) for k, v in e.params().items()} for e in effects}
+    est = {e.name: e.estimated() for e in effects}
     return FittedModel("variable", model, effects, est, 0.02, FittedSource("d.csv", "0" * 64),
-                       Estimate(2.8), per_angle)
+                       ACCEL_GAIN.with_estimate(2.8, None), per_angle)
 
 
 def test_reading_only_diagnosis_keeps_baseline_dynamics() -> None:
