@@ -219,12 +219,9 @@ def test_exact_envelope_reports_an_unreachable_limit_without_corrections(tmp_pat
     correction is tried, and the verification's peak is at most the planner's bound."""
     from shakerctl.effects import FluidCompliance
     from shakerctl.model.fitted_toml import FittedModel, FittedSource, saved_text
-    from shakerctl.model.parameter import Parameter
-
     sha = hashlib.sha256(SC.data["measured"].read_bytes()).hexdigest()
-    est = {"fluid_compliance": {"hydraulic_stiffness_lb_in": Parameter(
-        "hydraulic_stiffness_lb_in", 420.5)}}
-    var = FittedModel("variable", "fluid_compliance", (FluidCompliance(420.5),), est, 0.02,
+    fc = FluidCompliance(420.5)
+    var = FittedModel("variable", "fluid_compliance", (fc,), {fc.name: fc.estimated()}, 0.02,
                       FittedSource("data.csv", sha))
     out = tmp_path / "fitted.toml"
     out.write_text(saved_text(SC.text, SC.source, out, {"variable": var}), encoding="utf-8")

@@ -50,7 +50,7 @@ from shakerctl.analyses.control.simulation import (
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.analyses.schedule import ramp_profile, schedule
 from shakerctl.analyses.schedule.core import SKIP_CYCLES
-from shakerctl.analyses.schedule.maxwell import maxwell_effect, planning_model
+from shakerctl.analyses.schedule.fitted import from_fitted, planning_envelope
 from shakerctl.analyses.schedule.realisation import (
     configuration,
     lpv_realisation,
@@ -139,22 +139,22 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
     sc = scenario if scenario is not None else load_scenario()
     which = valved_machine(sc, machine)
     mach = sc.machine(which)
-    valve = mach.valve
-    assert valve is not None
+    assert mach.valve is not None
     fm = sc.fitted(which)
     extended = fm is not None and not isinstance(mach, NetworkMachine)
+    chosen = from_fitted(fm, mach.valve) if extended and fm is not None else None
+    # the fitted model's valve law (refitted to its per-angle coefficients), as the schedule's
+    valve = mach.valve if chosen is None or chosen.valve is None else chosen.valve
     ff = schedule(ramp, freq_cpm=freq_cpm, hold_s=hold_s, max_rate_deg_s=rate_limit_deg_s,
                   model="extended" if extended else "linear", scenario=sc, machine=which)
     spring = ff.spring_lb_in
     omega = float(cpm_to_rad_s(freq_cpm))
     period = 2.0 * np.pi / omega
     h = period / 2.0
-    fc = maxwell_effect(fm.effect) if extended and fm is not None else None
     plan_mach = mach
-    if extended and fm is not None and not isinstance(mach, NetworkMachine):
-        plan_mach = replace(mach, beam_damping_ratio=fm.beam_damping_ratio)
-    net, asm = configuration(plan_mach, spring, 0.0)
-    env = planning_model(net, asm, omega, fc)
+    if chosen is not None and not isinstance(mach, NetworkMachine):
+        plan_mach = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio)
+    env = planning_envelope(mach, spring, 0.0, omega, chosen)[2]
 
     # operating points: evenly spaced in angle between the ramp's start and end strokes
     lo, hi = ff.reachable_pp_in
@@ -209,9 +209,8 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
                              rms_rel(run_open, target, end_pp, SKIP_CYCLES),
                              rms_rel(run_closed, target, end_pp, SKIP_CYCLES)))
     detail: dict[str, Any] = {}
-    if extended and fm is not None:
-        detail = {"effect": fm.model, "params": {e.name: e.params() for e in fm.effects},
-                  "beam_damping_ratio": fm.beam_damping_ratio}
+    if chosen is not None:
+        detail = chosen.detail()
     c0 = cases[0].closed_loop
     notes = (
         f"measured stroke: max - min of the beam over the last revolution, then a first-order "
