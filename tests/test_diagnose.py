@@ -336,7 +336,7 @@ def test_cli_json_and_text(tmp_path: Path) -> None:
     assert set(m["gain"]) == {"stroke_rms_ratio", "accel_log_rms_ratio", "cv_stroke_rms_ratio"}
     assert [c["effect"] for c in m["candidates"]] and all(
         set(c) == {"effect", "params", "stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in",
-                   "score", "score_tolerance", "at_bound", "stderr", "correlations"}
+                   "score", "score_tolerance", "at_bound", "widened", "stderr", "correlations"}
         for c in m["candidates"])
     scores = [c["score"] for c in m["candidates"]]
     assert scores == sorted(scores)

@@ -17,6 +17,15 @@ network the law replaces the crank link between its ends ``a`` and ``b``:
 Kelvin-Voigt (linear spring-damper while in contact): piecewise linear, so that with ``g = 0``
 the link is a linear spring-damper and the model is linear; ``g -> 0, k_c -> inf`` is the
 rigid baseline.  The housing becomes a separate degree of freedom.
+
+Bounds.  ``g`` is the total play of the wrist pin and the main bearing: a plain bearing runs
+new with a diametral clearance of about 0.001 in per inch of journal (the usual design rule),
+some 0.002 in for the two bearings of a 1-in pin, and is worn out at a few times that.  The
+range of interest, 0.01-0.1 in, spans worn to badly worn; 1/8 in, some 60 times a new pin's,
+is the physical limit a fit may reach: a link with more play hammers itself apart (the lower
+limit, 0.002 in, is the new bearings').  ``k_c`` (the bearings and the link in contact)
+from 3e3 to 3e5 lb/in: a slender steel link of the machines' size (1 in^2, 10 in) is about
+3e6 lb/in in tension, its bearings' local compliance brings it down by one to three orders.
 """
 
 from __future__ import annotations
@@ -46,7 +55,7 @@ class Clearance(Effect):
     slot: ClassVar[Slot] = "link"
     linear: ClassVar[bool] = False
     parameters: ClassVar[tuple[Parameter, ...]] = (
-        Parameter("gap_in", 0.0316, 0.002, 0.25, (0.01, 0.10), nodes=5, per_point=True),
+        Parameter("gap_in", 0.0316, 0.002, 0.125, (0.01, 0.10), nodes=5, per_point=True),
         Parameter("contact_stiffness_lb_in", 3.16e4, 3.0e3, 3.0e5, (1.0e4, 1.0e5), nodes=4,
                   per_point=True))
     contact_damping_ratio: ClassVar[float] = CONTACT_DAMPING_RATIO

@@ -64,6 +64,7 @@ from shakerctl.analyses.diagnose.result import (
     groups,
 )
 from shakerctl.effects import EFFECTS
+from shakerctl.model.parameter import Parameter
 from shakerctl.model.scenario import Scenario
 
 Arr = NDArray[np.float64]
@@ -78,6 +79,9 @@ MAX_ZOOMS = 5
 #: forward selection: the leading effect is paired with at most this many others
 PAIR_SECONDS = 3
 ZOOM_WINDOW = 10.0
+#: times the best model is fitted again with the parameters at an end of their range moved out
+#: (:func:`widened`; the named model may change after a widening)
+MAX_WIDEN = 4
 DEFAULT_BEAM_DAMPING_RATIO = 0.02  #: structural damping of the 2x4 beam when the scenario has 0
 
 
@@ -212,7 +216,9 @@ def _fit(cand: Candidate, prob: Problem, ctx: Context,
     one also evaluated exactly at the fit (it is scored exactly, before and after a zoom).
     ``tables``: whole-range tables already built on the same test grid (they do not depend
     on the readings)."""
-    tab = tables[cand.name] if tables and cand.name in tables else build_table(cand, prob, ctx)
+    # a table is reused only for the candidate it was built for (not for a widened one)
+    tab = (tables[cand.name] if tables and cand.name in tables
+           and tables[cand.name].cand.params == cand.params else build_table(cand, prob, ctx))
     fit = fit_candidate(tab, prob)
     exact = exact_predict(cand, prob, ctx, fit) if _zoomable(cand) else None
     return _in_sample(cand, tab, tab, fit, prob, exact)
@@ -318,6 +324,26 @@ def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: flo
             results[i] = _result(fitted[r.effect], prob, ctx, exact=True)
     results.sort(key=lambda r: (r.score, order[r.effect]))
     dec = decide(base, results, [c.name for c in cands])
+    # a best model at an end of a parameter's range is fitted again over a wider range, and so
+    # is every candidate at an end of the same parameter's (the simpler models nested in it)
+    for _ in range(MAX_WIDEN):
+        best = next((r for r in results if r.effect == dec.best_effect), None)
+        if best is None:
+            break
+        pinned = _pinned(best)
+        targets = [best.effect] + [r.effect for r in results
+                                   if r.effect != best.effect and pinned & _pinned(r)]
+        changed = False
+        for name in targets:
+            new = _widen(name, results, fitted, prob, ctx, cv)
+            if new is not None:
+                fitted[new[0].cand.name] = new[0]
+                results = [new[1] if r.effect == new[1].effect else r for r in results]
+                changed = True
+        if not changed:
+            break
+        results.sort(key=lambda r: (r.score, order[r.effect]))
+        dec = decide(base, results, [c.name for c in cands])
     md = MachineDiagnosis(prob.machine, prob, base, tuple(results), dec.best_effect, MARGIN,
                           beam_damping_ratio, dec)
     closed = machine.valve.closed_deg if machine.valve is not None else None
@@ -327,6 +353,67 @@ def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: flo
         "floor": checks.floor(prob, closed),
         "verdict": checks.verdict(prob, ch.stroke_model, ch.accel_model, groups(prob))})
     return md, {**fitted, cands[0].name: base_fd}
+
+
+def widened(cand: Candidate, sides: Mapping[str, str]) -> Candidate:
+    """The candidate with each global parameter of ``sides`` (name -> ``"min"`` or ``"max"``,
+    the end of its range it was fitted at) fitted over a wider range: that end moved out by
+    half the range's span (log or linear, as the parameter is fitted), at most to the
+    parameter's declared bound in its effect module (the physical limit), with the start
+    table's nodes kept as dense."""
+    declared = {p.name: p for e in EFFECTS.values() for p in e.parameters}
+
+    def wider(p: Parameter) -> Parameter:
+        d = declared.get(p.name)
+        if p.name not in sides or d is None:
+            return p
+        fwd, inv = ((np.log, np.exp) if p.log else (lambda v: v, lambda v: v))
+        a, b = float(fwd(p.min)), float(fwd(p.max))
+        half = 0.5 * (b - a)
+        lo = max(d.min, float(inv(a - half))) if sides[p.name] == "min" else p.min
+        hi = min(d.max, float(inv(b + half))) if sides[p.name] == "max" else p.max
+        nodes = int(np.ceil(p.nodes * (float(fwd(hi)) - float(fwd(lo))) / (b - a) - 1e-9))
+        return dataclasses.replace(p, min=lo, max=hi, interest=(lo, hi), nodes=nodes)
+
+    base = None if cand.base is None else widened(cand.base, sides)
+    return dataclasses.replace(cand, params=tuple(wider(p) for p in cand.params), base=base)
+
+
+def _pinned(r: CandidateResult) -> set[str]:
+    """The global parameters of a fitted candidate at an end of their range."""
+    return {e.name for e in r.estimates if e.group is None and e.at_bound}
+
+
+def _widen(best: str, results: Sequence[CandidateResult], fitted: Mapping[str, _Fitted],
+           prob: Problem, ctx: Context, cv: bool) -> tuple[_Fitted, CandidateResult] | None:
+    """The best model fitted again with its parameters at an end of their fitted range moved
+    out (:func:`widened`); None when none is at an end that can move (the declared bound
+    reached) or the wider fit does not score better (the result then records the attempt)."""
+    r = next((r for r in results if r.effect == best), None)
+    if r is None:
+        return None
+    declared = {p.name: p for e in EFFECTS.values() for p in e.parameters}
+    cur = {p.name: p for p in fitted[best].cand.params}
+    sides: dict[str, str] = {}
+    for e in r.estimates:
+        if e.group is not None or not e.at_bound or e.name not in cur or e.name not in declared:
+            continue
+        p, d = cur[e.name], declared[e.name]
+        side = "min" if abs(e.value - p.min) <= abs(e.value - p.max) else "max"
+        if (side == "min" and d.min < p.min) or (side == "max" and d.max > p.max):
+            sides[e.name] = side
+    if not sides:
+        return None
+    fd = _fit(widened(fitted[best].cand, sides), prob, ctx)
+    if _zoomable(fd.cand):
+        fd = _refine(fd, prob, ctx)
+    if cv:
+        fd = _cross_validated(fd, prob)
+    new = _result(fd, prob, ctx, exact=True)
+    names = tuple(dict.fromkeys((*r.widened, *sides)))
+    if new.score < r.score:
+        return fd, dataclasses.replace(new, widened=names)
+    return None if r.widened == names else (fitted[best], dataclasses.replace(r, widened=names))
 
 
 def _pairs(cands: Sequence[Candidate], pre: Mapping[str, CandidateResult], base_score: float,

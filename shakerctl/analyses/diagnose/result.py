@@ -57,6 +57,9 @@ class CandidateResult:
     score_tol: float = 0.0
     #: -2 ln(prior odds) against the candidate, included in ``score``
     prior_penalty: float = 0.0
+    #: parameters fitted again over their declared (physical) bounds after the fit over their
+    #: range of interest ended at a bound of it
+    widened: tuple[str, ...] = ()
 
     def metrics(self) -> dict[str, Any]:
         return {"stroke_rms_in": self.stroke_rms_in, "accel_log_rms": self.accel_log_rms,
@@ -78,7 +81,7 @@ class CandidateResult:
                 "stderr": {e.name: e.stderr for e in self.estimates if e.group is None},
                 "correlations": self.correlations, **self.metrics(),
                 "score": self.score, "score_tolerance": self.score_tol,
-                "at_bound": self.at_bound}
+                "at_bound": self.at_bound, "widened": list(self.widened)}
 
 
 @dataclass(frozen=True)
@@ -479,11 +482,25 @@ def _verdict_lines(md: MachineDiagnosis) -> list[str]:
             out.append("  Joint with the file's other machines (one accelerometer chain): no "
                        f"gain error earns its place (alone this machine names "
                        f"{jt['separate_best_effect']})")
-    unexplained = [c.effect for c in md.candidates if c.at_bound and c.effect == md.best_effect]
-    if unexplained:
-        out.append(f"  The chosen model has parameters at a bound of their fitting range "
-                   f"({', '.join(md.chosen.at_bound)}): the data want more than the range "
-                   "allows.")
+    ch = md.chosen
+    if ch.widened:
+        out.append(f"  Fitted again over wider ranges ({', '.join(ch.widened)}), at most to "
+                   "each parameter's physical limit (its effect module's bounds).")
+    if ch.at_bound and ch.effect == md.best_effect:
+        from shakerctl.effects import EFFECTS
+
+        declared = {p.name: p for e in EFFECTS.values() for p in e.parameters}
+
+        def where(e: Parameter) -> str:
+            d = declared.get(e.name)
+            side = e.min if abs(e.value - e.min) <= abs(e.value - e.max) else e.max
+            limit = d is not None and side in (d.min, d.max)
+            return f"{e.label} = {e.value:.4g}" + (" (its physical limit)" if limit else "")
+
+        out.append("  The chosen model has parameters at a bound of their fitting range ("
+                   + ", ".join(where(e) for e in ch.estimates if e.at_bound)
+                   + "): the data want more than the range allows, and a fit pinned at a "
+                   "physical limit does not explain them.")
     return out
 
 
