@@ -5,10 +5,17 @@ kept as a coordinate; every body a coordinate when an effect replaces the rigid 
 contact law), the effects are placed on the elements they act on (:func:`split_effects`), the
 state layout is chosen (:func:`layout`) and the per-point matrices of the equations of
 :mod:`shakerctl.solvers.dynamics` are built once per distinct configuration of the batch.
+
+A configuration's network, assembly, layout and matrices are pure functions of values that
+compare and hash by value (frozen dataclasses of floats and strings), so they are kept in
+bounded caches keyed by those values (:func:`_configuration`); the cached arrays are
+read-only, and a batch's per-point matrices are fresh copies.  A model therefore depends only
+on the arguments of :func:`build_model`, never on the calls before it.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 
@@ -130,7 +137,8 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
         batch (each effect's ``per_point``), overriding the instances' values.
     """
     slots = split_effects(effect)
-    unique = {p: _extended(_network(p), slots.values()) for p in dict.fromkeys(plants)}
+    effs = tuple(slots.values())
+    unique = {p: _extended_of(p, effs) for p in dict.fromkeys(plants)}
     nets = [unique[p] for p in plants]
     net0 = nets[0][0]
     shape = _shape(net0)
@@ -154,11 +162,12 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
     lay: Layout | None = None
     for key in nets:
         if key not in asms:
-            net, k, w = key
-            asm = assemble(net, k, w, keep=net.beam, crank_rigid=not contact)
+            asm, own, mats = _configuration(key, contact, maxwell)
             if lay is None:
-                lay = layout(asm, net, contact, maxwell)
-            asms[key] = (asm, _matrices(asm, net, lay, contact))
+                lay = own
+            elif own.names != lay.names:
+                mats = _matrices(asm, key[0], lay, contact)
+            asms[key] = (asm, mats)
         for name, v in zip(cols, asms[key][1], strict=True):
             cols[name].append(v)
     assert lay is not None
@@ -185,6 +194,55 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
 def _rigid_params(given: Mapping[str, ArrayLike] | None) -> dict[str, ArrayLike]:
     return {k: v for k, v in (given or {}).items()
             if k not in Clearance.per_point}
+
+
+def _read_only(*arrays: object) -> None:
+    for a in arrays:
+        if isinstance(a, np.ndarray):
+            a.flags.writeable = False
+
+
+@functools.lru_cache(maxsize=1024)
+def _configuration_cached(cfg: tuple[Network, float, float], contact: bool, maxwell: bool
+                          ) -> tuple[Assembly, Layout, tuple[FArray, FArray, FArray, FArray,
+                                                             float, float]]:
+    net, k, w = cfg
+    asm = assemble(net, k, w, keep=net.beam, crank_rigid=not contact)
+    lay = layout(asm, net, contact, maxwell)
+    mats = _matrices(asm, net, lay, contact)
+    _read_only(*vars(asm).values(), lay.w, lay.vr_row, *mats)
+    return asm, lay, mats
+
+
+def _configuration(cfg: tuple[Network, float, float], contact: bool, maxwell: bool
+                   ) -> tuple[Assembly, Layout, tuple[FArray, FArray, FArray, FArray,
+                                                      float, float]]:
+    """The assembly of one configuration, its own state layout and its matrices
+    (:func:`_matrices`), cached by value (read-only arrays)."""
+    try:
+        return _configuration_cached(cfg, contact, maxwell)
+    except TypeError:  # a value that does not hash: built afresh
+        net, k, w = cfg
+        asm = assemble(net, k, w, keep=net.beam, crank_rigid=not contact)
+        lay = layout(asm, net, contact, maxwell)
+        return asm, lay, _matrices(asm, net, lay, contact)
+
+
+@functools.lru_cache(maxsize=1024)
+def _extended_cached(p: Plant | tuple[Network, float, float], how: object,
+                     effects: tuple[Effect, ...]) -> tuple[Network, float, float]:
+    return _extended(_network(p), effects)
+
+
+def _extended_of(p: Plant | tuple[Network, float, float], effects: tuple[Effect, ...]
+                 ) -> tuple[Network, float, float]:
+    """:func:`_extended` of a plant's configuration, cached by value (a plant with its
+    layout function, which is not part of its equality)."""
+    how = p.layout if isinstance(p, Plant) else None
+    try:
+        return _extended_cached(p, how, effects)
+    except TypeError:  # a value that does not hash: built afresh
+        return _extended(_network(p), effects)
 
 
 def _extended(cfg: tuple[Network, float, float], effects: Iterable[Effect]
