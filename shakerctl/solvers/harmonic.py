@@ -14,12 +14,14 @@ The readings are taken on a band-limited (zero-padded) reconstruction of one per
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from shakerctl.effects.base import Effect
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.solvers.dynamics import FArray, Model, lowpass_frf
 
@@ -48,10 +50,21 @@ class Spectra:
 
 
 def crank_spectrum(model: Model, n: int) -> CArray:
-    """The rfft of ``u`` at the phases ``2 pi i / n`` (unnormalised)."""
+    """The rfft of ``u`` at the phases ``2 pi i / n`` (unnormalised; read-only, cached by the
+    kinematics effect's value, the crank throw and ``n``)."""
+    try:
+        return _crank_spectrum(model.kin, float(model.r), int(n))
+    except TypeError:  # an effect whose value does not hash: computed afresh
+        return _crank_spectrum.__wrapped__(model.kin, float(model.r), int(n))
+
+
+@functools.lru_cache(maxsize=256)
+def _crank_spectrum(kin: Effect, r: float, n: int) -> CArray:
     ph = 2.0 * math.pi * np.arange(n) / n
-    u, _, _ = model.kin.crank(ph, model.r)
-    return np.asarray(np.fft.rfft(np.asarray(u)))
+    u, _, _ = kin.crank(ph, r)
+    out = np.asarray(np.fft.rfft(np.asarray(u)))
+    out.flags.writeable = False
+    return out
 
 
 def spectra(model: Model, omega: FArray, n: int, c_eq: FArray | None = None) -> Spectra:
@@ -136,10 +149,8 @@ def linear_periodic(model: Model, omega: FArray, measurement: MeasurementModel, 
     fs = sp.k[None, :] * omega[:, None] / (2.0 * math.pi)
     lp = lowpass_frf(fs, measurement.accel_lowpass_hz, measurement.accel_lowpass_damping_ratio)
     m = n * upsample
-    x_beam = upsampled(xs, n, m)
-    a_beam = upsampled(a_s, n, m)
-    a_filt = upsampled(a_s * lp, n, m)
-    v_rel = upsampled(sp.v_rel, n, m)
+    # the four signals in one transform (each row is transformed on its own)
+    x_beam, a_beam, a_filt, v_rel = upsampled(np.stack([xs, a_s, a_s * lp, sp.v_rel]), n, m)
     out = {
         "stroke": x_beam.max(axis=1) - x_beam.min(axis=1),
         "accel": np.abs(a_filt).max(axis=1),
