@@ -88,6 +88,47 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
     return x.T.copy(), rx, ra, rv
 
 
+def period_jacobian(model: Model, omega: FArray, x0: FArray, n_steps: int, eps: FArray
+                    ) -> tuple[FArray, FArray, FArray, FArray, FArray]:
+    """One period of :func:`integrate` from ``x0`` recording every column, and the Jacobian
+    ``(B, n, n)`` of the period map at ``x0``: returns ``(x_end, x_beam, a_beam, v_rel,
+    monodromy)``.
+
+    Within a contact mode the RK4 step is affine in the state, its Jacobian the step matrix
+    ``I + hA + (hA)^2/2 + (hA)^3/6 + (hA)^4/24``; a step cut at a contact switch adds the
+    switch time's dependence on the state (the implicit derivative of the Hermite root; a
+    step with several switches by central differences of ``eps``, ``(n, B)``).  The product
+    over the period is the derivative of the discrete period map, which finite differences
+    of whole periods approximate (to about 1e-4 at steps of 1e-6 of the state's scale,
+    measured; this product agrees with central differences of 1e-7 to about 1e-7) at about
+    2.5 times the cost.
+    """
+    if not supported(model):
+        raise ValueError("the compiled period needs a contact model with a linear damper and "
+                         "the sinusoidal crank")
+    a, g = affine_rhs(model, omega)
+    nst, b = model.n_states, omega.size
+    ha = a * ((2.0 * math.pi / np.asarray(omega, float)) / n_steps)[None, :, None, None]
+    eye = np.eye(nst)
+    p = eye + ha @ (eye + ha / 2.0 @ (eye + ha / 3.0 @ (eye + ha / 4.0)))
+    lay = model.layout
+    vrow = np.ascontiguousarray(lay.vr_row if model.has_valve else np.zeros(nst))
+    x = np.ascontiguousarray(np.asarray(x0, dtype=float).T)
+    rx = np.empty((b, n_steps))
+    ra = np.empty((b, n_steps))
+    rv = np.empty((b, n_steps))
+    jac = np.empty((b, nst, nst))
+    _period_jacobian(np.ascontiguousarray(a.transpose(1, 0, 2, 3)),
+                     np.ascontiguousarray(g.transpose(1, 0, 2, 3)),
+                     np.ascontiguousarray(p.transpose(1, 0, 2, 3)),
+                     np.ascontiguousarray(0.5 * model.gap),
+                     np.ascontiguousarray(omega, dtype=float), float(model.r), n_steps, x,
+                     np.ascontiguousarray(np.asarray(eps, float).T), model.beam_x,
+                     model.beam_v, lay.link, lay.link_va, lay.link_vb, vrow, model.has_valve,
+                     rx, ra, rv, jac)
+    return x.T.copy(), rx, ra, rv, jac
+
+
 def warm() -> None:
     """Compile (or load from numba's cache) the kernel in this process.
 
@@ -100,6 +141,9 @@ def warm() -> None:
     _march(z, np.zeros((1, 3, n, 4)), np.ones(1), np.ones(1), 1.0, 2, 2, np.zeros((1, n)),
            0, 3, 1, 2, 3, np.zeros(n), True, np.empty((1, 2)), np.empty((1, 2)),
            np.empty((1, 2)))
+    _period_jacobian(z, np.zeros((1, 3, n, 4)), z, np.ones(1), np.ones(1), 1.0, 2,
+                     np.zeros((1, n)), np.ones((1, n)), 0, 3, 1, 2, 3, np.zeros(n), True,
+                     np.empty((1, 2)), np.empty((1, 2)), np.empty((1, 2)), np.empty((1, n, n)))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -175,20 +219,140 @@ def _hermite_root(g0: float, g1: float, s0: float, s1: float) -> float:
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_steps: int,
-           total: int, x: FArray, bx: int, bv: int, il: int, iva: int, ivb: int,
-           vrow: FArray, has_vr: bool, rx: FArray, ra: FArray,
-           rv: FArray) -> None:  # pragma: no cover - compiled
-    b, n = x.shape
-    nrec = rx.shape[0]  # the first nrec columns are recorded
-    xn = np.empty(n)
-    xm = np.empty(n)
-    k1 = np.empty(n)
-    junk = np.empty(n)
-    w = np.empty((4, n))
+def _cut(a: FArray, g: FArray, half: float, om: float, h: float, r: float, jj: int,
+         dphi: float, sn: FArray, cs: FArray, il: int, iva: int, ivb: int, m0: int, m1: int,
+         xc: FArray, xn: FArray, xm: FArray, xs: FArray, junk: FArray,
+         w: FArray) -> float:  # pragma: no cover - compiled
+    """The grid step ``jj`` from ``xc`` (contact mode ``m0``) whose plain RK4 end ``xn`` lies
+    in mode ``m1``: cut at the switch (up to four) and continued in the new mode, into
+    ``xn`` (``a``, ``g``: the column's ``(3, n, .)`` mode tables).  Returns the cut's share
+    ``tau`` of the step when there was one switch, else -1."""
+    # the link error and its rate at both ends of the (sub)step
+    tt, hh = jj * dphi / om, h
+    d0 = xc[il] - r * sn[jj, 0]
+    dd0 = xc[ivb] - xc[iva] - r * cs[jj, 0] * om
+    d1 = xn[il] - r * sn[jj, 2]
+    dd1 = xn[ivb] - xn[iva] - r * cs[jj, 2] * om
+    xs[:] = xc
+    first = -1.0
+    for k in range(4):
+        bnd = ((half if m1 > 0 else -half) if m0 == 0 else m0 * half)
+        tau = _hermite_root(d0 - bnd, d1 - bnd, dd0 * hh, dd1 * hh)
+        if k == 0:
+            first = tau
+        _rk4_at(a[m0 + 1], g[m0 + 1], xs, om * tt, om * tau * hh, tau * hh, r, xm, junk, w)
+        new = (1 if m1 > 0 else -1) if m0 == 0 else 0
+        tt = tt + tau * hh
+        hh = (1.0 - tau) * hh
+        _rk4_at(a[new + 1], g[new + 1], xm, om * tt, om * hh, hh, r, xn, junk, w)
+        pe = om * (tt + hh)
+        d1 = xn[il] - r * math.sin(pe)
+        dd1 = xn[ivb] - xn[iva] - r * math.cos(pe) * om
+        m1 = _mode(d1, half)
+        if m1 == new:
+            return first if k == 0 else -1.0
+        pt = om * tt
+        d0 = xm[il] - r * math.sin(pt)
+        dd0 = xm[ivb] - xm[iva] - r * math.cos(pt) * om
+        xs[:] = xm
+        m0 = new
+    return -1.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _step(a: FArray, g: FArray, half: float, om: float, h: float, r: float, jj: int,
+          dphi: float, sn: FArray, cs: FArray, il: int, iva: int, ivb: int, xc: FArray,
+          xn: FArray, k1: FArray, xm: FArray, xs: FArray, junk: FArray,
+          w: FArray) -> None:  # pragma: no cover - compiled
+    """One grid step ``jj`` of one column from ``xc`` to ``xn`` (``k1``: the first RK4
+    stage), cut at a contact switch (:func:`_cut`)."""
+    m0 = _mode(xc[il] - r * sn[jj, 0], half)
+    _rk4(a[m0 + 1], g[m0 + 1], xc, h, r, sn[jj, 0], cs[jj, 0], sn[jj, 1], cs[jj, 1],
+         sn[jj, 2], cs[jj, 2], xn, k1, w)
+    m1 = _mode(xn[il] - r * sn[jj, 2], half)
+    if m1 != m0:
+        _cut(a, g, half, om, h, r, jj, dphi, sn, cs, il, iva, ivb, m0, m1, xc, xn, xm, xs,
+             junk, w)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _step_matrix(a: FArray, s: float, out: FArray, t: FArray) -> None:  # pragma: no cover
+    """``out = I + sA + (sA)^2/2 + (sA)^3/6 + (sA)^4/24``: the RK4 step of ``s`` of
+    ``x' = A x + ...`` as a map of the state (Horner; ``t`` scratch)."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = (1.0 if i == j else 0.0) + 0.25 * s * a[i, j]
+    for k in (3.0, 2.0, 1.0):
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for q in range(n):
+                    acc += a[i, q] * out[q, j]
+                t[i, j] = (1.0 if i == j else 0.0) + (s / k) * acc
+        out[:, :] = t
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _cut_jacobian(a: FArray, pm: FArray, half: float, om: float, h: float, r: float, jj: int,
+                  dphi: float, sn: FArray, cs: FArray, il: int, iva: int, ivb: int, m0: int,
+                  m1: int, tau: float, xc: FArray, xf: FArray, g: FArray, js: FArray,
+                  wk: FArray, w: FArray) -> None:  # pragma: no cover - compiled
+    """The Jacobian ``js`` of a grid step cut once at ``tau`` (:func:`_cut`) with respect to
+    its start ``xc``: ``Phi_new((1 - tau) h) Phi_m0(tau h) + (dx/dtau) grad(tau)``, the
+    switch time's gradient from the Hermite root's implicit derivative (``xf``: the uncut
+    step's end, whose derivative is the mode's step matrix ``pm``), ``dx/dtau`` by central
+    differences in ``tau``; ``wk`` scratch ``(4, n, n)``, ``w`` scratch ``(9, n)``."""
+    n = xc.size
+    new = (1 if m1 > 0 else -1) if m0 == 0 else 0
+    bnd = ((half if m1 > 0 else -half) if m0 == 0 else m0 * half)
+    g0 = xc[il] - r * sn[jj, 0] - bnd
+    g1 = xf[il] - r * sn[jj, 2] - bnd
+    s0 = (xc[ivb] - xc[iva] - r * cs[jj, 0] * om) * h
+    s1 = (xf[ivb] - xf[iva] - r * cs[jj, 2] * om) * h
+    ca = 2.0 * g0 + s0 - 2.0 * g1 + s1
+    cb = -3.0 * g0 - 2.0 * s0 + 3.0 * g1 - s1
+    dp = (3.0 * ca * tau + 2.0 * cb) * tau + s0
+    t2, t3 = tau * tau, tau * tau * tau
+    h00, h10 = 2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + tau
+    h01, h11 = -2.0 * t3 + 3.0 * t2, t3 - t2
+    grad = w[4]
+    for j in range(n):
+        e = h01 * pm[il, j] + h11 * h * (pm[ivb, j] - pm[iva, j])
+        if j == il:
+            e += h00
+        if j == ivb:
+            e += h10 * h
+        if j == iva:
+            e -= h10 * h
+        grad[j] = -e / dp
+    # d(end)/d(tau) at fixed start: central differences of the two sub-steps
+    dl = 1e-6
+    dx = w[5]
+    xm, xe, junk = w[6], w[7], w[8]
+    phi0 = jj * dphi
+    for sg in (1.0, -1.0):
+        tq = tau + sg * dl
+        _rk4_at(a[m0 + 1], g[m0 + 1], xc, phi0, om * tq * h, tq * h, r, xm, junk, w[:4])
+        _rk4_at(a[new + 1], g[new + 1], xm, phi0 + om * tq * h, om * (1.0 - tq) * h,
+                (1.0 - tq) * h, r, xe, junk, w[:4])
+        for i in range(n):
+            dx[i] = xe[i] if sg > 0 else (dx[i] - xe[i]) / (2.0 * dl)
+    _step_matrix(a[m0 + 1], tau * h, wk[0], wk[2])
+    _step_matrix(a[new + 1], (1.0 - tau) * h, wk[1], wk[2])
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for q in range(n):
+                acc += wk[1, i, q] * wk[0, q, j]
+            js[i, j] = acc + dx[i] * grad[j]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _phase_tables(n_steps: int) -> tuple[FArray, FArray]:  # pragma: no cover - compiled
+    """The crank's phase at the start, middle and end of every grid step, shared by every
+    column (the same expressions as the off-grid sub-steps: phi, phi + h/2, phi + h)."""
     dphi = 2.0 * math.pi / n_steps
-    # the crank's phase at the start, middle and end of every grid step, shared by every
-    # column (the same expressions as the off-grid sub-steps: phi, phi + h/2, phi + h)
     sn = np.empty((n_steps, 3))
     cs = np.empty((n_steps, 3))
     for q in range(n_steps):
@@ -196,56 +360,124 @@ def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_st
         for o, p in enumerate((ph, ph + 0.5 * dphi, ph + dphi)):
             sn[q, o] = math.sin(p)
             cs[q, o] = math.cos(p)
+    return sn, cs
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _record(c: int, i: int, xc: FArray, k1: FArray, bx: int, bv: int, vrow: FArray,
+            has_vr: bool, rx: FArray, ra: FArray, rv: FArray) -> None:  # pragma: no cover
+    rx[c, i] = xc[bx]
+    ra[c, i] = k1[bv]
+    if has_vr:
+        acc = 0.0
+        for j in range(xc.size):
+            acc += vrow[j] * xc[j]
+        rv[c, i] = acc
+    else:
+        rv[c, i] = math.nan
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _scratch(n: int) -> tuple[FArray, FArray, FArray, FArray, FArray,
+                              FArray]:  # pragma: no cover - compiled
+    """Work arrays of one column's steps: ``xn, xm, xs, k1, junk`` ``(n,)`` and ``w``
+    ``(4, n)``."""
+    return np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty((4, n))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _march(a: FArray, g: FArray, half_gap: FArray, omega: FArray, r: float, n_steps: int,
+           total: int, x: FArray, bx: int, bv: int, il: int, iva: int, ivb: int,
+           vrow: FArray, has_vr: bool, rx: FArray, ra: FArray,
+           rv: FArray) -> None:  # pragma: no cover - compiled
+    b, n = x.shape
+    nrec = rx.shape[0]  # the first nrec columns are recorded
+    xn, xm, xs, k1, junk, w = _scratch(n)
+    dphi = 2.0 * math.pi / n_steps
+    sn, cs = _phase_tables(n_steps)
     for c in range(b):
         om = omega[c]
         h = dphi / om
         half = half_gap[c]
         xc = x[c].copy()
+        ac, gc = a[c], g[c]
         for i in range(total):
             jj = i % n_steps
-            phi = jj * dphi
             m0 = _mode(xc[il] - r * sn[jj, 0], half)
-            _rk4(a[c, m0 + 1], g[c, m0 + 1], xc, h, r, sn[jj, 0], cs[jj, 0], sn[jj, 1],
-                 cs[jj, 1], sn[jj, 2], cs[jj, 2], xn, k1, w)
+            _rk4(ac[m0 + 1], gc[m0 + 1], xc, h, r, sn[jj, 0], cs[jj, 0], sn[jj, 1], cs[jj, 1],
+                 sn[jj, 2], cs[jj, 2], xn, k1, w)
             if c < nrec:
-                rx[c, i] = xc[bx]
-                ra[c, i] = k1[bv]
-                if has_vr:
-                    acc = 0.0
-                    for j in range(n):
-                        acc += vrow[j] * xc[j]
-                    rv[c, i] = acc
-                else:
-                    rv[c, i] = math.nan
+                _record(c, i, xc, k1, bx, bv, vrow, has_vr, rx, ra, rv)
             m1 = _mode(xn[il] - r * sn[jj, 2], half)
             if m1 != m0:
-                # the switch: the link error and its rate at both ends of the (sub)step
-                tt, hh = phi / om, h
-                d0 = xc[il] - r * sn[jj, 0]
-                dd0 = xc[ivb] - xc[iva] - r * cs[jj, 0] * om
-                d1 = xn[il] - r * sn[jj, 2]
-                dd1 = xn[ivb] - xn[iva] - r * cs[jj, 2] * om
-                xs = xc.copy()
-                for _ in range(4):
-                    bnd = ((half if m1 > 0 else -half) if m0 == 0 else m0 * half)
-                    tau = _hermite_root(d0 - bnd, d1 - bnd, dd0 * hh, dd1 * hh)
-                    _rk4_at(a[c, m0 + 1], g[c, m0 + 1], xs, om * tt, om * tau * hh, tau * hh,
-                            r, xm, junk, w)
-                    new = (1 if m1 > 0 else -1) if m0 == 0 else 0
-                    tt = tt + tau * hh
-                    hh = (1.0 - tau) * hh
-                    _rk4_at(a[c, new + 1], g[c, new + 1], xm, om * tt, om * hh, hh, r, xn,
-                            junk, w)
-                    pe = om * (tt + hh)
-                    d1 = xn[il] - r * math.sin(pe)
-                    dd1 = xn[ivb] - xn[iva] - r * math.cos(pe) * om
-                    m1 = _mode(d1, half)
-                    if m1 == new:
-                        break
-                    pt = om * tt
-                    d0 = xm[il] - r * math.sin(pt)
-                    dd0 = xm[ivb] - xm[iva] - r * math.cos(pt) * om
-                    xs[:] = xm
-                    m0 = new
+                _cut(ac, gc, half, om, h, r, jj, dphi, sn, cs, il, iva, ivb, m0, m1, xc, xn, xm,
+                     xs, junk, w)
             xc[:] = xn
         x[c] = xc
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _period_jacobian(a: FArray, g: FArray, p: FArray, half_gap: FArray, omega: FArray,
+                     r: float, n_steps: int, x: FArray, eps: FArray, bx: int, bv: int, il: int,
+                     iva: int, ivb: int, vrow: FArray, has_vr: bool, rx: FArray, ra: FArray,
+                     rv: FArray, jac: FArray) -> None:  # pragma: no cover - compiled
+    """One period of every column (recorded) and the Jacobian of its period map: the product
+    of the steps' Jacobians, ``p`` (the RK4 step matrix of the step's contact mode) where a
+    step is not cut, :func:`_cut_jacobian` where it is cut once, central differences of the
+    step (steps ``eps``) where it is cut more than once."""
+    b, n = x.shape
+    xn, xm, xs, k1, junk, w = _scratch(n)
+    xp = np.empty(n)
+    xq = np.empty(n)
+    js = np.empty((n, n))
+    tmp = np.empty((n, n))
+    xf = np.empty(n)
+    wk = np.empty((4, n, n))
+    w8 = np.empty((9, n))
+    dphi = 2.0 * math.pi / n_steps
+    sn, cs = _phase_tables(n_steps)
+    for c in range(b):
+        ac, gc, pc = a[c], g[c], p[c]
+        jm = np.eye(n)  # the Jacobian of the steps so far
+        om = omega[c]
+        h = dphi / om
+        half = half_gap[c]
+        xc = x[c].copy()
+        for i in range(n_steps):
+            m0 = _mode(xc[il] - r * sn[i, 0], half)
+            _rk4(ac[m0 + 1], gc[m0 + 1], xc, h, r, sn[i, 0], cs[i, 0], sn[i, 1], cs[i, 1],
+                 sn[i, 2], cs[i, 2], xn, k1, w)
+            _record(c, i, xc, k1, bx, bv, vrow, has_vr, rx, ra, rv)
+            m1 = _mode(xn[il] - r * sn[i, 2], half)
+            if m1 == m0:
+                js[:, :] = pc[m0 + 1]
+            else:
+                xf[:] = xn
+                tau = _cut(ac, gc, half, om, h, r, i, dphi, sn, cs, il, iva, ivb, m0, m1, xc,
+                           xn, xm, xs, junk, w)
+                if tau >= 0.0:
+                    _cut_jacobian(ac, pc[m0 + 1], half, om, h, r, i, dphi, sn, cs, il, iva,
+                                  ivb, m0, m1, tau, xc, xf, gc, js, wk, w8)
+                # more than one switch in the step: central differences of the whole step
+                for j in range(0 if tau >= 0.0 else n):
+                    xp[:] = xc
+                    xp[j] += eps[c, j]
+                    _step(ac, gc, half, om, h, r, i, dphi, sn, cs, il, iva, ivb, xp, xq, junk,
+                          xm, xs, junk, w)
+                    for q in range(n):
+                        js[q, j] = xq[q]
+                    xp[j] = xc[j] - eps[c, j]
+                    _step(ac, gc, half, om, h, r, i, dphi, sn, cs, il, iva, ivb, xp, xq, junk,
+                          xm, xs, junk, w)
+                    for q in range(n):
+                        js[q, j] = (js[q, j] - xq[q]) / (2.0 * eps[c, j])
+            for q in range(n):
+                for j in range(n):
+                    acc = 0.0
+                    for k in range(n):
+                        acc += js[q, k] * jm[k, j]
+                    tmp[q, j] = acc
+            jm[:, :] = tmp
+            xc[:] = xn
+        x[c] = xc
+        jac[c] = jm

@@ -5,8 +5,10 @@ percent), so integrating to steady state takes tens of seconds of machine time -
 crank cycles -- while the nonlinearities (impacts at ~130 Hz, friction reversals) need fine time
 steps.  Newton's method on the period map ``P(x0) = x(T; x0)`` instead needs ``n + 1``
 integrations of ONE period per iteration (the monodromy matrix by finite differences, which
-also captures the jumps of the Kelvin-Voigt contact force), and converges in a few iterations
-from the linear (rigid-link, describing-function damper) guess.  Harmonic balance
+also captures the jumps of the Kelvin-Voigt contact force; for the contact models of the
+compiled kernel one integration carrying the product of the steps' Jacobians, switch times
+included, :func:`.march_jit.period_jacobian`), and converges in a few iterations from the
+linear (rigid-link, describing-function damper) guess.  Harmonic balance
 was the alternative; impacts and the friction's sign switch need hundreds of harmonics for
 0.5 % in the filtered acceleration peak, and its dense Jacobian costs more than shooting's.
 
@@ -319,6 +321,27 @@ def _unit_dir(unstable_dir: FArray, scale: FArray) -> FArray:
     return np.asarray(unstable_dir / np.where(size > 0, size, 1.0) * scale)
 
 
+def _period_map(model: Model, omega: FArray, x: FArray, n_steps: int, eps: FArray
+                ) -> tuple[FArray, FArray, FArray, FArray, FArray]:
+    """One recorded period from ``x`` and the monodromy ``(B, n, n)`` at ``x``: in the
+    compiled kernel (:func:`.march_jit.period_jacobian`, the steps' Jacobians multiplied)
+    where it applies, else by finite differences of ``eps`` (``(n, B)``) of whole periods
+    (every perturbed column integrated with the batch)."""
+    if march_jit.supported(model):
+        return march_jit.period_jacobian(model, omega, x, n_steps, eps)
+    nst, na = x.shape
+    sub = model.tile(nst + 1)
+    om = np.tile(omega, nst + 1)
+    cols = np.tile(x, (1, nst + 1))
+    for j in range(nst):
+        cols[j, (j + 1) * na:(j + 2) * na] += eps[j]
+    xe, rx, ra, rv = integrate(sub, om, cols, n_steps, record=na)
+    mono = np.empty((na, nst, nst))
+    for j in range(nst):
+        mono[:, :, j] = ((xe[:, (j + 1) * na:(j + 2) * na] - xe[:, :na]) / eps[j]).T
+    return xe[:, :na], rx, ra, rv, mono
+
+
 def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int,
           budget: NDArray[np.intp] | None = None) -> Orbit:
     """Newton shooting for every point of the batch (see the module docstring).
@@ -344,14 +367,9 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int,
         act = _active(it, cap, best_norm, conv, gave_up)
         if act.size == 0:
             break
-        na = act.size
-        sub = model.take(act).tile(nst + 1)
-        om = np.tile(omega[act], nst + 1)
-        cols = np.tile(x[:, act], (1, nst + 1))
-        for j in range(nst):
-            cols[j, (j + 1) * na:(j + 2) * na] += eps[j, act]
-        xe, rx, ra, rv = integrate(sub, om, cols, n_steps, record=na)
-        r = xe[:, :na] - x[:, act]
+        xe, rx, ra, rv, mono = _period_map(model.take(act), omega[act], x[:, act], n_steps,
+                                           eps[:, act])
+        r = xe - x[:, act]
         norm = np.max(np.abs(r) / scale[:, act], axis=0)
         for q, arr in zip(rec, (rx, ra, rv), strict=True):
             q[act] = arr
@@ -359,9 +377,6 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int,
         better = norm < best_norm[act]
         best_norm[act[better]] = norm[better]
         best_x[:, act[better]] = x[:, act[better]]
-        mono = np.empty((na, nst, nst))
-        for j in range(nst):
-            mono[:, :, j] = ((xe[:, (j + 1) * na:(j + 2) * na] - xe[:, :na]) / eps[j, act]).T
         if np.any(done):
             _accept(act[done], mono[done], conv, stable, unstable_dir, mono_out)
         # backtrack where the residual grew, otherwise a Newton step
