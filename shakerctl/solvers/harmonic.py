@@ -67,13 +67,16 @@ def _crank_spectrum(kin: Effect, r: float, n: int) -> CArray:
     return out
 
 
-def spectra(model: Model, omega: FArray, n: int, c_eq: FArray | None = None) -> Spectra:
+def spectra(model: Model, omega: FArray, n: int, c_eq: FArray | None = None,
+            matrices: tuple[FArray, FArray] | None = None) -> Spectra:
     """The steady state of the model's linear part (rigid link; the valve's law replaced by
-    the viscous ``c_eq`` when given) harmonic by harmonic."""
+    the viscous ``c_eq`` when given) harmonic by harmonic.  ``matrices`` (used without
+    ``c_eq``): that linear part's :meth:`~shakerctl.solvers.dynamics.Model.linear_matrices`
+    when the caller has them."""
     lin = model.rigid if model.rigid is not None else model
     if c_eq is not None:
         lin = lin.with_coefficient(c_eq)
-    a, g = lin.linear_matrices()
+    a, g = lin.linear_matrices() if matrices is None or c_eq is not None else matrices
     uspec = crank_spectrum(model, n)
     kk = np.arange(uspec.size)
     keep = np.flatnonzero((np.abs(uspec) > HARMONIC_RTOL * np.abs(uspec).max()) & (kk > 0))
@@ -111,11 +114,20 @@ def spectra(model: Model, omega: FArray, n: int, c_eq: FArray | None = None) -> 
 def at_phases(spec: CArray, n: int, phases: FArray) -> FArray:
     """The band-limited signal of the rfft ``spec`` (``(..., K)`` of ``n`` samples) at the
     crank phases ``phases``: ``(..., len(phases))`` (the samples of :func:`upsampled`)."""
-    k = np.arange(spec.shape[-1])
+    w, e = _phase_basis(spec.shape[-1], tuple(np.asarray(phases, float).tolist()))
+    return np.asarray(((spec * w) @ e).real / n)
+
+
+@functools.lru_cache(maxsize=64)
+def _phase_basis(nk: int, phases: tuple[float, ...]) -> tuple[FArray, CArray]:
+    """The weights of the one-sided spectrum and ``exp(j k phase)`` (read-only)."""
+    k = np.arange(nk)
     e = np.exp(1j * np.outer(k, np.asarray(phases, float)))
     w = np.full(k.size, 2.0)
     w[0] = 1.0
-    return np.asarray(((spec * w) @ e).real / n)
+    w.flags.writeable = False
+    e.flags.writeable = False
+    return w, e
 
 
 def states_at(model: Model, sp: Spectra, phases: FArray) -> FArray:
@@ -133,15 +145,17 @@ def upsampled(spec: CArray, n: int, m: int) -> FArray:
 
 
 def linear_periodic(model: Model, omega: FArray, measurement: MeasurementModel, n: int = 256,
-                    upsample: int = 4, c_eq: FArray | None = None) -> dict[str, FArray]:
+                    upsample: int = 4, c_eq: FArray | None = None,
+                    matrices: tuple[FArray, FArray] | None = None) -> dict[str, FArray]:
     """Steady state of a linear model (rigid link), exact; arrays ``(batch, n * upsample)``.
 
     Returns readings ``stroke``, ``accel``, ``accel_raw``, ``v_rel_amp`` (``(batch,)``), signals
     ``x_beam``, ``a_beam``, ``a_filt``, ``v_rel``, ``state0`` (``(n_states, batch)``, the state
     of ``model``'s layout at phase 0, with the link at rest in its rigid position for contact
     models: the shooting solver's first guess) and ``spectra`` (:class:`Spectra`).
+    ``matrices``: see :func:`spectra`.
     """
-    sp = spectra(model, omega, n, c_eq)
+    sp = spectra(model, omega, n, c_eq, matrices)
     lay = model.layout
     xs = sp.bodies[:, lay.bodies.index(lay.beam), :]
     a_s = sp.s**2 * xs

@@ -237,11 +237,12 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
     b = len(freq)
     if model.is_linear():
-        lin = _hb.linear_periodic(model, omega, measurement)
+        mats = (model.rigid if model.rigid is not None else model).linear_matrices()
+        lin = _hb.linear_periodic(model, omega, measurement, matrices=mats)
         vr = lin["v_rel_amp"]
         out = SteadyReadings(freq, lin["stroke"], lin["accel"], lin["accel_raw"], vr,
                              np.ones(b, bool), ("frequency-domain",) * b,
-                             _linear_floquet(model, omega))
+                             _linear_floquet(mats[0], omega))
         states: list[SteadyState] = []
         if signals:
             m = lin["x_beam"].shape[1]
@@ -302,10 +303,11 @@ def _floquet(mono: FArray, converged: NDArray[np.bool_]) -> FArray:
     return out
 
 
-def _linear_floquet(model: Model, omega: FArray) -> FArray:
-    """``exp(T max Re p)`` over the poles ``p`` of a linear model, per point (``T = 2 pi / w``):
-    the largest modulus of the Floquet multipliers ``exp(p T)`` of its periodic response."""
-    a, _ = (model.rigid if model.rigid is not None else model).linear_matrices()
+def _linear_floquet(a: FArray, omega: FArray) -> FArray:
+    """``exp(T max Re p)`` over the poles ``p`` of a linear model (its
+    :meth:`~shakerctl.solvers.dynamics.Model.linear_matrices` ``a``, ``(n, n, B)``), per point
+    (``T = 2 pi / w``): the largest modulus of the Floquet multipliers ``exp(p T)`` of its
+    periodic response."""
     poles = np.linalg.eigvals(np.moveaxis(a, -1, 0))
     with np.errstate(over="ignore"):
         return np.asarray(np.exp(poles.real.max(axis=1) * 2.0 * np.pi / omega))
