@@ -1,7 +1,8 @@
 """The model as a python-control ``NonlinearIOSystem`` and its brute-force steady state.
 
-This is the straightforward route (the thesis integrated 4 s at 1 ms; here
-``control.input_output_response`` with adaptive ``solve_ivp``): integrate from an initial state
+This is the straightforward route (the thesis integrated 4 s at 1 ms; here the time-domain
+simulator :mod:`shakerctl.solvers.timedomain`, ``control.input_output_response`` with adaptive
+``solve_ivp``): integrate from an initial state
 until the transient has died, then read the last cycles.  It shares the equations of motion
 (:func:`shakerctl.solvers.dynamics.rhs`, called with a batch of one) with the fast solver but
 nothing of its method: no shooting, no fixed step, the low-pass integrated as two ODE states,
@@ -22,7 +23,8 @@ from shakerctl.model.params import Plant
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers.build import build_model
-from shakerctl.solvers.dynamics import FArray, Model, rhs
+from shakerctl.solvers.dynamics import FArray, Model
+from shakerctl.solvers.timedomain import Drive, SpeedRamp, extended_system, simulate
 
 EffectArg = Effect | Sequence[Effect] | None
 
@@ -36,31 +38,8 @@ def make_nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
                measurement: MeasurementModel, freq_cpm: float = math.nan
                ) -> control.NonlinearIOSystem:
     """See :func:`shakerctl.solvers.steady.nlsys`."""
-    model = _model(plant, damping_lb_s_in, effect)
-    n = model.n_states
-    wf = 2.0 * math.pi * measurement.accel_lowpass_hz
-    zf = measurement.accel_lowpass_damping_ratio
-    bv = model.beam_v
-
-    def mech(t: float, x: FArray, params: dict[str, Any]) -> tuple[FArray, float, float]:
-        om = np.array([float(cpm_to_rad_s(params.get("freq_cpm", freq_cpm)))])
-        dx, vr = rhs(model, np.array([t]), np.asarray(x[:n], float)[:, None], om)
-        return dx[:, 0], float(vr[0]), float(om[0])
-
-    def updfcn(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
-        dx, _, _ = mech(t, x, params)
-        af, afd = x[n], x[n + 1]
-        return np.concatenate([dx, [afd, wf**2 * (dx[bv] - af) - 2.0 * zf * wf * afd]])
-
-    def outfcn(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
-        dx, vr, om = mech(t, x, params)
-        uu, _, _ = model.kin.crank(np.array([om * t]), model.r)
-        return np.array([x[model.beam_x], dx[bv], x[n], float(uu[0]), vr])
-
-    return control.nlsys(updfcn, outfcn, inputs=0,
-                         outputs=["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"],
-                         states=model.state_names + ["a_filt", "a_filt_dot"],
-                         params={"freq_cpm": freq_cpm}, name="shaker-nonlinear")
+    crank = SpeedRamp.constant(float(cpm_to_rad_s(freq_cpm)))
+    return extended_system(_model(plant, damping_lb_s_in, effect), None, measurement, crank)
 
 
 def settle_seconds(plant: Plant, damping_lb_s_in: float | None, decay: float = 1e-3) -> float:
@@ -84,18 +63,15 @@ def bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
     period = 2.0 * math.pi / omega
     n_cyc = max(int(math.ceil(seconds / period)), cycles + 1)
     t_end = n_cyc * period
-    t_eval = (n_cyc - cycles) * period + np.arange(cycles * samples_per_cycle + 1) * (
-        period / samples_per_cycle)
+    t_eval: FArray = (n_cyc - cycles) * period + np.arange(
+        cycles * samples_per_cycle + 1, dtype=np.float64) * (period / samples_per_cycle)
     t_eval[-1] = min(t_eval[-1], t_end)
     model = _model(plant, damping_lb_s_in, effect)
     osc = max(omega, math.sqrt(float(model.kc[0] * model.inv_mr_link[0]))
               if model.clearance is not None else omega)
     x0 = np.concatenate([np.asarray(x0_mech, float), [0.0, 0.0]])
-    resp = control.input_output_response(
-        sys, np.array([0.0, t_end]), 0.0, x0, params={"freq_cpm": freq_cpm},
-        evaluation_times=t_eval, solve_ivp_method=method,
-        solve_ivp_kwargs={"rtol": rtol, "atol": 1e-9, "max_step": min(period / 40.0,
-                                                                       0.6 / osc)})
-    y = np.asarray(resp.outputs)
-    return {"t": np.asarray(resp.time), "y": y, "period": period, "omega": omega,
+    res = simulate(sys, Drive(SpeedRamp.constant(omega)), x0, t_eval, (0.0, t_end),
+                   method=method, rtol=rtol, atol=1e-9,
+                   max_step_s=min(period / 40.0, 0.6 / osc))
+    return {"t": res.t_s, "y": res.outputs, "period": period, "omega": omega,
             "spc": samples_per_cycle}

@@ -9,8 +9,8 @@ Public API (D: the diagnosis codes against these):
   ``input_output_response`` until the transient has died, readings from the last cycles
   (median over cycles); independent of the fast solver, for checks and test-data generation;
 * :func:`nlsys` -- the full model as a ``control.NonlinearIOSystem`` (``updfcn(t, x, u,
-  params)``; no inputs: the crank is a prescribed motion, its speed the parameter
-  ``params["freq_cpm"]``).
+  params)``; no inputs: the crank is a prescribed motion, its speed program the parameter
+  ``params["crank"]``).
 
 Arguments shared by all of them:
 
@@ -396,7 +396,8 @@ def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | 
                         seconds: float | None = None, cycles: int = 6,
                         samples_per_cycle: int = 2000, rtol: float = 1e-6,
                         method: str = "LSODA", start: str = "linear") -> SteadyState:
-    """Brute-force steady state: ``control.input_output_response`` of :func:`nlsys`.
+    """Brute-force steady state: :func:`shakerctl.solvers.timedomain.simulate` of
+    :func:`nlsys` (``control.input_output_response``).
 
     Integrates from ``start`` -- ``"linear"``: the baseline linear steady state at phase 0
     (rigid link, damper at its describing-function equivalent), or ``"rest"`` -- for
@@ -448,8 +449,10 @@ def nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
           ) -> control.NonlinearIOSystem:
     """The full (nonlinear) model as a python-control system, ``updfcn(t, x, u, params)``.
 
-    No inputs; parameter ``params["freq_cpm"]`` (default ``freq_cpm``) sets the crank speed and
-    ``u(t)`` follows the effect's kinematics (phase 0 at ``t = 0``).  Outputs ``["x_beam",
+    Built by :func:`shakerctl.solvers.timedomain.extended_system`.  No inputs; parameter
+    ``params["crank"]`` (a :class:`~shakerctl.solvers.timedomain.SpeedRamp`, default the
+    constant ``freq_cpm``) sets the crank's speed and ``u(t)`` follows the effect's kinematics
+    (phase 0 at ``t = 0``).  Outputs ``["x_beam",
     "a_beam", "a_beam_filtered", "u", "v_rel"]``.  States (named on the system): the mechanical
     states of :mod:`shakerctl.solvers.dynamics` (positions ``x_<beam>``, with clearance the
     link's stretch ``e_<crank>``, the velocities ``v_<body>``, with ``fluid_compliance`` the oil

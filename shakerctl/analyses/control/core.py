@@ -200,13 +200,13 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
         if extended and fm is not None:
             assert not isinstance(plan_mach, NetworkMachine)
             effect, params = shifted_effect(fm, sig)
-            m = extended_machine(plan_mach.plant(spring, 0.0), v_case, omega, theta0, effect)
+            m = extended_machine(plan_mach.plant(spring, 0.0), v_case, omega, theta0, effect,
+                                 members=2)
         else:
-            m = linear_machine(plant_lin, v_case, omega, theta0)
+            m = linear_machine(plant_lin, v_case, omega, theta0, members=2)
         loop = Loop(omega, ff.t_knots_s, ff.valve_deg, target, None, rate_limit_deg_s,
                     valve.closed_deg, points[0].plant.detector_tau_s)
-        run_open = simulate(m, loop, total)
-        run_closed = simulate(m, replace(loop, gains=table), total)
+        run_open, run_closed = simulate(m, [loop, replace(loop, gains=table)], total)
         cases.append(CaseRun(name, scale, sig, params, run_open, run_closed,
                              rms_rel(run_open, target, end_pp, SKIP_CYCLES),
                              rms_rel(run_closed, target, end_pp, SKIP_CYCLES)))

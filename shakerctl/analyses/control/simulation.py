@@ -1,9 +1,14 @@
 """Time-domain verification of the loop: the machine, the stroke measurement, the valve.
 
-The machine is integrated one controller interval ``h`` (half a revolution) at a time: the
-network's realisation (:mod:`shakerctl.analyses.schedule.realisation`, RK45), or the extended
-equations of motion of :mod:`shakerctl.solvers.dynamics` (LSODA) with the fitted effect, the
-same models the schedule verifies on (:mod:`.schedule.simulate`, :mod:`.schedule.extended`).
+The machine is integrated one controller interval ``h`` (half a revolution) at a time by the
+time-domain simulator :func:`shakerctl.solvers.timedomain.simulate`, from the state the
+interval before left: the network's realisation (:mod:`shakerctl.analyses.schedule.realisation`,
+RK45), or the extended equations of motion of :mod:`shakerctl.solvers.dynamics` (LSODA) with the
+fitted effect, the same python-control systems the schedule verifies on
+(:mod:`.schedule.simulate`, :mod:`.schedule.extended`).  The controller is sampled, so it is not
+a python-control system of its own: between its instants the valve program is known, and each
+interval is one simulator call with that program.  Several loops on the same machine (the open
+and the closed loop) advance interval by interval together as one batch system.
 Within an interval the valve moves linearly from its angle to the new command; the command is
 first limited to ``[0, closed_deg]`` and then to the slew limit (``|d theta| <= rate h``), so
 the valve's rate never exceeds it.
@@ -33,119 +38,70 @@ back-calculation).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import control
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from shakerctl.analyses.control.design import GainTable
-from shakerctl.analyses.schedule.envelope import LpvEnvelope, damping_and_slope
-from shakerctl.analyses.schedule.realisation import Realisation, decay_s, lpv_realisation
-from shakerctl.model.assembly import assemble
+from shakerctl.analyses.schedule.envelope import damping_and_slope
+from shakerctl.analyses.schedule.extended import extended_run
+from shakerctl.analyses.schedule.realisation import Realisation
+from shakerctl.analyses.schedule.simulate import equations, steady_start
 from shakerctl.model.params import Plant, ValveParams
+from shakerctl.solvers.timedomain import Drive, SpeedRamp, ValveTable, lpv_system
+from shakerctl.solvers.timedomain import simulate as integrate
 
 Arr = NDArray[np.float64]
 SAMPLES_PER_INTERVAL = 32  #: beam samples per controller interval (64 a revolution)
-MAX_PREROLL_S = 6.0  #: the extended model's settling at the first angle, at most
+D_DEG = 0.005  #: the valve tables' angle step
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Machine:
-    """A machine to integrate: ``x' = rhs(t, x, theta)``, the beam ``beam(x)``, the start."""
+    """A machine to integrate: a batch python-control system (one member a loop, outputs the
+    members' beams), the members' common state at ``t = 0``, and the integrator."""
 
-    rhs: Callable[[float, Arr, float], Arr]
-    beam: Callable[[Arr, Arr], Arr]  #: beam (in) of states ``(n, k)`` at times ``(k,)``
+    system: control.NonlinearIOSystem
+    omega_rad_s: float
     x0: Arr
     method: str
     rtol: float
 
-
-def _table(valve: ValveParams, transform: Callable[[Arr], Arr] | None = None
-           ) -> tuple[list[float], float]:
-    d_deg = 0.005
-    grid = np.arange(0.0, valve.max_deg + 2 * d_deg, d_deg)
-    c = damping_and_slope(grid, valve)[0]
-    return (transform(c) if transform is not None else c).tolist(), d_deg
+    @property
+    def members(self) -> int:
+        return int(self.system.noutputs)
 
 
-def _lookup(tab: list[float], d_deg: float, theta: float) -> float:
-    pos = min(max(theta / d_deg, 0.0), float(len(tab) - 2))
-    i = int(pos)
-    return tab[i] + (tab[i + 1] - tab[i]) * (pos - i)
+def _grid(valve: ValveParams) -> Arr:
+    return np.arange(0.0, valve.max_deg + 2 * D_DEG, D_DEG)
 
 
 def linear_machine(real: Realisation, valve: ValveParams, omega_rad_s: float,
-                   theta0_deg: float) -> Machine:
+                   theta0_deg: float, members: int = 1) -> Machine:
     """The network's realisation, started in the periodic steady state of ``theta0_deg``."""
-    r = real.crank_throw_in
-    ns = real.n_states
-    g = np.block([[real.a0, real.b0], [real.a1, real.b1]])
-    tab, d_deg = _table(valve, lambda c: np.asarray(real.parameter(c)))
-    z = np.zeros(ns + 2)
-    rw = r * omega_rad_s
-
-    def rhs(t: float, x: Arr, theta: float) -> Arr:
-        p = _lookup(tab, d_deg, theta)
-        z[:ns] = x
-        z[ns] = r * math.sin(omega_rad_s * t)
-        z[ns + 1] = rw * math.cos(omega_rad_s * t)
-        w = g @ z
-        return np.asarray(w[:ns] + p * w[ns:])
-
-    c0 = damping_and_slope(theta0_deg, valve)[0]
-    a, b = real.matrices(np.asarray(c0))
-    xs = np.linalg.solve(1j * omega_rad_s * np.eye(ns) - a, b @ np.array([r, 1j * rw]))
-    out, feed = real.out, real.feed * r
-
-    def beam(x: Arr, t: Arr) -> Arr:
-        return np.asarray(out @ x + feed * np.sin(omega_rad_s * t))
-
-    return Machine(rhs, beam, np.asarray(np.imag(xs)), "RK45", 1e-8)
+    grid = _grid(valve)
+    table = ValveTable.of(grid, np.asarray(real.parameter(damping_and_slope(grid, valve)[0])))
+    x0 = steady_start(real, float(damping_and_slope(theta0_deg, valve)[0]), omega_rad_s)
+    return Machine(lpv_system(equations(real), table, members), omega_rad_s,
+                   np.repeat(x0[:, None], members, axis=1).reshape(-1), "RK45", 1e-8)
 
 
 def extended_machine(plant: Plant, valve: ValveParams, omega_rad_s: float, theta0_deg: float,
-                     effect: Any) -> Machine:
+                     effect: Any, members: int = 1) -> Machine:
     """The extended equations of motion with ``effect``, settled at ``theta0_deg`` from rest
     (as :func:`shakerctl.analyses.schedule.extended.simulate_extended` does)."""
-    from shakerctl.solvers import dynamics
-    from shakerctl.solvers.build import build_model
-
-    c0 = float(damping_and_slope(theta0_deg, valve)[0])
-    net = plant.network
-    real = lpv_realisation(net, assemble(net, plant.k))
-    model = build_model([plant], np.array([c0]), effect)
-    transform = None
-    if getattr(model.damper, "name", "") == "orifice_quadratic":
-        env = LpvEnvelope(real, omega_rad_s)
-
-        def transform(c: Arr) -> Arr:  # viscous C -> c2 at the steady valve velocity
-            v_amp = np.abs(env.steady(c) @ real.vrel_out + real.vrel_du * env.u_env[1])
-            return np.asarray(model.damper.c2_for(c, v_amp))  # type: ignore[attr-defined]
-    tab, d_deg = _table(valve, transform)
-    om = np.array([omega_rad_s])
-    coeff = model.coeff
-
-    def rhs(t: float, x: Arr, theta: float) -> Arr:
-        coeff[0] = _lookup(tab, d_deg, theta)
-        dx, _ = dynamics.rhs(model, np.array([t]), x[:, None], om)
-        return np.asarray(dx[:, 0])
-
-    period = 2.0 * math.pi / omega_rad_s
-    t_pre = min(decay_s(real, max(c0, 1e-3), 1e-3), MAX_PREROLL_S)
-    t_pre = math.ceil(t_pre / period) * period
-    pre = solve_ivp(lambda t, x: rhs(t, x, theta0_deg), (-t_pre, 0.0),
-                    np.zeros(model.n_states), rtol=1e-7, atol=1e-9, method="LSODA")
-    if not pre.success:
-        raise RuntimeError(f"extended pre-roll failed: {pre.message}")
-    bx = model.beam_x
-
-    def beam(x: Arr, t: Arr) -> Arr:
-        return np.asarray(x[bx])
-
-    return Machine(rhs, beam, np.asarray(pre.y[:, -1]), "LSODA", 1e-7)
+    crank = SpeedRamp.constant(omega_rad_s)
+    n_angles = int(round(valve.max_deg / D_DEG)) + 1
+    system, t_pre = extended_run(plant, valve, crank, [theta0_deg] * members, effect,
+                                 np.array([omega_rad_s]), n_angles)
+    drive = Drive(crank, np.array([0.0, 1.0]), np.full((members, 2), theta0_deg))
+    x0 = integrate(system, drive, np.zeros(system.nstates), np.array([0.0]), (-t_pre, 0.0),
+                   method="LSODA", rtol=1e-7, atol=1e-9).x_end
+    return Machine(system, omega_rad_s, x0, "LSODA", 1e-7)
 
 
 @dataclass(frozen=True)
@@ -175,75 +131,72 @@ class Run:
     max_rate_deg_s: float
 
 
-def simulate(machine: Machine, loop: Loop, t_end_s: float) -> Run:
-    """Integrate ``machine`` under ``loop`` for ``t_end_s`` (see the module docstring)."""
-    w = loop.omega_rad_s
+def simulate(machine: Machine, loops: Sequence[Loop], t_end_s: float) -> list[Run]:
+    """Integrate ``machine`` under ``loops`` (one a member, the same speed) for ``t_end_s``
+    (see the module docstring)."""
+    w = machine.omega_rad_s
     period = 2.0 * math.pi / w
     h = period / 2.0
     m = SAMPLES_PER_INTERVAL
+    k_n = len(loops)
+    assert k_n == machine.members
     n = int(math.ceil(t_end_s / h - 1e-9))
     n += n % 2  # whole revolutions
-    dt = h / m
+    crank = SpeedRamp.constant(w)
+
+    def step(x: Arr, t0: float, th0: Arr, th1: Arr) -> tuple[Arr, Arr]:
+        res = integrate(machine.system, Drive(crank, np.array([t0, t0 + h]),
+                                              np.stack([th0, th1], axis=1)),
+                        x, t0 + np.arange(1, m + 1, dtype=float) * (h / m), (t0, t0 + h),
+                        method=machine.method, rtol=machine.rtol, atol=1e-10)
+        return res.x_end, res.outputs
+
     # one revolution at the first angle before t = 0 fills the gauge's window
-    theta = float(loop.theta_ff_deg[0])
+    theta = np.array([float(lp.theta_ff_deg[0]) for lp in loops])
     x = machine.x0
     samples: list[Arr] = []
     for k in (-2, -1):
-        t_eval = (k + np.arange(1, m + 1, dtype=float) / m) * h
-        sol = solve_ivp(lambda t, y: machine.rhs(t, y, theta), (k * h, (k + 1) * h), x,
-                        t_eval=t_eval, rtol=machine.rtol, atol=1e-10, method=machine.method)
-        x = sol.y[:, -1]
-        samples.append(machine.beam(sol.y, sol.t))
-    a = math.exp(-h / loop.detector_tau_s)
-    win = np.concatenate(samples)
-    raw = float(win.max() - win.min())
-    y_meas = raw
-    r0 = float(loop.target(np.array([0.0]))[0])
-    r_meas = r0
-    integ = 0.0
-    step = loop.rate_limit_deg_s * h
+        x, beam = step(x, k * h, theta, theta)
+        samples.append(beam)
+    a = math.exp(-h / loops[0].detector_tau_s)
+    win = np.concatenate(samples, axis=1)
+    y_meas = win.max(axis=1) - win.min(axis=1)
+    r_meas = np.array([float(lp.target(np.array([0.0]))[0]) for lp in loops])
+    integ = np.zeros(k_n)
     ts: Arr = np.arange(n + 1, dtype=float) * h
-    ff = np.interp(ts, loop.t_ff_s, loop.theta_ff_deg)
-    r_late = loop.target(np.maximum(ts - period / 2.0, 0.0))
-    r_now = loop.target(ts)
-    valve = np.empty(n + 1)
-    meas = np.empty(n + 1)
-    ref = np.empty(n + 1)
-    valve[0], meas[0], ref[0] = theta, y_meas, r_meas
+    ff = [np.interp(ts, lp.t_ff_s, lp.theta_ff_deg) for lp in loops]
+    r_late = [lp.target(np.maximum(ts - period / 2.0, 0.0)) for lp in loops]
+    r_now = [lp.target(ts) for lp in loops]
+    valve = np.empty((k_n, n + 1))
+    meas = np.empty((k_n, n + 1))
+    ref = np.empty((k_n, n + 1))
+    valve[:, 0], meas[:, 0], ref[:, 0] = theta, y_meas, r_meas
     beam_all: list[Arr] = []
     for k in range(n):
-        e = r_meas - y_meas
-        kp, ki = loop.gains.at(float(r_now[k])) if loop.gains is not None else (0.0, 0.0)
-        want = float(ff[k + 1]) + kp * e + integ
-        cmd = min(max(want, 0.0), loop.closed_deg)
-        cmd = min(max(cmd, theta - step), theta + step)
-        if ki > 0.0:
-            integ += h * ki * e + h * (cmd - want) * ki / max(kp, ki * h)
-        th0, th1 = theta, cmd
-        t0 = k * h
-        slope = (th1 - th0) / h
-        t_eval = t0 + np.arange(1, m + 1, dtype=float) * dt
-        sol = solve_ivp(lambda t, y, t0=t0, th0=th0, slope=slope:
-                        machine.rhs(t, y, th0 + slope * (t - t0)),
-                        (t0, t0 + h), x, t_eval=t_eval, rtol=machine.rtol, atol=1e-10,
-                        method=machine.method)
-        if not sol.success:
-            raise RuntimeError(f"closed-loop simulation failed: {sol.message}")
-        x = sol.y[:, -1]
-        beam = machine.beam(sol.y, sol.t)
+        cmd = np.empty(k_n)
+        for i, lp in enumerate(loops):
+            e = r_meas[i] - y_meas[i]
+            kp, ki = lp.gains.at(float(r_now[i][k])) if lp.gains is not None else (0.0, 0.0)
+            want = float(ff[i][k + 1]) + kp * e + integ[i]
+            c = min(max(want, 0.0), lp.closed_deg)
+            lim = lp.rate_limit_deg_s * h
+            cmd[i] = min(max(c, theta[i] - lim), theta[i] + lim)
+            if ki > 0.0:
+                integ[i] += h * ki * e + h * (cmd[i] - want) * ki / max(kp, ki * h)
+        x, beam = step(x, k * h, theta, cmd)
         beam_all.append(beam)
         samples = [samples[1], beam]
-        win = np.concatenate(samples)
-        raw = float(win.max() - win.min())
-        y_meas = a * y_meas + (1.0 - a) * raw
-        r_meas = a * r_meas + (1.0 - a) * float(r_late[k + 1])
-        theta = th1
-        valve[k + 1], meas[k + 1], ref[k + 1] = theta, y_meas, r_meas
-    xb = np.concatenate(beam_all).reshape(n // 2, 2 * m)
-    pp: Arr = np.asarray(xb.max(axis=1) - xb.min(axis=1), dtype=float)
+        win = np.concatenate(samples, axis=1)
+        y_meas = a * y_meas + (1.0 - a) * (win.max(axis=1) - win.min(axis=1))
+        r_meas = a * r_meas + (1.0 - a) * np.array([float(r[k + 1]) for r in r_late])
+        theta = cmd
+        valve[:, k + 1], meas[:, k + 1], ref[:, k + 1] = theta, y_meas, r_meas
+    xb = np.concatenate(beam_all, axis=1).reshape(k_n, n // 2, 2 * m)
+    pp: Arr = np.asarray(xb.max(axis=2) - xb.min(axis=2), dtype=float)
     mids: Arr = (np.arange(n // 2, dtype=float) + 0.5) * period
-    rate = float(np.max(np.abs(np.diff(valve))) / h) if n else 0.0
-    return Run(ts, valve, meas, ref, mids, pp, rate)
+    rate = (np.max(np.abs(np.diff(valve, axis=1)), axis=1) / h) if n else np.zeros(k_n)
+    return [Run(ts, valve[i], meas[i], ref[i], mids, pp[i], float(rate[i]))
+            for i in range(k_n)]
 
 
 def rms_rel(run: Run, target: Callable[[Arr], Arr], end_pp_in: float,

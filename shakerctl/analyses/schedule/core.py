@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.analyses.schedule.envelope import LpvEnvelope, predict, steady_map
-from shakerctl.analyses.schedule.extended import chosen_effect, simulate_extended
+from shakerctl.analyses.schedule.extended import chosen_effect, simulate_extended_batch
 from shakerctl.analyses.schedule.maxwell import maxwell_effect, planning_model
 from shakerctl.analyses.schedule.program import naive_program, scp_program
 from shakerctl.analyses.schedule.realisation import (
@@ -40,7 +40,7 @@ from shakerctl.analyses.schedule.realisation import (
     valved_machine,
 )
 from shakerctl.analyses.schedule.result import ProgramStats, ValveSchedule
-from shakerctl.analyses.schedule.simulate import Simulation, simulate_linear
+from shakerctl.analyses.schedule.simulate import Simulation, simulate_linear_batch
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.errors import InputError
 from shakerctl.model.assembly import body_polynomials
@@ -248,12 +248,11 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     if model == "extended":
         assert not isinstance(ext_mach, NetworkMachine)  # refused above
         ext_plant = ext_mach.plant(spring, added_weight_lb)
-        sim = simulate_extended(ext_plant, valve, omega, t, res.theta, ext_effect)
-        sim_naive = simulate_extended(ext_plant, valve, omega, t, naive, ext_effect)
+        sim, sim_naive = simulate_extended_batch(ext_plant, valve, omega, t, [res.theta, naive],
+                                                 ext_effect)
     else:
         real = env.real if fc is None else lpv_realisation(net, asm)
-        sim = simulate_linear(real, valve, omega, t, res.theta)
-        sim_naive = simulate_linear(real, valve, omega, t, naive)
+        sim, sim_naive = simulate_linear_batch(real, valve, omega, t, [res.theta, naive])
     sim_s = time.perf_counter() - t0
     tc = sim.cycle_mid_s
     target_c = np.clip(ramp_profile(tc, start, end, seconds, profile), lo, hi)

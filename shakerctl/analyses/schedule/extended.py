@@ -17,7 +17,9 @@ relative-velocity amplitude ``V`` across the valve dashpot in the network's stea
 that angle (:mod:`.realisation`).  The machine is settled at the first angle before ``t = 0``
 (pre-roll from rest over the time its slowest mode takes to decay by 1e-3, at most
 :data:`MAX_PREROLL_S`).  Those equations take the thesis's machines (a
-:class:`~shakerctl.model.params.Plant`).
+:class:`~shakerctl.model.params.Plant`).  The integration is the time-domain simulator's
+(:mod:`shakerctl.solvers.timedomain`, LSODA); a batch of programs is one system (a copy of the
+machine each, :func:`shakerctl.solvers.build.build_model`).
 
 References
 ----------
@@ -28,18 +30,30 @@ Theoretical Analysis, Eq. 14-15.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
+import control
 import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.analyses.schedule.envelope import LpvEnvelope, damping_and_slope
-from shakerctl.analyses.schedule.realisation import decay_s, lpv_realisation
+from shakerctl.analyses.schedule.realisation import Realisation, decay_s, lpv_realisation
 from shakerctl.analyses.schedule.simulate import SAMPLES_PER_CYCLE, Simulation
 from shakerctl.errors import InputError
 from shakerctl.model.assembly import assemble
 from shakerctl.model.params import Plant, ValveParams
 from shakerctl.model.scenario import Scenario
+from shakerctl.solvers.build import build_model
+from shakerctl.solvers.dynamics import Model
+from shakerctl.solvers.timedomain import (
+    Drive,
+    SpeedRamp,
+    ValveTable,
+    extended_system,
+    revolution_pp,
+    simulate,
+)
 
 MAX_PREROLL_S = 6.0
 
@@ -116,66 +130,86 @@ def _check_source(scenario: Scenario, sha256: str) -> None:
 def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
                       t_knots: NDArray[np.float64], theta: NDArray[np.float64],
                       effect: Any, rtol: float = 1e-7) -> Simulation:
-    """Play the piecewise-linear schedule into the extended equations of motion."""
-    import time
+    """Play the piecewise-linear schedule into the extended equations of motion.
 
-    from scipy.integrate import solve_ivp
+    Parameters
+    ----------
+    plant, valve, effect
+        the machine, its valve law and the effect of the catalogue (or None).
+    omega_rad_s
+        the crank speed, rad/s.
+    t_knots, theta
+        the schedule: valve angles (deg) at the knots (equally spaced, s).
+    rtol
+        LSODA's relative tolerance.
 
-    from shakerctl.solvers import dynamics
-    from shakerctl.solvers.build import build_model
+    Returns
+    -------
+    Simulation
+        per whole crank revolution the gauge's reading (``max - min``), and the beam trace,
+        after the pre-roll (module docstring).
 
-    c0 = float(damping_and_slope(theta[0], valve)[0])
+    References
+    ----------
+    Kramer (1967), Theoretical Analysis, Eq. 14-15 (the equations of motion extended).
+    """
+    return simulate_extended_batch(plant, valve, omega_rad_s, t_knots, [theta], effect,
+                                   rtol)[0]
+
+
+def coefficient_table(model: Model, real: Realisation, valve: ValveParams,
+                      speeds_rad_s: NDArray[np.float64], n_angles: int) -> ValveTable:
+    """The extended model's valve coefficient over ``n_angles`` angles from 0 to the valve's
+    largest (and, under ``orifice_quadratic``, over the crank speeds ``speeds_rad_s``: ``c2``
+    at the valve's steady relative velocity there; else one row)."""
+    grid = np.linspace(0.0, valve.max_deg, n_angles)
+    c_grid = damping_and_slope(grid, valve)[0]
+    if getattr(model.damper, "name", "") != "orifice_quadratic":
+        return ValveTable.of(grid, c_grid)
+    rows = []
+    for w in speeds_rad_s:
+        env = LpvEnvelope(real, float(w))
+        v_amp = np.abs(env.steady(c_grid) @ real.vrel_out + real.vrel_du * env.u_env[1])
+        rows.append(model.damper.c2_for(c_grid, v_amp))  # type: ignore[attr-defined]
+    return ValveTable(float(grid[1] - grid[0]), np.asarray(rows, dtype=float),
+                      np.asarray(speeds_rad_s, dtype=float))
+
+
+def extended_run(plant: Plant, valve: ValveParams, crank: SpeedRamp,
+                 theta0_deg: Sequence[float], effect: Any, speeds_rad_s: NDArray[np.float64],
+                 n_angles: int) -> tuple[control.NonlinearIOSystem, float]:
+    """The extended model of a copy of the machine per first angle ``theta0_deg`` as one
+    system (:func:`shakerctl.solvers.timedomain.extended_system`) and its pre-roll (s): the
+    time the slowest mode at the first angles takes to decay by 1e-3, at most
+    :data:`MAX_PREROLL_S`, in whole revolutions of the first speed (none from rest)."""
+    c0 = damping_and_slope(np.asarray(theta0_deg, dtype=float), valve)[0]
     net = plant.network
     real = lpv_realisation(net, assemble(net, plant.k))
-    model = build_model([plant], np.array([c0]), effect)
-    quadratic = getattr(model.damper, "name", "") == "orifice_quadratic"
-    grid = np.linspace(0.0, valve.max_deg, 9001)
-    c_grid = damping_and_slope(grid, valve)[0]
-    if quadratic:
-        env = LpvEnvelope(real, omega_rad_s)
-        q = env.steady(c_grid)
-        v_amp = np.abs(q @ real.vrel_out + real.vrel_du * env.u_env[1])
-        c_grid = np.asarray(model.damper.c2_for(c_grid, v_amp))  # type: ignore[attr-defined]
-    coeff_tab = c_grid.tolist()
-    d_deg = float(grid[1] - grid[0])
-    h = float(t_knots[1] - t_knots[0])
-    th_k = [float(v) for v in theta]
-    sl_k = (np.diff(theta) / h).tolist()
-    n_k = len(sl_k)
-    n_tab = len(coeff_tab) - 1
-    om = np.array([omega_rad_s])
-    coeff = model.coeff  # the batch's (1,) array, updated in place
+    model = build_model([plant] * len(c0), c0, effect)
+    table = coefficient_table(model, real, valve, speeds_rad_s, n_angles)
+    t_pre = 0.0
+    if crank.from_rad_s > 0:
+        period = 2.0 * math.pi / crank.from_rad_s
+        t_pre = max(min(decay_s(real, max(float(c), 1e-3), 1e-3), MAX_PREROLL_S) for c in c0)
+        t_pre = math.ceil(t_pre / period) * period
+    return extended_system(model, table), t_pre
 
-    def rhs(t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        if t <= 0.0:
-            th = th_k[0]
-        else:
-            k = min(int(t / h), n_k - 1)
-            th = th_k[k] + sl_k[k] * (t - k * h)
-        pos = min(max(th / d_deg, 0.0), n_tab - 1e-9)
-        i = int(pos)
-        coeff[0] = coeff_tab[i] + (coeff_tab[i + 1] - coeff_tab[i]) * (pos - i)
-        dx, _ = dynamics.rhs(model, np.array([t]), x[:, None], om)
-        return np.asarray(dx[:, 0])
 
-    t_pre = min(decay_s(real, max(c0, 1e-3), 1e-3), MAX_PREROLL_S)
+def simulate_extended_batch(plant: Plant, valve: ValveParams, omega_rad_s: float,
+                            t_knots: NDArray[np.float64],
+                            thetas: Sequence[NDArray[np.float64]], effect: Any,
+                            rtol: float = 1e-7) -> list[Simulation]:
+    """:func:`simulate_extended` of several schedules on the same knots, integrated together
+    as one system (its ``seconds`` the batch's)."""
+    m = len(thetas)
+    crank = SpeedRamp.constant(omega_rad_s)
+    system, t_pre = extended_run(plant, valve, crank, [float(th[0]) for th in thetas], effect,
+                                 np.array([omega_rad_s]), 9001)
     period = 2.0 * math.pi / omega_rad_s
-    t_pre = math.ceil(t_pre / period) * period
     n_cyc = int(np.floor(float(t_knots[-1]) / period + 1e-9))
     t_eval = np.linspace(0.0, n_cyc * period, n_cyc * SAMPLES_PER_CYCLE + 1)
-    t0 = time.perf_counter()
-    x0 = np.zeros(model.n_states)
-    pre = solve_ivp(rhs, (-t_pre, 0.0), x0, rtol=rtol, atol=1e-9, method="LSODA")
-    if not pre.success:
-        raise RuntimeError(f"extended pre-roll failed: {pre.message}")
-    sol = solve_ivp(rhs, (0.0, float(t_eval[-1])), pre.y[:, -1], t_eval=t_eval, rtol=rtol,
-                    atol=1e-9, method="LSODA")
-    if not sol.success:
-        raise RuntimeError(f"extended simulation failed: {sol.message}")
-    xb = sol.y[model.beam_x]
-    cyc = xb[: n_cyc * SAMPLES_PER_CYCLE].reshape(n_cyc, SAMPLES_PER_CYCLE)
-    ends = xb[SAMPLES_PER_CYCLE::SAMPLES_PER_CYCLE][:n_cyc, None]
-    full = np.concatenate([cyc, ends], axis=1)
-    pp = full.max(axis=1) - full.min(axis=1)
+    res = simulate(system, Drive(crank, t_knots, np.stack(thetas)), np.zeros(system.nstates),
+                   t_eval, method="LSODA", rtol=rtol, atol=1e-9, pre_roll_s=t_pre)
     mids: NDArray[np.float64] = (np.arange(n_cyc, dtype=float) + 0.5) * period
-    return Simulation(mids, pp, sol.t, xb, time.perf_counter() - t0)
+    return [Simulation(mids, revolution_pp(res.outputs[i], SAMPLES_PER_CYCLE), res.t_s,
+                       res.outputs[i], res.seconds) for i in range(m)]

@@ -67,7 +67,12 @@ from shakerctl.analyses.schedule.realisation import (
     valved_machine,
 )
 from shakerctl.analyses.schedule.runup_plan import plan_program
-from shakerctl.analyses.schedule.simulate import SpeedRamp, SweepSimulation, simulate_sweep
+from shakerctl.analyses.schedule.simulate import (
+    SpeedRamp,
+    SweepSimulation,
+    simulate_sweep,
+    simulate_sweep_batch,
+)
 from shakerctl.errors import InputError
 from shakerctl.model.params import ValveParams
 from shakerctl.model.scenario import Scenario, load_scenario
@@ -333,9 +338,8 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
                         max_rate_deg_s, op, fixed, solver=solver)
     solve_s = time.perf_counter() - t0
     unc = np.full(n + 1, op)
-    ctrl = simulate_sweep(real, valve, crank, t, plan.theta)
-    free = simulate_sweep(real, valve, crank, t, unc)
-    linear = Verification("linear", ctrl.pp_in, free.pp_in, ctrl.seconds + free.seconds)
+    ctrl, free = simulate_sweep_batch(real, valve, crank, t, [plan.theta, unc])
+    linear = Verification("linear", ctrl.pp_in, free.pp_in, ctrl.seconds)
     notes = [f"planned on the swept envelope ({n + 1} knots {h:.3f} s apart, {substeps} steps "
              "each; the planner bounds 2|X|, at least the gauge's reading)",
              "verified: max - min of the beam displacement over each crank revolution",

@@ -9,7 +9,9 @@ are driven by the crank of a speed ramp (:class:`.simulate.SpeedRamp`): at phase
 valve coefficient follows the program at every evaluation; under ``orifice_quadratic`` the
 viscous ``C`` is converted with the describing-function inverse at the valve's steady relative
 velocity at that angle and speed (a table over speeds, interpolated).  From a standing start
-the machine is at rest; else it is settled at the first speed and angle before ``t = 0``.
+the machine is at rest; else it is settled at the first speed and angle before ``t = 0``.  The
+programmed and the held valve are integrated together as one system by the time-domain
+simulator (:mod:`shakerctl.solvers.timedomain`, LSODA).
 
 References
 ----------
@@ -21,23 +23,20 @@ Theoretical Analysis, Eq. 14-15.
 
 from __future__ import annotations
 
-import math
-import time
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analyses.schedule.envelope import LpvEnvelope, damping_and_slope
-from shakerctl.analyses.schedule.extended import MAX_PREROLL_S, chosen_effect
-from shakerctl.analyses.schedule.realisation import decay_s, lpv_realisation
+from shakerctl.analyses.schedule.extended import chosen_effect, extended_run
 from shakerctl.analyses.schedule.simulate import SpeedRamp, gauge, revolution_times
 from shakerctl.errors import InputError
-from shakerctl.model.assembly import assemble
 from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.params import Plant, ValveParams
 from shakerctl.model.scenario import Scenario
+from shakerctl.solvers.timedomain import Drive, simulate
 
 FArray = NDArray[np.float64]
 N_SPEEDS = 25  #: speeds of the quadratic damper's coefficient table
@@ -57,12 +56,12 @@ def verify_extended(sc: Scenario, machine: str, spring_lb_in: float, added_weigh
     plant = replace(mach, beam_damping_ratio=zeta).plant(spring_lb_in, added_weight_lb)
     valve = mach.valve
     assert valve is not None
-    ctrl = simulate_extended_sweep(plant, valve, crank, t_knots, theta, effect)
-    free = simulate_extended_sweep(plant, valve, crank, t_knots, uncontrolled, effect)
+    (ctrl, free), seconds = simulate_extended_sweep_batch(plant, valve, crank, t_knots,
+                                                          [theta, uncontrolled], effect)
     effs = () if effect is None else (effect if isinstance(effect, tuple | list) else (effect,))
     detail = {"effect": name, "params": {e.name: e.params() for e in effs},
               "beam_damping_ratio": zeta}
-    return ctrl[0], free[0], ctrl[1] + free[1], detail
+    return ctrl, free, seconds, detail
 
 
 def simulate_extended_sweep(plant: Plant, valve: ValveParams, crank: SpeedRamp,
@@ -70,70 +69,23 @@ def simulate_extended_sweep(plant: Plant, valve: ValveParams, crank: SpeedRamp,
                             rtol: float = 1e-7) -> tuple[FArray, float]:
     """The gauge's stroke per revolution (and the integration time, s) of the program
     ``theta`` at the knots ``t_knots`` in the extended model (module docstring)."""
-    from scipy.integrate import solve_ivp
+    pp, seconds = simulate_extended_sweep_batch(plant, valve, crank, t_knots, [theta], effect,
+                                                rtol)
+    return pp[0], seconds
 
-    from shakerctl.solvers import dynamics
-    from shakerctl.solvers.build import build_model
 
-    c0 = float(damping_and_slope(theta[0], valve)[0])
-    net = plant.network
-    real = lpv_realisation(net, assemble(net, plant.k))
-    model = build_model([plant], np.array([c0]), effect)
-    grid = np.linspace(0.0, valve.max_deg, 1801)
-    c_grid = damping_and_slope(grid, valve)[0]
+def simulate_extended_sweep_batch(plant: Plant, valve: ValveParams, crank: SpeedRamp,
+                                  t_knots: FArray, thetas: Sequence[FArray], effect: Any,
+                                  rtol: float = 1e-7) -> tuple[list[FArray], float]:
+    """:func:`simulate_extended_sweep` of several programs on the same knots, integrated
+    together as one system."""
     w_lo, w_hi = sorted((crank.from_rad_s, crank.to_rad_s))
     speeds = np.linspace(max(w_lo, 1e-3), w_hi, N_SPEEDS)
-    if getattr(model.damper, "name", "") == "orifice_quadratic":
-        rows = []
-        for w in speeds:
-            env = LpvEnvelope(real, float(w))
-            v_amp = np.abs(env.steady(c_grid) @ real.vrel_out + real.vrel_du * env.u_env[1])
-            rows.append(model.damper.c2_for(c_grid, v_amp))  # type: ignore[attr-defined]
-        table = np.asarray(rows, dtype=float)
-    else:
-        table = np.tile(c_grid, (N_SPEEDS, 1))
-    d_deg = float(grid[1] - grid[0])
-    h = float(t_knots[1] - t_knots[0])
-    th_k = [float(v) for v in theta]
-    sl_k = (np.diff(theta) / h).tolist()
-    n_k, n_tab = len(sl_k), table.shape[1] - 1
-    dw = float(speeds[1] - speeds[0]) if N_SPEEDS > 1 and speeds[-1] > speeds[0] else 1.0
-    coeff = model.coeff
-    kin, r = model.kin, model.r
-
-    def rhs(t: float, x: FArray) -> FArray:
-        if t <= 0.0:
-            th, w, phi, acc = th_k[0], crank.from_rad_s, crank.from_rad_s * t, 0.0
-        else:
-            k = min(int(t / h), n_k - 1)
-            th = th_k[k] + sl_k[k] * (t - k * h)
-            w, phi, acc = float(crank.speed(t)), float(crank.phase(t)), crank.accel(t)
-        pos = min(max(th / d_deg, 0.0), n_tab - 1e-9)
-        i = int(pos)
-        sp = min(max((w - float(speeds[0])) / dw, 0.0), N_SPEEDS - 1 - 1e-9)
-        j = int(sp) if N_SPEEDS > 1 else 0
-        row = table[j] + (table[min(j + 1, N_SPEEDS - 1)] - table[j]) * (sp - j)
-        coeff[0] = row[i] + (row[i + 1] - row[i]) * (pos - i)
-        u, du, d2u = kin.crank(np.array([phi]), r)
-        we = max(w, 1e-9)
-        cv = (u, du, d2u + du * acc / (we * we))
-        dx, _ = dynamics.rhs(model, np.array([t]), x[:, None], np.array([we]), cv=cv)
-        return np.asarray(dx[:, 0])
-
+    system, t_pre = extended_run(plant, valve, crank, [float(th[0]) for th in thetas], effect,
+                                 speeds, 1801)
     t_eval = revolution_times(crank)
-    t0 = time.perf_counter()
-    x0 = np.zeros(model.n_states)
-    if crank.from_rad_s > 0:
-        period = 2.0 * math.pi / crank.from_rad_s
-        t_pre = min(decay_s(real, max(c0, 1e-3), 1e-3), MAX_PREROLL_S)
-        t_pre = math.ceil(t_pre / period) * period
-        pre = solve_ivp(rhs, (-t_pre, 0.0), x0, rtol=rtol, atol=1e-9, method="LSODA")
-        if not pre.success:
-            raise RuntimeError(f"extended pre-roll failed: {pre.message}")
-        x0 = pre.y[:, -1]
-    sol = solve_ivp(rhs, (0.0, float(t_eval[-1])), x0, t_eval=t_eval, rtol=rtol, atol=1e-9,
-                    method="LSODA", max_step=0.05)
-    if not sol.success:
-        raise RuntimeError(f"extended simulation failed: {sol.message}")
-    sim = gauge(crank, sol.t, sol.y[model.beam_x], time.perf_counter() - t0)
-    return sim.pp_in, sim.seconds
+    res = simulate(system, Drive(crank, t_knots, np.stack(thetas)), np.zeros(system.nstates),
+                   t_eval, (0.0, float(t_eval[-1])), method="LSODA", rtol=rtol, atol=1e-9,
+                   max_step_s=0.05, pre_roll_s=t_pre)
+    return ([gauge(crank, res.t_s, res.outputs[i], res.seconds).pp_in
+             for i in range(len(thetas))], res.seconds)

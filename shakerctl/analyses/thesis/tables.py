@@ -2,7 +2,8 @@
 
 Part of :mod:`shakerctl.analyses.thesis.compare` (which re-exports everything): Table 4 against the
 constant machine's closed form, Kramer (1967) Eq. 3/8 and 4/9; Table 7 against a python-control
-``forced_response`` simulation of :func:`shakerctl.model.linear.statespace` run to steady state.
+``forced_response`` simulation (:func:`shakerctl.solvers.timedomain.linear_response`) of
+:func:`shakerctl.model.linear.statespace` run to steady state.
 """
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -27,6 +27,7 @@ from shakerctl.model.linear import (
 from shakerctl.model.params import Plant
 from shakerctl.model.scenario import Scenario
 from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.solvers.timedomain import linear_response
 
 PRINTED_HALF_WIDTH_IN = 0.005  #: strokes are printed to 2 decimals
 THESIS_TOLERANCE_IN = 0.001  #: the thesis's trial-and-error stopping rule
@@ -204,7 +205,8 @@ class Table7Check:
 def simulate_steady_state(plant: Plant, freq_cpm: float, damping: float,
                           samples_per_cycle: int = 400,
                           decay: float = 1e-8) -> tuple[float, float, float, float]:
-    """Simulate ``u = R sin(wt)`` from rest with ``control.forced_response`` to steady state.
+    """Simulate ``u = R sin(wt)`` from rest to steady state
+    (:func:`shakerctl.solvers.timedomain.linear_response`, ``control.forced_response``).
 
     The run lasts until the slowest mode has decayed by ``decay`` (from the eigenvalues of
     :func:`statespace`), rounded up to whole cycles, plus two cycles.  Returns
@@ -219,9 +221,9 @@ def simulate_steady_state(plant: Plant, freq_cpm: float, damping: float,
     t = np.linspace(0.0, n_cyc * period, n_cyc * samples_per_cycle + 1)
     r = plant.crank_throw_in
     u = r * np.sin(om * t)
-    resp = control.forced_response(sys, t, u, return_states=True)
-    x_beam = np.asarray(resp.outputs)[0]
-    acc = beam_acceleration(plant, np.asarray(resp.states), u, r * om * np.cos(om * t),
+    resp = linear_response(sys, t, u)
+    x_beam = resp.x_beam_in
+    acc = beam_acceleration(plant, resp.states, u, r * om * np.cos(om * t),
                             -r * om**2 * np.sin(om * t), damping)
     last = slice(-samples_per_cycle - 1, None)
     prev = slice(-2 * samples_per_cycle - 1, -samples_per_cycle)

@@ -1,0 +1,496 @@
+"""The machine in the time domain: one python-control simulator for every check that needs one.
+
+The machine is a python-control ``NonlinearIOSystem`` of equations derived from its network,
+either
+
+* :func:`lpv_system` -- the network's LPV realisation ``x' = (A0 + p A1) x + (B0 + p B1)
+  [u, u']`` (:mod:`shakerctl.analyses.schedule.realisation`; ``p`` the valve coefficient or its
+  inverse), or
+* :func:`extended_system` -- the extended equations of motion
+  (:func:`shakerctl.solvers.dynamics.rhs`, a batch of one), optionally with the measurement
+  low-pass as two more states.
+
+Neither has a state that contains the valve coefficient, so a coefficient that moves with the
+valve is exact.  The drive (:class:`Drive`) is the crank's speed program (:class:`SpeedRamp`:
+``phi(t) = integral of w dt``, ``u = u(phi)``, ``u' = w du/dphi``, ``u'' = w^2 d2u/dphi2 + w'
+du/dphi``) and the valve program, piecewise linear through its knots and held outside them.
+The valve angle (deg) is the system's one input: python-control interpolates an input
+linearly between its time points, which is the piecewise-linear program exactly.  The crank is
+the system's parameter ``crank``.  A :class:`ValveTable` turns the angle (and, for a law that
+depends on it, the crank speed) into the coefficient the equations take.
+
+:func:`simulate` integrates one system under one drive with ``control.input_output_response``
+(adaptive ``solve_ivp``; method, tolerances and the largest step as arguments), optionally after
+a pre-roll at the drive's first valve angle and speed, and returns one :class:`Response`: the
+times, the states, the outputs and the beam's displacement.  :func:`revolution_pp` reads the
+stroke gauge (``max - min`` over each revolution).
+
+References
+----------
+Kramer, J. R. (1967). A hydraulic damping approach to variable stroke tree shaker design.
+Theoretical Analysis, Eq. 14-15; Test Apparatus (the stroke gauge).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+from shakerctl.model.scenario import MeasurementModel
+from shakerctl.solvers.dynamics import Model, rhs
+
+FArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SpeedRamp:
+    """A crank whose speed changes linearly: ``w(t) = w0 + alpha t`` for ``0 <= t <= ramp_s``,
+    then held at ``w1`` for ``hold_s``.
+
+    The crank phase is ``phi(t) = integral of w dt`` (``phi(0) = 0``), so ``u = R sin(phi)`` and
+    ``u' = R w cos(phi)``.  ``w0 < w1`` is an engine run-up, ``w0 > w1`` a coast-down and
+    ``w0 = w1`` a constant speed (:meth:`constant`).  Speeds are rad/s and zero or positive.
+    Before ``t = 0`` the crank turns at ``w0``.
+
+    References
+    ----------
+    Affeldt, H. A., Brown, G. K. & Gerrish, J. B. (1989). J. agric. Engng Res. 44 (start-up
+    and shut-down displacements of a trunk shaker on cherry trees, 2-5 times the steady ones).
+    """
+
+    from_rad_s: float
+    to_rad_s: float
+    ramp_s: float
+    hold_s: float = 0.0
+
+    @classmethod
+    def constant(cls, omega_rad_s: float, seconds: float = 0.0) -> SpeedRamp:
+        """A crank at the constant speed ``omega_rad_s`` (``phi = w t``)."""
+        return cls(float(omega_rad_s), float(omega_rad_s), 0.0, float(seconds))
+
+    @property
+    def total_s(self) -> float:
+        return self.ramp_s + self.hold_s
+
+    @property
+    def alpha_rad_s2(self) -> float:
+        return (self.to_rad_s - self.from_rad_s) / self.ramp_s if self.ramp_s > 0 else 0.0
+
+    def speed(self, t: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        """``w(t)``, rad/s."""
+        tc = np.clip(np.asarray(t, dtype=float), 0.0, self.ramp_s)
+        return np.asarray(self.from_rad_s + self.alpha_rad_s2 * tc)
+
+    def accel(self, t: float) -> float:
+        """``w'(t)``, rad/s^2."""
+        return self.alpha_rad_s2 if 0.0 <= t < self.ramp_s else 0.0
+
+    def phase(self, t: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        """``phi(t)``, rad."""
+        tt = np.asarray(t, dtype=float)
+        tc = np.clip(tt, 0.0, self.ramp_s)
+        ramp = self.from_rad_s * tc + 0.5 * self.alpha_rad_s2 * tc**2
+        return np.asarray(ramp + self.to_rad_s * np.maximum(tt - self.ramp_s, 0.0))
+
+    def at(self, t: float) -> tuple[float, float, float]:
+        """``(phi, w, w')`` at one time ``t`` (s), in scalar arithmetic (the integrators'
+        right-hand sides); before ``t = 0`` the crank turns at ``w0``."""
+        w0, t_r = self.from_rad_s, self.ramp_s
+        if t <= 0.0:
+            return w0 * t, w0, 0.0
+        a = self.alpha_rad_s2
+        if t < t_r:
+            return w0 * t + 0.5 * a * t * t, w0 + a * t, a
+        return w0 * t_r + 0.5 * a * t_r * t_r + self.to_rad_s * (t - t_r), self.to_rad_s, 0.0
+
+    def time_at_phase(self, phi: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The inverse of :meth:`phase` (phases the crank reaches; ``w > 0`` there)."""
+        p = np.asarray(phi, dtype=float)
+        p_ramp = float(self.phase(self.ramp_s))
+        w0, a = self.from_rad_s, self.alpha_rad_s2
+        if abs(a) * self.ramp_s <= 1e-12 * max(w0, 1e-300):
+            t_ramp = p / max(w0, 1e-300)
+        else:
+            pr = np.minimum(p, p_ramp)
+            den = w0 + np.sqrt(np.maximum(w0 * w0 + 2.0 * a * pr, 0.0))
+            t_ramp = np.divide(2.0 * pr, den, out=np.zeros_like(pr), where=den > 0)  # stable
+        t_hold = (p - p_ramp) / max(self.to_rad_s, 1e-300)
+        return np.asarray(np.where(p <= p_ramp, t_ramp, self.ramp_s + t_hold))
+
+    def revolutions(self) -> int:
+        """Whole crank revolutions completed in :attr:`total_s`."""
+        return int(np.floor(float(self.phase(self.total_s)) / (2.0 * np.pi) + 1e-9))
+
+
+@dataclass(frozen=True, eq=False)
+class ValveTable:
+    """The valve's coefficient tabulated over the angle (every ``step_deg`` from 0 deg), and,
+    for a law that depends on it, over crank speeds (rows at ``speeds_rad_s``); interpolated
+    linearly in both, held outside the table."""
+
+    step_deg: float
+    values: FArray  #: (n_speeds, n_angles)
+    speeds_rad_s: FArray = field(default_factory=lambda: np.zeros(1))
+
+    @classmethod
+    def of(cls, angles_deg: FArray, values: FArray) -> ValveTable:
+        """A speed-independent table on the equally spaced grid ``angles_deg`` from 0."""
+        return cls(float(angles_deg[1] - angles_deg[0]), np.atleast_2d(np.asarray(values, float)))
+
+    def lookup(self) -> Any:
+        """``coefficient(theta_deg, w_rad_s)`` in scalar arithmetic."""
+        rows = [r.tolist() for r in self.values]
+        d_deg, top = self.step_deg, len(rows[0]) - 1 - 1e-9
+        if len(rows) == 1:
+            tab = rows[0]
+
+            def one(theta_deg: float, w_rad_s: float) -> float:
+                pos = min(max(theta_deg / d_deg, 0.0), top)
+                i = int(pos)
+                return float(tab[i] + (tab[i + 1] - tab[i]) * (pos - i))
+            return one
+        w_lo, n_w = float(self.speeds_rad_s[0]), len(rows)
+        dw = float(self.speeds_rad_s[1] - w_lo) if self.speeds_rad_s[-1] > w_lo else 1.0
+
+        def two(theta_deg: float, w_rad_s: float) -> float:
+            pos = min(max(theta_deg / d_deg, 0.0), top)
+            i = int(pos)
+            sp = min(max((w_rad_s - w_lo) / dw, 0.0), n_w - 1 - 1e-9)
+            j = int(sp)
+            lo, hi = rows[j], rows[min(j + 1, n_w - 1)]
+            a = lo[i] + (hi[i] - lo[i]) * (sp - j)
+            b = lo[i + 1] + (hi[i + 1] - lo[i + 1]) * (sp - j)
+            return float(a + (b - a) * (pos - i))
+        return two
+
+
+@dataclass(frozen=True, eq=False)
+class Drive:
+    """The machine's time-varying drive: the crank's speed program and the valve program (the
+    angle ``valve_deg`` at the times ``t_knots_s``, piecewise linear, held outside them; a row
+    per member of a batch; None: a system without a valve input)."""
+
+    crank: SpeedRamp | tuple[SpeedRamp, ...]  #: one for all, or one a member (extended)
+    t_knots_s: FArray | None = None
+    valve_deg: FArray | None = None  #: (n_knots,) or (members, n_knots)
+
+    def valve_at(self, t_s: FArray) -> FArray:
+        """The valve angles (deg) at the times ``t_s``, ``(members, n_t)``."""
+        assert self.t_knots_s is not None and self.valve_deg is not None
+        knots = self.t_knots_s
+        return np.array([np.interp(t_s, knots, row) for row in np.atleast_2d(self.valve_deg)])
+
+
+@dataclass(frozen=True, eq=False)
+class Response:
+    """One integration: the evaluation times (s), the states ``(n_states, n_t)``, the outputs
+    ``(n_outputs, n_t)`` (the beam's displacement of each member first, in), the state at the
+    end of the span and the wall time of the integration (s)."""
+
+    t_s: FArray
+    states: FArray
+    outputs: FArray
+    x_end: FArray
+    seconds: float
+
+    @property
+    def x_beam_in(self) -> FArray:
+        """The (first) member's beam displacement, in."""
+        return np.asarray(self.outputs[0])
+
+
+@dataclass(frozen=True, eq=False)
+class LpvEquations:
+    """The network's LPV realisation as :func:`lpv_system` takes it:
+    ``x' = (a0 + p a1) x + (b0 + p b1) [u, u']`` and the beam ``out . x + feed u``, with
+    ``u = R sin(phi)``, ``R = crank_throw_in`` (in); from
+    :class:`shakerctl.analyses.schedule.realisation.Realisation`."""
+
+    a0: FArray
+    a1: FArray
+    b0: FArray  #: (n, 2): columns u and u'
+    b1: FArray
+    out: FArray
+    feed: float
+    crank_throw_in: float
+
+
+def _valve_inputs(table: ValveTable | None, members: int) -> list[str]:
+    if table is None:
+        return []
+    return ["valve_deg"] if members == 1 else [f"valve_deg[{i}]" for i in range(members)]
+
+
+def lpv_system(real: LpvEquations, table: ValveTable | None, members: int = 1,
+               name: str = "shaker-lpv") -> control.NonlinearIOSystem:
+    """The network's LPV realisation as a python-control system.
+
+    Parameters
+    ----------
+    real
+        the realisation's equations.
+    table
+        ``p`` over the valve angle (the system's inputs ``valve_deg``); None: ``p = 0`` and no
+        input (a machine without a valve).
+    members
+        copies of the machine integrated together, each with its own valve input (states
+        ``x[i::members]`` the member ``i``'s).
+    name
+        the system's name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        inputs ``valve_deg`` (one a member; none without a table), outputs ``x_beam`` (one a
+        member), parameter ``crank`` (a :class:`SpeedRamp`).
+
+    References
+    ----------
+    Kramer (1967), Theoretical Analysis, Eq. 14-15.
+    """
+    r, ns, m = real.crank_throw_in, real.a0.shape[0], members
+    # x' = G0 z + p G1 z with z = [x, u, u']: one matrix product per evaluation
+    g = np.block([[real.a0, real.b0], [real.a1, real.b1]])
+    z = np.zeros((ns + 2, m))
+    coeff = None if table is None else table.lookup()
+    p = np.zeros(m)
+    out, feed = real.out, real.feed * r
+
+    def updfcn(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
+        phi, w, _ = params["crank"].at(t)
+        if coeff is not None:
+            for i in range(m):
+                p[i] = coeff(float(u[i]), w)
+        z[:ns] = x.reshape(ns, m)
+        z[ns] = r * math.sin(phi)
+        z[ns + 1] = r * w * math.cos(phi)
+        v = g @ z
+        return np.asarray(v[:ns] + p * v[ns:]).reshape(-1)
+
+    def outfcn(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
+        return np.asarray(out @ x.reshape(ns, m) + feed * math.sin(params["crank"].at(t)[0]))
+
+    return control.nlsys(updfcn, outfcn, inputs=_valve_inputs(table, m),
+                         outputs=["x_beam"] if m == 1 else [f"x_beam[{i}]" for i in range(m)],
+                         states=ns * m, params={"crank": SpeedRamp.constant(0)}, name=name)
+
+
+def extended_system(model: Model, table: ValveTable | None,
+                    measurement: MeasurementModel | None = None,
+                    crank: SpeedRamp | tuple[SpeedRamp, ...] | None = None,
+                    name: str = "shaker-nonlinear") -> control.NonlinearIOSystem:
+    """The extended equations of motion (:func:`shakerctl.solvers.dynamics.rhs`) as a
+    python-control system.
+
+    Parameters
+    ----------
+    model
+        a batch (:func:`shakerctl.solvers.build.build_model`), its points integrated together
+        (states ``x[i::batch]`` the point ``i``'s); with a ``table`` each point's valve
+        coefficient is set from its input at every evaluation.
+    table
+        the coefficient over the valve angle (and crank speed), the inputs ``valve_deg``;
+        None: the model's coefficients and no input.
+    measurement
+        with it, the accelerometer's low-pass integrated as two more states a point
+        (``a_filt, a_filt_dot``; states ``x[i::batch]`` still the point ``i``'s) and the
+        outputs ``["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"]`` (each one a point);
+        without, the outputs ``x_beam`` (one a point).
+    crank
+        the default of the parameter ``crank``: a :class:`SpeedRamp`, or one a point (a
+        tuple; the points at their own speeds), default :meth:`SpeedRamp.constant` at 0.
+    name
+        the system's name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        states named as in :mod:`shakerctl.solvers.dynamics` (a batch of one), parameter
+        ``crank`` (``w`` at least 1e-9 rad/s in the equations).
+
+    References
+    ----------
+    Kramer (1967), Theoretical Analysis, Eq. 14-15.
+    """
+    n, bv, bx = model.n_states, model.beam_v, model.beam_x
+    m = int(model.coeff.shape[0])
+    coeff = model.coeff  # the batch's (m,) array, set in place from the inputs
+    lookup = None if table is None else table.lookup()
+    kin, r = model.kin, model.r
+
+    def mech(t: float, x: FArray, u: FArray, params: dict[str, Any]
+             ) -> tuple[FArray, FArray, FArray]:
+        crank = params["crank"]
+        if isinstance(crank, SpeedRamp):
+            phi, w, acc = crank.at(t)
+            if lookup is not None:
+                for i in range(m):
+                    coeff[i] = lookup(float(u[i]), w)
+            uu, du, d2u = kin.crank(np.array([phi]), r)
+            we = np.array([max(w, 1e-9)])
+            if acc != 0.0:
+                d2u = d2u + du * acc / (we * we)
+            t_b = np.array([t])
+        else:  # a crank a member
+            at = np.array([c.at(t) for c in crank])
+            if lookup is not None:
+                for i in range(m):
+                    coeff[i] = lookup(float(u[i]), float(at[i, 1]))
+            uu, du, d2u = kin.crank(at[:, 0], r)
+            we = np.maximum(at[:, 1], 1e-9)
+            d2u = d2u + du * at[:, 2] / (we * we)
+            t_b = np.full(m, t)
+        dx, vr = rhs(model, t_b, x[:n * m].reshape(n, m), we, cv=(uu, du, d2u))
+        return dx, vr, np.asarray(uu, dtype=float)
+
+    def labels(names: list[str]) -> list[str]:
+        return names if m == 1 else [f"{s}[{i}]" for s in names for i in range(m)]
+
+    inputs = _valve_inputs(table, m)
+    params = {"crank": SpeedRamp.constant(0) if crank is None else crank}
+    if measurement is None:
+        def updfcn(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
+            return mech(t, x, u, params)[0].reshape(-1)
+
+        def outfcn(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
+            return np.asarray(x.reshape(n, m)[bx])
+
+        return control.nlsys(updfcn, outfcn, inputs=inputs, outputs=labels(["x_beam"]),
+                             states=model.state_names if m == 1 else n * m, params=params,
+                             name=name)
+    wf = 2.0 * math.pi * measurement.accel_lowpass_hz
+    zf = measurement.accel_lowpass_damping_ratio
+
+    def updfcn_f(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
+        dx = mech(t, x, u, params)[0]
+        xs = x.reshape(n + 2, m)
+        af, afd = xs[n], xs[n + 1]
+        return np.concatenate([dx, afd[None], (wf**2 * (dx[bv] - af) - 2.0 * zf * wf * afd)[None]
+                               ]).reshape(-1)
+
+    def outfcn_f(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
+        dx, vr, uu = mech(t, x, u, params)
+        xs = x.reshape(n + 2, m)
+        return np.concatenate([xs[bx], dx[bv], xs[n], np.broadcast_to(uu, (m,)), vr])
+
+    return control.nlsys(updfcn_f, outfcn_f, inputs=inputs,
+                         outputs=labels(["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"]),
+                         states=(model.state_names + ["a_filt", "a_filt_dot"] if m == 1
+                                 else (n + 2) * m), params=params, name=name)
+
+
+def simulate(system: control.NonlinearIOSystem, drive: Drive, x0: FArray,
+             t_eval_s: FArray | None, t_span_s: tuple[float, float] | None = None, *,
+             method: str = "RK45", rtol: float = 1e-8, atol: float = 1e-10,
+             max_step_s: float = math.inf, pre_roll_s: float = 0.0) -> Response:
+    """Integrate ``system`` under ``drive`` with ``control.input_output_response``.
+
+    Parameters
+    ----------
+    system
+        from :func:`lpv_system` or :func:`extended_system`.
+    drive
+        the crank (the system's parameter ``crank``) and the valve program (its inputs).
+    x0
+        the state at the start of the pre-roll, or of the span without one.
+    t_eval_s
+        the times the response is read at (None: the integrator's own steps).
+    t_span_s
+        the span integrated (default: the first to the last of ``t_eval_s``).
+    method, rtol, atol, max_step_s
+        ``solve_ivp``'s method, tolerances and largest step (s).
+    pre_roll_s
+        integrate this long before the span with the valve held at its first angle and the
+        crank at its first speed (the machine settled there), from ``x0``, in the
+        integrator's own steps (no largest step).
+
+    Returns
+    -------
+    Response
+
+    References
+    ----------
+    Kramer (1967), Theoretical Analysis, Eq. 14-15.
+    """
+    if t_span_s is None:
+        assert t_eval_s is not None
+        t_span_s = (float(t_eval_s[0]), float(t_eval_s[-1]))
+    t0 = time.perf_counter()
+    x = np.asarray(x0, dtype=float)
+    if pre_roll_s > 0.0:
+        start = t_span_s[0]
+        x = _integrate(system, drive, x, np.array([start]), (start - pre_roll_s, start), method,
+                       rtol, atol, math.inf, hold=True).x_end
+    res = _integrate(system, drive, x, t_eval_s, t_span_s, method, rtol, atol, max_step_s)
+    return Response(res.t_s, res.states, res.outputs, res.x_end, time.perf_counter() - t0)
+
+
+def _integrate(system: control.NonlinearIOSystem, drive: Drive, x0: FArray,
+               t_eval: FArray | None, span: tuple[float, float], method: str, rtol: float,
+               atol: float, max_step: float, hold: bool = False) -> Response:
+    a, b = span
+    if system.ninputs == 0:
+        timepts, u = np.array([a, b]), np.zeros((0, 2))
+    elif hold:
+        timepts = np.array([a, b])
+        u = np.repeat(np.atleast_2d(np.asarray(drive.valve_deg, float))[:, :1], 2, axis=1)
+    else:
+        knots = drive.t_knots_s
+        assert knots is not None
+        timepts = np.concatenate([[a], knots[(knots > a) & (knots < b)], [b]])
+        u = drive.valve_at(timepts)
+    kwargs: dict[str, Any] = {"rtol": rtol, "atol": atol}
+    if math.isfinite(max_step):
+        kwargs["max_step"] = max_step
+    resp = control.input_output_response(
+        system, timepts, u, x0, params={"crank": drive.crank}, evaluation_times=t_eval,
+        solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+    states = np.asarray(resp.states).reshape(system.nstates, -1)
+    outputs = np.asarray(resp.outputs).reshape(system.noutputs, -1)
+    return Response(np.asarray(resp.time), states, outputs, states[:, -1], 0.0)
+
+
+def linear_response(system: control.StateSpace, t_s: FArray, u: FArray) -> Response:
+    """A linear time-invariant model's response to the input ``u`` sampled at ``t_s``, from
+    rest: ``control.forced_response`` (exact discretisation of the input, linear between the
+    samples), the linear case of :func:`simulate`.
+
+    Parameters
+    ----------
+    system
+        a continuous-time ``control.StateSpace`` (one input).
+    t_s, u
+        the equally spaced times (s) and the input there.
+
+    Returns
+    -------
+    Response
+        the system's outputs and states at ``t_s``.
+
+    References
+    ----------
+    Kramer (1967), Theoretical Analysis, Eq. 14-15 (the linear model).
+    """
+    t0 = time.perf_counter()
+    resp = control.forced_response(system, t_s, u, return_states=True)
+    states = np.asarray(resp.states).reshape(system.nstates, -1)
+    outputs = np.asarray(resp.outputs).reshape(system.noutputs, -1)
+    return Response(np.asarray(resp.time), states, outputs, states[:, -1],
+                    time.perf_counter() - t0)
+
+
+def revolution_pp(x_beam_in: FArray, samples_per_rev: int) -> FArray:
+    """The stroke gauge: ``max - min`` of the beam over each revolution of a trace sampled
+    ``samples_per_rev`` times a revolution (uniformly in crank phase, from phase 0), each
+    revolution closed with its end sample so that a full period is seen."""
+    n_rev = (x_beam_in.shape[0] - 1) // samples_per_rev
+    cyc = x_beam_in[: n_rev * samples_per_rev].reshape(n_rev, samples_per_rev)
+    ends = x_beam_in[samples_per_rev::samples_per_rev][:n_rev, None]
+    full = np.concatenate([cyc, ends], axis=1)
+    return np.asarray(full.max(axis=1) - full.min(axis=1), dtype=float)
