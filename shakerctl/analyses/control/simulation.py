@@ -82,7 +82,8 @@ def _grid(valve: ValveParams) -> Arr:
 
 def linear_machine(real: Realisation, valve: ValveParams, omega_rad_s: float,
                    theta0_deg: float, members: int = 1) -> Machine:
-    """The network's realisation, started in the periodic steady state of ``theta0_deg``."""
+    """The network's realisation, started in the periodic steady state of ``theta0_deg``
+    (``members`` copies, one a loop; the valve law tabulated every :data:`D_DEG`)."""
     grid = _grid(valve)
     table = ValveTable.of(grid, np.asarray(real.parameter(damping_and_slope(grid, valve)[0])))
     x0 = steady_start(real, float(damping_and_slope(theta0_deg, valve)[0]), omega_rad_s)
@@ -93,7 +94,8 @@ def linear_machine(real: Realisation, valve: ValveParams, omega_rad_s: float,
 def extended_machine(plant: Plant, valve: ValveParams, omega_rad_s: float, theta0_deg: float,
                      effect: Any, members: int = 1) -> Machine:
     """The extended equations of motion with ``effect``, settled at ``theta0_deg`` from rest
-    (as :func:`shakerctl.analyses.schedule.extended.simulate_extended` does)."""
+    (as :func:`shakerctl.analyses.schedule.extended.simulate_extended` does; ``members``
+    copies, one a loop)."""
     crank = SpeedRamp.constant(omega_rad_s)
     n_angles = int(round(valve.max_deg / D_DEG)) + 1
     system, t_pre = extended_run(plant, valve, crank, [theta0_deg] * members, effect,
@@ -132,8 +134,27 @@ class Run:
 
 
 def simulate(machine: Machine, loops: Sequence[Loop], t_end_s: float) -> list[Run]:
-    """Integrate ``machine`` under ``loops`` (one a member, the same speed) for ``t_end_s``
-    (see the module docstring)."""
+    """Integrate ``machine`` under ``loops`` for ``t_end_s`` (see the module docstring).
+
+    Parameters
+    ----------
+    machine
+        the batch machine, one member a loop (:func:`linear_machine`,
+        :func:`extended_machine` with ``members=len(loops)``).
+    loops
+        the controllers (the same crank speed, the machine's).
+    t_end_s
+        the run's length (s), rounded up to whole revolutions.
+
+    Returns
+    -------
+    list of Run
+        one a loop, in the order of ``loops``.
+
+    References
+    ----------
+    Kramer (1967), Theoretical Analysis, Eq. 14-15; Test Apparatus (the stroke gauge).
+    """
     w = machine.omega_rad_s
     period = 2.0 * math.pi / w
     h = period / 2.0

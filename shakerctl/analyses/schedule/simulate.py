@@ -118,7 +118,24 @@ def simulate_linear_batch(real: Realisation, valve: ValveParams, omega_rad_s: fl
                           t_knots: NDArray[np.float64], thetas: Sequence[NDArray[np.float64]],
                           rtol: float = 1e-8) -> list[Simulation]:
     """:func:`simulate_linear` of several schedules on the same knots, integrated together as
-    one system (its ``seconds`` the batch's)."""
+    one system.
+
+    Parameters
+    ----------
+    real, valve, omega_rad_s, t_knots, rtol
+        as :func:`simulate_linear`.
+    thetas
+        the schedules, each the valve angles (deg) at ``t_knots``.
+
+    Returns
+    -------
+    list of Simulation
+        one a schedule (each ``seconds`` the batch's integration time).
+
+    References
+    ----------
+    Kramer (1967), Theoretical Analysis, Eq. 14-15.
+    """
     m = len(thetas)
     x0 = np.stack([steady_start(real, float(damping_and_slope(th[0], valve)[0]), omega_rad_s)
                    for th in thetas], axis=1).reshape(-1)
@@ -208,7 +225,25 @@ def simulate_sweep_batch(real: Realisation, valve: ValveParams | None, crank: Sp
                          t_knots: NDArray[np.float64], thetas: Sequence[NDArray[np.float64]],
                          rtol: float = 1e-8) -> list[SweepSimulation]:
     """:func:`simulate_sweep` of several valve programs on the same knots, integrated together
-    as one system (its ``seconds`` the batch's)."""
+    as one system.
+
+    Parameters
+    ----------
+    real, valve, crank, t_knots, rtol
+        as :func:`simulate_sweep`.
+    thetas
+        the valve programs, each the angles (deg) at ``t_knots``.
+
+    Returns
+    -------
+    list of SweepSimulation
+        the gauge's readings of each program in turn; every ``seconds`` is the time the one
+        integration of the batch took.
+
+    References
+    ----------
+    Affeldt, Brown & Gerrish (1989); Kramer (1967), Theoretical Analysis, Eq. 14-15.
+    """
     m = len(thetas)
     p0 = [0.0 if valve is None else float(damping_and_slope(th[0], valve)[0]) for th in thetas]
     x0 = np.stack([steady_start(real, p, crank.from_rad_s) for p in p0], axis=1).reshape(-1)
