@@ -100,7 +100,7 @@ class SpeedRamp:
 
     def at(self, t: float) -> tuple[float, float, float]:
         """``(phi, w, w')`` at one time ``t`` (s), in scalar arithmetic (the integrators'
-        right-hand sides); before ``t = 0`` the crank turns at ``w0``."""
+        right-hand sides); up to ``t = 0`` (included) the crank turns at ``w0``, ``w' = 0``."""
         w0, t_r = self.from_rad_s, self.ramp_s
         if t <= 0.0:
             return w0 * t, w0, 0.0
