@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.analyses.schedule.envelope import LpvEnvelope, predict, steady_map
-from shakerctl.analyses.schedule.extended import simulate_extended
+from shakerctl.analyses.schedule.extended import simulate_extended_batch
 from shakerctl.analyses.schedule.fitted import (
     ChosenModel,
     chosen_model,
@@ -45,7 +45,7 @@ from shakerctl.analyses.schedule.realisation import (
     valved_machine,
 )
 from shakerctl.analyses.schedule.result import ProgramStats, ValveSchedule
-from shakerctl.analyses.schedule.simulate import Simulation, simulate_linear
+from shakerctl.analyses.schedule.simulate import Simulation, simulate_linear_batch
 from shakerctl.errors import InputError
 from shakerctl.model.assembly import body_polynomials
 from shakerctl.model.machine import NetworkMachine
@@ -261,12 +261,11 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
 
     t0 = time.perf_counter()
     if ext_plant is not None and chosen is not None:
-        sim = simulate_extended(ext_plant, valve, omega, t, res.theta, chosen.effect)
-        sim_naive = simulate_extended(ext_plant, valve, omega, t, naive, chosen.effect)
+        sim, sim_naive = simulate_extended_batch(ext_plant, valve, omega, t, [res.theta, naive],
+                                                 chosen.effect)
     else:
         real = env.real if fc is None else lpv_realisation(net, asm)
-        sim = simulate_linear(real, valve, omega, t, res.theta)
-        sim_naive = simulate_linear(real, valve, omega, t, naive)
+        sim, sim_naive = simulate_linear_batch(real, valve, omega, t, [res.theta, naive])
     sim_s = time.perf_counter() - t0
     tc = sim.cycle_mid_s
     target_c = np.clip(ramp_profile(tc, start, end, seconds, profile), lo, hi)

@@ -204,17 +204,16 @@ def damper_coefficients(plant: Plant, damping_lb_s_in: FArray, omega_rad_s: floa
     Gelb, A. and Vander Velde, W. E. (1968). Multiple-Input Describing Functions and
     Nonlinear System Design, McGraw-Hill (the describing function of ``v|v|``).
     """
+    from shakerctl.analyses.schedule.extended import quadratic_coefficients
+
     effs = effect if isinstance(effect, tuple | list) else (effect,)
     quad = next((e for e in effs if getattr(e, "name", "") == "orifice_quadratic"), None)
     c = np.asarray(damping_lb_s_in, dtype=float)
     if quad is None:
         return c
     net = plant.network
-    real = lpv_realisation(net, assemble(net, plant.k))
-    env = LpvEnvelope(real, omega_rad_s)
-    q = env.steady(c)
-    v_amp = np.abs(q @ real.vrel_out + real.vrel_du * env.u_env[1])
-    return np.asarray(quad.c2_for(c, v_amp))
+    return quadratic_coefficients(lpv_realisation(net, assemble(net, plant.k)), c, omega_rad_s,
+                                  quad)
 
 
 def planning_envelope(mach: AnyMachine, spring: float, weight: float, omega: float,

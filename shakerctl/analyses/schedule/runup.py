@@ -69,7 +69,12 @@ from shakerctl.analyses.schedule.realisation import (
     valved_machine,
 )
 from shakerctl.analyses.schedule.runup_plan import Plan, correction, plan_program, swept_envelope
-from shakerctl.analyses.schedule.simulate import SpeedRamp, SweepSimulation, simulate_sweep
+from shakerctl.analyses.schedule.simulate import (
+    SpeedRamp,
+    SweepSimulation,
+    simulate_sweep,
+    simulate_sweep_batch,
+)
 from shakerctl.errors import InputError
 from shakerctl.model.machine import AnyMachine, NetworkMachine
 from shakerctl.model.params import ValveParams
@@ -359,9 +364,8 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
                                                  solver)
         solve_s = time.perf_counter() - t0 - extended.simulate_s
         detail = chosen.detail()
-    ctrl = simulate_sweep(real, valve, crank, t, plan.theta)
-    free = simulate_sweep(real, valve, crank, t, unc)
-    linear = Verification("linear", ctrl.pp_in, free.pp_in, ctrl.seconds + free.seconds)
+    ctrl, free = simulate_sweep_batch(real, valve, crank, t, [plan.theta, unc])
+    linear = Verification("linear", ctrl.pp_in, free.pp_in, ctrl.seconds)
     notes = [f"planned on the swept envelope ({n + 1} knots {h:.3f} s apart, {substeps} steps "
              "each; the planner bounds 2|X|, at least the gauge's reading)",
              "verified: max - min of the beam displacement over each crank revolution",
