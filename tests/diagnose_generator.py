@@ -46,10 +46,16 @@ LOG_PARAMS = {"gap_in", "contact_stiffness_lb_in", "rod_length_in", "hydraulic_s
 #: the catalogue's extra candidates, fitted alongside the effects: the sensor-gain alternative
 #: and the combinations of an effect with it
 EXTRA_CANDIDATES = {
-    "constant": ("support_stiffness", "crank_throw", "sensor_gain", "clearance+sensor_gain"),
-    "variable": ("support_stiffness", "crank_throw", "sensor_gain", "clearance+sensor_gain",
-                 "fluid_compliance+sensor_gain"),
+    "constant": ("support_stiffness", "crank_throw", "hitch", "block_mass", "bracket",
+                 "sensor_gain", "clearance+sensor_gain"),
+    "variable": ("support_stiffness", "crank_throw", "hitch", "block_mass", "bracket",
+                 "sensor_gain", "clearance+sensor_gain", "fluid_compliance+sensor_gain"),
 }
+
+#: a cause outside the catalogue: the beam spring hardening as ``K x + k3 x^3`` (the 2 x 4
+#: cantilever's large deflection, or a clamp that tightens); the right answer is "unexplained"
+OUTSIDE = "cubic_beam"
+OUTSIDE_PARAMS = ("cubic_beam_lb_in3",)
 
 EFFECTS_BY_MACHINE = {
     "constant": ("clearance", "rod_kinematics"),
@@ -91,11 +97,13 @@ def grid_points(machine: str) -> list[tuple[float, float, float, float]]:
 
 
 def draw_params(effect: str, rng: np.random.Generator) -> dict[str, float]:
-    """Global parameters drawn in their ranges of interest (log-uniform for scale parameters)."""
+    """Global parameters drawn in their ranges of interest (log-uniform for scale parameters);
+    a pair ``a+b``: both effects' parameters."""
     if effect == "none":
         return {}
     out = {}
-    for name, (lo, hi) in EFFECTS[effect].param_ranges.items():
+    ranges = {k: v for e in effect.split("+") for k, v in EFFECTS[e].param_ranges.items()}
+    for name, (lo, hi) in ranges.items():
         if name in LOG_PARAMS:
             out[name] = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
         else:
@@ -118,23 +126,39 @@ def relative_velocity_amp(machine: VariableMachine, spring: float, weight: float
 def per_angle_damping(sc: Scenario, effect: str, valve_deg: float, spring: float,
                       weight: float) -> float:
     c = float(damping_lb_s_in(valve_deg, sc.variable.valve))
-    if effect != "orifice_quadratic":
+    if "orifice_quadratic" not in effect.split("+"):
         return c
     v = relative_velocity_amp(sc.variable, spring, 0.0, 408.0, c)
     return 3.0 * math.pi * c / (8.0 * v)
 
 
+def effects_of(effect: str, params: dict[str, float]) -> tuple[object, ...]:
+    """The effect instances of ``effect`` (``none``, one name, or a pair ``a+b``) at
+    ``params`` (each effect takes the parameters it declares)."""
+    if effect in ("none", OUTSIDE):
+        return ()
+    out = []
+    for name in effect.split("+"):
+        cls = EFFECTS[name]
+        out.append(cls(**{k: params[k] for k in cls.param_ranges}))
+    return tuple(out)
+
+
 def simulate(machine: str, effect: str, params: dict[str, float], sc: Scenario,
              points: list[tuple[float, float, float, float]], **kw: float
              ) -> tuple[np.ndarray, np.ndarray]:
-    """Brute-force readings (no noise) at every point: :func:`bruteforce_batch`."""
-    eff = None if effect == "none" else EFFECTS[effect](**params)
+    """Brute-force readings (no noise) at every point: :func:`bruteforce_batch`.  ``effect``
+    is ``none``, an effect, a pair ``a+b`` of effects on different elements, or a cause
+    outside the catalogue (:data:`OUTSIDE`, its parameter in ``params``)."""
+    effs = effects_of(effect, {k: v for k, v in params.items() if k not in OUTSIDE_PARAMS})
+    eff = None if not effs else effs[0] if len(effs) == 1 else effs
+    kw = {**kw, **{k: v for k, v in params.items() if k in OUTSIDE_PARAMS}}
     m = sc.machine(machine)
     plants = [m.plant(k, w) for (_, k, w, _) in points]
     freq = np.array([p[0] for p in points])
     damping = None if machine == "constant" else np.array(
         [per_angle_damping(sc, effect, v, k, w) for (_, k, w, v) in points])
-    if effect != "clearance":
+    if "clearance" not in effect.split("+"):
         return bruteforce_batch(plants, freq, damping, eff, sc.measurement, **kw)
     # impacts: an adaptive step shared by a batch shrinks at every point's impact, so the
     # clearance cases are integrated point by point
@@ -149,8 +173,8 @@ def simulate(machine: str, effect: str, params: dict[str, float], sc: Scenario,
 
 def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,  # type: ignore[type-arg]
                      effect: object, meas: object, seconds: float | None = None,
-                     cycles: int = 6, samples_per_cycle: int = 400, rtol: float = 1e-6
-                     ) -> tuple[np.ndarray, np.ndarray]:
+                     cycles: int = 6, samples_per_cycle: int = 400, rtol: float = 1e-6,
+                     cubic_beam_lb_in3: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Plain time integration of the full equations for a batch of points at once.
 
     The same brute-force principle as :func:`shakerctl.solvers.steady.simulate_bruteforce`
@@ -160,14 +184,16 @@ def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,
     of a dataset (the per-point python-control route takes 4-300 s per point).  Equations:
     :func:`shakerctl.solvers.dynamics.rhs`, the shared model's; nothing of the fast solver
     (no shooting, no Newton, no fixed step).  Checked against ``simulate_bruteforce`` in
-    ``tests/test_diagnose.py``.
+    ``tests/test_diagnose.py``.  ``cubic_beam_lb_in3``: a cause outside the catalogue, the
+    beam spring hardening as ``K x + k3 x^3`` (its force ``-k3 x^3`` on the beam's body,
+    :func:`beam_force_column`).
     """
     from scipy.integrate import solve_ivp
 
     from shakerctl.solvers import bruteforce as bf
     from shakerctl.solvers.build import build_model
     from shakerctl.solvers.dynamics import rhs
-    from shakerctl.solvers.steady import _guess
+    from shakerctl.solvers.steady import _guess, measured_by
 
     model = build_model(plants, damping, effect)  # type: ignore[arg-type]
     omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
@@ -186,18 +212,35 @@ def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,
     t_end = float(np.max(np.ceil(seconds / period + cycles) * period))
     wf = 2.0 * np.pi * meas.accel_lowpass_hz  # type: ignore[attr-defined]
     zf = meas.accel_lowpass_damping_ratio  # type: ignore[attr-defined]
+    # the accelerometer's mount (a ``bracket`` effect): two more states, its displacement and
+    # velocity, base-excited by the beam; the low-pass then filters the mount's acceleration
+    mount = measured_by(effect, meas)  # type: ignore[arg-type]
+    wb, zb = 2.0 * np.pi * mount.accel_bracket_hz, mount.accel_bracket_damping_ratio
+    nm = 2 if np.isfinite(wb) else 0
     bv, bx = model.beam_v, model.beam_x
+    col = beam_force_column(model, plants) if cubic_beam_lb_in3 else None
     osc = float(np.max(omega))
     if model.clearance is not None:
         osc = max(osc, float(np.max(np.sqrt(model.kc * model.inv_mr_link))))
+    if nm:
+        osc = max(osc, wb)
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
-        x = y.reshape(n + 2, b)
+        x = y.reshape(n + 2 + nm, b)
         dx, _ = rhs(model, np.full(b, t), x[:n], omega)
+        if col is not None:
+            dx += col * (-cubic_beam_lb_in3 * x[bx] ** 3)
         af, afd = x[n], x[n + 1]
-        return np.concatenate([dx, [afd], [wf**2 * (dx[bv] - af) - 2.0 * zf * wf * afd]]).ravel()
+        acc = dx[bv]
+        mount_rates = []
+        if nm:
+            ym, ymd = x[n + 2], x[n + 3]
+            acc = wb**2 * (x[bx] - ym) + 2.0 * zb * wb * (x[bv] - ymd)
+            mount_rates = [[ymd], [acc]]
+        lp = wf**2 * (acc - af) - 2.0 * zf * wf * afd
+        return np.concatenate([dx, [afd], [lp], *mount_rates]).ravel()
 
-    y0 = np.concatenate([x0, np.zeros((2, b))]).ravel()
+    y0 = np.concatenate([x0, np.zeros((2, b))] + ([x0[[bx, bv]]] if nm else [])).ravel()
     sol = solve_ivp(f, (0.0, t_end), y0, method="RK45", rtol=rtol, atol=1e-9, dense_output=True,
                     max_step=min(float(np.min(period)) / 40.0, 0.6 / osc))
     stroke = np.zeros(b)
@@ -205,12 +248,29 @@ def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,
     for i in range(b):
         tt = t_end - cycles * period[i] + np.arange(cycles * samples_per_cycle + 1) * (
             period[i] / samples_per_cycle)
-        y = sol.sol(np.minimum(tt, t_end)).reshape(n + 2, b, -1)[:, i]
+        y = sol.sol(np.minimum(tt, t_end)).reshape(n + 2 + nm, b, -1)[:, i]
         xs = [y[bx, c * samples_per_cycle:(c + 1) * samples_per_cycle + 1] for c in range(cycles)]
         fs = [y[n, c * samples_per_cycle:(c + 1) * samples_per_cycle + 1] for c in range(cycles)]
         stroke[i] = np.median([np.ptp(x) for x in xs])
         accel[i] = np.median([np.max(np.abs(a)) for a in fs])
     return stroke, accel
+
+
+def beam_force_column(model: object, plants: list) -> np.ndarray:  # type: ignore[type-arg]
+    """``d x' / d F``: the states' rates per unit force on the beam's body, ``(n_states,
+    batch)`` (``M^-1 T' e_beam`` on the coordinates' velocities; the model keeps the beam's
+    body as a coordinate and the rigid crank, as :func:`~shakerctl.solvers.build.build_model`
+    assembles it without a contact link)."""
+    from shakerctl.model.assembly import assemble
+
+    lay = model.layout  # type: ignore[attr-defined]
+    r, ns = lay.w.shape[0], len(lay.names)
+    out = np.zeros((ns, len(plants)))
+    for i, p in enumerate(plants):
+        net = p.network
+        asm = assemble(net, p.k, 0.0, keep=net.beam)
+        out[r:r + asm.n, i] = np.linalg.solve(asm.m, asm.t[asm.index(net.beam)])
+    return out
 
 
 def measure(stroke: np.ndarray, accel: np.ndarray, sc: Scenario,
@@ -297,6 +357,69 @@ def from_truth(machine: str, effect: str, seed: int, directory: Path = TRUTH_DIR
                    sc, s_true, a_true)
 
 
+# --- hidden causes at fixed parameters ---------------------------------------------------------
+# The drawn cases sample the ranges of interest (where many values leave no trace beyond the
+# noise).  These hide a cause at values the data can show: a pair of effects on different
+# elements, one effect of shared hardware on both machines (with the shared chain's gain applied
+# when the file is read, :func:`two_machine_file`), and a cause outside the catalogue.
+
+FIXED: dict[tuple[str, str], dict[str, float]] = {
+    ("constant", "crank_throw+support_stiffness"): {"throw_scale": 1.04,
+                                                    "support_stiffness_lb_in": 20.0},
+    ("constant", "support_stiffness"): {"support_stiffness_lb_in": 15.0},
+    ("variable", "support_stiffness"): {"support_stiffness_lb_in": 15.0},
+    ("constant", OUTSIDE): {"cubic_beam_lb_in3": 1500.0},
+    # the test setup's effects, each where the data can show it
+    ("constant", "hitch"): {"hitch_stiffness_lb_in": 300.0, "hitch_mass_lb_s2_in": 0.05},
+    ("constant", "block_mass"): {"block_mass_scale": 0.75},
+    ("constant", "bracket"): {"bracket_hz": 15.0},
+}
+
+
+def fixed_truth_path(machine: str, effect: str, directory: Path = TRUTH_DIR) -> Path:
+    return Path(directory) / f"{machine}_{effect}_fixed.json"
+
+
+def write_fixed_truth(machine: str, effect: str, directory: Path = TRUTH_DIR,
+                      **kw: float) -> Path:
+    import json
+
+    params = FIXED[(machine, effect)]
+    pts = grid_points(machine)
+    s, a = simulate(machine, effect, params, test_scenario(), pts, **kw)
+    p = fixed_truth_path(machine, effect, directory)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps({"machine": machine, "effect": effect, "params": params,
+                             "beam_damping_ratio": BEAM_DAMPING_RATIO, "points": pts,
+                             "stroke_pp_in": s.tolist(), "accel_0p_in_s2": a.tolist(),
+                             "simulator": "bruteforce_batch", "options": kw}, indent=1))
+    return p
+
+
+def from_fixed_truth(machine: str, effect: str, seed: int, accel_gain: float = 1.0,
+                     directory: Path = TRUTH_DIR) -> Dataset:
+    """The dataset of a fixed-parameter truth table: every acceleration through a chain of
+    gain ``accel_gain``, then the measurement model (seeded)."""
+    import json
+
+    t = json.loads(fixed_truth_path(machine, effect, directory).read_text())
+    rng = np.random.default_rng([seed, sum(map(ord, machine + effect))])
+    pts = [tuple(p) for p in t["points"]]
+    s_true = np.array(t["stroke_pp_in"], dtype=float)
+    a_true = np.array(t["accel_0p_in_s2"], dtype=float) * accel_gain
+    s, a = measure(s_true, a_true, test_scenario(), rng)
+    return Dataset(machine, effect, dict(t["params"]), seed, to_csv(machine, pts, s, a),  # type: ignore[arg-type]
+                   test_scenario(), s_true, a_true)
+
+
+def two_machine_file(effect: str, seed: int, accel_gain: float) -> str:
+    """Both machines' fixed-parameter datasets of ``effect`` (the same hardware, the same
+    value) recorded through one chain of gain ``accel_gain``, in one file."""
+    head, *rows = from_fixed_truth("constant", effect, seed, accel_gain).csv_text.splitlines()
+    _, *rows_v = from_fixed_truth("variable", effect, seed, accel_gain).csv_text.splitlines()
+    return "\n".join([head, *rows, *rows_v]) + "\n"
+
+
 def cases(seeds: tuple[int, ...]) -> list[tuple[str, str, int]]:
     out = []
     for machine, effects in EFFECTS_BY_MACHINE.items():
@@ -316,10 +439,21 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=None)
     ap.add_argument("--rtol", type=float, default=None)
     ap.add_argument("--force", action="store_true")
+    ap.add_argument("--fixed", action="store_true", help="the fixed-parameter cases only")
     args = ap.parse_args()
     kw = {} if args.seconds is None else {"seconds": args.seconds}
     if args.rtol is not None:
         kw["rtol"] = args.rtol
+    if args.fixed:
+        for machine, eff in FIXED:
+            if args.only and f"{machine}:{eff}" not in args.only:
+                continue
+            if fixed_truth_path(machine, eff, args.out).exists() and not args.force:
+                continue
+            t0 = time.perf_counter()
+            write_fixed_truth(machine, eff, args.out, **kw)
+            print(f"{machine} {eff} fixed: {time.perf_counter() - t0:.1f} s", flush=True)
+        return
     for machine, eff, seed in cases(tuple(args.seeds)):
         if args.only and f"{machine}:{eff}" not in args.only:
             continue

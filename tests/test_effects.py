@@ -46,15 +46,18 @@ def baseline(plant, freq, damping):
 def test_registry_names_machines_params():
     assert set(EFFECTS) == {"clearance", "rod_kinematics", "coulomb_friction",
                             "orifice_quadratic", "fluid_compliance", "support_stiffness",
-                            "crank_throw"}
+                            "crank_throw", "hitch", "block_mass", "bracket"}
     # a damper law needs the valve dashpot; the others act on elements every machine has
     assert {c.name for c in effects_for(CON.plant(38.0).network)} == {
-        "clearance", "rod_kinematics", "support_stiffness", "crank_throw"}
-    assert len(effects_for(VAR.plant(68.0).network)) == 7
+        "clearance", "rod_kinematics", "support_stiffness", "crank_throw", "hitch",
+        "block_mass", "bracket"}
+    assert len(effects_for(VAR.plant(68.0).network)) == 10
     names = {"clearance": ["gap_in", "contact_stiffness_lb_in"],
              "rod_kinematics": ["rod_length_in"], "coulomb_friction": ["friction_lb"],
              "orifice_quadratic": [], "fluid_compliance": ["hydraulic_stiffness_lb_in"],
-             "support_stiffness": ["support_stiffness_lb_in"], "crank_throw": ["throw_scale"]}
+             "support_stiffness": ["support_stiffness_lb_in"], "crank_throw": ["throw_scale"],
+             "hitch": ["hitch_stiffness_lb_in", "hitch_mass_lb_s2_in"],
+             "block_mass": ["block_mass_scale"], "bracket": ["bracket_hz"]}
     for name, cls in EFFECTS.items():
         eff = cls.default()
         assert list(eff.params()) == names[name]

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, ClassVar, Literal
+from typing import TYPE_CHECKING, ClassVar, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -43,8 +43,11 @@ from numpy.typing import ArrayLike, NDArray
 if TYPE_CHECKING:
     from shakerctl.model.network import Network
 
-Slot = Literal["kinematics", "link", "damper", "support", "throw"]
+Slot = Literal["kinematics", "link", "damper", "support", "throw", "hitch", "mass", "sensor"]
 FArray = NDArray[np.float64]
+#: the measurement model (:class:`shakerctl.model.scenario.MeasurementModel`, which imports the
+#: effects: not imported here)
+Meas = TypeVar("Meas")
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,17 @@ class Effect:
         spring, a body, the crank's throw); the baseline and the effects that replace a law
         leave it as it is."""
         return network
+
+    def extend_configuration(self, network: Network, added_weight_lb: float) -> Network:
+        """The network of one test configuration with the effect's changes: :meth:`extend`,
+        unless the effect depends on the configuration's added weight ``added_weight_lb``
+        (lb; the blocks of :mod:`shakerctl.effects.block_mass`)."""
+        return self.extend(network)
+
+    def measurement(self, measurement: Meas) -> Meas:
+        """How the readings are taken under the effect: the measurement model as it is, unless
+        the effect sits in the measuring chain (:mod:`shakerctl.effects.bracket`)."""
+        return measurement
 
     def crank(self, phase: ArrayLike, crank_throw_in: float) -> tuple[FArray, FArray, FArray]:
         """Crank displacement ``u`` and its derivatives with respect to the phase ``wt``.

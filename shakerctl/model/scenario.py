@@ -85,12 +85,17 @@ class MeasurementModel:
     Acceleration: Endevco accelerometer -> charge amplifier -> Visicorder, modelled as a
     2nd-order low-pass at ``accel_lowpass_hz``; read to ``accel_resolution_in_s2`` (0.25 g).
     Stroke: distance between two bolt heads, read to ``stroke_resolution_in`` (1/32 in).
+    A resonance of the accelerometer's mount (``accel_bracket_hz``, infinite: none; set by the
+    ``bracket`` effect, :mod:`shakerctl.effects.bracket`) is a second filter before the
+    low-pass.
     """
 
     accel_lowpass_hz: float = 500.0
     accel_lowpass_damping_ratio: float = 0.7071
     stroke_resolution_in: float = 1.0 / 32.0
     accel_resolution_in_s2: float = 96.5
+    accel_bracket_hz: float = float("inf")
+    accel_bracket_damping_ratio: float = 0.05
 
 
 @dataclass(frozen=True)

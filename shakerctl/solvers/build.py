@@ -130,7 +130,8 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
         batch (each effect's ``per_point``), overriding the instances' values.
     """
     slots = split_effects(effect)
-    unique = {p: _extended(_network(p), slots.values()) for p in dict.fromkeys(plants)}
+    unique = {p: _extended(_network(p), slots.values(), _added_weight(p))
+              for p in dict.fromkeys(plants)}
     nets = [unique[p] for p in plants]
     net0 = nets[0][0]
     shape = _shape(net0)
@@ -187,13 +188,19 @@ def _rigid_params(given: Mapping[str, ArrayLike] | None) -> dict[str, ArrayLike]
             if k not in Clearance.per_point}
 
 
-def _extended(cfg: tuple[Network, float, float], effects: Iterable[Effect]
-              ) -> tuple[Network, float, float]:
-    """The configuration's network with every effect's elements (:meth:`Effect.extend`)."""
+def _extended(cfg: tuple[Network, float, float], effects: Iterable[Effect],
+              added_weight_lb: float) -> tuple[Network, float, float]:
+    """The configuration's network with every effect's elements
+    (:meth:`Effect.extend_configuration`, told the configuration's added weight)."""
     net, k, w = cfg
     for e in effects:
-        net = e.extend(net)
+        net = e.extend_configuration(net, added_weight_lb)
     return net, k, w
+
+
+def _added_weight(p: Plant | tuple[Network, float, float]) -> float:
+    """The blocks of a configuration, lb (a plant's are already in its beam body's mass)."""
+    return float(p.added_weight_lb) if isinstance(p, Plant) else float(p[2])
 
 
 def _network(p: Plant | tuple[Network, float, float]) -> tuple[Network, float, float]:

@@ -386,6 +386,16 @@ def fastest_rates(model: Model, omega: FArray, v_rel_amp: FArray) -> tuple[FArra
     return np.asarray(osc), np.asarray(dec)
 
 
+def bracket_frf(freq_hz: FArray, fb_hz: float, zeta: float) -> NDArray[np.complex128]:
+    """A base-excited mount's transmissibility ``(wb^2 + 2 zeta wb s) / (s^2 + 2 zeta wb s +
+    wb^2)`` at ``s = j 2 pi f`` (1 where ``fb_hz`` is infinite: no mount resonance)."""
+    s = 1j * 2.0 * math.pi * np.asarray(freq_hz, float)
+    if not math.isfinite(fb_hz):
+        return np.asarray(np.ones_like(s))
+    wb = 2.0 * math.pi * fb_hz
+    return np.asarray((wb**2 + 2.0 * zeta * wb * s) / (s**2 + 2.0 * zeta * wb * s + wb**2))
+
+
 def lowpass_frf(freq_hz: FArray, fc_hz: float, zeta: float) -> NDArray[np.complex128]:
     """2nd-order low-pass ``wf^2 / (s^2 + 2 zeta wf s + wf^2)`` at ``s = j 2 pi f``."""
     s = 1j * 2.0 * math.pi * np.asarray(freq_hz, float)

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.model.scenario import MeasurementModel
-from shakerctl.solvers.dynamics import FArray, Model, lowpass_frf
+from shakerctl.solvers.dynamics import FArray, Model, bracket_frf, lowpass_frf
 
 CArray = NDArray[np.complex128]
 HARMONIC_RTOL = 1e-14  #: harmonics of ``u`` below this share of the largest are rounding
@@ -119,6 +119,15 @@ def upsampled(spec: CArray, n: int, m: int) -> FArray:
     return np.asarray(np.fft.irfft(spec, n=m, axis=-1) * (m / n))
 
 
+def reading_frf(freq_hz: FArray, measurement: MeasurementModel) -> NDArray[np.complex128]:
+    """The acceleration chain per harmonic: the mount's resonance (:func:`bracket_frf`, none
+    unless a ``bracket`` effect sets it), then the recording low-pass (:func:`lowpass_frf`)."""
+    return np.asarray(
+        bracket_frf(freq_hz, measurement.accel_bracket_hz, measurement.accel_bracket_damping_ratio)
+        * lowpass_frf(freq_hz, measurement.accel_lowpass_hz,
+                      measurement.accel_lowpass_damping_ratio))
+
+
 def linear_periodic(model: Model, omega: FArray, measurement: MeasurementModel, n: int = 256,
                     upsample: int = 4, c_eq: FArray | None = None) -> dict[str, FArray]:
     """Steady state of a linear model (rigid link), exact; arrays ``(batch, n * upsample)``.
@@ -134,7 +143,7 @@ def linear_periodic(model: Model, omega: FArray, measurement: MeasurementModel, 
     a_s = sp.s**2 * xs
     omega = np.asarray(omega, float)
     fs = sp.k[None, :] * omega[:, None] / (2.0 * math.pi)
-    lp = lowpass_frf(fs, measurement.accel_lowpass_hz, measurement.accel_lowpass_damping_ratio)
+    lp = reading_frf(fs, measurement)
     m = n * upsample
     x_beam = upsampled(xs, n, m)
     a_beam = upsampled(a_s, n, m)
@@ -164,7 +173,7 @@ def readings(x_beam: FArray, a_beam: FArray, omega: FArray, measurement: Measure
     n = x_beam.shape[-1]
     kk = np.arange(n // 2 + 1)
     fs = kk[None, :] * np.asarray(omega, float)[:, None] / (2.0 * math.pi)
-    lp = lowpass_frf(fs, measurement.accel_lowpass_hz, measurement.accel_lowpass_damping_ratio)
+    lp = reading_frf(fs, measurement)
     m = n * upsample
     xs = upsampled(np.fft.rfft(x_beam, axis=-1), n, m)
     af = upsampled(np.fft.rfft(a_beam, axis=-1) * lp, n, m)

@@ -84,7 +84,7 @@ from shakerctl.solvers import bruteforce as _bf
 from shakerctl.solvers import harmonic as _hb
 from shakerctl.solvers import multishoot as _ms
 from shakerctl.solvers import shooting as _sh
-from shakerctl.solvers.build import build_model
+from shakerctl.solvers.build import build_model, split_effects
 from shakerctl.solvers.dynamics import Model, fastest_rates
 
 EffectArg = Effect | Sequence[Effect] | None
@@ -233,6 +233,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
            ) -> tuple[SteadyReadings, list[SteadyState]]:
     damp = None if damping is None else np.broadcast_to(np.asarray(damping, dtype=float),
                                                         freq.shape)
+    measurement = measured_by(effect, measurement)
     model = build_model(plants, damp, effect, effect_params)
     omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
     b = len(freq)
@@ -291,6 +292,14 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
                                       bool(good[i]), methods[i], ncyc,
                                       {"n_steps": n_steps, "newton_iterations": iters}))
     return out, states
+
+
+def measured_by(effect: EffectArg, measurement: MeasurementModel) -> MeasurementModel:
+    """The measurement model under the effects (:meth:`Effect.measurement`: an effect of the
+    measuring chain changes it, the others leave it)."""
+    for e in split_effects(effect).values():
+        measurement = e.measurement(measurement)
+    return measurement
 
 
 def _floquet(mono: FArray, converged: NDArray[np.bool_]) -> FArray:

@@ -127,6 +127,10 @@ SUPPORT = _range("support_stiffness", "support_stiffness_lb_in", True, 8)
 THROW = _range("crank_throw", "throw_scale", False, 6)
 FRICTION = _range("coulomb_friction", "friction_lb", False, 4)
 HYDRAULIC = _range("fluid_compliance", "hydraulic_stiffness_lb_in", True, 8)
+HITCH_K = _range("hitch", "hitch_stiffness_lb_in", True, 6)
+HITCH_M = _range("hitch", "hitch_mass_lb_s2_in", True, 4)
+BLOCKS = _range("block_mass", "block_mass_scale", False, 6)
+BRACKET = _range("bracket", "bracket_hz", True, 7)
 
 
 # --- linear evaluators (exact) ---------------------------------------------------------------
@@ -300,6 +304,15 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
                   "the crank's throw off its printed value: every stroke and acceleration "
                   "scaled by the same factor",
                   "strokes and accelerations alike, the same factor at every point"),
+        Candidate("hitch", machine, (HITCH_K, HITCH_M), local, _per_set("hitch"),
+                  "the housing held to the tractor by the hitch (a spring to ground) with the "
+                  "hitch's moving mass",
+                  "strokes and accelerations at every point (the housing's motion is "
+                  "restrained: more of the throw reaches the beam)"),
+        Candidate("block_mass", machine, (BLOCKS,), local, _per_set("block_mass"),
+                  "the added blocks count at the clamp as a fraction of their mass (they sit "
+                  "beside the clamp on the flexible beam)",
+                  "the configurations with blocks only (their beam mode moves)"),
     ]
     if has_valve:  # the laws of the valve dashpot
         out += [
@@ -316,6 +329,11 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
                       "hydraulic spring in series with the valve's damping (Maxwell element)",
                       "strokes at closed valve (a resonance of the boom on the oil spring)"),
         ]
+    out.append(Candidate("bracket", machine, (BRACKET,), local, _per_set("bracket"),
+                         "the accelerometer on a mount that resonates (bracket_hz, damping ratio "
+                         "0.05): the readings are the mount's motion",
+                         "accelerations only, a factor that grows with the frequency",
+                         SENSOR_PRIOR_PENALTY))
     out.append(Candidate("sensor_gain", machine, (SENSOR,), local, _GAIN, SENSOR_PHYSICS,
                          "accelerations only, the same factor at every point",
                          SENSOR_PRIOR_PENALTY))
