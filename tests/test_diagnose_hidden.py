@@ -95,3 +95,12 @@ def test_shared_hardware_takes_one_value_on_both_machines() -> None:
     assert len(gains) == 1
     (kc, ec), (kv, ev) = values
     assert abs(kc - kv) <= 2.0 * math.hypot(ec, ev), values
+
+
+@pytest.mark.slow
+def test_a_cause_outside_the_catalogue_is_unexplained() -> None:
+    """A beam spring hardening as ``K x + 1500 x^3`` (no candidate has it): whatever fits best,
+    its residuals are not the reading noise."""
+    md = _diagnosis("constant", gen.OUTSIDE)
+    assert md.checks["verdict"]["verdict"] == "unexplained", md.checks["verdict"]
+    assert md.checks["verdict"]["misfit"], md.checks["verdict"]
