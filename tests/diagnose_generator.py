@@ -17,6 +17,13 @@ amplitude of the linear machine at 408 cpm, so that the quadratic damper matches
 there and departs from it elsewhere).  The structural beam damping ratio is 0.05 ("a few
 percent"); the returned scenario carries it so the diagnosis uses the same.
 
+Beyond one drawn effect it hides (:data:`FIXED`, at parameters the data can show): a pair of
+effects on different elements (``a+b``, both instances in one model), one effect of shared
+hardware on both machines with the shared chain's gain applied to both when the two-machine
+file is written (:func:`two_machine_file`), the test setup's effects, and a cause outside the
+catalogue (:data:`OUTSIDE`, a hardening beam spring integrated as an extra force on the beam's
+body).  The time integration is in :func:`bruteforce_batch` only.
+
 Nothing is cached outside the caller's directory; a dataset is a function of its seed.
 """
 
