@@ -232,7 +232,7 @@ def _configuration(cfg: tuple[Network, float, float], contact: bool, maxwell: bo
 @functools.lru_cache(maxsize=1024)
 def _extended_cached(p: Plant | tuple[Network, float, float], how: object,
                      effects: tuple[Effect, ...]) -> tuple[Network, float, float]:
-    return _extended(_network(p), effects)
+    return _extended(_network(p), effects, _added_weight(p))
 
 
 def _extended_of(p: Plant | tuple[Network, float, float], effects: tuple[Effect, ...]
@@ -243,16 +243,22 @@ def _extended_of(p: Plant | tuple[Network, float, float], effects: tuple[Effect,
     try:
         return _extended_cached(p, how, effects)
     except TypeError:  # a value that does not hash: built afresh
-        return _extended(_network(p), effects)
+        return _extended(_network(p), effects, _added_weight(p))
 
 
-def _extended(cfg: tuple[Network, float, float], effects: Iterable[Effect]
-              ) -> tuple[Network, float, float]:
-    """The configuration's network with every effect's elements (:meth:`Effect.extend`)."""
+def _extended(cfg: tuple[Network, float, float], effects: Iterable[Effect],
+              added_weight_lb: float) -> tuple[Network, float, float]:
+    """The configuration's network with every effect's elements
+    (:meth:`Effect.extend_configuration`, told the configuration's added weight)."""
     net, k, w = cfg
     for e in effects:
-        net = e.extend(net)
+        net = e.extend_configuration(net, added_weight_lb)
     return net, k, w
+
+
+def _added_weight(p: Plant | tuple[Network, float, float]) -> float:
+    """The blocks of a configuration, lb (a plant's are already in its beam body's mass)."""
+    return float(p.added_weight_lb) if isinstance(p, Plant) else float(p[2])
 
 
 def _network(p: Plant | tuple[Network, float, float]) -> tuple[Network, float, float]:
