@@ -325,14 +325,16 @@ def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: flo
     results.sort(key=lambda r: (r.score, order[r.effect]))
     dec = decide(base, results, [c.name for c in cands])
     # a best model at an end of a parameter's range is fitted again over a wider range, and so
-    # is every candidate at an end of the same parameter's (the simpler models nested in it)
+    # are the simpler models nested in it that are at an end of the same parameter's
     for _ in range(MAX_WIDEN):
         best = next((r for r in results if r.effect == dec.best_effect), None)
         if best is None:
             break
         pinned = _pinned(best)
-        targets = [best.effect] + [r.effect for r in results
-                                   if r.effect != best.effect and pinned & _pinned(r)]
+        names = {e.name for e in best.estimates if e.group is None}
+        targets = [best.effect] + [
+            r.effect for r in results if r.effect != best.effect and pinned & _pinned(r)
+            and {e.name for e in r.estimates if e.group is None} <= names]
         changed = False
         for name in targets:
             new = _widen(name, results, fitted, prob, ctx, cv)
