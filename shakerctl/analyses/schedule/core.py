@@ -7,11 +7,13 @@ compares it with the naive program, and verifies both in a time-domain simulatio
 time-varying damping (:mod:`.simulate`).  Every model is derived from the machine's network: the
 linear parameter-varying realisation of :mod:`.realisation` gives the envelope, the simulation
 and (through the network's frequency response) the steady stroke map, for any machine of the
-scenario with a valve dashpot (``machine``).  With ``model="extended"`` and a fluid compliance
-(the Maxwell element, a linear effect) the envelope, the steady stroke map, the naive program
-and the SCP use the Maxwell realisation (:mod:`.maxwell`); other effects are planned on the
-network's realisation; either way the check is the extended simulation (:mod:`.extended`, the
-thesis's machines).
+scenario with a valve dashpot (``machine``).  With ``model="extended"`` the program is planned
+on the fitted model (:mod:`.fitted`): its steady stroke map from the periodic steady-state
+solver (the reachable range, the naive program and the targets of the SCP, which tracks on the
+envelope the stroke it has at the angle where the model's map gives the target), the envelope
+of the network with the effects' elements (a fluid compliance as the Maxwell element of
+:mod:`.maxwell`) and the valve law refitted to the fit's per-angle coefficients; the check is
+the extended simulation (:mod:`.extended`, the thesis's machines).
 
 Default slew limit, :data:`DEFAULT_RATE_DEG_S` = 30 deg/s (a quarter turn in 3 s).  The thesis's
 spool was turned by hand; a programmed valve needs an actuator, and small electric quarter-turn

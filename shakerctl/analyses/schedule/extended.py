@@ -1,12 +1,11 @@
 """Verification in the extended model (``--model extended``): the schedule played open loop.
 
-The schedule is planned on the network's envelope model, or, for a fluid compliance (the Maxwell
-element, a linear effect), on its Maxwell envelope (:mod:`.maxwell`); here it is played into the
-equations of motion of :mod:`shakerctl.solvers.dynamics` with an effect of the catalogue (the
-one ``shakerctl diagnose`` chose for the scenario's measured data -- read from the scenario's
-``[fitted.MACHINE]`` table when ``diagnose --save`` wrote one, else by running the diagnosis --
-or one given explicitly),
-an independent check that shows what any model mismatch costs.  Those equations use velocity-level
+The schedule is planned on the fitted model's steady map and envelope (:mod:`.fitted`); here
+it is played into the equations of motion of :mod:`shakerctl.solvers.dynamics` with the
+effects of the catalogue (the ones ``shakerctl diagnose`` chose for the scenario's measured
+data -- read from the scenario's ``[fitted.MACHINE]`` table when ``diagnose --save`` wrote one,
+else by running the diagnosis -- or ones given explicitly), an independent check that shows
+what any model mismatch costs.  Those equations use velocity-level
 states (no state contains the damper coefficient), so a time-varying coefficient is exact: the
 coefficient of the one-point batch model is updated at every evaluation.
 
