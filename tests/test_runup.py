@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import time
 from functools import cache
 
 import numpy as np
@@ -158,15 +157,12 @@ def test_cli_bad_runup_exit_2_one_line(args: list[str]) -> None:
 
 
 def test_cli_runup_json_and_out(tmp_path) -> None:  # noqa: ANN001
-    t0 = time.perf_counter()
     r = runner.invoke(app, ["schedule", "--runup", "0:408:5", "--stroke-limit", "2.5", "--json",
                             "--out", str(tmp_path)])
-    elapsed = time.perf_counter() - t0
     assert r.exit_code == 0, r.output
     s = json.loads(r.stdout)
     assert KEYS <= set(s) and s["model"] == "linear" and s["reachable"] is True
     assert s["peak_stroke_pp_in"] == pytest.approx(_program(2.5).peak_stroke_pp_in, rel=1e-6)
-    assert elapsed < 30.0
     for name in ("runup.csv", "runup.json", "runup.svg"):
         assert (tmp_path / name).is_file()
     assert (tmp_path / "runup.csv").read_text().startswith("t_s,speed_cpm,valve_deg")

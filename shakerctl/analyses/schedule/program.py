@@ -18,7 +18,6 @@ start is the naive program, so the result is never worse than it in the model's 
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -67,7 +66,7 @@ def _cost(pp: NDArray[np.float64], theta: NDArray[np.float64], target: NDArray[n
 def scp_program(model: LpvEnvelope, valve: ValveParams, target: NDArray[np.float64],
                 h: float, step_deg: float, theta_start: NDArray[np.float64],
                 solver: str = "CLARABEL", max_iter: int = 15, tol: float = 1e-4,
-                time_budget_s: float = 5.0, substeps: int = 1,
+                substeps: int = 1,
                 start_range: tuple[float, float] | None = None) -> ScpResult:
     """Sequential convex programming from ``theta_start`` (see the module docstring).
 
@@ -104,7 +103,6 @@ def scp_program(model: LpvEnvelope, valve: ValveParams, target: NDArray[np.float
     delta = 8.0
     it = 0
     status = "optimal"
-    t0 = time.perf_counter()
     for it in range(1, max_iter + 1):  # noqa: B007
         assert run.jac is not None
         prob, th_var = qp(run.jac / scale, (run.pp_in - run.jac @ theta - target) / scale,
@@ -137,8 +135,6 @@ def scp_program(model: LpvEnvelope, valve: ValveParams, target: NDArray[np.float
             delta /= 4.0
             if delta < 1e-3:
                 break
-        if time.perf_counter() - t0 > time_budget_s:
-            break
     # past full closure the angle has no effect (C is flat): park it at closure (clipping is
     # 1-Lipschitz, so the slew limit still holds and the damping is unchanged)
     theta = np.minimum(theta, valve.closed_deg)

@@ -13,7 +13,6 @@ Theoretical Analysis, Eq. 14-15.
 
 from __future__ import annotations
 
-import time
 import warnings
 from dataclasses import dataclass
 
@@ -139,7 +138,7 @@ def _merit(run: SweptRun, theta: FArray, target: float, ref: float, span: float)
 def plan_program(real: Realisation, valve: ValveParams, crank: SpeedRamp, h: float,
                  n_knots: int, substeps: int, limit_in: float, rate_deg_s: float,
                  theta_op: float, fixed: NDArray[np.bool_], solver: str = "CLARABEL",
-                 max_iter: int = MAX_ITER, time_budget_s: float = 15.0,
+                 max_iter: int = MAX_ITER,
                  weight: FArray | None = None, start: FArray | None = None) -> Plan:
     """The sequential convex program of the module docstring.
 
@@ -166,7 +165,6 @@ def plan_program(real: Realisation, valve: ValveParams, crank: SpeedRamp, h: flo
     merit = _merit(run, theta, target, theta_op, span)
     delta = 20.0
     status, it = "optimal", 0
-    t0 = time.perf_counter()
     for it in range(1, max_iter + 1):  # noqa: B007
         assert run.jac is not None
         pp = run.pp_in
@@ -211,9 +209,6 @@ def plan_program(real: Realisation, valve: ValveParams, crank: SpeedRamp, h: flo
             delta /= 4.0
             if delta < 1e-2:
                 break
-        if time.perf_counter() - t0 > time_budget_s:
-            status = "time_budget"
-            break
     return Plan(theta, float(np.max(run.pp_in)), it, status)
 
 
