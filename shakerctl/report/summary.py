@@ -34,6 +34,9 @@ CAUSES: dict[str, str] = {
     "support_stiffness": "a restraint of the beam to ground besides its spring (the boom's "
                          "suspension or the clamp)",
     "crank_throw": "a crank throw off its printed value",
+    "hitch": "the housing on a compliant hitch with a moving mass",
+    "block_mass": "the added blocks' effective mass",
+    "bracket": "a resonance of the accelerometer's mount",
 }
 
 

@@ -11,6 +11,8 @@ physical value by the coordinate's derivative, and correlations do not depend on
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from shakerctl.analyses.diagnose.fit import Fit, Problem, Table
@@ -82,3 +84,24 @@ def estimates(tab: Table, prob: Problem, fit: Fit) -> list[Parameter]:
                                                 float(ang)))
             k += 1
     return out
+
+
+def bound_note(estimates: Sequence[Parameter]) -> str | None:
+    """The fit report's note on the fitted parameters at a bound of their fitting range, each
+    marked where that bound is its effect's declared physical limit (None: none at a bound)."""
+    from shakerctl.effects import EFFECTS
+
+    declared = {p.name: p for e in EFFECTS.values() for p in e.parameters}
+
+    def where(e: Parameter) -> str:
+        d = declared.get(e.name)
+        side = e.min if abs(e.value - e.min) <= abs(e.value - e.max) else e.max
+        limit = d is not None and side in (d.min, d.max)
+        return f"{e.label} = {e.value:.4g}" + (" (its physical limit)" if limit else "")
+
+    pinned = [where(e) for e in estimates if e.at_bound]
+    if not pinned:
+        return None
+    return ("The chosen model has parameters at a bound of their fitting range ("
+            + ", ".join(pinned) + "): the data want more than the range allows, and a fit "
+            "pinned at a physical limit does not explain them.")

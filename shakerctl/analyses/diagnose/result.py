@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from shakerctl.analyses.diagnose.estimates import bound_note
 from shakerctl.analyses.diagnose.fit import Problem
 from shakerctl.model.parameter import Parameter, correlations
 
@@ -486,21 +487,9 @@ def _verdict_lines(md: MachineDiagnosis) -> list[str]:
     if ch.widened:
         out.append(f"  Fitted again over wider ranges ({', '.join(ch.widened)}), at most to "
                    "each parameter's physical limit (its effect module's bounds).")
-    if ch.at_bound and ch.effect == md.best_effect:
-        from shakerctl.effects import EFFECTS
-
-        declared = {p.name: p for e in EFFECTS.values() for p in e.parameters}
-
-        def where(e: Parameter) -> str:
-            d = declared.get(e.name)
-            side = e.min if abs(e.value - e.min) <= abs(e.value - e.max) else e.max
-            limit = d is not None and side in (d.min, d.max)
-            return f"{e.label} = {e.value:.4g}" + (" (its physical limit)" if limit else "")
-
-        out.append("  The chosen model has parameters at a bound of their fitting range ("
-                   + ", ".join(where(e) for e in ch.estimates if e.at_bound)
-                   + "): the data want more than the range allows, and a fit pinned at a "
-                   "physical limit does not explain them.")
+    note = bound_note(ch.estimates) if ch.effect == md.best_effect else None
+    if note is not None:
+        out.append("  " + note)
     return out
 
 

@@ -24,6 +24,7 @@ about 1-2 s (the useful range of the valve, about 40 to 69 deg, is 30 deg wide).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import replace
 from typing import Any, Literal
@@ -302,6 +303,17 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
                          f"{chosen.valve.closed_deg:.1f} deg)")
     if res.status != "optimal":
         notes.append(f"SCP stopped early ({res.status}); best iterate kept")
+    theta = res.theta
+    stats = _stats(sim, target_c, theta, h, end_pp, solve_s)
+    naive_stats = _stats(sim_naive, target_c, naive, h, end_pp, naive_s)
+    if chosen is not None and naive_stats.rms_error_in < stats.rms_error_in:
+        # the verification is the judge: a program the envelope misjudged gives way to the
+        # naive one when that tracks better in the model's equations of motion
+        notes.append(f"the SCP's program tracked worse in the verification "
+                     f"({stats.rms_error_in:.4g} in rms) than the naive program; the naive "
+                     "program is the schedule")
+        theta, predicted, sim = naive, naive_pred, sim_naive
+        stats = dataclasses.replace(naive_stats, solve_s=solve_s)
     return ValveSchedule(
         machine=which,
         freq_cpm=float(freq_cpm), added_weight_lb=float(added_weight_lb), spring_lb_in=spring,
@@ -310,17 +322,16 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         start_pp_in=float(np.clip(start, lo, hi)), end_pp_in=end_pp,
         ramp_s=seconds, hold_s=float(hold_s), reachable_pp_in=(lo, hi),
         rate_limit_deg_s=float(max_rate_deg_s),
-        t_knots_s=t, valve_deg=res.theta, target_knots_pp_in=target,
+        t_knots_s=t, valve_deg=theta, target_knots_pp_in=target,
         predicted_knots_pp_in=predicted, naive_valve_deg=naive,
         naive_predicted_knots_pp_in=naive_pred,
-        cycle_t_s=tc, cycle_valve_deg=np.interp(tc, t, res.theta),
+        cycle_t_s=tc, cycle_valve_deg=np.interp(tc, t, theta),
         cycle_target_pp_in=target_c,
         cycle_predicted_pp_in=np.interp(tc, t, predicted),
         cycle_simulated_pp_in=sim.pp_in,
         cycle_naive_valve_deg=np.interp(tc, t, naive),
         cycle_naive_simulated_pp_in=sim_naive.pp_in,
-        stats=_stats(sim, target_c, res.theta, h, end_pp, solve_s),
-        naive_stats=_stats(sim_naive, target_c, naive, h, end_pp, naive_s),
+        stats=stats, naive_stats=naive_stats,
         solver=res.solver, solver_status=res.status, scp_iterations=res.iterations,
         status=status, unreachable=tuple(unreachable), simulate_s=sim_s, notes=tuple(notes),
         model_detail=detail,
