@@ -190,6 +190,11 @@ def register(cls: type[Effect]) -> type[Effect]:
     return cls
 
 
+def declared_parameters() -> dict[str, Parameter]:
+    """Every registered effect's declared parameters by name (their physical limits)."""
+    return {p.name: p for cls in EFFECTS.values() for p in cls.parameters}
+
+
 def effects_for(network: Network) -> list[type[Effect]]:
     """The registered effects that apply to the machine of ``network``."""
     return [cls for cls in EFFECTS.values() if cls.applies_to(network)]

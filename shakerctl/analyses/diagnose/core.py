@@ -64,6 +64,7 @@ from shakerctl.analyses.diagnose.result import (
     groups,
 )
 from shakerctl.effects import EFFECTS
+from shakerctl.effects.base import declared_parameters
 from shakerctl.model.parameter import Parameter
 from shakerctl.model.scenario import Scenario
 
@@ -363,7 +364,7 @@ def widened(cand: Candidate, sides: Mapping[str, str]) -> Candidate:
     half the range's span (log or linear, as the parameter is fitted), at most to the
     parameter's declared bound in its effect module (the physical limit), with the start
     table's nodes kept as dense."""
-    declared = {p.name: p for e in EFFECTS.values() for p in e.parameters}
+    declared = declared_parameters()
 
     def wider(p: Parameter) -> Parameter:
         d = declared.get(p.name)
@@ -394,7 +395,7 @@ def _widen(best: str, results: Sequence[CandidateResult], fitted: Mapping[str, _
     r = next((r for r in results if r.effect == best), None)
     if r is None:
         return None
-    declared = {p.name: p for e in EFFECTS.values() for p in e.parameters}
+    declared = declared_parameters()
     cur = {p.name: p for p in fitted[best].cand.params}
     sides: dict[str, str] = {}
     for e in r.estimates:

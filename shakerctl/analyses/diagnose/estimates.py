@@ -89,9 +89,9 @@ def estimates(tab: Table, prob: Problem, fit: Fit) -> list[Parameter]:
 def bound_note(estimates: Sequence[Parameter]) -> str | None:
     """The fit report's note on the fitted parameters at a bound of their fitting range, each
     marked where that bound is its effect's declared physical limit (None: none at a bound)."""
-    from shakerctl.effects import EFFECTS
+    from shakerctl.effects.base import declared_parameters
 
-    declared = {p.name: p for e in EFFECTS.values() for p in e.parameters}
+    declared = declared_parameters()
 
     def where(e: Parameter) -> str:
         d = declared.get(e.name)
