@@ -45,7 +45,7 @@ def _straightforward_estimate() -> float:
             theta = np.tile([p.to_phys(0.5) for p in cand.params], (prob.n, 1)).reshape(
                 prob.n, cand.n_global)
             local = None if cand.local is None else np.full(prob.n, float(
-                np.sqrt(cand.local.lo * cand.local.hi)))
+                np.sqrt(cand.local.interest[0] * cand.local.interest[1])))
             t0 = time.perf_counter()
             cand.evaluate(ctx, prob.freq, prob.spring, prob.weight, local, theta)
             one = time.perf_counter() - t0
