@@ -139,14 +139,22 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
     """
     slots = split_effects(effect)
     effs = tuple(slots.values())
-    unique = {p: _extended_of(p, effs) for p in dict.fromkeys(plants)}
-    nets = [unique[p] for p in plants]
+    # a batch repeats a few configurations, often as the same objects: each object's
+    # configuration is looked up once (a value's hash recurses through its network)
+    by_object: dict[int, tuple[Network, float, float]] = {}
+    nets = []
+    for p in plants:
+        cfg = by_object.get(id(p))
+        if cfg is None:
+            cfg = by_object[id(p)] = _extended_of(p, effs)
+        nets.append(cfg)
+    unique = dict.fromkeys(by_object.values())
     net0 = nets[0][0]
     shape = _shape(net0)
-    if any(_shape(nt) != shape for nt, _, _ in unique.values()):
+    if any(_shape(nt) != shape for nt, _, _ in unique):
         raise ValueError("a batch must hold one machine layout")
     r = net0.crank_throw_in
-    if any(nt.crank_throw_in != r for nt, _, _ in unique.values()):
+    if any(nt.crank_throw_in != r for nt, _, _ in unique):
         raise ValueError("a batch must share the crank throw")
     if "damper" in slots and not net0.has_valve:
         raise ValueError(f"effect {slots['damper'].name!r} acts on a valve dashpot and this "
@@ -161,15 +169,16 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
     asms: dict[tuple[Network, float, float], tuple[Assembly, tuple[object, ...]]] = {}
     cols: dict[str, list[object]] = {k: [] for k in ("a", "g", "cv", "cl", "iv", "il")}
     lay: Layout | None = None
+    for key in unique:
+        asm, own, mats = _configuration(key, contact, maxwell)
+        if lay is None:
+            lay = own
+        elif own.names != lay.names:
+            mats = _matrices(asm, key[0], lay, contact)
+        asms[key] = (asm, mats)
+    per_object = {id(cfg): asms[cfg][1] for cfg in by_object.values()}
     for key in nets:
-        if key not in asms:
-            asm, own, mats = _configuration(key, contact, maxwell)
-            if lay is None:
-                lay = own
-            elif own.names != lay.names:
-                mats = _matrices(asm, key[0], lay, contact)
-            asms[key] = (asm, mats)
-        for name, v in zip(cols, asms[key][1], strict=True):
+        for name, v in zip(cols, per_object[id(key)], strict=True):
             cols[name].append(v)
     assert lay is not None
     asm0 = next(iter(asms.values()))[0]

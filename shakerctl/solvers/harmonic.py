@@ -155,14 +155,15 @@ def reading_frf(freq_hz: FArray, measurement: MeasurementModel) -> NDArray[np.co
 
 def linear_periodic(model: Model, omega: FArray, measurement: MeasurementModel, n: int = 256,
                     upsample: int = 4, c_eq: FArray | None = None,
-                    matrices: tuple[FArray, FArray] | None = None) -> dict[str, FArray]:
+                    matrices: tuple[FArray, FArray] | None = None,
+                    state0: bool = True) -> dict[str, FArray]:
     """Steady state of a linear model (rigid link), exact; arrays ``(batch, n * upsample)``.
 
     Returns readings ``stroke``, ``accel``, ``accel_raw``, ``v_rel_amp`` (``(batch,)``), signals
     ``x_beam``, ``a_beam``, ``a_filt``, ``v_rel``, ``state0`` (``(n_states, batch)``, the state
     of ``model``'s layout at phase 0, with the link at rest in its rigid position for contact
-    models: the shooting solver's first guess) and ``spectra`` (:class:`Spectra`).
-    ``matrices``: see :func:`spectra`.
+    models: the shooting solver's first guess; only with ``state0``) and ``spectra``
+    (:class:`Spectra`).  ``matrices``: see :func:`spectra`.
     """
     sp = spectra(model, omega, n, c_eq, matrices)
     lay = model.layout
@@ -181,8 +182,9 @@ def linear_periodic(model: Model, omega: FArray, measurement: MeasurementModel, 
         "v_rel_amp": (0.5 * (v_rel.max(axis=1) - v_rel.min(axis=1)) if model.has_valve
                       else np.full(omega.size, np.nan)),
         "x_beam": x_beam, "a_beam": a_beam, "a_filt": a_filt, "v_rel": v_rel,
-        "state0": states_at(model, sp, np.zeros(1))[..., 0],
     }
+    if state0:
+        out["state0"] = states_at(model, sp, np.zeros(1))[..., 0]
     out["spectra"] = sp  # type: ignore[assignment]
     return out
 

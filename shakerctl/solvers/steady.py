@@ -239,7 +239,7 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
     b = len(freq)
     if model.is_linear():
         mats = (model.rigid if model.rigid is not None else model).linear_matrices()
-        lin = _hb.linear_periodic(model, omega, measurement, matrices=mats)
+        lin = _hb.linear_periodic(model, omega, measurement, matrices=mats, state0=False)
         vr = lin["v_rel_amp"]
         out = SteadyReadings(freq, lin["stroke"], lin["accel"], lin["accel_raw"], vr,
                              np.ones(b, bool), ("frequency-domain",) * b,

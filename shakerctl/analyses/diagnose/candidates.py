@@ -116,9 +116,7 @@ def _linear(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
     """Exact steady state of a linear model at a batch of points (the shared solver's)."""
     from shakerctl.solvers.steady import steady_states
 
-    machine = dataclasses.replace(ctx.machine, beam_damping_ratio=ctx.beam_damping_ratio)
-    plants = [machine.plant(float(ki), float(wi)) for ki, wi in zip(k, w, strict=True)]
-    r = steady_states(plants, f, local, effect, ctx.measurement,
+    r = steady_states(ctx.plants(k, w), f, local, effect, ctx.measurement,
                       effect_params=effect_params or None)
     return np.asarray(r.stroke_pp_in), np.asarray(r.accel_0p_in_s2)
 
@@ -128,28 +126,20 @@ def _baseline(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
     return _linear(ctx, f, k, w, local)
 
 
-def _per_set(effect: str) -> Evaluator:
-    """A linear effect whose parameters are one value per solver call: one call per parameter
-    set of the batch."""
-    cls = EFFECTS[effect]
-    names = [p.name for p in cls.parameters]
+def _tabled(effects: str | tuple[str, ...]) -> Evaluator:
+    """The model with ``effects`` (one, or two on different elements), its parameters in the
+    columns of ``th``: the table in one batch where every parameter may vary per point, else
+    one solver call per parameter set, split over the executor's workers
+    (:func:`.nonlinear.evaluate_parallel`)."""
 
     def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
            th: Arr) -> tuple[Arr, Arr]:
-        stroke = np.full(len(f), np.nan)
-        accel = np.full(len(f), np.nan)
-        uniq, inv = np.unique(th, axis=0, return_inverse=True)
-        for u, row in enumerate(uniq):
-            sel = np.flatnonzero(inv.ravel() == u)
-            stroke[sel], accel[sel] = _linear(
-                ctx, f[sel], k[sel], w[sel], None if local is None else local[sel],
-                cls(**{nm: float(v) for nm, v in zip(names, row, strict=True)}))
-        return stroke, accel
+        return nonlinear.evaluate_parallel(effects, ctx, f, k, w, local, th)
 
     return ev
 
 
-_rod = _per_set("rod_kinematics")
+_rod = _tabled("rod_kinematics")
 
 
 def _fluid(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
@@ -166,25 +156,10 @@ def pair(a: Candidate, b: Candidate) -> Candidate:
     a, b = sorted((a, b), key=lambda c: c.name)
     if EFFECTS[a.name].slot == EFFECTS[b.name].slot:
         raise ValueError(f"{a.name} and {b.name} act on the same element")
-    ca, cb = EFFECTS[a.name], EFFECTS[b.name]
-    na, nb = [p.name for p in a.params], [p.name for p in b.params]
     locals_: list[Parameter | None] = [c.local for c in (a, b) if c.local is C2] or [
         c.local for c in (a, b) if c.nonlinear] or [a.local]
-
-    def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-           th: Arr) -> tuple[Arr, Arr]:
-        stroke = np.full(len(f), np.nan)
-        accel = np.full(len(f), np.nan)
-        uniq, inv = np.unique(th, axis=0, return_inverse=True)
-        for u, row in enumerate(uniq):
-            sel = np.flatnonzero(inv.ravel() == u)
-            effects = (ca(**dict(zip(na, map(float, row[:len(na)]), strict=True))),
-                       cb(**dict(zip(nb, map(float, row[len(na):]), strict=True))))
-            stroke[sel], accel[sel] = _linear(
-                ctx, f[sel], k[sel], w[sel], None if local is None else local[sel], effects)
-        return stroke, accel
-
-    return Candidate(f"{a.name}+{b.name}", a.machine, a.params + b.params, locals_[0], ev,
+    return Candidate(f"{a.name}+{b.name}", a.machine, a.params + b.params, locals_[0],
+                     _tabled((a.name, b.name)),
                      f"{a.physics}; and {b.physics}", f"{a.signature}; {b.signature}",
                      a.prior_penalty + b.prior_penalty, a.nonlinear or b.nonlinear,
                      score_tol=max(a.score_tol, b.score_tol))
@@ -227,16 +202,6 @@ def with_gain(base: Candidate) -> Candidate:
 COMBINED = {False: ("clearance",), True: ("clearance", "fluid_compliance")}
 
 
-# --- nonlinear evaluators (fast periodic steady state) ----------------------------------------
-
-def _nonlinear(effect: str) -> Evaluator:
-    def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-           th: Arr) -> tuple[Arr, Arr]:
-        return nonlinear.evaluate_parallel(effect, ctx, f, k, w, local, th)
-
-    return ev
-
-
 _CLEARANCE = ("gap (dead zone) in the crank link with a contact spring and contact damping "
               "(damping ratio 0.05)")
 
@@ -262,7 +227,7 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
     local, local_nl = (DAMPING, DAMPING_NL) if has_valve else (None, None)
     out = [
         Candidate("baseline", machine, (), local, _baseline, _BASELINE[has_valve], "-"),
-        Candidate("clearance", machine, (GAP, CONTACT), local_nl, _nonlinear("clearance"),
+        Candidate("clearance", machine, (GAP, CONTACT), local_nl, _tabled("clearance"),
                   _CLEARANCE, _CLEARANCE_SIGNATURE[has_valve], nonlinear=True,
                   score_tol=SCORE_TOL_IMPACT),
         Candidate("rod_kinematics", machine, (ROD,), local, _rod,
@@ -271,20 +236,20 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
     ]
     out += [
         Candidate("support_stiffness", machine, (SUPPORT,), local,
-                  _per_set("support_stiffness"),
+                  _tabled("support_stiffness"),
                   "extra stiffness to ground at the beam (boom suspension, clamp restraint), "
                   "parallel to the beam spring",
                   "strokes and accelerations near the beam's resonance (the mode moves up)"),
-        Candidate("crank_throw", machine, (THROW,), local, _per_set("crank_throw"),
+        Candidate("crank_throw", machine, (THROW,), local, _tabled("crank_throw"),
                   "the crank's throw off its printed value: every stroke and acceleration "
                   "scaled by the same factor",
                   "strokes and accelerations alike, the same factor at every point"),
-        Candidate("hitch", machine, (HITCH_K, HITCH_M), local, _per_set("hitch"),
+        Candidate("hitch", machine, (HITCH_K, HITCH_M), local, _tabled("hitch"),
                   "the housing held to the tractor by the hitch (a spring to ground) with the "
                   "hitch's moving mass",
                   "strokes and accelerations at every point (the housing's motion is "
                   "restrained: more of the throw reaches the beam)"),
-        Candidate("block_mass", machine, (BLOCKS,), local, _per_set("block_mass"),
+        Candidate("block_mass", machine, (BLOCKS,), local, _tabled("block_mass"),
                   "the added blocks count at the clamp as a fraction of their mass (they sit "
                   "beside the clamp on the flexible beam)",
                   "the configurations with blocks only (their beam mode moves)"),
@@ -292,11 +257,11 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
     if has_valve:  # the laws of the valve dashpot
         out += [
             Candidate("coulomb_friction", machine, (FRICTION,), DAMPING_NL,
-                      _nonlinear("coulomb_friction"),
+                      _tabled("coulomb_friction"),
                       "dry seal friction on the piston in addition to the valve's viscous damping",
                       "stroke vs frequency and weight at one angle (partly absorbed by C)",
                       nonlinear=True),
-            Candidate("orifice_quadratic", machine, (), C2, _nonlinear("orifice_quadratic"),
+            Candidate("orifice_quadratic", machine, (), C2, _tabled("orifice_quadratic"),
                       "turbulent valve flow: damper force c2 v|v| (c2 per valve angle)",
                       "apparent damping that changes with frequency and weight at one angle",
                       nonlinear=True),
@@ -304,7 +269,7 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
                       "hydraulic spring in series with the valve's damping (Maxwell element)",
                       "strokes at closed valve (a resonance of the boom on the oil spring)"),
         ]
-    out.append(Candidate("bracket", machine, (BRACKET,), local, _per_set("bracket"),
+    out.append(Candidate("bracket", machine, (BRACKET,), local, _tabled("bracket"),
                          "the accelerometer on a mount that resonates (bracket_hz, damping ratio "
                          "0.05): the readings are the mount's motion",
                          "accelerations only, a factor that grows with the frequency",

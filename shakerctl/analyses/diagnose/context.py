@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.model.params import ConstantMachine, VariableMachine
+from shakerctl.model.params import ConstantMachine, Plant, VariableMachine
 from shakerctl.model.scenario import MeasurementModel
 
 Arr = NDArray[np.float64]
@@ -21,6 +22,19 @@ class Context:
     machine: ConstantMachine | VariableMachine
     beam_damping_ratio: float
     measurement: MeasurementModel
+
+    def plants(self, spring_lb_in: Arr, added_weight_lb: Arr) -> list[Plant]:
+        """The plant of every point (one object per distinct configuration), with the
+        context's beam damping."""
+        machine = dataclasses.replace(self.machine, beam_damping_ratio=self.beam_damping_ratio)
+        made: dict[tuple[float, float], Plant] = {}
+        out = []
+        for ki, wi in zip(spring_lb_in, added_weight_lb, strict=True):
+            key = (float(ki), float(wi))
+            if key not in made:
+                made[key] = machine.plant(*key)
+            out.append(made[key])
+        return out
 
 
 # evaluate(ctx, freq_cpm, spring_lb_in, added_weight_lb, local (n,) or None, theta (n, d))

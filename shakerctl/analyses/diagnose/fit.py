@@ -123,6 +123,9 @@ class Table:
     s: Arr
     lna: Arr
     spline: TensorSpline | None  # None: no parameter axis (the constant machine's baseline)
+    #: ``s`` and ``lna`` interpolated on :data:`N_DENSE` nodes of the ``ln local`` axis (the
+    #: start search of a fit; None without that axis)
+    dense: tuple[Arr, Arr, Arr] | None = None
 
 
 Box = tuple[tuple[float, float], ...]
@@ -206,8 +209,14 @@ def _gain_table(cand: Candidate, prob: Problem, ctx: Context, box: Box | None,
 def _make_table(cand: Candidate, axes: list[Arr], s: Arr, lna: Arr) -> Table:
     if not axes:
         return Table(cand, (), s, lna, None)
+    dense = None
+    if cand.local is not None:
+        ln_axis = axes[0]
+        nodes = np.linspace(ln_axis[0], ln_axis[-1], N_DENSE)
+        dense = (nodes, make_interp_spline(ln_axis, s, k=3, axis=1)(nodes),
+                 make_interp_spline(ln_axis, lna, k=3, axis=1)(nodes))
     return Table(cand, tuple(axes), s, lna,
-                 TensorSpline.interpolate(axes, s, lna, cand.local is not None))
+                 TensorSpline.interpolate(axes, s, lna, cand.local is not None), dense)
 
 
 @dataclass(frozen=True)
@@ -292,10 +301,8 @@ def _profile_start(tab: Table, prob: Problem, train: NDArray[np.int64]
             r = _residuals(prob, train, tab.s[sl][cfg], tab.lna[sl][cfg])
             out.append((phi, np.zeros(0), float(r @ r)))
     else:
-        ln_axis = tab.axes[0]
-        dense = np.linspace(ln_axis[0], ln_axis[-1], N_DENSE)
-        s_d = make_interp_spline(ln_axis, tab.s, k=3, axis=1)(dense)
-        a_d = make_interp_spline(ln_axis, tab.lna, k=3, axis=1)(dense)
+        assert tab.dense is not None
+        dense, s_d, a_d = tab.dense
         grp = prob.group[train]
         for ix, phi in zip(nodes, phis, strict=True):
             sl = (slice(None), slice(None)) + tuple(int(i) for i in ix)
