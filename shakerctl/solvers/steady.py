@@ -70,9 +70,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -80,12 +79,14 @@ from shakerctl.effects.base import Effect
 from shakerctl.model.params import Plant
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
-from shakerctl.solvers import bruteforce as _bf
 from shakerctl.solvers import harmonic as _hb
 from shakerctl.solvers import multishoot as _ms
 from shakerctl.solvers import shooting as _sh
 from shakerctl.solvers.build import build_model, split_effects
 from shakerctl.solvers.dynamics import Model, fastest_rates
+
+if TYPE_CHECKING:
+    import control
 
 EffectArg = Effect | Sequence[Effect] | None
 FArray = NDArray[np.float64]
@@ -419,6 +420,8 @@ def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | 
     The low-pass is integrated as two extra states.  Slow (seconds per point): for checks and
     test-data generation.
     """
+    from shakerctl.solvers import bruteforce as _bf  # python-control, for the checks only
+
     model = build_model([plant], None if damping_lb_s_in is None
                         else np.array([float(damping_lb_s_in)]), effect)
     damp = damping_lb_s_in if model.has_valve else None
@@ -469,4 +472,6 @@ def nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
     link's stretch ``e_<crank>``, the velocities ``v_<body>``, with ``fluid_compliance`` the oil
     spring's deflection ``s_<valve>``) and the two low-pass states ``a_filt, a_filt_dot``.
     """
+    from shakerctl.solvers import bruteforce as _bf
+
     return _bf.make_nlsys(plant, damping_lb_s_in, effect, measurement, freq_cpm)

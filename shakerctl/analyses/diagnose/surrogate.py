@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import make_interp_spline
@@ -117,12 +118,9 @@ class TensorSpline:
         derivatives of the four B-splines there (computed once per group)."""
         assert self.local_knots is not None and lnlocal is not None
         ln_g = np.where(np.isfinite(lnlocal), lnlocal, self.local_knots[0])
-        per = [_basis(self.local_knots, float(x)) for x in ln_g]
-        first = np.array([p[0] for p in per]) - DEGREE
-        cols = (first[:, None] + np.arange(DEGREE + 1))[group]  # (m, 4)
-        b = np.array([p[1] for p in per])[group]
-        db = np.array([p[2] for p in per])[group]
-        return cols, b, db
+        first, b, db = _bases(self.local_knots, ln_g)
+        cols = (first[:, None] - DEGREE + np.arange(DEGREE + 1))[group]  # (m, 4)
+        return cols, b[group], db[group]
 
 
 def _basis(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
@@ -131,19 +129,38 @@ def _basis(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
     Returns the knot interval ``i`` (``knots[i] <= x < knots[i + 1]``, the last interval
     closed), ``B[r] = B_{i - 3 + r, 3}(x)`` by the Cox-de Boor recursion, and
     ``B'_{j,3} = 3 (B_{j,2} / (t_{j+3} - t_j) - B_{j+1,2} / (t_{j+4} - t_{j+1}))`` (de Boor
-    (1978), ch. X) from its quadratic stage; in plain floats (the fit calls it very often).
+    (1978), ch. X) from its quadratic stage (compiled: the fit calls it very often).
     """
+    b = np.empty(DEGREE + 1)
+    db = np.empty(DEGREE + 1)
+    i = _basis_into(np.asarray(knots, dtype=float), float(x), b, db)
+    return int(i), b, db
+
+
+def _bases(knots: Arr, xs: Arr) -> tuple[NDArray[np.int64], Arr, Arr]:
+    """:func:`_basis` at every ``xs``: intervals ``(m,)``, values and derivatives ``(m, 4)``."""
+    xs = np.ascontiguousarray(xs, dtype=float)
+    b = np.empty((xs.size, DEGREE + 1))
+    db = np.empty((xs.size, DEGREE + 1))
+    i = np.empty(xs.size, dtype=np.int64)
+    _bases_into(np.asarray(knots, dtype=float), xs, i, b, db)
+    return i, b, db
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _basis_into(t: Arr, x: float, basis: Arr, deriv: Arr) -> int:
+    """:func:`_basis` into ``basis`` and ``deriv`` (length 4); returns the interval."""
     k = DEGREE
-    n_coef = len(knots) - k - 1
-    t = knots.tolist()
-    i = min(max(int(np.searchsorted(knots, x, side="right")) - 1, k), n_coef - 1)
-    basis = [1.0] + [0.0] * k
-    left = [0.0] * (k + 1)
-    right = [0.0] * (k + 1)
-    quad = [0.0] * k
+    n_coef = len(t) - k - 1
+    i = min(max(int(np.searchsorted(t, x, side="right")) - 1, k), n_coef - 1)
+    left = np.zeros(k + 1)
+    right = np.zeros(k + 1)
+    quad = np.zeros(k)
+    basis[:] = 0.0
+    basis[0] = 1.0
     for j in range(1, k + 1):
         if j == k:
-            quad = basis[:k]  # B_{i-2..i, 2}
+            quad[:] = basis[:k]  # B_{i-2..i, 2}
         left[j] = x - t[i + 1 - j]
         right[j] = t[i + j] - x
         saved = 0.0
@@ -152,12 +169,17 @@ def _basis(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
             basis[r] = saved + right[r + 1] * temp
             saved = left[j - r] * temp
         basis[j] = saved
-    deriv = []
     for r in range(k + 1):
         j = i - k + r  # cubic B_{j,3}; quadratic B_{j,2} is quad[j - (i - 2)]
-        lo = quad[j - i + 2] if 0 <= j - i + 2 < k else 0.0
-        hi = quad[j - i + 3] if 0 <= j - i + 3 < k else 0.0
+        lo = quad[r - 1] if 0 <= r - 1 < k else 0.0
+        hi = quad[r] if r < k else 0.0
         d_lo = t[j + k] - t[j]
         d_hi = t[j + k + 1] - t[j + 1]
-        deriv.append(k * ((lo / d_lo if d_lo > 0 else 0.0) - (hi / d_hi if d_hi > 0 else 0.0)))
-    return i, np.array(basis), np.array(deriv)
+        deriv[r] = k * ((lo / d_lo if d_lo > 0 else 0.0) - (hi / d_hi if d_hi > 0 else 0.0))
+    return i
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _bases_into(t: Arr, xs: Arr, i: NDArray[np.int64], basis: Arr, deriv: Arr) -> None:
+    for q in range(xs.size):
+        i[q] = _basis_into(t, xs[q], basis[q], deriv[q])
