@@ -15,9 +15,10 @@ from tests import diagnose_generator as gen
 
 def test_minimise_log_finds_a_log_parabola() -> None:
     f = lambda g: (np.log(g) - np.log(1.7)) ** 2  # noqa: E731
-    x, v, grid = minimise_log(f, 0.5, 5.0)
+    x, v, grid, at_one = minimise_log(f, 0.5, 5.0, also=1.0)
     assert x == pytest.approx(1.7, rel=1e-3) and v < 1e-6
     assert len(grid) == 13 and grid[0][0] == pytest.approx(0.5)
+    assert at_one == pytest.approx(np.log(1.7) ** 2, rel=1e-12)
 
 
 def _two_machine_file(gain: float, seed: int = 0) -> tuple[str, object]:

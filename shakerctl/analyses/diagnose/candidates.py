@@ -126,20 +126,22 @@ def _baseline(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
     return _linear(ctx, f, k, w, local)
 
 
-def _tabled(effects: str | tuple[str, ...]) -> Evaluator:
+@dataclass(frozen=True)
+class _Tabled:
     """The model with ``effects`` (one, or two on different elements), its parameters in the
     columns of ``th``: the table in one batch where every parameter may vary per point, else
     one solver call per parameter set, split over the executor's workers
-    (:func:`.nonlinear.evaluate_parallel`)."""
+    (:func:`.nonlinear.evaluate_parallel`).  A value (picklable: a candidate's tables go to
+    worker processes)."""
 
-    def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-           th: Arr) -> tuple[Arr, Arr]:
-        return nonlinear.evaluate_parallel(effects, ctx, f, k, w, local, th)
+    effects: str | tuple[str, ...]
 
-    return ev
+    def __call__(self, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+                 th: Arr) -> tuple[Arr, Arr]:
+        return nonlinear.evaluate_parallel(self.effects, ctx, f, k, w, local, th)
 
 
-_rod = _tabled("rod_kinematics")
+_rod = _Tabled("rod_kinematics")
 
 
 def _fluid(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
@@ -159,24 +161,25 @@ def pair(a: Candidate, b: Candidate) -> Candidate:
     locals_: list[Parameter | None] = [c.local for c in (a, b) if c.local is C2] or [
         c.local for c in (a, b) if c.nonlinear] or [a.local]
     return Candidate(f"{a.name}+{b.name}", a.machine, a.params + b.params, locals_[0],
-                     _tabled((a.name, b.name)),
+                     _Tabled((a.name, b.name)),
                      f"{a.physics}; and {b.physics}", f"{a.signature}; {b.signature}",
                      a.prior_penalty + b.prior_penalty, a.nonlinear or b.nonlinear,
                      score_tol=max(a.score_tol, b.score_tol))
 
 
-def _gain(base: Evaluator) -> Evaluator:
+@dataclass(frozen=True)
+class _Gain:
     """``base`` with every acceleration scaled by the last global parameter (the gain)."""
 
-    def ev(ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
-           th: Arr) -> tuple[Arr, Arr]:
-        s, a = base(ctx, f, k, w, local, th[:, :-1])
+    base: Evaluator
+
+    def __call__(self, ctx: Context, f: Arr, k: Arr, w: Arr, local: Arr | None,
+                 th: Arr) -> tuple[Arr, Arr]:
+        s, a = self.base(ctx, f, k, w, local, th[:, :-1])
         return s, a * th[:, -1]
 
-    return ev
 
-
-_GAIN = _gain(_baseline)
+_GAIN = _Gain(_baseline)
 SENSOR = ACCEL_GAIN
 #: an instrument error is taken as e (2.7) times less likely a priori than an effect of the
 #: machine: it is named only on evidence (a score difference of 2 is "not worth more than a
@@ -190,7 +193,7 @@ def with_gain(base: Candidate) -> Candidate:
     """The combination of ``base`` and an acceleration gain error (``base+sensor_gain``)."""
     return dataclasses.replace(
         base, name=f"{base.name}+sensor_gain", params=base.params + (SENSOR,),
-        evaluate=_gain(base.evaluate),
+        evaluate=_Gain(base.evaluate),
         physics=f"{base.name} and an acceleration gain error (accel_gain)",
         signature=f"{base.signature}; plus the same acceleration factor at every point",
         prior_penalty=base.prior_penalty + SENSOR_PRIOR_PENALTY, base=base)
@@ -227,7 +230,7 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
     local, local_nl = (DAMPING, DAMPING_NL) if has_valve else (None, None)
     out = [
         Candidate("baseline", machine, (), local, _baseline, _BASELINE[has_valve], "-"),
-        Candidate("clearance", machine, (GAP, CONTACT), local_nl, _tabled("clearance"),
+        Candidate("clearance", machine, (GAP, CONTACT), local_nl, _Tabled("clearance"),
                   _CLEARANCE, _CLEARANCE_SIGNATURE[has_valve], nonlinear=True,
                   score_tol=SCORE_TOL_IMPACT),
         Candidate("rod_kinematics", machine, (ROD,), local, _rod,
@@ -236,20 +239,20 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
     ]
     out += [
         Candidate("support_stiffness", machine, (SUPPORT,), local,
-                  _tabled("support_stiffness"),
+                  _Tabled("support_stiffness"),
                   "extra stiffness to ground at the beam (boom suspension, clamp restraint), "
                   "parallel to the beam spring",
                   "strokes and accelerations near the beam's resonance (the mode moves up)"),
-        Candidate("crank_throw", machine, (THROW,), local, _tabled("crank_throw"),
+        Candidate("crank_throw", machine, (THROW,), local, _Tabled("crank_throw"),
                   "the crank's throw off its printed value: every stroke and acceleration "
                   "scaled by the same factor",
                   "strokes and accelerations alike, the same factor at every point"),
-        Candidate("hitch", machine, (HITCH_K, HITCH_M), local, _tabled("hitch"),
+        Candidate("hitch", machine, (HITCH_K, HITCH_M), local, _Tabled("hitch"),
                   "the housing held to the tractor by the hitch (a spring to ground) with the "
                   "hitch's moving mass",
                   "strokes and accelerations at every point (the housing's motion is "
                   "restrained: more of the throw reaches the beam)"),
-        Candidate("block_mass", machine, (BLOCKS,), local, _tabled("block_mass"),
+        Candidate("block_mass", machine, (BLOCKS,), local, _Tabled("block_mass"),
                   "the added blocks count at the clamp as a fraction of their mass (they sit "
                   "beside the clamp on the flexible beam)",
                   "the configurations with blocks only (their beam mode moves)"),
@@ -257,11 +260,11 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
     if has_valve:  # the laws of the valve dashpot
         out += [
             Candidate("coulomb_friction", machine, (FRICTION,), DAMPING_NL,
-                      _tabled("coulomb_friction"),
+                      _Tabled("coulomb_friction"),
                       "dry seal friction on the piston in addition to the valve's viscous damping",
                       "stroke vs frequency and weight at one angle (partly absorbed by C)",
                       nonlinear=True),
-            Candidate("orifice_quadratic", machine, (), C2, _tabled("orifice_quadratic"),
+            Candidate("orifice_quadratic", machine, (), C2, _Tabled("orifice_quadratic"),
                       "turbulent valve flow: damper force c2 v|v| (c2 per valve angle)",
                       "apparent damping that changes with frequency and weight at one angle",
                       nonlinear=True),
@@ -269,7 +272,7 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
                       "hydraulic spring in series with the valve's damping (Maxwell element)",
                       "strokes at closed valve (a resonance of the boom on the oil spring)"),
         ]
-    out.append(Candidate("bracket", machine, (BRACKET,), local, _tabled("bracket"),
+    out.append(Candidate("bracket", machine, (BRACKET,), local, _Tabled("bracket"),
                          "the accelerometer on a mount that resonates (bracket_hz, damping ratio "
                          "0.05): the readings are the mount's motion",
                          "accelerations only, a factor that grows with the frequency",

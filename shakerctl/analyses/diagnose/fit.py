@@ -175,6 +175,25 @@ def clear_table_cache() -> None:
     _TABLE_CACHE.clear()
 
 
+def cached_keys() -> set[tuple[object, ...]]:
+    """The keys of the tables kept now (see :func:`cached_since`)."""
+    return set(_TABLE_CACHE)
+
+
+def cached_since(before: set[tuple[object, ...]]) -> dict[tuple[object, ...], Table]:
+    """The tables kept since :func:`cached_keys` returned ``before`` (to hand a worker
+    process's tables to its parent)."""
+    return {k: t for k, t in _TABLE_CACHE.items() if k not in before}
+
+
+def keep(tables: dict[tuple[object, ...], Table]) -> None:
+    """Keep tables built elsewhere (by a worker process) under their keys."""
+    for key, tab in tables.items():
+        if len(_TABLE_CACHE) >= _TABLE_CACHE_MAX:
+            _TABLE_CACHE.clear()
+        _TABLE_CACHE[key] = tab
+
+
 def _build_table(cand: Candidate, prob: Problem, ctx: Context, axes: list[Arr]) -> Table:
     shape = (len(prob.cfg_freq),) + tuple(len(a) for a in axes)
     idx = np.indices(shape).reshape(len(shape), -1)

@@ -50,12 +50,18 @@ class SharedGain:
 
 
 def minimise_log(f: Callable[[float], float], lo: float, hi: float,
-                 nodes: int = GRID_NODES, steps: int = GOLDEN_STEPS
-                 ) -> tuple[float, float, list[tuple[float, float]]]:
+                 nodes: int = GRID_NODES, steps: int = GOLDEN_STEPS, also: float | None = None,
+                 f_many: Callable[[list[float]], list[float]] | None = None
+                 ) -> tuple[float, float, list[tuple[float, float]], float | None]:
     """Minimum of ``f`` on ``[lo, hi]``: a log-spaced grid, then golden-section search in
-    ``ln x`` between the best node's neighbours.  Returns ``(x*, f(x*), grid)``."""
+    ``ln x`` between the best node's neighbours.  Returns ``(x*, f(x*), grid, f(also))``
+    (``also`` evaluated with the grid; None without it).  ``f_many`` evaluates ``f`` at a
+    list of points at once (in parallel, say; default one after the other)."""
     xs = np.geomspace(lo, hi, nodes)
-    vals = [f(float(x)) for x in xs]
+    many = f_many if f_many is not None else (lambda pts: [f(p) for p in pts])
+    extra = [] if also is None else [float(also)]
+    vals = many([float(x) for x in xs] + extra)
+    f_also = vals.pop() if extra else None
     i = int(np.argmin(vals))
     a, b = math.log(xs[max(i - 1, 0)]), math.log(xs[min(i + 1, nodes - 1)])
     best_x, best_v = float(xs[i]), float(vals[i])
@@ -74,4 +80,4 @@ def minimise_log(f: Callable[[float], float], lo: float, hi: float,
     for x, v in ((math.exp(c), fc), (math.exp(d), fd)):
         if v < best_v:
             best_x, best_v = x, v
-    return best_x, best_v, [(float(x), float(v)) for x, v in zip(xs, vals, strict=True)]
+    return best_x, best_v, [(float(x), float(v)) for x, v in zip(xs, vals, strict=True)], f_also

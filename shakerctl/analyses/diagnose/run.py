@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from shakerctl.analyses.diagnose import checks, joint
+from shakerctl.analyses.diagnose import checks, joint, surrogate
+from shakerctl.analyses.diagnose import fit as fit_tables
 from shakerctl.analyses.diagnose.candidates import SENSOR, SENSOR_PRIOR_PENALTY
 from shakerctl.analyses.diagnose.core import (
     DEFAULT_BEAM_DAMPING_RATIO,
@@ -19,7 +20,13 @@ from shakerctl.analyses.diagnose.core import (
     _Fitted,
     score,
 )
-from shakerctl.analyses.diagnose.fit import Problem, fit_candidate, make_problem, surrogate_predict
+from shakerctl.analyses.diagnose.fit import (
+    Problem,
+    Table,
+    fit_candidate,
+    make_problem,
+    surrogate_predict,
+)
 from shakerctl.analyses.diagnose.result import (
     CandidateResult,
     Decision,
@@ -30,7 +37,7 @@ from shakerctl.analyses.diagnose.result import (
 from shakerctl.analyses.measured import MeasuredData, load_measured
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
-from shakerctl.solvers.executor import Executor, with_executor
+from shakerctl.solvers.executor import Executor, LocalProcesses, current, with_executor
 
 
 @with_executor
@@ -59,6 +66,7 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
     md = data if isinstance(data, MeasuredData) else load_measured(data)
     out: dict[str, MachineDiagnosis] = {}
     passes: dict[str, tuple[Problem, float, dict[str, _Fitted]]] = {}
+    jobs = []
     for name, mdata in md.machines.items():
         prob = make_problem(mdata, sc.measurement)
         if prob.n == 0 or not (prob.has_s.any() or prob.has_a.any()):
@@ -66,7 +74,10 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
         zeta = beam_damping_ratio
         if zeta is None:
             zeta = sc.thesis_machine(name).beam_damping_ratio or DEFAULT_BEAM_DAMPING_RATIO
-        out[name], fitted = _diagnose_machine(prob, sc, zeta, effects, cv)
+        jobs.append((prob, sc, zeta, effects, cv, None, False))
+    for (prob, _, zeta, *_), (name, (d, fitted)) in zip(
+            jobs, zip(md.machines, _machine_passes(jobs), strict=True), strict=True):
+        out[name] = d
         passes[name] = (prob, zeta, fitted)
     # one accelerometer chain records every machine of a file (Kramer (1967), Test Apparatus):
     # a gain error is at most the smallest of the machines' bounds
@@ -81,14 +92,50 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
     return Diagnosis(md.path, str(sc.source), out)
 
 
-def _surrogate_score(fd: _Fitted, prob: Problem) -> float:
-    """The candidate's score when fitted to ``prob`` on its whole-range table."""
-    fit = fit_candidate(fd.coarse, prob)
-    s, lna = surrogate_predict(fd.coarse, prob, np.arange(prob.n), fit.phi, fit.lnlocal)
+PassJob = tuple[Problem, Scenario, float, "Sequence[str] | None", bool,
+                "Mapping[str, Table] | None", bool]
+
+
+def _machine_pass(job: PassJob) -> tuple[MachineDiagnosis, dict[str, _Fitted],
+                                         dict[tuple[object, ...], Table]]:
+    """One machine's diagnosis (:func:`.core._diagnose_machine`) and the tables it built."""
+    prob, sc, zeta, effects, cv, tables, physical_only = job
+    before = fit_tables.cached_keys()
+    d, fitted = _diagnose_machine(prob, sc, zeta, effects, cv, tables,
+                                  physical_only=physical_only)
+    return d, fitted, fit_tables.cached_since(before)
+
+
+def _machine_passes(jobs: Sequence[PassJob]
+                    ) -> list[tuple[MachineDiagnosis, dict[str, _Fitted]]]:
+    """:func:`_machine_pass` of every machine: each in a worker process of its own where the
+    executor is local processes (the machines' diagnoses are independent; each one's tables
+    are kept here for the joint pass), else one after the other."""
+    ex = current()
+    if len(jobs) < 2 or not isinstance(ex, LocalProcesses) or ex.workers < 2:
+        return [_diagnose_machine(p, sc, z, e, c, t, physical_only=po)
+                for p, sc, z, e, c, t, po in jobs]
+    surrogate.warm()  # compiled before forking: the workers inherit it
+    outs = LocalProcesses(min(ex.workers, len(jobs))).map(_machine_pass, jobs)
+    for _, _, built in outs:
+        fit_tables.keep(built)
+    return [(d, fitted) for d, fitted, _ in outs]
+
+
+def _surrogate_score(tab: Table, prob: Problem) -> float:
+    """The candidate's score when fitted to ``prob`` on its whole-range table ``tab``."""
+    fit = fit_candidate(tab, prob)
+    s, lna = surrogate_predict(tab, prob, np.arange(prob.n), fit.phi, fit.lnlocal)
     x_s, x_a, n_s, n_a = _chi2(prob, s, np.exp(lna))
-    cand = fd.cand
+    cand = tab.cand
     k = cand.n_global + (int(np.isfinite(fit.lnlocal).sum()) if cand.local is not None else 0)
     return score(x_s, x_a, n_s, n_a, k) + cand.prior_penalty
+
+
+def _best_scores(job: tuple[Sequence[Table], Problem, Sequence[float]]) -> list[float]:
+    """The best score of the tables' candidates on ``prob`` at each gain."""
+    tabs, prob, gains = job
+    return [min(_surrogate_score(t, _scaled(prob, g)) for t in tabs) for g in gains]
 
 
 def _scaled(prob: Problem, gain: float) -> Problem:
@@ -103,15 +150,20 @@ def _joint_gain(out: dict[str, MachineDiagnosis],
     """Every machine diagnosed again with the one gain of the shared accelerometer chain
     (:mod:`.joint`): the physical candidates at the joint gain, or at 1 where the gain does not
     earn its place."""
-    phys = {m: [fd for fd in fitted.values() if fd.cand.base is None
+    phys = {m: [fd.coarse for fd in fitted.values() if fd.cand.base is None
                 and fd.cand.name != "sensor_gain"] for m, (_, _, fitted) in passes.items()}
 
-    def objective(g: float) -> float:
-        return sum(min(_surrogate_score(fd, _scaled(passes[m][0], g)) for fd in phys[m])
-                   for m in passes)
+    def objective_at(gains: Sequence[float]) -> list[float]:
+        jobs = [(phys[m], passes[m][0], list(gains)) for m in passes]
+        ex = current()
+        per = (LocalProcesses(min(ex.workers, len(jobs))).map(_best_scores, jobs)
+               if len(gains) > 1 and isinstance(ex, LocalProcesses) and ex.workers > 1
+               else [_best_scores(j) for j in jobs])
+        return [sum(v[i] for v in per) for i in range(len(gains))]
 
-    g_best, j_best, grid = joint.minimise_log(objective, SENSOR.min, SENSOR.max)
-    j_one = objective(1.0)
+    g_best, j_best, grid, j_one = joint.minimise_log(
+        lambda g: objective_at([g])[0], SENSOR.min, SENSOR.max, also=1.0, f_many=objective_at)
+    assert j_one is not None
     n_all = sum(int(p.has_s.sum() + p.has_a.sum()) for p, _, _ in passes.values())
     penalty = float(np.log(n_all)) + SENSOR_PRIOR_PENALTY
     kept = j_best + penalty < j_one - MARGIN
@@ -119,10 +171,10 @@ def _joint_gain(out: dict[str, MachineDiagnosis],
                               tuple(grid))
     gain = g_best if kept else 1.0
     new: dict[str, MachineDiagnosis] = {}
-    for m, (prob, zeta, fitted) in passes.items():
-        tables = {n: fd.coarse for n, fd in fitted.items()}
-        md2, _ = _diagnose_machine(_scaled(prob, gain), sc, zeta, None, cv, tables,
-                                   physical_only=True)
+    jobs = [(_scaled(prob, gain), sc, zeta, None, cv,
+             {n: fd.coarse for n, fd in fitted.items()}, True)
+            for prob, zeta, fitted in passes.values()]
+    for (m, (prob, _, _)), (md2, _) in zip(passes.items(), _machine_passes(jobs), strict=True):
         new[m] = _with_gain(md2, out[m], prob, gain, kept, shared)
     return new
 

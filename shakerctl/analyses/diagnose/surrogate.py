@@ -137,6 +137,11 @@ def _basis(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
     return int(i), b, db
 
 
+def warm() -> None:
+    """Compile (or load from numba's cache) the basis in this process."""
+    _bases(np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]), np.array([0.5]))
+
+
 def _bases(knots: Arr, xs: Arr) -> tuple[NDArray[np.int64], Arr, Arr]:
     """:func:`_basis` at every ``xs``: intervals ``(m,)``, values and derivatives ``(m, 4)``."""
     xs = np.ascontiguousarray(xs, dtype=float)
