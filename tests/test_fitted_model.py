@@ -203,3 +203,24 @@ def test_runup_on_the_thesis_fit_meets_the_limit(thesis_fit: Path) -> None:
     assert s["peak_stroke_pp_in"] <= 2.5
     assert s["peak_stroke_pp_in"] <= s["peak_stroke_pp_in_uncontrolled"]
     assert "valve_law" in s["model_detail"]
+
+
+def test_planning_envelope_carries_a_configuration_effect() -> None:
+    """The envelope planned on has the fitted blocks' effective mass at an added weight (the
+    effect acts on the configuration, :meth:`Effect.extend_configuration`), none without."""
+    from shakerctl.effects import BlockMass
+    from shakerctl.model.params import added_mass_lb_s2_in
+
+    sc = load_scenario()
+    chosen = fitted.ChosenModel(BlockMass(0.5), 0.02, "block_mass")
+    assert chosen.enveloped
+    omega = 2.0 * math.pi * 408.0 / 60.0
+
+    def beam_mass(weight: float, model: fitted.ChosenModel | None) -> float:
+        net, *_ = fitted.planning_envelope(sc.variable, 68.0, weight, omega, model)
+        return next(b.mass_lb_s2_in for b in net.bodies if b.name == net.beam)
+
+    bare = fitted.ChosenModel(None, 0.02, "baseline")
+    assert beam_mass(35.0, chosen) - beam_mass(35.0, bare) == pytest.approx(
+        -0.5 * added_mass_lb_s2_in(35.0), rel=1e-12)
+    assert beam_mass(0.0, chosen) == beam_mass(0.0, bare)

@@ -64,6 +64,10 @@ class Effect:
         which part of the model it replaces: ``"kinematics"``, ``"link"`` or ``"damper"``.
     linear
         True when the extended model is still linear (exact frequency-domain steady state).
+    in_network
+        True when the effect acts only through elements and bodies of the network
+        (:meth:`extend`, :meth:`extend_configuration`): every linear model of the machine,
+        the schedule's envelope included, carries it exactly.
     parameters
         the global parameters, one :class:`~shakerctl.model.parameter.Parameter` per field in
         declaration order: a start value (near the geometric mean of the range of interest),
@@ -78,6 +82,7 @@ class Effect:
     name: ClassVar[str] = ""
     slot: ClassVar[Slot] = "damper"
     linear: ClassVar[bool] = True
+    in_network: ClassVar[bool] = False
     parameters: ClassVar[tuple[Parameter, ...]] = ()
     damping_meaning: ClassVar[str] = "viscous coefficient C (lb-s/in), damper force C v"
 

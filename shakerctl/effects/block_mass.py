@@ -46,6 +46,7 @@ class BlockMass(Effect):
     name: ClassVar[str] = "block_mass"
     slot: ClassVar[Slot] = "mass"
     linear: ClassVar[bool] = True
+    in_network: ClassVar[bool] = True
     parameters: ClassVar[tuple[Parameter, ...]] = (
         Parameter("block_mass_scale", 0.88, 0.3, 1.6, (0.6, 1.3), log=False, nodes=6),)
 

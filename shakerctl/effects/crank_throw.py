@@ -29,6 +29,7 @@ class CrankThrow(Effect):
     name: ClassVar[str] = "crank_throw"
     slot: ClassVar[Slot] = "throw"
     linear: ClassVar[bool] = True
+    in_network: ClassVar[bool] = True
     parameters: ClassVar[tuple[Parameter, ...]] = (
         Parameter("throw_scale", 1.0, 0.8, 1.2, (0.95, 1.05), log=False, nodes=6),)
 

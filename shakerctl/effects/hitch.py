@@ -54,6 +54,7 @@ class Hitch(Effect):
     name: ClassVar[str] = "hitch"
     slot: ClassVar[Slot] = "hitch"
     linear: ClassVar[bool] = True
+    in_network: ClassVar[bool] = True
     parameters: ClassVar[tuple[Parameter, ...]] = (
         Parameter("hitch_stiffness_lb_in", 316.0, 2.0, 50000.0, (20.0, 5000.0), nodes=6),
         Parameter("hitch_mass_lb_s2_in", 0.0387, 0.0005, 1.0, (0.005, 0.3), nodes=4))

@@ -34,6 +34,7 @@ class SupportStiffness(Effect):
     name: ClassVar[str] = "support_stiffness"
     slot: ClassVar[Slot] = "support"
     linear: ClassVar[bool] = True
+    in_network: ClassVar[bool] = True
     parameters: ClassVar[tuple[Parameter, ...]] = (
         Parameter("support_stiffness_lb_in", 6.32, 0.1, 200.0, (1.0, 40.0), nodes=8),)
 

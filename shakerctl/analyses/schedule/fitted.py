@@ -68,11 +68,9 @@ class ChosenModel:
     @property
     def enveloped(self) -> bool:
         """Every effect is carried exactly by the envelope model planned on: a fluid
-        compliance (the Maxwell realisation) or linear elements added to the network
-        (:meth:`Effect.extend`); then the envelope's steady map is the model's."""
-        return all(isinstance(e, FluidCompliance)
-                   or (e.linear and type(e).extend is not Effect.extend)
-                   for e in self.effects)
+        compliance (the Maxwell realisation) or an effect on the network's elements
+        (:attr:`Effect.in_network`); then the envelope's steady map is the model's."""
+        return all(isinstance(e, FluidCompliance) or e.in_network for e in self.effects)
 
     def detail(self) -> dict[str, Any]:
         """JSON-ready: the model's name, its effects' parameters, the beam damping and, when
@@ -220,7 +218,8 @@ def planning_envelope(mach: AnyMachine, spring: float, weight: float, omega: flo
                       chosen: ChosenModel | None
                       ) -> tuple[Network, Assembly, LpvEnvelope, FluidCompliance | None]:
     """The envelope model planned on: the network's realisation, or for a fitted model the
-    network with its effects' elements (:meth:`Effect.extend`) at the fitted beam damping, as
+    network of the configuration with its effects' elements
+    (:meth:`Effect.extend_configuration`) at the fitted beam damping, as
     the Maxwell realisation when a fluid compliance is among the effects.
 
     Returns the network, its assembly, the envelope at ``omega`` (rad/s) and the fluid
@@ -233,7 +232,7 @@ def planning_envelope(mach: AnyMachine, spring: float, weight: float, omega: flo
     net = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(spring,
                                                                           weight).network
     for e in chosen.effects:
-        net = e.extend(net)
+        net = e.extend_configuration(net, weight)
     asm = assemble(net, spring)
     fc = maxwell_effect(chosen.effect)
     return net, asm, planning_model(net, asm, omega, fc), fc
