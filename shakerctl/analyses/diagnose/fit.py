@@ -180,10 +180,10 @@ def cached_keys() -> set[tuple[object, ...]]:
     return set(_TABLE_CACHE)
 
 
-def cached_since(before: set[tuple[object, ...]]) -> dict[tuple[object, ...], Table]:
-    """The tables kept since :func:`cached_keys` returned ``before`` (to hand a worker
-    process's tables to its parent)."""
-    return {k: t for k, t in _TABLE_CACHE.items() if k not in before}
+def cached_since(known: set[tuple[object, ...]]) -> dict[tuple[object, ...], Table]:
+    """The tables kept that are not among ``known`` (keys from :func:`cached_keys`): to hand
+    a worker process's tables to its parent."""
+    return {k: t for k, t in _TABLE_CACHE.items() if k not in known}
 
 
 def keep(tables: dict[tuple[object, ...], Table]) -> None:

@@ -100,10 +100,10 @@ def _machine_pass(job: PassJob) -> tuple[MachineDiagnosis, dict[str, _Fitted],
                                          dict[tuple[object, ...], Table]]:
     """One machine's diagnosis (:func:`.core._diagnose_machine`) and the tables it built."""
     prob, sc, zeta, effects, cv, tables, physical_only = job
-    before = fit_tables.cached_keys()
+    known = fit_tables.cached_keys()
     d, fitted = _diagnose_machine(prob, sc, zeta, effects, cv, tables,
                                   physical_only=physical_only)
-    return d, fitted, fit_tables.cached_since(before)
+    return d, fitted, fit_tables.cached_since(known)
 
 
 def _machine_passes(jobs: Sequence[PassJob]
