@@ -242,9 +242,10 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
         mats = (model.rigid if model.rigid is not None else model).linear_matrices()
         lin = _hb.linear_periodic(model, omega, measurement, matrices=mats, state0=False)
         vr = lin["v_rel_amp"]
+        # the multipliers are a reading of the batch (a lone point's state has none)
+        floquet = np.full(b, np.nan) if signals else _linear_floquet(mats[0], omega)
         out = SteadyReadings(freq, lin["stroke"], lin["accel"], lin["accel_raw"], vr,
-                             np.ones(b, bool), ("frequency-domain",) * b,
-                             _linear_floquet(mats[0], omega))
+                             np.ones(b, bool), ("frequency-domain",) * b, floquet)
         states: list[SteadyState] = []
         if signals:
             m = lin["x_beam"].shape[1]
