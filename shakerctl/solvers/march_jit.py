@@ -32,9 +32,11 @@ an exception (a closed gap, ``gap_in = 0``, meets it).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
 
 from shakerctl.effects.base import Effect
 from shakerctl.solvers.affine import is_affine, mode_jacobians
@@ -64,15 +66,43 @@ def affine_rhs(model: Model, omega: FArray) -> tuple[FArray, FArray]:
     return a, g
 
 
-def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int = 1,
-              record: int = 0) -> tuple[FArray, FArray, FArray, FArray]:
-    """:func:`shakerctl.solvers.shooting.integrate` (grid phase 0, whole periods) compiled:
-    ``cycles`` periods from ``x0``, recording the first ``record`` columns at every step;
-    returns ``(x_end, x_beam, a_beam, v_rel)`` (``v_rel`` NaN on the constant machine)."""
+@dataclass(frozen=True)
+class Tables:
+    """A batch's tables at ``n_steps`` steps per period: ``a`` ``(B, 3, n, n)``, ``g`` ``(B, 3,
+    n, 4)`` (:func:`affine_rhs`, mode ``m`` at ``m + 1``) and ``p`` ``(B, 3, n, n)``, the RK4
+    step matrices ``I + hA + (hA)^2/2 + (hA)^3/6 + (hA)^4/24`` (``h = T / n_steps``).  Each
+    column's are its own: :meth:`take` gives a sub-batch's (the Newton iterations reuse them)."""
+
+    a: FArray
+    g: FArray
+    p: FArray
+
+    def take(self, ix: NDArray[np.intp]) -> Tables:
+        """The tables of the columns ``ix``."""
+        return Tables(self.a[ix], self.g[ix], self.p[ix])
+
+
+def tables(model: Model, omega: FArray, n_steps: int) -> Tables:
+    """:class:`Tables` of ``model`` at ``omega`` and ``n_steps``."""
     if not supported(model):
         raise ValueError("the compiled march needs a contact model with a linear damper and "
                          "the sinusoidal crank")
     a, g = affine_rhs(model, omega)
+    ha = a * ((2.0 * math.pi / np.asarray(omega, float)) / n_steps)[None, :, None, None]
+    eye = np.eye(model.n_states)
+    p = eye + ha @ (eye + ha / 2.0 @ (eye + ha / 3.0 @ (eye + ha / 4.0)))
+    return Tables(*(np.ascontiguousarray(t.transpose(1, 0, 2, 3)) for t in (a, g, p)))
+
+
+def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int = 1,
+              record: int = 0, tab: Tables | None = None
+              ) -> tuple[FArray, FArray, FArray, FArray]:
+    """:func:`shakerctl.solvers.shooting.integrate` (grid phase 0, whole periods) compiled:
+    ``cycles`` periods from ``x0``, recording the first ``record`` columns at every step;
+    returns ``(x_end, x_beam, a_beam, v_rel)`` (``v_rel`` NaN on the constant machine).
+    ``tab``: the batch's :func:`tables` at ``n_steps`` (computed here when not given)."""
+    if tab is None:
+        tab = tables(model, omega, n_steps)
     lay = model.layout
     vrow = np.ascontiguousarray(lay.vr_row if model.has_valve else np.zeros(model.n_states))
     x = np.ascontiguousarray(np.asarray(x0, dtype=float).T)
@@ -80,19 +110,19 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
     rx = np.empty((record, total))
     ra = np.empty((record, total))
     rv = np.empty((record, total))
-    _march(np.ascontiguousarray(a.transpose(1, 0, 2, 3)),
-           np.ascontiguousarray(g.transpose(1, 0, 2, 3)),
-           np.ascontiguousarray(0.5 * model.gap), np.ascontiguousarray(omega, dtype=float),
-           float(model.r), n_steps, total, x, model.beam_x, model.beam_v, lay.link,
-           lay.link_va, lay.link_vb, vrow, model.has_valve, rx, ra, rv)
+    _march(tab.a, tab.g, np.ascontiguousarray(0.5 * model.gap),
+           np.ascontiguousarray(omega, dtype=float), float(model.r), n_steps, total, x,
+           model.beam_x, model.beam_v, lay.link, lay.link_va, lay.link_vb, vrow,
+           model.has_valve, rx, ra, rv)
     return x.T.copy(), rx, ra, rv
 
 
-def period_jacobian(model: Model, omega: FArray, x0: FArray, n_steps: int, eps: FArray
+def period_jacobian(model: Model, omega: FArray, x0: FArray, n_steps: int, eps: FArray,
+                    tab: Tables | None = None
                     ) -> tuple[FArray, FArray, FArray, FArray, FArray]:
     """One period of :func:`integrate` from ``x0`` recording every column, and the Jacobian
     ``(B, n, n)`` of the period map at ``x0``: returns ``(x_end, x_beam, a_beam, v_rel,
-    monodromy)``.
+    monodromy)``.  ``tab``: the batch's :func:`tables` (computed here when not given).
 
     Within a contact mode the RK4 step is affine in the state, its Jacobian the step matrix
     ``I + hA + (hA)^2/2 + (hA)^3/6 + (hA)^4/24``; a step cut at a contact switch adds the
@@ -103,14 +133,9 @@ def period_jacobian(model: Model, omega: FArray, x0: FArray, n_steps: int, eps: 
     measured; this product agrees with central differences of 1e-7 to about 1e-7) at about
     2.5 times the cost.
     """
-    if not supported(model):
-        raise ValueError("the compiled period needs a contact model with a linear damper and "
-                         "the sinusoidal crank")
-    a, g = affine_rhs(model, omega)
+    if tab is None:
+        tab = tables(model, omega, n_steps)
     nst, b = model.n_states, omega.size
-    ha = a * ((2.0 * math.pi / np.asarray(omega, float)) / n_steps)[None, :, None, None]
-    eye = np.eye(nst)
-    p = eye + ha @ (eye + ha / 2.0 @ (eye + ha / 3.0 @ (eye + ha / 4.0)))
     lay = model.layout
     vrow = np.ascontiguousarray(lay.vr_row if model.has_valve else np.zeros(nst))
     x = np.ascontiguousarray(np.asarray(x0, dtype=float).T)
@@ -118,10 +143,7 @@ def period_jacobian(model: Model, omega: FArray, x0: FArray, n_steps: int, eps: 
     ra = np.empty((b, n_steps))
     rv = np.empty((b, n_steps))
     jac = np.empty((b, nst, nst))
-    _period_jacobian(np.ascontiguousarray(a.transpose(1, 0, 2, 3)),
-                     np.ascontiguousarray(g.transpose(1, 0, 2, 3)),
-                     np.ascontiguousarray(p.transpose(1, 0, 2, 3)),
-                     np.ascontiguousarray(0.5 * model.gap),
+    _period_jacobian(tab.a, tab.g, tab.p, np.ascontiguousarray(0.5 * model.gap),
                      np.ascontiguousarray(omega, dtype=float), float(model.r), n_steps, x,
                      np.ascontiguousarray(np.asarray(eps, float).T), model.beam_x,
                      model.beam_v, lay.link, lay.link_va, lay.link_vb, vrow, model.has_valve,

@@ -225,7 +225,8 @@ def step(model: Model, t: FArray, x: FArray, h: FArray,
 
 def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int = 1,
               record: int = 0, offset: NDArray[np.intp] | None = None,
-              n_run: int | None = None, compiled: bool = True
+              n_run: int | None = None, compiled: bool = True,
+              kernel: march_jit.Tables | None = None
               ) -> tuple[FArray, FArray, FArray, FArray]:
     """RK4 over ``cycles`` periods; records the first ``record`` columns at every step.
 
@@ -234,10 +235,11 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
     and ``n_run`` replaces ``cycles * n_steps`` (the segments of
     :func:`.multishoot.shoot_segments`).  Contact models linear within each mode integrate
     whole periods in the compiled kernel of :mod:`.march_jit` (the same steps, per column)
-    unless ``compiled`` is False (the numpy steps: the reference the kernel is tested against).
+    unless ``compiled`` is False (the numpy steps: the reference the kernel is tested against);
+    ``kernel``: the kernel's tables of the batch (:func:`.march_jit.tables`), if at hand.
     """
     if compiled and offset is None and n_run is None and march_jit.supported(model):
-        return march_jit.integrate(model, omega, x0, n_steps, cycles, record)
+        return march_jit.integrate(model, omega, x0, n_steps, cycles, record, kernel)
     h = (2.0 * math.pi / omega) / n_steps
     x = np.array(x0, dtype=float, copy=True)
     total = cycles * n_steps if n_run is None else n_run
@@ -321,14 +323,15 @@ def _unit_dir(unstable_dir: FArray, scale: FArray) -> FArray:
     return np.asarray(unstable_dir / np.where(size > 0, size, 1.0) * scale)
 
 
-def _period_map(model: Model, omega: FArray, x: FArray, n_steps: int, eps: FArray
+def _period_map(model: Model, omega: FArray, x: FArray, n_steps: int, eps: FArray,
+                tab: march_jit.Tables | None = None
                 ) -> tuple[FArray, FArray, FArray, FArray, FArray]:
     """One recorded period from ``x`` and the monodromy ``(B, n, n)`` at ``x``: in the
-    compiled kernel (:func:`.march_jit.period_jacobian`, the steps' Jacobians multiplied)
-    where it applies, else by finite differences of ``eps`` (``(n, B)``) of whole periods
-    (every perturbed column integrated with the batch)."""
+    compiled kernel (:func:`.march_jit.period_jacobian`, the steps' Jacobians multiplied,
+    ``tab`` its tables of the batch) where it applies, else by finite differences of ``eps``
+    (``(n, B)``) of whole periods (every perturbed column integrated with the batch)."""
     if march_jit.supported(model):
-        return march_jit.period_jacobian(model, omega, x, n_steps, eps)
+        return march_jit.period_jacobian(model, omega, x, n_steps, eps, tab)
     nst, na = x.shape
     sub = model.tile(nst + 1)
     om = np.tile(omega, nst + 1)
@@ -356,7 +359,10 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int,
     nst, b = guess.shape
     cap = np.full(b, MAX_NEWTON) if budget is None else np.asarray(budget)
     scale = state_scale(model, omega)
-    x, _, _, _ = integrate(model, omega, np.array(guess, dtype=float, copy=True), n_steps)
+    # the compiled kernel's tables, once for every iteration (each column's are its own)
+    tab = march_jit.tables(model, omega, n_steps) if march_jit.supported(model) else None
+    x, _, _, _ = integrate(model, omega, np.array(guess, dtype=float, copy=True), n_steps,
+                           kernel=tab)
     eps = 1e-6 * scale
     conv, stable, gave_up, prev_norm, best_norm, unstable_dir, rec, mono_out = \
         _newton_arrays(b, nst, n_steps)
@@ -368,7 +374,7 @@ def shoot(model: Model, omega: FArray, guess: FArray, n_steps: int,
         if act.size == 0:
             break
         xe, rx, ra, rv, mono = _period_map(model.take(act), omega[act], x[:, act], n_steps,
-                                           eps[:, act])
+                                           eps[:, act], None if tab is None else tab.take(act))
         r = xe - x[:, act]
         norm = np.max(np.abs(r) / scale[:, act], axis=0)
         for q, arr in zip(rec, (rx, ra, rv), strict=True):

@@ -383,8 +383,7 @@ def _cycle_medians(rx: FArray, ra: FArray, rv: FArray, omega: FArray, n_steps: i
     """Per-cycle readings of a long record (filtered over the whole record), medians."""
     b, total = rx.shape
     cycles = total // n_steps
-    rec = _hb.readings(rx, ra, omega / cycles, measurement, upsample=1)
-    af = rec["a_filt"]
+    af = _filtered_record(ra, omega / cycles, measurement)
     xs = rx.reshape(b, cycles, n_steps)[:, skip:]
     a_s = ra.reshape(b, cycles, n_steps)[:, skip:]
     fs = af.reshape(b, cycles, n_steps)[:, skip:]
@@ -400,6 +399,16 @@ def _cycle_medians(rx: FArray, ra: FArray, rv: FArray, omega: FArray, n_steps: i
     return {"stroke": m_st, "accel": m_ac, "accel_raw": np.median(rw, axis=1),
             "v_rel_amp": np.median(va, axis=1), "n_cycles": cycles - skip,
             "x_beam": xs[ib, rep], "a_beam": a_s[ib, rep], "a_filt": fs[ib, rep]}
+
+
+def _filtered_record(a_beam: FArray, omega: FArray, measurement: MeasurementModel) -> FArray:
+    """The acceleration record ``a_beam`` (``(B, M)``, one period ``2 pi / omega`` of the
+    record) through the reading chain, per harmonic: the ``a_filt`` of
+    :func:`.harmonic.readings` at ``upsample=1``, without its stroke and peaks."""
+    m = a_beam.shape[-1]
+    kk = np.arange(m // 2 + 1)
+    fs = kk[None, :] * np.asarray(omega, float)[:, None] / (2.0 * math.pi)
+    return _hb.upsampled(np.fft.rfft(a_beam, axis=-1) * _hb.reading_frf(fs, measurement), m, m)
 
 
 def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
