@@ -147,10 +147,13 @@ def upsampled(spec: CArray, n: int, m: int) -> FArray:
 def reading_frf(freq_hz: FArray, measurement: MeasurementModel) -> NDArray[np.complex128]:
     """The acceleration chain per harmonic: the mount's resonance (:func:`bracket_frf`, none
     unless a ``bracket`` effect sets it), then the recording low-pass (:func:`lowpass_frf`)."""
+    lp = lowpass_frf(freq_hz, measurement.accel_lowpass_hz,
+                     measurement.accel_lowpass_damping_ratio)
+    if not math.isfinite(measurement.accel_bracket_hz):
+        return lp  # no mount resonance: its transmissibility is 1
     return np.asarray(
         bracket_frf(freq_hz, measurement.accel_bracket_hz, measurement.accel_bracket_damping_ratio)
-        * lowpass_frf(freq_hz, measurement.accel_lowpass_hz,
-                      measurement.accel_lowpass_damping_ratio))
+        * lp)
 
 
 def linear_periodic(model: Model, omega: FArray, measurement: MeasurementModel, n: int = 256,

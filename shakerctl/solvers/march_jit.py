@@ -1,32 +1,24 @@
 """Compiled march of a contact model that is linear within each contact mode.
 
-Why: a chaotic point of the clearance model (an impacting link with no stable periodic orbit)
-is integrated for :data:`shakerctl.solvers.shooting.FALLBACK_CYCLES` crank cycles and read as
-medians over cycles.  Those ``cycles x N`` steps are sequential, so in numpy their cost is the
-Python overhead of each step (about 2 ms per step for any batch size: measured by cProfile, the
-24-cycle marches take 36 of the 68 s of a diagnosis of the thesis's file).  This kernel runs the
-same algorithm per column in compiled code (numba).
-
-The shooting's periods have the same cost structure, so :func:`shakerctl.solvers.shooting.
-integrate` hands them here too.  What :func:`integrate` computes is that function's (whole
-periods from grid phase 0, recording the first ``record`` columns) for models where
-:func:`shakerctl.solvers.affine.is_affine` holds and the crank is
-the baseline ``u = R sin(wt)``: classical RK4 on the fixed grid ``h = T / N``, mode by mode,
-with a step that ends in another contact mode cut at the switch (root of the cubic Hermite
-interpolant of the boundary distance, Newton from the secant root, bisection where Newton
-misses) and continued in the new mode, up to four switches per step.
+A chaotic point of the clearance model (no stable periodic orbit) is integrated for
+:data:`shakerctl.solvers.shooting.FALLBACK_CYCLES` crank cycles and read as medians over
+cycles, and the shooting integrates whole periods: sequential steps, whose cost in numpy is
+the Python overhead of each step.  This kernel runs :func:`shakerctl.solvers.shooting.
+integrate`'s algorithm per column in compiled code (numba), for models where
+:func:`shakerctl.solvers.affine.is_affine` holds and the crank is the baseline
+``u = R sin(wt)``: classical RK4 on the fixed grid ``h = T / N``, mode by mode, a step that
+ends in another contact mode cut at the switch (root of the cubic Hermite interpolant of the
+boundary distance, Newton from the secant root, bisection where Newton misses) and continued
+in the new mode, up to four switches per step.
 
 The equations are not written again here: within contact mode ``m`` the state derivative is
 affine in the state and in the crank values, ``x' = A_m x + G_m [u, du/dphi, d2u/dphi2, 1]``,
 and :func:`affine_rhs` reads ``A_m`` and ``G_m`` off :func:`shakerctl.solvers.dynamics.rhs`
 itself (at unit states and unit crank values), exact up to rounding.  Only the link error
 ``d = x_b - x_a - u`` and its rate (:func:`shakerctl.solvers.dynamics.link_error`) and the
-valve's relative velocity are restated, as the layout's state indices and row and the crank's
-first two values.
-
-The kernels compile with numba's ``error_model="numpy"``: a division by zero gives inf or NaN
-as in the numpy steps (the Hermite root's Newton iteration then falls back to bisection), not
-an exception (a closed gap, ``gap_in = 0``, meets it).
+valve's relative velocity are restated, as the layout's state indices and row.  The kernels
+compile with numba's ``error_model="numpy"``: a division by zero gives inf or NaN as in numpy
+(the Hermite root's Newton iteration then falls back to bisection; a closed gap meets it).
 """
 
 from __future__ import annotations
@@ -104,7 +96,8 @@ def integrate(model: Model, omega: FArray, x0: FArray, n_steps: int, cycles: int
     if tab is None:
         tab = tables(model, omega, n_steps)
     lay = model.layout
-    vrow = np.ascontiguousarray(lay.vr_row if model.has_valve else np.zeros(model.n_states))
+    # a writable copy: a read-only array would compile a kernel of its own
+    vrow = np.array(lay.vr_row if model.has_valve else np.zeros(model.n_states), dtype=float)
     x = np.ascontiguousarray(np.asarray(x0, dtype=float).T)
     total = cycles * n_steps
     rx = np.empty((record, total))
@@ -137,7 +130,7 @@ def period_jacobian(model: Model, omega: FArray, x0: FArray, n_steps: int, eps: 
         tab = tables(model, omega, n_steps)
     nst, b = model.n_states, omega.size
     lay = model.layout
-    vrow = np.ascontiguousarray(lay.vr_row if model.has_valve else np.zeros(nst))
+    vrow = np.array(lay.vr_row if model.has_valve else np.zeros(nst), dtype=float)  # writable
     x = np.ascontiguousarray(np.asarray(x0, dtype=float).T)
     rx = np.empty((b, n_steps))
     ra = np.empty((b, n_steps))
