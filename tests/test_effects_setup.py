@@ -137,3 +137,19 @@ def test_generator_reads_the_bracket_as_the_solver_does() -> None:
     ref = steady_states([plant, plant], freq, None, Bracket(15.0), MEAS)
     np.testing.assert_allclose(s, ref.stroke_pp_in, rtol=2e-3)
     np.testing.assert_allclose(a, ref.accel_0p_in_s2, rtol=2e-3)
+
+
+def test_bruteforce_reads_the_bracket_as_the_solver_does() -> None:
+    """The project's time-domain brute force (:func:`simulate_bruteforce`) integrates the
+    mount as two more states: its reading agrees with the exact steady state, which the
+    mount changes far beyond the tolerance."""
+    from shakerctl.solvers.steady import simulate_bruteforce
+
+    plant = CON.plant(52.0, 0.0)
+    f = float(FREQ[2])
+    r = simulate_bruteforce(plant, f, None, Bracket(15.0), MEAS)
+    ref = steady_states(plant, np.array([f]), None, Bracket(15.0), MEAS)
+    base = steady_states(plant, np.array([f]), None, None, MEAS)
+    assert r.stroke_pp_in == pytest.approx(float(ref.stroke_pp_in[0]), rel=2e-3)
+    assert r.accel_0p_in_s2 == pytest.approx(float(ref.accel_0p_in_s2[0]), rel=2e-3)
+    assert float(ref.accel_0p_in_s2[0]) > 1.2 * float(base.accel_0p_in_s2[0])

@@ -5,8 +5,9 @@ simulator :mod:`shakerctl.solvers.timedomain`, ``control.input_output_response``
 ``solve_ivp``): integrate from an initial state
 until the transient has died, then read the last cycles.  It shares the equations of motion
 (:func:`shakerctl.solvers.dynamics.rhs`, called with a batch of one) with the fast solver but
-nothing of its method: no shooting, no fixed step, the low-pass integrated as two ODE states,
-peaks read on a dense time grid of the adaptive solution.
+nothing of its method: no shooting, no fixed step, the accelerometer's chain (the low-pass, and
+a ``bracket`` effect's mount) integrated as ODE states, peaks read on a dense time grid of the
+adaptive solution.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers.build import build_model
 from shakerctl.solvers.dynamics import FArray, Model
+from shakerctl.solvers.measurement_states import AccelChain, measured_by
 from shakerctl.solvers.timedomain import Drive, SpeedRamp, extended_system, simulate
 
 EffectArg = Effect | Sequence[Effect] | None
@@ -37,9 +39,12 @@ def _model(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg) -> Mo
 def make_nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
                measurement: MeasurementModel, freq_cpm: float = math.nan
                ) -> control.NonlinearIOSystem:
-    """See :func:`shakerctl.solvers.steady.nlsys`."""
+    """See :func:`shakerctl.solvers.steady.nlsys`; the measurement under the effect's
+    (:func:`~shakerctl.solvers.measurement_states.measured_by`: a ``bracket`` effect's mount
+    integrated as two more states)."""
     crank = SpeedRamp.constant(float(cpm_to_rad_s(freq_cpm)))
-    return extended_system(_model(plant, damping_lb_s_in, effect), None, measurement, crank)
+    return extended_system(_model(plant, damping_lb_s_in, effect), None,
+                           measured_by(effect, measurement), crank)
 
 
 def settle_seconds(plant: Plant, damping_lb_s_in: float | None, decay: float = 1e-3) -> float:
@@ -67,9 +72,12 @@ def bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
         cycles * samples_per_cycle + 1, dtype=np.float64) * (period / samples_per_cycle)
     t_eval[-1] = min(t_eval[-1], t_end)
     model = _model(plant, damping_lb_s_in, effect)
+    chain = AccelChain.of(measured_by(effect, measurement))
     osc = max(omega, math.sqrt(float(model.kc[0] * model.inv_mr_link[0]))
-              if model.clearance is not None else omega)
-    x0 = np.concatenate([np.asarray(x0_mech, float), [0.0, 0.0]])
+              if model.clearance is not None else omega, chain.fastest_rad_s)
+    x_mech = np.asarray(x0_mech, float)
+    x0 = np.concatenate([x_mech, chain.initial(x_mech[model.beam_x],
+                                               x_mech[model.beam_v]).ravel()])
     res = simulate(sys, Drive(SpeedRamp.constant(omega)), x0, t_eval, (0.0, t_end),
                    method=method, rtol=rtol, atol=1e-9,
                    max_step_s=min(period / 40.0, 0.6 / osc))

@@ -7,8 +7,11 @@ either
   [u, u']`` (:mod:`shakerctl.analyses.schedule.realisation`; ``p`` the valve coefficient or its
   inverse), or
 * :func:`extended_system` -- the extended equations of motion
-  (:func:`shakerctl.solvers.dynamics.rhs`, a batch of one), optionally with the measurement
-  low-pass as two more states.
+  (:func:`shakerctl.solvers.dynamics.rhs`, a batch of points), optionally with the
+  accelerometer's chain as more states (:mod:`shakerctl.solvers.measurement_states`: the
+  low-pass, and the accelerometer's mount of a ``bracket`` effect) and an external force on a
+  body as more inputs (:mod:`shakerctl.solvers.body_force`, for a force law closed around the
+  machine with ``control.interconnect``).
 
 Neither has a state that contains the valve coefficient, so a coefficient that moves with the
 valve is exact.  The drive (:class:`Drive`) is the crank's speed program (:class:`SpeedRamp`:
@@ -43,7 +46,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.model.scenario import MeasurementModel
+from shakerctl.solvers.body_force import BodyForce
 from shakerctl.solvers.dynamics import Model, rhs
+from shakerctl.solvers.measurement_states import AccelChain
 
 FArray = NDArray[np.float64]
 
@@ -284,7 +289,8 @@ def lpv_system(real: LpvEquations, table: ValveTable | None, members: int = 1,
 def extended_system(model: Model, table: ValveTable | None,
                     measurement: MeasurementModel | None = None,
                     crank: SpeedRamp | tuple[SpeedRamp, ...] | None = None,
-                    name: str = "shaker-nonlinear") -> control.NonlinearIOSystem:
+                    name: str = "shaker-nonlinear",
+                    force_on: BodyForce | None = None) -> control.NonlinearIOSystem:
     """The extended equations of motion (:func:`shakerctl.solvers.dynamics.rhs`) as a
     python-control system.
 
@@ -298,15 +304,22 @@ def extended_system(model: Model, table: ValveTable | None,
         the coefficient over the valve angle (and crank speed), the inputs ``valve_deg``;
         None: the model's coefficients and no input.
     measurement
-        with it, the accelerometer's low-pass integrated as two more states a point
-        (``a_filt, a_filt_dot``; states ``x[i::batch]`` still the point ``i``'s) and the
-        outputs ``["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"]`` (each one a point);
-        without, the outputs ``x_beam`` (one a point).
+        with it, the accelerometer's chain integrated alongside
+        (:class:`~shakerctl.solvers.measurement_states.AccelChain`): after the mechanical
+        states, the low-pass's ``a_filt, a_filt_dot`` and, when ``accel_bracket_hz`` is finite,
+        the mount's ``x_mount, v_mount`` (each one a point; states ``x[i::batch]`` still the
+        point ``i``'s), and the outputs ``["x_beam", "a_beam", "a_beam_filtered", "u",
+        "v_rel"]`` (each one a point; ``a_beam`` the beam's acceleration, ``a_beam_filtered``
+        the low-passed reading, the mount's acceleration with a mount); without, the outputs
+        ``x_beam`` (one a point).
     crank
         the default of the parameter ``crank``: a :class:`SpeedRamp`, or one a point (a
         tuple; the points at their own speeds), default :meth:`SpeedRamp.constant` at 0.
     name
         the system's name.
+    force_on
+        an external force on a body (:class:`~shakerctl.solvers.body_force.BodyForce`): the
+        inputs ``f_<body>`` (lb, one a point), after the valve's.
 
     Returns
     -------
@@ -316,43 +329,36 @@ def extended_system(model: Model, table: ValveTable | None,
 
     References
     ----------
-    Kramer (1967), Theoretical Analysis, Eq. 14-15.
+    Kramer (1967), Theoretical Analysis, Eq. 14-15; Test Apparatus (the accelerometer).
     """
     n, bv, bx = model.n_states, model.beam_v, model.beam_x
     m = int(model.coeff.shape[0])
     coeff = model.coeff  # the batch's (m,) array, set in place from the inputs
     lookup = None if table is None else table.lookup()
     kin, r = model.kin, model.r
+    nv = 0 if table is None else m
+    col = None if force_on is None else force_on.column
 
     def mech(t: float, x: FArray, u: FArray, params: dict[str, Any]
              ) -> tuple[FArray, FArray, FArray]:
         crank = params["crank"]
-        if isinstance(crank, SpeedRamp):
-            phi, w, acc = crank.at(t)
-            if lookup is not None:
-                for i in range(m):
-                    coeff[i] = lookup(float(u[i]), w)
-            uu, du, d2u = kin.crank(np.array([phi]), r)
-            we = np.array([max(w, 1e-9)])
-            if acc != 0.0:
-                d2u = d2u + du * acc / (we * we)
-            t_b = np.array([t])
-        else:  # a crank a member
-            at = np.array([c.at(t) for c in crank])
-            if lookup is not None:
-                for i in range(m):
-                    coeff[i] = lookup(float(u[i]), float(at[i, 1]))
-            uu, du, d2u = kin.crank(at[:, 0], r)
-            we = np.maximum(at[:, 1], 1e-9)
-            d2u = d2u + du * at[:, 2] / (we * we)
-            t_b = np.full(m, t)
+        at = np.array([c.at(t) for c in ((crank,) if isinstance(crank, SpeedRamp) else crank)])
+        if lookup is not None:  # one crank for all, or one a point
+            for i in range(m):
+                coeff[i] = lookup(float(u[i]), float(at[min(i, len(at) - 1), 1]))
+        uu, du, d2u = kin.crank(at[:, 0], r)
+        we = np.maximum(at[:, 1], 1e-9)
+        d2u = d2u + du * at[:, 2] / (we * we)
+        t_b = np.full(len(at), t)
         dx, vr = rhs(model, t_b, x[:n * m].reshape(n, m), we, cv=(uu, du, d2u))
+        if col is not None:
+            dx = dx + col * u[nv:nv + m]
         return dx, vr, np.asarray(uu, dtype=float)
 
     def labels(names: list[str]) -> list[str]:
         return names if m == 1 else [f"{s}[{i}]" for s in names for i in range(m)]
 
-    inputs = _valve_inputs(table, m)
+    inputs = _valve_inputs(table, m) + ([] if force_on is None else labels([force_on.label]))
     params = {"crank": SpeedRamp.constant(0) if crank is None else crank}
     if measurement is None:
         def updfcn(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
@@ -364,25 +370,23 @@ def extended_system(model: Model, table: ValveTable | None,
         return control.nlsys(updfcn, outfcn, inputs=inputs, outputs=labels(["x_beam"]),
                              states=model.state_names if m == 1 else n * m, params=params,
                              name=name)
-    wf = 2.0 * math.pi * measurement.accel_lowpass_hz
-    zf = measurement.accel_lowpass_damping_ratio
+    chain = AccelChain.of(measurement)
+    k = chain.n_states
 
     def updfcn_f(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
         dx = mech(t, x, u, params)[0]
-        xs = x.reshape(n + 2, m)
-        af, afd = xs[n], xs[n + 1]
-        return np.concatenate([dx, afd[None], (wf**2 * (dx[bv] - af) - 2.0 * zf * wf * afd)[None]
-                               ]).reshape(-1)
+        xs = x.reshape(n + k, m)
+        return np.concatenate([dx, chain.rates(xs[n:], xs[bx], xs[bv], dx[bv])]).reshape(-1)
 
     def outfcn_f(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
         dx, vr, uu = mech(t, x, u, params)
-        xs = x.reshape(n + 2, m)
+        xs = x.reshape(n + k, m)
         return np.concatenate([xs[bx], dx[bv], xs[n], np.broadcast_to(uu, (m,)), vr])
 
     return control.nlsys(updfcn_f, outfcn_f, inputs=inputs,
                          outputs=labels(["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"]),
-                         states=(model.state_names + ["a_filt", "a_filt_dot"] if m == 1
-                                 else (n + 2) * m), params=params, name=name)
+                         states=(model.state_names + chain.names if m == 1 else (n + k) * m),
+                         params=params, name=name)
 
 
 def simulate(system: control.NonlinearIOSystem, drive: Drive, x0: FArray,
