@@ -14,9 +14,10 @@ either
   machine with ``control.interconnect``).
 
 Neither has a state that contains the valve coefficient, so a coefficient that moves with the
-valve is exact.  The drive (:class:`Drive`) is the crank's speed program (:class:`SpeedRamp`:
-``phi(t) = integral of w dt``, ``u = u(phi)``, ``u' = w du/dphi``, ``u'' = w^2 d2u/dphi2 + w'
-du/dphi``) and the valve program, piecewise linear through its knots and held outside them.
+valve is exact.  The drive (:class:`Drive`, :mod:`shakerctl.solvers.drive`) is the crank's
+speed program (:class:`SpeedRamp`: ``phi(t) = integral of w dt``, ``u = u(phi)``, ``u' = w
+du/dphi``, ``u'' = w^2 d2u/dphi2 + w' du/dphi``) and the valve program, piecewise linear through
+its knots and held outside them.
 The valve angle (deg) is the system's one input: python-control interpolates an input
 linearly between its time points, which is the piecewise-linear program exactly.  The crank is
 the system's parameter ``crank``.  A :class:`ValveTable` turns the angle (and, for a law that
@@ -38,7 +39,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -47,149 +49,15 @@ from numpy.typing import NDArray
 
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.solvers.body_force import BodyForce
+from shakerctl.solvers.drive import Drive, SpeedRamp, ValveTable, crank_program
 from shakerctl.solvers.dynamics import Model, rhs
 from shakerctl.solvers.measurement_states import AccelChain
 
+__all__ = ["Drive", "LpvEquations", "Response", "SpeedRamp", "ValveTable", "extended_system",
+           "linear_response", "lpv_system", "revolution_pp", "simulate"]
+
 FArray = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class SpeedRamp:
-    """A crank whose speed changes linearly: ``w(t) = w0 + alpha t`` for ``0 <= t <= ramp_s``,
-    then held at ``w1`` for ``hold_s``.
-
-    The crank phase is ``phi(t) = integral of w dt`` (``phi(0) = 0``), so ``u = R sin(phi)`` and
-    ``u' = R w cos(phi)``.  ``w0 < w1`` is an engine run-up, ``w0 > w1`` a coast-down and
-    ``w0 = w1`` a constant speed (:meth:`constant`).  Speeds are rad/s and zero or positive.
-    Before ``t = 0`` the crank turns at ``w0``.
-
-    References
-    ----------
-    Affeldt, H. A., Brown, G. K. & Gerrish, J. B. (1989). J. agric. Engng Res. 44 (start-up
-    and shut-down displacements of a trunk shaker on cherry trees, 2-5 times the steady ones).
-    """
-
-    from_rad_s: float
-    to_rad_s: float
-    ramp_s: float
-    hold_s: float = 0.0
-
-    @classmethod
-    def constant(cls, omega_rad_s: float, seconds: float = 0.0) -> SpeedRamp:
-        """A crank at the constant speed ``omega_rad_s`` (``phi = w t``)."""
-        return cls(float(omega_rad_s), float(omega_rad_s), 0.0, float(seconds))
-
-    @property
-    def total_s(self) -> float:
-        return self.ramp_s + self.hold_s
-
-    @property
-    def alpha_rad_s2(self) -> float:
-        return (self.to_rad_s - self.from_rad_s) / self.ramp_s if self.ramp_s > 0 else 0.0
-
-    def speed(self, t: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        """``w(t)``, rad/s."""
-        tc = np.clip(np.asarray(t, dtype=float), 0.0, self.ramp_s)
-        return np.asarray(self.from_rad_s + self.alpha_rad_s2 * tc)
-
-    def accel(self, t: float) -> float:
-        """``w'(t)``, rad/s^2."""
-        return self.alpha_rad_s2 if 0.0 <= t < self.ramp_s else 0.0
-
-    def phase(self, t: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        """``phi(t)``, rad."""
-        tt = np.asarray(t, dtype=float)
-        tc = np.clip(tt, 0.0, self.ramp_s)
-        ramp = self.from_rad_s * tc + 0.5 * self.alpha_rad_s2 * tc**2
-        return np.asarray(ramp + self.to_rad_s * np.maximum(tt - self.ramp_s, 0.0))
-
-    def at(self, t: float) -> tuple[float, float, float]:
-        """``(phi, w, w')`` at one time ``t`` (s), in scalar arithmetic (the integrators'
-        right-hand sides); up to ``t = 0`` (included) the crank turns at ``w0``, ``w' = 0``."""
-        w0, t_r = self.from_rad_s, self.ramp_s
-        if t <= 0.0:
-            return w0 * t, w0, 0.0
-        a = self.alpha_rad_s2
-        if t < t_r:
-            return w0 * t + 0.5 * a * t * t, w0 + a * t, a
-        return w0 * t_r + 0.5 * a * t_r * t_r + self.to_rad_s * (t - t_r), self.to_rad_s, 0.0
-
-    def time_at_phase(self, phi: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The inverse of :meth:`phase` (phases the crank reaches; ``w > 0`` there)."""
-        p = np.asarray(phi, dtype=float)
-        p_ramp = float(self.phase(self.ramp_s))
-        w0, a = self.from_rad_s, self.alpha_rad_s2
-        if abs(a) * self.ramp_s <= 1e-12 * max(w0, 1e-300):
-            t_ramp = p / max(w0, 1e-300)
-        else:
-            pr = np.minimum(p, p_ramp)
-            den = w0 + np.sqrt(np.maximum(w0 * w0 + 2.0 * a * pr, 0.0))
-            t_ramp = np.divide(2.0 * pr, den, out=np.zeros_like(pr), where=den > 0)  # stable
-        t_hold = (p - p_ramp) / max(self.to_rad_s, 1e-300)
-        return np.asarray(np.where(p <= p_ramp, t_ramp, self.ramp_s + t_hold))
-
-    def revolutions(self) -> int:
-        """Whole crank revolutions completed in :attr:`total_s`."""
-        return int(np.floor(float(self.phase(self.total_s)) / (2.0 * np.pi) + 1e-9))
-
-
-@dataclass(frozen=True, eq=False)
-class ValveTable:
-    """The valve's coefficient tabulated over the angle (every ``step_deg`` from 0 deg), and,
-    for a law that depends on it, over crank speeds (rows at ``speeds_rad_s``); interpolated
-    linearly in both, held outside the table."""
-
-    step_deg: float
-    values: FArray  #: (n_speeds, n_angles)
-    speeds_rad_s: FArray = field(default_factory=lambda: np.zeros(1))
-
-    @classmethod
-    def of(cls, angles_deg: FArray, values: FArray) -> ValveTable:
-        """A speed-independent table on the equally spaced grid ``angles_deg`` from 0."""
-        return cls(float(angles_deg[1] - angles_deg[0]), np.atleast_2d(np.asarray(values, float)))
-
-    def lookup(self) -> Any:
-        """``coefficient(theta_deg, w_rad_s)`` in scalar arithmetic."""
-        rows = [r.tolist() for r in self.values]
-        d_deg, top = self.step_deg, len(rows[0]) - 1 - 1e-9
-        if len(rows) == 1:
-            tab = rows[0]
-
-            def one(theta_deg: float, w_rad_s: float) -> float:
-                pos = min(max(theta_deg / d_deg, 0.0), top)
-                i = int(pos)
-                return float(tab[i] + (tab[i + 1] - tab[i]) * (pos - i))
-            return one
-        w_lo, n_w = float(self.speeds_rad_s[0]), len(rows)
-        dw = float(self.speeds_rad_s[1] - w_lo) if self.speeds_rad_s[-1] > w_lo else 1.0
-
-        def two(theta_deg: float, w_rad_s: float) -> float:
-            pos = min(max(theta_deg / d_deg, 0.0), top)
-            i = int(pos)
-            sp = min(max((w_rad_s - w_lo) / dw, 0.0), n_w - 1 - 1e-9)
-            j = int(sp)
-            lo, hi = rows[j], rows[min(j + 1, n_w - 1)]
-            a = lo[i] + (hi[i] - lo[i]) * (sp - j)
-            b = lo[i + 1] + (hi[i + 1] - lo[i + 1]) * (sp - j)
-            return float(a + (b - a) * (pos - i))
-        return two
-
-
-@dataclass(frozen=True, eq=False)
-class Drive:
-    """The machine's time-varying drive: the crank's speed program and the valve program (the
-    angle ``valve_deg`` at the times ``t_knots_s``, piecewise linear, held outside them; a row
-    per member of a batch; None: a system without a valve input)."""
-
-    crank: SpeedRamp | tuple[SpeedRamp, ...]  #: one for all, or one a member (extended)
-    t_knots_s: FArray | None = None
-    valve_deg: FArray | None = None  #: (n_knots,) or (members, n_knots)
-
-    def valve_at(self, t_s: FArray) -> FArray:
-        """The valve angles (deg) at the times ``t_s``, ``(members, n_t)``."""
-        assert self.t_knots_s is not None and self.valve_deg is not None
-        knots = self.t_knots_s
-        return np.array([np.interp(t_s, knots, row) for row in np.atleast_2d(self.valve_deg)])
+READINGS = ("x_beam", "a_beam", "a_beam_filtered", "u", "v_rel")  #: a measured system's outputs
 
 
 @dataclass(frozen=True, eq=False)
@@ -289,8 +157,8 @@ def lpv_system(real: LpvEquations, table: ValveTable | None, members: int = 1,
 def extended_system(model: Model, table: ValveTable | None,
                     measurement: MeasurementModel | None = None,
                     crank: SpeedRamp | tuple[SpeedRamp, ...] | None = None,
-                    name: str = "shaker-nonlinear",
-                    force_on: BodyForce | None = None) -> control.NonlinearIOSystem:
+                    name: str = "shaker-nonlinear", force_on: BodyForce | None = None,
+                    outputs: tuple[str, ...] = READINGS) -> control.NonlinearIOSystem:
     """The extended equations of motion (:func:`shakerctl.solvers.dynamics.rhs`) as a
     python-control system.
 
@@ -310,8 +178,8 @@ def extended_system(model: Model, table: ValveTable | None,
         the mount's ``x_mount, v_mount`` (each one a point; states ``x[i::batch]`` still the
         point ``i``'s), and the outputs ``["x_beam", "a_beam", "a_beam_filtered", "u",
         "v_rel"]`` (each one a point; ``a_beam`` the beam's acceleration, ``a_beam_filtered``
-        the low-passed reading, the mount's acceleration with a mount); without, the outputs
-        ``x_beam`` (one a point).
+        the low-passed reading, the mount's with a mount; ``v_rel`` 0 without a valve: every
+        output finite, as ``control.interconnect`` needs); without, ``x_beam`` (one a point).
     crank
         the default of the parameter ``crank``: a :class:`SpeedRamp`, or one a point (a
         tuple; the points at their own speeds), default :meth:`SpeedRamp.constant` at 0.
@@ -320,6 +188,10 @@ def extended_system(model: Model, table: ValveTable | None,
     force_on
         an external force on a body (:class:`~shakerctl.solvers.body_force.BodyForce`): the
         inputs ``f_<body>`` (lb, one a point), after the valve's.
+    outputs
+        with a measurement, the outputs kept (of :data:`READINGS`, in that order): without
+        ``a_beam`` and ``v_rel`` they are read from the states and the crank alone, not from
+        the equations (cheaper at many output times; no feedthrough of a force input).
 
     Returns
     -------
@@ -339,18 +211,25 @@ def extended_system(model: Model, table: ValveTable | None,
     nv = 0 if table is None else m
     col = None if force_on is None else force_on.column
 
+    programs: dict[int, tuple[object, Callable[[float], FArray]]] = {}
+
+    def crank_at(t: float, params: dict[str, Any]) -> FArray:
+        crank = params["crank"]  # one for all, or one a point: rows (phi, w, w')
+        if id(crank) not in programs:  # keyed by identity, the crank kept alive with it
+            programs.clear()
+            programs[id(crank)] = (crank, crank_program(crank))
+        return programs[id(crank)][1](t)
+
     def mech(t: float, x: FArray, u: FArray, params: dict[str, Any]
              ) -> tuple[FArray, FArray, FArray]:
-        crank = params["crank"]
-        at = np.array([c.at(t) for c in ((crank,) if isinstance(crank, SpeedRamp) else crank)])
-        if lookup is not None:  # one crank for all, or one a point
+        at = crank_at(t, params)
+        if lookup is not None:
             for i in range(m):
                 coeff[i] = lookup(float(u[i]), float(at[min(i, len(at) - 1), 1]))
         uu, du, d2u = kin.crank(at[:, 0], r)
         we = np.maximum(at[:, 1], 1e-9)
         d2u = d2u + du * at[:, 2] / (we * we)
-        t_b = np.full(len(at), t)
-        dx, vr = rhs(model, t_b, x[:n * m].reshape(n, m), we, cv=(uu, du, d2u))
+        dx, vr = rhs(model, np.full(len(at), t), x[:n * m].reshape(n, m), we, cv=(uu, du, d2u))
         if col is not None:
             dx = dx + col * u[nv:nv + m]
         return dx, vr, np.asarray(uu, dtype=float)
@@ -378,13 +257,24 @@ def extended_system(model: Model, table: ValveTable | None,
         xs = x.reshape(n + k, m)
         return np.concatenate([dx, chain.rates(xs[n:], xs[bx], xs[bv], dx[bv])]).reshape(-1)
 
-    def outfcn_f(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
-        dx, vr, uu = mech(t, x, u, params)
-        xs = x.reshape(n + k, m)
-        return np.concatenate([xs[bx], dx[bv], xs[n], np.broadcast_to(uu, (m,)), vr])
+    if set(outputs) - set(READINGS):
+        raise ValueError(f"outputs among {READINGS}, got {outputs}")
+    chosen = [o for o in READINGS if o in outputs]
+    by_equations = "a_beam" in chosen or "v_rel" in chosen
 
-    return control.nlsys(updfcn_f, outfcn_f, inputs=inputs,
-                         outputs=labels(["x_beam", "a_beam", "a_beam_filtered", "u", "v_rel"]),
+    def outfcn_f(t: float, x: FArray, u: FArray, params: dict[str, Any]) -> FArray:
+        xs = x.reshape(n + k, m)
+        sig = {"x_beam": xs[bx], "a_beam_filtered": xs[n]}
+        if by_equations:
+            dx, vr, uu = mech(t, x, u, params)
+            sig.update(a_beam=dx[bv], v_rel=vr if model.has_valve else np.zeros(m))
+        elif "u" in chosen:
+            uu = kin.crank(crank_at(t, params)[:, 0], r)[0]
+        if "u" in chosen:
+            sig["u"] = np.broadcast_to(uu, (m,))
+        return np.concatenate([sig[o] for o in chosen])
+
+    return control.nlsys(updfcn_f, outfcn_f, inputs=inputs, outputs=labels(chosen),
                          states=(model.state_names + chain.names if m == 1 else (n + k) * m),
                          params=params, name=name)
 
