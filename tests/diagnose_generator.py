@@ -21,8 +21,9 @@ Beyond one drawn effect it hides (:data:`FIXED`, at parameters the data can show
 effects on different elements (``a+b``, both instances in one model), one effect of shared
 hardware on both machines with the shared chain's gain applied to both when the two-machine
 file is written (:func:`two_machine_file`), the test setup's effects, and a cause outside the
-catalogue (:data:`OUTSIDE`, a hardening beam spring integrated as an extra force on the beam's
-body).  The time integration is in :func:`bruteforce_batch` only.
+catalogue (:data:`OUTSIDE`, a hardening beam spring closed around the machine as a force on
+the beam's body).  The time integration is in :func:`bruteforce_batch` only, on the project's
+time-domain simulator (:mod:`shakerctl.solvers.timedomain`).
 
 Nothing is cached outside the caller's directory; a dataset is a function of its seed.
 """
@@ -185,22 +186,28 @@ def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,
     """Plain time integration of the full equations for a batch of points at once.
 
     The same brute-force principle as :func:`shakerctl.solvers.steady.simulate_bruteforce`
-    (adaptive ``solve_ivp`` from the linear steady state for the settling time of the slowest
-    linear mode, the 2nd-order low-pass integrated as two more states, readings = medians over
-    the last ``cycles`` crank cycles read on a dense grid), but one ODE system for all points
-    of a dataset (the per-point python-control route takes 4-300 s per point).  Equations:
-    :func:`shakerctl.solvers.dynamics.rhs`, the shared model's; nothing of the fast solver
-    (no shooting, no Newton, no fixed step).  Checked against ``simulate_bruteforce`` in
-    ``tests/test_diagnose.py``.  ``cubic_beam_lb_in3``: a cause outside the catalogue, the
-    beam spring hardening as ``K x + k3 x^3`` (its force ``-k3 x^3`` on the beam's body,
-    :func:`beam_force_column`).
+    and the same simulator (:func:`shakerctl.solvers.timedomain.extended_system` of the
+    batch, each point at its own crank speed, integrated by
+    :func:`shakerctl.solvers.timedomain.simulate` with adaptive RK45): from the linear steady
+    state for the settling time of the slowest linear mode, the accelerometer's chain (the
+    low-pass, and a ``bracket`` effect's mount) integrated as more states, readings = medians
+    over the last ``cycles`` crank cycles of the stroke's peak-to-peak and the filtered
+    acceleration's peak, read at ``samples_per_cycle`` dense samples a cycle.  One system for
+    all points of a dataset (the per-point route takes 4-300 s per point); nothing of the fast
+    solver (no shooting, no Newton, no fixed step).  Checked against ``simulate_bruteforce``
+    in ``tests/test_diagnose.py``.  ``cubic_beam_lb_in3``: a cause outside the catalogue, the
+    beam spring hardening as ``K x + k3 x^3``: a static ``control.nlsys`` from the beam's
+    displacement to the force ``-k3 x^3`` on the beam's body
+    (:class:`~shakerctl.solvers.body_force.BodyForce`), closed around the machine with
+    ``control.interconnect``.
     """
-    from scipy.integrate import solve_ivp
-
     from shakerctl.solvers import bruteforce as bf
+    from shakerctl.solvers.body_force import BodyForce
     from shakerctl.solvers.build import build_model
-    from shakerctl.solvers.dynamics import rhs
-    from shakerctl.solvers.steady import _guess, measured_by
+    from shakerctl.solvers.measurement_states import AccelChain, measured_by
+    from shakerctl.solvers.steady import _guess
+    from shakerctl.solvers.timedomain import Drive, SpeedRamp, extended_system
+    from shakerctl.solvers.timedomain import simulate as integrate
 
     model = build_model(plants, damping, effect)  # type: ignore[arg-type]
     omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
@@ -217,67 +224,55 @@ def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,
         seconds = max(4.0, float(np.max(secs)))
     period = 2.0 * np.pi / omega
     t_end = float(np.max(np.ceil(seconds / period + cycles) * period))
-    wf = 2.0 * np.pi * meas.accel_lowpass_hz  # type: ignore[attr-defined]
-    zf = meas.accel_lowpass_damping_ratio  # type: ignore[attr-defined]
-    # the accelerometer's mount (a ``bracket`` effect): two more states, its displacement and
-    # velocity, base-excited by the beam; the low-pass then filters the mount's acceleration
-    mount = measured_by(effect, meas)  # type: ignore[arg-type]
-    wb, zb = 2.0 * np.pi * mount.accel_bracket_hz, mount.accel_bracket_damping_ratio
-    nm = 2 if np.isfinite(wb) else 0
-    bv, bx = model.beam_v, model.beam_x
-    col = beam_force_column(model, plants) if cubic_beam_lb_in3 else None
-    osc = float(np.max(omega))
+    measured = measured_by(effect, meas)  # type: ignore[arg-type]
+    chain = AccelChain.of(measured)
+    osc = max(float(np.max(omega)), chain.fastest_rad_s)
     if model.clearance is not None:
         osc = max(osc, float(np.max(np.sqrt(model.kc * model.inv_mr_link))))
-    if nm:
-        osc = max(osc, wb)
-
-    def f(t: float, y: np.ndarray) -> np.ndarray:
-        x = y.reshape(n + 2 + nm, b)
-        dx, _ = rhs(model, np.full(b, t), x[:n], omega)
-        if col is not None:
-            dx += col * (-cubic_beam_lb_in3 * x[bx] ** 3)
-        af, afd = x[n], x[n + 1]
-        acc = dx[bv]
-        mount_rates = []
-        if nm:
-            ym, ymd = x[n + 2], x[n + 3]
-            acc = wb**2 * (x[bx] - ym) + 2.0 * zb * wb * (x[bv] - ymd)
-            mount_rates = [[ymd], [acc]]
-        lp = wf**2 * (acc - af) - 2.0 * zf * wf * afd
-        return np.concatenate([dx, [afd], [lp], *mount_rates]).ravel()
-
-    y0 = np.concatenate([x0, np.zeros((2, b))] + ([x0[[bx, bv]]] if nm else [])).ravel()
-    sol = solve_ivp(f, (0.0, t_end), y0, method="RK45", rtol=rtol, atol=1e-9, dense_output=True,
-                    max_step=min(float(np.min(period)) / 40.0, 0.6 / osc))
+    cranks = tuple(SpeedRamp.constant(float(w)) for w in omega)
+    force = BodyForce.on(model, plants, None, effect) if cubic_beam_lb_in3 else None  # type: ignore[arg-type]
+    # the readings are states: outputs that need no evaluation of the equations
+    system = extended_system(model, None, measured, cranks, force_on=force,
+                             outputs=("x_beam", "a_beam_filtered"))
+    if force is not None:
+        system = _with_cubic_beam(system, force, b, cubic_beam_lb_in3)
+    y0 = np.concatenate([x0, chain.initial(x0[model.beam_x], x0[model.beam_v])]).ravel()
+    # every point's last ``cycles`` cycles at ``samples_per_cycle`` samples each
+    grid = [t_end - cycles * period[i] + np.arange(cycles * samples_per_cycle + 1) * (
+        period[i] / samples_per_cycle) for i in range(b)]
+    t_eval, where = np.unique(np.minimum(np.concatenate(grid), t_end), return_inverse=True)
+    res = integrate(system, Drive(cranks), y0, t_eval, (0.0, t_end), method="RK45", rtol=rtol,
+                    atol=1e-9, max_step_s=min(float(np.min(period)) / 40.0, 0.6 / osc))
+    states = res.states.reshape(n + chain.n_states, b, -1)
     stroke = np.zeros(b)
     accel = np.zeros(b)
     for i in range(b):
-        tt = t_end - cycles * period[i] + np.arange(cycles * samples_per_cycle + 1) * (
-            period[i] / samples_per_cycle)
-        y = sol.sol(np.minimum(tt, t_end)).reshape(n + 2 + nm, b, -1)[:, i]
-        xs = [y[bx, c * samples_per_cycle:(c + 1) * samples_per_cycle + 1] for c in range(cycles)]
+        ix = where[i * len(grid[i]):(i + 1) * len(grid[i])]
+        y = states[:, i, ix]
+        xs = [y[model.beam_x, c * samples_per_cycle:(c + 1) * samples_per_cycle + 1]
+              for c in range(cycles)]
         fs = [y[n, c * samples_per_cycle:(c + 1) * samples_per_cycle + 1] for c in range(cycles)]
         stroke[i] = np.median([np.ptp(x) for x in xs])
         accel[i] = np.median([np.max(np.abs(a)) for a in fs])
     return stroke, accel
 
 
-def beam_force_column(model: object, plants: list) -> np.ndarray:  # type: ignore[type-arg]
-    """``d x' / d F``: the states' rates per unit force on the beam's body, ``(n_states,
-    batch)`` (``M^-1 T' e_beam`` on the coordinates' velocities; the model keeps the beam's
-    body as a coordinate and the rigid crank, as :func:`~shakerctl.solvers.build.build_model`
-    assembles it without a contact link)."""
-    from shakerctl.model.assembly import assemble
+def _with_cubic_beam(machine: object, force: object, b: int, k3: float) -> object:
+    """``machine`` (inputs ``f_<beam>``) with a hardening beam spring closed around it: a
+    static ``control.nlsys`` from each point's ``x_beam`` to its force ``-k3 x_beam^3``,
+    connected by signal name with ``control.interconnect``."""
+    import control
 
-    lay = model.layout  # type: ignore[attr-defined]
-    r, ns = lay.w.shape[0], len(lay.names)
-    out = np.zeros((ns, len(plants)))
-    for i, p in enumerate(plants):
-        net = p.network
-        asm = assemble(net, p.k, 0.0, keep=net.beam)
-        out[r:r + asm.n, i] = np.linalg.solve(asm.m, asm.t[asm.index(net.beam)])
-    return out
+    def label(s: str) -> list[str]:
+        return [s] if b == 1 else [f"{s}[{i}]" for i in range(b)]
+
+    spring = control.nlsys(None, lambda t, x, u, params: -k3 * np.asarray(u) ** 3,
+                           inputs=label("x_beam"), outputs=label(force.label),  # type: ignore[attr-defined]
+                           name="cubic-beam")
+    return control.interconnect(
+        [machine, spring], inputs=[],
+        outputs=list(machine.output_labels),  # type: ignore[attr-defined]
+        name="shaker-cubic-beam")
 
 
 def measure(stroke: np.ndarray, accel: np.ndarray, sc: Scenario,

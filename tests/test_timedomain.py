@@ -10,6 +10,7 @@ from shakerctl.analyses.schedule.realisation import configuration, lpv_realisati
 from shakerctl.analyses.schedule.simulate import simulate_linear, simulate_linear_batch
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
+from shakerctl.solvers.body_force import BodyForce
 from shakerctl.solvers.build import build_model
 from shakerctl.solvers.timedomain import Drive, SpeedRamp, extended_system, simulate
 
@@ -60,3 +61,33 @@ def test_extended_batch_at_own_speeds_is_its_members() -> None:
             want = r1.outputs[k]
             np.testing.assert_allclose(res.outputs[2 * k + i], want,
                                        atol=1e-5 * max(float(np.abs(want).max()), 1e-12))
+
+
+def test_a_force_on_the_beam_closed_by_interconnect_is_a_stiffer_beam() -> None:
+    """A force input on the beam's body (:class:`BodyForce`), closed around the machine by
+    ``control.interconnect`` as a spring ``-dk x_beam``, is the machine with its beam spring
+    stiffer by ``dk``."""
+    import control
+
+    dk, spring = 20.0, 68.0
+    speeds = [float(cpm_to_rad_s(f)) for f in (408.0, 535.0)]
+    cranks = tuple(SpeedRamp.constant(w) for w in speeds)
+    plants = [SC.variable.plant(spring, 0.0), SC.variable.plant(spring, 10.0)]
+    damping = np.array([2.0, 4.0])
+    model = build_model(plants, damping, None)
+    force = BodyForce.on(model, plants)
+    machine = extended_system(model, None, SC.measurement, cranks, force_on=force)
+    assert machine.input_labels == ["f_rod[0]", "f_rod[1]"]
+    beam = control.nlsys(None, lambda t, x, u, params: -dk * np.asarray(u),
+                         inputs=["x_beam[0]", "x_beam[1]"], outputs=machine.input_labels)
+    closed = control.interconnect([machine, beam], inputs=[],
+                                  outputs=list(machine.output_labels))
+    stiffer = extended_system(build_model([SC.variable.plant(spring + dk, 0.0),
+                                           SC.variable.plant(spring + dk, 10.0)], damping, None),
+                              None, SC.measurement, cranks)
+    t = np.linspace(0.0, 0.05, 101)
+    got, want = (simulate(s, Drive(cranks), np.zeros(s.nstates), t, method="LSODA", rtol=1e-8,
+                          atol=1e-10).outputs for s in (closed, stiffer))
+    for row in range(want.shape[0]):
+        np.testing.assert_allclose(got[row], want[row],
+                                   atol=1e-5 * max(float(np.abs(want[row]).max()), 1e-12))
