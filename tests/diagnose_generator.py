@@ -3,9 +3,10 @@
 ``generate(machine, effect, seed)`` makes a dataset on the thesis's test grid (the points of
 ``scenarios/data/kramer1967_measured.csv`` for that machine) with one hidden effect whose global
 parameters are drawn at random inside their ranges of interest (or none), by plain time integration
-of the full nonlinear equations (:func:`shakerctl.solvers.steady.simulate_bruteforce`:
-python-control's ``input_output_response``, independent of the fast periodic solver the
-diagnosis uses), followed by the measurement model:
+of the full nonlinear equations (:func:`bruteforce_batch`: the time-domain simulator that
+:func:`shakerctl.solvers.steady.simulate_bruteforce` uses, python-control's
+``input_output_response``, independent of the fast periodic solver the diagnosis uses), followed
+by the measurement model:
 
 * stroke: reading error N(0, 0.008 in), then quantised to 1/32 in (bolt-head gauge);
 * acceleration: relative reading error N(0, 3 %), then quantised to 0.25 g = 96.5 in/s^2;
