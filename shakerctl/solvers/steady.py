@@ -82,8 +82,9 @@ from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers import harmonic as _hb
 from shakerctl.solvers import multishoot as _ms
 from shakerctl.solvers import shooting as _sh
-from shakerctl.solvers.build import build_model, split_effects
+from shakerctl.solvers.build import build_model
 from shakerctl.solvers.dynamics import Model, fastest_rates
+from shakerctl.solvers.measurement_states import measured_by
 
 if TYPE_CHECKING:
     import control
@@ -295,14 +296,6 @@ def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect:
                                       bool(good[i]), methods[i], ncyc,
                                       {"n_steps": n_steps, "newton_iterations": iters}))
     return out, states
-
-
-def measured_by(effect: EffectArg, measurement: MeasurementModel) -> MeasurementModel:
-    """The measurement model under the effects (:meth:`Effect.measurement`: an effect of the
-    measuring chain changes it, the others leave it)."""
-    for e in split_effects(effect).values():
-        measurement = e.measurement(measurement)
-    return measurement
 
 
 def _floquet(mono: FArray, converged: NDArray[np.bool_]) -> FArray:
