@@ -167,7 +167,10 @@ class Drive:
 def crank_program(cranks: SpeedRamp | tuple[SpeedRamp, ...]) -> Callable[[float], FArray]:
     """``t -> (phi, w, w')`` of every crank (rows ``(n_cranks, 3)``): :meth:`SpeedRamp.at`
     evaluated for all of them at once, in the same arithmetic."""
-    cs = (cranks,) if isinstance(cranks, SpeedRamp) else cranks
+    if isinstance(cranks, SpeedRamp):  # one crank: the scalar arithmetic, no array calls
+        one = cranks
+        return lambda t: np.array([one.at(t)])
+    cs = cranks
     w0 = np.array([c.from_rad_s for c in cs])
     w1 = np.array([c.to_rad_s for c in cs])
     t_r = np.array([c.ramp_s for c in cs])
