@@ -51,9 +51,9 @@ with a linear damper step by precomputed RK4 matrices within each contact mode (
 product per step, located switches as before) -- see :mod:`.shooting` for why (and why not
 multiple shooting with contact). Whole periods of the contact models with a linear damper
 (shooting and the march of chaotic points) run in compiled code (:mod:`.march_jit`). Measured
-in ``tests/benchmarks/test_bench_steady.py`` (see the README for the machine): a lone cold
-nonlinear point is 174-8165x the python-control brute force (8165x a chaotic clearance point),
-1140-32745x per point in a batched grid call; agreement with the brute force within 0.05 % on
+in ``tests/benchmarks/test_bench_steady.py`` (figures in ``docs/findings.md``): a lone
+nonlinear point is 542-17,253x the python-control brute force (17,253x a chaotic clearance
+point), 1,677-105,450x per point in a batched grid call; agreement with the brute force within 0.05 % on
 these points and within ``TOL_CHAOTIC`` (1.5 %) on chaotic clearance points in
 ``tests/test_steady_state.py`` (the cycle-to-cycle scatter is 1-3 %), unchanged by these
 measures (multiple shooting converges to the same discrete orbit to ``NEWTON_TOL``; the matrix
@@ -61,8 +61,7 @@ steps and the compiled kernel are the same RK4 steps up to rounding). Results de
 the inputs: no state survives a call, and every point is solved with its own RK4 step count
 (:func:`.shooting.n_steps_each`) in a batch of the points that share it, every column iterating
 on its own, so a point's readings do not depend on the other points of the call, their order or
-the call history. The internals :func:`_guess`, ``dynamics.Model``, ``build.build_model``
-and ``dynamics.rhs`` are used by the test-data generator: keep them.
+the call history. The test-data generator starts its brute force from :func:`_guess`.
 """
 
 from __future__ import annotations
