@@ -111,15 +111,24 @@ def _machine_passes(jobs: Sequence[PassJob]
     """:func:`_machine_pass` of every machine: each in a worker process of its own where the
     executor is local processes (the machines' diagnoses are independent; each one's tables
     are kept here for the joint pass), else one after the other."""
-    ex = current()
-    if len(jobs) < 2 or not isinstance(ex, LocalProcesses) or ex.workers < 2:
+    if _local_workers(len(jobs)) < 2:
         return [_diagnose_machine(p, sc, z, e, c, t, physical_only=po)
                 for p, sc, z, e, c, t, po in jobs]
     surrogate.warm()  # compiled before forking: the workers inherit it
-    outs = LocalProcesses(min(ex.workers, len(jobs))).map(_machine_pass, jobs)
+    outs = LocalProcesses(_local_workers(len(jobs))).map(_machine_pass, jobs)
     for _, _, built in outs:
         fit_tables.keep(built)
     return [(d, fitted) for d, fitted, _ in outs]
+
+
+def _local_workers(n_jobs: int) -> int:
+    """How many local worker processes run ``n_jobs`` whole-machine jobs: the local executor's
+    workers, at most one a job (1: run them here, as with a cluster, whose workers take only
+    the tables)."""
+    ex = current()
+    if not isinstance(ex, LocalProcesses):
+        return 1
+    return max(1, min(ex.workers, n_jobs))
 
 
 def _surrogate_score(tab: Table, prob: Problem) -> float:
@@ -155,9 +164,8 @@ def _joint_gain(out: dict[str, MachineDiagnosis],
 
     def objective_at(gains: Sequence[float]) -> list[float]:
         jobs = [(phys[m], passes[m][0], list(gains)) for m in passes]
-        ex = current()
-        per = (LocalProcesses(min(ex.workers, len(jobs))).map(_best_scores, jobs)
-               if len(gains) > 1 and isinstance(ex, LocalProcesses) and ex.workers > 1
+        workers = _local_workers(len(jobs)) if len(gains) > 1 else 1
+        per = (LocalProcesses(workers).map(_best_scores, jobs) if workers > 1
                else [_best_scores(j) for j in jobs])
         return [sum(v[i] for v in per) for i in range(len(gains))]
 
