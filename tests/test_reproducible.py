@@ -5,22 +5,26 @@ Each diagnosis runs in a fresh process (no table built by another test is reused
 * ``reference``: as a user runs it;
 * ``machine``: numpy without its AVX-512 code paths (``NPY_DISABLE_CPU_FEATURES=X86_V4``,
   where this CPU has them: other vector code computes ``sin``, ``exp`` and reductions with
-  other rounding), one BLAS thread and one worker process instead of two;
-* ``data``: every reading scaled by ``1 + 1e-9`` (``1 - 1e-9`` for the second dataset) and
-  the rows in reverse order.
+  other rounding), OpenBLAS's kernels for an SSE3 CPU (``OPENBLAS_CORETYPE=Prescott`` on
+  x86-64: other kernels, without fused multiply-add, in every solve and product), one BLAS
+  thread and one worker process instead of two;
+* ``data``: every reading scaled by ``1 + 1e-9`` (``1 - 1e-9`` for the variable machine's
+  dataset) and the rows in reverse order.
 
 Asserted: the same named cause per machine (or, where either run reports its choice as not
 robust, a common member of the tied sets), every candidate's score within its stated
 tolerance (``score_tolerance``) and every fitted parameter within 1e-4 relative (linear and
 periodic models) or :data:`tests.report_content.IMPACT_REL` (impact models).  The measured
-scatter is printed.  Then the compiled kernel against the numpy reference steps on the
-readings of a clearance model at the thesis's test points.
+scatter is printed.  Then: a diagnosis in a process that has diagnosed other data (its
+tables kept) against a fresh process, bit for bit; and the compiled kernel against the numpy
+reference steps on the readings of a clearance model at the thesis's test points.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import platform
 import subprocess
 import sys
 from pathlib import Path
@@ -29,7 +33,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from shakerctl.analyses.measured import COLUMNS, parse_measured
+from shakerctl.analyses.diagnose import Diagnosis, diagnose
+from shakerctl.analyses.diagnose.fit import cached_keys
+from shakerctl.analyses.measured import COLUMNS, load_measured, parse_measured
 from shakerctl.model.scenario import default_scenario_path
 from tests import diagnose_generator as gen
 from tests.report_content import IMPACT_REL
@@ -44,17 +50,14 @@ import json, sys
 sys.path.insert(0, {root!r})
 from shakerctl.analyses.diagnose import diagnose
 from shakerctl.analyses.measured import load_measured
+from tests.test_reproducible import summary
 scenario = None
 if {case!r}:
     from tests import diagnose_generator as gen
     m, e, s = {case!r}
     scenario = gen.from_truth(m, e, int(s)).scenario
-d = diagnose(load_measured({path!r}), scenario)
-out = {{}}
-for name, md in d.machines.items():
-    out[name] = md.summary()
-    out[name]["tied"] = list(md.decision.tied)
-print(json.dumps(out))
+d = diagnose(load_measured({path!r}), scenario, effects={effects!r})
+print(json.dumps(summary(d)))
 """
 
 
@@ -74,8 +77,18 @@ def _perturbed_csv(text: str, factor: float, path: Path) -> Path:
     return path
 
 
-def _run(path: Path, case: tuple[str, str, int] | None, env: dict[str, str]) -> Any:
-    code = _DIAGNOSE.format(root=str(ROOT), path=str(path), case=case)
+def summary(d: Diagnosis) -> Any:
+    """Every machine's summary (the JSON of ``diagnose --json``) with its tied set."""
+    out = {}
+    for name, md in d.machines.items():
+        out[name] = md.summary()
+        out[name]["tied"] = list(md.decision.tied)
+    return json.loads(json.dumps(out))
+
+
+def _run(path: Path, case: tuple[str, str, int] | None, env: dict[str, str],
+         effects: list[str] | None = None) -> Any:
+    code = _DIAGNOSE.format(root=str(ROOT), path=str(path), case=case, effects=effects)
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env={**os.environ, **env}, cwd=ROOT, timeout=1800, check=False)
     assert res.returncode == 0, res.stderr[-3000:]
@@ -91,7 +104,9 @@ def _has_x86_v4() -> bool:
 
 
 MACHINE_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "SHAKERCTL_WORKERS": "1",
-               **({"NPY_DISABLE_CPU_FEATURES": "X86_V4"} if _has_x86_v4() else {})}
+               **({"NPY_DISABLE_CPU_FEATURES": "X86_V4"} if _has_x86_v4() else {}),
+               **({"OPENBLAS_CORETYPE": "Prescott"}
+                  if platform.machine().lower() in ("x86_64", "amd64") else {})}
 
 DATASETS = [
     ("thesis", None, 1.0 + 1e-9),
@@ -132,7 +147,7 @@ def _compare(ref: Any, other: Any, label: str) -> list[str]:
                 worst_lin = max(worst_lin, ds)
         lines.append(f"  {label:<8} {machine:<9} named {o['best_effect']:<28} (ref "
                      f"{r['best_effect']}); score scatter: linear/periodic {worst_lin:.1e}, "
-                     f"impact {worst_imp:.2f}; parameters: {worst_par_lin:.1e} / "
+                     f"impact {worst_imp:.1e}; parameters: {worst_par_lin:.1e} / "
                      f"{worst_par_imp:.1e} relative")
     return lines
 
@@ -157,6 +172,29 @@ def test_same_answers_under_perturbations(name: str, case: tuple[str, str, int] 
                       "data")
     with capsys.disabled():
         print("\n" + "\n".join(lines))
+
+
+@pytest.mark.slow
+def test_a_diagnosis_after_other_calls_is_the_fresh_process_one(tmp_path: Path) -> None:
+    """A hidden clearance diagnosed in this process after another dataset on the same test
+    grid (whose whole-range tables are kept and reused) and after a diagnosis of its own rows
+    in reverse order: bit for bit the summary of a fresh process (every score, parameter,
+    standard error and check), for a nonlinear candidate, a linear one and their
+    combination."""
+    effects = ["clearance", "sensor_gain", "clearance+sensor_gain"]
+    case = ("constant", "clearance", 1)
+    text = gen.from_truth(*case).csv_text
+    src = tmp_path / "data.csv"
+    src.write_text(text)
+    fresh = _run(src, case, {}, effects)
+    scenario = gen.from_truth(*case).scenario
+    other = gen.from_truth("constant", "clearance", 0)
+    diagnose(parse_measured(other.csv_text, "other"), other.scenario, effects=effects)
+    diagnose(load_measured(_perturbed_csv(text, 1.0, tmp_path / "r.csv")), scenario,
+             effects=effects)
+    assert cached_keys()  # the tables of the diagnoses before, kept for this one
+    again = summary(diagnose(load_measured(src), scenario, effects=effects))
+    assert again == fresh
 
 
 def test_compiled_kernel_equals_reference_steps(monkeypatch: pytest.MonkeyPatch) -> None:

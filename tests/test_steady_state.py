@@ -135,6 +135,42 @@ def test_chaotic_point_independent_of_its_batch():
     assert batch.accel_0p_in_s2[0] == one.accel_0p_in_s2
 
 
+def test_solver_caches_change_no_result():
+    """The solver's caches keyed by value (the crank's spectrum and phase basis, a
+    configuration's assembly and its network extended by the effects) only save time: the
+    same points give bitwise the same readings with the caches empty, and after calls that
+    filled them with other configurations; the arrays they hand out are read-only."""
+    from shakerctl.solvers import build, harmonic
+
+    caches = (harmonic._crank_spectrum, harmonic._phase_basis, build._configuration_cached,
+              build._extended_cached)
+    freq = np.array([325.0, 535.0])
+
+    def readings() -> list[np.ndarray]:
+        out = []
+        for r in (steady_states(CON.plant(38.0, 35.0), freq, None, Clearance(0.10, 1e4), MEAS),
+                  steady_states(VAR.plant(68.0, 35.0), freq, np.array([1.0, 12.0]),
+                                CoulombFriction(80.0), MEAS),
+                  steady_states(VAR.plant(52.0, 0.0), freq, np.array([4.0, 30.0]), None,
+                                MEAS)):
+            out += [np.asarray(r.stroke_pp_in), np.asarray(r.accel_0p_in_s2)]
+        return out
+
+    for c in caches:
+        c.cache_clear()
+    cold = readings()
+    assert all(c.cache_info().currsize for c in caches)
+    steady_states(CON.plant(52.0, 10.0), np.array([408.0, 600.0]), None, Clearance(0.05, 5e4),
+                  MEAS)
+    steady_states(VAR.plant(38.0, 0.0), np.array([457.0]), np.array([2.0]), None, MEAS)
+    warm = readings()
+    assert all(c.cache_info().hits for c in caches)
+    for a, b in zip(cold, warm, strict=True):
+        np.testing.assert_array_equal(a, b)
+    w, e = harmonic._phase_basis(5, (0.0, 1.0))
+    assert not (w.flags.writeable or e.flags.writeable)
+
+
 def test_multiple_shooting_and_affine_steps_equal_plain_shooting(monkeypatch):
     """The lone-point accelerations (segments, affine contact steps) reach the orbit that
     plain single shooting with four rhs calls per step reaches, to the Newton tolerance."""
