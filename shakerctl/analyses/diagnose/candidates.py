@@ -36,11 +36,13 @@ Arr = NDArray[np.float64]
 
 
 #: numerical tolerance of a score: how far it moves when the rounding of the machine changes
-#: (measured: the data scaled by 1 +- 1e-9, numpy without its AVX-512 paths, one worker instead
-#: of two; ``tests/test_reproducible.py``).  Linear and periodic models reproduce their scores
-#: to 1e-6; an impacting link is chaotic at most fitted gaps, its readings are medians over
-#: cycles, and its fitted score moved by up to 4.6 (a hidden-clearance dataset) and 1.6 (the
-#: thesis's file), because the exact chi-square changes steeply with the contact stiffness
+#: (measured: the data scaled by 1 +- 1e-9 with the rows reversed, OpenBLAS's SSE3 kernels, one
+#: BLAS thread and one worker instead of two; ``tests/test_reproducible.py``, the figures in
+#: ``docs/reproducibility.md``).  Linear and periodic models reproduce their scores to 1e-5; an
+#: impacting link is chaotic at most fitted gaps, its readings are medians over cycles, and its
+#: fitted score moved by up to 0.74 with the rounding and 1.1 with twice the cycles of the
+#: medians; the exact chi-square changes steeply with the contact stiffness, so the tolerance
+#: leaves room for fits steeper than those datasets'
 SCORE_TOL_LINEAR = 1e-3
 SCORE_TOL_IMPACT = 5.0
 
