@@ -257,3 +257,33 @@ def test_compiled_march_is_the_numpy_integration(mach: str) -> None:
             continue
         assert np.max(np.abs(g - r)) <= 1e-9 * np.max(np.abs(r)), name
     assert not march_jit.supported(build_model(plants, damp, None))
+
+
+@pytest.mark.parametrize("mach", ["constant", "variable"])
+def test_compiled_monodromy_is_the_derivative_of_the_period_map(mach: str) -> None:
+    """The Jacobian of the period map from the compiled kernel (the steps' Jacobians: powers of
+    a mode's step matrix over a run of uncut steps, the switch time's derivative at a cut)
+    against central differences of whole compiled periods, on impacting orbits (two settling
+    periods from the linear guess, so every column switches contact modes)."""
+    from shakerctl.solvers import march_jit
+    from tests.impacting import impacting_batch
+
+    _, _, model, omega, x0 = impacting_batch(CON if mach == "constant" else VAR, MEAS, 1)
+    n = 256
+    x, _, _, _ = march_jit.integrate(model, omega, x0, n, 2)
+    scale = shooting.state_scale(model, omega)
+    xe, _, _, _, jac = march_jit.period_jacobian(model, omega, x, n, 1e-6 * scale)
+    ref, _, _, _ = march_jit.integrate(model, omega, x, n, 1)
+    np.testing.assert_array_equal(xe, ref)  # the same steps as the plain period
+    eps = 1e-7 * scale
+    fd = np.empty_like(jac)
+    for j in range(model.n_states):
+        up, dn = x.copy(), x.copy()
+        up[j] += eps[j]
+        dn[j] -= eps[j]
+        fd[:, :, j] = ((march_jit.integrate(model, omega, up, n, 1)[0]
+                        - march_jit.integrate(model, omega, dn, n, 1)[0]) / (2 * eps[j])).T
+    # in the state's units: column j scaled by its step, row i by its size
+    rel = np.abs(jac - fd) * (scale.T[:, None, :] / scale.T[:, :, None])
+    size = np.abs(fd) * (scale.T[:, None, :] / scale.T[:, :, None])
+    assert np.max(rel) <= 1e-6 * float(np.max(size))  # measured: 2-3e-7 of it

@@ -393,11 +393,11 @@ def bracket_frf(freq_hz: FArray, fb_hz: float, zeta: float) -> NDArray[np.comple
     if not math.isfinite(fb_hz):
         return np.asarray(np.ones_like(s))
     wb = 2.0 * math.pi * fb_hz
-    return np.asarray((wb**2 + 2.0 * zeta * wb * s) / (s**2 + 2.0 * zeta * wb * s + wb**2))
+    return np.asarray((wb**2 + 2.0 * zeta * wb * s) / (s * s + 2.0 * zeta * wb * s + wb**2))
 
 
 def lowpass_frf(freq_hz: FArray, fc_hz: float, zeta: float) -> NDArray[np.complex128]:
     """2nd-order low-pass ``wf^2 / (s^2 + 2 zeta wf s + wf^2)`` at ``s = j 2 pi f``."""
     s = 1j * 2.0 * math.pi * np.asarray(freq_hz, float)
     wf = 2.0 * math.pi * fc_hz
-    return np.asarray(wf**2 / (s**2 + 2.0 * zeta * wf * s + wf**2))
+    return np.asarray(wf**2 / (s * s + 2.0 * zeta * wf * s + wf**2))
