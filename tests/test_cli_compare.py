@@ -98,3 +98,66 @@ def test_version_and_help() -> None:
     assert proc.returncode == 0 and proc.stdout.strip() == f"shakerctl {__version__}"
     proc = run(["--help"])
     assert proc.returncode == 0 and "compare" in proc.stdout
+
+
+#: text every command's help must show whole: scenario tables in brackets and CSV columns
+HELP_TEXT = {
+    "sweep": ("[machines.NAME]", "[fitted.MACHINE]"),
+    "diagnose": ("[fitted.MACHINE]", "shakerctl[cluster]", "accel_0p_in_s2"),
+    "calibrate": ("[variable.valve]", "[machines.NAME.valve]", "stroke_pp_in"),
+}
+
+
+@pytest.mark.parametrize("command", ["sweep", "compare", "diagnose", "schedule", "report",
+                                     "calibrate", "control"])
+def test_help_fits_80_columns_and_keeps_its_text(command: str) -> None:
+    """Every command's help at 80 columns: no line cut short with an ellipsis, no bracketed
+    scenario table swallowed as terminal markup."""
+    from typer.testing import CliRunner
+
+    from shakerctl.cli.app import app
+
+    res = CliRunner().invoke(app, [command, "--help"], env={"COLUMNS": "80"})
+    assert res.exit_code == 0, res.output
+    assert all(len(line) <= 80 for line in res.output.splitlines())
+    assert "\u2026" not in res.output, res.output
+    assert "()" not in res.output and "( " not in res.output, res.output
+    text = "".join(res.output.replace("\u2502", " ").split())
+    for shown in HELP_TEXT.get(command, ()):
+        assert "".join(shown.split()) in text, shown
+
+
+def test_progress_on_a_terminal_stderr_and_json_stdout_clean() -> None:
+    """With stderr on a terminal, ``compare --json`` names each check as it runs there;
+    stdout, a pipe, holds the JSON document alone."""
+    import pty
+    import threading
+
+    leader, follower = pty.openpty()
+    seen: list[bytes] = []
+
+    def drain() -> None:  # read the terminal while the command runs, so it never blocks
+        while True:
+            try:
+                chunk = os.read(leader, 65536)
+            except OSError:  # the terminal is closed once the process has ended
+                return
+            if not chunk:
+                return
+            seen.append(chunk)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    proc = subprocess.Popen([sys.executable, "-c", "from shakerctl.cli.app import main; main()",
+                             "compare", "--json"], stdout=subprocess.PIPE, stderr=follower,
+                            cwd=ROOT, env={**env, "COLUMNS": "100", "TERM": "xterm"})
+    os.close(follower)
+    out, _ = proc.communicate(timeout=600)
+    reader.join(timeout=10)
+    os.close(leader)
+    assert proc.returncode == 0
+    json.loads(out)
+    shown = b"".join(seen).decode("utf-8", "replace")
+    for label in ("Loading the model libraries", "Tables 5-6", "Table 7"):
+        assert label in shown, shown[-2000:]

@@ -20,9 +20,10 @@ if TYPE_CHECKING:
 DataArg = Annotated[
     Path,
     typer.Argument(parser=path_value, metavar="DATA",
-                   help="Valve measurements, CSV: valve_deg,damping_lb_s_in (damping measured) "
-                        "or valve_deg,freq_cpm,spring_lb_in,added_weight_lb,stroke_pp_in "
-                        "(strokes, inverted through the machine's model)."),
+                   help="Valve measurements, CSV with the columns valve_deg, damping_lb_s_in "
+                        "(damping measured) or valve_deg, freq_cpm, spring_lb_in, "
+                        "added_weight_lb, stroke_pp_in (strokes, inverted through the "
+                        "machine's model)."),
 ]
 
 
@@ -38,8 +39,8 @@ def calibrate(
                              "scenario's).")] = False,
     out: Annotated[Path | None, typer.Option(
         "--out", parser=path_value, metavar="FILE.toml",
-        help="Write the fitted law as the machine's valve table ([variable.valve] or "
-             "[machines.NAME.valve]).")] = None,
+        help="Write the fitted law as the machine's valve table (\\[variable.valve] or "
+             "\\[machines.NAME.valve]).")] = None,
     plot: Annotated[Path | None, typer.Option(
         "--plot", parser=path_value, metavar="FILE.svg",
         help="Write damping against angle: the measured points and the fitted law.")] = None,

@@ -313,18 +313,23 @@ def compare(
 
     if out is not None:
         check_out_dir(out)
-    from shakerctl.analyses.sweep import save_figure
-    from shakerctl.analyses.thesis.compare import compare_thesis
+    from shakerctl.cli.progress import steps
 
-    res = compare_thesis(scenario)
     written: list[Path] = []
-    if out is not None:
-        names = ("thesis_comparison.svg", "measured_comparison.csv", "thesis_comparison.json")
-        with output_set(out) as stage:  # the figure, the CSV and the JSON, or none of them
-            save_figure(res.plot(), stage / names[0])
-            write_atomic(stage / names[1], measured_csv(res))
-            write_atomic(stage / names[2], dumps(res.summary()) + "\n")
-        written = [out / n for n in names]
+    with steps("Loading the model libraries") as step:
+        from shakerctl.analyses.sweep import save_figure
+        from shakerctl.analyses.thesis.compare import compare_thesis
+
+        res = compare_thesis(scenario, step=step)
+        if out is not None:
+            step(f"Writing the figure, CSV and JSON to {out}")
+            names = ("thesis_comparison.svg", "measured_comparison.csv",
+                     "thesis_comparison.json")
+            with output_set(out) as stage:  # the figure, the CSV and the JSON, or none
+                save_figure(res.plot(), stage / names[0])
+                write_atomic(stage / names[1], measured_csv(res))
+                write_atomic(stage / names[2], dumps(res.summary()) + "\n")
+            written = [out / n for n in names]
     shown = blocks(res, section)
     if json_out:
         if tables:

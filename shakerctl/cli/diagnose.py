@@ -22,8 +22,9 @@ if TYPE_CHECKING:
 
 DataArg = Annotated[
     Path | None,
-    typer.Argument(help="Measured CSV (machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,"
-                   "stroke_pp_in,accel_0p_in_s2); default: the scenario's measured file.",
+    typer.Argument(help="Measured CSV with the columns machine, freq_cpm, spring_lb_in, "
+                   "added_weight_lb, valve_deg, stroke_pp_in, accel_0p_in_s2 (default: the "
+                   "scenario's measured file).",
                    show_default=False),
 ]
 #: rows above which the progress display names each machine as it is diagnosed
@@ -80,12 +81,12 @@ def diagnose(
                                   "docs/scenario-format.md).")] = None,
     save: Annotated[Path | None, typer.Option(
         "--save", parser=path_value, metavar="FILE.toml",
-        help="Write the scenario with the fitted models ([fitted.MACHINE] tables), for "
+        help="Write the scenario with the fitted models (\\[fitted.MACHINE] tables), for "
              "--scenario of every command.")] = None,
     cluster: Annotated[str | None, typer.Option(
         "--cluster", metavar="ADDRESS",
         help="Evaluate the nonlinear tables on the workers of a running dask.distributed "
-             "scheduler, e.g. tcp://host:8786 (needs shakerctl[cluster]; same result).")] = None,
+             "scheduler, e.g. tcp://host:8786 (needs shakerctl\\[cluster]; same result).")] = None,
 ) -> None:
     """Find what the baseline gets wrong in measured data, name the cause, measure the gain."""
     from shakerctl.cli.progress import steps

@@ -38,9 +38,10 @@ def report(
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
     json_out: JsonOpt = False,
 ) -> None:
-    """Write one self-contained HTML report: machines and models, frequency sweeps, the
-    thesis reproduced, measured vs model, the diagnosis, the valve schedule, the feedback loop
-    and the run-up."""
+    """Write one self-contained HTML report of the whole study, with a summary for designers.
+
+    Sections: models, sweeps, thesis, measured, diagnosis, schedule, control and runup.
+    """
     import matplotlib
 
     matplotlib.use("Agg")  # figures to files only

@@ -221,8 +221,12 @@ def schedule(
     json_out: JsonOpt = False,
     scenario: ScenarioOpt = None,
 ) -> None:
-    """Valve program for a target stroke ramp (convex, verified in a time-domain simulation),
-    or, with --runup, for a crank-speed ramp through the beam's resonance."""
+    """Valve program for a stroke ramp, or with --runup for a run-up through resonance.
+
+    A stroke ramp: a convex program, verified in a time-domain simulation.
+
+    With --runup: the valve program of a crank-speed ramp through the beam's resonance.
+    """
     if runup is not None:
         if ramp is not None:
             raise InputError("--ramp and --runup: give one of them")

@@ -30,6 +30,7 @@ from shakerctl.io import dumps
 if TYPE_CHECKING:
     from shakerctl.analyses.extended_sweep import ExtendedSweepResult
     from shakerctl.analyses.sweep import SweepResult
+    from shakerctl.cli.progress import Steps
 
 DEFAULT_FREQ = "100:800:701"
 _MAX_ROWS = 40
@@ -81,7 +82,7 @@ def _table(res: SweepResult) -> Table:
 def sweep(
     machine: Annotated[str | None, typer.Option(
         "--machine", help="The scenario's machine: constant, variable or the name of a "
-                          "[machines.NAME] network (default: variable, else the first).")] = None,
+                          "\\[machines.NAME] network (default: variable, else the first).")] = None,
     freq: Annotated[str, typer.Option(
         "--freq", help="Frequencies: comma list or start:stop:count; cpm by default "
                        "(suffix cpm or rpm), suffix hz or rad/s converts (e.g. 5:13:81hz).")
@@ -108,13 +109,13 @@ def sweep(
     scenario: ScenarioOpt = None,
     model: Annotated[str, typer.Option(
         "--model", help="auto: the extended model beside the linear one where the scenario "
-                        "has a fitted model with effects ([fitted.MACHINE]), else linear; "
+                        "has a fitted model with effects (\\[fitted.MACHINE]), else linear; "
                         "linear: the linear sweep only.")] = "auto",
 ) -> None:
     """Frequency sweep: stroke (p-p), acceleration (0-p) and phase over a grid; Bode families."""
     import numpy as np
 
-    from shakerctl.io import check_out_dir, output_set
+    from shakerctl.io import check_out_dir
     from shakerctl.model.ranges import RANGES
     from shakerctl.model.scenario import load_scenario
     from shakerctl.model.units import (
@@ -184,50 +185,78 @@ def sweep(
     if out is not None:
         check_out_dir(out)
     fitted = sc.fitted(machine) if model == "auto" else None
-    if fitted is not None and fitted.is_extended:
-        _extended(sc, machine, fitted, freqs, springs, weights, kwargs, out, formats, json_out)
-        return
-    from shakerctl.analyses.sweep import run_sweep  # python-control: after the checks
+    from shakerctl.cli.progress import steps
 
-    res = run_sweep(mach, freqs, springs, weights, **kwargs)
-    written: list[Path] = []
-    if out is not None:
-        family = "valve" if "valve_deg" in kwargs else ("damping" if mach.has_valve
-                                                        else "configs")
-        names = [f"sweep_{machine}.csv"]
-        with output_set(out) as stage:  # the CSV and every plot, or none of them
-            res.write_csv(stage / names[0])
-            for f in formats:
-                for i in range(res.shape[0] if mach.has_valve else 1):
-                    for j in range(res.shape[1] if mach.has_valve else 1):
-                        tag = ("" if not mach.has_valve else
-                               f"_K{res.spring_lb_in[i]:g}_W{res.added_weight_lb[j]:g}")
-                        names.append(f"bode_{machine}_{family}{tag}.{f}")
-                        res.save_plot(stage / names[-1], spring_index=i, weight_index=j)
-        written = [out / n for n in names]
+    n_points = len(freqs) * len(springs) * len(weights) * max(
+        (len(v) for v in kwargs.values()), default=1)
+    with steps("Loading the model libraries") as step:
+        if fitted is not None and fitted.is_extended:
+            ext, written = _extended(sc, machine, fitted, freqs, springs, weights, kwargs, out,
+                                     formats, step, n_points)
+        else:
+            from shakerctl.analyses.sweep import run_sweep  # python-control: after the checks
+
+            step(f"Solving the steady state at {n_points:,} grid points")
+            res = run_sweep(mach, freqs, springs, weights, **kwargs)
+            written = []
+            if out is not None:
+                step(f"Writing the CSV and the Bode plots to {out}")
+                written = _write_linear(res, machine, mach.has_valve, kwargs, out, formats)
+    if fitted is not None and fitted.is_extended:
+        if json_out:
+            echo_json(dumps(ext.summary()))
+            return
+        _print(_extended_table(ext), written)
+        return
     if json_out:
         echo_json(dumps(res.summary()))
         return
+    _print(_table(res), written)
+
+
+def _print(table: Table, written: list[Path]) -> None:
     console = Console(highlight=False)
-    console.print(_table(res))
+    console.print(table)
     for p in written:
         console.print(f"wrote {p}")
 
 
+def _write_linear(res: Any, machine: str, has_valve: bool, kwargs: dict[str, Any], out: Path,
+                  formats: list[str]) -> list[Path]:
+    """The linear sweep's CSV and its Bode plots in ``out``, written as one set."""
+    from shakerctl.io import output_set
+
+    family = "valve" if "valve_deg" in kwargs else ("damping" if has_valve else "configs")
+    names = [f"sweep_{machine}.csv"]
+    with output_set(out) as stage:  # the CSV and every plot, or none of them
+        res.write_csv(stage / names[0])
+        for f in formats:
+            for i in range(res.shape[0] if has_valve else 1):
+                for j in range(res.shape[1] if has_valve else 1):
+                    tag = ("" if not has_valve else
+                           f"_K{res.spring_lb_in[i]:g}_W{res.added_weight_lb[j]:g}")
+                    names.append(f"bode_{machine}_{family}{tag}.{f}")
+                    res.save_plot(stage / names[-1], spring_index=i, weight_index=j)
+    return [out / n for n in names]
+
+
 def _extended(sc: Any, machine: str, fitted: Any, freqs: Any, springs: Any, weights: Any,
-              kwargs: dict[str, Any], out: Path | None, formats: list[str],
-              json_out: bool) -> None:
+              kwargs: dict[str, Any], out: Path | None, formats: list[str], step: Steps,
+              n_points: int) -> tuple[ExtendedSweepResult, list[Path]]:
     """The sweep of a machine with a fitted extended model: linear and extended records,
-    the CSV and the overlaid Bode families."""
+    the CSV and the overlaid Bode families (``step`` names each stage)."""
     from shakerctl.analyses.extended_sweep import run_extended_sweep
     from shakerctl.analyses.extended_sweep_plot import plot_bode
     from shakerctl.analyses.sweep import save_figure
     from shakerctl.io import output_set, write_atomic
 
     mach = sc.machine(machine)
+    step(f"Solving the linear and the fitted model's periodic steady states at {n_points:,} "
+         "grid points")
     res = run_extended_sweep(mach, fitted, sc.measurement, freqs, springs, weights, **kwargs)
     written: list[Path] = []
     if out is not None:
+        step(f"Writing the CSV and the Bode plots to {out}")
         family = "valve" if "valve_deg" in kwargs else ("damping" if mach.has_valve
                                                         else "configs")
         names = [f"sweep_{machine}_extended.csv"]
@@ -243,13 +272,7 @@ def _extended(sc: Any, machine: str, fitted: Any, freqs: Any, springs: Any, weig
                         save_figure(plot_bode(res, spring_index=i, weight_index=j),
                                     stage / names[-1])
         written = [out / n for n in names]
-    if json_out:
-        echo_json(dumps(res.summary()))
-        return
-    console = Console(highlight=False)
-    console.print(_extended_table(res))
-    for p in written:
-        console.print(f"wrote {p}")
+    return res, written
 
 
 def _extended_table(res: ExtendedSweepResult) -> Table:

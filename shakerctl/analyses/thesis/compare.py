@@ -25,6 +25,7 @@ report read these objects and never recompute).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -228,11 +229,22 @@ class ThesisComparison:
 
 
 def compare_thesis(scenario: Scenario | str | Path | None = None,
-                   samples_per_cycle: int = 400) -> ThesisComparison:
-    """Run every thesis check on a scenario (the embedded default when None)."""
+                   samples_per_cycle: int = 400,
+                   step: Callable[[str], None] | None = None) -> ThesisComparison:
+    """Run every thesis check on a scenario (the embedded default when None).
+
+    ``step(label)``, when given, is called with the name of each check as it starts (the
+    command line's progress display).
+    """
+    say = step if step is not None else (lambda label: None)
+    say("Reading the scenario")
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    say("Table 4: the constant machine's closed form")
     t4 = check_table4(sc)
+    say("Tables 5-6: the stroke of each printed damping coefficient, and its inverse")
     dc = check_damping(sc)
+    say("Table 7: the variable machine in the time domain")
     t7 = check_table7(sc, samples_per_cycle)
+    say("The measured readings against this model and the thesis's theory")
     return ThesisComparison(sc.name, t4, dc, t7, compare_measured(sc, t4, dc, t7))
 
