@@ -283,10 +283,12 @@ def test_interrupt_leaves_the_old_set(tmp_path: Path) -> None:
     out = tmp_path / "out"
     out.mkdir()
     (out / "sweep_variable.csv").write_text("old")
-    p = subprocess.Popen([*SHAKERCTL, "sweep", "--freq", "100:800:12000", "--damping", "1,2",
-                          "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    # 200,000 points: about 5 s on an idle machine, 1 s of it start-up
+    p = subprocess.Popen([*SHAKERCTL, "sweep", "--freq", "100:800:50000", "--damping", "1,2",
+                          "--max-points", "200000", "--out", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                          env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])})
-    time.sleep(4.0)
+    time.sleep(2.5)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     if p.returncode == 0:

@@ -8,7 +8,9 @@ or on the process that solves it, so every executor gives the same diagnosis.
 
 * :class:`LocalProcesses` (the default): a pool of forked processes on this machine,
   ``SHAKERCTL_WORKERS`` of them (at most 2 by default); the compiled kernels are loaded before
-  forking, so the workers inherit them.
+  forking, so the workers inherit them.  A worker takes no Ctrl-C of its own: on an interrupt
+  (or an error) the process that made the pool ends its workers at once, and on Linux a
+  worker whose parent ends is ended too, so no worker outlives the command.
 * :class:`DaskCluster`: the workers of a running ``dask.distributed`` scheduler
   (``shakerctl diagnose --cluster tcp://HOST:8786``).  The jobs are pickled to the workers,
   which need the same ``shakerctl`` installed; each worker loads the compiled kernels from
@@ -23,6 +25,8 @@ from __future__ import annotations
 import contextvars
 import functools
 import os
+import signal
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, Protocol, TypeVar
@@ -59,6 +63,24 @@ def local_workers() -> int:
     if env:
         return max(1, int(env))
     return max(1, min(2, os.cpu_count() or 1))
+
+
+def _worker_start() -> None:
+    """A local worker's start: Ctrl-C is its parent's to handle (the parent ends the workers),
+    and on Linux the worker is sent SIGTERM when its parent ends (``PR_SET_PDEATHSIG``)."""
+    import multiprocessing as mp
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            return
+        parent = mp.parent_process()
+        if parent is not None and os.getppid() != parent.pid:  # the parent ended already
+            os._exit(1)
 
 
 def _warm() -> None:
@@ -98,9 +120,18 @@ class LocalProcesses:
         except ValueError:  # no fork on this platform
             return [fn(j) for j in jobs]
         _warm()  # the workers inherit the compiled kernels (no reload in each)
-        with ProcessPoolExecutor(max_workers=min(self._workers, len(jobs)),
-                                 mp_context=ctx) as pool:
-            return list(pool.map(fn, jobs))
+        pool = ProcessPoolExecutor(max_workers=min(self._workers, len(jobs)), mp_context=ctx,
+                                   initializer=_worker_start)
+        try:
+            results = list(pool.map(fn, jobs))
+        except BaseException:  # an interrupt, or a job's error: the other jobs are not awaited
+            procs = getattr(pool, "_processes", None) or {}
+            for proc in list(procs.values()):
+                proc.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
+        return results
 
 
 class DaskCluster:
