@@ -115,6 +115,27 @@ def test_freq_rpm_range() -> None:
     assert [d["stroke_pp_in"] for d in rpm] == [d["stroke_pp_in"] for d in cpm]
 
 
+def test_unit_on_every_value_names_where_the_unit_goes() -> None:
+    res = run("--freq", "325rpm,408rpm", "--json")
+    assert res.exit_code == 2 and res.stdout == ""
+    assert "give the unit once, after the last value (325,408rpm" in " ".join(res.stderr.split())
+
+
+@pytest.mark.parametrize(("text", "cpm"), [("408", 408.0), ("408rpm", 408.0),
+                                           ("408 CPM", 408.0), ("6.8hz", 408.0),
+                                           ("10rad/s", 10 * 60 / (2 * np.pi))])
+def test_one_speed_freq_takes_the_grid_suffixes(text: str, cpm: float) -> None:
+    """``schedule --freq`` and ``control --freq``: one crank speed, the sweep's units."""
+    from shakerctl.cli.common import freq_value
+
+    assert freq_value(text) == pytest.approx(cpm, rel=1e-12)
+
+
+def test_one_speed_freq_refuses_what_it_cannot_read() -> None:
+    res = CliRunner().invoke(app, ["schedule", "--ramp", "0.3:1.2:2", "--freq", "408x"])
+    assert res.exit_code == 2 and "--freq" in res.output and "408x" in res.output
+
+
 def test_freq_help_lists_every_suffix() -> None:
     res = CliRunner().invoke(app, ["sweep", "--help"], env={"COLUMNS": "200"})
     text = " ".join(res.output.replace("│", " ").split())

@@ -329,12 +329,27 @@ def _is_list(key: str) -> bool:
     ("variable.valve", "leak_area_frac", "1e-6", "closed-valve damping"),
     ("constant", "freq_cpm", "[325, 1e6]", "plausible range 1 to 10000 cpm"),
     ("constant", "crank_throw_in", "10000000000000000000000", "plausible range"),
+    ("variable", "rod_mass_lb_s2_in", "350", "if 350 is the part's weight in lb, its mass is "
+     "350 / 386.1 in/s^2 = 0.9065 lb-s^2/in"),
+    ("variable.valve", "closed_deg", "120", "closed_deg = 120 deg, outside its travel 0 to "
+     "max_deg = 90 deg"),
 ])
 def test_implausible_scenario_value(tmp_path: Path, section: str, key: str, value: str,
                                     words: str) -> None:
     p = write_scenario(tmp_path, scenario_text(section, key, value))
     msg = assert_refused(cli("sweep", "--scenario", str(p), "--json"), str(p), words)
     assert "line " in msg  # the line of the key in the file
+    assert "warning" not in msg  # one message: no warning about a value of a refused file
+
+
+def test_mass_that_looks_like_a_weight_warns_with_its_mass(tmp_path: Path) -> None:
+    p = write_scenario(tmp_path, scenario_text("variable", "rod_mass_lb_s2_in", "50"))
+    out = cli("sweep", "--scenario", str(p), "--freq", "325", "--damping", "1", "--json")
+    assert out.code == 0, out.stderr
+    assert out.error_line == (
+        f"shakerctl: warning: {p}, line 29, key 'variable.rod_mass_lb_s2_in': 50 lb-s^2/in is "
+        "unusual (typical 0.01 to 10 lb-s^2/in); if 50 is the part's weight in lb, its mass "
+        "is 50 / 386.1 in/s^2 = 0.1295 lb-s^2/in; using it")
 
 
 def test_unusual_scenario_value_warns_and_runs(tmp_path: Path) -> None:

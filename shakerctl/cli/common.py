@@ -26,6 +26,23 @@ def path_value(text: str) -> Path:
     return Path(text)
 
 
+def freq_value(text: str | float) -> float:
+    """The parser of a one-speed ``--freq``: cpm, with the suffixes of a sweep's grid (``rpm``
+    as cpm; ``hz`` and ``rad/s`` converted)."""
+    if isinstance(text, int | float):
+        return float(text)
+    from shakerctl.model.units import split_freq_unit
+
+    number, factor = split_freq_unit(text)
+    try:
+        return float(number) * factor
+    except ValueError:
+        raise typer.BadParameter(f"cannot read {text!r} as a crank speed; give cpm (408, "
+                                 "408rpm) or a converted unit (6.8hz, 42.7rad/s)") from None
+
+
+FreqHelp = "Crank speed, cpm (suffix rpm as cpm; hz or rad/s converts)."
+
 ScenarioOpt = Annotated[
     Path | None,
     typer.Option("--scenario", parser=path_value, metavar="FILE",

@@ -16,10 +16,12 @@ from rich.table import Table
 
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.cli.common import (
+    FreqHelp,
     JsonOpt,
     ScenarioOpt,
     check_ranges,
     echo_json,
+    freq_value,
     handle_input_errors,
     path_value,
 )
@@ -60,7 +62,8 @@ def control(
     ramp: Annotated[str, typer.Option(
         "--ramp", help="Target stroke ramp FROM_IN:TO_IN:SECONDS (peak-to-peak strokes in in, "
                        "ramp time in s), e.g. 0.3:1.4:8.")],
-    freq: Annotated[float, typer.Option("--freq", help="Crank speed, cpm.")] = DEFAULT_FREQ_CPM,
+    freq: Annotated[float, typer.Option("--freq", parser=freq_value, metavar="CPM",
+                                        help=FreqHelp)] = DEFAULT_FREQ_CPM,
     rate_limit: Annotated[float, typer.Option(
         "--rate-limit", help="Valve slew limit, deg/s (default: a small electric quarter-turn "
                              "actuator, 90 deg in 3 s).")] = DEFAULT_RATE_DEG_S,

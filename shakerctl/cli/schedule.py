@@ -18,10 +18,12 @@ from rich.table import Table
 
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.cli.common import (
+    FreqHelp,
     JsonOpt,
     ScenarioOpt,
     check_ranges,
     echo_json,
+    freq_value,
     handle_input_errors,
     path_value,
 )
@@ -181,7 +183,8 @@ def schedule(
     ramp: Annotated[str | None, typer.Option(
         "--ramp", help="Target stroke ramp FROM_IN:TO_IN:SECONDS (peak-to-peak "
                        "strokes in in, ramp time in s), e.g. 0.3:1.4:8.")] = None,
-    freq: Annotated[float, typer.Option("--freq", help="Crank speed, cpm.")] = DEFAULT_FREQ_CPM,
+    freq: Annotated[float, typer.Option("--freq", parser=freq_value, metavar="CPM",
+                                        help=FreqHelp)] = DEFAULT_FREQ_CPM,
     weight: Annotated[float, typer.Option("--weight", help="Added beam weight, lb.")] = 0.0,
     spring: Annotated[float | None, typer.Option(
         "--spring", help="Beam spring, lb/in (default: the scenario's first).")] = None,

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from shakerctl.errors import InputError, warn_input
-from shakerctl.model.params import ValveParams
+from shakerctl.model.params import G_IN_S2, ValveParams
 
 #: a scenario list (spring_lb_in, added_weight_lb, freq_cpm, valve_deg) longer than this is refused
 MAX_LIST_LENGTH = 10_000
@@ -38,6 +38,11 @@ class Range:
     typical_hi: float
     unit: str
     why: str
+    #: for a value above the typical range, what it would be if it were another quantity (a
+    #: weight typed where a mass belongs): a clause with ``{value}`` and ``{converted}``, the
+    #: value times :attr:`above_factor`; given only where the converted value is plausible
+    above_hint: str = ""
+    above_factor: float = 1.0
 
     def span(self) -> str:
         """``lo to hi unit``, for messages."""
@@ -72,12 +77,20 @@ class Range:
                              f"got {shown}", path=path, line=line, key=key)
         if not self.lo <= v <= self.hi:
             raise InputError(f"{head}{shown} is outside the plausible range {self.span()} "
-                             f"({self.why})", path=path, line=line, key=key)
+                             f"({self.why}){self._hint(v)}", path=path, line=line, key=key)
         f = float(v)
         if warn and not self.is_typical(f):
-            warn_input(f"{head}{f:g}{unit} is unusual (typical {self.typical()}); using it",
-                       path=path, line=line, key=key)
+            warn_input(f"{head}{f:g}{unit} is unusual (typical {self.typical()})"
+                       f"{self._hint(f)}; using it", path=path, line=line, key=key)
         return f
+
+    def _hint(self, value: float) -> str:
+        """The :attr:`above_hint` of a value above the typical range, as a clause."""
+        converted = value * self.above_factor
+        if not self.above_hint or not value > self.typical_hi or not (
+                self.lo <= converted <= self.hi):
+            return ""
+        return "; " + self.above_hint.format(value=value, converted=converted)
 
     def is_typical(self, value: float) -> bool:
         """Whether ``value`` lies in the typical range (no warning)."""
@@ -85,7 +98,9 @@ class Range:
 
 
 _MASS = Range(1e-3, 100.0, 0.01, 10.0, "lb-s^2/in",
-              "a shaker part weighing 0.4 lb to 38,600 lb")
+              "a shaker part weighing 0.4 lb to 38,600 lb",
+              above_hint="if {value:g} is the part's weight in lb, its mass is {value:g} / "
+                         "386.1 in/s^2 = {converted:.4g} lb-s^2/in", above_factor=1.0 / G_IN_S2)
 #: quantity -> plausible range.  Keys are the names of the scenario keys, CSV columns and
 #: option values they check (documented in docs/scenario-format.md).
 RANGES: dict[str, Range] = {

@@ -14,11 +14,12 @@ and the key; a value inside the range but outside the typical one gives an
 from __future__ import annotations
 
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from shakerctl.errors import InputError
+from shakerctl.errors import InputError, InputWarning
 from shakerctl.io import read_user_text
 from shakerctl.model.fitted_toml import FittedModel, load_fitted
 from shakerctl.model.machine import Grid, NetworkMachine
@@ -185,12 +186,24 @@ def default_scenario_path() -> Path:
 def load_scenario(path: str | Path | None = None) -> Scenario:
     """Read and validate a scenario file (the embedded default when ``path`` is None).
 
+    A value that is legal but unusual emits an :class:`InputWarning`, once the whole file has
+    been found valid: a file that is refused gives its one error, not the warnings before it.
+
     Raises
     ------
     InputError
         The file cannot be read, is not TOML, or a key is missing, unknown, of the wrong type
         or outside its plausible range (:data:`RANGES`).
     """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InputWarning)
+        scenario = _load_scenario(path)
+    for w in caught:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+    return scenario
+
+
+def _load_scenario(path: str | Path | None) -> Scenario:
     p = Path(path) if path is not None else default_scenario_path()
     text = read_user_text(p, "scenario", MAX_SCENARIO_BYTES)
     try:

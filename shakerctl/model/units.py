@@ -44,6 +44,10 @@ def _number(token: str, text: str, what: str) -> float:
         if _NUMBER.fullmatch(re.sub(r"\s+", "", t)) is not None:
             raise InputError(f"{what}: a space inside the number {t!r} in {text!r}; separate "
                              "values with commas")
+        bare = split_freq_unit(t)[0]
+        if what == "--freq" and bare != t and _NUMBER.fullmatch(bare) is not None:
+            raise InputError(f"{what}: a unit after {t!r} in {text!r}; give the unit once, "
+                             "after the last value (325,408rpm or 5:10:6hz)")
         raise InputError(f"{what}: cannot read {t!r} in {text!r} as a number; {_HELP}")
     v = float(t)
     if not math.isfinite(v):
