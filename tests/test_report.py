@@ -334,7 +334,7 @@ def test_summary_for_the_designer(built: tuple[Any, str, ReportParser]) -> None:
     # the diagnosis: named cause in words, its gain and what it leaves unexplained
     for machine in ("constant", "variable"):
         gain = _kv(table_by_key(p, f"diagnosis.{machine}.gain"))
-        assert f"x{gain['accel_log_rms_ratio']}" in text, machine
+        assert f"(divided by {gain['accel_log_rms_ratio']})" in text, machine
     from shakerctl.report.summary import CAUSES
 
     assert "acceleration gain error" in text

@@ -27,13 +27,16 @@ def quantity(field_name: str) -> str:
     """The kind of quantity a field holds, which sets its format.
 
     ``setting``, ``stroke`` (in), ``accel`` (in/s^2), ``relative`` (a fraction, shown in
-    percent), ``seconds``, ``32nds`` or ``number`` (4 significant digits).
+    percent), ``seconds``, ``32nds``, ``decibels`` (to 0.1 dB) or ``number`` (4 significant
+    digits).
     """
     f = field_name
     for tail in VARIANTS:  # the same quantity of another run: formatted alike
         if f.endswith(tail):
             f = f[: -len(tail)]
             break
+    if f.endswith("_db"):
+        return "decibels"
     if "_deg_s" in f:
         return "seconds"  # a valve rate: 3 significant digits, as a time
     if "_per_" in f:
@@ -46,7 +49,7 @@ def quantity(field_name: str) -> str:
         return "relative"
     if f.endswith("_32nds"):
         return "32nds"
-    if f.endswith("_in") and not f.endswith("_lb_s_in") and not f.endswith("_lb_in"):
+    if f.endswith("_in") and not f.endswith(("_lb_s_in", "_lb_in", "_lb_s2_in")):
         return "stroke"
     if f.endswith("_s") and not f.endswith("_lb_s"):
         return "seconds"
@@ -75,7 +78,7 @@ def fmt(value: Any, field_name: str = "", sig: int = SIG) -> str:
         text = f"{v:.2f}".rstrip("0").rstrip(".")
     elif kind == "stroke":
         text = f"{v:.4f}"
-    elif kind == "accel":
+    elif kind in ("accel", "decibels"):
         text = f"{v:.1f}"
     elif kind == "32nds":
         text = f"{v:.2f}"
@@ -197,6 +200,10 @@ LABELS: dict[str, str] = {
     "contact_stiffness_lb_in": "contact stiffness (lb/in)",
     "rod_length_in": "connecting-rod length (in)",
     "friction_lb": "dry friction force (lb)",
+    "hitch_stiffness_lb_in": "hitch stiffness (lb/in)",
+    "hitch_mass_lb_s2_in": "mass moving with the housing on the hitch (lb-s^2/in)",
+    "block_mass_scale": "added blocks' effective mass over their weight / g",
+    "bracket_hz": "resonance of the accelerometer's mount (Hz)",
     "gain_margin_db": "gain margin (dB)",
     "phase_margin_deg": "phase margin (deg)",
     "crossover_hz": "gain crossover (Hz)",
@@ -243,7 +250,8 @@ LABELS: dict[str, str] = {
 }
 
 _UNITS = (("_pp_in", " p-p (in)"), ("_0p_in_s2", " 0-p (in/s^2)"), ("_in_s2", " (in/s^2)"),
-          ("_lb_s_in", " (lb-s/in)"), ("_lb_in", " (lb/in)"), ("_cpm", " (cpm)"),
+          ("_lb_s2_in", " (lb-s^2/in)"), ("_lb_s_in", " (lb-s/in)"), ("_lb_in", " (lb/in)"),
+          ("_cpm", " (cpm)"),
           ("_deg_s", " (deg/s)"), ("_deg", " (deg)"), ("_lb", " (lb)"), ("_in", " (in)"),
           ("_s", " (s)"))
 

@@ -168,12 +168,12 @@ def model_errors(ctx: Context) -> Section:
         cm = ch.metrics()
         text += (f"Named cause: {cause_words(best)}" + (f", fitted {fitted}" if fitted else "")
                  + ".  With it, the stroke rms is "
-                 f"{fmt(cm['stroke_rms_in'], 'stroke_rms_in')} in (gain "
-                 f"x{fmt(g['stroke_rms_ratio'], 'stroke_rms_ratio')})")
+                 f"{fmt(cm['stroke_rms_in'], 'stroke_rms_in')} in (the linear model's divided "
+                 f"by {fmt(g['stroke_rms_ratio'], 'stroke_rms_ratio')})")
         if cm.get("accel_log_rms") is not None:
             text += (f" and the acceleration rms log-ratio "
-                     f"{fmt(cm['accel_log_rms'], 'accel_log_rms')} (gain "
-                     f"x{fmt(g['accel_log_rms_ratio'], 'accel_log_rms_ratio')})")
+                     f"{fmt(cm['accel_log_rms'], 'accel_log_rms')} (divided by "
+                     f"{fmt(g['accel_log_rms_ratio'], 'accel_log_rms_ratio')})")
         text += (f"; left-one-speed-out, the stroke rms goes from "
                  f"{fmt(b['cv_stroke_rms_in'], 'cv_stroke_rms_in')} to "
                  f"{fmt(cm['cv_stroke_rms_in'], 'cv_stroke_rms_in')} in.")
