@@ -152,7 +152,7 @@ LABELS: dict[str, str] = {
     "explanation": "explanation",
     "note": "note",
     "points": "points",
-    "mean_rel_deviation": "mean stroke residual, with printed C - measured (relative)",
+    "mean_rel_residual": "mean stroke residual, measured - with printed C (relative)",
     "apparent_freq_min": "fitting crank speed, lowest (cpm)",
     "apparent_freq_max": "fitting crank speed, highest (cpm)",
     "common_freq_lo": "common band from (cpm)",

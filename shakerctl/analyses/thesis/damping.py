@@ -194,7 +194,7 @@ def check_damping(sc: Scenario) -> DampingCheck:
             for name, key in (("m1", "m1"), ("m3", "m3"), ("k", "k")):
                 cols[key][ii] = _factor(plant, float(f[ok][j]), float(c[ok][j]),
                                         float(sm[ok][j]), name)
-    dev = cols["s_print"] - s_meas
+    resid = s_meas - cols["s_print"]  # measured - model, as every residual
     explanations = []
     for i in range(n):
         fi, wi, ai, ci = (d["freq_cpm"][i], d["added_weight_lb"][i], d["valve_deg"][i],
@@ -205,14 +205,15 @@ def check_damping(sc: Scenario) -> DampingCheck:
                                 f"printed C implies {cols['s_print'][i]:.3f} in at {fi:g} cpm, a "
                                 "reconstruction, not a measurement")
             continue
-        within = abs(dev[i]) <= PRINTED_HALF_WIDTH_IN
+        within = abs(resid[i]) <= PRINTED_HALF_WIDTH_IN
         txt = (f"printed C gives {cols['s_print'][i]:.4f} in vs measured {s_meas[i]:.2f} in "
-               f"({dev[i]:+.4f} in, {dev[i] / s_meas[i]:+.1%}; {dev[i] / res:+.2f} x 1/32 in)")
+               f"(measured - printed C: {resid[i]:+.4f} in, {resid[i] / s_meas[i]:+.1%}; "
+               f"{resid[i] / res:+.2f} x 1/32 in)")
         if within:
             txt += "; consistent with the printed precision (+/- 0.005 in)"
-            if abs(dev[i]) <= THESIS_TOLERANCE_IN:
+            if abs(resid[i]) <= THESIS_TOLERANCE_IN:
                 txt += " and within the thesis's 0.001 in tolerance"
-            elif abs(dev[i]) <= THESIS_TOLERANCE_IN + cols["mr"][i]:
+            elif abs(resid[i]) <= THESIS_TOLERANCE_IN + cols["mr"][i]:
                 txt += (" and within the thesis's 0.001 in tolerance once the 3-decimal "
                         f"printed masses are allowed for (worth up to {cols['mr'][i]:.4f} in)")
         else:
@@ -223,7 +224,7 @@ def check_damping(sc: Scenario) -> DampingCheck:
                     f"({cols['fa'][i] / fi - 1:+.1%}; band {cols['fa_lo'][i]:.1f}-"
                     f"{cols['fa_hi'][i]:.1f} cpm)"
                     + ("; still within half the 1/32 in gauge resolution"
-                       if abs(dev[i]) <= 0.5 * res else
+                       if abs(resid[i]) <= 0.5 * res else
                        "; more than half the 1/32 in gauge resolution"))
         explanations.append(head + txt)
     groups = []
@@ -235,12 +236,12 @@ def check_damping(sc: Scenario) -> DampingCheck:
         g_lo, g_hi = float(np.max(cols["fa_lo"][g])), float(np.min(cols["fa_hi"][g]))
         groups.append({
             "freq_cpm": f0, "added_weight_lb": w0, "points": int(np.count_nonzero(g)),
-            "mean_rel_deviation": float(np.mean(dev[g] / s_meas[g])),
+            "mean_rel_residual": float(np.mean(resid[g] / s_meas[g])),
             "apparent_freq_min": float(np.min(cols["fa"][g])),
             "apparent_freq_max": float(np.max(cols["fa"][g])),
             "common_freq_lo": g_lo, "common_freq_hi": g_hi, "common_freq_exists": g_lo <= g_hi,
             "nominal_in_common_band": g_lo <= f0 <= g_hi})
-    finding = _finding(groups, d["freq_cpm"], dev, s_meas, cols, res,
+    finding = _finding(groups, d["freq_cpm"], resid, s_meas, cols, res,
                        _table7_evidence(sc, d, cols))
     return DampingCheck(
         d["freq_cpm"], d["added_weight_lb"], d["valve_deg"], d["damping_lb_s_in"], s_meas,
@@ -285,22 +286,23 @@ def _table7_evidence(sc: Scenario, d: dict[str, F], cols: dict[str, F]) -> str:
             "steady state at 325 cpm): " + "; ".join(items) + "." + verdict)
 
 
-def _finding(groups: list[dict[str, Any]], freq: F, dev: F, s_meas: F, cols: dict[str, F],
+def _finding(groups: list[dict[str, Any]], freq: F, resid: F, s_meas: F, cols: dict[str, F],
              res: float, t7_evidence: str = "") -> str:
-    """The Tables 5-6 discrepancy in words, with this run's numbers."""
+    """The Tables 5-6 discrepancy in words, with this run's numbers (``resid``: measured minus
+    the stroke of the printed C)."""
     m = np.isfinite(s_meas)
     low = m & (freq == np.min(freq))
     high = m & ~low
-    rel = dev / s_meas
+    rel = resid / s_meas
     parts = [
         f"At {np.min(freq):g} cpm the printed coefficients reproduce the measured strokes "
-        f"within {np.max(np.abs(dev[low])):.4f} in (the thesis's stopping tolerance is 0.001 in; "
+        f"within {np.max(np.abs(resid[low])):.4f} in (the thesis's stopping tolerance is 0.001 in; "
         f"rounding the printed masses to 3 decimals is worth {np.min(cols['mr'][low]):.4f}-"
         f"{np.max(cols['mr'][low]):.4f} in at these points). At {np.min(freq[high]):g}-"
-        f"{np.max(freq[high]):g} cpm they give strokes {np.min(-rel[high]):.1%} to "
-        f"{np.max(-rel[high]):.1%} low"
+        f"{np.max(freq[high]):g} cpm they give strokes {np.min(rel[high]):.1%} to "
+        f"{np.max(rel[high]):.1%} low"
         + (", every one of them low, never high: a systematic bias, not reading noise."
-           if np.all(dev[high] < 0) else ".")]
+           if np.all(resid[high] > 0) else ".")]
     gtxt = []
     for g in groups:
         if g["freq_cpm"] == np.min(freq):
@@ -332,10 +334,10 @@ def _finding(groups: list[dict[str, Any]], freq: F, dev: F, s_meas: F, cols: dic
         "either a slip in what that program was given, or the tests at 408-535 cpm really ran "
         "some 2-5 % below the speeds the tables print (the tractor engine set the speed) and "
         "the program used the actual speeds. The data cannot tell these apart.")
-    n_res = int(np.count_nonzero(m & (np.abs(dev) > 0.5 * res)))
+    n_res = int(np.count_nonzero(m & (np.abs(resid) > 0.5 * res)))
     parts.append(
         f"Against the 1/32 in gauge resolution the largest deviation is "
-        f"{np.max(np.abs(dev[m])) / res:.2f} x 1/32 in; {n_res} of {int(np.count_nonzero(m))} "
+        f"{np.max(np.abs(resid[m])) / res:.2f} x 1/32 in; {n_res} of {int(np.count_nonzero(m))} "
         "points deviate by more than half a division (1/64 in), so the bias matters for the "
         "fitted coefficients (3-6 % in C) but hardly for the strokes.")
     return " ".join(parts)
