@@ -4,6 +4,7 @@ thesis's variable machine, the verification under plant mismatch and the command
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
@@ -126,6 +127,20 @@ def test_summary_keys(res408: StrokeControl) -> None:
     lines = res408.csv_text().splitlines()
     assert lines[0].startswith("t_s,target_pp_in,nominal_open_pp_in")
     assert len(lines) == len(res408.target_t_s) + 1
+
+
+def test_tables_fit_80_columns_whole(res408: StrokeControl) -> None:
+    """The command's tables at 80 columns: within the width, no header or cell cut short."""
+    from rich.console import Console
+
+    from shakerctl.cli.control import _tables
+
+    console = Console(width=80, record=True, file=io.StringIO())
+    for table in _tables(res408):
+        console.print(table)
+    text = console.export_text()
+    assert all(len(line) <= 80 for line in text.splitlines())
+    assert "\u2026" not in text and "(deg/in/s)" in text
 
 
 def test_cli_json_out_and_bad_ramp(tmp_path: Path) -> None:

@@ -130,6 +130,13 @@ def test_cli_sweep_of_a_fitted_scenario(tmp_path: Path) -> None:
     assert all(d["phase_deg"] is None for d in doc[10:])
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
         "bode_variable_valve_K68_W0_extended.svg", "sweep_variable_extended.csv"]
+    # the table at 80 columns: no cell or header cut short
+    shown = CliRunner().invoke(app, ["sweep", "--scenario", str(out), "--valve", "0,70",
+                                     "--freq", "400:500:5", "--weight", "0"],
+                               env={"COLUMNS": "80"})
+    assert shown.exit_code == 0, shown.output
+    assert all(len(line) <= 80 for line in shown.stdout.splitlines())
+    assert "\u2026" not in shown.stdout
     # --model linear and the constant machine without effects: the linear sweep's records
     for args in (["--model", "linear"], ["--machine", "constant"]):
         lin = CliRunner().invoke(app, ["sweep", "--scenario", str(out), "--freq", "400",

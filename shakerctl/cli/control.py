@@ -35,20 +35,21 @@ if TYPE_CHECKING:
 def _tables(res: StrokeControl) -> tuple[Table, Table]:
     pts = Table(title=(f"Gain-scheduled PI, machine {res.machine}, {res.freq_cpm:g} cpm "
                        f"(required: GM >= 6 dB, PM >= 45 deg)"))
-    for name in ("stroke (in)", "valve (deg)", "kp (deg/in)", "ki (deg/in/s)", "GM (dB)",
-                 "PM (deg)", "crossover (Hz)"):
-        pts.add_column(name, justify="right")
+    for name in ("stroke\n(in)", "valve\n(deg)", "kp\n(deg/in)", "ki\n(deg/in/s)", "GM\n(dB)",
+                 "PM\n(deg)", "fc\n(Hz)"):
+        pts.add_column(name, justify="right", overflow="fold")
     for p in res.points:
         pts.add_row(f"{p.plant.stroke_pp_in:.3f}", f"{p.plant.valve_deg:.2f}",
                     f"{p.kp_deg_per_in:.3g}", f"{p.ki_deg_per_in_s:.3g}",
                     f"{p.gain_margin_db:.2f}", f"{p.phase_margin_deg:.1f}",
                     f"{p.crossover_hz:.3f}")
-    pts.caption = (f"worst: GM {res.gain_margin_db:.2f} dB, PM {res.phase_margin_deg:.1f} deg, "
+    pts.caption = (f"fc: gain crossover; worst: GM {res.gain_margin_db:.2f} dB, PM "
+                   f"{res.phase_margin_deg:.1f} deg, "
                    f"lowest crossover {res.crossover_hz:.3f} Hz (python-control)")
     runs = Table(title=(f"Verification ({res.model} model), ramp {res.ramp[0]:g} -> "
                         f"{res.ramp[1]:g} in in {res.ramp[2]:g} s, hold {res.hold_s:g} s"))
     for name in ("plant", "rms open / end", "rms closed / end", "max rate closed (deg/s)"):
-        runs.add_column(name, justify="right")
+        runs.add_column(name, justify="right", overflow="fold")
     for c in res.cases:
         runs.add_row(c.name, f"{100 * c.rms_error_rel_open:.2f} %",
                      f"{100 * c.rms_error_rel_closed:.2f} %",

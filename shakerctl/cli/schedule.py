@@ -69,7 +69,7 @@ def _runup_table(res: RunupProgram) -> Table:
                         f"{res.machine}, {res.added_weight_lb:g} lb added, "
                         f"K {res.spring_lb_in:g} lb/in"))
     for name in ("verification", "peak, program (in)", "peak, valve held (in)"):
-        head.add_column(name, justify="right")
+        head.add_column(name, justify="right", overflow="fold")
     for v in (res.linear, res.extended):
         if v is not None:
             head.add_row(v.model, f"{v.peak_pp_in:.3f}", f"{v.peak_pp_in_uncontrolled:.3f}")
@@ -154,7 +154,7 @@ def _tables(res: ValveSchedule) -> tuple[Table, Table]:
                         f"K {res.spring_lb_in:g} lb/in"))
     for name in ("program", "rms error (in)", "rms / end", "max error (in)",
                  "max rate (deg/s)", "solve (s)"):
-        head.add_column(name, justify="right")
+        head.add_column(name, justify="right", overflow="fold")
     for label, st in (("convex (SCP)", res.stats), ("naive", res.naive_stats)):
         head.add_row(label, f"{st.rms_error_in:.4f}", f"{100 * st.rms_error_rel:.2f} %",
                      f"{st.max_error_in:.4f}", f"{st.max_rate_deg_s:.2f}", f"{st.solve_s:.3f}")
@@ -164,7 +164,7 @@ def _tables(res: ValveSchedule) -> tuple[Table, Table]:
                     "errors: simulated vs target after the first two shaking cycles")
     rows = Table(title="Per shaking cycle (simulated = max - min of the beam displacement)")
     for name in ("t (s)", "valve (deg)", "target (in)", "predicted (in)", "simulated (in)"):
-        rows.add_column(name, justify="right")
+        rows.add_column(name, justify="right", overflow="fold")
     samples = res.samples()
     stride = max(1, -(-len(samples) // _MAX_ROWS))
     shown = samples[::stride]

@@ -55,7 +55,7 @@ def _table(res: SweepResult) -> Table:
              + (f", {res.n_resonant} at undamped resonance" if res.n_resonant else ""))
     table = Table(title=title)
     for name in ("freq", "K", "W", "valve", "C", "stroke p-p", "accel 0-p", "phase"):
-        table.add_column(name, justify="right")
+        table.add_column(name, justify="right", overflow="fold")
     fi = _shown_freq_indices(res)
     n_f = res.shape[3]
     recs = res.records()
@@ -284,7 +284,7 @@ def _extended_table(res: ExtendedSweepResult) -> Table:
                         f"({c['solve_s']:.1f} s)")
     for name in ("freq", "K", "W", "valve", "C", "linear stroke", "extended stroke",
                  "method", "stable"):
-        table.add_column(name, justify="right")
+        table.add_column(name, justify="right", overflow="fold")
     nk, nw, nd, nf = res.shape
     fi = _shown_freq_indices(res.linear)
     lin = res.linear
