@@ -283,10 +283,12 @@ def test_interrupt_leaves_the_old_set(tmp_path: Path) -> None:
     out = tmp_path / "out"
     out.mkdir()
     (out / "sweep_variable.csv").write_text("old")
-    p = subprocess.Popen([*SHAKERCTL, "sweep", "--freq", "100:800:12000", "--damping", "1,2",
-                          "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    # 200,000 points: about 5 s on an idle machine, 1 s of it start-up
+    p = subprocess.Popen([*SHAKERCTL, "sweep", "--freq", "100:800:50000", "--damping", "1,2",
+                          "--max-points", "200000", "--out", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                          env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])})
-    time.sleep(4.0)
+    time.sleep(2.5)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     if p.returncode == 0:
@@ -327,12 +329,27 @@ def _is_list(key: str) -> bool:
     ("variable.valve", "leak_area_frac", "1e-6", "closed-valve damping"),
     ("constant", "freq_cpm", "[325, 1e6]", "plausible range 1 to 10000 cpm"),
     ("constant", "crank_throw_in", "10000000000000000000000", "plausible range"),
+    ("variable", "rod_mass_lb_s2_in", "350", "if 350 is the part's weight in lb, its mass is "
+     "350 / 386.1 in/s^2 = 0.9065 lb-s^2/in"),
+    ("variable.valve", "closed_deg", "120", "closed_deg = 120 deg, outside its travel 0 to "
+     "max_deg = 90 deg"),
 ])
 def test_implausible_scenario_value(tmp_path: Path, section: str, key: str, value: str,
                                     words: str) -> None:
     p = write_scenario(tmp_path, scenario_text(section, key, value))
     msg = assert_refused(cli("sweep", "--scenario", str(p), "--json"), str(p), words)
     assert "line " in msg  # the line of the key in the file
+    assert "warning" not in msg  # one message: no warning about a value of a refused file
+
+
+def test_mass_that_looks_like_a_weight_warns_with_its_mass(tmp_path: Path) -> None:
+    p = write_scenario(tmp_path, scenario_text("variable", "rod_mass_lb_s2_in", "50"))
+    out = cli("sweep", "--scenario", str(p), "--freq", "325", "--damping", "1", "--json")
+    assert out.code == 0, out.stderr
+    assert out.error_line == (
+        f"shakerctl: warning: {p}, line 29, key 'variable.rod_mass_lb_s2_in': 50 lb-s^2/in is "
+        "unusual (typical 0.01 to 10 lb-s^2/in); if 50 is the part's weight in lb, its mass "
+        "is 50 / 386.1 in/s^2 = 0.1295 lb-s^2/in; using it")
 
 
 def test_unusual_scenario_value_warns_and_runs(tmp_path: Path) -> None:

@@ -18,10 +18,12 @@ from rich.table import Table
 
 from shakerctl.analyses.defaults import DEFAULT_FREQ_CPM, DEFAULT_HOLD_S, DEFAULT_RATE_DEG_S
 from shakerctl.cli.common import (
+    FreqHelp,
     JsonOpt,
     ScenarioOpt,
     check_ranges,
     echo_json,
+    freq_value,
     handle_input_errors,
     path_value,
 )
@@ -67,7 +69,7 @@ def _runup_table(res: RunupProgram) -> Table:
                         f"{res.machine}, {res.added_weight_lb:g} lb added, "
                         f"K {res.spring_lb_in:g} lb/in"))
     for name in ("verification", "peak, program (in)", "peak, valve held (in)"):
-        head.add_column(name, justify="right")
+        head.add_column(name, justify="right", overflow="fold")
     for v in (res.linear, res.extended):
         if v is not None:
             head.add_row(v.model, f"{v.peak_pp_in:.3f}", f"{v.peak_pp_in_uncontrolled:.3f}")
@@ -152,7 +154,7 @@ def _tables(res: ValveSchedule) -> tuple[Table, Table]:
                         f"K {res.spring_lb_in:g} lb/in"))
     for name in ("program", "rms error (in)", "rms / end", "max error (in)",
                  "max rate (deg/s)", "solve (s)"):
-        head.add_column(name, justify="right")
+        head.add_column(name, justify="right", overflow="fold")
     for label, st in (("convex (SCP)", res.stats), ("naive", res.naive_stats)):
         head.add_row(label, f"{st.rms_error_in:.4f}", f"{100 * st.rms_error_rel:.2f} %",
                      f"{st.max_error_in:.4f}", f"{st.max_rate_deg_s:.2f}", f"{st.solve_s:.3f}")
@@ -162,7 +164,7 @@ def _tables(res: ValveSchedule) -> tuple[Table, Table]:
                     "errors: simulated vs target after the first two shaking cycles")
     rows = Table(title="Per shaking cycle (simulated = max - min of the beam displacement)")
     for name in ("t (s)", "valve (deg)", "target (in)", "predicted (in)", "simulated (in)"):
-        rows.add_column(name, justify="right")
+        rows.add_column(name, justify="right", overflow="fold")
     samples = res.samples()
     stride = max(1, -(-len(samples) // _MAX_ROWS))
     shown = samples[::stride]
@@ -181,7 +183,8 @@ def schedule(
     ramp: Annotated[str | None, typer.Option(
         "--ramp", help="Target stroke ramp FROM_IN:TO_IN:SECONDS (peak-to-peak "
                        "strokes in in, ramp time in s), e.g. 0.3:1.4:8.")] = None,
-    freq: Annotated[float, typer.Option("--freq", help="Crank speed, cpm.")] = DEFAULT_FREQ_CPM,
+    freq: Annotated[float, typer.Option("--freq", parser=freq_value, metavar="CPM",
+                                        help=FreqHelp)] = DEFAULT_FREQ_CPM,
     weight: Annotated[float, typer.Option("--weight", help="Added beam weight, lb.")] = 0.0,
     spring: Annotated[float | None, typer.Option(
         "--spring", help="Beam spring, lb/in (default: the scenario's first).")] = None,
@@ -221,8 +224,12 @@ def schedule(
     json_out: JsonOpt = False,
     scenario: ScenarioOpt = None,
 ) -> None:
-    """Valve program for a target stroke ramp (convex, verified in a time-domain simulation),
-    or, with --runup, for a crank-speed ramp through the beam's resonance."""
+    """Valve program for a stroke ramp, or with --runup for a run-up through resonance.
+
+    A stroke ramp: a convex program, verified in a time-domain simulation.
+
+    With --runup: the valve program of a crank-speed ramp through the beam's resonance.
+    """
     if runup is not None:
         if ramp is not None:
             raise InputError("--ramp and --runup: give one of them")
