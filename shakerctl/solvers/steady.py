@@ -52,8 +52,8 @@ product per step, located switches as before) -- see :mod:`.shooting` for why (a
 multiple shooting with contact). Whole periods of the contact models with a linear damper
 (shooting and the march of chaotic points) run in compiled code (:mod:`.march_jit`). Measured
 in ``tests/benchmarks/test_bench_steady.py`` (figures in ``docs/findings.md``): a lone
-nonlinear point is 542-17,253x the python-control brute force (17,253x a chaotic clearance
-point), 1,677-105,450x per point in a batched grid call; agreement with the brute force
+nonlinear point is 421-9,250x the python-control brute force (9,250x a chaotic clearance
+point), 1,288-123,914x per point in a batched grid call; agreement with the brute force
 within 0.05 % on these points and within ``TOL_CHAOTIC`` (1.5 %) on chaotic clearance points in
 ``tests/test_steady_state.py`` (the cycle-to-cycle scatter is 1-3 %), unchanged by these
 measures (multiple shooting converges to the same discrete orbit to ``NEWTON_TOL``; the matrix
