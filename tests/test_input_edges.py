@@ -26,6 +26,7 @@ from shakerctl.errors import InputError, InputWarning
 from shakerctl.model.ranges import RANGES
 from shakerctl.model.scenario import NUMERIC_KEYS, load_scenario
 from shakerctl.model.units import MAX_GRID_POINTS, parse_freq, parse_grid
+from tests.child import default_sigint
 from tests.input_cases import (
     DEFAULT_TEXT,
     MEASURED,
@@ -287,7 +288,8 @@ def test_interrupt_leaves_the_old_set(tmp_path: Path) -> None:
     p = subprocess.Popen([*SHAKERCTL, "sweep", "--freq", "100:800:50000", "--damping", "1,2",
                           "--max-points", "200000", "--out", str(out)],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                         env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])})
+                         env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])},
+                         preexec_fn=default_sigint)
     time.sleep(2.5)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.child import default_sigint
+
 ROOT = Path(__file__).resolve().parents[1]
 SHAKERCTL = (sys.executable, "-c", "from shakerctl.cli.app import main; main()")
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -49,7 +51,7 @@ def test_interrupt_during_the_workers_leaves_nothing_behind(tmp_path: Path, to: 
     saved.write_text("old = 1\n")
     p = subprocess.Popen([*SHAKERCTL, "diagnose", "--save", str(saved)], cwd=ROOT, env=ENV,
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                         start_new_session=True)
+                         start_new_session=True, preexec_fn=default_sigint)
     t0 = time.monotonic()
     while len(_run_by(p.pid)) < 2 and time.monotonic() - t0 < 120 and p.poll() is None:
         time.sleep(0.2)
