@@ -253,11 +253,10 @@ def _record(c: int, i: int, xc: FArray, a_b: float, bx: int, vrow: FArray, has_v
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _scratch(n: int) -> tuple[FArray, FArray, FArray, FArray, FArray,
+def _scratch(n: int) -> tuple[FArray, FArray, FArray, FArray,
                               FArray]:  # pragma: no cover - compiled
-    """Work arrays of one column's steps: ``xn, xm, xs, k1, junk`` ``(n,)`` and ``w``
-    ``(4, n)``."""
-    return np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty((4, n))
+    """Work arrays of one column's steps: ``xn, xm, xs, junk`` ``(n,)`` and ``w`` ``(4, n)``."""
+    return np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty((4, n))
 
 
 @numba.njit(cache=True, error_model="numpy")

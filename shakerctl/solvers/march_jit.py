@@ -218,7 +218,7 @@ def _march(a: FArray, g: FArray, p: FArray, f: FArray, half_gap: FArray, omega: 
            rv: FArray) -> None:  # pragma: no cover - compiled
     b, n = x.shape
     nrec = rx.shape[0]  # the first nrec columns are recorded
-    xn, xm, xs, k1, junk, w = _scratch(n)
+    xn, xm, xs, junk, w = _scratch(n)
     dphi = 2.0 * math.pi / n_steps
     sn, cs = _phase_tables(n_steps)
     for c in range(b):
@@ -254,7 +254,7 @@ def _period_jacobian(a: FArray, g: FArray, p: FArray, f: FArray, half_gap: FArra
     RK4 step matrix (:func:`~.contact_steps._run_jacobian`), :func:`_cut_jacobian` for a step
     cut once, central differences of the step (steps ``eps``) where it is cut more than once."""
     b, n = x.shape
-    xn, xm, xs, k1, junk, w = _scratch(n)
+    xn, xm, xs, junk, w = _scratch(n)
     xp = np.empty(n)
     xq = np.empty(n)
     js = np.empty((n, n))
@@ -287,10 +287,10 @@ def _period_jacobian(a: FArray, g: FArray, p: FArray, f: FArray, half_gap: FArra
                     bx, vrow, has_vr, rx, ra, rv)
             m1 = _mode(xn[il] - r * sn[i, 2], half)
             if m1 == m0:
-                if run_k > 0 and run_m != m0 + 1:
+                if run_k > 0 and run_m != mi:
                     _run_jacobian(pc, run_m, run_k, pw, pw_have, jm, tmp)
                     run_k = 0
-                run_m = m0 + 1
+                run_m = mi
                 run_k += 1
                 xc[:] = xn
                 continue
@@ -301,7 +301,7 @@ def _period_jacobian(a: FArray, g: FArray, p: FArray, f: FArray, half_gap: FArra
             tau = _cut(ac, gc, half, om, h, r, i, dphi, sn, cs, il, iva, ivb, m0, m1, xc,
                        xn, xm, xs, junk, w)
             if tau >= 0.0:
-                _cut_jacobian(ac, pc[m0 + 1], half, om, h, r, i, dphi, sn, cs, il, iva,
+                _cut_jacobian(ac, pc[mi], half, om, h, r, i, dphi, sn, cs, il, iva,
                               ivb, m0, m1, tau, xc, xf, gc, js, wk, w8)
             # more than one switch in the step: central differences of the whole step
             for j in range(0 if tau >= 0.0 else n):
