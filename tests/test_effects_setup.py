@@ -129,11 +129,13 @@ def test_bracket_is_a_second_order_mount_before_the_low_pass() -> None:
 def test_generator_reads_the_bracket_as_the_solver_does() -> None:
     """The test-data generator's brute force integrates the mount as two more states: its
     readings agree with the exact steady state."""
-    from tests import diagnose_generator as gen
+    from tests import references
 
     plant = CON.plant(52.0, 0.0)
     freq = FREQ[[0, 2]]
-    s, a = gen.bruteforce_batch([plant, plant], freq, None, Bracket(15.0), MEAS)
+    # the generator's brute force of these inputs, stored per content (tests/references.py)
+    s, a = references.bruteforce_batch("generator-bracket", [plant, plant], freq, None,
+                                       Bracket(15.0), MEAS)
     ref = steady_states([plant, plant], freq, None, Bracket(15.0), MEAS)
     np.testing.assert_allclose(s, ref.stroke_pp_in, rtol=2e-3)
     np.testing.assert_allclose(a, ref.accel_0p_in_s2, rtol=2e-3)

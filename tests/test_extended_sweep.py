@@ -22,7 +22,8 @@ from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers import shooting
 from shakerctl.solvers.build import build_model
 from shakerctl.solvers.dynamics import fastest_rates
-from shakerctl.solvers.steady import _guess, simulate_bruteforce
+from shakerctl.solvers.steady import _guess
+from tests import references
 from tests.test_steady_state import TOL, TOL_CHAOTIC
 
 SC = load_scenario()
@@ -75,8 +76,9 @@ def test_clearance_sweep_against_bruteforce(clearance_sweep) -> None:  # type: i
     for m, n in picks:
         c = float(res.linear.damping_lb_s_in[m])  # type: ignore[index]
         chaotic = res.method[0, 0, m, n] == "cycles-median"
-        bf = simulate_bruteforce(plant, float(FREQ[n]), c, CLEAR.effect, MEAS,
-                                 cycles=24 if chaotic else 4)
+        bf = references.bruteforce_steady_state(
+            f"extended-sweep-clearance-{m}-{n}", plant, float(FREQ[n]), c, CLEAR.effect, MEAS,
+            cycles=24 if chaotic else 4)
         tol = TOL_CHAOTIC if chaotic else TOL
         assert res.stroke_pp_in[0, 0, m, n] == pytest.approx(bf.stroke_pp_in, rel=tol)
         assert res.accel_0p_in_s2[0, 0, m, n] == pytest.approx(bf.accel_0p_raw_in_s2,

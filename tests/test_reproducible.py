@@ -156,7 +156,7 @@ def _compare(ref: Any, other: Any, label: str) -> list[str]:
 @pytest.mark.parametrize(("name", "case", "factor"), DATASETS, ids=[d[0] for d in DATASETS])
 def test_same_answers_under_perturbations(name: str, case: tuple[str, str, int] | None,
                                           factor: float, tmp_path: Path,
-                                          capsys: pytest.CaptureFixture[str]) -> None:
+                                          figures: Any) -> None:
     if case is None:
         text = MEASURED.read_text()
     else:
@@ -170,8 +170,7 @@ def test_same_answers_under_perturbations(name: str, case: tuple[str, str, int] 
     lines += _compare(ref, _run(src, case, MACHINE_ENV), "machine")
     lines += _compare(ref, _run(_perturbed_csv(text, factor, tmp_path / "p.csv"), case, {}),
                       "data")
-    with capsys.disabled():
-        print("\n" + "\n".join(lines))
+    figures(*lines)
 
 
 @pytest.mark.slow

@@ -33,6 +33,7 @@ from shakerctl.solvers.steady import (
     steady_state,
     steady_states,
 )
+from tests import references
 
 SC = load_scenario()
 MEAS = SC.measurement
@@ -220,15 +221,16 @@ CASES = [
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_fast_solver_matches_bruteforce(case):
+def test_fast_solver_matches_bruteforce(case, figures):
     _, machine, spring, weight, freq, damping, effect = case
     plant = (CON if machine == "constant" else VAR).plant(spring, weight)
     fast = steady_state(plant, freq, damping, effect, MEAS)
     chaotic = fast.method == "cycles-median"
-    brute = simulate_bruteforce(plant, freq, damping, effect, MEAS,
-                                cycles=24 if chaotic else 4)
+    # the brute force of these inputs, stored per content (tests/references.py)
+    brute = references.bruteforce_steady_state(f"steady-{case[0]}", plant, freq, damping,
+                                               effect, MEAS, cycles=24 if chaotic else 4)
     tol = TOL_CHAOTIC if chaotic else TOL
-    print(f"\n[{case[0]}] {fast.method}: stroke {fast.stroke_pp_in:.4f} vs {brute.stroke_pp_in:.4f}"
+    figures(f"[{case[0]}] {fast.method}: stroke {fast.stroke_pp_in:.4f} vs {brute.stroke_pp_in:.4f}"
           f" ({fast.stroke_pp_in / brute.stroke_pp_in - 1:+.1e}), accel {fast.accel_0p_in_s2:.1f}"
           f" vs {brute.accel_0p_in_s2:.1f} ({fast.accel_0p_in_s2 / brute.accel_0p_in_s2 - 1:+.1e})")
     assert fast.stroke_pp_in == pytest.approx(brute.stroke_pp_in, rel=tol)
