@@ -5,58 +5,47 @@ Figures (a tally, a measured scatter) are attached to a test's report as a user 
 order of the tests, also when the tests run in ``pytest-xdist`` workers (a worker's own
 output is not shown).
 
-The session fixtures below run the thesis's diagnosis once per test process, in a fresh
-process of its own (``shakerctl diagnose --save FILE --json``, no table of another test
-reused): every test that reads the default diagnosis's JSON or its saved fit shares that one
-run.  With ``pytest-xdist`` the tests that share them carry the ``xdist_group`` mark
-``thesis-diagnosis`` (``--dist loadgroup``), so the run happens once per suite.
+The session fixture :func:`thesis_diagnosis` runs the thesis's diagnosis once per test
+process, in a fresh process of its own (``shakerctl diagnose --save FILE --json``, no table
+of another test reused): every test that reads the default diagnosis's JSON or its saved fit
+shares that run.
+
+With ``pytest-xdist`` (``-n auto --dist loadgroup``, the default options) the tests that use
+a module-scoped fixture of their module are put in one group (``xdist_group``: the module's
+name), so that the fixture (a report, a control design, a sweep) is built once.
 """
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-
-#: the xdist group of the tests that read the thesis's diagnosis
-THESIS_GROUP = "thesis-diagnosis"
-
-
-def run_cli(args: list[str], timeout_s: float = 1800.0, **kw: Any
-            ) -> subprocess.CompletedProcess[str]:
-    """The real command in a fresh process (no caches warmed by other tests)."""
-    return subprocess.run([sys.executable, "-c", "from shakerctl.cli.app import main; main()",
-                           *args], capture_output=True, text=True, timeout=timeout_s,
-                          cwd=ROOT, check=False, **kw)
-
-
-@dataclass(frozen=True)
-class ThesisDiagnosis:
-    """One fresh-process run of ``shakerctl diagnose --save FIT --json`` on the default."""
-
-    stdout: str  # the JSON document, as printed
-    stderr: str
-    fit_toml: Path  # the scenario with the fitted model
-
-    @property
-    def json(self) -> Any:
-        return json.loads(self.stdout)
+from tests.fresh import ThesisDiagnosis, run_cli
 
 
 @pytest.fixture(scope="session")
 def thesis_diagnosis(tmp_path_factory: pytest.TempPathFactory) -> ThesisDiagnosis:
-    fit = tmp_path_factory.mktemp("thesis-fit") / "fitted.toml"
+    """The default diagnosis, its fit saved into a folder that ``--save`` makes."""
+    fit = tmp_path_factory.mktemp("thesis-fit") / "sub" / "fitted.toml"
     proc = run_cli(["diagnose", "--save", str(fit), "--json"])
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert fit.is_file()
     return ThesisDiagnosis(proc.stdout, proc.stderr, fit)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """A test that uses a module-scoped fixture of its module joins the module's group."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        module = getattr(item, "module", None)
+        if info is None or module is None:
+            continue
+        for defs in info.name2fixturedefs.values():
+            if any(d.scope == "module" for d in defs):
+                item.add_marker(pytest.mark.xdist_group(module.__name__))
+                break
 
 
 @pytest.fixture

@@ -27,6 +27,7 @@ from shakerctl.cli.app import app
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import default_scenario_path, load_scenario
 from tests import diagnose_generator as gen
+from tests.fresh import ThesisDiagnosis
 
 MEASURED = default_scenario_path().parent / "data" / "kramer1967_measured.csv"
 HEADER = ",".join(COLUMNS)
@@ -368,11 +369,11 @@ def test_plot_and_summary_json_ready() -> None:
 
 
 @pytest.mark.slow
-def test_cli_real_data_default_file() -> None:
-    """``shakerctl diagnose`` without DATA reads the scenario's measured file (both machines)."""
-    res = CliRunner().invoke(app, ["diagnose", "--json"])
-    assert res.exit_code == 0, res.output
-    doc = json.loads(res.stdout)
+def test_cli_real_data_default_file(thesis_diagnosis: ThesisDiagnosis) -> None:
+    """``shakerctl diagnose`` without DATA reads the scenario's measured file (both machines);
+    the command run once in a fresh process for every test that reads it
+    (``tests/conftest.py``)."""
+    doc = thesis_diagnosis.json
     assert set(doc) == {"constant", "variable"}
     # the thesis's constant machine: accelerations 2-3 x the theory at every point; the one
     # accelerometer chain of both machines carries a gain error the joint fit keeps, and the

@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from shakerctl.analyses.diagnose import checks
 from shakerctl.analyses.diagnose.fit import make_problem
 from shakerctl.analyses.diagnose.result import groups
 from shakerctl.analyses.measured import parse_measured
-from shakerctl.cli.app import app
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
+from tests.fresh import ThesisDiagnosis
 
 SC = load_scenario()
 HEAD = "machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,stroke_pp_in,accel_0p_in_s2\n"
@@ -87,13 +85,12 @@ def test_verdict_explains_noise_and_names_a_shifted_group() -> None:
     assert v["misfit"][0]["group"] == "325 cpm" and v["misfit"][0]["reading"] == "stroke"
 
 
-def test_thesis_file_gain_contradiction_is_reported() -> None:
+def test_thesis_file_gain_contradiction_is_reported(thesis_diagnosis: ThesisDiagnosis) -> None:
     """On the thesis's file the variable machine bounds a gain of the shared chain near 1.3
     (a / (w^2 s / 2) = 1.11 at 60 deg and 325 cpm), the constant machine's readings want
-    2-3.4: no common gain explains both, and the JSON says so before any fit."""
-    res = CliRunner().invoke(app, ["diagnose", "--json"])
-    assert res.exit_code == 0, res.output
-    doc = json.loads(res.stdout)
+    2-3.4: no common gain explains both, and the JSON says so before any fit (``shakerctl
+    diagnose --json``, run once in a fresh process, ``tests/conftest.py``)."""
+    doc = thesis_diagnosis.json
     var = doc["variable"]["model_free"]["accel_ratio"]
     con = doc["constant"]["model_free"]["accel_ratio"]
     assert var["min"] == pytest.approx(1.11, abs=0.01)

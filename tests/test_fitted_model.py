@@ -5,7 +5,6 @@ without fitting again."""
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from shakerctl.errors import InputError
 from shakerctl.model.fitted_toml import FittedModel, FittedSource, PerAngle, saved_text
 from shakerctl.model.parameter import ACCEL_GAIN
 from shakerctl.model.scenario import default_scenario_path, load_scenario
+from tests.fresh import ThesisDiagnosis
 
 SC = load_scenario()
 DATA = SC.data["measured"]
@@ -124,12 +124,14 @@ def test_schedule_uses_the_saved_fit_without_diagnosis(tmp_path: Path,
 
 
 @pytest.mark.slow
-def test_diagnose_save_then_every_command(tmp_path: Path) -> None:
-    out = tmp_path / "sub" / "fitted.toml"
+def test_diagnose_save_then_every_command(tmp_path: Path,
+                                          thesis_diagnosis: ThesisDiagnosis) -> None:
+    """``diagnose --save sub/fitted.toml --json`` (a fresh process, ``tests/conftest.py``)
+    writes every chosen model with its estimates, and every command reads the file."""
+    out = thesis_diagnosis.fit_toml
+    assert out.parent.name == "sub"  # a folder --save made
     run = CliRunner().invoke
-    res = run(app, ["diagnose", "--save", str(out), "--json"])
-    assert res.exit_code == 0, res.output
-    doc = json.loads(res.stdout)
+    doc = thesis_diagnosis.json
     sc = load_scenario(out)
     for machine in ("constant", "variable"):
         fm = sc.fitted(machine)
@@ -159,13 +161,10 @@ def test_diagnose_save_then_every_command(tmp_path: Path) -> None:
         assert res.exit_code == 0, (args, res.output)
 
 
-@pytest.fixture(scope="module")
-def thesis_fit(tmp_path_factory: pytest.TempPathFactory) -> Path:
+@pytest.fixture
+def thesis_fit(thesis_diagnosis: ThesisDiagnosis) -> Path:
     """The scenario with the model ``diagnose --save`` fits to the thesis's measured data."""
-    out = tmp_path_factory.mktemp("fit") / "fitted.toml"
-    res = CliRunner().invoke(app, ["diagnose", "--save", str(out)])
-    assert res.exit_code == 0, res.output
-    return out
+    return thesis_diagnosis.fit_toml
 
 
 @pytest.mark.slow

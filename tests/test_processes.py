@@ -21,6 +21,7 @@ from pathlib import Path
 import pytest
 
 from tests.child import default_sigint
+from tests.fresh import ThesisDiagnosis
 
 ROOT = Path(__file__).resolve().parents[1]
 SHAKERCTL = (sys.executable, "-c", "from shakerctl.cli.app import main; main()")
@@ -104,8 +105,11 @@ def test_two_reports_into_one_file(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_diagnose_json_reruns_are_byte_identical() -> None:
-    runs = [subprocess.run([*SHAKERCTL, "diagnose", "--json"], cwd=ROOT, env=ENV,
-                           capture_output=True, timeout=900, check=False) for _ in range(2)]
-    assert [r.returncode for r in runs] == [0, 0], runs[0].stderr[-2000:]
-    assert runs[0].stdout == runs[1].stdout and runs[0].stdout.startswith(b"{")
+def test_diagnose_json_reruns_are_byte_identical(thesis_diagnosis: ThesisDiagnosis) -> None:
+    """A rerun of ``diagnose --json`` prints the bytes of the session's first run (``diagnose
+    --save FILE --json``, ``tests/conftest.py``: saving the fit changes nothing printed)."""
+    run = subprocess.run([*SHAKERCTL, "diagnose", "--json"], cwd=ROOT, env=ENV,
+                         capture_output=True, timeout=900, check=False)
+    assert run.returncode == 0, run.stderr[-2000:]
+    first = thesis_diagnosis.stdout.encode("utf-8")
+    assert run.stdout == first and first.startswith(b"{")

@@ -23,6 +23,7 @@ from shakerctl.cli.app import app
 from shakerctl.report import SECTION_IDS, build_report
 from shakerctl.report.sections import fmt
 from tests import report_content
+from tests.fresh import ThesisDiagnosis
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "reports" / "kramer1967.html"
@@ -547,15 +548,13 @@ def test_thesis_and_measured_match_cli_json(built: tuple[Any, str, ReportParser]
 
 
 @pytest.mark.slow
-def test_diagnosis_matches_cli_json(built: tuple[Any, str, ReportParser]) -> None:
+def test_diagnosis_matches_cli_json(built: tuple[Any, str, ReportParser],
+                                    thesis_diagnosis: ThesisDiagnosis) -> None:
+    """The report's diagnosis tables are what ``shakerctl diagnose --json`` prints (a fresh
+    process of its own, ``tests/conftest.py``)."""
     _, _, p = built
-    if p.sections["diagnosis"]["status"] == "missing":
-        pytest.skip("diagnosis not available")
-    proc = run_cli(["diagnose", "--json"])
-    if proc.returncode == 1 and "not built yet" in proc.stderr:
-        pytest.skip("`shakerctl diagnose` is not built yet")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    js = json.loads(proc.stdout)
+    assert p.sections["diagnosis"]["status"] != "missing"
+    js = thesis_diagnosis.json
     assert js, "diagnose printed no machine"
     for machine, d in js.items():
         base = table_by_key(p, f"diagnosis.{machine}.baseline")

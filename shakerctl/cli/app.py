@@ -7,7 +7,9 @@ that ``shakerctl --help`` and ``shakerctl --version`` answer at once.
 
 from __future__ import annotations
 
-from typing import Annotated
+import os
+import sys
+from typing import Annotated, NoReturn
 
 import typer
 
@@ -48,4 +50,32 @@ app.command("control")(control.control)
 
 
 def main() -> None:
-    app()
+    """Run the command line; on Ctrl-C, exit status 130 at once.
+
+    An interrupt ends the command where it is (a file being written is left as it was,
+    :func:`shakerctl.io.write_atomic`); the process then ends without the interpreter's
+    shutdown, which a compiled extension interrupted while it loads can turn into a crash.
+    """
+    try:
+        app()
+    except KeyboardInterrupt:
+        exit_interrupted()
+    except SystemExit as e:
+        if e.code == INTERRUPTED:
+            exit_interrupted()
+        raise
+
+
+#: the exit status of a command ended by Ctrl-C (128 + SIGINT)
+INTERRUPTED = 130
+
+
+def exit_interrupted() -> NoReturn:
+    """Flush the output and end the process with status 130, skipping the interpreter's
+    shutdown."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(INTERRUPTED)
