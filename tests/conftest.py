@@ -5,7 +5,7 @@ Figures (a tally, a measured scatter) are attached to a test's report as a user 
 order of the tests, also when the tests run in ``pytest-xdist`` workers (a worker's own
 output is not shown).
 
-The session fixture :func:`thesis_diagnosis` runs the thesis's diagnosis once per test
+The fixture :func:`thesis_diagnosis` runs the thesis's diagnosis once per test
 process, in a fresh process of its own (``shakerctl diagnose --save FILE --json``, no table
 of another test reused): every test that reads the default diagnosis's JSON or its saved fit
 shares that run.

@@ -35,6 +35,7 @@ def tables() -> dict[int | None, str]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("width", [80, 100, None])
 def test_tables_fit_and_keep_every_digit(tables: dict[int | None, str],
                                          width: int | None) -> None:
@@ -43,6 +44,7 @@ def test_tables_fit_and_keep_every_digit(tables: dict[int | None, str],
     assert max(len(line) for line in text.splitlines()) <= (width or 80)
 
 
+@pytest.mark.slow
 def test_blocks_are_labelled_and_residual_sign_stated(tables: dict[int | None, str]) -> None:
     text = tables[80]
     for title in ("Table 4, constant machine: stroke", "Table 4, constant machine: acceleration",
@@ -53,6 +55,7 @@ def test_blocks_are_labelled_and_residual_sign_stated(tables: dict[int | None, s
     assert "residual: thesis - model" in text
 
 
+@pytest.mark.slow
 def test_section_prints_only_its_tables() -> None:
     proc = run(["compare", "--section", "measured"], 80)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -60,6 +63,7 @@ def test_section_prints_only_its_tables() -> None:
     assert "Worst errors" not in proc.stdout and "Table 4" not in proc.stdout.split("\n")[0]
 
 
+@pytest.mark.slow
 def test_csv_and_json_of_every_table() -> None:
     proc = run(["compare", "--csv"])
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -127,6 +131,7 @@ def test_help_fits_80_columns_and_keeps_its_text(command: str) -> None:
         assert "".join(shown.split()) in text, shown
 
 
+@pytest.mark.slow
 def test_progress_on_a_terminal_stderr_and_json_stdout_clean() -> None:
     """With stderr on a terminal, ``compare --json`` names each check as it runs there;
     stdout, a pipe, holds the JSON document alone."""

@@ -87,6 +87,7 @@ def test_margins_equal_a_frequency_sweep(valve_deg: float) -> None:
     assert pd.phase_margin_deg == pytest.approx(pm, abs=0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["res408", "res350"])
 def test_targets(which: str, request: pytest.FixtureRequest) -> None:
     res: StrokeControl = request.getfixturevalue(which)
@@ -114,6 +115,7 @@ def test_targets(which: str, request: pytest.FixtureRequest) -> None:
     assert kp.max() > 5 * kp.min()
 
 
+@pytest.mark.slow
 def test_summary_keys(res408: StrokeControl) -> None:
     s = json.loads(json.dumps(res408.summary()))
     for key in ("gain_margin_db", "phase_margin_deg", "crossover_hz", "rms_error_rel_closed",
@@ -129,6 +131,7 @@ def test_summary_keys(res408: StrokeControl) -> None:
     assert len(lines) == len(res408.target_t_s) + 1
 
 
+@pytest.mark.slow
 def test_tables_fit_80_columns_whole(res408: StrokeControl) -> None:
     """The command's tables at 80 columns: within the width, no header or cell cut short."""
     from rich.console import Console
@@ -143,6 +146,7 @@ def test_tables_fit_80_columns_whole(res408: StrokeControl) -> None:
     assert "\u2026" not in text and "(deg/in/s)" in text
 
 
+@pytest.mark.slow
 def test_cli_json_out_and_bad_ramp(tmp_path: Path) -> None:
     runner = CliRunner()
     out = tmp_path / "o"
@@ -161,6 +165,7 @@ def test_cli_json_out_and_bad_ramp(tmp_path: Path) -> None:
     assert "--ramp" in bad.output and len(bad.output.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_extended_model_with_a_saved_fit(tmp_path: Path) -> None:
     """With a saved fitted model the loop is verified on the extended model, the fitted
     parameter moved by its standard error in the mismatched plants."""

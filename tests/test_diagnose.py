@@ -149,7 +149,17 @@ def _true_score(ds: gen.Dataset, md: MachineDiagnosis) -> float:
                  else md.baseline.n_params + cand.n_global)
 
 
-@pytest.mark.parametrize(("machine", "effect", "seed"), CASES,
+#: the cases of the quick pass (``pytest -m "not slow"``): the diagnoses that take about a
+#: second, one without a hidden effect per machine and three with one (the rod of the
+#: constant machine, the turbulent orifice, a clearance in the variable machine's link)
+QUICK = {("constant", "none", 1), ("constant", "rod_kinematics", 2),
+         ("variable", "orifice_quadratic", 0), ("variable", "orifice_quadratic", 2),
+         ("variable", "clearance", 4)}
+
+
+@pytest.mark.parametrize(("machine", "effect", "seed"),
+                         [pytest.param(*c, marks=[] if c in QUICK else [pytest.mark.slow])
+                          for c in CASES],
                          ids=[f"{m}-{e}-{s}" for m, e, s in CASES])
 def test_hidden_effect_is_found(machine: str, effect: str, seed: int,
                                 record_property: Callable[[str, object], None]) -> None:
@@ -207,6 +217,7 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int,
         assert md.chosen.score < md.baseline.score
 
 
+@pytest.mark.slow
 def test_rod_kinematics_unidentifiable_from_strokes() -> None:
     """A finite rod changes no p-p stroke: the report says the strokes cannot show it."""
     ds = _dataset("constant", "rod_kinematics", 0)
@@ -216,6 +227,7 @@ def test_rod_kinematics_unidentifiable_from_strokes() -> None:
     assert "the strokes cannot show it" in diag.report()
 
 
+@pytest.mark.slow
 def test_table_cache_changes_no_result() -> None:
     """A whole-range table (the one cache of the diagnosis) is bitwise the table a fresh
     build gives, after other builds: the cache only saves time."""
@@ -308,6 +320,7 @@ def _scenario_file(tmp_path: Path) -> Path:
     return p
 
 
+@pytest.mark.slow
 def test_cli_json_and_text(tmp_path: Path) -> None:
     ds = _dataset("constant", "clearance", 0)
     data = ds.write(tmp_path)
@@ -357,6 +370,7 @@ def test_cli_text_cuts_nothing_at_80_columns(tmp_path: Path) -> None:
     rows = [line for line in lines if line.startswith(("  baseline ", "  clearance"))]
     assert len(rows) == 3 and all(r[end - 1].isdigit() and r[end] == " " for r in rows)
 
+@pytest.mark.slow
 def test_plot_and_summary_json_ready() -> None:
     ds = _dataset("variable", "fluid_compliance", 0)
     diag = diagnose(parse_measured(ds.csv_text, "gen"), ds.scenario)

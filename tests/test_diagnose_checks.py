@@ -85,6 +85,7 @@ def test_verdict_explains_noise_and_names_a_shifted_group() -> None:
     assert v["misfit"][0]["group"] == "325 cpm" and v["misfit"][0]["reading"] == "stroke"
 
 
+@pytest.mark.slow
 def test_thesis_file_gain_contradiction_is_reported(thesis_diagnosis: ThesisDiagnosis) -> None:
     """On the thesis's file the variable machine bounds a gain of the shared chain near 1.3
     (a / (w^2 s / 2) = 1.11 at 60 deg and 325 cpm), the constant machine's readings want
@@ -116,6 +117,7 @@ def test_thesis_file_gain_contradiction_is_reported(thesis_diagnosis: ThesisDiag
         assert jv["points_above_bound"] >= 1
 
 
+@pytest.mark.slow
 def test_fitted_parameters_carry_their_correlations() -> None:
     """A hidden clearance's two fitted parameters: standard errors and their correlation in
     the lmfit manner (symmetric, within [-1, 1]), in the JSON and the fit report."""

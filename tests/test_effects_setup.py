@@ -126,6 +126,7 @@ def test_bracket_is_a_second_order_mount_before_the_low_pass() -> None:
     assert np.all(np.diff(ratio) > 0) and ratio[0] > 1.0
 
 
+@pytest.mark.slow
 def test_generator_reads_the_bracket_as_the_solver_does() -> None:
     """The test-data generator's brute force integrates the mount as two more states: its
     readings agree with the exact steady state."""
@@ -141,6 +142,7 @@ def test_generator_reads_the_bracket_as_the_solver_does() -> None:
     np.testing.assert_allclose(a, ref.accel_0p_in_s2, rtol=2e-3)
 
 
+@pytest.mark.slow
 def test_bruteforce_reads_the_bracket_as_the_solver_does() -> None:
     """The project's time-domain brute force (:func:`simulate_bruteforce`) integrates the
     mount as two more states: its reading agrees with the exact steady state, which the

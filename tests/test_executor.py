@@ -115,6 +115,7 @@ def test_unanswered_address_fails_within_the_timeout() -> None:
     assert time.perf_counter() - t < 3.0
 
 
+@pytest.mark.slow
 def test_cli_bad_cluster_exits_2_with_one_line(tmp_path: Path) -> None:
     """In a fresh process, as a user runs it: exit 2, one line naming the option, no
     traceback, within the connection timeout (plus the start of the command)."""
@@ -154,12 +155,14 @@ def cluster() -> Iterator[Any]:
         yield lc
 
 
+@pytest.mark.slow
 def test_address_of_a_worker_is_no_scheduler(cluster: Any) -> None:
     worker = next(iter(cluster.scheduler_info["workers"]))
     with pytest.raises(InputError, match="not as a dask scheduler"):
         DaskCluster(worker)
 
 
+@pytest.mark.slow
 def test_cluster_diagnosis_is_the_local_one_bit_for_bit(cluster: Any) -> None:
     """One machine's hidden clearance, the clearance candidate only: the same named cause,
     the same scores, parameters and per-point model readings, to the last bit."""

@@ -87,6 +87,7 @@ def test_clearance_sweep_against_bruteforce(clearance_sweep) -> None:  # type: i
     assert checked["shooting"] >= 2
 
 
+@pytest.mark.slow
 def test_unstable_orbits_are_marked_unstable(clearance_sweep) -> None:  # type: ignore[no-untyped-def]
     res = clearance_sweep
     st = res.stable

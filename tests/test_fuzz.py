@@ -41,7 +41,9 @@ from tests.input_cases import (
 )
 
 MAX_POINTS = 2_000  #: the CLI cases' grid limit (keeps each accepted case well under a second)
-pytestmark = pytest.mark.filterwarnings("ignore::shakerctl.errors.InputWarning")
+# slow: every case runs the command line on hundreds of generated inputs
+pytestmark = [pytest.mark.filterwarnings("ignore::shakerctl.errors.InputWarning"),
+              pytest.mark.slow]
 
 
 def fuzz(n: int, deadline_ms: int | None = 2_000) -> Callable[[Any], Any]:

@@ -231,6 +231,7 @@ def test_full_disk_writes_none_of_the_set(tmp_path: Path,
     _no_temp_left(out)
 
 
+@pytest.mark.slow
 def test_compare_out_is_one_set(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """compare --out writes its figure, CSV and JSON as a set: all three, or on a full disk
     none of them; a file in the way of the directory is refused before any work."""
@@ -266,6 +267,7 @@ def _limit_file_size() -> None:
     resource.setrlimit(resource.RLIMIT_FSIZE, (30_000, 30_000))
 
 
+@pytest.mark.slow
 def test_file_size_limit_real_process(tmp_path: Path) -> None:
     """A real process whose files may not exceed 30 kB: the CSV fits, the plots do not."""
     out = tmp_path / "out"
@@ -279,6 +281,7 @@ def test_file_size_limit_real_process(tmp_path: Path) -> None:
     assert list(out.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_interrupt_leaves_the_old_set(tmp_path: Path) -> None:
     """Ctrl-C while a set is computed: exit 130, the old files intact, no temporary files."""
     out = tmp_path / "out"

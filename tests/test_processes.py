@@ -45,6 +45,7 @@ def _run_by(leader: int) -> list[int]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
 @pytest.mark.parametrize("to", ["group", "process"])
 def test_interrupt_during_the_workers_leaves_nothing_behind(tmp_path: Path, to: str) -> None:
@@ -90,6 +91,7 @@ class _Sections(HTMLParser):
         self.closed_html |= tag == "html"
 
 
+@pytest.mark.slow
 def test_two_reports_into_one_file(tmp_path: Path) -> None:
     out = tmp_path / "same.html"
     args = [*SHAKERCTL, "report", "--section", "models", "--section", "sweeps", "--quiet",
@@ -106,7 +108,7 @@ def test_two_reports_into_one_file(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_diagnose_json_reruns_are_byte_identical(thesis_diagnosis: ThesisDiagnosis) -> None:
-    """A rerun of ``diagnose --json`` prints the bytes of the session's first run (``diagnose
+    """A rerun of ``diagnose --json`` prints the bytes of the first run (``diagnose
     --save FILE --json``, ``tests/conftest.py``: saving the fit changes nothing printed)."""
     run = subprocess.run([*SHAKERCTL, "diagnose", "--json"], cwd=ROOT, env=ENV,
                          capture_output=True, timeout=900, check=False)

@@ -21,8 +21,9 @@ from shakerctl.cli.app import app
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-#: examples that take tens of seconds (the diagnosis of the measured file, the whole report)
-SLOW = ("diagnose", "report", "control")
+#: examples that take seconds to tens of seconds (the diagnosis of the measured file, the
+#: whole report, the thesis's tables, the feedback design, the run-up)
+SLOW = ("diagnose", "report", "control", "compare", "--runup")
 
 
 @dataclass(frozen=True)
@@ -71,7 +72,7 @@ def _strip(text: str) -> str:
 
 @pytest.mark.parametrize(
     "ex",
-    [pytest.param(e, marks=[pytest.mark.slow] if e.args[0] in SLOW else [])
+    [pytest.param(e, marks=[pytest.mark.slow] if set(e.args) & set(SLOW) else [])
      for e in EXAMPLES],
     ids=[" ".join(e.args) for e in EXAMPLES])
 def test_readme_example_runs(ex: Example, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -181,6 +181,7 @@ def hostile_scenario(tmp_path: Path) -> Path:
 
 # --- structure ------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_every_section_present(built: tuple[Any, str, ReportParser]) -> None:
     result, html, p = built
     assert list(p.sections) == ["summary", "contents-status", *SECTION_IDS]
@@ -196,6 +197,7 @@ def test_every_section_present(built: tuple[Any, str, ReportParser]) -> None:
     assert html.startswith("<!DOCTYPE html>")
 
 
+@pytest.mark.slow
 def test_no_empty_tables(built: tuple[Any, str, ReportParser]) -> None:
     _, _, p = built
     assert len(p.tables) > 10
@@ -210,6 +212,7 @@ def test_no_empty_tables(built: tuple[Any, str, ReportParser]) -> None:
             assert all(c != "" for c in row), f"table {t['caption']!r}: empty cell in {row}"
 
 
+@pytest.mark.slow
 def test_self_contained(built: tuple[Any, str, ReportParser]) -> None:
     _, html, p = built
     names = {tag for tag, _ in p.tags}
@@ -232,6 +235,7 @@ def test_self_contained(built: tuple[Any, str, ReportParser]) -> None:
     assert csp and "default-src 'none'" in (csp[0]["content"] or "")
 
 
+@pytest.mark.slow
 def test_figures_are_svg_data_uris(built: tuple[Any, str, ReportParser]) -> None:
     import base64
 
@@ -250,6 +254,7 @@ def test_figures_are_svg_data_uris(built: tuple[Any, str, ReportParser]) -> None
         assert a.get("alt")
 
 
+@pytest.mark.slow
 def test_statespace_matrices_from_the_model(built: tuple[Any, str, ReportParser]) -> None:
     import numpy as np
 
@@ -270,6 +275,7 @@ def test_statespace_matrices_from_the_model(built: tuple[Any, str, ReportParser]
                 [fmt(float(v)) for v in r] for r in m], (machine, name)
 
 
+@pytest.mark.slow
 def test_no_code_or_field_names(built: tuple[Any, str, ReportParser]) -> None:
     """Headers, first columns and captions are words: no field names, no module names."""
     _, html, p = built
@@ -294,6 +300,7 @@ def _summary_text(html: str) -> str:
     return _html.unescape(re.sub(r"<[^>]+>", " ", chunk))
 
 
+@pytest.mark.slow
 def test_summary_for_the_designer(built: tuple[Any, str, ReportParser]) -> None:
     """The summary states the stroke range, the diagnosis and the valve program with the same
     numbers as the report's own tables (and the sweep), in words, not field names."""
@@ -349,6 +356,7 @@ def test_summary_for_the_designer(built: tuple[Any, str, ReportParser]) -> None:
     assert "edge of the allowed range" in text
 
 
+@pytest.mark.slow
 def test_control_and_runup_match_their_results(built: tuple[Any, str, ReportParser]) -> None:
     """The control and run-up sections show their result objects' summaries, and the
     designer's summary says the same numbers in words."""
@@ -400,6 +408,7 @@ def test_control_and_runup_match_their_results(built: tuple[Any, str, ReportPars
         assert p.sections[sid]["status"] == "complete" and p.sections[sid]["imgs"] == 1
 
 
+@pytest.mark.slow
 def test_fitted_sweep_in_the_diagnosis(built: tuple[Any, str, ReportParser]) -> None:
     """The diagnosis shows the chosen model's Bode family beside the linear one, and the
     designer's summary its largest stroke difference and periodic points, as in its tables."""
@@ -476,6 +485,7 @@ def _check_records_table(t: dict[str, Any], records: list[dict[str, Any]]) -> No
             assert cell == fmt(rec[col], col), f"{t['key']}: {col} {cell!r} != {rec[col]!r}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["sweep.variable.valve", "sweep.constant"])
 def test_sweep_tables_match_cli_json(built: tuple[Any, str, ReportParser], key: str) -> None:
     _, _, p = built
@@ -500,6 +510,7 @@ def _kv(t: dict[str, Any]) -> dict[str, str]:
     return {row[0]: row[1] for row in t["rows"]}
 
 
+@pytest.mark.slow
 def test_schedule_matches_cli_json(built: tuple[Any, str, ReportParser]) -> None:
     _, _, p = built
     if p.sections["schedule"]["status"] == "missing":
@@ -531,6 +542,7 @@ def _check_columns(t: dict[str, Any], records: list[dict[str, Any]]) -> int:
     return n
 
 
+@pytest.mark.slow
 def test_thesis_and_measured_match_cli_json(built: tuple[Any, str, ReportParser]) -> None:
     _, _, p = built
     if p.sections["thesis"]["status"] == "missing":
@@ -576,6 +588,7 @@ def test_diagnosis_matches_cli_json(built: tuple[Any, str, ReportParser],
 
 # --- determinism and the committed report ---------------------------------------------------
 
+@pytest.mark.slow
 def test_build_is_deterministic(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
     a = build_report(None, None, tmp_path / "a.html", sections=["models", "sweeps"])

@@ -86,6 +86,15 @@ def summary(d: Diagnosis) -> Any:
     return json.loads(json.dumps(out))
 
 
+def _with_tied(doc: Any) -> Any:
+    """``diagnose --json`` with each machine's tied set (:func:`summary`): the named cause
+    first, then those the data cannot separate from it; none when nothing is named."""
+    for md in doc.values():
+        md["tied"] = ([] if md["best_effect"] == "none"
+                      else [md["best_effect"], *md["not_separable"]])
+    return doc
+
+
 def _run(path: Path, case: tuple[str, str, int] | None, env: dict[str, str],
          effects: list[str] | None = None) -> Any:
     code = _DIAGNOSE.format(root=str(ROOT), path=str(path), case=case, effects=effects)
@@ -156,7 +165,7 @@ def _compare(ref: Any, other: Any, label: str) -> list[str]:
 @pytest.mark.parametrize(("name", "case", "factor"), DATASETS, ids=[d[0] for d in DATASETS])
 def test_same_answers_under_perturbations(name: str, case: tuple[str, str, int] | None,
                                           factor: float, tmp_path: Path,
-                                          figures: Any) -> None:
+                                          figures: Any, request: pytest.FixtureRequest) -> None:
     if case is None:
         text = MEASURED.read_text()
     else:
@@ -165,7 +174,10 @@ def test_same_answers_under_perturbations(name: str, case: tuple[str, str, int] 
     src.write_text(text)
     assert parse_measured(text, "x").machines  # the layout of COLUMNS
     assert set(COLUMNS) <= set(text.splitlines()[0].split(","))
-    ref = _run(src, case, {})
+    # the thesis's reference run is the fresh process of ``shakerctl diagnose --json`` that
+    # every test reading that diagnosis shares (tests/conftest.py)
+    ref = _run(src, case, {}) if case is not None else _with_tied(
+        request.getfixturevalue("thesis_diagnosis").json)
     lines = [f"{name}:"]
     lines += _compare(ref, _run(src, case, MACHINE_ENV), "machine")
     lines += _compare(ref, _run(_perturbed_csv(text, factor, tmp_path / "p.csv"), case, {}),

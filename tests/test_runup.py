@@ -71,6 +71,7 @@ def test_constant_speed_is_the_steady_stroke(deg: float) -> None:
     assert np.allclose(pp[:fixed.size], fixed, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_slow_sweep_reaches_the_steady_peak_fast_sweep_stays_below() -> None:
     steady, _ = steady_peak(REAL, VALVE, CLOSED, 60.0, 130.0)
     slow = float(_held(_crank(60.0, 130.0, 30.0), CLOSED).max())
@@ -100,6 +101,7 @@ def test_swept_envelope_bounds_the_gauge_and_its_jacobian() -> None:
         assert np.max(np.abs(fd - run.jac[:, j])) < 1e-3 * max(np.max(np.abs(fd)), 1e-6)
 
 
+@pytest.mark.slow
 def test_program_meets_a_reachable_limit_and_beats_the_valve_held() -> None:
     res = _program(2.5)
     s = res.summary()
@@ -118,6 +120,7 @@ def test_program_meets_a_reachable_limit_and_beats_the_valve_held() -> None:
     assert len(s["program"]["t_s"]) == len(s["program"]["valve_deg"]) == res.t_knots_s.size
 
 
+@pytest.mark.slow
 def test_unreachable_limit_reports_the_smallest_peak() -> None:
     res = _program(1.2)
     s = res.summary()
@@ -128,6 +131,7 @@ def test_unreachable_limit_reports_the_smallest_peak() -> None:
     assert np.all(np.abs(np.diff(res.valve_deg)) <= 30.0 * h * (1 + 1e-9))
 
 
+@pytest.mark.slow
 def test_coast_down_starts_at_the_operating_setting() -> None:
     res = runup((408.0, 0.0, 5.0), 3.0, scenario=SC, model="linear", hold_s=0.5)
     assert res.valve_deg[0] == pytest.approx(CLOSED)
@@ -156,6 +160,7 @@ def test_cli_bad_runup_exit_2_one_line(args: list[str]) -> None:
     assert len([ln for ln in r.output.strip().splitlines() if ln.strip()]) == 1, r.output
 
 
+@pytest.mark.slow
 def test_cli_runup_json_and_out(tmp_path) -> None:  # noqa: ANN001
     r = runner.invoke(app, ["schedule", "--runup", "0:408:5", "--stroke-limit", "2.5", "--json",
                             "--out", str(tmp_path)])
@@ -173,6 +178,7 @@ def test_cli_ramp_alone_still_required_without_runup() -> None:
     assert r.exit_code == 2 and "--ramp" in r.output and "--runup" in r.output
 
 
+@pytest.mark.slow
 def test_fitted_scenario_is_verified_in_the_extended_model(tmp_path) -> None:  # noqa: ANN001
     from shakerctl.effects import FluidCompliance
     from shakerctl.model.fitted_toml import FittedModel, FittedSource, saved_text
@@ -209,6 +215,7 @@ def test_correction_is_the_stroke_over_the_bound_per_revolution() -> None:
     np.testing.assert_allclose(w[t == 1.0], 1.25)  # halfway between the mid times
 
 
+@pytest.mark.slow
 def test_exact_envelope_reports_an_unreachable_limit_without_corrections(tmp_path) -> None:  # noqa: ANN001
     """A fluid compliance alone (420 lb/in) is planned on its exact Maxwell envelope: the
     limit of 2.5 in cannot be met (measured: smallest peak 3.58 in, held valve 4.20 in), no

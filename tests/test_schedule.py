@@ -208,6 +208,7 @@ def test_smoothstep_profile() -> None:
 
 # --- unreachable targets ----------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_unreachable_targets_are_clipped() -> None:
     lo, hi = _reachable(325.0, 35.0)
     res = schedule((0.05, 3.0, 10.0), freq_cpm=325.0, added_weight_lb=35.0, hold_s=0.5,
@@ -231,6 +232,7 @@ def test_unreachable_targets_are_clipped() -> None:
     assert s["target"]["requested_end"] == 3.0
 
 
+@pytest.mark.slow
 def test_long_ramp_uses_coarser_knots() -> None:
     res = schedule((0.3, 1.2, 25.0), freq_cpm=535.0, hold_s=0.0, scenario=SC)
     assert res.t_knots_s.size <= 300
@@ -496,6 +498,7 @@ def test_revolution_stroke_jacobian_matches_finite_differences() -> None:
     np.testing.assert_allclose(run.jac, fd, atol=1e-5 * np.abs(fd).max())
 
 
+@pytest.mark.slow
 def test_fluid_compliance_is_planned_on_the_extended_model(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """The diagnosis's fluid compliance: the plan tracks in the verifying extended simulation.
@@ -549,6 +552,7 @@ def test_fluid_compliance_other_ramp(monkeypatch: pytest.MonkeyPatch) -> None:
     assert res.rms_error_in < 0.2 * res.naive_stats.rms_error_in
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["clearance", "coulomb_friction", "orifice_quadratic"])
 def test_other_effects_are_planned_on_their_steady_map(name: str) -> None:
     """A nonlinear effect: the reachable range and the naive program come from the extended

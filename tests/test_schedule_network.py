@@ -147,6 +147,7 @@ def test_constant_valve_simulation_is_forced_response(sc, name: str) -> None:  #
     np.testing.assert_allclose(sim.pp_in, LpvEnvelope(real, om).steady_pp_in(c), rtol=2e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sc,name", MACHINES, ids=IDS)
 def test_slowly_moving_valve_simulation_is_the_second_order_equations(sc, name: str  # noqa: ANN001
                                                                       ) -> None:
@@ -260,6 +261,7 @@ def test_schedule_on_example_beats_naive(sc, name: str, seconds: float) -> None:
     assert np.sqrt(np.mean(e**2)) <= 0.01 * res.end_pp_in
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example,machine", [("hitch_mount", "hitch"),
                                              ("cylinder_at_housing", "cylinder_at_housing")])
 def test_cli_schedule_on_example(example: str, machine: str) -> None:

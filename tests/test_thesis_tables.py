@@ -175,6 +175,7 @@ def test_summary_is_json_and_plot(thesis: ThesisComparison) -> None:
     assert len(fig.axes) == 4
 
 
+@pytest.mark.slow
 def test_compare_cli(tmp_path: Path) -> None:
     from typer.testing import CliRunner
 

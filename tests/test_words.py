@@ -28,7 +28,7 @@ PHRASES: tuple[tuple[str, str], ...] = (
     (r"\bissues? #?\d", "a numbered work item"),
     (r"\bthe (?:\w+ )?issue\b", "a work item ('the issue', 'the diagnosis issue')"),
     (r"\bissue's\b", "a work item's text"),
-    (r"\bsessions?\b", "a working sitting"),
+    (r"(?<!scope=\")\bsessions?\b", "a working sitting"),  # not pytest's fixture scope
     (r"\bpreviously\b", "history"),
     (r"\bformerly\b", "history"),
     (r"\bused to be\b", "history"),
@@ -85,7 +85,7 @@ def offending_lines(path: Path) -> list[str]:
     (r"\bissues? #?\d", "the keys of issue 4"),
     (r"\bthe (?:\w+ )?issue\b", "names fixed by the diagnosis issue"),
     (r"\bthe (?:\w+ )?issue\b", "within the issue's ranges"),
-    (r"\bsessions?\b", "this session's machine"),
+    (r"(?<!scope=\")\bsessions?\b", "this session's machine"),
     (r"\b(?:it|they|we|which|cases|seeds?(?: \d+)?) used to\b", "the clearance cases used to sit"),
     (r"\bthe (?:previous|old|new) (?:code|version|build|implementation|solver)\b",
      "The previous code took 23.6 s"),
@@ -105,6 +105,7 @@ def test_phrases_catch_history(pattern: str, sample: str) -> None:
     "the readings were taken at 0.25 g resolution",
     "refused before any work",
     "issue a warning with the value",
+    '@pytest.fixture(scope="session")',
 ])
 def test_phrases_leave_technical_wording_alone(sample: str) -> None:
     assert not [p for rx, p, _ in PATTERNS if rx.search(sample)]
