@@ -6,7 +6,7 @@ order of the tests, also when the tests run in ``pytest-xdist`` workers (a worke
 output is not shown).
 
 The fixture :func:`thesis_diagnosis` runs the thesis's diagnosis once per test
-process, in a fresh process of its own (``shakerctl diagnose --save FILE --json``, no table
+run, in a fresh process of its own (``shakerctl diagnose --save FILE --json``, no table
 of another test reused): every test that reads the default diagnosis's JSON or its saved fit
 shares that run.
 
@@ -17,7 +17,11 @@ name), so that the fixture (a report, a control design, a sweep) is built once.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -25,14 +29,77 @@ import pytest
 from tests.fresh import ThesisDiagnosis, run_cli
 
 
+@contextlib.contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    """An exclusive lock on ``path`` among the processes of this run (POSIX ``flock``; where
+    there is none, each process computes its own)."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    with open(path, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 @pytest.fixture(scope="session")
 def thesis_diagnosis(tmp_path_factory: pytest.TempPathFactory) -> ThesisDiagnosis:
-    """The default diagnosis, its fit saved into a folder that ``--save`` makes."""
-    fit = tmp_path_factory.mktemp("thesis-fit") / "sub" / "fitted.toml"
-    proc = run_cli(["diagnose", "--save", str(fit), "--json"])
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    """The default diagnosis, its fit saved into a folder that ``--save`` makes: run once
+    for the whole run, the ``pytest-xdist`` workers of one run sharing it (in the folder all
+    their temporary folders are in, under a lock)."""
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent
+    folder = base / "thesis-diagnosis"
+    fit = folder / "sub" / "fitted.toml"
+    with _locked(base / "thesis-diagnosis.lock"):
+        if not (folder / "stdout.json").is_file():
+            folder.mkdir(exist_ok=True)
+            proc = run_cli(["diagnose", "--save", str(fit), "--json"])
+            assert proc.returncode == 0, proc.stderr[-3000:]
+            (folder / "stderr.txt").write_text(proc.stderr, encoding="utf-8")
+            (folder / "stdout.json").write_text(proc.stdout, encoding="utf-8")
     assert fit.is_file()
-    return ThesisDiagnosis(proc.stdout, proc.stderr, fit)
+    return ThesisDiagnosis((folder / "stdout.json").read_text(encoding="utf-8"),
+                           (folder / "stderr.txt").read_text(encoding="utf-8"), fit)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Compile the numba kernels once, before the test processes start: on a fresh clone
+    numba's cache is empty, and every process that reached a kernel before the cache was
+    written would compile it again (about 20 s each)."""
+    if os.environ.get("PYTEST_XDIST_WORKER") or config.option.collectonly:
+        return
+    if config.option.help or config.option.version:
+        return
+    warm_kernels()
+
+
+def warm_kernels() -> None:
+    """Every compiled kernel, each signature the solvers use: a steady state with a clearance
+    of each machine and one with seal friction, and the surrogate's basis."""
+    import numpy as np
+
+    from shakerctl.analyses.diagnose import surrogate
+    from shakerctl.effects import Clearance, CoulombFriction
+    from shakerctl.model.scenario import load_scenario
+    from shakerctl.solvers import dynamics, march_jit
+    from shakerctl.solvers.steady import steady_states
+
+    march_jit.warm()
+    dynamics.warm()
+    surrogate.warm()
+    sc = load_scenario()
+    steady_states(sc.constant.plant(52.0, 0.0), np.array([408.0]), None,
+                  Clearance(0.02, 5e4), sc.measurement)
+    steady_states(sc.variable.plant(68.0, 0.0), np.array([408.0, 500.0]), 2.0,
+                  Clearance(0.02, 5e4), sc.measurement)
+    steady_states(sc.variable.plant(68.0, 0.0), np.array([408.0]), 2.0,
+                  CoulombFriction(40.0), sc.measurement)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

@@ -18,6 +18,10 @@ import pytest
 from typer.testing import CliRunner
 
 from shakerctl.cli.app import app
+from tests.shared import sharing
+
+# one process for the examples: the analyses they repeat are shared (tests/shared.py)
+pytestmark = pytest.mark.xdist_group("readme")
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -76,6 +80,10 @@ def _strip(text: str) -> str:
      for e in EXAMPLES],
     ids=[" ".join(e.args) for e in EXAMPLES])
 def test_readme_example_runs(ex: Example, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The example exits 0, prints what the README shows and writes what it names; an
+    analysis that an earlier example ran on the same inputs is shared (``tests/shared.py``:
+    the examples of this module run in one process)."""
+    sharing(monkeypatch)
     (tmp_path / "scenarios").symlink_to(ROOT / "scenarios", target_is_directory=True)
     monkeypatch.chdir(tmp_path)
     res = CliRunner().invoke(app, list(ex.args), env={"COLUMNS": "120"})
