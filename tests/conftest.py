@@ -26,7 +26,7 @@ from typing import Any
 
 import pytest
 
-from tests.fresh import OUTSIDE_WORKERS, ThesisDiagnosis, run_cli
+from tests.fresh import ThesisDiagnosis, run_cli
 
 
 @contextlib.contextmanager
@@ -72,14 +72,7 @@ def pytest_configure(config: pytest.Config) -> None:
     """Compile the numba kernels once, before the test processes start: on a fresh clone
     numba's cache is empty, and every process that reached a kernel before the cache was
     written would compile it again (about 20 s each)."""
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        # two test processes on the machine: each diagnoses in one process (a diagnosis's
-        # own worker processes cost a fifth more CPU, 43 s against 36 s for the thesis's
-        # file); the commands a test starts get the user's default back (tests/fresh.py)
-        os.environ.setdefault(OUTSIDE_WORKERS, os.environ.get("SHAKERCTL_WORKERS", ""))
-        os.environ["SHAKERCTL_WORKERS"] = "1"
-        return
-    if config.option.collectonly:
+    if os.environ.get("PYTEST_XDIST_WORKER") or config.option.collectonly:
         return
     if config.option.help or config.option.version:
         return

@@ -40,7 +40,6 @@ from shakerctl.solvers.executor import (
     using,
 )
 from tests import diagnose_generator as gen
-from tests.fresh import default_env
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -127,7 +126,7 @@ def test_cli_bad_cluster_exits_2_with_one_line(tmp_path: Path) -> None:
     t = time.perf_counter()
     res = subprocess.run([sys.executable, "-c", code, "diagnose", str(data), "--cluster", address],
                          capture_output=True, text=True, cwd=ROOT, timeout=120, check=False,
-                         env={**default_env(), "PYTHONPATH": str(ROOT)})
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
     elapsed = time.perf_counter() - t
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
@@ -174,7 +173,7 @@ def test_cluster_diagnosis_is_the_local_one_bit_for_bit(cluster: Any) -> None:
         clear_table_cache()  # every table built again, on this executor
         return diagnose(md, ds.scenario, effects=["clearance"], executor=ex)
 
-    local = Counting(LocalProcesses(2))
+    local = Counting(LocalProcesses())
     ref = run(local)
     with DaskCluster(cluster.scheduler_address) as dc:
         assert dc.workers == 2

@@ -21,11 +21,11 @@ from pathlib import Path
 import pytest
 
 from tests.child import default_sigint
-from tests.fresh import ThesisDiagnosis, default_env
+from tests.fresh import ThesisDiagnosis
 
 ROOT = Path(__file__).resolve().parents[1]
 SHAKERCTL = (sys.executable, "-c", "from shakerctl.cli.app import main; main()")
-ENV = {**default_env(), "PYTHONPATH": str(ROOT)}
+ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
 def _run_by(leader: int) -> list[int]:

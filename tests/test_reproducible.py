@@ -23,6 +23,7 @@ reference steps on the readings of a clearance model at the thesis's test points
 from __future__ import annotations
 
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -37,7 +38,6 @@ from shakerctl.analyses.diagnose.fit import cached_keys
 from shakerctl.analyses.measured import COLUMNS, load_measured, parse_measured
 from shakerctl.model.scenario import default_scenario_path
 from tests import diagnose_generator as gen
-from tests.fresh import default_env
 from tests.report_content import IMPACT_REL
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -99,7 +99,7 @@ def _run(path: Path, case: tuple[str, str, int] | None, env: dict[str, str],
          effects: list[str] | None = None) -> Any:
     code = _DIAGNOSE.format(root=str(ROOT), path=str(path), case=case, effects=effects)
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**default_env(), **env}, cwd=ROOT, timeout=1800, check=False)
+                         env={**os.environ, **env}, cwd=ROOT, timeout=1800, check=False)
     assert res.returncode == 0, res.stderr[-3000:]
     return json.loads(res.stdout.strip().splitlines()[-1])
 
