@@ -20,13 +20,18 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from tests.fresh import ThesisDiagnosis, run_cli
+from tests.fresh import ROOT, ThesisDiagnosis, run_cli
 
 
 @contextlib.contextmanager
@@ -68,38 +73,43 @@ def thesis_diagnosis(tmp_path_factory: pytest.TempPathFactory) -> ThesisDiagnosi
                            (folder / "stderr.txt").read_text(encoding="utf-8"), fit)
 
 
+#: the file that tells the test processes the kernels are compiled (set for them here)
+KERNELS_READY = "SHAKERCTL_TEST_KERNELS_READY"
+
+
 def pytest_configure(config: pytest.Config) -> None:
-    """Compile the numba kernels once, before the test processes start: on a fresh clone
-    numba's cache is empty, and every process that reached a kernel before the cache was
-    written would compile it again (about 20 s each)."""
+    """Compile the numba kernels once, in a process of their own started before the test
+    processes: on a fresh clone numba's cache is empty, and every process that reached a
+    kernel before the cache was written would compile it again (about 20 s each).  The test
+    processes collect meanwhile and wait for it before their first test."""
     if os.environ.get("PYTEST_XDIST_WORKER") or config.option.collectonly:
         return
     if config.option.help or config.option.version:
         return
-    warm_kernels()
+    marker = Path(tempfile.mkdtemp(prefix="shakerctl-kernels-")) / "compiled"
+    os.environ[KERNELS_READY] = str(marker)
+    config.stash[_KERNELS] = subprocess.Popen([sys.executable, "-m", "tests.kernels",
+                                               str(marker)], cwd=ROOT)
 
 
-def warm_kernels() -> None:
-    """Every compiled kernel, each signature the solvers use: a steady state with a clearance
-    of each machine and one with seal friction, and the surrogate's basis."""
-    import numpy as np
+_KERNELS = pytest.StashKey[subprocess.Popen]()  # type: ignore[type-arg]
 
-    from shakerctl.analyses.diagnose import surrogate
-    from shakerctl.effects import Clearance, CoulombFriction
-    from shakerctl.model.scenario import load_scenario
-    from shakerctl.solvers import dynamics, march_jit
-    from shakerctl.solvers.steady import steady_states
 
-    march_jit.warm()
-    dynamics.warm()
-    surrogate.warm()
-    sc = load_scenario()
-    steady_states(sc.constant.plant(52.0, 0.0), np.array([408.0]), None,
-                  Clearance(0.02, 5e4), sc.measurement)
-    steady_states(sc.variable.plant(68.0, 0.0), np.array([408.0, 500.0]), 2.0,
-                  Clearance(0.02, 5e4), sc.measurement)
-    steady_states(sc.variable.plant(68.0, 0.0), np.array([408.0]), 2.0,
-                  CoulombFriction(40.0), sc.measurement)
+def pytest_collection_finish() -> None:
+    """A test process waits for the kernels (at most 10 minutes: then it compiles its own)."""
+    marker = os.environ.get(KERNELS_READY)
+    if not marker:
+        return
+    deadline = time.monotonic() + 600.0
+    while not Path(marker).exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    proc = config.stash.get(_KERNELS, None)
+    if proc is not None:
+        proc.wait()
+        shutil.rmtree(Path(os.environ.pop(KERNELS_READY)).parent, ignore_errors=True)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
