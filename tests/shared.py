@@ -9,6 +9,12 @@ sharing(monkeypatch):`` each of them runs once per distinct input in the process
 the pickled arguments (a scenario, measured data, options: their exact content); a call
 whose arguments do not pickle, or that names an executor, runs as it is.  Every result is
 handed out as a deep copy, so no caller sees another's changes.
+
+Before the key is taken, an argument is put in the form the analysis itself turns it into
+first (:data:`NORMAL_FORMS`): a measured file's path is its readings as ``diagnose`` loads them,
+a machine left out is the valved machine the analysis picks (``valved_machine``).  So the
+command line's ``diagnose`` and the report's, or ``control`` and the report's loop, share one
+run.
 """
 
 from __future__ import annotations
@@ -37,6 +43,33 @@ BINDINGS = (
     ("shakerctl.report.analyses", "compare_thesis"),
 )
 
+
+
+def _measured(args: dict[str, Any]) -> dict[str, Any]:
+    from shakerctl.analyses.measured import MeasuredData, load_measured
+
+    if not isinstance(args.get("data"), MeasuredData):
+        args["data"] = load_measured(args["data"])  # as diagnose loads a path
+    return args
+
+
+def _valved(args: dict[str, Any]) -> dict[str, Any]:
+    from shakerctl.analyses.schedule.realisation import valved_machine
+    from shakerctl.model.scenario import Scenario
+
+    if isinstance(args.get("scenario"), Scenario):
+        args["machine"] = valved_machine(args["scenario"], args.get("machine"))
+    return args
+
+
+#: qualified name -> the argument forms the analysis works on (see the module's docstring)
+NORMAL_FORMS: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
+    "shakerctl.analyses.diagnose.run.diagnose": _measured,
+    "shakerctl.analyses.control.core.stroke_control": _valved,
+    "shakerctl.analyses.schedule.runup.runup": _valved,
+    "shakerctl.analyses.schedule.core.schedule": _valved,
+}
+
 _MEMO: dict[tuple[str, str], Any] = {}
 _CALLS: dict[str, list[str]] = {"computed": [], "shared": []}
 
@@ -51,17 +84,26 @@ def _key(args: tuple[Any, ...], kwargs: dict[str, Any]) -> str | None:
     return hashlib.sha256(blob).hexdigest()
 
 
-def memoised(name: str, func: Callable[..., Any]) -> Callable[..., Any]:
-    sig = inspect.signature(func)
+def call_key(name: str, func: Callable[..., Any], args: tuple[Any, ...],
+             kwargs: dict[str, Any]) -> str | None:
+    """The memo's key of a call of ``func`` (None: the call is not shared): one key for a
+    call by position, by keyword or with the defaults spelt out, after :data:`NORMAL_FORMS`."""
+    try:
+        bound = inspect.signature(func).bind(*args, **kwargs)
+    except TypeError:
+        return None
+    bound.apply_defaults()
+    try:
+        forms = NORMAL_FORMS.get(name, dict)(dict(bound.arguments))
+    except Exception:  # noqa: BLE001 -- the analysis raises it itself, unshared
+        return None
+    return _key((), forms)
 
+
+def memoised(name: str, func: Callable[..., Any]) -> Callable[..., Any]:
     @functools.wraps(func)
     def call(*args: Any, **kwargs: Any) -> Any:
-        try:  # one key for a call by position, by keyword or with the defaults spelt out
-            bound = sig.bind(*args, **kwargs)
-        except TypeError:
-            return func(*args, **kwargs)
-        bound.apply_defaults()
-        key = _key((), dict(bound.arguments))
+        key = call_key(name, func, args, kwargs)
         if key is None:
             return func(*args, **kwargs)
         if (name, key) not in _MEMO:

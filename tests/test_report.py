@@ -426,21 +426,24 @@ def test_fitted_sweep_in_the_diagnosis(built: tuple[Any, str, ReportParser]) -> 
 
 
 @pytest.mark.slow
-def test_fitted_sweep_matches_its_result(built: tuple[Any, str, ReportParser]) -> None:
-    """The fitted model's sweep, recomputed from a fresh diagnosis: the same counts and
-    strokes as the report's tables."""
+def test_fitted_sweep_matches_its_result(built: tuple[Any, str, ReportParser],
+                                        thesis_diagnosis: ThesisDiagnosis) -> None:
+    """The fitted model's sweep, recomputed from the model ``diagnose --save`` wrote in a
+    fresh process (``tests/conftest.py``; every digit of the fit, :mod:`.fitted_toml`): the
+    same counts and strokes as the report's tables."""
     import numpy as np
 
-    from shakerctl.analyses.diagnose import diagnose
     from shakerctl.model.scenario import load_scenario
     from shakerctl.report.context import Context
-    from shakerctl.report.fitted_sweep import SPEED_CPM, fitted_sweep
+    from shakerctl.report.fitted_sweep import SPEED_CPM, sweep_of_fit
     from shakerctl.report.summary import stroke_difference
 
     _, _, p = built
     sc = load_scenario(None)
-    data = sc.data["measured"]
-    res = fitted_sweep(Context(sc, data), diagnose(data, sc))
+    fm = load_scenario(thesis_diagnosis.fit_toml).fitted("variable")
+    assert fm is not None
+    assert fm.model == thesis_diagnosis.json["variable"]["best_effect"]
+    res = sweep_of_fit(Context(sc, sc.data["measured"]), fm)
     assert res is not None
     kv = _kv(table_by_key(p, "diagnosis.variable.fitted"))
     c = res.counts()
@@ -691,8 +694,10 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> Non
 
     scen = default_scenario_path().parent / "examples" / "hitch_mount.toml"
     out = tmp_path / "hitch.html"
+    sections = [a for sid in ("models", "sweeps", "thesis", "measured")
+                for a in ("--section", sid)]
     res = CliRunner().invoke(app, ["report", "--scenario", str(scen), "--out", str(out),
-                                   "--quiet"])
+                                   "--quiet", "--strict", *sections])
     assert res.exit_code == 0, res.output
     html = out.read_text(encoding="utf-8")
     assert html.count("left out.  This section is built on the thesis") == 7
@@ -708,7 +713,12 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> Non
 @pytest.mark.slow
 def test_report_of_the_thesis_machines_without_their_tables(tmp_path: Path) -> None:
     """The thesis's machines with only measured readings in ``[data]``: the two sections that
-    compare with the thesis's tables are left out naming the missing files, exit 0."""
+    compare with the thesis's tables are left out naming the missing files, exit 0 with
+    ``--strict`` (no section fails).  Built: the sections that read a ``[data]`` file other than
+    the measured one (``SECTION_DATA`` of :mod:`shakerctl.report.build`: thesis, measured),
+    the models and sweeps, and the designer's summary; the diagnosis, schedule, control and
+    run-up read none of the files taken away (the diagnosis the measured file only), and the
+    full reports above build them."""
     import re
 
     from typer.testing import CliRunner
@@ -723,8 +733,10 @@ def test_report_of_the_thesis_machines_without_their_tables(tmp_path: Path) -> N
     scen = tmp_path / "mine.toml"
     scen.write_text(text, encoding="utf-8")
     out = tmp_path / "mine.html"
+    sections = [a for sid in ("models", "sweeps", "thesis", "measured")
+                for a in ("--section", sid)]
     res = CliRunner().invoke(app, ["report", "--scenario", str(scen), "--out", str(out),
-                                   "--quiet"])
+                                   "--quiet", "--strict", *sections])
     assert res.exit_code == 0, res.output
     html = out.read_text(encoding="utf-8")
     assert html.count("This section compares the model with the thesis&#39;s tables") == 2

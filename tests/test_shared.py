@@ -7,6 +7,7 @@ import threading
 import numpy as np
 
 from tests import shared
+from tests.fresh import ROOT
 
 
 def test_an_analysis_runs_once_per_distinct_input() -> None:
@@ -43,3 +44,31 @@ def test_unpicklable_inputs_and_executors_run_as_they_are() -> None:
     f(lock), f(lock)
     f(1.0, executor="tcp://scheduler:8786"), f(1.0, executor="tcp://scheduler:8786")
     assert len(calls) == 4
+
+
+def test_calls_in_the_forms_the_analysis_works_on_share_one_key() -> None:
+    """A measured file by its path and by its readings, a machine left out and the valved
+    machine the analysis picks: one key each; another machine or another file: another key."""
+    from shakerctl.analyses.control import stroke_control
+    from shakerctl.analyses.diagnose import diagnose
+    from shakerctl.analyses.measured import load_measured
+    from shakerctl.model.scenario import load_scenario
+
+    sc = load_scenario(None)
+    path = sc.data["measured"]
+    name = "shakerctl.analyses.diagnose.run.diagnose"
+    by_path = shared.call_key(name, diagnose, (path, sc), {})
+    assert by_path is not None
+    assert shared.call_key(name, diagnose, (load_measured(path), sc), {"executor": None}) \
+        == by_path
+    assert shared.call_key(name, diagnose, (path, sc), {"cv": False}) != by_path
+    name = "shakerctl.analyses.control.core.stroke_control"
+    ramp = (0.3, 1.4, 8.0)
+    left_out = shared.call_key(name, stroke_control, (ramp,), {"scenario": sc})
+    assert shared.call_key(name, stroke_control, (ramp,),
+                           {"scenario": sc, "machine": "variable"}) == left_out
+    hitch = load_scenario(ROOT / "scenarios/examples/hitch_mount.toml")
+    assert shared.call_key(name, stroke_control, (ramp,), {"scenario": hitch}) != left_out
+    # a machine the scenario does not have: not shared (the analysis refuses it itself)
+    assert shared.call_key(name, stroke_control, (ramp,),
+                           {"scenario": sc, "machine": "nope"}) is None

@@ -33,14 +33,22 @@ SPEED_CPM = 408.0
 def fitted_sweep(ctx: Context, diagnosis: Any, machine: str = "variable") -> Any:
     """The extended sweep of ``machine``'s chosen model (kept as ``fitted_sweep``), or None
     when the chosen model is the linear one."""
-    from shakerctl.analyses.extended_sweep import run_extended_sweep
     from shakerctl.model.fitted_toml import FittedSource
 
     md = diagnosis.machines.get(machine)
     if md is None or ctx.data_path is None:
         return None
     digest = hashlib.sha256(ctx.data_path.read_bytes()).hexdigest()
-    fm = md.fitted_model(FittedSource(ctx.data_path.name, digest))
+    return sweep_of_fit(ctx, md.fitted_model(FittedSource(ctx.data_path.name, digest)),
+                        machine)
+
+
+def sweep_of_fit(ctx: Context, fm: Any, machine: str = "variable") -> Any:
+    """The extended sweep of a fitted model of ``machine`` (a
+    :class:`~shakerctl.model.fitted_toml.FittedModel`, as ``diagnose --save`` writes it) over
+    :data:`FREQ_CPM` and :data:`VALVE_DEG`, or None when the model is the linear one."""
+    from shakerctl.analyses.extended_sweep import run_extended_sweep
+
     if not fm.is_extended:
         return None
     scn = ctx.scenario
