@@ -13,6 +13,10 @@ Variable machine, the steady state of Eq. 14-15 (equal to the mobility result, E
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -37,3 +41,33 @@ def frf_variable(omega: ArrayLike, m1: ArrayLike, m2: ArrayLike, m3: ArrayLike, 
     den = (mt * s + c) * (m3_ * s**2 + (c + cb_) * s + k_) - c**2 * s
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.asarray(m1_ * c * s**2 / den)
+
+
+@dataclass(frozen=True)
+class Lumped:
+    """The thesis's lumped parameters of one configuration of its two machines: M1, M2, M3
+    (None for the constant machine), the beam spring and the beam's structural damping
+    ``c_b = 2 zeta sqrt(K (M1 + M2 [+ M3]))``, the added weight in the beam's mass (Kramer
+    (1967) Fig. 11 and 14)."""
+
+    m1: float
+    m2: float
+    m3: float | None
+    k: float
+    c_beam: float
+    crank_throw_in: float
+
+
+def lumped(config: Any) -> Lumped:
+    """:class:`Lumped` of a configuration of the thesis's machines, read from its bodies in the
+    thesis's order (housing, then boom, or slide and rod) and its beam damping ratio: the
+    closed forms' inputs, computed here apart from the network's assembly."""
+    from shakerctl.model.machine import beam_damping_element
+
+    w = config.added_weight_lb / 386.088
+    m = [b.mass_lb_s2_in + (w if b.carries_added_weight else 0.0) for b in config.network.bodies]
+    el = beam_damping_element(config.network)
+    zeta = 0.0 if el is None else el.damping_ratio
+    c_beam = 2.0 * zeta * math.sqrt(config.k * sum(m))
+    return Lumped(m[0], m[1], m[2] if len(m) > 2 else None, config.k, c_beam,
+                  config.crank_throw_in)

@@ -41,7 +41,8 @@ import numpy as np
 from shakerctl.analyses.measured import COLUMNS, load_measured
 from shakerctl.effects import EFFECTS
 from shakerctl.model.linear import plant_frf
-from shakerctl.model.params import VariableMachine
+from shakerctl.model.machine import NetworkMachine
+from shakerctl.model.params import added_mass_lb_s2_in
 from shakerctl.model.scenario import Scenario, default_scenario_path, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in
@@ -92,9 +93,9 @@ class Dataset:
 
 def test_scenario() -> Scenario:
     sc = load_scenario()
-    return dataclasses.replace(sc, thesis={
-        name: dataclasses.replace(m, beam_damping_ratio=BEAM_DAMPING_RATIO)
-        for name, m in sc.thesis.items()})
+    return dataclasses.replace(sc, machines={
+        name: m.with_beam_damping_ratio(BEAM_DAMPING_RATIO)
+        for name, m in sc.machines.items()})
 
 
 def grid_points(machine: str) -> list[tuple[float, float, float, float]]:
@@ -120,15 +121,19 @@ def draw_params(effect: str, rng: np.random.Generator) -> dict[str, float]:
     return out
 
 
-def relative_velocity_amp(machine: VariableMachine, spring: float, weight: float,
+def relative_velocity_amp(machine: NetworkMachine, spring: float, weight: float,
                           freq_cpm: float, c: float) -> float:
-    """``|V|`` of the piston relative to the cylinder, linear machine (Kramer (1967) Eq. 14-15)."""
+    """``|V|`` of the piston relative to the cylinder, linear machine (Kramer (1967) Eq. 14-15:
+    the force on M3 through the dashpot is ``C (x2' - x3')``)."""
     p = machine.plant(spring, weight)
     w = float(cpm_to_rad_s(freq_cpm))
     s = 1j * w
     x3 = complex(plant_frf(p, w, c)) * machine.crank_throw_in
-    assert p.m3 is not None
-    rel = x3 * (p.m3 * s**2 + p.c_beam * s + p.k) / (c * s)
+    masses = [b.mass_lb_s2_in + (added_mass_lb_s2_in(weight) if b.carries_added_weight else 0.0)
+              for b in p.network.bodies]
+    m3 = masses[-1]  # the rod and the beam, with the blocks
+    c_beam = 2.0 * machine.beam_damping_ratio * math.sqrt(spring * sum(masses))
+    rel = x3 * (m3 * s**2 + c_beam * s + spring) / (c * s)
     return abs(s * rel)
 
 

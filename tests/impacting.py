@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from shakerctl.effects import Clearance
-from shakerctl.model.params import ConstantMachine, VariableMachine
+from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers.build import build_model
@@ -25,12 +25,12 @@ class Batch(NamedTuple):
     x0: FArray
 
 
-def impacting_batch(machine: ConstantMachine | VariableMachine, meas: MeasurementModel,
+def impacting_batch(machine: NetworkMachine, meas: MeasurementModel,
                     repeats: int) -> Batch:
     """``FREQ_CPM`` repeated ``repeats`` times, gap 0.08 in, contact 5e4 lb/in, from the
     linear guess (K = 38 lb/in on the constant machine, 68 lb/in and C = 2 lb-s/in on the
     variable one; no added weight)."""
-    constant = isinstance(machine, ConstantMachine)
+    constant = not machine.has_valve
     freq = np.tile(FREQ_CPM, repeats)
     plants = [machine.plant(38.0 if constant else 68.0, 0.0) for _ in freq]
     damp = None if constant else np.full(freq.size, 2.0)

@@ -17,6 +17,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+PKG = ROOT / "shakerctl"
 PACKAGE = ROOT / "shakerctl"
 MAX_LINES = 500
 
@@ -126,3 +127,41 @@ def test_no_module_over_500_lines() -> None:
                for name, path in _modules().items()}
     long = {n for n, k in lengths.items() if k > MAX_LINES}
     assert long == set(KNOWN_LONG), {n: lengths[n] for n in long ^ set(KNOWN_LONG)}
+
+
+#: the types of a machine and of one of its configurations
+MACHINE_TYPES = {"NetworkMachine", "Configuration", "Network", "Assembly"}
+
+
+def _type_tests(tree: ast.AST) -> list[tuple[int, str]]:
+    """Every ``isinstance(x, T)`` of the tree whose ``T`` names a machine or configuration
+    type (alone, in a tuple or a union)."""
+    found = []
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                and node.func.id == "isinstance" and len(node.args) == 2):
+            names = {n.id if isinstance(n, ast.Name) else n.attr
+                     for n in ast.walk(node.args[1]) if isinstance(n, ast.Name | ast.Attribute)}
+            hit = names & MACHINE_TYPES
+            if hit:
+                found.append((node.lineno, ", ".join(sorted(hit))))
+    return found
+
+
+def test_the_type_counter_finds_a_type_test() -> None:
+    tree = ast.parse("if isinstance(m, NetworkMachine | Plant):\n    pass\n"
+                     "ok = isinstance(x, tuple)\n")
+    assert _type_tests(tree) == [(1, "NetworkMachine")]
+
+
+def test_no_type_test_on_machines_or_configurations() -> None:
+    """One machine type: no code chooses a path by testing whether it holds a machine or a
+    configuration of some kind (an assembly is the one other input the linear model takes)."""
+    allowed = {("model/linear.py", "Assembly")}
+    found = []
+    for path in sorted(PKG.rglob("*.py")):
+        rel = path.relative_to(PKG).as_posix()
+        for line, names in _type_tests(ast.parse(path.read_text(encoding="utf-8"))):
+            if (rel, names) not in allowed:
+                found.append(f"{rel}:{line} isinstance(..., {names})")
+    assert not found, "\n".join(found)

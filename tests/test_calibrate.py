@@ -235,9 +235,17 @@ def test_network_machine_writes_its_own_table(tmp_path: Path) -> None:
     back = load_scenario(scen).networks["hitch"].valve
     assert back is not None
     assert back.c_floor_lb_s_in == pytest.approx(0.8165, rel=1e-3)
-    # strokes need the closed-form inverse of the thesis's machine
-    code, _, err = run(str(STROKES), "--scenario", str(HITCH))
-    assert code == 2 and "[variable] machine only" in err
+    # strokes are inverted through the machine's own network: the hitch's compliance gives
+    # another law than the thesis's rigid frame from the same strokes
+    code, out_h, err = run(str(STROKES), "--scenario", str(HITCH), "--json")
+    assert code == 0, err
+    code, out_v, err = run(str(STROKES), "--json")
+    assert code == 0, err
+    hitch, thesis = json.loads(out_h), json.loads(out_v)
+    assert (hitch["machine"], hitch["section"]) == ("hitch", "machines.hitch.valve")
+    floor = {d["machine"]: next(q["value"] for q in d["params"] if q["name"] == "c_floor_lb_s_in")
+             for d in (hitch, thesis)}
+    assert abs(floor["hitch"] / floor["variable"] - 1.0) > 0.05, floor
 
 
 def test_table_fits_80_columns_and_plot_is_written(tmp_path: Path) -> None:

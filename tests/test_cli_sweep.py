@@ -14,6 +14,7 @@ from shakerctl.analyses.sweep import RECORD_KEYS, run_sweep
 from shakerctl.cli.app import app
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.valve import damping_lb_s_in
+from tests.closed_forms import lumped
 
 KEYS = ["machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
         "damping_lb_s_in", "stroke_pp_in", "accel_0p_in_s2", "phase_deg", "model", "periodic",
@@ -70,7 +71,7 @@ def test_constant_default_grid_is_scenario_grid() -> None:
 
 def test_resonance_reported_never_inf() -> None:
     p = SC.constant.plant(38.0, 0.0)
-    f_res = float(np.sqrt(p.k / (p.m1 + p.m2)) * 60 / (2 * np.pi))
+    f_res = float(np.sqrt(p.k / (lumped(p).m1 + lumped(p).m2)) * 60 / (2 * np.pi))
     doc = _json("--machine", "constant", "--spring", "38", "--weight", "0",
                 "--freq", f"{f_res!r},{f_res * (1 + 2e-7)!r},325")
     assert [d.get("resonance") for d in doc] == [True, True, None]

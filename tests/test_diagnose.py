@@ -110,7 +110,7 @@ def test_harmonic_engine_matches_steady_state() -> None:
         ctx = Context(mach, gen.BEAM_DAMPING_RATIO, sc.measurement)
         cand = next(c for c in catalogue(machine, machine == "variable") if c.name == effect.name)
         s, a = cand.evaluate(ctx, f, k, w, local, np.array(values)[:, None])
-        mach = dataclasses.replace(mach, beam_damping_ratio=gen.BEAM_DAMPING_RATIO)
+        mach = mach.with_beam_damping_ratio(gen.BEAM_DAMPING_RATIO)
         for i in range(len(f)):
             r = steady_states(mach.plant(k[i], w[i]), f[i:i + 1],
                               None if local is None else local[i:i + 1], effect(values[i]),
@@ -237,8 +237,7 @@ def test_table_cache_changes_no_result() -> None:
 
     ds = _dataset("constant", "clearance", 0)
     prob = make_problem(parse_measured(ds.csv_text, "gen")["constant"], ds.scenario.measurement)
-    ctx = Context(dataclasses.replace(ds.scenario.constant,
-                                      beam_damping_ratio=gen.BEAM_DAMPING_RATIO),
+    ctx = Context(ds.scenario.constant.with_beam_damping_ratio(gen.BEAM_DAMPING_RATIO),
                   gen.BEAM_DAMPING_RATIO, ds.scenario.measurement)
     cand = next(c for c in catalogue("constant", False) if c.name == "clearance")
     first = build_table(cand, prob, ctx)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -26,8 +25,8 @@ from shakerctl.solvers.steady import steady_state, steady_states
 
 SC = load_scenario()
 MEAS = SC.measurement
-CON = dataclasses.replace(SC.constant, beam_damping_ratio=0.03)
-VAR = dataclasses.replace(SC.variable, beam_damping_ratio=0.03)
+CON = SC.constant.with_beam_damping_ratio(0.03)
+VAR = SC.variable.with_beam_damping_ratio(0.03)
 FREQ = np.array([325.0, 408.0, 457.0, 498.0, 535.0])
 
 

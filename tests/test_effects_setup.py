@@ -15,20 +15,40 @@ import pytest
 
 from shakerctl.effects import BlockMass, Bracket, Hitch, SupportStiffness
 from shakerctl.effects.bracket import BRACKET_DAMPING_RATIO
-from shakerctl.model.network import GROUND, Spring, validate
+from shakerctl.model.machine import Configuration
+from shakerctl.model.network import GROUND, Dashpot, Spring, StructuralDamping, validate
 from shakerctl.model.params import added_mass_lb_s2_in
 from shakerctl.model.scenario import load_scenario
 from shakerctl.solvers.steady import steady_states
+from tests.closed_forms import lumped
 
 SC = load_scenario()
 MEAS = SC.measurement
-CON = dataclasses.replace(SC.constant, beam_damping_ratio=0.03)
-VAR = dataclasses.replace(SC.variable, beam_damping_ratio=0.03)
+CON = SC.constant.with_beam_damping_ratio(0.03)
+VAR = SC.variable.with_beam_damping_ratio(0.03)
 FREQ = np.array([325.0, 408.0, 535.0])
 
 
 def _run(plant, damping, effect):  # type: ignore[no-untyped-def]
     return steady_states(plant, FREQ, damping, effect, MEAS)
+
+
+def _housing(plant: Configuration, mass_lb_s2_in: float,
+             keep_beam_damping: bool = False) -> Configuration:
+    """``plant`` with the housing's mass set; ``keep_beam_damping``: the beam's damping
+    coefficient kept (a dashpot of the structural damping's value at the original masses)
+    instead of the ratio of critical (whose coefficient grows with the machine's mass)."""
+    if not keep_beam_damping:
+        bodies = tuple(dataclasses.replace(b, mass_lb_s2_in=mass_lb_s2_in)
+                       if b.name == "housing" else b for b in plant.network.bodies)
+        return plant.with_network(dataclasses.replace(plant.network, bodies=bodies))
+    c_beam = lumped(plant).c_beam
+    bodies = tuple(dataclasses.replace(b, mass_lb_s2_in=mass_lb_s2_in) if b.name == "housing"
+                   else b for b in plant.network.bodies)
+    elements = tuple(Dashpot(e.name, e.a, e.b, c_beam) if isinstance(e, StructuralDamping)
+                     else e for e in plant.network.elements)
+    return plant.with_network(dataclasses.replace(plant.network, bodies=bodies,
+                                                  elements=elements))
 
 
 def test_hitch_adds_a_spring_to_ground_and_mass_to_the_housing() -> None:
@@ -37,8 +57,7 @@ def test_hitch_adds_a_spring_to_ground_and_mass_to_the_housing() -> None:
     spring = ext.elements[-1]
     assert spring == Spring("hitch", "housing", GROUND, 400.0)
     masses = {b.name: b.mass_lb_s2_in for b in ext.bodies}
-    assert masses["housing"] == pytest.approx(CON.housing_mass_lb_s2_in + 0.05)
-    assert masses["boom"] == pytest.approx(CON.boom_mass_lb_s2_in)
+    assert masses == pytest.approx({"housing": 0.268 + 0.05, "boom": 0.445})
     assert Hitch(0.0, 0.0).extend(net) == net
 
 
@@ -57,7 +76,7 @@ def test_hitch_limits(machine: str) -> None:
     rigid = _run(plant, c, Hitch(1e10, 0.0))
     if machine == "constant":
         np.testing.assert_allclose(rigid.stroke_pp_in, 2.0 * plant.crank_throw_in, rtol=1e-6)
-    heavy = _run(dataclasses.replace(plant, m1=1e8), c, None)
+    heavy = _run(_housing(plant, 1e8, keep_beam_damping=True), c, None)
     np.testing.assert_allclose(rigid.stroke_pp_in, heavy.stroke_pp_in, rtol=1e-5)
     # a soft hitch moves the response, and more so the stiffer it is
     soft, stiff = _run(plant, c, Hitch(50.0, 0.0)), _run(plant, c, Hitch(2000.0, 0.0))
@@ -69,7 +88,7 @@ def test_hitch_limits(machine: str) -> None:
 def test_hitch_mass_alone_is_a_heavier_housing() -> None:
     plant = VAR.plant(68.0, 0.0)
     with_mass = _run(plant, 3.0, Hitch(0.0, 0.1))
-    heavier = _run(dataclasses.replace(plant, m1=plant.m1 + 0.1), 3.0, None)
+    heavier = _run(_housing(plant, 0.268 + 0.1), 3.0, None)
     np.testing.assert_allclose(with_mass.stroke_pp_in, heavier.stroke_pp_in, rtol=1e-12)
     np.testing.assert_allclose(with_mass.accel_0p_in_s2, heavier.accel_0p_in_s2, rtol=1e-12)
 
@@ -82,9 +101,9 @@ def test_block_mass_scales_the_blocks_only(machine: str) -> None:
     c = None if machine == "constant" else 4.0
     with_blocks, without = mach.plant(52.0, 35.0), mach.plant(52.0, 0.0)
     scaled = _run(with_blocks, c, BlockMass(0.7))
-    # the same configuration with 0.7 x 35 lb of blocks (the structural damping kept)
-    lighter = dataclasses.replace(mach.plant(52.0, 0.7 * 35.0), c_beam=with_blocks.c_beam)
-    ref = _run(lighter, c, None)
+    # the same configuration with 0.7 x 35 lb of blocks (the structural damping follows the
+    # mass, 2 zeta sqrt(K m), as in any network)
+    ref = _run(mach.plant(52.0, 0.7 * 35.0), c, None)
     np.testing.assert_allclose(scaled.stroke_pp_in, ref.stroke_pp_in, rtol=1e-12)
     np.testing.assert_allclose(scaled.accel_0p_in_s2, ref.accel_0p_in_s2, rtol=1e-12)
     for plant, eff in ((with_blocks, BlockMass(1.0)), (without, BlockMass(0.5))):

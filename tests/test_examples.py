@@ -56,7 +56,7 @@ def test_hitch_without_stiffness_is_the_thesis_machine() -> None:
         dataclasses.replace(e, stiffness_lb_in=0.0) if isinstance(e, Spring) and e.name ==
         "hitch" else dataclasses.replace(e, damping_lb_s_in=0.0) if isinstance(e, Dashpot)
         else e for e in m.network.elements)))
-    thesis = dataclasses.replace(load_scenario().variable, beam_damping_ratio=0.02)
+    thesis = load_scenario().variable.with_beam_damping_ratio(0.02)
     c = np.geomspace(0.5, 100.0, 7)[:, None]
     for w in (0.0, 35.0):
         np.testing.assert_allclose(loose.response(68.0, w)(OMEGA, c),

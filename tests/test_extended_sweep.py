@@ -4,7 +4,6 @@ stability of the orbits and the ``sweep`` command's records."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 
@@ -44,7 +43,7 @@ def test_linear_model_extended_sweep_equals_linear_sweep() -> None:
     for machine, kw in ((SC.variable, {"valve_deg": [0.0, 50.0, 80.0]}), (SC.constant, {})):
         fm = FittedModel(machine.name, "none", (), {}, 0.03, SRC)
         res = run_extended_sweep(machine, fm, MEAS, FREQ, [52.0, 68.0], [0.0, 35.0], **kw)
-        lin = run_sweep(dataclasses.replace(machine, beam_damping_ratio=0.03), FREQ,
+        lin = run_sweep(machine.with_beam_damping_ratio(0.03), FREQ,
                         [52.0, 68.0], [0.0, 35.0], **kw)
         np.testing.assert_allclose(res.stroke_pp_in, lin.stroke_pp_in, rtol=1e-5)
         np.testing.assert_allclose(res.accel_0p_in_s2, lin.accel_0p_in_s2, rtol=1e-5)
@@ -66,7 +65,7 @@ def test_linear_effect_is_periodic_and_stable() -> None:
 @pytest.mark.slow
 def test_clearance_sweep_against_bruteforce(clearance_sweep) -> None:  # type: ignore[no-untyped-def]
     res = clearance_sweep
-    plant = dataclasses.replace(SC.variable, beam_damping_ratio=0.05).plant(68.0, 0.0)
+    plant = SC.variable.with_beam_damping_ratio(0.05).plant(68.0, 0.0)
     checked = {"shooting": 0, "cycles-median": 0}
     # a periodic point at each of two angles, and a point with no period-1 orbit
     picks = [(0, 2), (2, 20)]
@@ -101,7 +100,7 @@ def test_unstable_orbits_are_marked_unstable(clearance_sweep) -> None:  # type: 
     # the shooting itself, on one of them: converged to an orbit with a multiplier outside
     i, j, m, n = map(int, unstable[0])
     c = float(res.linear.damping_lb_s_in[m])  # type: ignore[index]
-    plant = dataclasses.replace(SC.variable, beam_damping_ratio=0.05).plant(68.0, 0.0)
+    plant = SC.variable.with_beam_damping_ratio(0.05).plant(68.0, 0.0)
     model = build_model([plant], np.array([c]), CLEAR.effect)
     om = np.asarray(cpm_to_rad_s([FREQ[n]]), dtype=float)
     g = _guess(model, om, MEAS)

@@ -21,7 +21,9 @@ from shakerctl.analyses.inverse import (
 )
 from shakerctl.errors import InputError
 from shakerctl.io import dumps
+from shakerctl.model.network import Dashpot, StructuralDamping
 from shakerctl.model.scenario import load_scenario
+from tests.closed_forms import lumped
 
 SC = load_scenario()
 
@@ -65,7 +67,7 @@ def test_zero_stroke_is_zero_damping() -> None:
 def test_flat_point_stroke_independent_of_damping() -> None:
     """At K = M3 w^2 (undamped beam) H = M1 s^2 / B for every C: say so."""
     p = SC.variable.plant(68.0, 0.0)
-    f = float(np.sqrt(p.k / p.m3) * 60 / (2 * np.pi))
+    f = float(np.sqrt(p.k / lumped(p).m3) * 60 / (2 * np.pi))
     s = stroke_vs_damping(p, f, [0.1, 1.0, 10.0])
     np.testing.assert_allclose(s, s[0], rtol=1e-9)
     assert solve_damping(p, f, 0.5).status[()] == STATUS_FLAT
@@ -76,7 +78,7 @@ def test_flat_point_stroke_independent_of_damping() -> None:
 @pytest.mark.parametrize("w", [0.0, 35.0])
 def test_stroke_is_monotone_in_damping(zeta: float, f: float, w: float) -> None:
     """Checked numerically: S(C) rises from 0 to the rigid limit (so one root, bound = rigid)."""
-    p = replace(SC.variable, beam_damping_ratio=zeta).plant(68.0, w)
+    p = SC.variable.with_beam_damping_ratio(zeta).plant(68.0, w)
     c = np.logspace(-4, 6, 4001)
     s = stroke_vs_damping(p, f, c)
     assert np.all(np.diff(s) >= -1e-12 * s[1:])
@@ -89,7 +91,10 @@ def test_stroke_is_monotone_in_damping(zeta: float, f: float, w: float) -> None:
 def test_non_monotone_branch_reports_both_roots() -> None:
     """An (unphysical) negative beam damping makes S(C) peak above the rigid limit; the solver
     must then return both coefficients, and the bound is the peak, not the rigid limit."""
-    p = SC.variable.plant(68.0, 0.0).with_(c_beam=-0.4)
+    base = SC.variable.plant(68.0, 0.0)
+    p = base.with_network(replace(base.network, elements=tuple(
+        Dashpot("beam damping", e.a, e.b, -0.4) if isinstance(e, StructuralDamping) else e
+        for e in base.network.elements)))
     f = 325.0
     c = np.logspace(-3, 5, 20001)
     s = stroke_vs_damping(p, f, c)
@@ -110,7 +115,7 @@ def test_non_monotone_branch_reports_both_roots() -> None:
 @given(c=st.floats(1e-3, 1e4), f=st.floats(160, 900), k=st.floats(20, 150), w=st.floats(0, 70),
        zeta=st.floats(0, 0.1))
 def test_roundtrip(c: float, f: float, k: float, w: float, zeta: float) -> None:
-    p = replace(SC.variable, beam_damping_ratio=zeta).plant(k, w)
+    p = SC.variable.with_beam_damping_ratio(zeta).plant(k, w)
     s = float(stroke_vs_damping(p, f, c))
     res = solve_damping(p, f, s)
     if res.status[()] == STATUS_FLAT:
@@ -191,6 +196,7 @@ def test_thesis_inverse_is_the_closed_form() -> None:
     f = np.array([325.0, 408.0, 457.0, 535.0])
     res = solve_damping(p, f, [0.2, 0.3, 0.4, 0.5])
     om = 2 * np.pi * f / 60
-    h = frf_variable(om, p.m1, p.m2, p.m3, p.k, res.damping_lb_s_in, p.c_beam)
+    lp = lumped(p)
+    h = frf_variable(om, lp.m1, lp.m2, lp.m3, p.k, res.damping_lb_s_in, lp.c_beam)
     np.testing.assert_allclose(2 * p.crank_throw_in * np.abs(h), [0.2, 0.3, 0.4, 0.5],
                                rtol=1e-10)

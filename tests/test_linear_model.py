@@ -19,10 +19,10 @@ from shakerctl.model.linear import (
     statespace,
     stroke_pp_in,
 )
-from shakerctl.model.params import Plant
+from shakerctl.model.machine import Configuration
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
-from tests.closed_forms import frf_constant, frf_variable
+from tests.closed_forms import frf_constant, frf_variable, lumped
 
 DATA = Path(__file__).resolve().parents[1] / "scenarios" / "data"
 SC = load_scenario()
@@ -66,9 +66,10 @@ def test_default_beam_damping_zero_keeps_closed_form() -> None:
     """Beam damping defaults to 0, so Eq. 8 and the C -> inf limit hold exactly."""
     assert SC.constant.beam_damping_ratio == 0 and SC.variable.beam_damping_ratio == 0
     p = SC.constant.plant(52.0, 35.0)
-    assert p.c_beam == 0
+    assert lumped(p).c_beam == 0
     om = cpm_to_rad_s(np.array([325.0, 457.0, 600.0]))
-    eq8 = -p.m1 * om**2 / (p.k - om**2 * (p.m1 + p.m2))  # x2 / R, Kramer (1967) Eq. 8
+    lp = lumped(p)
+    eq8 = -lp.m1 * om**2 / (p.k - om**2 * (lp.m1 + lp.m2))  # x2 / R, Kramer (1967) Eq. 8
     np.testing.assert_allclose(plant_frf(p, om).real, eq8, rtol=1e-13)
     np.testing.assert_allclose(plant_frf(p, om).imag, 0.0, atol=1e-15)
 
@@ -77,19 +78,17 @@ def test_default_beam_damping_zero_keeps_closed_form() -> None:
 def test_damping_limits(w: float) -> None:
     p = SC.variable.plant(68.0, w)
     om = cpm_to_rad_s(np.linspace(100, 800, 71))
-    h0 = frf_variable(om, p.m1, p.m2, p.m3, p.k, 1e-9)
+    h0 = frf_variable(om, lumped(p).m1, lumped(p).m2, lumped(p).m3, p.k, 1e-9)
     assert np.max(np.abs(h0)) < 1e-8  # C -> 0: the floating boom does not move the beam
-    hinf = frf_variable(om, p.m1, p.m2, p.m3, p.k, 1e9)
-    rigid = frf_constant(om, p.m1, p.m2 + p.m3, p.k)  # C -> inf: rigid boom
+    hinf = frf_variable(om, lumped(p).m1, lumped(p).m2, lumped(p).m3, p.k, 1e9)
+    rigid = frf_constant(om, lumped(p).m1, lumped(p).m2 + lumped(p).m3, p.k)  # C -> inf: rigid boom
     np.testing.assert_allclose(hinf, rigid, rtol=1e-6)
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.04])
 @pytest.mark.parametrize("machine", ["constant", "variable"])
 def test_statespace_matches_frf(machine: str, zeta: float) -> None:
-    from dataclasses import replace
-
-    m = replace(SC.machine(machine), beam_damping_ratio=zeta)
+    m = SC.machine(machine).with_beam_damping_ratio(zeta)
     p = m.plant(68.0, 35.0)
     c = None if machine == "constant" else 1.7
     om = cpm_to_rad_s(np.linspace(120, 800, 57))
@@ -98,7 +97,7 @@ def test_statespace_matches_frf(machine: str, zeta: float) -> None:
     np.testing.assert_allclose(h_ss, plant_frf(p, om, c), rtol=1e-9)
 
 
-def _simulate(p: Plant, c: float | None, f_cpm: float, t_end: float, n: int = 40001):
+def _simulate(p: Configuration, c: float | None, f_cpm: float, t_end: float, n: int = 40001):
     om = float(cpm_to_rad_s(f_cpm))
     t = np.linspace(0.0, t_end, n)
     r = p.crank_throw_in
@@ -123,9 +122,8 @@ def test_time_domain_acceleration_is_second_derivative(machine: str, c: float | 
 @pytest.mark.parametrize("machine,c", [("constant", None), ("variable", 1.5)])
 def test_time_domain_steady_state_matches_frequency_domain(machine: str, c: float | None) -> None:
     """Stroke and 0-p acceleration from forced_response agree with 2R|H| and w^2 R |H|."""
-    from dataclasses import replace
 
-    m = replace(SC.machine(machine), beam_damping_ratio=0.3)  # fast decay of the beam mode
+    m = SC.machine(machine).with_beam_damping_ratio(0.3)  # fast decay of the beam mode
     p = m.plant(68.0, 0.0)
     f = 457.0
     period = 60.0 / f
@@ -137,7 +135,7 @@ def test_time_domain_steady_state_matches_frequency_domain(machine: str, c: floa
         float(accel_0p_in_s2(h, om, p.crank_throw_in)), rel=1e-3)
 
 
-def _power_balance(p: Plant, c: float | None, om: float) -> tuple[float, float]:
+def _power_balance(p: Configuration, c: float | None, om: float) -> tuple[float, float]:
     """Average power the crank puts in, and the power the dashpots dissipate (unit crank
     amplitude), both from the state-space outputs."""
     sys = statespace(p, c)
@@ -146,10 +144,10 @@ def _power_balance(p: Plant, c: float | None, om: float) -> tuple[float, float]:
     s = 1j * om
     x_beam, x_housing = y["x_beam"], y["x_housing"]
     x_slide = y.get("x_slide", x_beam)
-    f_crank = -p.m1 * s**2 * x_housing  # force the crank exerts on the slide (= -M1 x1'')
+    f_crank = -lumped(p).m1 * s**2 * x_housing  # force the crank exerts on the slide (= -M1 x1'')
     p_in = 0.5 * float(np.real(f_crank * np.conj(s * 1.0)))
     rel = 0.0 if c is None else c * abs(s * (x_slide - x_beam)) ** 2
-    p_diss = 0.5 * (rel + p.c_beam * abs(s * x_beam) ** 2)
+    p_diss = 0.5 * (rel + lumped(p).c_beam * abs(s * x_beam) ** 2)
     return p_in, p_diss
 
 
@@ -158,9 +156,8 @@ def _power_balance(p: Plant, c: float | None, om: float) -> tuple[float, float]:
        zeta=st.floats(0, 0.2))
 def test_passivity_variable(f: float, c: float, k: float, w: float, zeta: float) -> None:
     """Energy balance: the crank's average power equals the dissipated power and is >= 0."""
-    from dataclasses import replace
 
-    p = replace(SC.variable, beam_damping_ratio=zeta).plant(k, w)
+    p = SC.variable.with_beam_damping_ratio(zeta).plant(k, w)
     p_in, p_diss = _power_balance(p, c, float(cpm_to_rad_s(f)))
     assert p_in >= -1e-9 * (abs(p_in) + 1.0)
     assert p_in == pytest.approx(p_diss, rel=1e-6, abs=1e-9)
@@ -169,11 +166,9 @@ def test_passivity_variable(f: float, c: float, k: float, w: float, zeta: float)
 @settings(max_examples=40, deadline=None)
 @given(f=st.floats(60, 900), k=st.floats(10, 200), w=st.floats(0, 80), zeta=st.floats(0, 0.2))
 def test_passivity_constant(f: float, k: float, w: float, zeta: float) -> None:
-    from dataclasses import replace
-
-    p = replace(SC.constant, beam_damping_ratio=zeta).plant(k, w)
+    p = SC.constant.with_beam_damping_ratio(zeta).plant(k, w)
     om = float(cpm_to_rad_s(f))
-    if zeta == 0 and abs(k - (p.m1 + p.m2) * om**2) < 1e-6 * k:
+    if zeta == 0 and abs(k - (lumped(p).m1 + lumped(p).m2) * om**2) < 1e-6 * k:
         return
     p_in, p_diss = _power_balance(p, None, om)
     assert p_in >= -1e-9 * (abs(p_in) + 1.0)
@@ -186,12 +181,12 @@ def test_passivity_constant(f: float, k: float, w: float, zeta: float) -> None:
 def test_stroke_bounded_by_rigid_limit(f: float, c: float, k: float, w: float,
                                        zeta: float) -> None:
     """No viscous coefficient gives more stroke than the rigid boom (the inverse's bound)."""
-    from dataclasses import replace
 
-    p = replace(SC.variable, beam_damping_ratio=zeta).plant(k, w)
+    p = SC.variable.with_beam_damping_ratio(zeta).plant(k, w)
     om = cpm_to_rad_s(f)
     s = float(stroke_pp_in(plant_frf(p, om, c), p.crank_throw_in))
-    rigid = float(stroke_pp_in(frf_constant(om, p.m1, p.m2 + p.m3, p.k, p.c_beam),
+    lp = lumped(p)
+    rigid = float(stroke_pp_in(frf_constant(om, lp.m1, lp.m2 + lp.m3, p.k, lp.c_beam),
                                p.crank_throw_in))
     assert s <= rigid * (1 + 1e-9)
     bound = float(solve_damping(p, f, 0.0).bound_pp_in)

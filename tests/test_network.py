@@ -28,7 +28,7 @@ from shakerctl.model.network import (
     ValveDashpot,
     validate,
 )
-from tests.closed_forms import frf_constant, frf_variable
+from tests.closed_forms import frf_constant, frf_variable, lumped
 
 M1, M2C, M2V, M3 = 0.268, 0.445, 0.228, 0.272
 CONSTANT = Network((Body("housing", M1), Body("boom", M2C, True)),
@@ -172,23 +172,23 @@ def test_random_chains_match_a_direct_solve(masses: list[float], stiff: list[flo
 
 def test_thesis_plants_derive_their_response_from_the_network() -> None:
     """Every configuration of the thesis's two machines: the response derived from
-    ``Plant.network`` is Kramer (1967) Eq. 3/8 and the steady state of Eq. 14-15."""
-    import dataclasses
+    the machines' networks is Kramer (1967) Eq. 3/8 and the steady state of Eq. 14-15."""
 
     from shakerctl.model.linear import plant_frf
     from shakerctl.model.scenario import load_scenario
 
     sc = load_scenario()
     for zeta in (0.0, 0.03):
-        con = dataclasses.replace(sc.constant, beam_damping_ratio=zeta)
-        var = dataclasses.replace(sc.variable, beam_damping_ratio=zeta)
+        con = sc.constant.with_beam_damping_ratio(zeta)
+        var = sc.variable.with_beam_damping_ratio(zeta)
         for k in sc.constant_grid.spring_lb_in:
             for w in sc.constant_grid.added_weight_lb:
                 p = con.plant(k, w)
                 np.testing.assert_allclose(plant_frf(p, OMEGA), frf_constant(
-                    OMEGA, p.m1, p.m2, p.k, p.c_beam), rtol=1e-12)
+                    OMEGA, lumped(p).m1, lumped(p).m2, p.k, lumped(p).c_beam), rtol=1e-12)
         for w in sc.variable_grid.added_weight_lb:
             p = var.plant(68.0, w)
             c = np.geomspace(0.1, 300.0, 9)[:, None]
+            q = lumped(p)
             np.testing.assert_allclose(plant_frf(p, OMEGA, c), frf_variable(
-                OMEGA, p.m1, p.m2, p.m3, p.k, c, p.c_beam), rtol=1e-11)
+                OMEGA, q.m1, q.m2, q.m3, p.k, c, q.c_beam), rtol=1e-11)

@@ -6,7 +6,6 @@ change without changing its key, and if it is what the integration gives.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import subprocess
 import sys
@@ -102,7 +101,7 @@ def test_a_stored_reference_is_the_live_integration() -> None:
     from shakerctl.solvers.steady import simulate_bruteforce
 
     sc = load_scenario()
-    var = dataclasses.replace(sc.variable, beam_damping_ratio=0.05)
+    var = sc.variable.with_beam_damping_ratio(0.05)
     args = (var.plant(68.0, 0.0), 325.0, 1.0, CoulombFriction(40.0), sc.measurement)
     stored = references.bruteforce_steady_state("steady-coulomb-40", *args, cycles=4)
     live = simulate_bruteforce(*args, cycles=4)

@@ -694,10 +694,8 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> Non
 
     scen = default_scenario_path().parent / "examples" / "hitch_mount.toml"
     out = tmp_path / "hitch.html"
-    sections = [a for sid in ("models", "sweeps", "thesis", "measured")
-                for a in ("--section", sid)]
     res = CliRunner().invoke(app, ["report", "--scenario", str(scen), "--out", str(out),
-                                   "--quiet", "--strict", *sections])
+                                   "--quiet"])
     assert res.exit_code == 0, res.output
     html = out.read_text(encoding="utf-8")
     assert html.count("left out.  This section is built on the thesis") == 7

@@ -226,7 +226,7 @@ def test_compiled_kernel_equals_reference_steps(monkeypatch: pytest.MonkeyPatch)
     sc = load_scenario()
     prob = make_problem(load_measured(MEASURED)["constant"], sc.measurement)
     sel = np.flatnonzero(prob.spring == 52.0)
-    mach = dataclasses.replace(sc.constant, beam_damping_ratio=0.02)
+    mach = sc.constant.with_beam_damping_ratio(0.02)
     plants = [mach.plant(float(prob.spring[i]), float(prob.weight[i])) for i in sel]
     eff = Clearance(0.0237, 2.65e4)
     fast = steady_states(plants, prob.freq[sel], None, eff, sc.measurement)

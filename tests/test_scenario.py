@@ -11,20 +11,23 @@ from typer.testing import CliRunner
 from shakerctl.cli.app import app
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import default_scenario_path, load_scenario
+from tests.closed_forms import lumped
 
 DEFAULT = default_scenario_path()
 
 
 def test_default_scenario_loads() -> None:
     sc = load_scenario()
-    assert sc.constant.housing_mass_lb_s2_in == 0.268
+    masses = {m: {b.name: b.mass_lb_s2_in for b in sc.machine(m).network.bodies}
+              for m in ("constant", "variable")}
+    assert masses == {"constant": {"housing": 0.268, "boom": 0.445},
+                      "variable": {"housing": 0.268, "slide": 0.228, "rod": 0.272}}
     assert sc.constant.crank_throw_in == 2.0
-    assert sc.variable.rod_mass_lb_s2_in == 0.272
     assert sc.variable_grid.spring_lb_in == (68.0,)
     assert sc.constant_grid.spring_lb_in == (38.0, 52.0, 68.0)
     assert sc.constant_grid.added_weight_lb == (0.0, 35.0)
     # 35 lb adds 35/g: the variable machine's printed M3 with 35 lb is 0.363
-    assert sc.variable.plant(68.0, 35.0).m3 == pytest.approx(0.363, abs=5e-4)
+    assert lumped(sc.variable.plant(68.0, 35.0)).m3 == pytest.approx(0.363, abs=5e-4)
     for key in ("measured", "damping", "theory_constant", "theory_variable"):
         assert sc.data[key].is_file()
 

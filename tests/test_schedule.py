@@ -27,7 +27,7 @@ from shakerctl.model.assembly import body_polynomials
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in
-from tests.closed_forms import frf_variable
+from tests.closed_forms import frf_variable, lumped
 
 SC = load_scenario()
 VALVE = SC.variable.valve
@@ -42,9 +42,8 @@ def _plant(weight: float = 0.0):  # noqa: ANN202
 
 
 def _config(weight: float = 0.0, zeta: float | None = None):  # noqa: ANN202
-    from dataclasses import replace
 
-    mach = SC.variable if zeta is None else replace(SC.variable, beam_damping_ratio=zeta)
+    mach = SC.variable if zeta is None else SC.variable.with_beam_damping_ratio(zeta)
     return configuration(mach, 68.0, weight)
 
 
@@ -54,8 +53,9 @@ def _env(weight: float, omega: float) -> LpvEnvelope:
 
 def _closed_form_pp(omega: float, c: np.ndarray, weight: float = 0.0) -> np.ndarray:
     p = _plant(weight)
-    return 2.0 * p.crank_throw_in * np.abs(frf_variable(omega, p.m1, p.m2, p.m3, p.k, c,
-                                                        p.c_beam))
+    lp = lumped(p)
+    return 2.0 * p.crank_throw_in * np.abs(frf_variable(omega, lp.m1, lp.m2, lp.m3, p.k, c,
+                                                        lp.c_beam))
 
 
 def _reachable(freq: float, weight: float) -> tuple[float, float]:
@@ -87,9 +87,10 @@ def test_network_realisation_matches_closed_form(weight: float) -> None:
     om = float(cpm_to_rad_s(457.0))
     env = _env(weight, om)
     c = damping_lb_s_in(np.array([0.0, 30.0, 55.0, 62.0, 69.0]), VALVE)
-    assert plant.m3 is not None
+    assert lumped(plant).m3 is not None
     np.testing.assert_allclose(env.steady_pp_in(c), _closed_form_pp(om, c, weight), rtol=1e-10)
-    mt, m3, k, cb = plant.m1 + plant.m2, plant.m3, plant.k, plant.c_beam
+    lplant = lumped(plant)
+    mt, m3, k, cb = lplant.m1 + lplant.m2, lplant.m3, plant.k, lplant.c_beam
     for cc in c:
         ev = np.sort_complex(np.linalg.eigvals(env.matrices(np.asarray(cc))[0]))
         # (Mt s + C)(M3 s^2 + (C + c_b) s + K) - C^2 s
@@ -133,7 +134,7 @@ def test_realisation_is_affine_in_damping_and_holds_steady_state() -> None:
     theta = np.full(t.size, 58.0)
     sim = simulate_linear(real, VALVE, om, t, theta)
     c = damping_lb_s_in(58.0, VALVE)
-    assert plant.m3 is not None
+    assert lumped(plant).m3 is not None
     np.testing.assert_allclose(sim.pp_in, _closed_form_pp(om, c), rtol=2e-3)
 
 
@@ -422,9 +423,8 @@ def test_fitted_per_angle_coefficients_give_the_valve_law() -> None:
 # --- planning on the extended model: fluid compliance (Maxwell element) -----------------------
 
 def _zeta_plant(weight: float = 0.0, zeta: float = 0.02):  # noqa: ANN202
-    from dataclasses import replace
 
-    return replace(SC.variable, beam_damping_ratio=zeta).plant(68.0, weight)
+    return SC.variable.with_beam_damping_ratio(zeta).plant(68.0, weight)
 
 
 def _maxwell_env(weight: float, omega: float, k_h: float, zeta: float = 0.02) -> LpvEnvelope:
@@ -482,7 +482,6 @@ def test_maxwell_envelope_stiff_spring_is_the_three_state_model(k_h: float) -> N
 
 
 def test_revolution_stroke_jacobian_matches_finite_differences() -> None:
-
     om = float(cpm_to_rad_s(408.0))
     env = _maxwell_env(35.0, om, 800.0)
     h = np.pi / om

@@ -9,7 +9,6 @@ the schedule on the example scenarios (a housing on a hitch, the cylinder at the
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import control
@@ -35,7 +34,7 @@ from shakerctl.model.assembly import Assembly, body_polynomials
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in
-from tests.closed_forms import frf_variable
+from tests.closed_forms import frf_variable, lumped
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "scenarios" / "examples"
@@ -81,7 +80,8 @@ def test_realisation_frf_is_the_closed_form(weight: float) -> None:
     p = SC.variable.plant(68.0, weight)
     for cpm in (200.0, 325.0, 408.0, 457.0, 535.0, 900.0):
         om = float(cpm_to_rad_s(cpm))
-        want = frf_variable(om, p.m1, p.m2, p.m3, p.k, C_GRID, p.c_beam)
+        lp = lumped(p)
+        want = frf_variable(om, lp.m1, lp.m2, lp.m3, p.k, C_GRID, lp.c_beam)
         np.testing.assert_allclose(_steady_beam(real, om, C_GRID), want, rtol=1e-10)
 
 
@@ -188,8 +188,9 @@ def test_maxwell_realisation_is_the_closed_form_with_the_impedance(k_h: float,
     p = SC.variable.plant(68.0, weight)
     s = 1j * np.asarray([30.0, 42.7, 56.0])[:, None]  # rad/s
     z = C_GRID * k_h / (k_h + s * C_GRID)
-    mt = p.m1 + p.m2
-    want = p.m1 * z * s**2 / ((mt * s + z) * (p.m3 * s**2 + (z + p.c_beam) * s + p.k)
+    mt = lumped(p).m1 + lumped(p).m2
+    lp = lumped(p)
+    want = lp.m1 * z * s**2 / ((mt * s + z) * (lp.m3 * s**2 + (z + lp.c_beam) * s + p.k)
                               - z**2 * s)
     for row, om in enumerate(np.imag(s[:, 0])):
         np.testing.assert_allclose(_steady_beam(real, float(om), C_GRID), want[row],
@@ -282,15 +283,32 @@ def test_cli_machine_without_valve_exit_2() -> None:
     assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1
 
 
-def test_extended_model_needs_a_thesis_machine() -> None:
-    with pytest.raises(InputError, match="machine 'hitch' is a network"):
-        schedule((0.3, 1.0, 4.0), scenario=HITCH, model="extended", effect=None)
+def test_extended_model_on_a_network_machine() -> None:
+    """The extended equations of motion take any network: on the hitch machine without an
+    effect they play a valve program as the network's realisation does, once the extended
+    run's start from rest has settled (the hitch's slowest mode takes 9.8 s to decay by 1e-3,
+    longer than the 6 s pre-roll, so the first revolutions differ by up to 0.03 in)."""
+    from shakerctl.analyses.schedule.extended import simulate_extended
+
+    mach = HITCH.machine("hitch")
+    real = lpv_realisation(*configuration(mach, 68.0, 0.0))
+    om = float(cpm_to_rad_s(408.0))
+    t = np.arange(0, 200) * (np.pi / om)
+    theta = np.linspace(45.0, 62.0, t.size)
+    lin = simulate_linear(real, mach.valve, om, t, theta)
+    ext = simulate_extended(mach.plant(68.0, 0.0), mach.valve, om, t, theta, None)
+    gap = np.abs(ext.pp_in - lin.pp_in)
+    quarter = gap.size // 4
+    assert gap[-quarter:].max() < 1e-4 < gap[:quarter].max()  # a start that decays away
+    assert gap[-quarter:].max() < 0.01 * gap[:quarter].max()
+    assert schedule((0.3, 1.0, 4.0), scenario=HITCH, model="extended",
+                    effect=None).summary()["model"] == "extended"
 
 
 def test_extended_baseline_through_the_network_matches() -> None:
     """The extended baseline (the thesis's equations of motion) plays the plan as the
     network's realisation does, with a changed beam damping too."""
-    mach = replace(SC.variable, beam_damping_ratio=0.03)
+    mach = SC.variable.with_beam_damping_ratio(0.03)
     net, asm = configuration(mach, 68.0, 0.0)
     real = lpv_realisation(net, asm)
     from shakerctl.analyses.schedule.extended import simulate_extended

@@ -38,8 +38,8 @@ from tests import references
 SC = load_scenario()
 MEAS = SC.measurement
 ZETA = 0.05  # "a few percent" of structural damping (shorter brute-force transients)
-CON = dataclasses.replace(SC.constant, beam_damping_ratio=ZETA)
-VAR = dataclasses.replace(SC.variable, beam_damping_ratio=ZETA)
+CON = SC.constant.with_beam_damping_ratio(ZETA)
+VAR = SC.variable.with_beam_damping_ratio(ZETA)
 TOL = 5e-3
 TOL_CHAOTIC = 1.5e-2
 

@@ -53,7 +53,8 @@ from numpy.typing import NDArray
 from shakerctl.analyses.measured import csv_rows
 from shakerctl.errors import InputError
 from shakerctl.io import read_user_text
-from shakerctl.model.params import ValveParams, VariableMachine
+from shakerctl.model.machine import NetworkMachine
+from shakerctl.model.params import ValveParams
 from shakerctl.model.ranges import RANGES
 from shakerctl.model.valve import FIT_NAMES, LawFit, damping_lb_s_in, fit_law
 
@@ -184,13 +185,13 @@ def load_measurements(path: str | Path, *, max_deg: float = 90.0) -> ValveMeasur
 @dataclass(frozen=True)
 class ValvedMachine:
     """The machine whose valve is calibrated: its name, its valve law, where that law lives in
-    a scenario file (``variable.valve`` or ``machines.NAME.valve``), and the thesis parameter
-    form when it has one (the stroke mode's inverse needs it)."""
+    a scenario file (``variable.valve`` or ``machines.NAME.valve``), and the machine (the
+    stroke mode's inverse runs through its network)."""
 
     name: str
     valve: ValveParams
     section: str
-    thesis: VariableMachine | None = None
+    machine: NetworkMachine | None = None
 
 
 def valved_machine(scenario: Scenario, name: str | None = None) -> ValvedMachine:
@@ -215,9 +216,9 @@ def valved_machine(scenario: Scenario, name: str | None = None) -> ValvedMachine
     if not m.has_valve or m.valve is None:
         raise InputError(f"the machine {name!r} has no valve (machines with one: "
                          f"{', '.join(valved) or 'none'})", path=str(scenario.source))
-    if isinstance(m, VariableMachine):
-        return ValvedMachine(name, m.valve, "variable.valve", m)
-    return ValvedMachine(name, m.valve, f"machines.{name}.valve")
+    # where the law sits in the file: the thesis's [variable] table or the machine's network
+    section = f"{name}.valve" if name in scenario.thesis else f"machines.{name}.valve"
+    return ValvedMachine(name, m.valve, section, m)
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,7 +233,7 @@ class StrokeDamping:
     message: tuple[str, ...]
 
 
-def damping_from_strokes(machine: VariableMachine, meas: ValveMeasurements) -> StrokeDamping:
+def damping_from_strokes(machine: NetworkMachine, meas: ValveMeasurements) -> StrokeDamping:
     """Invert each stroke through the machine's linear model (Kramer (1967), Eq. 10).
 
     Rows are grouped by their beam spring and added weight (one plant each) and solved with
@@ -362,17 +363,17 @@ def calibrate_valve(meas: ValveMeasurements, machine: ValvedMachine, *,
     Raises
     ------
     InputError
-        Stroke mode for a machine without the thesis's parameter form, or fewer usable points
-        than free parameters.
+        Stroke mode without the machine's network, or fewer usable points than free
+        parameters.
     """
     start = machine.valve
     n = len(meas)
     if meas.mode == "stroke":
-        if machine.thesis is None:
-            raise InputError(f"strokes can be turned into damping for the [variable] machine "
-                             f"only (the closed-form inverse); for {machine.name!r} give "
-                             "valve_deg,damping_lb_s_in", path=meas.path)
-        sd = damping_from_strokes(machine.thesis, meas)
+        if machine.machine is None:
+            raise InputError(f"strokes are turned into damping through the machine's network; "
+                             f"for {machine.name!r} give valve_deg,damping_lb_s_in",
+                             path=meas.path)
+        sd = damping_from_strokes(machine.machine, meas)
         c = pick_roots(meas.valve_deg, sd, start)
         ok = np.isin(sd.status, ("ok", "two_roots"))
     else:
@@ -389,11 +390,11 @@ def calibrate_valve(meas: ValveMeasurements, machine: ValvedMachine, *,
         raise InputError(exc.message, path=meas.path) from None
     model = damping_lb_s_in(meas.valve_deg, fit.valve)
     stroke_model = np.full(n, np.nan)
-    if sd is not None and machine.thesis is not None:
+    if sd is not None and machine.machine is not None:
         from shakerctl.analyses.inverse import stroke_vs_damping
 
         for i in range(n):  # the fitted law's stroke at every row
-            plant = machine.thesis.plant(meas.spring_lb_in[i], meas.added_weight_lb[i])
+            plant = machine.machine.plant(meas.spring_lb_in[i], meas.added_weight_lb[i])
             stroke_model[i] = float(stroke_vs_damping(plant, meas.freq_cpm[i], model[i]))
     points = []
     for i in range(n):

@@ -27,7 +27,6 @@ amplitude ``V`` of the linear steady state at that point.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,10 +34,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.analyses.sweep import SweepResult, run_sweep
-from shakerctl.errors import InputError
 from shakerctl.model.fitted_toml import FittedModel
-from shakerctl.model.machine import AnyMachine
-from shakerctl.model.params import ConstantMachine, Plant, VariableMachine
+from shakerctl.model.machine import Configuration, NetworkMachine
 from shakerctl.model.scenario import MeasurementModel
 
 Arr = NDArray[np.float64]
@@ -161,32 +158,23 @@ def jumps(stroke: Arr, ratio: float = JUMP_RATIO) -> NDArray[np.bool_]:
     return out
 
 
-def run_extended_sweep(machine: AnyMachine, fitted: FittedModel,
+def run_extended_sweep(machine: NetworkMachine, fitted: FittedModel,
                        measurement: MeasurementModel, freq_cpm: ArrayLike,
                        spring_lb_in: ArrayLike, added_weight_lb: ArrayLike = (0.0,), *,
                        damping_lb_s_in: ArrayLike | None = None,
                        valve_deg: ArrayLike | None = None) -> ExtendedSweepResult:
     """Sweep ``machine`` with its fitted model ``fitted`` (arguments as
-    :func:`~shakerctl.analyses.sweep.run_sweep`).
-
-    Raises
-    ------
-    InputError
-        The machine is not one of the thesis's two (the extended equations take those).
+    :func:`~shakerctl.analyses.sweep.run_sweep`), at the fit's beam damping.
     """
     import time
 
     from shakerctl.solvers.steady import steady_states
 
-    if not isinstance(machine, ConstantMachine | VariableMachine):
-        raise InputError(f"the extended model's equations take the thesis's machines; "
-                         f"{machine.name!r} is a network")
-    mach: ConstantMachine | VariableMachine = dataclasses.replace(
-        machine, beam_damping_ratio=fitted.beam_damping_ratio)
+    mach = machine.with_beam_damping_ratio(fitted.beam_damping_ratio)
     lin = run_sweep(mach, freq_cpm, spring_lb_in, added_weight_lb,
                     damping_lb_s_in=damping_lb_s_in, valve_deg=valve_deg)
     nk, nw, nd, nf = lin.shape
-    plants: list[Plant] = [mach.plant(float(k), float(w)) for k in lin.spring_lb_in
+    plants: list[Configuration] = [mach.plant(float(k), float(w)) for k in lin.spring_lb_in
               for w in lin.added_weight_lb]
     per_point = [p for p in plants for _ in range(nd * nf)]
     freq = np.tile(lin.freq_cpm, nk * nw * nd)
@@ -228,7 +216,7 @@ def _solve_chunk(job: tuple[Any, ...]) -> dict[str, NDArray[Any]]:
             "method": np.asarray(r.method, dtype=object)}
 
 
-def _solve_parallel(plants: list[Plant], freq: NDArray[np.float64],
+def _solve_parallel(plants: list[Configuration], freq: NDArray[np.float64],
                     damp: NDArray[np.float64] | None, effect: Any,
                     measurement: MeasurementModel) -> dict[str, NDArray[Any]]:
     """The grid's steady states over the local worker processes

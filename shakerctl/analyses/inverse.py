@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.errors import InputError
 from shakerctl.model.linear import Config, beam_response, stroke_pp_in
-from shakerctl.model.machine import AnyConfiguration
+from shakerctl.model.machine import Configuration
 from shakerctl.model.polynomials import Polynomials, column_parts
 from shakerctl.model.units import cpm_to_rad_s
 
@@ -100,7 +100,7 @@ class InverseResult:
         One of ``ok``, ``two_roots``, ``above_bound``, ``zero``, ``independent_of_damping``.
     """
 
-    plant: AnyConfiguration
+    plant: Configuration
     freq_cpm: NDArray[np.float64]
     stroke_target_pp_in: NDArray[np.float64]
     damping_lb_s_in: NDArray[np.float64]
@@ -221,15 +221,15 @@ def _top(coeffs: NDArray[np.float64]) -> tuple[int, float]:
     return (int(nz[-1]), float(coeffs[nz[-1]])) if nz.size else (-1, 0.0)
 
 
-def solve_damping(plant: AnyConfiguration, freq_cpm: ArrayLike,
+def solve_damping(plant: Configuration, freq_cpm: ArrayLike,
                   stroke_pp_in: ArrayLike) -> InverseResult:
     """Damping coefficient(s) C that reproduce ``stroke_pp_in`` at ``freq_cpm`` (broadcast).
 
     Parameters
     ----------
     plant
-        A configuration of a machine with a valve dashpot (``VariableMachine.plant(spring,
-        added_weight)`` or a network machine's ``plant``).
+        A configuration of a machine with a valve dashpot (``machine.plant(spring,
+        added_weight)``).
     freq_cpm, stroke_pp_in
         Test frequencies and measured peak-to-peak strokes; broadcast together.
 
@@ -322,7 +322,7 @@ def solve_damping(plant: AnyConfiguration, freq_cpm: ArrayLike,
     )
 
 
-def damping_band(plant: AnyConfiguration, freq_cpm: ArrayLike, stroke_pp_in: ArrayLike,
+def damping_band(plant: Configuration, freq_cpm: ArrayLike, stroke_pp_in: ArrayLike,
                  half_width_in: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Coefficients reproducing ``stroke +/- half_width_in`` (a reading's precision).
 

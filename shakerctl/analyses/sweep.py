@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.errors import InputError
 from shakerctl.io import write_atomic
-from shakerctl.model.machine import AnyMachine
+from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.polynomials import Polynomials, on_pole, parts_into
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in as valve_damping
@@ -263,7 +263,7 @@ def _block(resp: Polynomials, w_row: Arr, cc: Arr, scratch: list[Arr], stroke: A
     mag *= 2.0 * r
 
 
-def run_sweep(machine: AnyMachine, freq_cpm: ArrayLike,
+def run_sweep(machine: NetworkMachine, freq_cpm: ArrayLike,
               spring_lb_in: ArrayLike, added_weight_lb: ArrayLike = (0.0,), *,
               damping_lb_s_in: ArrayLike | None = None,
               valve_deg: ArrayLike | None = None) -> SweepResult:

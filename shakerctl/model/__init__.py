@@ -13,8 +13,11 @@ _EXPORTS = {
     "accel_0p_in_s2": "linear", "beam_acceleration": "linear",
     "plant_frf": "linear", "statespace": "linear",
     "stroke_pp_in": "linear",
-    "ConstantMachine": "params", "Plant": "params", "ValveParams": "params",
-    "VariableMachine": "params",
+    "Configuration": "machine", "NetworkMachine": "machine", "Grid": "machine",
+    "ValveParams": "params",
+    "Body": "network", "CrankLink": "network", "Dashpot": "network", "Network": "network",
+    "Spring": "network", "StructuralDamping": "network", "ValveDashpot": "network",
+    "constant_stroke_machine": "kramer", "variable_stroke_machine": "kramer",
     "Scenario": "scenario", "load_scenario": "scenario",
     "damping_lb_s_in": "valve",
 }

@@ -36,12 +36,12 @@ from shakerctl.model.network import (
     StructuralDamping,
     ValveDashpot,
 )
+from shakerctl.model.params import G_IN_S2
 from shakerctl.model.polynomials import Poly, Polynomials, entry, padd, pdet
 
 __all__ = ["Assembly", "Realisation", "assemble", "body_polynomials", "incidence", "realise",
            "state_matrices", "state_space"]
 
-G_IN_S2 = 386.088  #: standard gravity, in/s^2 (an added weight in lb -> mass in lb-s^2/in)
 Arr = NDArray[np.float64]
 
 

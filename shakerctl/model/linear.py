@@ -15,10 +15,10 @@ here comes from the configuration's assembly ``M q'' + C q' + K q = F0 u + F1 u'
 * :func:`beam_response`, :func:`plant_frf`: the beam's frequency response as polynomials in
   ``s`` and the valve's coefficient.
 
-A configuration is a :class:`~shakerctl.model.params.Plant` (the thesis's machines), a
-:class:`~shakerctl.model.machine.Configuration` (a network machine) or an
-:class:`~shakerctl.model.assembly.Assembly`.  For the thesis's networks these are Kramer (1967)
-Eq. 6 and 14-15, whose closed forms are test references (``tests/closed_forms.py``).
+A configuration is a :class:`~shakerctl.model.machine.Configuration` (a machine's network
+with a beam spring and an added weight) or an :class:`~shakerctl.model.assembly.Assembly`.
+For the thesis's networks these are Kramer (1967) Eq. 6 and 14-15, whose closed forms are
+test references (``tests/closed_forms.py``).
 
 References
 ----------
@@ -33,10 +33,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.model.assembly import Assembly, body_polynomials, realise, state_space
-from shakerctl.model.machine import AnyConfiguration
+from shakerctl.model.machine import Configuration
 from shakerctl.model.polynomials import Polynomials
 
-Config = AnyConfiguration | Assembly
+Config = Configuration | Assembly
 
 
 def _assembly(config: Config) -> Assembly:

@@ -1,19 +1,19 @@
-"""A machine described by its network (a scenario's ``[machines.NAME]``).
+"""A machine of a scenario: its network, its valve law, its test configurations.
 
-The thesis's two machines have parameter forms of their own
-(:class:`~shakerctl.model.params.ConstantMachine`, :class:`~shakerctl.model.params.VariableMachine`,
-whose :attr:`~shakerctl.model.params.Plant.network` gives their networks); any other layout --
-a housing on a compliant hitch, the cylinder between housing and slide -- is a
-:class:`NetworkMachine`: its network, and its valve law where it has a valve dashpot.
+Every machine is a lumped network (:mod:`.network`): the thesis's two machines, which the
+scenario loader builds from their ``[constant]`` and ``[variable]`` tables
+(:mod:`.kramer`), as much as a user's ``[machines.NAME]`` -- a housing on a compliant hitch,
+the cylinder between housing and slide.  A :class:`Configuration` is one test point's
+network with its beam spring and added weight, from which every model is derived.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from shakerctl.model.assembly import Assembly, assemble, body_polynomials
-from shakerctl.model.network import Network
-from shakerctl.model.params import ConstantMachine, Plant, ValveParams, VariableMachine
+from shakerctl.model.network import Network, Spring, StructuralDamping
+from shakerctl.model.params import ValveParams
 from shakerctl.model.polynomials import Polynomials
 
 
@@ -30,12 +30,24 @@ class Grid:
 
 @dataclass(frozen=True)
 class Configuration:
-    """One test configuration of a :class:`NetworkMachine`: its network with a beam spring and
-    an added weight (the counterpart of :class:`~shakerctl.model.params.Plant`)."""
+    """One test configuration of a machine: its network with a beam spring and an added
+    weight (clamped to the body marked ``carries_added_weight``).
 
-    machine: str  #: the machine's name in its scenario
+    Parameters
+    ----------
+    machine
+        the machine's name in its scenario.
+    network
+        its bodies and elements.
+    k
+        the beam spring ``K``, lb/in.
+    added_weight_lb
+        the steel blocks of the configuration, lb.
+    """
+
+    machine: str
     network: Network
-    k: float  #: the beam spring, lb/in
+    k: float
     added_weight_lb: float = 0.0
 
     @property
@@ -47,9 +59,45 @@ class Configuration:
         return assemble(self.network, self.k, self.added_weight_lb)
 
     def response(self) -> Polynomials:
-        """The beam's displacement per unit crank displacement (polynomials in ``s`` and the
-        valve's coefficient)."""
+        """The beam's displacement per unit crank displacement: polynomials in ``s`` and the
+        valve's coefficient (:func:`shakerctl.model.assembly.body_polynomials`)."""
         return body_polynomials(self.assembly(), self.network.beam)
+
+    def with_network(self, network: Network) -> Configuration:
+        """The same test point on another network (an effect's elements, another mass)."""
+        return replace(self, network=network)
+
+
+def beam_damping_element(network: Network) -> StructuralDamping | None:
+    """The structural damping parallel to the configuration's beam spring, None without one."""
+    spring = next((e for e in network.elements
+                   if isinstance(e, Spring) and e.stiffness_lb_in is None), None)
+    if spring is None:
+        return None
+    return next((e for e in network.elements if isinstance(e, StructuralDamping)
+                 and {e.a, e.b} == {spring.a, spring.b}), None)
+
+
+def with_beam_damping_ratio(network: Network, ratio: float) -> Network:
+    """``network`` with the structural damping of its beam spring at ``ratio`` of critical
+    (added parallel to the spring where the network has none).
+
+    Raises
+    ------
+    ValueError
+        The network has no configuration spring (``stiffness_lb_in`` unset) to damp.
+    """
+    old = beam_damping_element(network)
+    if old is not None:
+        new = replace(old, damping_ratio=float(ratio))
+        return replace(network, elements=tuple(new if e is old else e
+                                               for e in network.elements))
+    spring = next((e for e in network.elements
+                   if isinstance(e, Spring) and e.stiffness_lb_in is None), None)
+    if spring is None:
+        raise ValueError("the network has no beam spring (a spring without stiffness_lb_in)")
+    return replace(network, elements=(*network.elements, StructuralDamping(
+        "beam damping", spring.a, spring.b, float(ratio))))
 
 
 @dataclass(frozen=True)
@@ -81,6 +129,30 @@ class NetworkMachine:
     def crank_throw_in(self) -> float:
         return self.network.crank_throw_in
 
+    @property
+    def valve_law(self) -> ValveParams:
+        """The valve law of the machine's valve dashpot.
+
+        Raises
+        ------
+        ValueError
+            The machine has no valve dashpot.
+        """
+        if self.valve is None:
+            raise ValueError(f"machine {self.name!r} has no valve dashpot")
+        return self.valve
+
+    @property
+    def beam_damping_ratio(self) -> float:
+        """The damping ratio of the beam's structural damping (0 without one)."""
+        el = beam_damping_element(self.network)
+        return 0.0 if el is None else float(el.damping_ratio)
+
+    def with_beam_damping_ratio(self, ratio: float) -> NetworkMachine:
+        """The machine with its beam's structural damping at ``ratio`` of critical
+        (:func:`with_beam_damping_ratio`)."""
+        return replace(self, network=with_beam_damping_ratio(self.network, ratio))
+
     def plant(self, spring_lb_in: float, added_weight_lb: float = 0.0) -> Configuration:
         """One test configuration (the beam spring and the added weight)."""
         return Configuration(self.name, self.network, float(spring_lb_in),
@@ -90,9 +162,3 @@ class NetworkMachine:
         """The beam's displacement per unit crank displacement of a configuration: polynomials
         in ``s`` and the valve's damping coefficient."""
         return self.plant(spring_lb_in, added_weight_lb).response()
-
-
-#: every kind of machine a scenario can hold
-AnyMachine = ConstantMachine | VariableMachine | NetworkMachine
-#: one configuration of any machine
-AnyConfiguration = Plant | Configuration

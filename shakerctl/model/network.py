@@ -48,11 +48,14 @@ class Body:
         its mass, lb-s^2/in (weight / 386.088 in/s^2).
     carries_added_weight
         the steel blocks of a test configuration are clamped to this body (the beam's).
+    label
+        what the body is, for tables and reports (``M1, crankshaft housing``).
     """
 
     name: str
     mass_lb_s2_in: float
     carries_added_weight: bool = False
+    label: str = ""
 
 
 @dataclass(frozen=True)

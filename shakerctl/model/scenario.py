@@ -1,8 +1,9 @@
 """Scenario files (TOML): the machines, their test grids, the measurement model, the data files.
 
-A file describes the thesis's machines in their parameter form (``[constant]``,
-``[variable]``), other machines as networks of bodies and elements (``[machines.NAME]``,
-:mod:`.network_toml`), or both.
+A file describes the thesis's machines by their parameters (``[constant]``, ``[variable]``,
+built into their networks by :mod:`.kramer`), other machines as networks of bodies and
+elements (``[machines.NAME]``, :mod:`.network_toml`), or both: every machine is a
+:class:`~shakerctl.model.machine.NetworkMachine`.
 
 The embedded default is ``scenarios/kramer1967.toml``; ``docs/scenario-format.md`` describes
 the format.  A user's file is validated: a missing or unknown key, a wrong type, or a value
@@ -22,9 +23,10 @@ from pathlib import Path
 from shakerctl.errors import InputError, InputWarning
 from shakerctl.io import read_user_text
 from shakerctl.model.fitted_toml import FittedModel, load_fitted
+from shakerctl.model.kramer import constant_stroke_machine, variable_stroke_machine
 from shakerctl.model.machine import Grid, NetworkMachine
 from shakerctl.model.network_toml import load_networks
-from shakerctl.model.params import ConstantMachine, ValveParams, VariableMachine
+from shakerctl.model.params import ValveParams
 from shakerctl.model.ranges import VALVE_SCHEMA, Schema, check, check_valve, line_of
 
 DEFAULT_NAME = "kramer1967.toml"
@@ -103,22 +105,21 @@ class MeasurementModel:
 class Scenario:
     """A scenario file: its machines with their test grids, the measurement model, the data.
 
-    ``constant`` and ``variable`` are the thesis's two machines in their parameter form
-    (``[constant]``, ``[variable]``); ``networks`` the machines given as networks
-    (``[machines.NAME]``).  A file holds either or both.  ``fitted_models`` are the models
-    ``shakerctl diagnose --save`` wrote (``[fitted.MACHINE]``, :mod:`.fitted_toml`);
-    ``text`` is the file's text.
+    ``machines`` are every machine of the file by name with its test grid in ``grids``:
+    ``thesis`` names those the thesis's tables gave (``[constant]``, ``[variable]``, whose
+    readings the thesis's tables hold), ``networks`` those given as networks
+    (``[machines.NAME]``).  ``fitted_models`` are the models ``shakerctl diagnose --save``
+    wrote (``[fitted.MACHINE]``, :mod:`.fitted_toml`); ``text`` is the file's text.
     """
 
     name: str
     notes: str
-    thesis: dict[str, ConstantMachine | VariableMachine]
-    thesis_grids: dict[str, Grid]
+    machines: dict[str, NetworkMachine]
+    grids: dict[str, Grid]
     measurement: MeasurementModel
     data: dict[str, Path]
     source: Path
-    networks: dict[str, NetworkMachine] = field(default_factory=dict)
-    network_grids: dict[str, Grid] = field(default_factory=dict)
+    thesis: tuple[str, ...] = ()
     #: one accelerometer chain records every machine of a measured file (``[diagnose]
     #: accelerometer_chain = "shared"``, the default; ``"per_machine"`` otherwise)
     shared_accelerometer: bool = True
@@ -130,16 +131,19 @@ class Scenario:
         return self.fitted_models.get(machine)
 
     @property
-    def constant(self) -> ConstantMachine:
-        m = self.thesis_machine("constant")
-        assert isinstance(m, ConstantMachine)
-        return m
+    def constant(self) -> NetworkMachine:
+        """The machine called ``constant`` (the thesis's constant-stroke machine)."""
+        return self.machine("constant")
 
     @property
-    def variable(self) -> VariableMachine:
-        m = self.thesis_machine("variable")
-        assert isinstance(m, VariableMachine)
-        return m
+    def variable(self) -> NetworkMachine:
+        """The machine called ``variable`` (the thesis's variable-stroke machine)."""
+        return self.machine("variable")
+
+    @property
+    def networks(self) -> dict[str, NetworkMachine]:
+        """The machines given as networks (``[machines.NAME]``)."""
+        return {n: m for n, m in self.machines.items() if n not in self.thesis}
 
     @property
     def constant_grid(self) -> Grid:
@@ -151,27 +155,26 @@ class Scenario:
 
     @property
     def machine_names(self) -> tuple[str, ...]:
-        return tuple(self.thesis) + tuple(self.networks)
+        return tuple(self.machines)
 
-    def thesis_machine(self, name: str) -> ConstantMachine | VariableMachine:
-        if name not in self.thesis:
-            raise InputError(f"the scenario has no [{name}] machine (it has: "
+    def machine(self, name: str) -> NetworkMachine:
+        """The machine called ``name``.
+
+        Raises
+        ------
+        InputError
+            The scenario has no machine of that name (the message lists its machines).
+        """
+        if name not in self.machines:
+            raise InputError(f"the scenario has no machine {name!r} (it has: "
                              f"{', '.join(self.machine_names)})", path=str(self.source),
                              key=name)
-        return self.thesis[name]
-
-    def machine(self, name: str) -> ConstantMachine | VariableMachine | NetworkMachine:
-        """The machine called ``name`` (``constant``, ``variable`` or a network's name)."""
-        if name in self.networks:
-            return self.networks[name]
-        return self.thesis_machine(name)
+        return self.machines[name]
 
     def grid(self, name: str) -> Grid:
         """The test grid of the machine called ``name``."""
-        if name in self.network_grids:
-            return self.network_grids[name]
-        self.thesis_machine(name)
-        return self.thesis_grids[name]
+        self.machine(name)
+        return self.grids[name]
 
 
 def default_scenario_path() -> Path:
@@ -225,11 +228,11 @@ def _load_scenario(path: str | Path | None) -> Scenario:
     t = check(top, _TOP, p, "", text)
     m = check(raw["measurement"], _MEASUREMENT, p, "measurement.", text)
     d = check(raw.get("data", {}), _DATA, p, "data.", text)
-    thesis: dict[str, ConstantMachine | VariableMachine] = {}
+    thesis: dict[str, NetworkMachine] = {}
     grids: dict[str, Grid] = {}
     if "constant" in raw:
         c = check(raw["constant"], _CONSTANT, p, "constant.", text)
-        thesis["constant"] = ConstantMachine(
+        thesis["constant"] = constant_stroke_machine(
             housing_mass_lb_s2_in=c["housing_mass_lb_s2_in"],
             boom_mass_lb_s2_in=c["boom_mass_lb_s2_in"],
             crank_throw_in=c["crank_throw_in"],
@@ -244,7 +247,7 @@ def _load_scenario(path: str | Path | None) -> Scenario:
         v = check(variable_raw, _VARIABLE, p, "variable.", text)
         vv = check(valve_raw, VALVE_SCHEMA, p, "variable.valve.", text)
         check_valve(vv, v["valve_deg"], p, text)
-        thesis["variable"] = VariableMachine(
+        thesis["variable"] = variable_stroke_machine(
             housing_mass_lb_s2_in=v["housing_mass_lb_s2_in"],
             slide_mass_lb_s2_in=v["slide_mass_lb_s2_in"],
             rod_mass_lb_s2_in=v["rod_mass_lb_s2_in"],
@@ -265,13 +268,12 @@ def _load_scenario(path: str | Path | None) -> Scenario:
     return Scenario(
         name=t["name"],
         notes=t.get("notes", ""),
-        thesis=thesis,
-        thesis_grids=grids,
+        machines={**thesis, **networks},
+        grids={**grids, **network_grids},
         measurement=MeasurementModel(**m),
         data=d,
         source=p.resolve(),
-        networks=networks,
-        network_grids=network_grids,
+        thesis=tuple(thesis),
         shared_accelerometer=chain == "shared",
         fitted_models=fitted,
         text=text,

@@ -177,7 +177,7 @@ def sweep_section(ctx: Context) -> Section:
         sec.add(_bode(by_valve, f"Bode family against valve angle (through the valve law): "
                                 f"variable machine, K = {fmt(vg.spring_lb_in[0], 'spring_lb_in')} "
                                 f"lb/in, added weight {fmt(w, 'added_weight_lb')} lb.", j,
-                      closed_deg=scn.variable.valve.closed_deg))
+                      closed_deg=scn.variable.valve_law.closed_deg))
     sec.add(_valve_map(ctx, "variable", scn.variable, vg))
     const = run_sweep(scn.constant, freq, cg.spring_lb_in, cg.added_weight_lb)
     sec.add(_bode(const, "Constant-stroke machine: one curve per spring constant and added "

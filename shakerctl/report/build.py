@@ -90,7 +90,8 @@ STEPS: tuple[Step, ...] = (
 )
 SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule", "control",
                "runup")
-#: the thesis's two machines in their parameter form, which every section is built on
+#: the thesis's two machines (the ``[constant]`` and ``[variable]`` tables), which every section is
+#: built on
 THESIS_MACHINES = ("constant", "variable")
 
 

@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from shakerctl.model.linear import statespace
+from shakerctl.model.machine import Grid, NetworkMachine
+from shakerctl.model.network import GROUND, Dashpot, Spring, StructuralDamping
 from shakerctl.model.scenario import Scenario
 from shakerctl.model.valve import damping_lb_s_in, open_area_fraction
 from shakerctl.report import figures
@@ -176,39 +178,48 @@ Valve law (this project's, calibrated to Tables 5-6):
 """
 
 
-def _param_rows(scn: Scenario) -> tuple[list[list[Any]], list[list[Any]]]:
-    c, v, cg, vg = scn.constant, scn.variable, scn.constant_grid, scn.variable_grid
-
+def machine_rows(machine: NetworkMachine, grid: Grid) -> list[list[Any]]:
+    """A machine's parameters from its network (symbol, parameter, value, unit): its bodies'
+    masses, its elements, the crank throw, its test grid and its valve law."""
     def lst(xs: Sequence[float]) -> str:
         return ", ".join(fmt(x, "freq_cpm") for x in xs)
 
-    const: list[list[Any]] = [
-        ["M1", "housing mass", c.housing_mass_lb_s2_in, "lb-s^2/in"],
-        ["M2", "boom + beam mass (no added weight)", c.boom_mass_lb_s2_in, "lb-s^2/in"],
-        ["R", "crank throw", c.crank_throw_in, "in"],
-        ["zeta_b", "beam damping ratio", c.beam_damping_ratio, "-"],
-        ["K", "beam spring constants tested", lst(cg.spring_lb_in), "lb/in"],
-        ["W", "added weights tested", lst(cg.added_weight_lb), "lb"],
-        ["f", "test frequencies", lst(cg.freq_cpm), "cpm"],
-    ]
-    var: list[list[Any]] = [
-        ["M1", "housing mass", v.housing_mass_lb_s2_in, "lb-s^2/in"],
-        ["M2", "slide + cylinder barrel mass", v.slide_mass_lb_s2_in, "lb-s^2/in"],
-        ["M3", "piston rod + beam mass (no added weight)", v.rod_mass_lb_s2_in, "lb-s^2/in"],
-        ["R", "crank throw", v.crank_throw_in, "in"],
-        ["zeta_b", "beam damping ratio", v.beam_damping_ratio, "-"],
-        ["K", "beam spring constants tested", lst(vg.spring_lb_in), "lb/in"],
-        ["W", "added weights tested", lst(vg.added_weight_lb), "lb"],
-        ["f", "test frequencies", lst(vg.freq_cpm), "cpm"],
-        ["theta", "valve angles tested", lst(vg.valve_deg), "deg"],
-        ["d", "valve passage diameter", v.valve.passage_diameter_in, "in"],
-        ["theta_c", "valve closing angle", v.valve.closed_deg, "deg"],
-        ["c_floor", "open-valve damping", v.valve.c_floor_lb_s_in, "lb-s/in"],
-        ["c_orifice", "orifice damping coefficient", v.valve.c_orifice_lb_s_in, "lb-s/in"],
-        ["a_leak", "closed-valve leak area fraction", v.valve.leak_area_frac, "-"],
-        ["n", "area exponent", v.valve.area_exponent, "-"],
-    ]
-    return const, var
+    rows: list[list[Any]] = []
+    for b in machine.network.bodies:
+        symbol, _, what = b.label.partition(", ") if ", " in b.label else (b.name, "", b.label)
+        what = what or f"{b.name} mass"
+        if b.carries_added_weight and "added weight" not in what:
+            what += " (carries the added weight)"
+        rows.append([symbol, what, b.mass_lb_s2_in, "lb-s^2/in"])
+    rows.append(["R", "crank throw", machine.crank_throw_in, "in"])
+    for e in machine.network.elements:
+        ends = f"{e.a} to {e.b}"
+        if isinstance(e, StructuralDamping):
+            beam = machine.network.beam in (e.a, e.b) and GROUND in (e.a, e.b)
+            rows.append(["zeta_b", "beam damping ratio", e.damping_ratio, "-"] if beam else
+                        [e.name, f"structural damping ratio ({ends})", e.damping_ratio, "-"])
+        elif isinstance(e, Spring) and e.stiffness_lb_in is not None:
+            rows.append([e.name, f"spring ({ends})", e.stiffness_lb_in, "lb/in"])
+        elif isinstance(e, Dashpot):
+            rows.append([e.name, f"dashpot ({ends})", e.damping_lb_s_in, "lb-s/in"])
+    rows += [["K", "beam spring constants tested", lst(grid.spring_lb_in), "lb/in"],
+             ["W", "added weights tested", lst(grid.added_weight_lb), "lb"],
+             ["f", "test frequencies", lst(grid.freq_cpm), "cpm"]]
+    if machine.valve is not None:
+        v = machine.valve
+        rows += [["theta", "valve angles tested", lst(grid.valve_deg), "deg"],
+                 ["d", "valve passage diameter", v.passage_diameter_in, "in"],
+                 ["theta_c", "valve closing angle", v.closed_deg, "deg"],
+                 ["c_floor", "open-valve damping", v.c_floor_lb_s_in, "lb-s/in"],
+                 ["c_orifice", "orifice damping coefficient", v.c_orifice_lb_s_in, "lb-s/in"],
+                 ["a_leak", "closed-valve leak area fraction", v.leak_area_frac, "-"],
+                 ["n", "area exponent", v.area_exponent, "-"]]
+    return rows
+
+
+def _param_rows(scn: Scenario) -> tuple[list[list[Any]], list[list[Any]]]:
+    return (machine_rows(scn.constant, scn.constant_grid),
+            machine_rows(scn.variable, scn.variable_grid))
 
 
 def _matrix_table(caption: str, m: np.ndarray, rows: Sequence[str], cols: Sequence[str],
@@ -236,7 +247,7 @@ def _statespace_blocks(scn: Scenario) -> list[Block]:
     blocks += _ss_tables("Constant machine", "constant", statespace(pc))
     k_v = scn.variable_grid.spring_lb_in[0]
     theta = 50.0 if 50.0 in scn.variable_grid.valve_deg else scn.variable_grid.valve_deg[0]
-    cdamp = float(damping_lb_s_in(theta, scn.variable.valve))
+    cdamp = float(damping_lb_s_in(theta, scn.variable.valve_law))
     pv = scn.variable.plant(k_v, 0.0)
     blocks.append(Para(f"Variable machine, K = {fmt(k_v, 'spring_lb_in')} lb/in, no added "
                        f"weight, valve {fmt(theta, 'valve_deg')} deg (C = {fmt(cdamp)} lb-s/in "
@@ -249,7 +260,7 @@ def _statespace_blocks(scn: Scenario) -> list[Block]:
 
 
 def _valve_figure(scn: Scenario) -> Fig:
-    valve = scn.variable.valve
+    valve = scn.variable.valve_law
     theta = np.linspace(0.0, valve.max_deg, 181)
     fig, axes = figures.new_figure(ncols=2, width=8.0, height=3.2)
     axes[0][0].plot(theta, open_area_fraction(theta, valve.closed_deg))

@@ -370,7 +370,7 @@ def feedback_and_runup(ctx: Context) -> Section:
         sm = run.summary()
         ru = sm["runup"]
         held = ("closed" if abs(sm["operating_valve_deg"]
-                                - ctx.scenario.variable.valve.closed_deg) < 1e-9
+                                - ctx.scenario.variable.valve_law.closed_deg) < 1e-9
                 else f"held at {fmt(sm['operating_valve_deg'], 'valve_deg')} deg")
         text = (f"Running up from {fmt(ru['from_cpm'], 'freq_cpm')} to "
                 f"{fmt(ru['to_cpm'], 'freq_cpm')} cpm in {_g(ru['seconds'])} s, the stroke "

@@ -23,9 +23,8 @@ import numpy as np
 
 from shakerctl.effects.base import Effect
 from shakerctl.model.assembly import assemble
-from shakerctl.model.network import Network
-from shakerctl.model.params import Plant
-from shakerctl.solvers.build import split_effects
+from shakerctl.model.machine import Configuration
+from shakerctl.solvers.build import extended_configuration, split_effects
 from shakerctl.solvers.dynamics import FArray, Model
 
 
@@ -43,7 +42,7 @@ class BodyForce:
         return f"f_{self.body}".replace(" ", "_")
 
     @classmethod
-    def on(cls, model: Model, plants: Sequence[Plant | tuple[Network, float, float]],
+    def on(cls, model: Model, plants: Sequence[Configuration],
            body: str | None = None,
            effect: Effect | Sequence[Effect] | None = None) -> BodyForce:
         """The force on ``body`` (default the beam's) of the batch ``model`` built by
@@ -80,10 +79,7 @@ class BodyForce:
         r, ns = lay.w.shape[0], len(lay.names)
         out = np.zeros((ns, len(plants)))
         for i, p in enumerate(plants):
-            net, k, w = (p.network, p.k, 0.0) if isinstance(p, Plant) else p
-            added = float(p.added_weight_lb) if isinstance(p, Plant) else float(w)
-            for e in effs:
-                net = e.extend_configuration(net, added)
+            net, k, w = extended_configuration(p, effs)
             asm = assemble(net, k, w, keep=net.beam, crank_rigid=model.clearance is None)
             if asm.coords != lay.keep_body:
                 raise ValueError("the plants' assembly does not match the model's layout")

@@ -20,7 +20,7 @@ import control
 import numpy as np
 
 from shakerctl.effects.base import Effect
-from shakerctl.model.params import Plant
+from shakerctl.model.machine import Configuration
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers.build import build_model
@@ -31,12 +31,12 @@ from shakerctl.solvers.timedomain import Drive, SpeedRamp, extended_system, simu
 EffectArg = Effect | Sequence[Effect] | None
 
 
-def _model(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg) -> Model:
+def _model(plant: Configuration, damping_lb_s_in: float | None, effect: EffectArg) -> Model:
     damp = None if damping_lb_s_in is None else np.array([float(damping_lb_s_in)])
     return build_model([plant], damp, effect)
 
 
-def make_nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
+def make_nlsys(plant: Configuration, damping_lb_s_in: float | None, effect: EffectArg,
                measurement: MeasurementModel, freq_cpm: float = math.nan
                ) -> control.NonlinearIOSystem:
     """See :func:`shakerctl.solvers.steady.nlsys`; the measurement under the effect's
@@ -47,7 +47,8 @@ def make_nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
                            measured_by(effect, measurement), crank)
 
 
-def settle_seconds(plant: Plant, damping_lb_s_in: float | None, decay: float = 1e-3) -> float:
+def settle_seconds(plant: Configuration, damping_lb_s_in: float | None,
+                   decay: float = 1e-3) -> float:
     """Time for the slowest mode of the linear (baseline) model to decay by ``decay``."""
     c = max(float(damping_lb_s_in or 1.0), 1e-3)
     model = build_model([plant], np.array([c]), None)
@@ -58,7 +59,7 @@ def settle_seconds(plant: Plant, damping_lb_s_in: float | None, decay: float = 1
     return math.log(1.0 / decay) / sigma
 
 
-def bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
+def bruteforce(plant: Configuration, freq_cpm: float, damping_lb_s_in: float | None,
                effect: EffectArg, measurement: MeasurementModel, x0_mech: FArray,
                seconds: float, cycles: int, samples_per_cycle: int, rtol: float,
                method: str) -> dict[str, Any]:

@@ -26,8 +26,8 @@ from shakerctl.effects.base import Effect
 from shakerctl.effects.clearance import Clearance, contact_damping
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.model.assembly import Assembly, assemble, incidence
+from shakerctl.model.machine import Configuration
 from shakerctl.model.network import Network, ValveDashpot
-from shakerctl.model.params import Plant
 from shakerctl.solvers.dynamics import FArray, Layout, Model
 
 _BASE = Effect()
@@ -117,7 +117,7 @@ def _matrices(asm: Assembly, net: Network, lay: Layout, contact: bool
     return a, g, col_valve, col_link, inv_v, inv_l
 
 
-def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
+def build_model(plants: Sequence[Configuration],
                 damping: ArrayLike | None, effect: Effect | Sequence[Effect] | None,
                 effect_params: Mapping[str, ArrayLike] | None = None,
                 _rigid: bool = False) -> Model:
@@ -126,8 +126,8 @@ def build_model(plants: Sequence[Plant | tuple[Network, float, float]],
     Parameters
     ----------
     plants
-        per point, a :class:`~shakerctl.model.params.Plant` or ``(network, spring_lb_in,
-        added_weight_lb)``; every point has the same network layout and crank throw.
+        per point, a :class:`~shakerctl.model.machine.Configuration`; every point has the
+        same network layout and crank throw.
     damping
         the valve's coefficient per point (``None`` for a machine without a valve).
     effect
@@ -239,41 +239,29 @@ def _configuration(cfg: tuple[Network, float, float], contact: bool, maxwell: bo
 
 
 @functools.lru_cache(maxsize=1024)
-def _extended_cached(p: Plant | tuple[Network, float, float], how: object,
-                     effects: tuple[Effect, ...]) -> tuple[Network, float, float]:
-    return _extended(_network(p), effects, _added_weight(p))
+def _extended_cached(p: Configuration, effects: tuple[Effect, ...]
+                     ) -> tuple[Network, float, float]:
+    return extended_configuration(p, effects)
 
 
-def _extended_of(p: Plant | tuple[Network, float, float], effects: tuple[Effect, ...]
+def _extended_of(p: Configuration, effects: tuple[Effect, ...]
                  ) -> tuple[Network, float, float]:
-    """:func:`_extended` of a plant's configuration, cached by value (a plant with its
-    layout function, which is not part of its equality)."""
-    how = p.layout if isinstance(p, Plant) else None
+    """:func:`_extended` of a configuration, cached by value."""
     try:
-        return _extended_cached(p, how, effects)
+        return _extended_cached(p, effects)
     except TypeError:  # a value that does not hash: built afresh
-        return _extended(_network(p), effects, _added_weight(p))
+        return extended_configuration(p, effects)
 
 
-def _extended(cfg: tuple[Network, float, float], effects: Iterable[Effect],
-              added_weight_lb: float) -> tuple[Network, float, float]:
+def extended_configuration(p: Configuration, effects: Iterable[Effect]
+                           ) -> tuple[Network, float, float]:
     """The configuration's network with every effect's elements
-    (:meth:`Effect.extend_configuration`, told the configuration's added weight)."""
-    net, k, w = cfg
+    (:meth:`Effect.extend_configuration`, told the configuration's added weight), its beam
+    spring and its added weight."""
+    net = p.network
     for e in effects:
-        net = e.extend_configuration(net, added_weight_lb)
-    return net, k, w
-
-
-def _added_weight(p: Plant | tuple[Network, float, float]) -> float:
-    """The blocks of a configuration, lb (a plant's are already in its beam body's mass)."""
-    return float(p.added_weight_lb) if isinstance(p, Plant) else float(p[2])
-
-
-def _network(p: Plant | tuple[Network, float, float]) -> tuple[Network, float, float]:
-    if isinstance(p, Plant):
-        return p.network, p.k, 0.0
-    return p
+        net = e.extend_configuration(net, p.added_weight_lb)
+    return net, p.k, p.added_weight_lb
 
 
 def _shape(net: Network) -> tuple[object, ...]:

@@ -15,8 +15,9 @@ Public API (D: the diagnosis codes against these):
 Arguments shared by all of them:
 
 plant
-    :class:`shakerctl.model.params.Plant` (``machine.plant(spring, added_weight)``); its
-    ``c_beam`` (from the scenario's ``beam_damping_ratio``) is in every model.
+    :class:`shakerctl.model.machine.Configuration` (``machine.plant(spring, added_weight)``):
+    its network, with the beam's structural damping where the machine has one, its beam
+    spring and its added weight.
 freq_cpm
     crank speed, cycles per minute.
 damping_lb_s_in
@@ -75,7 +76,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from shakerctl.effects.base import Effect
-from shakerctl.model.params import Plant
+from shakerctl.model.machine import Configuration
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers import harmonic as _hb
@@ -163,7 +164,7 @@ class SteadyReadings:
                 "stable": list(self.stable)}
 
 
-def steady_state(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
+def steady_state(plant: Configuration, freq_cpm: float, damping_lb_s_in: float | None,
                  effect: EffectArg, measurement: MeasurementModel) -> SteadyState:
     """Periodic steady state at one point (fast solver; see the module docstring).
 
@@ -178,7 +179,7 @@ def steady_state(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
     return res[1][0]
 
 
-def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
+def steady_states(plants: Configuration | Sequence[Configuration], freq_cpm: ArrayLike,
                   damping_lb_s_in: ArrayLike | None, effect: EffectArg,
                   measurement: MeasurementModel,
                   effect_params: Mapping[str, ArrayLike] | None = None) -> SteadyReadings:
@@ -195,7 +196,8 @@ def steady_states(plants: Plant | Sequence[Plant], freq_cpm: ArrayLike,
     is solved with its own RK4 step count, in a batch of the points that share it.
     """
     freq = np.atleast_1d(np.asarray(freq_cpm, dtype=float))
-    plist = [plants] * len(freq) if isinstance(plants, Plant) else list(plants)
+    plist: list[Configuration] = (list(plants) if isinstance(plants, list | tuple)
+                                  else [plants] * len(freq))  # type: ignore[list-item]
     if len(plist) == 1 and len(freq) > 1:
         plist = plist * len(freq)
     if len(freq) == 1 and len(plist) > 1:
@@ -228,7 +230,7 @@ def _segment_guess(model: Model, omega: FArray, lin: dict[str, FArray], nseg: in
     return _hb.states_at(model, lin["spectra"], phases)  # type: ignore[arg-type]
 
 
-def _solve(plants: list[Plant], freq: FArray, damping: ArrayLike | None, effect: EffectArg,
+def _solve(plants: list[Configuration], freq: FArray, damping: ArrayLike | None, effect: EffectArg,
            measurement: MeasurementModel, signals: bool,
            effect_params: Mapping[str, ArrayLike] | None = None
            ) -> tuple[SteadyReadings, list[SteadyState]]:
@@ -405,7 +407,7 @@ def _filtered_record(a_beam: FArray, omega: FArray, measurement: MeasurementMode
     return _hb.upsampled(np.fft.rfft(a_beam, axis=-1) * _hb.reading_frf(fs, measurement), m, m)
 
 
-def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | None,
+def simulate_bruteforce(plant: Configuration, freq_cpm: float, damping_lb_s_in: float | None,
                         effect: EffectArg, measurement: MeasurementModel,
                         seconds: float | None = None, cycles: int = 6,
                         samples_per_cycle: int = 2000, rtol: float = 1e-6,
@@ -460,7 +462,7 @@ def simulate_bruteforce(plant: Plant, freq_cpm: float, damping_lb_s_in: float | 
                         "cycle_accels": ac.tolist()})
 
 
-def nlsys(plant: Plant, damping_lb_s_in: float | None, effect: EffectArg,
+def nlsys(plant: Configuration, damping_lb_s_in: float | None, effect: EffectArg,
           measurement: MeasurementModel, freq_cpm: float = float("nan")
           ) -> control.NonlinearIOSystem:
     """The full (nonlinear) model as a python-control system, ``updfcn(t, x, u, params)``.

@@ -14,7 +14,6 @@ the CPU total is what one free core would take, an upper bound for 2 free cores)
 
 from __future__ import annotations
 
-import dataclasses
 import resource
 import time
 
@@ -38,7 +37,7 @@ def _straightforward_estimate() -> float:
     total = 0.0
     for name, md in data.machines.items():
         prob = make_problem(md, sc.measurement)
-        ctx = Context(dataclasses.replace(sc.thesis_machine(name), beam_damping_ratio=0.02), 0.02,
+        ctx = Context(sc.thesis_machine(name).with_beam_damping_ratio(0.02), 0.02,
                       sc.measurement)
         n_freq = len(np.unique(prob.freq))
         for cand in catalogue(name, name == "variable"):

@@ -16,7 +16,6 @@ second (printed; see the module docstring of :mod:`shakerctl.solvers.steady` for
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import numpy as np
@@ -48,7 +47,7 @@ def test_bench_extended_sweep() -> None:
     n = res.size
     assert n == len(ANGLES) * len(FREQ)
     rate = n / res.solve_s
-    plant = dataclasses.replace(sc.variable, beam_damping_ratio=ZETA).plant(68.0, 0.0)
+    plant = sc.variable.with_beam_damping_ratio(ZETA).plant(68.0, 0.0)
     sample = [(1, 300), (4, 408), (7, 600)]  # (angle index, frequency index)
     t_bf = []
     worst = 0.0

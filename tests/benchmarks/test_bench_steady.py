@@ -13,7 +13,6 @@ the lone point.  Then the batched throughput on each machine's grid.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import time
 
@@ -37,8 +36,8 @@ from shakerctl.solvers.steady import (
 
 SC = load_scenario()
 MEAS = SC.measurement
-CON = dataclasses.replace(SC.constant, beam_damping_ratio=0.03)
-VAR = dataclasses.replace(SC.variable, beam_damping_ratio=0.03)
+CON = SC.constant.with_beam_damping_ratio(0.03)
+VAR = SC.variable.with_beam_damping_ratio(0.03)
 
 def _grid(machine):
     """The thesis's test grid of a machine: plants, frequencies, damping per point."""

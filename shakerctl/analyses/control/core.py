@@ -59,7 +59,6 @@ from shakerctl.analyses.schedule.realisation import (
 from shakerctl.effects import EFFECTS, Effect
 from shakerctl.errors import InputError
 from shakerctl.model.fitted_toml import FittedModel
-from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.params import ValveParams
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
@@ -141,7 +140,7 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
     mach = sc.machine(which)
     assert mach.valve is not None
     fm = sc.fitted(which)
-    extended = fm is not None and not isinstance(mach, NetworkMachine)
+    extended = fm is not None
     chosen = from_fitted(fm, mach.valve) if extended and fm is not None else None
     # the fitted model's valve law (refitted to its per-angle coefficients), as the schedule's
     valve = mach.valve if chosen is None or chosen.valve is None else chosen.valve
@@ -152,8 +151,8 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
     period = 2.0 * np.pi / omega
     h = period / 2.0
     plan_mach = mach
-    if chosen is not None and not isinstance(mach, NetworkMachine):
-        plan_mach = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio)
+    if chosen is not None:
+        plan_mach = mach.with_beam_damping_ratio(chosen.beam_damping_ratio)
     env = planning_envelope(mach, spring, 0.0, omega, chosen)[2]
 
     # operating points: evenly spaced in angle between the ramp's start and end strokes
@@ -196,7 +195,6 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
         params: dict[str, dict[str, float]] = {}
         m: Machine
         if extended and fm is not None:
-            assert not isinstance(plan_mach, NetworkMachine)
             effect, params = shifted_effect(fm, sig)
             m = extended_machine(plan_mach.plant(spring, 0.0), v_case, omega, theta0, effect,
                                  members=2)

@@ -51,7 +51,8 @@ from shakerctl.analyses.schedule.envelope import damping_and_slope
 from shakerctl.analyses.schedule.extended import extended_run
 from shakerctl.analyses.schedule.realisation import Realisation
 from shakerctl.analyses.schedule.simulate import equations, steady_start
-from shakerctl.model.params import Plant, ValveParams
+from shakerctl.model.machine import Configuration
+from shakerctl.model.params import ValveParams
 from shakerctl.solvers.timedomain import Drive, SpeedRamp, ValveTable, lpv_system
 from shakerctl.solvers.timedomain import simulate as integrate
 
@@ -91,8 +92,8 @@ def linear_machine(real: Realisation, valve: ValveParams, omega_rad_s: float,
                    np.repeat(x0[:, None], members, axis=1).reshape(-1), "RK45", 1e-8)
 
 
-def extended_machine(plant: Plant, valve: ValveParams, omega_rad_s: float, theta0_deg: float,
-                     effect: Any, members: int = 1) -> Machine:
+def extended_machine(plant: Configuration, valve: ValveParams, omega_rad_s: float,
+                     theta0_deg: float, effect: Any, members: int = 1) -> Machine:
     """The extended equations of motion with ``effect``, settled at ``theta0_deg`` from rest
     (as :func:`shakerctl.analyses.schedule.extended.simulate_extended` does; ``members``
     copies, one a loop)."""

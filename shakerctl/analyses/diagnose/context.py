@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.model.params import ConstantMachine, Plant, VariableMachine
+from shakerctl.model.machine import Configuration, NetworkMachine
 from shakerctl.model.scenario import MeasurementModel
 
 Arr = NDArray[np.float64]
@@ -19,15 +18,15 @@ Arr = NDArray[np.float64]
 class Context:
     """The machine, its structural beam damping and the measurement model."""
 
-    machine: ConstantMachine | VariableMachine
+    machine: NetworkMachine
     beam_damping_ratio: float
     measurement: MeasurementModel
 
-    def plants(self, spring_lb_in: Arr, added_weight_lb: Arr) -> list[Plant]:
+    def plants(self, spring_lb_in: Arr, added_weight_lb: Arr) -> list[Configuration]:
         """The plant of every point (one object per distinct configuration), with the
         context's beam damping."""
-        machine = dataclasses.replace(self.machine, beam_damping_ratio=self.beam_damping_ratio)
-        made: dict[tuple[float, float], Plant] = {}
+        machine = self.machine.with_beam_damping_ratio(self.beam_damping_ratio)
+        made: dict[tuple[float, float], Configuration] = {}
         out = []
         for ki, wi in zip(spring_lb_in, added_weight_lb, strict=True):
             key = (float(ki), float(wi))

@@ -283,9 +283,9 @@ def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: flo
     """:func:`diagnose_machine` and the fitted candidates (the baseline under its name), whose
     whole-range tables a second pass on the same test grid reuses (``tables``);
     ``physical_only``: without the acceleration-gain candidates (a gain fixed outside)."""
-    machine = scenario.thesis_machine(prob.machine)
-    ctx = Context(dataclasses.replace(machine, beam_damping_ratio=beam_damping_ratio),
-                  beam_damping_ratio, scenario.measurement)
+    machine = scenario.machine(prob.machine)
+    ctx = Context(machine.with_beam_damping_ratio(beam_damping_ratio), beam_damping_ratio,
+                  scenario.measurement)
     cands = catalogue(prob.machine, prob.has_valve)
     if physical_only:
         cands = tuple(c for c in cands if c.base is None and c.name != "sensor_gain")

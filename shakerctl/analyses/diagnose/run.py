@@ -73,7 +73,7 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
             raise InputError(f"no readings for the {name} machine", path=md.path)
         zeta = beam_damping_ratio
         if zeta is None:
-            zeta = sc.thesis_machine(name).beam_damping_ratio or DEFAULT_BEAM_DAMPING_RATIO
+            zeta = sc.machine(name).beam_damping_ratio or DEFAULT_BEAM_DAMPING_RATIO
         jobs.append((prob, sc, zeta, effects, cv, None, False))
     for (prob, _, zeta, *_), (name, (d, fitted)) in zip(
             jobs, zip(md.machines, _machine_passes(jobs), strict=True), strict=True):

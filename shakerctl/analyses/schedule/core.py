@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import replace
 from typing import Any, Literal
 
 import numpy as np
@@ -51,7 +50,6 @@ from shakerctl.analyses.schedule.result import ProgramStats, ValveSchedule
 from shakerctl.analyses.schedule.simulate import Simulation, simulate_linear_batch
 from shakerctl.errors import InputError
 from shakerctl.model.assembly import body_polynomials
-from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 
@@ -178,10 +176,6 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     mach = sc.machine(which)
     chosen: ChosenModel | None = None
     if model == "extended":
-        if isinstance(mach, NetworkMachine):
-            raise InputError(f"--model extended: the extended equations of motion take the "
-                             f"thesis's machines; machine {which!r} is a network "
-                             "([machines]); use --model linear", path=str(sc.source))
         if isinstance(effect, str):
             if effect != "diagnose":
                 raise InputError(f"effect: expected an Effect or 'diagnose', got {effect!r}")
@@ -221,8 +215,7 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     map_pp = env_pp
     ext_plant = None
     if chosen is not None:
-        assert not isinstance(mach, NetworkMachine)  # refused above
-        ext_plant = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(
+        ext_plant = mach.with_beam_damping_ratio(chosen.beam_damping_ratio).plant(
             spring, added_weight_lb)
     if ext_plant is not None and chosen is not None and not chosen.enveloped:
         map_pp = extended_map(ext_plant, valve, omega, chosen.effect, sc.measurement,

@@ -16,7 +16,7 @@ relative-velocity amplitude ``V`` across the valve dashpot in the network's stea
 that angle (:mod:`.realisation`).  The machine is settled at the first angle before ``t = 0``
 (pre-roll from rest over the time its slowest mode takes to decay by 1e-3, at most
 :data:`MAX_PREROLL_S`).  Those equations take the thesis's machines (a
-:class:`~shakerctl.model.params.Plant`).  The integration is the time-domain simulator's
+:class:`~shakerctl.model.params.Configuration`).  The integration is the time-domain simulator's
 (:mod:`shakerctl.solvers.timedomain`, LSODA); a batch of programs is one system (a copy of the
 machine each, :func:`shakerctl.solvers.build.build_model`).
 
@@ -39,8 +39,8 @@ from numpy.typing import NDArray
 from shakerctl.analyses.schedule.envelope import LpvEnvelope, damping_and_slope
 from shakerctl.analyses.schedule.realisation import Realisation, decay_s, lpv_realisation
 from shakerctl.analyses.schedule.simulate import SAMPLES_PER_CYCLE, Simulation
-from shakerctl.model.assembly import assemble
-from shakerctl.model.params import Plant, ValveParams
+from shakerctl.model.machine import Configuration
+from shakerctl.model.params import ValveParams
 from shakerctl.solvers.build import build_model
 from shakerctl.solvers.dynamics import Model
 from shakerctl.solvers.timedomain import (
@@ -55,7 +55,7 @@ from shakerctl.solvers.timedomain import (
 MAX_PREROLL_S = 6.0
 
 
-def simulate_extended(plant: Plant, valve: ValveParams, omega_rad_s: float,
+def simulate_extended(plant: Configuration, valve: ValveParams, omega_rad_s: float,
                       t_knots: NDArray[np.float64], theta: NDArray[np.float64],
                       effect: Any, rtol: float = 1e-7) -> Simulation:
     """Play the piecewise-linear schedule into the extended equations of motion.
@@ -111,7 +111,7 @@ def quadratic_coefficients(real: Realisation, damping_lb_s_in: NDArray[np.float6
     return np.asarray(damper.c2_for(damping_lb_s_in, v_amp), dtype=float)
 
 
-def extended_run(plant: Plant, valve: ValveParams, crank: SpeedRamp,
+def extended_run(plant: Configuration, valve: ValveParams, crank: SpeedRamp,
                  theta0_deg: Sequence[float], effect: Any, speeds_rad_s: NDArray[np.float64],
                  n_angles: int) -> tuple[control.NonlinearIOSystem, float]:
     """The extended model of a copy of the machine per first angle ``theta0_deg`` as one
@@ -119,8 +119,7 @@ def extended_run(plant: Plant, valve: ValveParams, crank: SpeedRamp,
     time the slowest mode at the first angles takes to decay by 1e-3, at most
     :data:`MAX_PREROLL_S`, in whole revolutions of the first speed (none from rest)."""
     c0 = damping_and_slope(np.asarray(theta0_deg, dtype=float), valve)[0]
-    net = plant.network
-    real = lpv_realisation(net, assemble(net, plant.k))
+    real = lpv_realisation(plant.network, plant.assembly())
     model = build_model([plant] * len(c0), c0, effect)
     table = coefficient_table(model, real, valve, speeds_rad_s, n_angles)
     t_pre = 0.0
@@ -131,7 +130,7 @@ def extended_run(plant: Plant, valve: ValveParams, crank: SpeedRamp,
     return extended_system(model, table), t_pre
 
 
-def simulate_extended_batch(plant: Plant, valve: ValveParams, omega_rad_s: float,
+def simulate_extended_batch(plant: Configuration, valve: ValveParams, omega_rad_s: float,
                             t_knots: NDArray[np.float64],
                             thetas: Sequence[NDArray[np.float64]], effect: Any,
                             rtol: float = 1e-7) -> list[Simulation]:

@@ -21,7 +21,7 @@ Theoretical Analysis, Eq. 14-15; Tables 5-6 (the valve's coefficients).
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -33,11 +33,11 @@ from shakerctl.analyses.schedule.realisation import configuration, lpv_realisati
 from shakerctl.effects.base import Effect
 from shakerctl.effects.fluid_compliance import FluidCompliance
 from shakerctl.errors import InputError
-from shakerctl.model.assembly import Assembly, assemble
+from shakerctl.model.assembly import Assembly
 from shakerctl.model.fitted_toml import FittedModel, FittedSource, PerAngle
-from shakerctl.model.machine import AnyMachine, NetworkMachine
+from shakerctl.model.machine import Configuration, NetworkMachine
 from shakerctl.model.network import Network
-from shakerctl.model.params import Plant, ValveParams
+from shakerctl.model.params import ValveParams
 from shakerctl.model.scenario import MeasurementModel, Scenario
 from shakerctl.model.valve import damping_lb_s_in, fit_law
 
@@ -167,7 +167,7 @@ def _check_source(scenario: Scenario, sha256: str) -> None:
                    key="fitted")
 
 
-def extended_map(plant: Plant, valve: ValveParams, omega_rad_s: float, effect: Any,
+def extended_map(plant: Configuration, valve: ValveParams, omega_rad_s: float, effect: Any,
                  measurement: MeasurementModel, n: int = 281) -> tuple[FArray, FArray]:
     """The extended model's steady stroke (peak-to-peak, in) on ``n`` angles of
     ``[0, closed_deg]`` at the crank speed ``omega_rad_s``.
@@ -188,7 +188,7 @@ def extended_map(plant: Plant, valve: ValveParams, omega_rad_s: float, effect: A
     return grid, np.asarray(res.stroke_pp_in, dtype=float)
 
 
-def damper_coefficients(plant: Plant, damping_lb_s_in: FArray, omega_rad_s: float,
+def damper_coefficients(plant: Configuration, damping_lb_s_in: FArray, omega_rad_s: float,
                         effect: Any) -> FArray:
     """The solver's per-point damper coefficient for the valve's viscous ``C``.
 
@@ -209,12 +209,11 @@ def damper_coefficients(plant: Plant, damping_lb_s_in: FArray, omega_rad_s: floa
     c = np.asarray(damping_lb_s_in, dtype=float)
     if quad is None:
         return c
-    net = plant.network
-    return quadratic_coefficients(lpv_realisation(net, assemble(net, plant.k)), c, omega_rad_s,
-                                  quad)
+    return quadratic_coefficients(lpv_realisation(plant.network, plant.assembly()), c,
+                                  omega_rad_s, quad)
 
 
-def planning_envelope(mach: AnyMachine, spring: float, weight: float, omega: float,
+def planning_envelope(mach: NetworkMachine, spring: float, weight: float, omega: float,
                       chosen: ChosenModel | None
                       ) -> tuple[Network, Assembly, LpvEnvelope, FluidCompliance | None]:
     """The envelope model planned on: the network's realisation, or for a fitted model the
@@ -228,11 +227,9 @@ def planning_envelope(mach: AnyMachine, spring: float, weight: float, omega: flo
     if chosen is None:
         net, asm = configuration(mach, spring, weight)
         return net, asm, planning_model(net, asm, omega, None), None
-    assert not isinstance(mach, NetworkMachine)
-    net = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(spring,
-                                                                          weight).network
+    cfg = mach.with_beam_damping_ratio(chosen.beam_damping_ratio).plant(spring, weight)
     for e in chosen.effects:
-        net = e.extend_configuration(net, weight)
-    asm = assemble(net, spring)
+        cfg = cfg.with_network(e.extend_configuration(cfg.network, weight))
+    net, asm = cfg.network, cfg.assembly()
     fc = maxwell_effect(chosen.effect)
     return net, asm, planning_model(net, asm, omega, fc), fc

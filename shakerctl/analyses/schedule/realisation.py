@@ -41,8 +41,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.errors import InputError
-from shakerctl.model.assembly import Assembly, assemble
-from shakerctl.model.machine import AnyMachine, NetworkMachine
+from shakerctl.model.assembly import Assembly
+from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.network import GROUND, Network, ValveDashpot
 from shakerctl.model.scenario import Scenario
 
@@ -138,19 +138,11 @@ def valved_machine(scenario: Scenario, name: str | None = None) -> str:
                      "choose one with --machine NAME", path=src)
 
 
-def configuration(machine: AnyMachine, spring_lb_in: float, added_weight_lb: float
+def configuration(machine: NetworkMachine, spring_lb_in: float, added_weight_lb: float
                   ) -> tuple[Network, Assembly]:
-    """The network and the assembly of one test configuration of ``machine``.
-
-    A machine in the thesis's parameter form gives its network through its plant
-    (:attr:`shakerctl.model.params.Plant.network`, the added weight already in the beam's
-    body); a :class:`~shakerctl.model.machine.NetworkMachine` has one.
-    """
-    if isinstance(machine, NetworkMachine):
-        net = machine.network
-        return net, assemble(net, spring_lb_in, added_weight_lb)
-    net = machine.plant(spring_lb_in, added_weight_lb).network
-    return net, assemble(net, spring_lb_in)
+    """The network and the assembly of one test configuration of ``machine``."""
+    cfg = machine.plant(spring_lb_in, added_weight_lb)
+    return cfg.network, cfg.assembly()
 
 
 def valve_incidence(net: Network, asm: Assembly) -> list[tuple[Arr, float]]:

@@ -52,7 +52,7 @@ Theoretical Analysis, Eq. 10 and 14-15; Test Apparatus (the stroke gauge).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -76,7 +76,7 @@ from shakerctl.analyses.schedule.simulate import (
     simulate_sweep_batch,
 )
 from shakerctl.errors import InputError
-from shakerctl.model.machine import AnyMachine, NetworkMachine
+from shakerctl.model.machine import NetworkMachine
 from shakerctl.model.params import ValveParams
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
@@ -331,10 +331,6 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
     real = lpv_realisation(net, asm)
     chosen: ChosenModel | None = None
     if model == "extended" or (model == "auto" and sc.fitted(which) is not None):
-        if isinstance(mach, NetworkMachine):
-            raise InputError(f"--model extended: the extended equations of motion take the "
-                             f"thesis's machines; machine {which!r} is a network ([machines])",
-                             path=str(sc.source))
         chosen = chosen_model(sc, which)
     plan_valve = valve if chosen is None or chosen.valve is None else chosen.valve
     plan_real = real if chosen is None else planning_envelope(
@@ -397,7 +393,7 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
         model_detail=detail, plan_corrections=corrections)
 
 
-def _corrected(plan: Plan, chosen: ChosenModel, mach: AnyMachine, spring: float,
+def _corrected(plan: Plan, chosen: ChosenModel, mach: NetworkMachine, spring: float,
                weight: float, real: Realisation, valve: ValveParams, crank: SpeedRamp,
                t: FArray, substeps: int, limit: float, rate: float, op: float,
                fixed: NDArray[np.bool_], solver: str) -> tuple[Plan, Verification, int]:
@@ -408,8 +404,7 @@ def _corrected(plan: Plan, chosen: ChosenModel, mach: AnyMachine, spring: float,
     the operating setting) and the number of corrections made."""
     from shakerctl.analyses.schedule.runup_extended import simulate_extended_sweep
 
-    assert not isinstance(mach, NetworkMachine)
-    plant = replace(mach, beam_damping_ratio=chosen.beam_damping_ratio).plant(spring, weight)
+    plant = mach.with_beam_damping_ratio(chosen.beam_damping_ratio).plant(spring, weight)
     h = float(t[1] - t[0])
     rev_mid = crank.time_at_phase((np.arange(crank.revolutions(), dtype=float) + 0.5)
                                   * 2.0 * np.pi)

@@ -31,14 +31,15 @@ from numpy.typing import NDArray
 
 from shakerctl.analyses.schedule.extended import extended_run
 from shakerctl.analyses.schedule.simulate import SpeedRamp, gauge, revolution_times
-from shakerctl.model.params import Plant, ValveParams
+from shakerctl.model.machine import Configuration
+from shakerctl.model.params import ValveParams
 from shakerctl.solvers.timedomain import Drive, simulate
 
 FArray = NDArray[np.float64]
 N_SPEEDS = 25  #: speeds of the quadratic damper's coefficient table
 
 
-def simulate_extended_sweep(plant: Plant, valve: ValveParams, crank: SpeedRamp,
+def simulate_extended_sweep(plant: Configuration, valve: ValveParams, crank: SpeedRamp,
                             t_knots: FArray, theta: FArray, effect: Any,
                             rtol: float = 1e-7) -> tuple[FArray, float]:
     """The gauge's stroke per revolution (and the integration time, s) of the program
@@ -48,7 +49,7 @@ def simulate_extended_sweep(plant: Plant, valve: ValveParams, crank: SpeedRamp,
     return pp[0], seconds
 
 
-def simulate_extended_sweep_batch(plant: Plant, valve: ValveParams, crank: SpeedRamp,
+def simulate_extended_sweep_batch(plant: Configuration, valve: ValveParams, crank: SpeedRamp,
                                   t_knots: FArray, thetas: Sequence[FArray], effect: Any,
                                   rtol: float = 1e-7) -> tuple[list[FArray], float]:
     """:func:`simulate_extended_sweep` of several programs on the same knots, integrated

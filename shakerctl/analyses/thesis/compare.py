@@ -116,7 +116,7 @@ def compare_measured(sc: Scenario, t4: Table4Check, dc: DampingCheck,
                        float(t7.accel_thesis_0p_in_s2[h7][0]) if np.any(h7) else np.nan,
                        "Table 7" if np.any(h7) else "")
             row["damping_thesis_lb_s_in"] = c_t
-            cv = float(valve_damping(a, sc.variable.valve))
+            cv = float(valve_damping(a, sc.variable.valve_law))
             hv = plant_frf(p, om, cv)
             row.update(damping_valve_lb_s_in=cv,
                        stroke_valve_pp_in=float(stroke_pp_in(hv, p.crank_throw_in)),

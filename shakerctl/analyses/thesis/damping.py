@@ -9,7 +9,8 @@ exact (:func:`shakerctl.analyses.inverse.solve_damping`), the printed precision 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -27,7 +28,8 @@ from shakerctl.analyses.thesis.tables import (
     read_table,
     records,
 )
-from shakerctl.model.params import Plant
+from shakerctl.model.machine import Configuration
+from shakerctl.model.params import added_mass_lb_s2_in
 from shakerctl.model.scenario import Scenario
 
 # --------------------------------------------------------------------------- Tables 5-6
@@ -134,12 +136,33 @@ class DampingCheck:
         }
 
 
-def _factor(plant: Plant, f: float, c: float, target: float, name: str) -> float:
-    """Scale of one plant parameter that makes the printed C reproduce the measured stroke."""
-    base = getattr(plant, name)
+def _with_masses(plant: Configuration, change: Mapping[str, Callable[[float], float]]
+                 ) -> Configuration:
+    """``plant`` with the masses of the named bodies changed, each as a function of its whole
+    mass (the blocks it carries included, as the thesis's M3 includes the added weight)."""
+    blocks = added_mass_lb_s2_in(plant.added_weight_lb)
+    bodies = []
+    for b in plant.network.bodies:
+        if b.name in change:
+            own = blocks if b.carries_added_weight else 0.0
+            b = replace(b, mass_lb_s2_in=change[b.name](b.mass_lb_s2_in + own) - own)
+        bodies.append(b)
+    return plant.with_network(replace(plant.network, bodies=tuple(bodies)))
 
+
+def _scaled(plant: Configuration, name: str, v: float) -> Configuration:
+    """``plant`` with M1 (the body the crank drives from), M3 (the beam's body, with its
+    blocks) or the beam spring K scaled by ``v``."""
+    if name == "k":
+        return replace(plant, k=plant.k * v)
+    body = plant.network.crank.a if name == "m1" else plant.network.beam
+    return _with_masses(plant, {body: lambda m: m * v})
+
+
+def _factor(plant: Configuration, f: float, c: float, target: float, name: str) -> float:
+    """Scale of one plant parameter that makes the printed C reproduce the measured stroke."""
     def fun(x: F) -> F:
-        return np.asarray([float(stroke_vs_damping(plant.with_(**{name: base * v}), f, c)[()])
+        return np.asarray([float(stroke_vs_damping(_scaled(plant, name, float(v)), f, c)[()])
                            - target for v in np.atleast_1d(x)])
     return float(bisect(fun, np.array([0.5]), np.array([2.0]), iters=50)[0])
 
@@ -184,8 +207,10 @@ def check_damping(sc: Scenario) -> DampingCheck:
             cols[key][idx] = bisect(
                 lambda x, t=target, cc=c[ok], p=plant: stroke_vs_damping(p, x, cc) - t,
                 0.75 * f[ok], 1.25 * f[ok])
-        corners = [plant.with_(m1=plant.m1 + a * 5e-4, m2=plant.m2 + b * 5e-4,
-                               m3=float(plant.m3 or 0.0) + g * 5e-4)
+        crank, beam = plant.network.crank, plant.network.beam
+        corners = [_with_masses(plant, {crank.a: lambda m, a=a: m + a * 5e-4,
+                                        crank.b: lambda m, b=b: m + b * 5e-4,
+                                        beam: lambda m, g=g: m + g * 5e-4})
                    for a in (-1, 1) for b in (-1, 1) for g in (-1, 1)]
         base = cols["s_print"][idx]
         cols["mr"][idx] = np.max([np.abs(stroke_vs_damping(q, f[ok], c[ok]) - base)

@@ -24,7 +24,7 @@ from shakerctl.model.linear import (
     statespace,
     stroke_pp_in,
 )
-from shakerctl.model.params import Plant
+from shakerctl.model.machine import Configuration
 from shakerctl.model.scenario import Scenario
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers.timedomain import linear_response
@@ -202,7 +202,7 @@ class Table7Check:
         }
 
 
-def simulate_steady_state(plant: Plant, freq_cpm: float, damping: float,
+def simulate_steady_state(plant: Configuration, freq_cpm: float, damping: float,
                           samples_per_cycle: int = 400,
                           decay: float = 1e-8) -> tuple[float, float, float, float]:
     """Simulate ``u = R sin(wt)`` from rest to steady state
