@@ -106,3 +106,67 @@ def test_disconnected_body_is_refused(tmp_path: Path) -> None:
                    "mass_lb_s2_in = 0.1\n")
     with pytest.raises(InputError, match=r"not connected to ground.*|bodies\[3\]"):
         load_scenario(bad)
+
+
+# --- the hitch example's measured file --------------------------------------------------------
+
+def _example_rows() -> list[dict[str, str]]:
+    import csv
+
+    from tests import diagnose_generator as gen
+
+    with gen.EXAMPLE_DATA.open(encoding="utf-8", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_example_file_is_the_generators() -> None:
+    """The hitch example's measured file is, byte for byte, what the generator makes of its
+    hidden cause: the brute-force readings at every point of the machine's test grid (a
+    reference stored per content, ``tests/references.py``), then the measurement model; every
+    row names the cause."""
+    from tests import diagnose_generator as gen
+    from tests.references import stored
+
+    machine, effect, _, _ = gen.EXAMPLE
+    truth = stored("example-hitch", {"function": "example_readings", "example": gen.EXAMPLE,
+                                     "scenario": HITCH.read_text(encoding="utf-8")},
+                   lambda: dict(zip(("stroke_pp_in", "accel_0p_in_s2"),
+                                    gen.example_readings(), strict=True)))
+    text = gen.example_csv(truth["stroke_pp_in"], truth["accel_0p_in_s2"])
+    assert gen.EXAMPLE_DATA.read_text(encoding="utf-8") == text
+    rows = _example_rows()
+    assert len(rows) == len(gen.network_points(load_scenario(HITCH), machine)) == 80
+    assert all(r["machine"] == machine and f"hidden {effect}" in r["source"] for r in rows)
+
+
+@pytest.mark.slow
+def test_diagnose_names_the_example_s_hidden_cause() -> None:
+    """``diagnose --scenario hitch_mount.toml`` reads the example's measured file (its
+    ``[data]``), names the hidden cause and recovers its parameter within 30 %."""
+    from tests import diagnose_generator as gen
+
+    machine, effect, params, _ = gen.EXAMPLE
+    res = CliRunner().invoke(app, ["diagnose", "--scenario", str(HITCH), "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)[machine]
+    assert doc["best_effect"] == effect
+    fitted = next(c for c in doc["candidates"] if c["effect"] == effect)["params"]
+    for k, v in params.items():
+        assert fitted[k] == pytest.approx(v, rel=0.3), (k, fitted[k])
+
+
+def test_a_measured_file_names_the_scenario_s_machines(tmp_path: Path) -> None:
+    """The ``machine`` column names any machine of the scenario; another name is refused with
+    the scenario's machines in the message, and without a scenario the thesis's two."""
+    from shakerctl.analyses.measured import load_measured, machine_valves, parse_measured
+
+    sc = load_scenario(HITCH)
+    md = load_measured(sc.data["measured"], machines=machine_valves(sc))
+    assert list(md.machines) == ["hitch"] and len(md["hitch"]) == 80
+    head = "machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,stroke_pp_in,accel_0p_in_s2"
+    with pytest.raises(InputError, match=r"line 2: column 'machine': unknown machine 'hitch' "
+                                         r"\(the scenario's machines: 'constant' or 'variable'\)"):
+        parse_measured(f"{head}\nhitch,325,68,0,0,0.2,300\n", "x.csv")
+    with pytest.raises(InputError, match="needs a valve angle"):
+        parse_measured(f"{head}\nhitch,325,68,0,,0.2,300\n", "x.csv",
+                       machines=machine_valves(sc))

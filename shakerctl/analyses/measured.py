@@ -5,8 +5,9 @@ Format (Kramer (1967) Tables 1, 3, 8, 11, 12 as transcribed in ``scenarios/data`
     machine,freq_cpm,spring_lb_in,added_weight_lb,valve_deg,stroke_pp_in,accel_0p_in_s2
 
 Extra columns (e.g. ``source``) are ignored; a blank cell is a value not recorded.
-``machine`` is ``constant`` or ``variable``; ``valve_deg`` is blank for the constant machine and
-required for the variable one.  ``stroke_pp_in`` is the peak-to-peak beam stroke, ``accel_0p_in_s2``
+``machine`` names a machine of the scenario (by default the thesis's two, ``constant`` and
+``variable``); ``valve_deg`` is blank for a machine without a valve dashpot and required for
+one with it.  ``stroke_pp_in`` is the peak-to-peak beam stroke, ``accel_0p_in_s2``
 the zero-to-peak beam acceleration.  Bad input raises :class:`~shakerctl.errors.InputError`
 naming the file, the line and the column: a cell that is not a number or lies outside its
 plausible range (:data:`shakerctl.model.scenario.RANGES`), a quoted field that runs over a line
@@ -21,7 +22,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,9 +36,9 @@ from shakerctl.model.ranges import RANGES
 
 COLUMNS = ("machine", "freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg", "stroke_pp_in",
            "accel_0p_in_s2")
-MACHINES = ("constant", "variable")
-#: whether each machine of the file has a valve (its rows then need a valve angle)
-HAS_VALVE = {"constant": False, "variable": True}
+#: the machines a file names when no scenario is given (the thesis's two), each with whether
+#: it has a valve dashpot (its rows then need a valve angle)
+THESIS_MACHINES = {"constant": False, "variable": True}
 _REQUIRED_VALUE = ("freq_cpm", "spring_lb_in", "added_weight_lb")
 #: more data rows than this are refused (``shakerctl diagnose --max-rows`` raises it): the
 #: diagnosis of 1,000 rows takes about a minute and several hundred MB
@@ -153,9 +154,13 @@ def _lines(text: str) -> list[str]:
     return list(io.StringIO(text, newline=""))
 
 
-def parse_measured(text: str, path: str = "<data>", *,
-                   max_rows: int = MAX_DATA_ROWS) -> MeasuredData:
+def parse_measured(text: str, path: str = "<data>", *, max_rows: int = MAX_DATA_ROWS,
+                   machines: Mapping[str, bool] | None = None) -> MeasuredData:
     """Parse measured CSV text; ``path`` is only used in error messages.
+
+    ``machines``: the names the ``machine`` column may hold, each with whether the machine has
+    a valve dashpot (:func:`machine_valves` of a scenario; default
+    :data:`THESIS_MACHINES`).
 
     Raises
     ------
@@ -186,23 +191,25 @@ def parse_measured(text: str, path: str = "<data>", *,
     if dup:
         raise _fail(path, 1, dup[0], "column given twice")
     idx = {c: names.index(c) for c in COLUMNS}
-    rows: dict[str, list[tuple[float, ...]]] = {m: [] for m in MACHINES}
-    lines: dict[str, list[int]] = {m: [] for m in MACHINES}
+    valves = dict(THESIS_MACHINES if machines is None else machines)
+    rows: dict[str, list[tuple[float, ...]]] = {m: [] for m in valves}
+    lines: dict[str, list[int]] = {m: [] for m in valves}
     unusual: dict[str, list[tuple[int, float]]] = {c: [] for c in COLUMNS[1:]}
     last = [reader.line_num]
     for line, cells in csv_rows(reader, path, len(names), last):
         machine = cells[idx["machine"]].strip()
-        if machine not in MACHINES:
+        if machine not in valves:
+            known = " or ".join(repr(m) for m in valves)
             raise _fail(path, line, "machine",
-                        f"unknown machine {machine!r} (expected 'constant' or 'variable')"[:200])
+                        f"unknown machine {machine!r} (the scenario's machines: {known})"[:200])
         vals = {c: _number(cells[idx[c]], path, line, c) for c in COLUMNS[1:]}
         for col in _REQUIRED_VALUE:
             if math.isnan(vals[col]):
                 raise _fail(path, line, col, "a value is required")
-        if not HAS_VALVE[machine] and not math.isnan(vals["valve_deg"]):
+        if not valves[machine] and not math.isnan(vals["valve_deg"]):
             raise _fail(path, line, "valve_deg",
                         f"the {machine} machine has no valve; leave valve_deg blank")
-        if HAS_VALVE[machine] and math.isnan(vals["valve_deg"]):
+        if valves[machine] and math.isnan(vals["valve_deg"]):
             raise _fail(path, line, "valve_deg",
                         f"the {machine} machine needs a valve angle")
         for c, v in vals.items():
@@ -220,7 +227,7 @@ def parse_measured(text: str, path: str = "<data>", *,
                        f"{rng.typical()} (first: {hits[0][1]:g} at line {hits[0][0]}); "
                        "using them", path=path)
     out: dict[str, MachineData] = {}
-    for m in MACHINES:
+    for m in valves:
         if not rows[m]:
             continue
         a = np.array(rows[m], dtype=float)
@@ -231,7 +238,14 @@ def parse_measured(text: str, path: str = "<data>", *,
     return MeasuredData(path, out)
 
 
-def load_measured(path: str | Path, *, max_rows: int = MAX_DATA_ROWS) -> MeasuredData:
+def load_measured(path: str | Path, *, max_rows: int = MAX_DATA_ROWS,
+                  machines: Mapping[str, bool] | None = None) -> MeasuredData:
     """Read and validate a measured-data CSV file (see :func:`parse_measured`)."""
     text = read_user_text(path, "data", MAX_DATA_BYTES, encoding="utf-8-sig")
-    return parse_measured(text, str(Path(path)), max_rows=max_rows)
+    return parse_measured(text, str(Path(path)), max_rows=max_rows, machines=machines)
+
+
+def machine_valves(scenario: Any) -> dict[str, bool]:
+    """Every machine of ``scenario`` with whether it has a valve dashpot (the ``machines`` of
+    :func:`parse_measured`)."""
+    return {n: scenario.machine(n).has_valve for n in scenario.machine_names}

@@ -107,9 +107,15 @@ def diagnose(
             if data is None:
                 raise InputError("no DATA file given and the scenario names no [data] "
                                  "measured file", path=str(sc.source))
-        from shakerctl.analyses.measured import MAX_DATA_ROWS, MeasuredData, load_measured
+        from shakerctl.analyses.measured import (
+            MAX_DATA_ROWS,
+            MeasuredData,
+            load_measured,
+            machine_valves,
+        )
 
-        measured = load_measured(data, max_rows=max_rows if max_rows is not None else MAX_DATA_ROWS)
+        measured = load_measured(data, max_rows=max_rows if max_rows is not None else MAX_DATA_ROWS,
+                                 machines=machine_valves(sc))
         plan = _candidates(measured)
         executor = None
         if cluster is not None:

@@ -54,9 +54,9 @@ def report(
                              + ", ".join(SECTION_IDS) + ")")
     scn = load_scenario(scenario)
     if data is not None:  # a bad data file is refused before the report is built
-        from shakerctl.analyses.measured import load_measured
+        from shakerctl.analyses.measured import load_measured, machine_valves
 
-        load_measured(data)
+        load_measured(data, machines=machine_valves(scn))
     from shakerctl.io import check_out_file
 
     target = out if out is not None else Path("reports") / f"{scn.source.stem}.html"

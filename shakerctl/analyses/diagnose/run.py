@@ -34,7 +34,7 @@ from shakerctl.analyses.diagnose.result import (
     MachineDiagnosis,
     groups,
 )
-from shakerctl.analyses.measured import MeasuredData, load_measured
+from shakerctl.analyses.measured import MeasuredData, load_measured, machine_valves
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
 from shakerctl.solvers.executor import Executor, LocalProcesses, current, with_executor
@@ -63,7 +63,8 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
         where the nonlinear tables run (:mod:`.executor`; None: local processes); same result.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    md = data if isinstance(data, MeasuredData) else load_measured(data)
+    md = (data if isinstance(data, MeasuredData)
+          else load_measured(data, machines=machine_valves(sc)))
     out: dict[str, MachineDiagnosis] = {}
     passes: dict[str, tuple[Problem, float, dict[str, _Fitted]]] = {}
     jobs = []

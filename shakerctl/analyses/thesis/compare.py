@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from shakerctl.analyses.inverse import STATUS_ABOVE, solve_damping
-from shakerctl.analyses.measured import load_measured
+from shakerctl.analyses.measured import load_measured, machine_valves
 from shakerctl.analyses.thesis.damping import DampingCheck, check_damping
 from shakerctl.analyses.thesis.tables import (
     PRINTED_HALF_WIDTH_IN,
@@ -81,7 +81,7 @@ class MeasuredComparison:
 
 def compare_measured(sc: Scenario, t4: Table4Check, dc: DampingCheck,
                      t7: Table7Check) -> MeasuredComparison:
-    meas = load_measured(data_path(sc, "measured"))
+    meas = load_measured(data_path(sc, "measured"), machines=machine_valves(sc))
     rows: list[dict[str, Any]] = []
     if "constant" in meas:
         cm = meas["constant"]

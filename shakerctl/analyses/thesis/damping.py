@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shakerctl.analyses.inverse import damping_band, solve_damping, stroke_vs_damping
-from shakerctl.analyses.measured import load_measured
+from shakerctl.analyses.measured import load_measured, machine_valves
 from shakerctl.analyses.thesis.tables import (
     K_VARIABLE,
     PRINTED_HALF_WIDTH_IN,
@@ -171,7 +171,7 @@ def check_damping(sc: Scenario) -> DampingCheck:
     """Tables 5-6 against the inverse of the measured strokes (see :class:`DampingCheck`)."""
     d = read_table(data_path(sc, "damping"),
                     ("freq_cpm", "added_weight_lb", "valve_deg", "damping_lb_s_in"))
-    meas = load_measured(data_path(sc, "measured"))
+    meas = load_measured(data_path(sc, "measured"), machines=machine_valves(sc))
     var = meas["variable"] if "variable" in meas else None
     n = len(d["freq_cpm"])
     s_meas = np.full(n, np.nan)
