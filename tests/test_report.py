@@ -684,9 +684,12 @@ def test_cli_bad_input(tmp_path: Path, args: list[str], needle: str) -> None:
     assert not (tmp_path / "x.html").exists()
 
 
+@pytest.mark.slow
 def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> None:
-    """A scenario of network machines only: the sections built on the thesis's two machines
-    are left out with a note saying why, the sweeps are of its own machines, exit 0."""
+    """A scenario of a network machine with its measured data (the hitch example): every
+    section is built (``--strict``: none fails) but the two that compare with the thesis's
+    tables, which are left out with a note saying why; the models, sweeps, diagnosis,
+    schedule, loop and run-up are the hitch machine's."""
     from typer.testing import CliRunner
 
     from shakerctl.cli.app import app
@@ -695,17 +698,25 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> Non
     scen = default_scenario_path().parent / "examples" / "hitch_mount.toml"
     out = tmp_path / "hitch.html"
     res = CliRunner().invoke(app, ["report", "--scenario", str(scen), "--out", str(out),
-                                   "--quiet"])
+                                   "--quiet", "--strict", "--json"])
     assert res.exit_code == 0, res.output
+    status = {sec["id"]: sec["status"] for sec in json.loads(res.stdout)["sections"]}
+    assert status == {"models": "complete", "sweeps": "complete", "thesis": "missing",
+                      "measured": "missing", "diagnosis": "complete", "schedule": "complete",
+                      "control": "complete", "runup": "complete"}
     html = out.read_text(encoding="utf-8")
-    assert html.count("left out.  This section is built on the thesis") == 7
+    p = parse(html)
+    assert html.count("left out.  This section is built on the thesis") == 2
     assert "no [constant], [variable] machine (its machines: hitch)" in html
     assert "Bode family against valve angle: hitch" in html
-    assert html.count("<img") >= 2  # one Bode family per added weight of its grid
-    # the summary: the hitch machine's stroke range; the thesis-based parts left out
+    rows = table_by_key(p, "params.hitch")["rows"]
+    assert [r[0] for r in rows][:4] == ["housing", "slide", "rod", "R"]
+    assert table_by_key(p, "ss.hitch.A")["rows"]
+    cands = table_by_key(p, "diagnosis.hitch.candidates")
+    assert cands["rows"][0][0] == "support_stiffness"  # the example's hidden cause, first
     assert "Stroke range the valve reaches, machine hitch" in html
-    assert "The diagnosis: left out" in html and "The valve program: left out" in html
-    assert "Feedback and run-up: left out" in html
+    assert "Named cause: a restraint of the beam to ground" in html
+    assert "Explained within the reading noise" in html
 
 
 @pytest.mark.slow

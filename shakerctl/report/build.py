@@ -90,9 +90,12 @@ STEPS: tuple[Step, ...] = (
 )
 SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule", "control",
                "runup")
-#: the thesis's two machines (the ``[constant]`` and ``[variable]`` tables), which every section is
-#: built on
+#: the thesis's two machines (the ``[constant]`` and ``[variable]`` tables)
 THESIS_MACHINES = ("constant", "variable")
+#: the sections that compare with the thesis's tables: built on the thesis's two machines
+THESIS_SECTIONS = ("thesis", "measured")
+#: the sections that program a valve: built on the scenario's machine with a valve dashpot
+VALVE_SECTIONS = ("schedule", "control", "runup")
 
 
 #: the scenario's data files each section compares with (``[data]`` keys)
@@ -102,25 +105,32 @@ SECTION_DATA = {"thesis": ("theory_constant", "theory_variable", "damping", "mea
 
 
 def _left_out(sid: str, label: str, scn: Scenario) -> Section | None:
-    """The note of a section left out because the scenario lacks the thesis's machines (its
-    analyses reproduce and extend Kramer (1967) on them) or the data files it compares with,
-    or None."""
+    """The note of a section left out, or None: a comparison with the thesis's tables needs the
+    thesis's machines, every section the data files it reads, and a valve program a machine
+    with a valve dashpot."""
     absent = [m for m in THESIS_MACHINES if m not in scn.thesis]
-    if not absent:
-        files = [k for k in SECTION_DATA.get(sid, ()) if k not in scn.data]
-        if not files:
-            return None
+    if sid in THESIS_SECTIONS and absent:
+        sec = Section(sid, label, missing=[f"left out: no [{'], ['.join(absent)}] machine"])
+        sec.add(Para(f"{label}: left out.  This section is built on the thesis's two machines, "
+                     f"the constant- and the variable-stroke machine of Kramer (1967), with "
+                     f"their tables; the scenario has no [{'], ['.join(absent)}] machine (its "
+                     f"machines: {', '.join(scn.machine_names)}).", "missing"))
+        return sec
+    files = [k for k in SECTION_DATA.get(sid, ()) if k not in scn.data]
+    if files:
         sec = Section(sid, label, missing=[f"left out: no data.{', data.'.join(files)}"])
-        sec.add(Para(f"{label}: left out.  This section compares the model with the thesis's "
-                     f"tables; the scenario's [data] names no {', no '.join(files)} file.",
+        what = ("compares the model with the thesis's tables" if sid in THESIS_SECTIONS
+                else "explains measured readings")
+        sec.add(Para(f"{label}: left out.  This section {what}; the scenario's [data] names "
+                     f"no {', no '.join(files)} file.", "missing"))
+        return sec
+    if sid in VALVE_SECTIONS and not any(scn.machine(n).has_valve for n in scn.machine_names):
+        sec = Section(sid, label, missing=["left out: no machine with a valve dashpot"])
+        sec.add(Para(f"{label}: left out.  This section programs a valve; no machine of the "
+                     f"scenario ({', '.join(scn.machine_names)}) has a valve dashpot.",
                      "missing"))
         return sec
-    sec = Section(sid, label, missing=[f"left out: no [{'], ['.join(absent)}] machine"])
-    sec.add(Para(f"{label}: left out.  This section is built on the thesis's two machines, "
-                 f"the constant- and the variable-stroke machine of Kramer (1967), with their "
-                 f"tables; the scenario has no [{'], ['.join(absent)}] machine (its machines: "
-                 f"{', '.join(scn.machine_names)}).", "missing"))
-    return sec
+    return None
 
 
 def _timestamp() -> str:
@@ -226,13 +236,14 @@ def build_report(scenario: Scenario | str | Path | None = None,
             progress(label, i, total)
         ts = time.perf_counter()
         left_out = _left_out(sid, label, scn)
-        if left_out is not None and sid == "sweeps" and scn.networks:
-            # the network machines have sweeps of their own
+        absent = [m for m in THESIS_MACHINES if m not in scn.thesis]
+        if sid == "sweeps" and absent:
+            # the thesis's Bode families need its two machines; the others have sweeps of
+            # their own
             make = partial(analyses.network_sweep_section, note=Para(
                 "The sweeps of the thesis's two machines are left out (the scenario has no "
-                f"{left_out.missing[0].split('no ', 1)[1]}); the sweeps below are of its "
-                "machines given as networks.", "missing"))
-            left_out = None
+                f"[{'], ['.join(absent)}] machine); the sweeps below are of its machines given "
+                "as networks.", "missing"))
         try:
             sec = make(ctx) if left_out is None else left_out
         except InputError:

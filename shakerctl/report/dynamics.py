@@ -22,7 +22,17 @@ CONTROL_FREQ_CPM = 408.0
 RUNUP = (0.0, 408.0, 5.0)
 """The report's run-up: from rest to the operating speed (cpm, cpm, s)."""
 RUNUP_LIMIT_IN = 2.5
-MACHINE = "variable"
+
+
+def valved(ctx: Context) -> tuple[str, str]:
+    """The machine the report's valve programs run on (the one ``schedule`` and ``control``
+    pick, :func:`shakerctl.analyses.schedule.realisation.valved_machine`) and its words."""
+    from shakerctl.analyses.schedule.realisation import valved_machine
+
+    name = valved_machine(ctx.scenario, None)
+    words = ("the variable-stroke machine" if name in ctx.scenario.thesis
+             else f"machine {name}")
+    return name, words
 
 
 def _g(value: Any) -> str:
@@ -49,16 +59,17 @@ def control_section(ctx: Context) -> Section:
     sec = Section("control", "Closed-loop stroke control")
     sec.sources.append("shakerctl.analyses.control.stroke_control -> StrokeControl")
     start, end, seconds = CONTROL_RAMP
+    machine, who = valved(ctx)
     res = ctx.get("control", lambda: stroke_control(CONTROL_RAMP, freq_cpm=CONTROL_FREQ_CPM,
-                                                    scenario=ctx.scenario, machine=MACHINE))
+                                                    scenario=ctx.scenario, machine=machine))
     sm = res.summary()
     ramp_txt = f"{_g(start)}:{_g(end)}:{_g(seconds)}"
     cmd = f"shakerctl control --ramp {ramp_txt} --freq {_g(CONTROL_FREQ_CPM)} --json"
     off = mismatch_percent(res)
     sec.add(Para(
         f"A feedback loop on the measured stroke for the ramp from {_g(start)} to {_g(end)} in "
-        f"p-p over {_g(seconds)} s at {fmt(sm['freq_cpm'], 'freq_cpm')} cpm on the "
-        "variable-stroke machine: the gauge's stroke over each revolution, smoothed over one "
+        f"p-p over {_g(seconds)} s at {fmt(sm['freq_cpm'], 'freq_cpm')} cpm on {who}: "
+        "the gauge's stroke over each revolution, smoothed over one "
         "revolution, is compared with the target and a proportional-integral controller "
         "corrects the valve on top of the open-loop program of the Valve schedule.  Its gains "
         "are designed at operating points along the ramp and interpolated between them "
@@ -113,16 +124,17 @@ def runup_section(ctx: Context) -> Section:
 
     sec = Section("runup", "Run-up through resonance")
     sec.sources.append("shakerctl.analyses.schedule.runup.runup -> RunupProgram")
+    machine, who = valved(ctx)
     res = ctx.get("runup", lambda: runup(RUNUP, RUNUP_LIMIT_IN, scenario=ctx.scenario,
-                                         machine=MACHINE))
+                                         machine=machine))
     sm = res.summary()
     ru = sm["runup"]
     speeds = f"{_g(ru['from_cpm'])}:{_g(ru['to_cpm'])}:{_g(ru['seconds'])}"
     cmd = (f"shakerctl schedule --runup {speeds} --stroke-limit {_g(RUNUP_LIMIT_IN)} --json")
-    valve = ctx.scenario.machine(MACHINE).valve
+    valve = ctx.scenario.machine(machine).valve
     closed = valve is not None and abs(sm["operating_valve_deg"] - valve.closed_deg) < 1e-9
     sec.add(Para(
-        f"Starting the variable-stroke machine from rest to {fmt(ru['to_cpm'], 'freq_cpm')} "
+        f"Starting {who} from rest to {fmt(ru['to_cpm'], 'freq_cpm')} "
         f"cpm in {_g(ru['seconds'])} s takes the crank through the beam's resonance.  With the "
         f"valve held at its operating setting ({fmt(sm['operating_valve_deg'], 'valve_deg')} "
         f"deg{', closed' if closed else ''}) the stroke swells there; a valve program (a "
@@ -148,5 +160,5 @@ def runup_section(ctx: Context) -> Section:
     sec.add(figure(figures.legends_off_data(res.plot()),
                    "The stroke per revolution against time and against crank speed, with the "
                    "valve held and with the program; the valve program; the constant machine's "
-                   "run-up beside the variable machine's."))
+                   f"run-up beside that of {who} where the scenario has a constant machine."))
     return sec

@@ -25,6 +25,7 @@ from shakerctl.report.sections import (
     label,
     table,
 )
+from shakerctl.report.summary import fitted_machine, machine_words
 
 if TYPE_CHECKING:
     from shakerctl.report.context import Context
@@ -69,13 +70,13 @@ def diagnosis_section(ctx: Context) -> Section:
                f"{ctx.scenario.source.name} --json")
     sm = res.summary()
     sec.add(Para("The baseline is the shared linear model with light beam damping (and, for "
-                 "the variable machine, one damping coefficient per valve angle); each effect "
+                 "a machine with a valve, one damping coefficient per valve angle); each effect "
                  "of the catalogue is fitted on top of it, scored against the measurement "
                  "resolution with a penalty for extra parameters, and cross-validated leaving "
                  "one frequency out."))
     for machine, msum in sm.items():
         md = res.machines[machine]
-        sub = Section(f"diagnosis-{machine}", f"{machine.capitalize()}-stroke machine")
+        sub = Section(f"diagnosis-{machine}", machine_words(machine))
         best = msum["best_effect"]
         chosen = md.chosen
         if best == "none":
@@ -127,8 +128,9 @@ def diagnosis_section(ctx: Context) -> Section:
                        for i in range(p.n)], "strokes in p-p, accelerations in/s^2 0-p",
                       f"diagnosis.{machine}.points"))
         sec.subsections.append(sub)
-    if "variable" in res.machines:
-        sec.subsections.append(fitted_sweep_section(ctx, res))
+    swept = fitted_machine(ctx, res)
+    if swept is not None:  # the fitted model beside the linear one
+        sec.subsections.append(fitted_sweep_section(ctx, res, swept))
     names = {f"chosen: {md.best_effect}": f"chosen: {_effect(md.best_effect)}"
              for md in res.machines.values()}
     sec.add(figure(figures.legends_off_data(res.plot(), names),

@@ -65,14 +65,14 @@ def fitted_sweep_section(ctx: Context, diagnosis: Any, machine: str = "variable"
     sub = Section(f"diagnosis-{machine}-fitted", "The fitted model beside the linear one")
     res = fitted_sweep(ctx, diagnosis, machine)
     if res is None:
-        sub.add(Para("The chosen model of the variable machine is the linear one: there is no "
-                     "fitted model to sweep.", "note"))
+        sub.add(Para(f"The chosen model of the {machine} machine is the linear one: there is "
+                     "no fitted model to sweep.", "note"))
         return sub
     lin = res.linear
     c = res.counts()
     best = diagnosis.machines[machine].best_effect
     sub.add(Para(
-        f"The variable machine's chosen model, which adds {physical_causes(best)} to the "
+        f"The {machine} machine's chosen model, which adds {physical_causes(best)} to the "
         f"linear one, swept like the linear model at {len(lin.valve_deg)} valve angles from "
         f"{fmt(lin.freq_cpm[0], 'freq_cpm')} to {fmt(lin.freq_cpm[-1], 'freq_cpm')} cpm on "
         "the beam spring of "
@@ -95,7 +95,7 @@ def fitted_sweep_section(ctx: Context, diagnosis: Any, machine: str = "variable"
                   ["valve_deg", "stroke_linear_pp_in", "stroke_fitted_pp_in",
                    "stroke_difference_rel"], rows, key=f"diagnosis.{machine}.fitted_speed"))
     fig = plot_bode(res, title="Bode family, linear (solid) and fitted (dashed) model, "
-                               "variable-stroke machine")
+                               f"{machine} machine")
     figures.plain_log_ticks(fig.axes[0])
     fig = figures.legends_off_data(fig, {"linear": "linear model",
                                          f"extended ({res.fitted.model})": "fitted model"})

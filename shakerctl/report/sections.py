@@ -282,18 +282,22 @@ def _valve_figure(scn: Scenario) -> Fig:
 def model_section(scn: Scenario) -> Section:
     sec = Section("models", "Machines and models", sources=["shakerctl.model (scenario, "
                                                              "linear.statespace, valve)"])
-    const, var = _param_rows(scn)
     sec.add(Para(scn.notes) if scn.notes else Para("(no notes in the scenario)", "note"))
-    sec.add(Fig(figures.svg_data_uri(figures.schematic_svg(scn.constant.has_valve)),
-                "Constant-stroke machine (Kramer (1967) Fig. 11): housing and boom joined by "
-                "the crank, the beam spring to ground.", "schematic of the constant machine"),
-            Fig(figures.svg_data_uri(figures.schematic_svg(scn.variable.has_valve)),
-                "Variable-stroke machine (Fig. 14): the cylinder-valve dashpot C between "
-                "slide and piston rod.", "schematic of the variable machine"))
-    sec.add(table("Constant-stroke machine parameters", ["symbol", "parameter", "value",
-                                                         "unit"], const, key="params.constant"),
-            table("Variable-stroke machine parameters", ["symbol", "parameter", "value",
-                                                         "unit"], var, key="params.variable"))
+    if all(m in scn.thesis for m in ("constant", "variable")):
+        const, var = _param_rows(scn)
+        sec.add(Fig(figures.svg_data_uri(figures.schematic_svg(scn.constant.has_valve)),
+                    "Constant-stroke machine (Kramer (1967) Fig. 11): housing and boom joined "
+                    "by the crank, the beam spring to ground.",
+                    "schematic of the constant machine"),
+                Fig(figures.svg_data_uri(figures.schematic_svg(scn.variable.has_valve)),
+                    "Variable-stroke machine (Fig. 14): the cylinder-valve dashpot C between "
+                    "slide and piston rod.", "schematic of the variable machine"))
+        sec.add(table("Constant-stroke machine parameters", ["symbol", "parameter", "value",
+                                                             "unit"], const,
+                      key="params.constant"),
+                table("Variable-stroke machine parameters", ["symbol", "parameter", "value",
+                                                             "unit"], var,
+                      key="params.variable"))
     m = scn.measurement
     sec.add(table("Measurement model", ["quantity", "value", "unit"], [
         ["stroke resolution (bolt-head gauge)", m.stroke_resolution_in, "in"],
@@ -301,7 +305,32 @@ def model_section(scn: Scenario) -> Section:
         ["acceleration recording low-pass", m.accel_lowpass_hz, "Hz"],
         ["low-pass damping ratio", m.accel_lowpass_damping_ratio, "-"],
     ], key="params.measurement"))
-    sec.add(Pre(EQUATIONS, "Equations of motion and frequency response"))
-    sec.add(*_statespace_blocks(scn))
-    sec.add(_valve_figure(scn))
+    if all(m in scn.thesis for m in ("constant", "variable")):
+        sec.add(Pre(EQUATIONS, "Equations of motion and frequency response"))
+        sec.add(*_statespace_blocks(scn))
+        sec.add(_valve_figure(scn))
+    for name, mach in scn.networks.items():
+        sec.subsections.append(_network_model(name, mach, scn.grid(name)))
     return sec
+
+
+def _network_model(name: str, mach: NetworkMachine, grid: Grid) -> Section:
+    """A machine given as a network: its parameters and its state space at the first test
+    configuration (the valve at its middle tested angle)."""
+    sub = Section(f"models-{name}", f"Machine {name}")
+    if mach.description:
+        sub.add(Para(f"{name}: {mach.description}."))
+    sub.add(table(f"Machine {name}: parameters", ["symbol", "parameter", "value", "unit"],
+                  machine_rows(mach, grid), key=f"params.{name}"))
+    k = grid.spring_lb_in[0]
+    c = None
+    words = ""
+    if mach.valve is not None and grid.valve_deg:
+        theta = sorted(grid.valve_deg)[len(grid.valve_deg) // 2]
+        c = float(damping_lb_s_in(theta, mach.valve))
+        words = (f", valve {fmt(theta, 'valve_deg')} deg (C = {fmt(c)} lb-s/in from the valve "
+                 "law)")
+    sub.add(Para(f"Machine {name}, K = {fmt(k, 'spring_lb_in')} lb/in, no added weight{words}, "
+                 "derived from its network (states: see shakerctl.model.assembly.realise)."))
+    sub.add(*_ss_tables(f"Machine {name}", name, statespace(mach.plant(k, 0.0), c)))
+    return sub

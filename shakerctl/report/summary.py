@@ -129,7 +129,8 @@ def _misfit(c: Any) -> tuple[float, float | None]:
     return s, a
 
 
-def _machine_words(machine: str) -> str:
+def machine_words(machine: str) -> str:
+    """A machine's heading: the thesis's machines by their kind, any other by its name."""
     return {"constant": "Constant-stroke machine",
             "variable": "Variable-stroke machine"}.get(machine, f"Machine {machine}")
 
@@ -150,7 +151,7 @@ def model_errors(ctx: Context) -> Section:
     for machine, d in sm.items():
         md = diag.machines[machine]
         b, g = d["baseline"], d["gain"]
-        text = (f"{_machine_words(machine)}: the linear model misses the measured strokes by "
+        text = (f"{machine_words(machine)}: the linear model misses the measured strokes by "
                 f"{fmt(b['stroke_rms_in'], 'stroke_rms_in')} in rms")
         if b.get("accel_log_rms") is not None:
             text += (f" and the accelerations by an rms log-ratio of "
@@ -187,10 +188,14 @@ def model_errors(ctx: Context) -> Section:
             sec.add(Para("These data cannot tell it apart from "
                          + "; ".join(cause_words(e) for e in others) + ".", "note"))
         s_mis, a_mis = _misfit(ch)
-        unexplained = [f"the misfit left is {fmt(s_mis)} per stroke reading"
-                       + (f" and {fmt(a_mis)} per acceleration reading" if a_mis is not None
-                          else "")
-                       + " (chi-square per reading; reading noise alone gives 1)"]
+        misfit = (f"the misfit left is {fmt(s_mis)} per stroke reading"
+                  + (f" and {fmt(a_mis)} per acceleration reading" if a_mis is not None
+                     else "")
+                  + " (chi-square per reading; reading noise alone gives 1)")
+        explained = d.get("verdict") == "explained"
+        if explained:  # the diagnosis's own verdict (its test: verdict_test)
+            sec.add(Para(f"Explained within the reading noise: {misfit}.", "note"))
+        unexplained = [] if explained else [misfit]
         if g.get("stroke_rms_ratio") is not None and abs(g["stroke_rms_ratio"] - 1.0) < 0.005:
             unexplained.append("the named cause does not change the strokes at all")
             by_stroke = min(d["candidates"], key=lambda c: c["stroke_rms_in"])
@@ -211,7 +216,8 @@ def model_errors(ctx: Context) -> Section:
         if above:
             unexplained.append(f"{above} measured strokes are larger than any viscous damper "
                                "in the valve can give (see Measured vs model)")
-        sec.add(Para("Not explained: " + "; ".join(unexplained) + ".", "note"))
+        if unexplained:
+            sec.add(Para("Not explained: " + "; ".join(unexplained) + ".", "note"))
     return sec
 
 
@@ -325,16 +331,25 @@ def physical_causes(effect: str) -> str:
     return cause_words("+".join(p for p in effect.split("+") if p != "sensor_gain"))
 
 
+def fitted_machine(ctx: Context, diagnosis: Any) -> str | None:
+    """The machine whose fitted model the report sweeps: the diagnosis's first machine with a
+    valve dashpot (None without one)."""
+    return next((n for n in diagnosis.machines if ctx.scenario.machine(n).has_valve), None)
+
+
 def fitted_sentence(ctx: Context) -> Para | None:
     """The fitted model against the linear one over the diagnosis's sweep, or None."""
     res, diag = ctx.results.get("fitted_sweep"), ctx.results.get("diagnose")
     if res is None or diag is None:
         return None
+    machine = fitted_machine(ctx, diag)
+    if machine is None:
+        return None
     lin, c = res.linear, res.counts()
     valve, speed = stroke_difference_where(res)
     return Para(
-        f"The variable machine's fitted model, which adds "
-        f"{physical_causes(diag.machines['variable'].best_effect)} to the linear one, swept "
+        f"The {machine} machine's fitted model, which adds "
+        f"{physical_causes(diag.machines[machine].best_effect)} to the linear one, swept "
         f"over {fmt(lin.freq_cpm[0], 'freq_cpm')} to {fmt(lin.freq_cpm[-1], 'freq_cpm')} cpm "
         f"at {len(lin.valve_deg)} valve angles, gives strokes that differ from the linear "
         f"model's by up to {fmt(stroke_difference(res), 'stroke_difference_rel')} (at "
@@ -369,8 +384,10 @@ def feedback_and_runup(ctx: Context) -> Section:
     if run is not None:
         sm = run.summary()
         ru = sm["runup"]
-        held = ("closed" if abs(sm["operating_valve_deg"]
-                                - ctx.scenario.variable.valve_law.closed_deg) < 1e-9
+        from shakerctl.analyses.schedule.realisation import valved_machine
+
+        closed_deg = ctx.scenario.machine(valved_machine(ctx.scenario, None)).valve_law.closed_deg
+        held = ("closed" if abs(sm["operating_valve_deg"] - closed_deg) < 1e-9
                 else f"held at {fmt(sm['operating_valve_deg'], 'valve_deg')} deg")
         text = (f"Running up from {fmt(ru['from_cpm'], 'freq_cpm')} to "
                 f"{fmt(ru['to_cpm'], 'freq_cpm')} cpm in {_g(ru['seconds'])} s, the stroke "
