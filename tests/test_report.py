@@ -685,15 +685,22 @@ def test_cli_bad_input(tmp_path: Path, args: list[str], needle: str) -> None:
 
 
 @pytest.mark.slow
-def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path) -> None:
+@pytest.mark.xdist_group("readme")
+def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
     """A scenario of a network machine with its measured data (the hitch example): every
     section is built (``--strict``: none fails) but the two that compare with the thesis's
     tables, which are left out with a note saying why; the models, sweeps, diagnosis,
-    schedule, loop and run-up are the hitch machine's."""
+    schedule, loop and run-up are the hitch machine's.  Its analyses are those of the README's
+    report of the same scenario, shared in the README's test process (``tests/shared.py``)."""
     from typer.testing import CliRunner
 
     from shakerctl.cli.app import app
     from shakerctl.model.scenario import default_scenario_path
+    from tests.shared import sharing
+
+    sharing(monkeypatch)
 
     scen = default_scenario_path().parent / "examples" / "hitch_mount.toml"
     out = tmp_path / "hitch.html"
