@@ -37,7 +37,7 @@ def _straightforward_estimate() -> float:
     total = 0.0
     for name, md in data.machines.items():
         prob = make_problem(md, sc.measurement)
-        ctx = Context(sc.thesis_machine(name).with_beam_damping_ratio(0.02), 0.02,
+        ctx = Context(sc.machine(name).with_beam_damping_ratio(0.02), 0.02,
                       sc.measurement)
         n_freq = len(np.unique(prob.freq))
         for cand in catalogue(name, name == "variable"):
