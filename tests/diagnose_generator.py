@@ -221,21 +221,21 @@ def bruteforce_batch(plants: list, freq: np.ndarray, damping: np.ndarray | None,
     from shakerctl.solvers.body_force import BodyForce
     from shakerctl.solvers.build import build_model
     from shakerctl.solvers.measurement_states import AccelChain, measured_by
-    from shakerctl.solvers.steady import _guess
+    from shakerctl.solvers.steady import linear_guess
     from shakerctl.solvers.timedomain import Drive, SpeedRamp, extended_system
     from shakerctl.solvers.timedomain import simulate as integrate
 
     model = build_model(plants, damping, effect)  # type: ignore[arg-type]
     omega = np.asarray(cpm_to_rad_s(freq), dtype=float)
     n, b = model.n_states, len(freq)
-    x0 = _guess(model, omega, meas)["state0"]  # type: ignore[arg-type]
+    x0 = linear_guess(model, omega, meas)["state0"]  # type: ignore[arg-type]
     if seconds is None:
         secs = []
         for i, p in enumerate(plants):
             c = None if damping is None else float(damping[i])
             if c is not None and not model.damper.linear:
-                c = float(model.damper.equivalent_viscous(
-                    _guess(model.take(np.array([i])), omega[i:i + 1], meas)["v_rel_amp"][0], c))
+                v = linear_guess(model.take(np.array([i])), omega[i:i + 1], meas)["v_rel_amp"]
+                c = float(model.damper.equivalent_viscous(v[0], c))
             secs.append(bf.settle_seconds(p, c))
         seconds = max(4.0, float(np.max(secs)))
     period = 2.0 * np.pi / omega

@@ -12,7 +12,7 @@ from shakerctl.model.scenario import MeasurementModel
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers.build import build_model
 from shakerctl.solvers.dynamics import FArray, Model
-from shakerctl.solvers.steady import _guess
+from shakerctl.solvers.steady import linear_guess
 
 FREQ_CPM = (325.0, 408.0, 457.0, 535.0, 600.0, 700.0)
 
@@ -36,4 +36,4 @@ def impacting_batch(machine: NetworkMachine, meas: MeasurementModel,
     damp = None if constant else np.full(freq.size, 2.0)
     model = build_model(plants, damp, Clearance(gap_in=0.08, contact_stiffness_lb_in=5e4))
     omega = np.asarray(cpm_to_rad_s(freq), float)
-    return Batch(plants, damp, model, omega, _guess(model, omega, meas)["state0"])
+    return Batch(plants, damp, model, omega, linear_guess(model, omega, meas)["state0"])

@@ -21,7 +21,7 @@ from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers import shooting
 from shakerctl.solvers.build import build_model
 from shakerctl.solvers.dynamics import fastest_rates
-from shakerctl.solvers.steady import _guess
+from shakerctl.solvers.steady import linear_guess
 from tests import references
 from tests.test_steady_state import TOL, TOL_CHAOTIC
 
@@ -103,7 +103,7 @@ def test_unstable_orbits_are_marked_unstable(clearance_sweep) -> None:  # type: 
     plant = SC.variable.with_beam_damping_ratio(0.05).plant(68.0, 0.0)
     model = build_model([plant], np.array([c]), CLEAR.effect)
     om = np.asarray(cpm_to_rad_s([FREQ[n]]), dtype=float)
-    g = _guess(model, om, MEAS)
+    g = linear_guess(model, om, MEAS)
     osc, dec = fastest_rates(model, om, g["v_rel_amp"])
     orb = shooting.shoot(model, om, g["state0"], int(shooting.n_steps_each(om, osc, dec)[0]))
     assert orb.converged[0] and not orb.stable[0]

@@ -285,9 +285,10 @@ def test_cli_machine_without_valve_exit_2() -> None:
 
 def test_extended_model_on_a_network_machine() -> None:
     """The extended equations of motion take any network: on the hitch machine without an
-    effect they play a valve program as the network's realisation does, once the extended
-    run's start from rest has settled (the hitch's slowest mode takes 9.8 s to decay by 1e-3,
-    longer than the 6 s pre-roll, so the first revolutions differ by up to 0.03 in)."""
+    effect they play a valve program as the network's realisation does from the first
+    revolution (the pre-roll starts from the linear steady state at the first angle, so the
+    hitch's slow mode -- 9.8 s to decay by 1e-3, longer than the 6 s pre-roll -- is not left
+    ringing: from rest the first revolutions differed by 0.03 in)."""
     from shakerctl.analyses.schedule.extended import simulate_extended
 
     mach = HITCH.machine("hitch")
@@ -297,10 +298,7 @@ def test_extended_model_on_a_network_machine() -> None:
     theta = np.linspace(45.0, 62.0, t.size)
     lin = simulate_linear(real, mach.valve, om, t, theta)
     ext = simulate_extended(mach.plant(68.0, 0.0), mach.valve, om, t, theta, None)
-    gap = np.abs(ext.pp_in - lin.pp_in)
-    quarter = gap.size // 4
-    assert gap[-quarter:].max() < 1e-4 < gap[:quarter].max()  # a start that decays away
-    assert gap[-quarter:].max() < 0.01 * gap[:quarter].max()
+    np.testing.assert_allclose(ext.pp_in, lin.pp_in, atol=1e-5)
     assert schedule((0.3, 1.0, 4.0), scenario=HITCH, model="extended",
                     effect=None).summary()["model"] == "extended"
 

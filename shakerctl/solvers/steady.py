@@ -62,7 +62,7 @@ steps and the compiled kernel are the same RK4 steps up to rounding). Results de
 the inputs: no state survives a call, and every point is solved with its own RK4 step count
 (:func:`.shooting.n_steps_each`) in a batch of the points that share it, every column iterating
 on its own, so a point's readings do not depend on the other points of the call, their order or
-the call history. The test-data generator starts its brute force from :func:`_guess`.
+the call history. The test-data generator starts its brute force from :func:`linear_guess`.
 """
 
 from __future__ import annotations
@@ -208,7 +208,7 @@ def steady_states(plants: Configuration | Sequence[Configuration], freq_cpm: Arr
                   effect_params=effect_params)[0]
 
 
-def _guess(model: Model, omega: FArray, measurement: MeasurementModel) -> dict[str, FArray]:
+def linear_guess(model: Model, omega: FArray, measurement: MeasurementModel) -> dict[str, FArray]:
     """Linear steady state with the valve's law replaced by its describing-function
     equivalent (and a contact link rigid)."""
     lin = _hb.linear_periodic(model, omega, measurement, n=128, upsample=2)
@@ -224,7 +224,7 @@ def _guess(model: Model, omega: FArray, measurement: MeasurementModel) -> dict[s
 
 
 def _segment_guess(model: Model, omega: FArray, lin: dict[str, FArray], nseg: int) -> FArray:
-    """The guess ``lin`` (:func:`_guess`) at the phases ``k / nseg``: ``(n_states, B, nseg)``
+    """The guess ``lin`` (:func:`linear_guess`) at the phases ``k / nseg``: ``(n_states, B, nseg)``
     (a contact link at rest in its rigid position, as in ``lin["state0"]``)."""
     phases = 2.0 * math.pi * np.arange(nseg) / nseg
     return _hb.states_at(model, lin["spectra"], phases)  # type: ignore[arg-type]
@@ -258,7 +258,7 @@ def _solve(plants: list[Configuration], freq: FArray, damping: ArrayLike | None,
                                           t, lin["x_beam"][i], lin["a_beam"][i],
                                           lin["a_filt"][i], float(vr[i])))
         return out, states
-    guess = _guess(model, omega, measurement)
+    guess = linear_guess(model, omega, measurement)
     osc, dec = fastest_rates(model, omega, guess["v_rel_amp"])
     steps = _sh.n_steps_each(omega, osc, dec)
     # every point is solved with its own step count, in a batch of the points that share it:
@@ -319,7 +319,7 @@ def _linear_floquet(a: FArray, omega: FArray) -> FArray:
 
 
 def _take_guess(guess: dict[str, FArray], ix: NDArray[np.intp]) -> dict[str, FArray]:
-    """The describing-function guess (:func:`_guess`) of the points ``ix``."""
+    """The describing-function guess (:func:`linear_guess`) of the points ``ix``."""
     return {k: (v[:, ix] if k == "state0" else v.take(ix) if k == "spectra" else v[ix])
             for k, v in guess.items()}
 
@@ -431,7 +431,7 @@ def simulate_bruteforce(plant: Configuration, freq_cpm: float, damping_lb_s_in: 
     damp = damping_lb_s_in if model.has_valve else None
     omega = np.asarray(cpm_to_rad_s([freq_cpm]), dtype=float)
     if start == "linear":
-        x0 = _guess(model, omega, measurement)["state0"][:, 0]
+        x0 = linear_guess(model, omega, measurement)["state0"][:, 0]
     elif start == "rest":
         x0 = np.zeros(model.n_states)
     else:
@@ -439,7 +439,7 @@ def simulate_bruteforce(plant: Configuration, freq_cpm: float, damping_lb_s_in: 
     if seconds is None:
         c_eq = damp
         if damp is not None and not model.damper.linear:
-            c_eq = float(_guess(model, omega, measurement)["v_rel_amp"][0])
+            c_eq = float(linear_guess(model, omega, measurement)["v_rel_amp"][0])
             c_eq = float(np.ravel(model.law.equivalent_viscous(c_eq, damp))[0])
         seconds = max(4.0, _bf.settle_seconds(plant, c_eq) * (2.0 if start == "rest" else 1.0))
     res = _bf.bruteforce(plant, float(freq_cpm), damp, effect, measurement, x0, seconds,

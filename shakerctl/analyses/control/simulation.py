@@ -94,15 +94,15 @@ def linear_machine(real: Realisation, valve: ValveParams, omega_rad_s: float,
 
 def extended_machine(plant: Configuration, valve: ValveParams, omega_rad_s: float,
                      theta0_deg: float, effect: Any, members: int = 1) -> Machine:
-    """The extended equations of motion with ``effect``, settled at ``theta0_deg`` from rest
-    (as :func:`shakerctl.analyses.schedule.extended.simulate_extended` does; ``members``
-    copies, one a loop)."""
+    """The extended equations of motion with ``effect``, settled at ``theta0_deg`` from the
+    linear steady state (as :func:`shakerctl.analyses.schedule.extended.simulate_extended`
+    does; ``members`` copies, one a loop)."""
     crank = SpeedRamp.constant(omega_rad_s)
     n_angles = int(round(valve.max_deg / D_DEG)) + 1
-    system, t_pre = extended_run(plant, valve, crank, [theta0_deg] * members, effect,
-                                 np.array([omega_rad_s]), n_angles)
+    system, t_pre, start = extended_run(plant, valve, crank, [theta0_deg] * members, effect,
+                                        np.array([omega_rad_s]), n_angles)
     drive = Drive(crank, np.array([0.0, 1.0]), np.full((members, 2), theta0_deg))
-    x0 = integrate(system, drive, np.zeros(system.nstates), np.array([0.0]), (-t_pre, 0.0),
+    x0 = integrate(system, drive, start, np.array([0.0]), (-t_pre, 0.0),
                    method="LSODA", rtol=1e-7, atol=1e-9).x_end
     return Machine(system, omega_rad_s, x0, "LSODA", 1e-7)
 

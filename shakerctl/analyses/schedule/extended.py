@@ -14,9 +14,9 @@ under ``orifice_quadratic`` (force ``c2 v|v|``) the viscous ``C`` is converted w
 describing-function inverse ``c2 = 3 pi C / (8 V)`` (:meth:`OrificeQuadratic.c2_for`) at the
 relative-velocity amplitude ``V`` across the valve dashpot in the network's steady state at
 that angle (:mod:`.realisation`).  The machine is settled at the first angle before ``t = 0``
-(pre-roll from rest over the time its slowest mode takes to decay by 1e-3, at most
-:data:`MAX_PREROLL_S`).  Those equations take the thesis's machines (a
-:class:`~shakerctl.model.params.Configuration`).  The integration is the time-domain simulator's
+(a pre-roll from the linear steady state at that angle over the time its slowest mode takes to
+decay by 1e-3, at most :data:`MAX_PREROLL_S`; the network of any machine, a
+:class:`~shakerctl.model.machine.Configuration`).  The integration is the time-domain simulator's
 (:mod:`shakerctl.solvers.timedomain`, LSODA); a batch of programs is one system (a copy of the
 machine each, :func:`shakerctl.solvers.build.build_model`).
 
@@ -41,8 +41,10 @@ from shakerctl.analyses.schedule.realisation import Realisation, decay_s, lpv_re
 from shakerctl.analyses.schedule.simulate import SAMPLES_PER_CYCLE, Simulation
 from shakerctl.model.machine import Configuration
 from shakerctl.model.params import ValveParams
+from shakerctl.model.scenario import MeasurementModel
 from shakerctl.solvers.build import build_model
 from shakerctl.solvers.dynamics import Model
+from shakerctl.solvers.steady import linear_guess
 from shakerctl.solvers.timedomain import (
     Drive,
     SpeedRamp,
@@ -113,21 +115,29 @@ def quadratic_coefficients(real: Realisation, damping_lb_s_in: NDArray[np.float6
 
 def extended_run(plant: Configuration, valve: ValveParams, crank: SpeedRamp,
                  theta0_deg: Sequence[float], effect: Any, speeds_rad_s: NDArray[np.float64],
-                 n_angles: int) -> tuple[control.NonlinearIOSystem, float]:
+                 n_angles: int) -> tuple[control.NonlinearIOSystem, float, NDArray[np.float64]]:
     """The extended model of a copy of the machine per first angle ``theta0_deg`` as one
-    system (:func:`shakerctl.solvers.timedomain.extended_system`) and its pre-roll (s): the
+    system (:func:`shakerctl.solvers.timedomain.extended_system`), its pre-roll (s): the
     time the slowest mode at the first angles takes to decay by 1e-3, at most
-    :data:`MAX_PREROLL_S`, in whole revolutions of the first speed (none from rest)."""
+    :data:`MAX_PREROLL_S`, in whole revolutions of the first speed (none from rest), and the
+    state the pre-roll starts from: each copy's linear steady state at the first speed and
+    angle at phase 0 (the valve's describing-function equivalent,
+    :func:`shakerctl.solvers.steady.linear_guess`), so that the pre-roll settles only what the
+    effect adds; from rest, zero."""
     c0 = damping_and_slope(np.asarray(theta0_deg, dtype=float), valve)[0]
     real = lpv_realisation(plant.network, plant.assembly())
     model = build_model([plant] * len(c0), c0, effect)
     table = coefficient_table(model, real, valve, speeds_rad_s, n_angles)
     t_pre = 0.0
+    system = extended_system(model, table)
+    x0 = np.zeros(system.nstates)
     if crank.from_rad_s > 0:
         period = 2.0 * math.pi / crank.from_rad_s
         t_pre = max(min(decay_s(real, max(float(c), 1e-3), 1e-3), MAX_PREROLL_S) for c in c0)
         t_pre = math.ceil(t_pre / period) * period
-    return extended_system(model, table), t_pre
+        guess = linear_guess(model, np.full(len(c0), crank.from_rad_s), MeasurementModel())
+        x0 = np.asarray(guess["state0"], dtype=float).ravel()
+    return system, t_pre, x0
 
 
 def simulate_extended_batch(plant: Configuration, valve: ValveParams, omega_rad_s: float,
@@ -138,12 +148,12 @@ def simulate_extended_batch(plant: Configuration, valve: ValveParams, omega_rad_
     as one system (its ``seconds`` the batch's)."""
     m = len(thetas)
     crank = SpeedRamp.constant(omega_rad_s)
-    system, t_pre = extended_run(plant, valve, crank, [float(th[0]) for th in thetas], effect,
-                                 np.array([omega_rad_s]), 9001)
+    system, t_pre, x0 = extended_run(plant, valve, crank, [float(th[0]) for th in thetas],
+                                     effect, np.array([omega_rad_s]), 9001)
     period = 2.0 * math.pi / omega_rad_s
     n_cyc = int(np.floor(float(t_knots[-1]) / period + 1e-9))
     t_eval = np.linspace(0.0, n_cyc * period, n_cyc * SAMPLES_PER_CYCLE + 1)
-    res = simulate(system, Drive(crank, t_knots, np.stack(thetas)), np.zeros(system.nstates),
+    res = simulate(system, Drive(crank, t_knots, np.stack(thetas)), x0,
                    t_eval, method="LSODA", rtol=rtol, atol=1e-9, pre_roll_s=t_pre)
     mids: NDArray[np.float64] = (np.arange(n_cyc, dtype=float) + 0.5) * period
     return [Simulation(mids, revolution_pp(res.outputs[i], SAMPLES_PER_CYCLE), res.t_s,

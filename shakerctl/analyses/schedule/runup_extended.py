@@ -56,10 +56,10 @@ def simulate_extended_sweep_batch(plant: Configuration, valve: ValveParams, cran
     together as one system."""
     w_lo, w_hi = sorted((crank.from_rad_s, crank.to_rad_s))
     speeds = np.linspace(max(w_lo, 1e-3), w_hi, N_SPEEDS)
-    system, t_pre = extended_run(plant, valve, crank, [float(th[0]) for th in thetas], effect,
-                                 speeds, 1801)
+    system, t_pre, x0 = extended_run(plant, valve, crank, [float(th[0]) for th in thetas],
+                                     effect, speeds, 1801)
     t_eval = revolution_times(crank)
-    res = simulate(system, Drive(crank, t_knots, np.stack(thetas)), np.zeros(system.nstates),
+    res = simulate(system, Drive(crank, t_knots, np.stack(thetas)), x0,
                    t_eval, (0.0, float(t_eval[-1])), method="LSODA", rtol=rtol, atol=1e-9,
                    max_step_s=0.05, pre_roll_s=t_pre)
     return ([gauge(crank, res.t_s, res.outputs[i], res.seconds).pp_in
