@@ -63,8 +63,9 @@ def lumped(config: Any) -> Lumped:
     thesis's order (housing, then boom, or slide and rod) and its beam damping ratio: the
     closed forms' inputs, computed here apart from the network's assembly."""
     from shakerctl.model.machine import beam_damping_element
+    from shakerctl.model.params import added_mass_lb_s2_in
 
-    w = config.added_weight_lb / 386.088
+    w = added_mass_lb_s2_in(config.added_weight_lb)
     m = [b.mass_lb_s2_in + (w if b.carries_added_weight else 0.0) for b in config.network.bodies]
     el = beam_damping_element(config.network)
     zeta = 0.0 if el is None else el.damping_ratio

@@ -42,7 +42,6 @@ from shakerctl.analyses.measured import COLUMNS, load_measured
 from shakerctl.effects import EFFECTS
 from shakerctl.model.linear import plant_frf
 from shakerctl.model.machine import NetworkMachine
-from shakerctl.model.params import added_mass_lb_s2_in
 from shakerctl.model.scenario import Scenario, default_scenario_path, load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.model.valve import damping_lb_s_in
@@ -134,15 +133,15 @@ def relative_velocity_amp(machine: NetworkMachine, spring: float, weight: float,
                           freq_cpm: float, c: float) -> float:
     """``|V|`` of the piston relative to the cylinder, linear machine (Kramer (1967) Eq. 14-15:
     the force on M3 through the dashpot is ``C (x2' - x3')``)."""
+    from tests.closed_forms import lumped
+
     p = machine.plant(spring, weight)
     w = float(cpm_to_rad_s(freq_cpm))
     s = 1j * w
     x3 = complex(plant_frf(p, w, c)) * machine.crank_throw_in
-    masses = [b.mass_lb_s2_in + (added_mass_lb_s2_in(weight) if b.carries_added_weight else 0.0)
-              for b in p.network.bodies]
-    m3 = masses[-1]  # the rod and the beam, with the blocks
-    c_beam = 2.0 * machine.beam_damping_ratio * math.sqrt(spring * sum(masses))
-    rel = x3 * (m3 * s**2 + c_beam * s + spring) / (c * s)
+    q = lumped(p)  # M3 with the blocks, the beam's structural damping
+    assert q.m3 is not None
+    rel = x3 * (q.m3 * s**2 + q.c_beam * s + q.k) / (c * s)
     return abs(s * rel)
 
 

@@ -10,6 +10,7 @@ the schedule on the example scenarios (a housing on a hitch, the cylinder at the
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import control
 import numpy as np
@@ -283,22 +284,29 @@ def test_cli_machine_without_valve_exit_2() -> None:
     assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1
 
 
+def _extended_and_realisation(mach: Any, knots: int) -> tuple[np.ndarray, np.ndarray]:
+    """The strokes per revolution of one valve program (45 to 62 deg over ``knots`` knots of
+    half a revolution at 408 cpm, K = 68 lb/in, no added weight) in the extended equations of
+    motion without an effect and in the network's realisation."""
+    from shakerctl.analyses.schedule.extended import simulate_extended
+
+    real = lpv_realisation(*configuration(mach, 68.0, 0.0))
+    om = float(cpm_to_rad_s(408.0))
+    t = np.arange(0, knots) * (np.pi / om)
+    theta = np.linspace(45.0, 62.0, t.size)
+    lin = simulate_linear(real, mach.valve, om, t, theta)
+    ext = simulate_extended(mach.plant(68.0, 0.0), mach.valve, om, t, theta, None)
+    return ext.pp_in, lin.pp_in
+
+
 def test_extended_model_on_a_network_machine() -> None:
     """The extended equations of motion take any network: on the hitch machine without an
     effect they play a valve program as the network's realisation does from the first
     revolution (the pre-roll starts from the linear steady state at the first angle, so the
     hitch's slow mode -- 9.8 s to decay by 1e-3, longer than the 6 s pre-roll -- is not left
     ringing: from rest the first revolutions differed by 0.03 in)."""
-    from shakerctl.analyses.schedule.extended import simulate_extended
-
-    mach = HITCH.machine("hitch")
-    real = lpv_realisation(*configuration(mach, 68.0, 0.0))
-    om = float(cpm_to_rad_s(408.0))
-    t = np.arange(0, 200) * (np.pi / om)
-    theta = np.linspace(45.0, 62.0, t.size)
-    lin = simulate_linear(real, mach.valve, om, t, theta)
-    ext = simulate_extended(mach.plant(68.0, 0.0), mach.valve, om, t, theta, None)
-    np.testing.assert_allclose(ext.pp_in, lin.pp_in, atol=1e-5)
+    ext, lin = _extended_and_realisation(HITCH.machine("hitch"), 200)
+    np.testing.assert_allclose(ext, lin, atol=1e-5)
     assert schedule((0.3, 1.0, 4.0), scenario=HITCH, model="extended",
                     effect=None).summary()["model"] == "extended"
 
@@ -306,17 +314,8 @@ def test_extended_model_on_a_network_machine() -> None:
 def test_extended_baseline_through_the_network_matches() -> None:
     """The extended baseline (the thesis's equations of motion) plays the plan as the
     network's realisation does, with a changed beam damping too."""
-    mach = SC.variable.with_beam_damping_ratio(0.03)
-    net, asm = configuration(mach, 68.0, 0.0)
-    real = lpv_realisation(net, asm)
-    from shakerctl.analyses.schedule.extended import simulate_extended
-
-    om = float(cpm_to_rad_s(408.0))
-    t = np.arange(0, 25) * (np.pi / om)
-    theta = np.linspace(45.0, 62.0, t.size)
-    lin = simulate_linear(real, mach.valve, om, t, theta)
-    ext = simulate_extended(mach.plant(68.0, 0.0), mach.valve, om, t, theta, None)
-    np.testing.assert_allclose(ext.pp_in, lin.pp_in, atol=3e-3)
+    ext, lin = _extended_and_realisation(SC.variable.with_beam_damping_ratio(0.03), 25)
+    np.testing.assert_allclose(ext, lin, atol=3e-3)
 
 
 def test_stroke_falling_with_the_valve_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -68,10 +68,15 @@ class Configuration:
         return replace(self, network=network)
 
 
+def _beam_spring(network: Network) -> Spring | None:
+    """The configuration's beam spring (``stiffness_lb_in`` unset), None without one."""
+    return next((e for e in network.elements
+                 if isinstance(e, Spring) and e.stiffness_lb_in is None), None)
+
+
 def beam_damping_element(network: Network) -> StructuralDamping | None:
     """The structural damping parallel to the configuration's beam spring, None without one."""
-    spring = next((e for e in network.elements
-                   if isinstance(e, Spring) and e.stiffness_lb_in is None), None)
+    spring = _beam_spring(network)
     if spring is None:
         return None
     return next((e for e in network.elements if isinstance(e, StructuralDamping)
@@ -92,8 +97,7 @@ def with_beam_damping_ratio(network: Network, ratio: float) -> Network:
         new = replace(old, damping_ratio=float(ratio))
         return replace(network, elements=tuple(new if e is old else e
                                                for e in network.elements))
-    spring = next((e for e in network.elements
-                   if isinstance(e, Spring) and e.stiffness_lb_in is None), None)
+    spring = _beam_spring(network)
     if spring is None:
         raise ValueError("the network has no beam spring (a spring without stiffness_lb_in)")
     return replace(network, elements=(*network.elements, StructuralDamping(
