@@ -141,6 +141,12 @@ class Scenario:
         return self.machine("variable")
 
     @property
+    def absent_thesis_machines(self) -> tuple[str, ...]:
+        """Which of the thesis's two machines (``constant``, ``variable``) the file's thesis
+        tables do not give: the comparisons with the thesis's tables need both."""
+        return tuple(m for m in ("constant", "variable") if m not in self.thesis)
+
+    @property
     def networks(self) -> dict[str, NetworkMachine]:
         """The machines given as networks (``[machines.NAME]``)."""
         return {n: m for n, m in self.machines.items() if n not in self.thesis}

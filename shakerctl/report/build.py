@@ -90,8 +90,6 @@ STEPS: tuple[Step, ...] = (
 )
 SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule", "control",
                "runup")
-#: the thesis's two machines (the ``[constant]`` and ``[variable]`` tables)
-THESIS_MACHINES = ("constant", "variable")
 #: the sections that compare with the thesis's tables: built on the thesis's two machines
 THESIS_SECTIONS = ("thesis", "measured")
 #: the sections that program a valve: built on the scenario's machine with a valve dashpot
@@ -108,7 +106,7 @@ def _left_out(sid: str, label: str, scn: Scenario) -> Section | None:
     """The note of a section left out, or None: a comparison with the thesis's tables needs the
     thesis's machines, every section the data files it reads, and a valve program a machine
     with a valve dashpot."""
-    absent = [m for m in THESIS_MACHINES if m not in scn.thesis]
+    absent = scn.absent_thesis_machines
     if sid in THESIS_SECTIONS and absent:
         sec = Section(sid, label, missing=[f"left out: no [{'], ['.join(absent)}] machine"])
         sec.add(Para(f"{label}: left out.  This section is built on the thesis's two machines, "
@@ -236,7 +234,7 @@ def build_report(scenario: Scenario | str | Path | None = None,
             progress(label, i, total)
         ts = time.perf_counter()
         left_out = _left_out(sid, label, scn)
-        absent = [m for m in THESIS_MACHINES if m not in scn.thesis]
+        absent = scn.absent_thesis_machines
         if sid == "sweeps" and absent:
             # the thesis's Bode families need its two machines; the others have sweeps of
             # their own

@@ -28,11 +28,10 @@ def valved(ctx: Context) -> tuple[str, str]:
     """The machine the report's valve programs run on (the one ``schedule`` and ``control``
     pick, :func:`shakerctl.analyses.schedule.realisation.valved_machine`) and its words."""
     from shakerctl.analyses.schedule.realisation import valved_machine
+    from shakerctl.report.summary import machine_phrase
 
     name = valved_machine(ctx.scenario, None)
-    words = ("the variable-stroke machine" if name in ctx.scenario.thesis
-             else f"machine {name}")
-    return name, words
+    return name, machine_phrase(name)
 
 
 def _g(value: Any) -> str:

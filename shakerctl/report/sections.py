@@ -283,7 +283,7 @@ def model_section(scn: Scenario) -> Section:
     sec = Section("models", "Machines and models", sources=["shakerctl.model (scenario, "
                                                              "linear.statespace, valve)"])
     sec.add(Para(scn.notes) if scn.notes else Para("(no notes in the scenario)", "note"))
-    if all(m in scn.thesis for m in ("constant", "variable")):
+    if not scn.absent_thesis_machines:
         const, var = _param_rows(scn)
         sec.add(Fig(figures.svg_data_uri(figures.schematic_svg(scn.constant.has_valve)),
                     "Constant-stroke machine (Kramer (1967) Fig. 11): housing and boom joined "
@@ -305,7 +305,7 @@ def model_section(scn: Scenario) -> Section:
         ["acceleration recording low-pass", m.accel_lowpass_hz, "Hz"],
         ["low-pass damping ratio", m.accel_lowpass_damping_ratio, "-"],
     ], key="params.measurement"))
-    if all(m in scn.thesis for m in ("constant", "variable")):
+    if not scn.absent_thesis_machines:
         sec.add(Pre(EQUATIONS, "Equations of motion and frequency response"))
         sec.add(*_statespace_blocks(scn))
         sec.add(_valve_figure(scn))

@@ -55,7 +55,7 @@ def quantity_text(name: str, value: Any, stderr: Any = None) -> str:
 
 
 def _thesis_machines(ctx: Context) -> bool:
-    return all(m in ctx.scenario.thesis for m in ("constant", "variable"))
+    return not ctx.scenario.absent_thesis_machines
 
 
 def _missing(sec: Section, what: str, why: str) -> Section:
@@ -91,7 +91,7 @@ def predictions(ctx: Context) -> Section:
         rows = reach_rows(res)
         lo = min(rows, key=lambda r: r[2])
         hi = max(rows, key=lambda r: r[4])
-        who = "the variable-stroke machine" if name == "variable" else f"machine {name}"
+        who = machine_phrase(name)
         sec.add(Para(
             f"With {who} on a beam spring of {fmt(res.spring_lb_in[0], 'spring_lb_in')} lb/in, "
             f"the valve sets the stroke anywhere between its open-valve and closed-valve "
@@ -133,6 +133,12 @@ def machine_words(machine: str) -> str:
     """A machine's heading: the thesis's machines by their kind, any other by its name."""
     return {"constant": "Constant-stroke machine",
             "variable": "Variable-stroke machine"}.get(machine, f"Machine {machine}")
+
+
+def machine_phrase(machine: str) -> str:
+    """A machine in a sentence: ``the variable-stroke machine``, ``machine hitch``."""
+    words = machine_words(machine)
+    return f"the {words.lower()}" if words != f"Machine {machine}" else f"machine {machine}"
 
 
 def model_errors(ctx: Context) -> Section:
@@ -384,9 +390,9 @@ def feedback_and_runup(ctx: Context) -> Section:
     if run is not None:
         sm = run.summary()
         ru = sm["runup"]
-        from shakerctl.analyses.schedule.realisation import valved_machine
+        from shakerctl.report.dynamics import valved
 
-        closed_deg = ctx.scenario.machine(valved_machine(ctx.scenario, None)).valve_law.closed_deg
+        closed_deg = ctx.scenario.machine(valved(ctx)[0]).valve_law.closed_deg
         held = ("closed" if abs(sm["operating_valve_deg"] - closed_deg) < 1e-9
                 else f"held at {fmt(sm['operating_valve_deg'], 'valve_deg')} deg")
         text = (f"Running up from {fmt(ru['from_cpm'], 'freq_cpm')} to "
