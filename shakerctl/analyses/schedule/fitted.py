@@ -227,9 +227,10 @@ def planning_envelope(mach: NetworkMachine, spring: float, weight: float, omega:
     if chosen is None:
         net, asm = configuration(mach, spring, weight)
         return net, asm, planning_model(net, asm, omega, None), None
+    from shakerctl.solvers.build import extended_configuration
+
     cfg = mach.with_beam_damping_ratio(chosen.beam_damping_ratio).plant(spring, weight)
-    for e in chosen.effects:
-        cfg = cfg.with_network(e.extend_configuration(cfg.network, weight))
+    cfg = cfg.with_network(extended_configuration(cfg, chosen.effects)[0])
     net, asm = cfg.network, cfg.assembly()
     fc = maxwell_effect(chosen.effect)
     return net, asm, planning_model(net, asm, omega, fc), fc
