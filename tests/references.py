@@ -40,6 +40,7 @@ DEPENDS = (
     "shakerctl/analyses/__init__.py",
     "shakerctl/analyses/measured.py",
     "tests/__init__.py",
+    "tests/closed_forms.py",
     "tests/diagnose_generator.py",
     "tests/references.py",
     "scenarios/kramer1967.toml",
