@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from shakerctl.report import figures
 from shakerctl.report.sections import Para, Section, figure, fmt, kv_table, table
+from shakerctl.report.summary import valved
 
 if TYPE_CHECKING:
     from shakerctl.report.context import Context
@@ -22,16 +23,6 @@ CONTROL_FREQ_CPM = 408.0
 RUNUP = (0.0, 408.0, 5.0)
 """The report's run-up: from rest to the operating speed (cpm, cpm, s)."""
 RUNUP_LIMIT_IN = 2.5
-
-
-def valved(ctx: Context) -> tuple[str, str]:
-    """The machine the report's valve programs run on (the one ``schedule`` and ``control``
-    pick, :func:`shakerctl.analyses.schedule.realisation.valved_machine`) and its words."""
-    from shakerctl.analyses.schedule.realisation import valved_machine
-    from shakerctl.report.summary import machine_phrase
-
-    name = valved_machine(ctx.scenario, None)
-    return name, machine_phrase(name)
 
 
 def _g(value: Any) -> str:

@@ -141,6 +141,15 @@ def machine_phrase(machine: str) -> str:
     return f"the {words.lower()}" if words != f"Machine {machine}" else f"machine {machine}"
 
 
+def valved(ctx: Context) -> tuple[str, str]:
+    """The machine the report's valve programs run on (the one ``schedule`` and ``control``
+    pick, :func:`shakerctl.analyses.schedule.realisation.valved_machine`) and its words."""
+    from shakerctl.analyses.schedule.realisation import valved_machine
+
+    name = valved_machine(ctx.scenario, None)
+    return name, machine_phrase(name)
+
+
 def model_errors(ctx: Context) -> Section:
     sec = Section("summary-errors", "Where the model is wrong, and why")
     diag = ctx.results.get("diagnose")
@@ -390,8 +399,6 @@ def feedback_and_runup(ctx: Context) -> Section:
     if run is not None:
         sm = run.summary()
         ru = sm["runup"]
-        from shakerctl.report.dynamics import valved
-
         closed_deg = ctx.scenario.machine(valved(ctx)[0]).valve_law.closed_deg
         held = ("closed" if abs(sm["operating_valve_deg"] - closed_deg) < 1e-9
                 else f"held at {fmt(sm['operating_valve_deg'], 'valve_deg')} deg")
