@@ -19,7 +19,13 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from shakerctl.analyses.diagnose import MARGIN, CandidateResult, MachineDiagnosis, diagnose
+from shakerctl.analyses.diagnose import (
+    MARGIN,
+    CandidateResult,
+    MachineDiagnosis,
+    diagnose,
+    render,
+)
 from shakerctl.analyses.diagnose.core import decide
 from shakerctl.analyses.diagnose.result import Decision
 from shakerctl.analyses.measured import COLUMNS, load_measured, parse_measured
@@ -203,7 +209,7 @@ def test_hidden_effect_is_found(machine: str, effect: str, seed: int,
         # counted as a failure in the tally: the report says the data cannot separate them
         pytest.xfail(f"hidden {effect} not separable from {md.best_effect} (scores within "
                      f"{md.margin:g})")
-    assert ok_name, f"hidden {effect} {ds.params}, diagnosed {md.best_effect}\n{diag.report()}"
+    assert ok_name, f"hidden {effect} {ds.params}, diagnosed {md.best_effect}\n{render(diag)}"
     assert ok_gain, f"gain {md.gain}"
     if not ok_par and md.chosen.score <= true_score + md.chosen.score_tol:
         # counted as a failure in the tally.  The fitted parameters score as well as the true
@@ -224,7 +230,7 @@ def test_rod_kinematics_unidentifiable_from_strokes() -> None:
     diag = diagnose(parse_measured(ds.csv_text, "gen"), ds.scenario)
     rod = diag["constant"].candidate("rod_kinematics")
     assert rod.stroke_span_in < 0.01
-    assert "the strokes cannot show it" in diag.report()
+    assert "the strokes cannot show it" in render(diag)
 
 
 @pytest.mark.slow
@@ -331,8 +337,11 @@ def test_cli_json_and_text(tmp_path: Path) -> None:
     m = doc["constant"]
     assert set(m) == {"best_effect", "not_separable", "decision_robust", "baseline",
                       "candidates", "gain", "verdict", "misfit", "verdict_test", "floor",
-                      "model_free", "joint"}
+                      "model_free", "joint", "skipped"}
     assert m["joint"] is None  # one machine in the file: nothing shared
+    # the constant machine has no valve dashpot: the damper laws are not tried, and it says so
+    assert set(m["skipped"]) == {"coulomb_friction", "fluid_compliance", "orifice_quadratic"}
+    assert set(m["skipped"].values()) == {"the machine has no valve dashpot"}
     assert m["verdict"] in ("explained", "unexplained")
     assert isinstance(m["decision_robust"], bool) and m["best_effect"] not in m["not_separable"]
     assert set(m["baseline"]) == {"stroke_rms_in", "accel_log_rms", "cv_stroke_rms_in"}
@@ -388,11 +397,14 @@ def test_cli_real_data_default_file(thesis_diagnosis: ThesisDiagnosis) -> None:
     (``tests/conftest.py``)."""
     doc = thesis_diagnosis.json
     assert set(doc) == {"constant", "variable"}
-    # the thesis's constant machine: accelerations 2-3 x the theory at every point; the one
-    # accelerometer chain of both machines carries a gain error the joint fit keeps, and the
-    # named model of each machine includes it (see docs/findings.md)
+    # the thesis's constant machine: accelerations 2-3 x the theory at every point; a gain
+    # of the one accelerometer chain large enough for them is ruled out by the variable
+    # machine's readings, so each machine is diagnosed alone, and each names a gain within
+    # its own bound (see docs/findings.md)
     for m in ("constant", "variable"):
-        assert doc[m]["joint"]["kept"] and doc[m]["best_effect"].endswith("+sensor_gain")
+        assert doc[m]["joint"]["hypothesis"] == "contradicted"
+        assert doc[m]["best_effect"] == "sensor_gain" or doc[m]["best_effect"].endswith(
+            "+sensor_gain")
     assert doc["constant"]["gain"]["accel_log_rms_ratio"] > 2.0
     cands = {c["effect"]: c for c in doc["constant"]["candidates"]}
     assert cands["clearance+sensor_gain"]["score"] < doc["constant"]["candidates"][-1]["score"]
@@ -438,7 +450,7 @@ def test_no_accelerations_gives_null_and_says_so() -> None:
     assert s["baseline"]["accel_log_rms"] is None
     assert s["gain"]["accel_log_rms_ratio"] is None
     assert s["best_effect"] == "none"
-    assert "acceleration: not recorded" in diag.report()
+    assert "acceleration: not recorded" in render(diag)
 
 
 # --- the score and the combined candidates ---------------------------------------------------

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from shakerctl.analyses.diagnose import checks
 from shakerctl.analyses.diagnose.fit import make_problem
@@ -34,7 +38,8 @@ def _sinusoid(freq: float, stroke: float, gain: float = 1.0) -> float:
 
 def test_a_sinusoid_reads_its_gain_as_the_ratio() -> None:
     """A pure sinusoid read through a gain g: a / (w^2 s / 2) = g at every point, and the
-    bound is g widened by two reading standard deviations."""
+    bound is g over the periodic minimum 8/pi^2, widened by the family-wise reading
+    tolerance (z = 2.24 standard deviations for 4 points)."""
     rows = [("constant", f, 52.0, 0.0, None, s, _sinusoid(f, s, 1.7))
             for f, s in ((325, 1.5), (408, 2.0), (457, 2.25), (535, 2.5))]
     p = _problem(rows)
@@ -42,8 +47,37 @@ def test_a_sinusoid_reads_its_gain_as_the_ratio() -> None:
     assert r["n_points"] == 4
     assert r["min"] == pytest.approx(1.7, rel=0.02)  # the readings are quantised
     assert r["max"] == pytest.approx(1.7, rel=0.02)
-    assert 1.7 < r["gain_upper_bound"] < 1.7 * math.exp(2 * 0.2)
-    assert r["below_one"] == 0
+    assert r["tolerance_sigmas"] == pytest.approx(2.2414, abs=1e-4)  # Phi(z) = 1 - 0.05/4
+    lo = 1.7 * 0.98 * math.pi**2 / 8
+    assert lo < r["gain_upper_bound"] < lo * math.exp(2.2414 * 0.2)
+    assert r["below_any_motion"] == 0
+
+
+def test_the_bang_bang_motion_has_the_least_ratio() -> None:
+    """The periodic motion whose acceleration is +-M for half a period each (a parabola per
+    half period) reaches a / (w^2 s / 2) = 8/pi^2, the bound's constant, sampled finely."""
+    t = np.linspace(0.0, 2.0 * np.pi, 200_001)
+    x = np.where(t < np.pi, t * (np.pi - t), (t - np.pi) * (t - 2.0 * np.pi)) / 2.0
+    acc = np.gradient(np.gradient(x, t), t)[10:-10]  # w = 1 rad/s
+    r = np.max(np.abs(acc)) / ((x.max() - x.min()) / 2.0)
+    assert r == pytest.approx(checks.PERIODIC_MIN, rel=1e-3)
+    assert checks.PERIODIC_MIN == pytest.approx(0.810569, abs=1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)), min_size=1,
+                max_size=7))
+def test_no_periodic_motion_reads_below_the_periodic_minimum(coeffs) -> None:  # type: ignore[no-untyped-def]
+    """Any motion made of the crank's harmonics (random amplitudes of harmonics 1-7) has a
+    peak acceleration of at least 8/pi^2 times the sinusoid's w^2 s / 2."""
+    t = np.linspace(0.0, 2.0 * np.pi, 8192, endpoint=False)
+    x = sum(a * np.cos((n + 1) * t) + b * np.sin((n + 1) * t)
+            for n, (a, b) in enumerate(coeffs))
+    acc = -sum((n + 1) ** 2 * (a * np.cos((n + 1) * t) + b * np.sin((n + 1) * t))
+               for n, (a, b) in enumerate(coeffs))
+    span = float(np.max(x) - np.min(x))
+    assume(span > 1e-3)
+    assert np.max(np.abs(acc)) / (span / 2.0) >= checks.PERIODIC_MIN * (1 - 1e-9)
 
 
 def test_floor_pools_the_repeated_readings_of_the_closed_valve() -> None:
@@ -87,15 +121,18 @@ def test_verdict_explains_noise_and_names_a_shifted_group() -> None:
 
 @pytest.mark.slow
 def test_thesis_file_gain_contradiction_is_reported(thesis_diagnosis: ThesisDiagnosis) -> None:
-    """On the thesis's file the variable machine bounds a gain of the shared chain near 1.3
-    (a / (w^2 s / 2) = 1.11 at 60 deg and 325 cpm), the constant machine's readings want
-    2-3.4: no common gain explains both, and the JSON says so before any fit (``shakerctl
-    diagnose --json``, run once in a fresh process, ``tests/conftest.py``)."""
+    """On the thesis's file the variable machine bounds a gain of the shared chain near 1.7
+    (a / (w^2 s / 2) = 1.11 at 60 deg and 325 cpm, over the periodic minimum 8/pi^2 and the
+    family-wise reading tolerance), while the constant machine's readings want 2-3.4: the
+    joint gain the two want together (2.79) is ruled out by the variable machine's readings,
+    so the diagnosis says the shared hypothesis fails and reports each machine alone, no
+    named gain above its machine's own bound (``shakerctl diagnose --json``, run once in a
+    fresh process, ``tests/conftest.py``)."""
     doc = thesis_diagnosis.json
     var = doc["variable"]["model_free"]["accel_ratio"]
     con = doc["constant"]["model_free"]["accel_ratio"]
     assert var["min"] == pytest.approx(1.11, abs=0.01)
-    assert 1.0 < var["gain_upper_bound"] < 1.4
+    assert 1.5 < var["gain_upper_bound"] < 1.8
     assert con["min"] > 1.9 and con["median"] == pytest.approx(2.82, abs=0.02)
     for m in ("constant", "variable"):
         assert doc[m]["model_free"]["shared_gain_upper_bound"] == var["gain_upper_bound"]
@@ -105,16 +142,19 @@ def test_thesis_file_gain_contradiction_is_reported(thesis_diagnosis: ThesisDiag
             assert isinstance(c["at_bound"], list)
     # the closed valve's repeated readings (70, 80, 90 deg) scatter far beyond the gauge
     assert doc["variable"]["floor"]["repeats"]["stroke_sd_in"] > 0.1
-    # one chain: both machines carry the same joint gain; a gain as large as the constant
-    # machine's readings want leaves readings of the variable one above the model-free bound
     jc, jv = doc["constant"]["joint"], doc["variable"]["joint"]
-    assert jc["accel_gain"] == jv["accel_gain"] and jc["kept"] == jv["kept"]
+    assert jc == jv or {k: v for k, v in jc.items() if not k.startswith(("separate", "points"))} \
+        == {k: v for k, v in jv.items() if not k.startswith(("separate", "points"))}
+    assert jc["hypothesis"] == "contradicted" and jc["contradicted_by"] == ["variable"]
+    assert jc["decision_robust"]  # 2.79 against a bound of 1.69: far beyond the search's 1e-3
+    assert jc["fitted_gain"] > var["gain_upper_bound"] and not jc["kept"]
+    assert jv["points_above_bound"] >= 1
     for m in ("constant", "variable"):
-        gains = {c["params"]["accel_gain"] for c in doc[m]["candidates"]
-                 if "accel_gain" in c["params"]}
-        assert gains <= {jc["accel_gain"]}
-    if jc["kept"] and jc["accel_gain"] > var["gain_upper_bound"]:
-        assert jv["points_above_bound"] >= 1
+        bound = doc[m]["model_free"]["accel_ratio"]["gain_upper_bound"]
+        gains = [c["params"]["accel_gain"] for c in doc[m]["candidates"]
+                 if "accel_gain" in c["params"]]
+        assert gains and max(gains) <= bound * (1 + 1e-12)
+        assert doc[m]["joint"]["separate_best_effect"] == doc[m]["best_effect"]
 
 
 @pytest.mark.slow
@@ -136,3 +176,22 @@ def test_fitted_parameters_carry_their_correlations() -> None:
             ests["contact_stiffness_lb_in"].correl["gap_in"])
         assert c.summary()["correlations"] == c.correlations
     assert set(c.summary()["stderr"]) == {"gap_in", "contact_stiffness_lb_in"}
+
+
+@pytest.mark.slow
+def test_a_contradicted_machine_is_diagnosed_as_in_a_file_of_its_own(
+        thesis_diagnosis: ThesisDiagnosis) -> None:
+    """Where the shared gain fails, "alone" means alone: the constant machine's part of the
+    thesis's file diagnosed as a file of its own names the same cause with the same scores,
+    bit for bit (only the checks that look across the file's machines differ)."""
+    from shakerctl.analyses.diagnose import diagnose
+    from shakerctl.analyses.measured import load_measured
+
+    data = load_measured(SC.data["measured"])
+    own = diagnose(dataclasses.replace(data, machines={"constant": data.machines["constant"]}),
+                   SC).summary()["constant"]
+    joint = thesis_diagnosis.json["constant"]
+    assert joint["joint"]["hypothesis"] == "contradicted"
+    assert own["joint"] is None and own["best_effect"] == joint["best_effect"]
+    for key in set(own) - {"joint", "model_free"}:
+        assert json.loads(json.dumps(own[key])) == joint[key], key

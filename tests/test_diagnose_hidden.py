@@ -76,25 +76,37 @@ def test_a_hidden_pair_is_named_by_its_canonical_name() -> None:
 
 @pytest.mark.slow
 def test_shared_hardware_takes_one_value_on_both_machines() -> None:
-    """A support spring of 15 lb/in on both machines, both read through one chain of gain
-    1.6: the joint diagnosis keeps one gain near 1.6 for both, names the support on both, and
-    the two machines' support values agree within their standard errors."""
+    """A support spring of 15 lb/in on the one beam both machines shake, both read through
+    one chain of gain 1.6 (the test scenario declares the beam and the measurement shared, as
+    the thesis's does): the joint diagnosis keeps one gain near 1.6 for both, names the
+    support on both, and fits it to one value, equal in both machines' named models, within
+    30 % of the truth; each machine's own fit is kept beside it."""
     text = gen.two_machine_file("support_stiffness", 0, 1.6)
-    diag = diagnose(parse_measured(text, "fixed-shared.csv"), gen.test_scenario())
-    gains, values = set(), []
+    sc = gen.test_scenario()
+    assert {"beam", "measurement"} <= set(sc.shared)
+    diag = diagnose(parse_measured(text, "fixed-shared.csv"), sc)
+    gains, values, shared = set(), set(), []
     for m in ("constant", "variable"):
         md = diag[m]
         joint = md.checks["joint"]
         assert joint["kept"], joint
         assert joint["accel_gain"] == pytest.approx(1.6, rel=0.06)
-        assert "support_stiffness+sensor_gain" in _named(md), (m, md.best_effect, md.undecided)
-        r = next(c for c in md.candidates if c.effect == "support_stiffness+sensor_gain")
-        gains.add(r.params["accel_gain"])
-        values.append(_estimate(md, "support_stiffness+sensor_gain",
-                                "support_stiffness_lb_in"))
-    assert len(gains) == 1
-    (kc, ec), (kv, ev) = values
-    assert abs(kc - kv) <= 2.0 * math.hypot(ec, ev), values
+        assert md.best_effect == "support_stiffness+sensor_gain", (m, md.best_effect)
+        gains.add(md.chosen.params["accel_gain"])
+        values.add(md.chosen.params["support_stiffness_lb_in"])
+        (fit,) = md.checks["shared"]
+        shared.append(fit)
+        assert fit["role"] == "beam" and fit["hypothesis"] == "kept", fit
+        est = next(e for e in md.chosen.estimates if e.name == "support_stiffness_lb_in")
+        assert est.stderr is not None and est.stderr > 0
+    assert len(gains) == 1 and len(values) == 1
+    assert shared[0] == shared[1]
+    (k,) = values
+    assert k == pytest.approx(15.0, rel=0.3)
+    assert shared[0]["params"]["support_stiffness_lb_in"] == k
+    # the joint value lies between the machines' own values (one least squares over both)
+    own = [v["support_stiffness_lb_in"] for v in shared[0]["separate_params"].values()]
+    assert min(own) <= k <= max(own)
 
 
 @pytest.mark.slow

@@ -72,17 +72,22 @@ def test_no_gain_error_keeps_no_gain() -> None:
         assert "sensor_gain" not in diag[m].best_effect
 
 
-def test_per_machine_chain_skips_the_joint_fit(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_the_shared_hardware_is_declared_by_role(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``[diagnose] shared`` names the roles the file's machines share: the thesis's scenario
+    declares the measurement chain, the beam and its blocks, the hitch and the crank; an
+    empty list shares nothing (no joint gain); an unknown role is refused naming the key."""
+    from shakerctl.errors import InputError
     from shakerctl.model.scenario import default_scenario_path, load_scenario
 
+    assert load_scenario().shared == ("measurement", "beam", "added_weight_body",
+                                      "drive_body", "crank_link")
     src = default_scenario_path().read_text(encoding="utf-8")
+    head, _, _ = src.partition("[diagnose]")
     p = tmp_path / "s.toml"
-    p.write_text(src + '\n[diagnose]\naccelerometer_chain = "per_machine"\n', encoding="utf-8")
-    sc = load_scenario(p)
-    assert not sc.shared_accelerometer
+    p.write_text(head + '[diagnose]\nshared = []\n', encoding="utf-8")
+    assert load_scenario(p).shared == ()
     bad = tmp_path / "b.toml"
-    bad.write_text(src + '\n[diagnose]\naccelerometer_chain = "one"\n', encoding="utf-8")
-    from shakerctl.errors import InputError
-
-    with pytest.raises(InputError, match="shared' or 'per_machine"):
+    bad.write_text(head + '[diagnose]\nshared = ["accelerometer"]\n', encoding="utf-8")
+    with pytest.raises(InputError, match="unknown role 'accelerometer'") as e:
         load_scenario(bad)
+    assert e.value.key == "diagnose.shared" and e.value.line is not None

@@ -170,3 +170,36 @@ def test_a_measured_file_names_the_scenario_s_machines(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="needs a valve angle"):
         parse_measured(f"{head}\nhitch,325,68,0,,0.2,300\n", "x.csv",
                        machines=machine_valves(sc))
+
+
+@pytest.mark.slow
+def test_a_hidden_cause_is_found_on_the_cylinder_at_the_housing() -> None:
+    """Another topology (the valve's cylinder between the housing and the crank's slide) with
+    a hidden support spring of 25 lb/in under its beam: simulated by brute force (stored per
+    content, ``tests/references.py``), read through the measurement model, and diagnosed
+    with the scenario's own machine; the support is named and recovered within 30 %."""
+    from shakerctl.analyses.diagnose import diagnose
+    from shakerctl.analyses.measured import machine_valves, parse_measured
+    from tests import diagnose_generator as gen
+    from tests.references import stored
+
+    path = HITCH.with_name("cylinder_at_housing.toml")
+    sc = load_scenario(path)
+    (machine,) = sc.machine_names
+    effect, params = "support_stiffness", {"support_stiffness_lb_in": 25.0}
+    points = gen.network_points(sc, machine)
+    truth = stored("example-cylinder-support",
+                   {"function": "simulate", "machine": machine, "effect": effect,
+                    "params": params, "scenario": path.read_text(encoding="utf-8")},
+                   lambda: dict(zip(("stroke_pp_in", "accel_0p_in_s2"),
+                                    gen.simulate(machine, effect, params, sc, points),
+                                    strict=True)))
+    rng = np.random.default_rng([1, 25])
+    s, a = gen.measure(np.asarray(truth["stroke_pp_in"]), np.asarray(truth["accel_0p_in_s2"]),
+                       sc, rng)
+    md = diagnose(parse_measured(gen.to_csv(machine, points, s, a), "cyl.csv",
+                                 machines=machine_valves(sc)),
+                  sc)[machine]
+    assert effect in {md.best_effect, *md.undecided}, (md.best_effect, md.undecided)
+    value = md.candidate(effect).params["support_stiffness_lb_in"]
+    assert value == pytest.approx(25.0, rel=0.3)

@@ -173,9 +173,10 @@ def test_schedule_on_the_thesis_fit_tracks_within_3_percent(thesis_fit: Path,
                                                             freq_cpm: float) -> None:
     """8 s ramps on the model fitted to the thesis's data: planned on its steady map and
     envelope, verified in its equations of motion; the better verified program of the SCP's
-    and the naive one is the schedule.  Measured rms error 0.83 % of the end stroke (naive
-    program 2.76 %) at 325 cpm, 0.686 % (0.689 %) at 408, 0.82 % at 535 (the naive program:
-    the SCP's 0.85 %)."""
+    and the naive one is the schedule.  The fit's variable machine has an impacting crank
+    link, read as medians over cycles: its steady map is levelled within their tolerance.
+    Measured rms error 0.25 % of the end stroke (naive program 3.4 %) at 325 cpm, 0.45 %
+    (3.7 %) at 408, 0.13 % (0.23 %) at 535."""
     from shakerctl.analyses.schedule import schedule
 
     sc = load_scenario(thesis_fit)
@@ -192,8 +193,7 @@ def test_schedule_on_the_thesis_fit_tracks_within_3_percent(thesis_fit: Path,
 @pytest.mark.slow
 def test_runup_on_the_thesis_fit_meets_the_limit(thesis_fit: Path) -> None:
     """A run-up from 60 to 408 cpm in 5 s under 2.5 in, planned on the thesis fit and verified
-    in its equations of motion.  Measured: peak 2.38 in (valve held closed: 2.47 in; the same
-    program in the linear model: 4.60 in)."""
+    in its equations of motion.  Measured: peak 2.45 in (valve held closed: 4.81 in)."""
     from shakerctl.analyses.schedule.runup import runup
 
     res = runup((60.0, 408.0, 5.0), 2.5, scenario=load_scenario(thesis_fit), hold_s=0.5)

@@ -192,3 +192,19 @@ def test_thesis_plants_derive_their_response_from_the_network() -> None:
             q = lumped(p)
             np.testing.assert_allclose(plant_frf(p, OMEGA, c), frf_variable(
                 OMEGA, q.m1, q.m2, q.m3, p.k, c, q.c_beam), rtol=1e-11)
+
+
+def test_an_effect_without_its_element_is_not_applicable() -> None:
+    """Effects act on hardware by role: a damper law needs a valve dashpot, which the constant
+    machine lacks (and says so); every machine has the rest (a crank link between two bodies,
+    the beam body, the measurement)."""
+    from shakerctl.effects import EFFECTS, not_applicable
+
+    assert not_applicable(VARIABLE) == {}
+    dampers = {n for n, c in EFFECTS.items() if c.role() == "valve_dashpot"}
+    assert dampers == {"coulomb_friction", "fluid_compliance", "orifice_quadratic"}
+    assert not_applicable(CONSTANT) == {n: "the machine has no valve dashpot" for n in dampers}
+    assert EFFECTS["hitch"].acts_on() == "the body the crank drives from"
+    assert {c.role() for c in EFFECTS.values()} == {
+        "crank_link", "valve_dashpot", "beam", "added_weight_body", "drive_body",
+        "measurement"}

@@ -690,10 +690,11 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path,
                                                           monkeypatch: pytest.MonkeyPatch
                                                           ) -> None:
     """A scenario of a network machine with its measured data (the hitch example): every
-    section is built (``--strict``: none fails) but the two that compare with the thesis's
-    tables, which are left out with a note saying why; the models, sweeps, diagnosis,
-    schedule, loop and run-up are the hitch machine's.  Its analyses are those of the README's
-    report of the same scenario, shared in the README's test process (``tests/shared.py``)."""
+    section is built (``--strict``: none fails), the one that reproduces the thesis's own
+    tables marked not applicable with a note saying why; the models, sweeps, measured vs
+    model, diagnosis, schedule, loop and run-up are the hitch machine's.  Its analyses are
+    those of the README's report of the same scenario, shared in the README's test process
+    (``tests/shared.py``)."""
     from typer.testing import CliRunner
 
     from shakerctl.cli.app import app
@@ -708,13 +709,19 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path,
                                    "--quiet", "--strict", "--json"])
     assert res.exit_code == 0, res.output
     status = {sec["id"]: sec["status"] for sec in json.loads(res.stdout)["sections"]}
-    assert status == {"models": "complete", "sweeps": "complete", "thesis": "missing",
-                      "measured": "missing", "diagnosis": "complete", "schedule": "complete",
-                      "control": "complete", "runup": "complete"}
+    assert status == {"models": "complete", "sweeps": "complete",
+                      "thesis": "not applicable", "measured": "complete",
+                      "diagnosis": "complete", "schedule": "complete", "control": "complete",
+                      "runup": "complete"}
     html = out.read_text(encoding="utf-8")
     p = parse(html)
-    assert html.count("left out.  This section is built on the thesis") == 2
+    assert html.count("not applicable.  This section reproduces the thesis") == 1
     assert "no [constant], [variable] machine (its machines: hitch)" in html
+    # the example's readings against the hitch machine's own model: every reading, the
+    # strokes 0.022 in high on average (its hidden support spring stiffens the beam mode)
+    meas = table_by_key(p, "measured.hitch")
+    assert len(meas["rows"]) == 80
+    assert "mean 0.0225 in" in meas["caption"]
     assert "Bode family against valve angle: hitch" in html
     rows = table_by_key(p, "params.hitch")["rows"]
     assert [r[0] for r in rows][:4] == ["housing", "slide", "rod", "R"]
@@ -728,11 +735,12 @@ def test_report_of_a_scenario_without_the_thesis_machines(tmp_path: Path,
 
 @pytest.mark.slow
 def test_report_of_the_thesis_machines_without_their_tables(tmp_path: Path) -> None:
-    """The thesis's machines with only measured readings in ``[data]``: the two sections that
-    compare with the thesis's tables are left out naming the missing files, exit 0 with
-    ``--strict`` (no section fails).  Built: the sections that read a ``[data]`` file other than
-    the measured one (``SECTION_DATA`` of :mod:`shakerctl.report.build`: thesis, measured),
-    the models and sweeps, and the designer's summary; the diagnosis, schedule, control and
+    """The thesis's machines with only measured readings in ``[data]``: the section that
+    compares with the thesis's tables is left out naming the missing files, exit 0 with
+    ``--strict`` (no section fails), and "Measured vs model" compares the readings with the
+    model alone.  Built: the sections that read a ``[data]`` file other than the measured one
+    (``SECTION_DATA`` of :mod:`shakerctl.report.build`: thesis), measured vs model, the models
+    and sweeps, and the designer's summary; the diagnosis, schedule, control and
     run-up read none of the files taken away (the diagnosis the measured file only), and the
     full reports above build them."""
     import re
@@ -752,8 +760,14 @@ def test_report_of_the_thesis_machines_without_their_tables(tmp_path: Path) -> N
     sections = [a for sid in ("models", "sweeps", "thesis", "measured")
                 for a in ("--section", sid)]
     res = CliRunner().invoke(app, ["report", "--scenario", str(scen), "--out", str(out),
-                                   "--quiet", "--strict", *sections])
+                                   "--quiet", "--strict", "--json", *sections])
     assert res.exit_code == 0, res.output
+    status = {sec["id"]: sec["status"] for sec in json.loads(res.stdout)["sections"]}
     html = out.read_text(encoding="utf-8")
-    assert html.count("This section compares the model with the thesis&#39;s tables") == 2
+    assert html.count("This section compares the model with the thesis&#39;s tables") == 1
     assert "names no theory_constant, no theory_variable, no damping file" in html
+    # without the thesis's tables its readings are compared with the model alone
+    assert status["thesis"] == "missing" and status["measured"] == "complete"
+    p = parse(html)
+    assert len(table_by_key(p, "measured.constant")["rows"]) == 36
+    assert len(table_by_key(p, "measured.variable")["rows"]) == 57

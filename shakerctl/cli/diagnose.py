@@ -97,6 +97,7 @@ def diagnose(
         check_out_file(save, "--save")
     with steps("Loading the model libraries") as step:
         from shakerctl.analyses.diagnose import diagnose as run
+        from shakerctl.analyses.diagnose import render
         from shakerctl.io import dumps
         from shakerctl.model.scenario import load_scenario
 
@@ -145,7 +146,7 @@ def diagnose(
     for md in result.machines.values():
         console.print(_machine_table(md), crop=False)
     console.print()
-    console.print(result.report(), markup=False, crop=False, overflow="ignore", soft_wrap=True)
+    console.print(render(result), markup=False, crop=False, overflow="ignore", soft_wrap=True)
 
 
 def _connect(address: str) -> DaskCluster:

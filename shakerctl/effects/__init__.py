@@ -12,7 +12,7 @@ from shakerctl.effects import (  # noqa: F401  (importing registers them)
     rod_kinematics,
     support_stiffness,
 )
-from shakerctl.effects.base import EFFECTS, Effect, effects_for
+from shakerctl.effects.base import EFFECTS, Effect, effects_for, not_applicable
 from shakerctl.effects.block_mass import BlockMass
 from shakerctl.effects.bracket import Bracket
 from shakerctl.effects.clearance import Clearance
@@ -26,4 +26,4 @@ from shakerctl.effects.support_stiffness import SupportStiffness
 
 __all__ = ["EFFECTS", "BlockMass", "Bracket", "Clearance", "CoulombFriction", "CrankThrow",
            "Effect", "FluidCompliance", "Hitch", "OrificeQuadratic", "RodKinematics",
-           "SupportStiffness", "effects_for"]
+           "SupportStiffness", "effects_for", "not_applicable"]

@@ -46,6 +46,17 @@ if TYPE_CHECKING:
     from shakerctl.model.network import Network
 
 Slot = Literal["kinematics", "link", "damper", "support", "throw", "hitch", "mass", "sensor"]
+#: the hardware of a machine by its role in the network, in words (a scenario's ``[diagnose]
+#: shared`` names roles the machines of a measured file have in common)
+ROLES: dict[str, str] = {
+    "crank_link": "the crank link", "valve_dashpot": "the valve dashpot",
+    "beam": "the beam body", "added_weight_body": "the body carrying the added weight",
+    "drive_body": "the body the crank drives from", "measurement": "the measurement"}
+#: the role of the hardware each slot's effects act on
+SLOT_ROLES: dict[str, str] = {
+    "kinematics": "crank_link", "link": "crank_link", "throw": "crank_link",
+    "damper": "valve_dashpot", "support": "beam", "mass": "added_weight_body",
+    "hitch": "drive_body", "sensor": "measurement"}
 FArray = NDArray[np.float64]
 #: the measurement model (:class:`shakerctl.model.scenario.MeasurementModel`, which imports the
 #: effects: not imported here)
@@ -123,10 +134,29 @@ class Effect:
         raise KeyError(f"{cls.name} has no parameter {name!r}")
 
     @classmethod
+    def role(cls) -> str:
+        """The role of the hardware the effect acts on (a key of :data:`ROLES`)."""
+        return SLOT_ROLES[cls.slot]
+
+    @classmethod
+    def acts_on(cls) -> str:
+        """The element or body of a machine the effect acts on, in words (:data:`ROLES`)."""
+        return ROLES[cls.role()]
+
+    @classmethod
+    def missing(cls, network: Network) -> str | None:
+        """What the machine of ``network`` lacks for the effect, in words (None: it applies).
+        Every machine has a crank link between two bodies (the one it drives from included), a
+        beam body and a measurement (:func:`shakerctl.model.network.validate`); a damper law
+        needs a valve dashpot."""
+        if cls.slot == "damper" and not network.has_valve:
+            return "the machine has no valve dashpot"
+        return None
+
+    @classmethod
     def applies_to(cls, network: Network) -> bool:
-        """Whether the machine has the element the effect acts on: every machine has a crank
-        (kinematics, link); a damper law needs a valve dashpot."""
-        return cls.slot != "damper" or network.has_valve
+        """Whether the machine has the element the effect acts on (:meth:`missing`)."""
+        return cls.missing(network) is None
 
     def is_off(self) -> bool:
         """True when the parameters put the effect in its exact linear/baseline limit."""
@@ -203,3 +233,10 @@ def declared_parameters() -> dict[str, Parameter]:
 def effects_for(network: Network) -> list[type[Effect]]:
     """The registered effects that apply to the machine of ``network``."""
     return [cls for cls in EFFECTS.values() if cls.applies_to(network)]
+
+
+def not_applicable(network: Network) -> dict[str, str]:
+    """The registered effects the machine of ``network`` lacks the element for: name ->
+    what is missing, in words (:meth:`Effect.missing`)."""
+    return {name: why for name, cls in EFFECTS.items()
+            if (why := cls.missing(network)) is not None}

@@ -180,6 +180,12 @@ def check(table: dict[str, Any], schema: Schema, path: Path, prefix: str,
                                  key=full)
             out[key] = (path.parent / value).resolve() if kind == "path" else value
             continue
+        if kind == "names":
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise InputError(f"must be a list of names, got {value!r}"[:200],
+                                 path=str(path), line=line, key=full)
+            out[key] = tuple(value)
+            continue
         assert rng is not None
         if kind == "list":
             if not isinstance(value, list) or not value:

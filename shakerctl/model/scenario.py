@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from shakerctl.effects.base import ROLES
 from shakerctl.errors import InputError, InputWarning
 from shakerctl.io import read_user_text
 from shakerctl.model.fitted_toml import FittedModel, load_fitted
@@ -67,9 +68,11 @@ _DATA: Schema = {
     "theory_constant": ("path", None, False),
     "theory_variable": ("path", None, False),
 }
-#: the hardware the machines of one measured file share (Kramer (1967), Test Apparatus: one
-#: accelerometer chain recorded both machines): "shared" fits one acceleration gain to all
-_DIAGNOSE: Schema = {"accelerometer_chain": ("str", None, False)}
+#: the hardware the machines of one measured file share, by role
+#: (:data:`shakerctl.effects.base.ROLES`): an effect on a shared piece takes one value on all
+_DIAGNOSE: Schema = {"shared": ("names", None, False)}
+#: what the machines of a file share where the scenario does not say: one measurement chain
+DEFAULT_SHARED = ("measurement",)
 _SECTIONS = {"constant": _CONSTANT, "variable": _VARIABLE, "measurement": _MEASUREMENT,
              "data": _DATA, "machines": {}, "diagnose": _DIAGNOSE, "fitted": {}}
 #: every numeric scenario key (dotted) and the range it is checked against
@@ -120,9 +123,9 @@ class Scenario:
     data: dict[str, Path]
     source: Path
     thesis: tuple[str, ...] = ()
-    #: one accelerometer chain records every machine of a measured file (``[diagnose]
-    #: accelerometer_chain = "shared"``, the default; ``"per_machine"`` otherwise)
-    shared_accelerometer: bool = True
+    #: the hardware roles the machines of a measured file share (``[diagnose] shared``;
+    #: default :data:`DEFAULT_SHARED`): one accelerometer chain is ``"measurement"``
+    shared: tuple[str, ...] = DEFAULT_SHARED
     fitted_models: dict[str, FittedModel] = field(default_factory=dict)
     text: str = field(default="", repr=False)
 
@@ -265,11 +268,12 @@ def _load_scenario(path: str | Path | None) -> Scenario:
                                  v["valve_deg"])
     networks, network_grids = load_networks(raw.get("machines", {}), p, text, set(thesis))
     dg = check(raw.get("diagnose", {}), _DIAGNOSE, p, "diagnose.", text)
-    chain = dg.get("accelerometer_chain", "shared")
-    if chain not in ("shared", "per_machine"):
-        raise InputError(f"must be 'shared' or 'per_machine', got {chain!r}"[:200], path=str(p),
-                         line=line_of(text, "diagnose", "accelerometer_chain"),
-                         key="diagnose.accelerometer_chain")
+    shared = dg.get("shared", DEFAULT_SHARED)
+    unknown = [r for r in shared if r not in ROLES]
+    if unknown:
+        raise InputError(f"unknown role {unknown[0]!r} (roles: {', '.join(ROLES)})"[:300],
+                         path=str(p), line=line_of(text, "diagnose", "shared"),
+                         key="diagnose.shared")
     fitted = load_fitted(raw.get("fitted", {}), p, text, (*thesis, *networks))
     return Scenario(
         name=t["name"],
@@ -280,7 +284,7 @@ def _load_scenario(path: str | Path | None) -> Scenario:
         data=d,
         source=p.resolve(),
         thesis=tuple(thesis),
-        shared_accelerometer=chain == "shared",
+        shared=tuple(dict.fromkeys(shared)),
         fitted_models=fitted,
         text=text,
     )

@@ -378,3 +378,53 @@ def measured_section(ctx: Context) -> Section:
                        "Variable machine: stroke residuals with the printed Tables 5-6 "
                        "coefficients (where the thesis printed one)."))
     return sec
+
+
+def measured_model_section(ctx: Context) -> Section:
+    """Every machine's measured readings against its own model as the scenario describes it
+    (:func:`shakerctl.analyses.measured_model.measured_vs_model`): a table per machine and its
+    residuals against crank speed."""
+    from shakerctl.analyses.measured import load_measured, machine_valves
+    from shakerctl.analyses.measured_model import measured_vs_model
+
+    sec = Section("measured", "Measured vs model")
+    sec.sources.append("shakerctl.analyses.measured_model.measured_vs_model -> "
+                       "MeasuredVsModel")
+    scn = ctx.scenario
+    meas = scn.measurement
+    data = load_measured(ctx.data_path or scn.data["measured"], machines=machine_valves(scn))
+    res = ctx.get("measured_model", lambda: measured_vs_model(data, scn))
+    sec.add(Para("Every measured reading against the machine's linear model as the scenario "
+                 "describes it (the valve law's damping at the reading's angle, no parameter "
+                 "fitted; the diagnosis below explains what is left).  Readings are quantised: "
+                 f"strokes to {fmt(meas.stroke_resolution_in, 'stroke_pp_in')} in, "
+                 f"accelerations to {fmt(meas.accel_resolution_in_s2, 'accel_0p_in_s2')} "
+                 "in/s^2; the grey bands in the residual plots are +/- one resolution step."))
+    cols = ["freq_cpm", "spring_lb_in", "added_weight_lb", "valve_deg",
+            "stroke_measured_pp_in", "stroke_model_pp_in", "stroke_model_residual_in",
+            "accel_measured_0p_in_s2", "accel_model_0p_in_s2", "accel_log_ratio"]
+    for name, mr in res.machines.items():
+        s = mr.summary()
+        rows = s["rows"]
+        has_valve = scn.machine(name).valve is not None
+        use = [c for c in cols if has_valve or c != "valve_deg"]
+        sec.add(table(f"{name}: measured vs this model ({s['points']} readings; stroke rms "
+                      f"{fmt(s['stroke_rms_in'], 'stroke_pp_in')} in, mean "
+                      f"{fmt(s['stroke_mean_in'], 'stroke_pp_in')} in; acceleration ln-rms "
+                      f"{fmt(s['accel_log_rms'], 'accel_log_rms')})", use,
+                      [[r.get(c) for c in use] for r in rows],
+                      "residuals are measured minus model; the acceleration as "
+                      "ln(measured / model)", f"measured.{name}"))
+        groups = [f"K {r['spring_lb_in']:g} lb/in, W {r['added_weight_lb']:g} lb"
+                  for r in rows]
+        sec.add(figure(figures.residual_figure([
+            {"x": [r["freq_cpm"] for r in rows], "y": [r["stroke_model_residual_in"] for r in rows],
+             "groups": groups, "band": meas.stroke_resolution_in,
+             "xlabel": "crank speed (cpm)", "ylabel": "stroke: measured - model (in)"},
+            {"x": [r["freq_cpm"] for r in rows], "y": [r["accel_log_ratio"] for r in rows],
+             "groups": groups, "xlabel": "crank speed (cpm)",
+             "ylabel": "acceleration: ln(measured / model)"},
+        ], f"{name}: residuals against frequency (band: one resolution step)"),
+            f"{name} machine: measured minus model stroke, and the log ratio of the "
+            "accelerations, against crank speed."))
+    return sec

@@ -91,15 +91,16 @@ STEPS: tuple[Step, ...] = (
 SECTION_IDS = ("models", "sweeps", "thesis", "measured", "diagnosis", "schedule", "control",
                "runup")
 #: the sections that compare with the thesis's tables: built on the thesis's two machines
-THESIS_SECTIONS = ("thesis", "measured")
+THESIS_SECTIONS = ("thesis",)
 #: the sections that program a valve: built on the scenario's machine with a valve dashpot
 VALVE_SECTIONS = ("schedule", "control", "runup")
 
 
 #: the scenario's data files each section compares with (``[data]`` keys)
 SECTION_DATA = {"thesis": ("theory_constant", "theory_variable", "damping", "measured"),
-                "measured": ("theory_constant", "theory_variable", "damping", "measured"),
-                "diagnosis": ("measured",)}
+                "measured": ("measured",), "diagnosis": ("measured",)}
+#: the files the thesis's own measured-vs-model comparison reads besides the measured one
+THESIS_DATA = ("theory_constant", "theory_variable", "damping")
 
 
 def _left_out(sid: str, label: str, scn: Scenario) -> Section | None:
@@ -108,11 +109,12 @@ def _left_out(sid: str, label: str, scn: Scenario) -> Section | None:
     with a valve dashpot."""
     absent = scn.absent_thesis_machines
     if sid in THESIS_SECTIONS and absent:
-        sec = Section(sid, label, missing=[f"left out: no [{'], ['.join(absent)}] machine"])
-        sec.add(Para(f"{label}: left out.  This section is built on the thesis's two machines, "
-                     f"the constant- and the variable-stroke machine of Kramer (1967), with "
-                     f"their tables; the scenario has no [{'], ['.join(absent)}] machine (its "
-                     f"machines: {', '.join(scn.machine_names)}).", "missing"))
+        sec = Section(sid, label, not_applicable=True)
+        sec.add(Para(f"{label}: not applicable.  This section reproduces the thesis's own "
+                     f"tables for its two machines, the constant- and the variable-stroke "
+                     f"machine of Kramer (1967); the scenario has no [{'], ['.join(absent)}] "
+                     f"machine (its machines: {', '.join(scn.machine_names)}).  Its measured "
+                     "readings are compared with its own model under \"Measured vs model\"."))
         return sec
     files = [k for k in SECTION_DATA.get(sid, ()) if k not in scn.data]
     if files:
@@ -242,6 +244,10 @@ def build_report(scenario: Scenario | str | Path | None = None,
                 "The sweeps of the thesis's two machines are left out (the scenario has no "
                 f"[{'], ['.join(absent)}] machine); the sweeps below are of its machines given "
                 "as networks.", "missing"))
+        if sid == "measured" and (absent or any(k not in scn.data for k in THESIS_DATA)):
+            # without the thesis's machines or tables: each machine's readings against its
+            # own model
+            make = analyses.measured_model_section
         try:
             sec = make(ctx) if left_out is None else left_out
         except InputError:

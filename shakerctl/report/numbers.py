@@ -141,6 +141,7 @@ LABELS: dict[str, str] = {
     "accel_td_0p_in_s2": "acceleration, simulation (in/s^2)",
     "accel_frf_0p_in_s2": "acceleration, frequency response (in/s^2)",
     "stroke_model_residual_in": "stroke residual, measured - model (in)",
+    "accel_log_ratio": "acceleration, ln(measured / model)",
     "stroke_thesis_residual_in": "stroke residual, measured - thesis (in)",
     "accel_measured_0p_in_s2": "acceleration, measured (in/s^2)",
     "accel_model_rel_residual": "acceleration residual, measured - model",

@@ -75,12 +75,16 @@ class Section:
     sources: list[str] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)
     subsections: list[Section] = field(default_factory=list)
+    #: the section does not apply to the scenario (the thesis's own tables, for other machines)
+    not_applicable: bool = False
 
     def add(self, *blocks: Block) -> Section:
         self.blocks.extend(blocks)
         return self
 
     def status(self) -> str:
+        if self.not_applicable:
+            return "not applicable"
         if not self.missing:
             return "complete"
         return "partial" if self.sources else "missing"

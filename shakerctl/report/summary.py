@@ -158,11 +158,25 @@ def model_errors(ctx: Context) -> Section:
                         if _thesis_machines(ctx) else "it is built on the thesis's two "
                         "machines, which this scenario does not have")
     sm = diag.summary()
-    sec.add(Para("Against the thesis's measurements (strokes read to 1/32 in, accelerations to "
-                 "0.25 g), each machine's linear model is compared with the same model plus "
-                 "each candidate cause; the cause named is the simplest that the data clearly "
-                 "prefer.  \"Rms log-ratio\" is the rms of ln(measured / model) of the "
-                 "accelerations: 0 is a perfect fit."))
+    meas = ctx.scenario.measurement
+    sec.add(Para(f"Against the measurements (strokes read to "
+                 f"{fmt(meas.stroke_resolution_in, 'stroke_pp_in')} in, accelerations to "
+                 f"{fmt(meas.accel_resolution_in_s2, 'accel_0p_in_s2')} in/s^2), each "
+                 "machine's linear model is compared with the same model plus each candidate "
+                 "cause; the cause named is the simplest that the data clearly prefer.  \"Rms "
+                 "log-ratio\" is the rms of ln(measured / model) of the accelerations: 0 is a "
+                 "perfect fit."))
+    joint = next((d["joint"] for d in sm.values() if d.get("joint")), None)
+    if joint is not None and joint["hypothesis"] == "contradicted":
+        bounds = joint["gain_upper_bounds"]
+        by = ", ".join(f"{machine_phrase(m)} (at most {fmt(bounds[m], 'accel_gain')})"
+                       for m in joint["contradicted_by"])
+        sec.add(Para("One accelerometer chain recorded every machine, but no one gain of it "
+                     "explains them all: the gain they want together, "
+                     f"{fmt(joint['fitted_gain'], 'accel_gain')}, is more than the readings "
+                     f"of {by} allow whatever the model (a periodic motion's peak acceleration "
+                     "is at least 8/pi^2 of the sinusoid's).  So each machine is diagnosed on "
+                     "its own below, each gain within its own machine's bound.", "finding"))
     for machine, d in sm.items():
         md = diag.machines[machine]
         b, g = d["baseline"], d["gain"]

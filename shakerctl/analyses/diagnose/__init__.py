@@ -16,21 +16,23 @@ cross-validates leaving one frequency out, scores the models (likelihood with th
 level floored at the resolution, plus a BIC penalty, :mod:`.core`) and names the best
 effect, or ``"none"``.
 
-Result: one :class:`Diagnosis` -- ``summary()`` (the JSON summary per machine), ``report()``
-(readable account) and ``plot()`` (residuals before/after) -- holding a
+Result: one :class:`Diagnosis` -- ``summary()`` (the JSON summary per machine) and ``plot()``
+(residuals before/after; :mod:`.plot`), its readable account :func:`render` (:mod:`.text`) --
+holding a
 :class:`MachineDiagnosis` per machine with its ``baseline`` and ranked ``candidates``
 (:class:`CandidateResult`: fitted ``params``, ``estimates`` with standard errors and bounds,
 per-point model readings, metrics, ``score``), ``best_effect``, ``chosen``, ``gain``.
 
 Modules: :mod:`.fit` (tables, surrogate, profile fits, cross-validation), :mod:`.candidates`,
 :mod:`.nonlinear` (fast nonlinear steady states of :mod:`shakerctl.solvers.steady`),
-:mod:`.core` (one machine), :mod:`.run` (a file's machines, :mod:`.joint`), :mod:`.checks`,
-:mod:`.result`.
+:mod:`.core` (one machine), :mod:`.scope` (the candidates a machine can show), :mod:`.run`
+(a file's machines, :mod:`.joint`), :mod:`.checks`, :mod:`.result`, :mod:`.text`, :mod:`.plot`.
 """
 
 from shakerctl.analyses.diagnose.core import MARGIN, diagnose_machine, score
 from shakerctl.analyses.diagnose.result import CandidateResult, Diagnosis, MachineDiagnosis
 from shakerctl.analyses.diagnose.run import diagnose
+from shakerctl.analyses.diagnose.text import render
 
 __all__ = ["MARGIN", "CandidateResult", "Diagnosis", "MachineDiagnosis", "diagnose",
-           "diagnose_machine", "score"]
+           "diagnose_machine", "render", "score"]

@@ -21,6 +21,7 @@ state (:mod:`.nonlinear`).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -191,10 +192,24 @@ SENSOR_PHYSICS = ("accelerometer / recording gain error: every acceleration read
                   "accel_gain (an extra candidate the real data call for, not an effect)")
 
 
-def with_gain(base: Candidate) -> Candidate:
-    """The combination of ``base`` and an acceleration gain error (``base+sensor_gain``)."""
+def gain_parameter(gain_max: float | None = None) -> Parameter:
+    """The acceleration gain fitted up to ``gain_max``, the machine's model-free bound
+    (:func:`.checks.gain_bounds`; None: the gain's whole range): a named gain never exceeds
+    what the readings allow.  The start table keeps the whole range's node density."""
+    if gain_max is None or gain_max >= SENSOR.max:
+        return SENSOR
+    lo = SENSOR.min
+    nodes = max(3, int(np.ceil(SENSOR.nodes * np.log(gain_max / lo) / np.log(SENSOR.max / lo)
+                               - 1e-9)))
+    return dataclasses.replace(SENSOR, value=float(np.sqrt(lo * gain_max)), max=gain_max,
+                               interest=(lo, gain_max), nodes=nodes)
+
+
+def with_gain(base: Candidate, gain: Parameter = SENSOR) -> Candidate:
+    """The combination of ``base`` and an acceleration gain error (``base+sensor_gain``),
+    the gain fitted over ``gain``'s bounds."""
     return dataclasses.replace(
-        base, name=f"{base.name}+sensor_gain", params=base.params + (SENSOR,),
+        base, name=f"{base.name}+sensor_gain", params=base.params + (gain,),
         evaluate=_Gain(base.evaluate),
         physics=f"{base.name} and an acceleration gain error (accel_gain)",
         signature=f"{base.signature}; plus the same acceleration factor at every point",
@@ -211,13 +226,33 @@ _CLEARANCE = ("gap (dead zone) in the crank link with a contact spring and conta
               "(damping ratio 0.05)")
 
 
-def catalogue(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
+def catalogue(machine: str, has_valve: bool, gain_max: float | None = None,
+              skip: Collection[str] = ()) -> tuple[Candidate, ...]:
     """Baseline first, then every effect that applies to the machine (a damper law needs the
     valve), the sensor-gain alternative, and the combinations of :data:`COMBINED` with a gain
-    error."""
-    single = _single(machine, has_valve)
+    error.
+
+    Parameters
+    ----------
+    machine
+        the machine's name.
+    has_valve
+        whether the machine has a valve dashpot (the damper laws and per-angle damping).
+    gain_max
+        the machine's model-free bound of an acceleration gain (:func:`.checks.gain_bounds`):
+        the gain candidates fit up to it, and are left out where it is below the gain's range
+        (None: no bound, the whole range).
+    skip
+        candidates left out (:func:`.scope.skipped`): an effect, with its combinations; the
+        ``sensor_gain``, with every combination with the gain.
+    """
+    gain = gain_parameter(gain_max)
+    single = tuple(c for c in _single(machine, has_valve, gain) if c.name not in skip)
+    if "sensor_gain" in skip:
+        return single
     by_name = {c.name: c for c in single}
-    return single + tuple(with_gain(by_name[n]) for n in COMBINED[has_valve])
+    return single + tuple(with_gain(by_name[n], gain) for n in COMBINED[has_valve]
+                          if n in by_name)
 
 
 _BASELINE = {False: "linear two-mass model, Kramer (1967) Eq. 6, with structural beam damping",
@@ -228,7 +263,8 @@ _CLEARANCE_SIGNATURE = {
     True: "impacts: acceleration peaks, strokes at closed valve"}
 
 
-def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
+def _single(machine: str, has_valve: bool, gain: Parameter = SENSOR
+            ) -> tuple[Candidate, ...]:
     local, local_nl = (DAMPING, DAMPING_NL) if has_valve else (None, None)
     out = [
         Candidate("baseline", machine, (), local, _baseline, _BASELINE[has_valve], "-"),
@@ -279,7 +315,7 @@ def _single(machine: str, has_valve: bool) -> tuple[Candidate, ...]:
                          "0.05): the readings are the mount's motion",
                          "accelerations only, a factor that grows with the frequency",
                          SENSOR_PRIOR_PENALTY))
-    out.append(Candidate("sensor_gain", machine, (SENSOR,), local, _GAIN, SENSOR_PHYSICS,
+    out.append(Candidate("sensor_gain", machine, (gain,), local, _GAIN, SENSOR_PHYSICS,
                          "accelerations only, the same factor at every point",
                          SENSOR_PRIOR_PENALTY))
     return tuple(out)

@@ -3,13 +3,19 @@
 Model-free checks (no model fitted):
 
 * **acceleration over the sinusoid's bound.**  A periodic beam motion of peak-to-peak stroke
-  ``s`` at crank speed ``w`` has a peak acceleration of at least ``w^2 s / 2`` (equality for a
-  pure sinusoid; harmonics only add), so ``r = a / (w^2 s / 2) >= 1`` for true readings.  A
-  recording chain of gain ``g`` reads ``g`` times the true acceleration while the stroke gauge
-  reads the stroke itself, so every point bounds the gain from above: ``g <= r``.  With the
-  readings' errors (stroke resolution, acceleration reading error, two standard deviations)
-  the bound is ``min_i r_i exp(2 sigma_i)``; one accelerometer chain shared by two machines
-  has the smaller of their bounds.
+  ``s`` at crank speed ``w`` (period ``T = 2 pi / w``) whose acceleration stays within ``M``
+  covers at most ``M T^2 / 16`` between its extremes (the bang-bang motion, ``+-M`` for a
+  half period each, is the extreme case), so its peak acceleration is at least
+  ``(8 / pi^2) w^2 s / 2`` (:data:`PERIODIC_MIN`): a pure sinusoid has ``w^2 s / 2``, and
+  harmonics can lower the peak by up to ``1 - 8/pi^2 = 19 %``.  So ``r = a / (w^2 s / 2) >=
+  8/pi^2`` for true readings.  A recording chain of gain ``g`` reads ``g`` times the true
+  acceleration while the stroke gauge reads the stroke itself, so every point bounds the gain
+  from above: ``g <= r pi^2 / 8``.  With the readings' errors (stroke resolution,
+  acceleration reading error) the bound is ``min_i r_i (pi^2/8) exp(z sigma_i)``, ``z`` the
+  family-wise one-sided 95 % quantile of the normal distribution over the ``n`` points
+  (Bonferroni: ``Phi(z) = 1 - 0.05 / n``; the smallest of ``n`` noisy ratios is biased low,
+  so a per-point tolerance would contradict a true gain at one point in two on 32 points);
+  one accelerometer chain shared by two machines has the smaller of their bounds.
 * **repeat consistency.**  Readings of the same physical condition: the same crank speed,
   beam spring and added weight, and a valve angle at or beyond the valve's closure (every
   closed setting is the same closed valve; Kramer (1967), the valve closes at about 65 deg).
@@ -40,18 +46,30 @@ from shakerctl.model.units import cpm_to_rad_s
 
 Arr = NDArray[np.float64]
 Z_GROUP = 3.0  #: a group's mean residual beyond this many standard errors carries misfit
-SIGMAS = 2.0  #: the reading tolerance of the gain bound, in standard deviations
+#: the least ``a / (w^2 s / 2)`` of any periodic motion (the bang-bang acceleration's): see the
+#: module docstring
+PERIODIC_MIN = 8.0 / math.pi**2
+FAMILY_ALPHA = 0.05  #: the family-wise error rate of the gain bound over a machine's points
+
+
+def tolerance_sigmas(n_points: int) -> float:
+    """The reading tolerance of the gain bound over ``n_points`` points, in standard
+    deviations: the one-sided ``1 - FAMILY_ALPHA / n`` normal quantile (Bonferroni)."""
+    from scipy.stats import norm
+
+    return float(norm.isf(FAMILY_ALPHA / max(n_points, 1)))
 
 
 def gain_bounds(prob: Problem) -> tuple[NDArray[np.bool_], Arr, Arr]:
     """Where both readings exist, ``r = a / (w^2 s / 2)`` there and the gain bound
-    ``r exp(2 sigma)`` of each point (see the module docstring)."""
+    ``r (pi^2 / 8) exp(z sigma)`` of each point (see the module docstring)."""
     ok = prob.has_s & prob.has_a & (np.nan_to_num(prob.stroke) > 0)
     w = np.asarray(cpm_to_rad_s(prob.freq[ok]), float)
     s, a = prob.stroke[ok], prob.accel[ok]
     r = a / (w * w * s / 2.0)
     sig = np.sqrt(prob.sig_a[ok] ** 2 + (prob.sig_s / s) ** 2)
-    return ok, r, r * np.exp(SIGMAS * sig)
+    z = tolerance_sigmas(int(ok.sum()))
+    return ok, r, r / PERIODIC_MIN * np.exp(z * sig)
 
 
 def accel_ratio(prob: Problem) -> dict[str, Any]:
@@ -59,10 +77,13 @@ def accel_ratio(prob: Problem) -> dict[str, Any]:
     ok, r, bound = gain_bounds(prob)
     if not ok.any():
         return {"n_points": 0, "min": None, "median": None, "max": None,
-                "gain_upper_bound": None}
+                "periodic_min": PERIODIC_MIN, "gain_upper_bound": None}
     i = int(np.argmin(bound))
     return {"n_points": int(ok.sum()), "min": float(r.min()), "median": float(np.median(r)),
-            "max": float(r.max()), "below_one": int(np.sum(bound < 1.0)),
+            "max": float(r.max()), "periodic_min": PERIODIC_MIN,
+            "tolerance_sigmas": tolerance_sigmas(int(ok.sum())),
+            # readings no periodic motion gives even through a true (unit-gain) chain
+            "below_any_motion": int(np.sum(bound < 1.0)),
             "gain_upper_bound": float(bound[i]),
             "gain_bound_at": {"freq_cpm": float(prob.freq[ok][i]),
                               "spring_lb_in": float(prob.spring[ok][i]),

@@ -63,6 +63,7 @@ from shakerctl.analyses.diagnose.result import (
     MachineDiagnosis,
     groups,
 )
+from shakerctl.analyses.diagnose.scope import skipped
 from shakerctl.effects import EFFECTS
 from shakerctl.effects.base import declared_parameters
 from shakerctl.model.parameter import Parameter
@@ -270,6 +271,20 @@ def _result(fd: _Fitted, prob: Problem, ctx: Context, exact: bool) -> CandidateR
         score_tol=cand.score_tol, prior_penalty=cand.prior_penalty)
 
 
+def result_at(fd: _Fitted, prob: Problem, ctx: Context, fit: Fit,
+              fixed: Sequence[Parameter] = ()) -> CandidateResult:
+    """A fitted candidate's metrics, exact, at parameters ``fit`` found outside its own fit
+    (a joint fit of shared hardware, :mod:`.shared`), the estimates ``fixed`` (the shared
+    parameters, with their joint standard errors) in place of the machine's own; the
+    cross-validated metrics stay those of the machine's own fit."""
+    at = dataclasses.replace(fd, tab=fd.coarse, fit=fit, exact=None)
+    r = _result(at, prob, ctx, exact=True)
+    by = {p.name: p for p in fixed}
+    ests = tuple(by.get(e.name, e) if e.group is None else e for e in r.estimates)
+    return dataclasses.replace(r, estimates=ests,
+                               params={**r.params, **{p.name: p.value for p in fixed}})
+
+
 def diagnose_machine(prob: Problem, scenario: Scenario, *, beam_damping_ratio: float,
                      effects: Sequence[str] | None = None, cv: bool = True) -> MachineDiagnosis:
     """Diagnose one machine's readings (see :func:`diagnose`)."""
@@ -286,7 +301,10 @@ def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: flo
     machine = scenario.machine(prob.machine)
     ctx = Context(machine.with_beam_damping_ratio(beam_damping_ratio), beam_damping_ratio,
                   scenario.measurement)
-    cands = catalogue(prob.machine, prob.has_valve)
+    # a gain candidate fits at most up to the readings' own bound (:mod:`.checks`)
+    ratio = checks.accel_ratio(prob)
+    left_out = skipped(machine.network, prob)
+    cands = catalogue(prob.machine, prob.has_valve, ratio["gain_upper_bound"], left_out)
     if physical_only:
         cands = tuple(c for c in cands if c.base is None and c.name != "sensor_gain")
     base_fd = _fit(cands[0], prob, ctx, tables)
@@ -348,11 +366,11 @@ def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: flo
         results.sort(key=lambda r: (r.score, order[r.effect]))
         dec = decide(base, results, [c.name for c in cands])
     md = MachineDiagnosis(prob.machine, prob, base, tuple(results), dec.best_effect, MARGIN,
-                          beam_damping_ratio, dec)
+                          beam_damping_ratio, dec, skipped=left_out)
     closed = machine.valve.closed_deg if machine.valve is not None else None
     ch = md.chosen
     md = dataclasses.replace(md, checks={
-        "model_free": {"accel_ratio": checks.accel_ratio(prob)},
+        "model_free": {"accel_ratio": ratio},
         "floor": checks.floor(prob, closed),
         "verdict": checks.verdict(prob, ch.stroke_model, ch.accel_model, groups(prob))})
     return md, {**fitted, cands[0].name: base_fd}

@@ -13,7 +13,10 @@ scored exactly as the gain candidate scores them)::
 minimised over ``g`` in the gain's range (a log-spaced grid, then golden-section search in
 ``ln g`` around the best node).  The gain is kept only when it earns its place like any other
 parameter: ``J(g*) + ln N + prior < J(1) - margin`` (``N`` the file's readings, the prior the
-sensor-gain candidate's; :mod:`.candidates`).
+sensor-gain candidate's; :mod:`.candidates`), and only when no machine's readings rule it out:
+a joint gain above a machine's model-free bound (:func:`.checks.gain_bounds`) means the
+shared-gain hypothesis fails for that machine, and each machine is reported as it is alone
+(its own gain candidates fitted within its own bound).
 """
 
 from __future__ import annotations
@@ -27,6 +30,10 @@ import numpy as np
 
 GRID_NODES = 13
 GOLDEN_STEPS = 14
+#: how well the search places the joint gain, in ln g (the golden-section bracket after
+#: GOLDEN_STEPS steps from two grid intervals, 4.5e-4, with room): a bound closer than this
+#: to the gain leaves the contradiction undecided
+GAIN_TOL_LN = 1e-3
 
 
 @dataclass(frozen=True)
@@ -37,14 +44,49 @@ class SharedGain:
     objective: float
     objective_at_one: float
     penalty: float
-    kept: bool
+    #: the gain earns its place (before the machines' bounds are asked)
+    earned: bool
     machines: tuple[str, ...]
     grid: tuple[tuple[float, float], ...]  #: (gain, J) at the grid's nodes
+    #: the machines' model-free gain bounds (:func:`.checks.gain_bounds`; None: no bound)
+    bounds: tuple[float | None, ...] = ()
+
+    @property
+    def contradicted_by(self) -> tuple[str, ...]:
+        """The machines whose readings rule the earned joint gain out (their model-free bound
+        is below it): the shared-gain hypothesis fails for them."""
+        if not self.earned:
+            return ()
+        return tuple(m for m, b in zip(self.machines, self.bounds, strict=True)
+                     if b is not None and b < self.value)
+
+    @property
+    def kept(self) -> bool:
+        """The gain earns its place and no machine's readings rule it out."""
+        return self.earned and not self.contradicted_by
+
+    @property
+    def robust(self) -> bool:
+        """Whether no machine's bound lies within :data:`GAIN_TOL_LN` of the earned gain (a
+        contradiction the search's precision cannot decide)."""
+        return not self.earned or all(b is None or abs(math.log(self.value / b)) > GAIN_TOL_LN
+                                      for b in self.bounds)
+
+    @property
+    def hypothesis(self) -> str:
+        """``"kept"``, ``"not needed"`` (no gain earns its place) or ``"contradicted"``."""
+        if self.kept:
+            return "kept"
+        return "contradicted" if self.earned else "not needed"
 
     def summary(self) -> dict[str, Any]:
         return {"accel_gain": self.value if self.kept else 1.0, "fitted_gain": self.value,
-                "kept": self.kept, "machines": list(self.machines),
-                "joint_score": self.objective + (self.penalty if self.kept else 0.0),
+                "kept": self.kept, "hypothesis": self.hypothesis,
+                "decision_robust": self.robust,
+                "contradicted_by": list(self.contradicted_by),
+                "gain_upper_bounds": dict(zip(self.machines, self.bounds, strict=True)),
+                "machines": list(self.machines),
+                "joint_score": self.objective + (self.penalty if self.earned else 0.0),
                 "joint_score_without_gain": self.objective_at_one,
                 "profile": [{"accel_gain": g, "joint_objective": j} for g, j in self.grid]}
 

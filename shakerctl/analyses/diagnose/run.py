@@ -12,6 +12,7 @@ import numpy as np
 from shakerctl.analyses.diagnose import checks, joint, surrogate
 from shakerctl.analyses.diagnose import fit as fit_tables
 from shakerctl.analyses.diagnose.candidates import SENSOR, SENSOR_PRIOR_PENALTY
+from shakerctl.analyses.diagnose.context import Context
 from shakerctl.analyses.diagnose.core import (
     DEFAULT_BEAM_DAMPING_RATIO,
     MARGIN,
@@ -34,6 +35,7 @@ from shakerctl.analyses.diagnose.result import (
     MachineDiagnosis,
     groups,
 )
+from shakerctl.analyses.diagnose.shared import MachinePass, share_hardware
 from shakerctl.analyses.measured import MeasuredData, load_measured, machine_valves
 from shakerctl.errors import InputError
 from shakerctl.model.scenario import Scenario, load_scenario
@@ -66,7 +68,7 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
     md = (data if isinstance(data, MeasuredData)
           else load_measured(data, machines=machine_valves(sc)))
     out: dict[str, MachineDiagnosis] = {}
-    passes: dict[str, tuple[Problem, float, dict[str, _Fitted]]] = {}
+    passes: dict[str, MachinePass] = {}
     jobs = []
     for name, mdata in md.machines.items():
         prob = make_problem(mdata, sc.measurement)
@@ -79,7 +81,7 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
     for (prob, _, zeta, *_), (name, (d, fitted)) in zip(
             jobs, zip(md.machines, _machine_passes(jobs), strict=True), strict=True):
         out[name] = d
-        passes[name] = (prob, zeta, fitted)
+        passes[name] = MachinePass(prob, zeta, fitted)
     # one accelerometer chain records every machine of a file (Kramer (1967), Test Apparatus):
     # a gain error is at most the smallest of the machines' bounds
     bounds = [d.checks["model_free"]["accel_ratio"]["gain_upper_bound"] for d in out.values()]
@@ -88,8 +90,13 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
         for name, d in out.items():
             mf = {**d.checks["model_free"], "shared_gain_upper_bound": shared}
             out[name] = dataclasses.replace(d, checks={**d.checks, "model_free": mf})
-    if len(out) > 1 and effects is None and sc.shared_accelerometer:
-        out = _joint_gain(out, passes, sc, cv)
+    if len(out) > 1 and effects is None and "measurement" in sc.shared:
+        out, passes = _joint_gain(out, passes, sc, cv)
+    if len(out) > 1 and effects is None:
+        contexts = {m: Context(sc.machine(m).with_beam_damping_ratio(p.beam_damping_ratio),
+                               p.beam_damping_ratio, sc.measurement)
+                    for m, p in passes.items()}
+        out = share_hardware(out, passes, contexts, sc.shared, MARGIN)
     return Diagnosis(md.path, str(sc.source), out)
 
 
@@ -155,16 +162,17 @@ def _scaled(prob: Problem, gain: float) -> Problem:
 
 
 def _joint_gain(out: dict[str, MachineDiagnosis],
-                passes: Mapping[str, tuple[Problem, float, dict[str, _Fitted]]],
-                sc: Scenario, cv: bool) -> dict[str, MachineDiagnosis]:
+                passes: Mapping[str, MachinePass], sc: Scenario, cv: bool
+                ) -> tuple[dict[str, MachineDiagnosis], dict[str, MachinePass]]:
     """Every machine diagnosed again with the one gain of the shared accelerometer chain
     (:mod:`.joint`): the physical candidates at the joint gain, or at 1 where the gain does not
     earn its place."""
     phys = {m: [fd.coarse for fd in fitted.values() if fd.cand.base is None
-                and fd.cand.name != "sensor_gain"] for m, (_, _, fitted) in passes.items()}
+                and fd.cand.name != "sensor_gain"] for m, ps in passes.items()
+            for fitted in (ps.fitted,)}
 
     def objective_at(gains: Sequence[float]) -> list[float]:
-        jobs = [(phys[m], passes[m][0], list(gains)) for m in passes]
+        jobs = [(phys[m], passes[m].prob, list(gains)) for m in passes]
         workers = _local_workers(len(jobs)) if len(gains) > 1 else 1
         per = (LocalProcesses(workers).map(_best_scores, jobs) if workers > 1
                else [_best_scores(j) for j in jobs])
@@ -173,19 +181,39 @@ def _joint_gain(out: dict[str, MachineDiagnosis],
     g_best, j_best, grid, j_one = joint.minimise_log(
         lambda g: objective_at([g])[0], SENSOR.min, SENSOR.max, also=1.0, f_many=objective_at)
     assert j_one is not None
-    n_all = sum(int(p.has_s.sum() + p.has_a.sum()) for p, _, _ in passes.values())
+    n_all = sum(int(p.prob.has_s.sum() + p.prob.has_a.sum()) for p in passes.values())
     penalty = float(np.log(n_all)) + SENSOR_PRIOR_PENALTY
-    kept = j_best + penalty < j_one - MARGIN
-    shared = joint.SharedGain(g_best, j_best, j_one, penalty, kept, tuple(passes),
-                              tuple(grid))
+    earned = j_best + penalty < j_one - MARGIN
+    bounds = tuple(out[m].checks["model_free"]["accel_ratio"]["gain_upper_bound"]
+                   for m in passes)
+    shared = joint.SharedGain(g_best, j_best, j_one, penalty, earned, tuple(passes),
+                              tuple(grid), bounds)
+    if shared.contradicted_by:
+        # the shared gain fails for a machine: each machine as it is alone
+        return {m: _alone(d, shared) for m, d in out.items()}, dict(passes)
+    kept = shared.kept
     gain = g_best if kept else 1.0
     new: dict[str, MachineDiagnosis] = {}
-    jobs = [(_scaled(prob, gain), sc, zeta, None, cv,
-             {n: fd.coarse for n, fd in fitted.items()}, True)
-            for prob, zeta, fitted in passes.values()]
-    for (m, (prob, _, _)), (md2, _) in zip(passes.items(), _machine_passes(jobs), strict=True):
-        new[m] = _with_gain(md2, out[m], prob, gain, kept, shared)
-    return new
+    new_passes: dict[str, MachinePass] = {}
+    jobs = [(_scaled(ps.prob, gain), sc, ps.beam_damping_ratio, None, cv,
+             {n: fd.coarse for n, fd in ps.fitted.items()}, True)
+            for ps in passes.values()]
+    for (m, ps), job, (md2, fitted2) in zip(passes.items(), jobs, _machine_passes(jobs),
+                                            strict=True):
+        new[m] = _with_gain(md2, out[m], ps.prob, gain, kept, shared)
+        new_passes[m] = (MachinePass(job[0], ps.beam_damping_ratio, fitted2, gain) if kept
+                         else MachinePass(job[0], ps.beam_damping_ratio, fitted2))
+    return new, new_passes
+
+
+def _alone(md: MachineDiagnosis, shared: joint.SharedGain) -> MachineDiagnosis:
+    """A machine's own diagnosis, with the joint fit that the machines' readings contradict
+    recorded beside it."""
+    _, _, bounds = checks.gain_bounds(md.problem)
+    info = {**shared.summary(), "separate_best_effect": md.best_effect,
+            "separate_params": dict(md.chosen.params),
+            "points_above_bound": int(np.sum(bounds < shared.value))}
+    return dataclasses.replace(md, checks={**md.checks, "joint": info})
 
 
 def _with_gain(md: MachineDiagnosis, separate: MachineDiagnosis, prob: Problem, gain: float,
@@ -194,17 +222,8 @@ def _with_gain(md: MachineDiagnosis, separate: MachineDiagnosis, prob: Problem, 
     is ``<effect>+sensor_gain`` (the baseline at the gain ``sensor_gain``) with the shared
     ``accel_gain`` in its parameters and its accelerations; the plain baseline stays the
     reference of the gains."""
-    n = int(prob.has_s.sum() + prob.has_a.sum())
-
     def named(r: CandidateResult) -> CandidateResult:
-        if not kept:
-            return r
-        eff = "sensor_gain" if r.effect == "baseline" else f"{r.effect}+sensor_gain"
-        return dataclasses.replace(
-            r, effect=eff, params={**r.params, "accel_gain": gain},
-            accel_model=r.accel_model * gain, n_params=r.n_params + 1,
-            score=r.score + float(np.log(max(n, 1))) + SENSOR_PRIOR_PENALTY,
-            prior_penalty=r.prior_penalty + SENSOR_PRIOR_PENALTY)
+        return r.with_gain(gain, SENSOR_PRIOR_PENALTY) if kept else r
 
     def name_of(e: str) -> str:
         if not kept:

@@ -37,7 +37,7 @@ from shakerctl.analyses.schedule.extended import simulate_extended_batch
 from shakerctl.analyses.schedule.fitted import (
     ChosenModel,
     chosen_model,
-    extended_map,
+    extended_readings,
     planning_envelope,
 )
 from shakerctl.analyses.schedule.program import naive_program, scp_program
@@ -55,7 +55,6 @@ from shakerctl.model.units import cpm_to_rad_s
 
 KNOTS_PER_CYCLE = 2  #: decision knots per crank revolution (short programs)
 MAP_POINTS = 281  #: angles of the steady stroke map on [0, closed_deg]
-MAP_SCATTER_REL = 1e-4  #: the steady-state solver's scatter, relative to the largest stroke
 MAX_KNOTS = 300  #: more knots than this: the knot spacing grows (long, hence slow, ramps)
 MAX_SECONDS = 600.0
 SKIP_CYCLES = 2  #: tracking error is measured after the first two shaking cycles
@@ -218,12 +217,15 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
         ext_plant = mach.with_beam_damping_ratio(chosen.beam_damping_ratio).plant(
             spring, added_weight_lb)
     if ext_plant is not None and chosen is not None and not chosen.enveloped:
-        map_pp = extended_map(ext_plant, valve, omega, chosen.effect, sc.measurement,
-                              n=MAP_POINTS)[1]
-        # the solver's readings scatter at its tolerance (impacts: medians over cycles): a
-        # dip smaller than MAP_SCATTER_REL of the largest stroke is levelled
-        if np.all(np.diff(map_pp) >= -MAP_SCATTER_REL * float(np.max(map_pp))):
-            map_pp = np.maximum.accumulate(map_pp)
+        _, map_pp, tol = extended_readings(ext_plant, valve, omega, chosen.effect,
+                                           sc.measurement, n=MAP_POINTS)
+        # the solver's readings scatter within its tolerance (impacts: medians over cycles):
+        # a stroke below an earlier one by no more than the two readings' tolerances is
+        # levelled to it
+        run = np.maximum.accumulate(map_pp)
+        at = np.maximum.accumulate(np.where(map_pp >= run, np.arange(map_pp.size), 0))
+        if np.all(run - map_pp <= tol + tol[at]):
+            map_pp = run
     for pp in (map_pp, env_pp):
         if np.any(np.diff(pp) < 0):
             why = (f"falls as the valve closes on machine {which!r}; the schedule needs a "

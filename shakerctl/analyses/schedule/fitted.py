@@ -170,7 +170,8 @@ def _check_source(scenario: Scenario, sha256: str) -> None:
 def extended_map(plant: Configuration, valve: ValveParams, omega_rad_s: float, effect: Any,
                  measurement: MeasurementModel, n: int = 281) -> tuple[FArray, FArray]:
     """The extended model's steady stroke (peak-to-peak, in) on ``n`` angles of
-    ``[0, closed_deg]`` at the crank speed ``omega_rad_s``.
+    ``[0, closed_deg]`` at the crank speed ``omega_rad_s`` (:func:`extended_readings` without
+    the solver's per-point tolerance).
 
     Under ``orifice_quadratic`` each viscous ``C`` of the law is converted to the quadratic
     coefficient as in the verification (:func:`damper_coefficients`).
@@ -179,13 +180,33 @@ def extended_map(plant: Configuration, valve: ValveParams, omega_rad_s: float, e
     ----------
     Kramer (1967), Eq. 10 (the steady stroke against the valve's coefficient).
     """
+    grid, pp, _ = extended_readings(plant, valve, omega_rad_s, effect, measurement, n)
+    return grid, pp
+
+
+#: how far the stroke read as a median over cycles (no periodic orbit found) may be off,
+#: relative to the largest stroke: cycle medians moved by up to 0.5 % between 8 and 900
+#: skipped cycles on an impacting crank link (the stroke of a chaotic motion is a statistic)
+MEDIAN_SCATTER_REL = 5e-3
+#: the same for a converged periodic orbit (the shooting's tolerance)
+PERIODIC_SCATTER_REL = 1e-4
+
+
+def extended_readings(plant: Configuration, valve: ValveParams, omega_rad_s: float,
+                      effect: Any, measurement: MeasurementModel, n: int = 281
+                      ) -> tuple[FArray, FArray, FArray]:
+    """:func:`extended_map` and the solver's tolerance of each stroke, in: a fraction of the
+    largest stroke, :data:`PERIODIC_SCATTER_REL` where a periodic orbit converged,
+    :data:`MEDIAN_SCATTER_REL` where the stroke is a median over cycles."""
     from shakerctl.solvers.steady import steady_states
 
     grid = np.linspace(0.0, valve.closed_deg, n)
     c = damper_coefficients(plant, damping_lb_s_in(grid, valve), omega_rad_s, effect)
     freq_cpm = np.full(n, omega_rad_s * 60.0 / (2.0 * np.pi))
     res = steady_states(plant, freq_cpm, c, effect, measurement)
-    return grid, np.asarray(res.stroke_pp_in, dtype=float)
+    pp = np.asarray(res.stroke_pp_in, dtype=float)
+    rel = np.where(np.asarray(res.periodic, bool), PERIODIC_SCATTER_REL, MEDIAN_SCATTER_REL)
+    return grid, pp, rel * float(np.max(pp))
 
 
 def damper_coefficients(plant: Configuration, damping_lb_s_in: FArray, omega_rad_s: float,
