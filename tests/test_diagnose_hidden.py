@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
-from shakerctl.analyses.diagnose import MachineDiagnosis, diagnose
+from shakerctl.analyses.diagnose import MARGIN, MachineDiagnosis, diagnose, render
 from shakerctl.analyses.measured import parse_measured
 from tests import diagnose_generator as gen
 
@@ -107,6 +108,7 @@ def test_shared_hardware_takes_one_value_on_both_machines() -> None:
     # the joint value lies between the machines' own values (one least squares over both)
     own = [v["support_stiffness_lb_in"] for v in shared[0]["separate_params"].values()]
     assert min(own) <= k <= max(own)
+    assert render(diag).count("support_stiffness fitted to one value") == 2
 
 
 @pytest.mark.slow
@@ -116,3 +118,43 @@ def test_a_cause_outside_the_catalogue_is_unexplained() -> None:
     md = _diagnosis("constant", gen.OUTSIDE)
     assert md.checks["verdict"]["verdict"] == "unexplained", md.checks["verdict"]
     assert md.checks["verdict"]["misfit"], md.checks["verdict"]
+
+
+@pytest.mark.slow
+def test_two_values_for_one_part_contradict_the_shared_hardware() -> None:
+    """The beam restrained by 15 lb/in under the constant machine and by 40 lb/in under the
+    variable one (not one part, though the scenario says the beam is shared): both machines
+    name the restraint, the joint fit of one value is rejected by the data (the shared
+    hypothesis fails for it), and each machine keeps its own value, near its truth."""
+    from tests.references import stored
+
+    sc = gen.test_scenario()
+    points = gen.grid_points("variable")
+    params = {"support_stiffness_lb_in": 40.0}
+    truth = stored("truth-variable-support-40",
+                   {"function": "simulate", "machine": "variable",
+                    "effect": "support_stiffness", "params": params, "points": points,
+                    "beam_damping_ratio": gen.BEAM_DAMPING_RATIO},
+                   lambda: dict(zip(("stroke_pp_in", "accel_0p_in_s2"),
+                                    gen.simulate("variable", "support_stiffness", params, sc,
+                                                 points), strict=True)))
+    rng = np.random.default_rng([0, 40])
+    s, a = gen.measure(np.asarray(truth["stroke_pp_in"]), np.asarray(truth["accel_0p_in_s2"]),
+                       sc, rng)
+    head, *rows_c = gen.from_fixed_truth("constant", "support_stiffness", 0).csv_text.splitlines()
+    _, *rows_v = gen.to_csv("variable", points, s, a).splitlines()
+    text = "\n".join([head, *rows_c, *rows_v]) + "\n"
+    diag = diagnose(parse_measured(text, "two-beams.csv"), sc)
+    fits = []
+    for m, true in (("constant", 15.0), ("variable", 40.0)):
+        md = diag[m]
+        assert md.best_effect.split("+")[0] == "support_stiffness", (m, md.best_effect)
+        (fit,) = md.checks["shared"]
+        fits.append(fit)
+        assert fit["hypothesis"] == "contradicted", fit
+        assert fit["joint_score"] > fit["separate_score"] + MARGIN
+        own = md.chosen.params["support_stiffness_lb_in"]
+        assert own == pytest.approx(true, rel=0.3)
+        assert fit["separate_params"][m]["support_stiffness_lb_in"] == own
+    assert fits[0] == fits[1]
+    assert render(diag).count("the shared hypothesis fails, each keeps its own") == 2

@@ -771,3 +771,42 @@ def test_report_of_the_thesis_machines_without_their_tables(tmp_path: Path) -> N
     p = parse(html)
     assert len(table_by_key(p, "measured.constant")["rows"]) == 36
     assert len(table_by_key(p, "measured.variable")["rows"]) == 57
+
+
+@pytest.mark.parametrize("scenario", ["default", "hitch_mount", "cylinder_at_housing"])
+def test_each_machine_is_drawn_from_its_network(scenario: str) -> None:
+    """The schematic is generated from the network, not drawn by hand: one box per body, one
+    symbol and one legend line per element of its kind (springs zig-zag, dashpots cups, the
+    valve's with an arrow, the crank a wheel), every body's and element's name in the legend,
+    well-formed SVG, the same text on every call."""
+    import xml.etree.ElementTree as ET
+
+    from shakerctl.model.network import CrankLink, Spring, ValveDashpot
+    from shakerctl.model.scenario import default_scenario_path, load_scenario
+    from shakerctl.report.schematic import network_svg
+
+    path = (None if scenario == "default"
+            else default_scenario_path().parent / "examples" / f"{scenario}.toml")
+    sc = load_scenario(path)
+    ns = {"s": "http://www.w3.org/2000/svg"}
+    for name in sc.machine_names:
+        net = sc.machine(name).network
+        svg = network_svg(net)
+        assert svg == network_svg(net)
+        root = ET.fromstring(svg)
+        assert len(root.findall(".//s:rect[@class='body']", ns)) == len(net.bodies)
+        kinds = {"spring": Spring, "crank": CrankLink, "valve": ValveDashpot}
+        for cls_name, kind in kinds.items():
+            n = sum(isinstance(e, kind) for e in net.elements)
+            found = root.findall(f".//s:*[@class='{cls_name}']", ns)
+            assert len(found) == n, (name, cls_name)
+        cups = root.findall(".//s:g[@class='dashpot']", ns) + root.findall(
+            ".//s:g[@class='structural']", ns) + root.findall(".//s:g[@class='valve']", ns)
+        assert len(cups) == sum(not isinstance(e, Spring | CrankLink) for e in net.elements)
+        texts = [t.text or "" for t in root.iter("{http://www.w3.org/2000/svg}text")]
+        legend = [t for t in texts if ": " in t]
+        assert len(legend) == len(net.bodies) + len(net.elements)
+        for e in net.elements:
+            assert any(f" {e.name}: " in t for t in legend), e.name
+        for b in net.bodies:
+            assert any(t.startswith(f"{b.name}: ") for t in legend), b.name

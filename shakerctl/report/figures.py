@@ -1,4 +1,5 @@
-"""Figures for the HTML report: matplotlib -> deterministic SVG -> ``data:`` URI, and the schematic.
+"""Figures for the HTML report: matplotlib -> deterministic SVG -> ``data:`` URI (the machines'
+schematics: :mod:`.schematic`).
 
 Every figure is embedded as ``<img src="data:image/svg+xml;base64,...">``:
 
@@ -257,106 +258,6 @@ def bode_figure(freq_cpm: Any, curves: Sequence[tuple[str, Any, Any]], title: st
         notes.append(f"The phase is {float(np.median(finite)):.0f} deg for every curve over "
                      "this range, so it has no panel.")
     return fig, " ".join(notes)
-
-
-# --- the schematic ---------------------------------------------------------------------------
-
-def _spring(x: float, y0: float, y1: float, n: int = 6, w: float = 10.0) -> str:
-    """Zig-zag spring from (x, y0) down to (x, y1)."""
-    pts = [(x, y0), (x, y0 + 6)]
-    seg = (y1 - y0 - 12) / (2 * n)
-    for i in range(2 * n):
-        pts.append((x + (w if i % 2 == 0 else -w), y0 + 6 + seg * (i + 0.5)))
-    pts += [(x, y1 - 6), (x, y1)]
-    d = " ".join(f"{px:.1f},{py:.1f}" for px, py in pts)
-    return f'<polyline points="{d}" fill="none" stroke="#333" stroke-width="1.5"/>'
-
-
-def _damper(x: float, y0: float, y1: float) -> str:
-    """Dashpot from (x, y0) to (x, y1): a cup and a piston."""
-    ym = (y0 + y1) / 2
-    return (f'<line x1="{x}" y1="{y0}" x2="{x}" y2="{ym - 4}" stroke="#333" stroke-width="1.5"/>'
-            f'<polyline points="{x - 12},{ym - 12} {x - 12},{ym + 8} {x + 12},{ym + 8} '
-            f'{x + 12},{ym - 12}" fill="none" stroke="#333" stroke-width="1.5"/>'
-            f'<line x1="{x - 9}" y1="{ym - 4}" x2="{x + 9}" y2="{ym - 4}" stroke="#333" '
-            f'stroke-width="2.5"/>'
-            f'<line x1="{x}" y1="{ym + 8}" x2="{x}" y2="{y1}" stroke="#333" stroke-width="1.5"/>')
-
-
-def _mass(x: float, y: float, w: float, h: float, label: str, sub: str) -> str:
-    return (f'<rect x="{x}" y="{y}" width="{w}" height="{h}" rx="3" fill="#dbe8f5" '
-            f'stroke="#245" stroke-width="1.5"/>'
-            f'<text x="{x + w / 2}" y="{y + h / 2 - 2}" text-anchor="middle" '
-            f'font-size="13" font-weight="bold">{label}</text>'
-            f'<text x="{x + w / 2}" y="{y + h / 2 + 13}" text-anchor="middle" '
-            f'font-size="10">{sub}</text>')
-
-
-def _crank(x0: float, y: float, x1: float, label: str) -> str:
-    """Crank link between two masses side by side: u = x_boom - x_housing."""
-    xm = (x0 + x1) / 2
-    return (f'<line x1="{x0}" y1="{y}" x2="{x1}" y2="{y}" stroke="#a33" stroke-width="2"/>'
-            f'<circle cx="{xm}" cy="{y}" r="9" fill="#fff" stroke="#a33" stroke-width="2"/>'
-            f'<circle cx="{xm}" cy="{y}" r="2" fill="#a33"/>'
-            f'<text x="{xm}" y="{y - 14}" text-anchor="middle" font-size="10" '
-            f'fill="#a33">{label}</text>')
-
-
-def _ground(x: float, y: float, w: float = 60.0) -> str:
-    hatch = "".join(f'<line x1="{x - w / 2 + i * 10}" y1="{y}" x2="{x - w / 2 + i * 10 - 8}" '
-                    f'y2="{y + 8}" stroke="#333" stroke-width="1"/>'
-                    for i in range(int(w / 10) + 1))
-    return (f'<line x1="{x - w / 2}" y1="{y}" x2="{x + w / 2}" y2="{y}" stroke="#333" '
-            f'stroke-width="2"/>{hatch}')
-
-
-def schematic_svg(has_valve: bool) -> str:
-    """Lumped-mass schematic (Kramer (1967) Fig. 11 and 14) as SVG text.
-
-    No valve (constant machine): housing M1 -crank- boom M2, beam spring K (and beam damping
-    c_b) to ground.  With the valve (variable machine): housing M1 -crank- slide M2 -dashpot
-    C(valve)- rod M3, beam spring K to ground.
-    All text here is fixed (no user input).
-    """
-    parts: list[str] = []
-    if not has_valve:
-        width, height = 330, 250
-        parts.append(_mass(20, 30, 110, 60, "M1", "housing, crank"))
-        parts.append(_mass(200, 30, 110, 60, "M2", "boom + beam"))
-        parts.append(_crank(130, 60, 200, "u = R sin(wt)"))
-        parts.append(_spring(235, 90, 200))
-        parts.append(_damper(280, 90, 200))
-        parts.append('<text x="205" y="150" font-size="12" text-anchor="end">K</text>')
-        parts.append('<text x="300" y="150" font-size="12">c_b</text>')
-        parts.append(_ground(257, 200, 90))
-        parts.append('<text x="255" y="20" font-size="11" text-anchor="middle">x2 = x_beam'
-                     '</text><text x="75" y="20" font-size="11" text-anchor="middle">x1</text>')
-        parts.append('<text x="20" y="240" font-size="10">(M1+M2) x2\'\' + c_b x2\' + K x2 '
-                     '= M1 u\'\'</text>')
-    else:
-        width, height = 330, 380
-        parts.append(_mass(20, 30, 110, 60, "M1", "housing, crank"))
-        parts.append(_mass(200, 30, 110, 60, "M2", "slide + barrel"))
-        parts.append(_crank(130, 60, 200, "u = R sin(wt)"))
-        parts.append(_damper(255, 90, 170))
-        parts.append('<text x="275" y="134" font-size="12">C(valve)</text>')
-        parts.append(_mass(200, 170, 110, 60, "M3", "rod + beam"))
-        parts.append(_spring(235, 230, 330))
-        parts.append(_damper(280, 230, 330))
-        parts.append('<text x="205" y="285" font-size="12" text-anchor="end">K</text>')
-        parts.append('<text x="300" y="285" font-size="12">c_b</text>')
-        parts.append(_ground(257, 330, 90))
-        parts.append('<text x="75" y="20" font-size="11" text-anchor="middle">x1</text>'
-                     '<text x="255" y="20" font-size="11" text-anchor="middle">x2</text>'
-                     '<text x="150" y="205" font-size="11" text-anchor="middle">'
-                     'x3 = x_beam</text>')
-        parts.append('<text x="10" y="356" font-size="10">valve angle 0 deg = open '
-                     '(C small, no stroke)</text><text x="10" y="371" font-size="10">'
-                     '... closed (C large, rigid boom)</text>')
-    body = "".join(parts)
-    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
-            f'viewBox="0 0 {width} {height}" font-family="sans-serif">'
-            f'<rect width="{width}" height="{height}" fill="#fff"/>{body}</svg>')
 
 
 def plain_log_ticks(ax: Any) -> None:

@@ -22,6 +22,7 @@ from shakerctl.model.scenario import Scenario
 from shakerctl.model.valve import damping_lb_s_in, open_area_fraction
 from shakerctl.report import figures
 from shakerctl.report.numbers import LABELS, fmt, label
+from shakerctl.report.schematic import network_svg
 
 # --- blocks ----------------------------------------------------------------------------------
 
@@ -289,13 +290,14 @@ def model_section(scn: Scenario) -> Section:
     sec.add(Para(scn.notes) if scn.notes else Para("(no notes in the scenario)", "note"))
     if not scn.absent_thesis_machines:
         const, var = _param_rows(scn)
-        sec.add(Fig(figures.svg_data_uri(figures.schematic_svg(scn.constant.has_valve)),
-                    "Constant-stroke machine (Kramer (1967) Fig. 11): housing and boom joined "
-                    "by the crank, the beam spring to ground.",
+        sec.add(Fig(figures.svg_data_uri(network_svg(scn.constant.network)),
+                    "Constant-stroke machine (Kramer (1967) Fig. 11), drawn from its network: "
+                    "housing and boom joined by the crank, the beam spring to ground.",
                     "schematic of the constant machine"),
-                Fig(figures.svg_data_uri(figures.schematic_svg(scn.variable.has_valve)),
-                    "Variable-stroke machine (Fig. 14): the cylinder-valve dashpot C between "
-                    "slide and piston rod.", "schematic of the variable machine"))
+                Fig(figures.svg_data_uri(network_svg(scn.variable.network)),
+                    "Variable-stroke machine (Fig. 14), drawn from its network: the "
+                    "cylinder-valve dashpot C between slide and piston rod.",
+                    "schematic of the variable machine"))
         sec.add(table("Constant-stroke machine parameters", ["symbol", "parameter", "value",
                                                              "unit"], const,
                       key="params.constant"),
@@ -324,6 +326,9 @@ def _network_model(name: str, mach: NetworkMachine, grid: Grid) -> Section:
     sub = Section(f"models-{name}", f"Machine {name}")
     if mach.description:
         sub.add(Para(f"{name}: {mach.description}."))
+    sub.add(Fig(figures.svg_data_uri(network_svg(mach.network)),
+                f"Machine {name}, drawn from its network: its bodies, and its elements keyed "
+                "to the legend.", f"schematic of machine {name}"))
     sub.add(table(f"Machine {name}: parameters", ["symbol", "parameter", "value", "unit"],
                   machine_rows(mach, grid), key=f"params.{name}"))
     k = grid.spring_lb_in[0]

@@ -248,6 +248,21 @@ def _verdict_lines(md: MachineDiagnosis) -> list[str]:
             out.append("  Joint with the file's other machines (one accelerometer chain): no "
                        f"gain error earns its place (alone this machine names "
                        f"{jt['separate_best_effect']})")
+    for fit in md.checks.get("shared", []):
+        own = "; ".join(f"{m}: " + ", ".join(f"{k} = {v:.4g}" for k, v in vals.items())
+                        for m, vals in fit["separate_params"].items())
+        if fit["hypothesis"] == "kept":
+            vals = ", ".join(f"{k} = {v:.4g}" + (f" +/- {fit['stderr'][k]:.2g}"
+                                                 if fit["stderr"][k] is not None else "")
+                             for k, v in fit["params"].items())
+            out.append(f"  Shared hardware ({fit['role']}, with "
+                       f"{', '.join(m for m in fit['machines'] if m != md.machine)}): "
+                       f"{fit['effect']} fitted to one value, {vals} (alone: {own})")
+        else:
+            out.append(f"  Shared hardware ({fit['role']}): one {fit['effect']} for "
+                       f"{', '.join(fit['machines'])} is rejected by the data (score "
+                       f"{fit['joint_score']:.1f} against {fit['separate_score']:.1f} each "
+                       f"alone): the shared hypothesis fails, each keeps its own ({own})")
     ch = md.chosen
     if ch.widened:
         out.append(f"  Fitted again over wider ranges ({', '.join(ch.widened)}), at most to "
