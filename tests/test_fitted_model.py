@@ -124,10 +124,16 @@ def test_schedule_uses_the_saved_fit_without_diagnosis(tmp_path: Path,
 
 
 @pytest.mark.slow
-def test_diagnose_save_then_every_command(tmp_path: Path,
-                                          thesis_diagnosis: ThesisDiagnosis) -> None:
+@pytest.mark.xdist_group("thesis-fit")
+def test_diagnose_save_then_every_command(tmp_path: Path, thesis_diagnosis: ThesisDiagnosis,
+                                          monkeypatch: pytest.MonkeyPatch) -> None:
     """``diagnose --save sub/fitted.toml --json`` (a fresh process, ``tests/conftest.py``)
-    writes every chosen model with its estimates, and every command reads the file."""
+    writes every chosen model with its estimates, and every command reads the file.  The
+    schedule on the fit is the one the tracking test below verifies at 408 cpm, shared in the
+    test process (``tests/shared.py``)."""
+    from tests.shared import sharing
+
+    calls = sharing(monkeypatch)
     out = thesis_diagnosis.fit_toml
     assert out.parent.name == "sub"  # a folder --save made
     run = CliRunner().invoke
@@ -154,11 +160,12 @@ def test_diagnose_save_then_every_command(tmp_path: Path,
     for args in (["sweep", "--freq", "300:600:7"],
                  ["sweep", "--machine", "constant", "--freq", "400"],
                  ["compare"],
-                 ["schedule", "--ramp", "0.3:1.2:6", "--model", "extended"],
+                 ["schedule", "--ramp", "0.3:1.4:8", "--model", "extended"],
                  ["report", "--section", "models", "--out", str(tmp_path / "r.html")],
                  ["diagnose", "--json"]):
         res = run(app, [*args, "--scenario", str(out)])
         assert res.exit_code == 0, (args, res.output)
+    assert "shakerctl.analyses.schedule.core.schedule" in calls["computed"] + calls["shared"]
 
 
 @pytest.fixture
@@ -168,21 +175,25 @@ def thesis_fit(thesis_diagnosis: ThesisDiagnosis) -> Path:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("thesis-fit")
 @pytest.mark.parametrize("freq_cpm", [325.0, 408.0, 535.0])
-def test_schedule_on_the_thesis_fit_tracks_within_3_percent(thesis_fit: Path,
-                                                            freq_cpm: float) -> None:
+def test_schedule_on_the_thesis_fit_tracks_within_3_percent(
+        thesis_fit: Path, freq_cpm: float, monkeypatch: pytest.MonkeyPatch) -> None:
     """8 s ramps on the model fitted to the thesis's data: planned on its steady map and
     envelope, verified in its equations of motion; the better verified program of the SCP's
     and the naive one is the schedule.  The fit's variable machine has an impacting crank
     link, read as medians over cycles: its steady map is levelled within their tolerance.
     Measured rms error 0.25 % of the end stroke (naive program 3.4 %) at 325 cpm, 0.45 %
     (3.7 %) at 408, 0.13 % (0.23 %) at 535."""
-    from shakerctl.analyses.schedule import schedule
+    from shakerctl import analyses
+    from tests.shared import sharing
 
+    sharing(monkeypatch)
     sc = load_scenario(thesis_fit)
     fm = sc.fitted("variable")
     assert fm is not None
-    res = schedule((0.3, 1.4, 8.0), freq_cpm=freq_cpm, scenario=sc, model="extended")
+    res = analyses.schedule.schedule((0.3, 1.4, 8.0), freq_cpm=freq_cpm, scenario=sc,
+                                     model="extended")
     assert res.model_detail["effect"] == fm.model
     assert set(res.model_detail["params"]) == {e.name for e in fm.effects}
     assert "valve_law" in res.model_detail  # refitted to the fit's per-angle coefficients
