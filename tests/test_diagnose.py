@@ -337,8 +337,8 @@ def test_cli_json_and_text(tmp_path: Path) -> None:
     m = doc["constant"]
     assert set(m) == {"best_effect", "not_separable", "decision_robust", "baseline",
                       "candidates", "gain", "verdict", "misfit", "verdict_test", "floor",
-                      "model_free", "joint", "skipped"}
-    assert m["joint"] is None  # one machine in the file: nothing shared
+                      "model_free", "joint", "shared", "skipped"}
+    assert m["joint"] is None and m["shared"] == []  # one machine in the file: nothing shared
     # the constant machine has no valve dashpot: the damper laws are not tried, and it says so
     assert set(m["skipped"]) == {"coulomb_friction", "fluid_compliance", "orifice_quadratic"}
     assert set(m["skipped"].values()) == {"the machine has no valve dashpot"}

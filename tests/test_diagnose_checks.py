@@ -149,6 +149,15 @@ def test_thesis_file_gain_contradiction_is_reported(thesis_diagnosis: ThesisDiag
     assert jc["decision_robust"]  # 2.79 against a bound of 1.69: far beyond the search's 1e-3
     assert jc["fitted_gain"] > var["gain_upper_bound"] and not jc["kept"]
     assert jv["points_above_bound"] >= 1
+    # the crank (and its link) is one piece of hardware (the scenario's [diagnose] shared): the
+    # clearance the variable machine names, fitted to one value for both, is rejected by the
+    # data, and each machine keeps its own
+    (sc_,) = doc["constant"]["shared"]
+    assert doc["variable"]["shared"] == [sc_]
+    assert (sc_["role"], sc_["effect"], sc_["named_by"]) == ("crank_link", "clearance",
+                                                               ["variable"])
+    assert sc_["hypothesis"] == "contradicted" and sc_["decision_robust"]
+    assert sc_["joint_score"] > sc_["separate_score"] + 6.0
     for m in ("constant", "variable"):
         bound = doc[m]["model_free"]["accel_ratio"]["gain_upper_bound"]
         gains = [c["params"]["accel_gain"] for c in doc[m]["candidates"]
@@ -193,5 +202,7 @@ def test_a_contradicted_machine_is_diagnosed_as_in_a_file_of_its_own(
     joint = thesis_diagnosis.json["constant"]
     assert joint["joint"]["hypothesis"] == "contradicted"
     assert own["joint"] is None and own["best_effect"] == joint["best_effect"]
-    for key in set(own) - {"joint", "model_free"}:
+    # the shared crank link's clearance the variable machine names is rejected for both
+    assert [f["hypothesis"] for f in joint["shared"]] == ["contradicted"]
+    for key in set(own) - {"joint", "model_free", "shared"}:
         assert json.loads(json.dumps(own[key])) == joint[key], key

@@ -158,3 +158,29 @@ def test_two_values_for_one_part_contradict_the_shared_hardware() -> None:
         assert fit["separate_params"][m]["support_stiffness_lb_in"] == own
     assert fits[0] == fits[1]
     assert render(diag).count("the shared hypothesis fails, each keeps its own") == 2
+
+
+@pytest.mark.slow
+def test_a_part_one_machine_shows_is_carried_to_the_other() -> None:
+    """One support spring of 15 lb/in under the beam both machines shake; the constant
+    machine read at its first 10 points only, too few for its own diagnosis to see it
+    (alone it names none).  In the file with the variable machine, which names it, the
+    shared beam carries it over: the joint fit of one value is kept, and the constant machine
+    names the restraint at that value, near the truth."""
+    sc = gen.test_scenario()
+    head, *rows_c = gen.from_fixed_truth("constant", "support_stiffness", 0).csv_text.splitlines()
+    _, *rows_v = gen.from_fixed_truth("variable", "support_stiffness", 0).csv_text.splitlines()
+    alone = diagnose(parse_measured("\n".join([head, *rows_c[:10]]) + "\n", "c.csv"), sc)
+    assert alone["constant"].best_effect == "none"
+    diag = diagnose(parse_measured("\n".join([head, *rows_c[:10], *rows_v]) + "\n", "cv.csv"),
+                    sc)
+    con, var = diag["constant"], diag["variable"]
+    assert var.best_effect.split("+")[0] == "support_stiffness"
+    assert con.best_effect == "support_stiffness" and con.undecided == ("support_stiffness",)
+    (fit,) = con.checks["shared"]
+    assert fit["hypothesis"] == "kept" and fit["named_by"] == ["variable"]
+    k = con.chosen.params["support_stiffness_lb_in"]
+    assert k == var.chosen.params["support_stiffness_lb_in"] == fit["params"][
+        "support_stiffness_lb_in"]
+    assert k == pytest.approx(15.0, rel=0.3)
+    assert con.checks["verdict"]["verdict"] in ("explained", "unexplained")

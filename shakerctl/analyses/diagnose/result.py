@@ -201,7 +201,8 @@ class MachineDiagnosis:
                 "verdict_test": self.checks.get("verdict", {}),
                 "floor": self.checks.get("floor"),
                 "model_free": self.checks.get("model_free"),
-                "joint": self.checks.get("joint"), "skipped": dict(self.skipped)}
+                "joint": self.checks.get("joint"), "shared": self.checks.get("shared", []),
+                "skipped": dict(self.skipped)}
 
 
 @dataclass(frozen=True)

@@ -2,12 +2,15 @@
 
 A scenario's ``[diagnose] shared`` names the hardware roles the machines of a measured file
 have in common (:data:`shakerctl.effects.base.ROLES`; the thesis's machines share the
-accelerometer chain, the beam and its blocks, the tractor hitch and the crank).  Where two or
-more machines' named models hold the same effect on a shared role, its global parameters are
-fitted jointly: one value for every machine, the machines' other parameters (another effect
-of a pair, the per-angle damping) their own.  The joint least squares runs on each machine's
-whole-range table of its named model (the surrogate of :mod:`.fit`); every machine's model is
-then evaluated exactly at the joint values and scored as any candidate.
+accelerometer chain, the beam and its blocks, the tractor hitch and the crank).  Where a
+machine's named model holds an effect on a shared role, that effect is one piece of hardware
+on every machine sharing the role: its global parameters are fitted jointly over the machines
+that name it and the others' own candidates with it (the effect with a gain where the other's
+named model has a gain of its own): one value for every machine, the machines' other
+parameters (another effect of a pair, the gain, the per-angle damping) their own.  The joint
+least squares runs on each machine's whole-range table of that model (the surrogate of
+:mod:`.fit`); every machine's model is then evaluated exactly at the joint values and scored
+as any candidate.
 
 The shared hypothesis holds unless the data reject it: the joint models' scores, with the
 shared parameters' BIC penalty counted once over all the machines' readings, against the
@@ -17,11 +20,12 @@ machines' own fits::
     J_separate = sum_m S_m(theta_m)
     kept       = J_shared < J_separate + MARGIN
 
-(``n_e`` the effect's parameters, ``N_m`` a machine's readings).  Kept, the machines' named
-models carry the joint values and their standard errors; rejected, each machine keeps its own
-and the diagnosis says that the shared hypothesis fails for that effect.  A decision within the
-scores' numerical tolerance of the threshold is reported as not robust.  An effect that one
-machine names and the others do not is left to each machine's own diagnosis.
+(``n_e`` the effect's parameters, ``N_m`` a machine's readings, ``S_m`` the machine's named
+model's score, or its candidate with the effect).  Kept, every machine of the joint fit names
+the model with the effect at the joint values and their standard errors (a machine that did
+not name it alone now does); rejected, each machine keeps its own and the diagnosis says that
+the shared hypothesis fails for that effect.  A decision within the scores' numerical
+tolerance of the threshold is reported as not robust.
 """
 
 from __future__ import annotations
@@ -44,7 +48,12 @@ from shakerctl.analyses.diagnose.fit import (
     _residuals,
     surrogate_predict,
 )
-from shakerctl.analyses.diagnose.result import CandidateResult, MachineDiagnosis, groups
+from shakerctl.analyses.diagnose.result import (
+    CandidateResult,
+    Decision,
+    MachineDiagnosis,
+    groups,
+)
 from shakerctl.effects import EFFECTS
 from shakerctl.model.parameter import Parameter
 
@@ -77,6 +86,7 @@ class SharedFit:
     role: str
     effect: str
     machines: tuple[str, ...]
+    named_by: tuple[str, ...]  #: the machines whose own diagnosis names the effect
     params: tuple[Parameter, ...]  #: the joint values, with standard errors
     separate: Mapping[str, Mapping[str, float]]  #: each machine's own values
     joint_score: float
@@ -86,6 +96,7 @@ class SharedFit:
 
     def summary(self) -> dict[str, Any]:
         return {"role": self.role, "effect": self.effect, "machines": list(self.machines),
+                "named_by": list(self.named_by),
                 "hypothesis": "kept" if self.kept else "contradicted",
                 "params": {p.name: p.value for p in self.params},
                 "stderr": {p.name: p.stderr for p in self.params},
@@ -97,20 +108,28 @@ class SharedFit:
 def share_hardware(out: Mapping[str, MachineDiagnosis], passes: Mapping[str, MachinePass],
                    contexts: Mapping[str, Context], roles: Sequence[str], margin: float
                    ) -> dict[str, MachineDiagnosis]:
-    """The machines' diagnoses with every effect on a shared role that two or more of them
-    name fitted jointly (see the module docstring); ``checks["shared"]`` of each machine lists
-    the joint fits it takes part in."""
+    """The machines' diagnoses with every effect on a shared role that one of them names
+    fitted jointly to every machine that has a candidate with it (see the module docstring);
+    ``checks["shared"]`` of each machine lists the joint fits it takes part in."""
     from shakerctl.analyses.diagnose.core import result_at
 
     new = dict(out)
     for name, cls in EFFECTS.items():
         if cls.role() not in roles:
             continue
-        ms = tuple(m for m, d in out.items()
-                   if name in d.best_effect.split("+") and passes[m].named(d) is not None)
-        if len(ms) < 2:
+        named = [m for m, d in out.items()
+                 if name in d.best_effect.split("+") and passes[m].named(d) is not None]
+        if not named:
             continue
-        fds = [passes[m].named(out[m]) for m in ms]
+        fd_of = {m: passes[m].named(out[m]) for m in named}
+        for m, d in out.items():  # the others, with their own candidate of the effect
+            fd = passes[m].fitted.get(_joining(name, d, passes[m]))
+            if m not in fd_of and fd is not None:
+                fd_of[m] = fd
+        if len(fd_of) < 2:
+            continue
+        ms = tuple(m for m in out if m in fd_of)
+        fds = [fd_of[m] for m in ms]
         shared_names = [p.name for p in cls.parameters]
         fits, params = _joint_fit(fds, [passes[m].prob for m in ms], shared_names)
         if fits is None:
@@ -125,16 +144,25 @@ def share_hardware(out: Mapping[str, MachineDiagnosis], passes: Mapping[str, Mac
         separate = float(sum(out[m].chosen.score for m in ms))
         kept = joint < separate + margin
         tol = sum(max(results[m].score_tol, out[m].chosen.score_tol) for m in ms)
-        fit = SharedFit(cls.role(), name, ms, params,
-                        {m: {k: out[m].chosen.params[k] for k in shared_names} for m in ms},
+        fit = SharedFit(cls.role(), name, ms, tuple(named), params,
+                        {m: {k: _value(fd_of[m], k) for k in shared_names} for m in ms},
                         joint, separate, kept, abs(joint - separate - margin) > tol)
         for m in ms:
             d = new[m]
             info = [*d.checks.get("shared", []), fit.summary()]
             if kept:
-                d = _with_result(d, results[m])
+                d = _with_result(d, results[m], fit.robust)
             new[m] = dataclasses.replace(d, checks={**d.checks, "shared": info})
     return new
+
+
+def _joining(effect: str, md: MachineDiagnosis, ps: MachinePass) -> str:
+    """The candidate of a machine that does not name ``effect`` that carries it: the effect
+    with a gain where the machine's named model has one of its own, else the effect alone
+    (at a joint gain the readings are already divided by it)."""
+    own_gain = ps.gain is None and "sensor_gain" in md.best_effect.split("+")
+    with_gain = f"{effect}+sensor_gain"
+    return with_gain if own_gain and with_gain in ps.fitted else effect
 
 
 def _named_as(r: CandidateResult, gain: float | None) -> CandidateResult:
@@ -145,13 +173,20 @@ def _named_as(r: CandidateResult, gain: float | None) -> CandidateResult:
     return r if gain is None else r.with_gain(gain, SENSOR_PRIOR_PENALTY)
 
 
-def _with_result(md: MachineDiagnosis, r: CandidateResult) -> MachineDiagnosis:
-    """The machine's diagnosis with its named model's result replaced by the joint one (the
-    verdict judged again on it)."""
-    r = dataclasses.replace(r, widened=md.chosen.widened)
+def _with_result(md: MachineDiagnosis, r: CandidateResult, robust: bool) -> MachineDiagnosis:
+    """The machine's diagnosis with the joint model as its named one (its own named model's
+    result replaced, or the candidate that carries the shared effect named instead), the
+    verdict judged again on it."""
+    if r.effect == md.best_effect:
+        r = dataclasses.replace(r, widened=md.chosen.widened)
+        dec = md.decision
+    else:  # the shared piece's effect, which this machine alone did not name
+        dec = Decision(r.effect, (r.effect,), md.decision.robust and robust)
     cands = tuple(r if c.effect == r.effect else c for c in md.candidates)
+    if r.effect not in {c.effect for c in md.candidates}:
+        cands = (*cands, r)
     verdict = checks.verdict(md.problem, r.stroke_model, r.accel_model, groups(md.problem))
-    return dataclasses.replace(md, candidates=cands,
+    return dataclasses.replace(md, candidates=cands, best_effect=dec.best_effect, decision=dec,
                                checks={**md.checks, "verdict": verdict})
 
 
