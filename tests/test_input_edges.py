@@ -39,7 +39,7 @@ from tests.input_cases import (
 )
 
 RAMP = ("schedule", "--ramp", "0.3:1.4:8")
-SHAKERCTL = (sys.executable, "-c", "from shakerctl.cli.app import main; main()")
+SHAKERCTL = (sys.executable, "-c", "from shakerctl.cli.entry import main; main()")  # the script
 
 
 # --- a directory where a file is expected ----------------------------------------------------
