@@ -108,50 +108,65 @@ def test_disconnected_body_is_refused(tmp_path: Path) -> None:
         load_scenario(bad)
 
 
-# --- the hitch example's measured file --------------------------------------------------------
+# --- the worked examples' measured files -----------------------------------------------------
 
-def _example_rows() -> list[dict[str, str]]:
-    import csv
-
+def _example_ids() -> list[str]:
     from tests import diagnose_generator as gen
 
-    with gen.EXAMPLE_DATA.open(encoding="utf-8", newline="") as fh:
+    return [ex.machine for ex in gen.EXAMPLES]
+
+
+def _example(machine: str):  # type: ignore[no-untyped-def]
+    from tests import diagnose_generator as gen
+
+    return next(ex for ex in gen.EXAMPLES if ex.machine == machine)
+
+
+def _example_rows(machine: str) -> list[dict[str, str]]:
+    import csv
+
+    with _example(machine).data.open(encoding="utf-8", newline="") as fh:
         return list(csv.DictReader(fh))
 
 
-def test_example_file_is_the_generators() -> None:
-    """The hitch example's measured file is, byte for byte, what the generator makes of its
+@pytest.mark.parametrize("machine", _example_ids())
+def test_example_file_is_the_generators(machine: str) -> None:
+    """A worked example's measured file is, byte for byte, what the generator makes of its
     hidden cause: the brute-force readings at every point of the machine's test grid (a
     reference stored per content, ``tests/references.py``), then the measurement model; every
-    row names the cause."""
+    row names the cause, and the example's scenario reads the file (its ``[data]``)."""
     from tests import diagnose_generator as gen
     from tests.references import stored
 
-    machine, effect, _, _ = gen.EXAMPLE
-    truth = stored("example-hitch", {"function": "example_readings", "example": gen.EXAMPLE,
-                                     "scenario": HITCH.read_text(encoding="utf-8")},
-                   lambda: dict(zip(("stroke_pp_in", "accel_0p_in_s2"),
-                                    gen.example_readings(), strict=True)))
-    text = gen.example_csv(truth["stroke_pp_in"], truth["accel_0p_in_s2"])
-    assert gen.EXAMPLE_DATA.read_text(encoding="utf-8") == text
-    rows = _example_rows()
-    assert len(rows) == len(gen.network_points(load_scenario(HITCH), machine)) == 80
-    assert all(r["machine"] == machine and f"hidden {effect}" in r["source"] for r in rows)
+    ex = _example(machine)
+    truth = stored(f"example-{machine}",
+                   {"function": "Example.readings",
+                    "example": (ex.machine, ex.effect, ex.params, ex.seed),
+                    "scenario": ex.scenario.read_text(encoding="utf-8")},
+                   lambda: dict(zip(("stroke_pp_in", "accel_0p_in_s2"), ex.readings(),
+                                    strict=True)))
+    text = ex.csv(truth["stroke_pp_in"], truth["accel_0p_in_s2"])
+    assert ex.data.read_text(encoding="utf-8") == text
+    rows = _example_rows(machine)
+    sc = load_scenario(ex.scenario)
+    assert sc.data["measured"] == ex.data.resolve()
+    assert len(rows) == len(gen.network_points(sc, machine)) == 80
+    assert all(r["machine"] == machine and f"hidden {ex.effect}" in r["source"] for r in rows)
 
 
 @pytest.mark.slow
-def test_diagnose_names_the_example_s_hidden_cause() -> None:
-    """``diagnose --scenario hitch_mount.toml`` reads the example's measured file (its
-    ``[data]``), names the hidden cause and recovers its parameter within 30 %."""
-    from tests import diagnose_generator as gen
-
-    machine, effect, params, _ = gen.EXAMPLE
-    res = CliRunner().invoke(app, ["diagnose", "--scenario", str(HITCH), "--json"])
+@pytest.mark.parametrize("machine", _example_ids())
+def test_diagnose_names_the_example_s_hidden_cause(machine: str) -> None:
+    """``diagnose --scenario EXAMPLE.toml`` reads the example's measured file (its ``[data]``),
+    names the hidden cause and recovers its parameter within 30 %: the hitch mount, and the
+    cylinder at the housing (another topology)."""
+    ex = _example(machine)
+    res = CliRunner().invoke(app, ["diagnose", "--scenario", str(ex.scenario), "--json"])
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)[machine]
-    assert doc["best_effect"] == effect
-    fitted = next(c for c in doc["candidates"] if c["effect"] == effect)["params"]
-    for k, v in params.items():
+    assert doc["best_effect"] == ex.effect
+    fitted = next(c for c in doc["candidates"] if c["effect"] == ex.effect)["params"]
+    for k, v in ex.params.items():
         assert fitted[k] == pytest.approx(v, rel=0.3), (k, fitted[k])
 
 
@@ -170,36 +185,3 @@ def test_a_measured_file_names_the_scenario_s_machines(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="needs a valve angle"):
         parse_measured(f"{head}\nhitch,325,68,0,,0.2,300\n", "x.csv",
                        machines=machine_valves(sc))
-
-
-@pytest.mark.slow
-def test_a_hidden_cause_is_found_on_the_cylinder_at_the_housing() -> None:
-    """Another topology (the valve's cylinder between the housing and the crank's slide) with
-    a hidden support spring of 25 lb/in under its beam: simulated by brute force (stored per
-    content, ``tests/references.py``), read through the measurement model, and diagnosed
-    with the scenario's own machine; the support is named and recovered within 30 %."""
-    from shakerctl.analyses.diagnose import diagnose
-    from shakerctl.analyses.measured import machine_valves, parse_measured
-    from tests import diagnose_generator as gen
-    from tests.references import stored
-
-    path = HITCH.with_name("cylinder_at_housing.toml")
-    sc = load_scenario(path)
-    (machine,) = sc.machine_names
-    effect, params = "support_stiffness", {"support_stiffness_lb_in": 25.0}
-    points = gen.network_points(sc, machine)
-    truth = stored("example-cylinder-support",
-                   {"function": "simulate", "machine": machine, "effect": effect,
-                    "params": params, "scenario": path.read_text(encoding="utf-8")},
-                   lambda: dict(zip(("stroke_pp_in", "accel_0p_in_s2"),
-                                    gen.simulate(machine, effect, params, sc, points),
-                                    strict=True)))
-    rng = np.random.default_rng([1, 25])
-    s, a = gen.measure(np.asarray(truth["stroke_pp_in"]), np.asarray(truth["accel_0p_in_s2"]),
-                       sc, rng)
-    md = diagnose(parse_measured(gen.to_csv(machine, points, s, a), "cyl.csv",
-                                 machines=machine_valves(sc)),
-                  sc)[machine]
-    assert effect in {md.best_effect, *md.undecided}, (md.best_effect, md.undecided)
-    value = md.candidate(effect).params["support_stiffness_lb_in"]
-    assert value == pytest.approx(25.0, rel=0.3)
