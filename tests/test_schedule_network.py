@@ -231,7 +231,8 @@ def test_valved_machine_choice(tmp_path: Path) -> None:
     # two networks with a valve: the choice is the user's
     both = tmp_path / "both.toml"
     cyl = (EXAMPLES / "cylinder_at_housing.toml").read_text()
-    tables = cyl[cyl.index("[machines."):cyl.index("[measurement]")]
+    # the machine's tables only (its [data] and [measurement] are the hitch file's own)
+    tables = cyl[cyl.index("[machines."):min(cyl.index("[data]"), cyl.index("[measurement]"))]
     both.write_text((EXAMPLES / "hitch_mount.toml").read_text() + "\n" + tables)
     sc2 = load_scenario(both)
     with pytest.raises(InputError, match="several machines with a valve.*hitch.*cylinder"):
