@@ -810,3 +810,38 @@ def test_each_machine_is_drawn_from_its_network(scenario: str) -> None:
             assert any(f" {e.name}: " in t for t in legend), e.name
         for b in net.bodies:
             assert any(t.startswith(f"{b.name}: ") for t in legend), b.name
+
+
+@pytest.mark.slow
+def test_every_valved_machine_gets_its_valve_programs(tmp_path: Path) -> None:
+    """A scenario with two machines with a valve (the hitch mount and the cylinder at the
+    housing): the schedule, loop and run-up sections are built for each (the first machine's
+    at the top, the other's under its name), with the command that gives the same numbers
+    naming the machine."""
+    from typer.testing import CliRunner
+
+    from shakerctl.cli.app import app
+    from shakerctl.model.scenario import default_scenario_path
+
+    ex = default_scenario_path().parent / "examples"
+    cyl = (ex / "cylinder_at_housing.toml").read_text(encoding="utf-8")
+    tables = cyl[cyl.index("[machines."):min(cyl.index("[data]"), cyl.index("[measurement]"))]
+    hitch = (ex / "hitch_mount.toml").read_text(encoding="utf-8").replace(
+        'measured = "hitch_measured.csv"', f'measured = "{ex / "hitch_measured.csv"}"')
+    scen = tmp_path / "both.toml"
+    scen.write_text(hitch + "\n" + tables, encoding="utf-8")
+    out = tmp_path / "both.html"
+    res = CliRunner().invoke(app, ["report", "--scenario", str(scen), "--out", str(out),
+                                   "--quiet", "--strict", "--json", "--section", "schedule",
+                                   "--section", "control", "--section", "runup"])
+    assert res.exit_code == 0, res.output
+    status = {sec["id"]: sec["status"] for sec in json.loads(res.stdout)["sections"]}
+    assert status == {"schedule": "complete", "control": "complete", "runup": "complete"}
+    p = parse(out.read_text(encoding="utf-8"))
+    for key in ("schedule.0.summary", "control.summary", "runup.summary"):
+        assert table_by_key(p, key)["rows"]
+    other = "cylinder_at_housing"
+    for key in (f"schedule.{other}.0.summary", f"control.{other}.summary",
+                f"runup.{other}.summary"):
+        t = table_by_key(p, key)
+        assert t["rows"] and f"--machine {other}" in t["note"], key

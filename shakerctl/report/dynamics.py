@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from shakerctl.report import figures
 from shakerctl.report.sections import Para, Section, figure, fmt, kv_table, table
-from shakerctl.report.summary import valved
+from shakerctl.report.summary import machine_phrase, valved_machines
 
 if TYPE_CHECKING:
     from shakerctl.report.context import Context
@@ -43,18 +43,31 @@ def mismatch_percent(res: Any) -> str:
 
 
 def control_section(ctx: Context) -> Section:
+    sec = Section("control", "Closed-loop stroke control")
+    sec.sources.append("shakerctl.analyses.control.stroke_control -> StrokeControl")
+    first, *others = valved_machines(ctx)
+    _control(ctx, sec, first, "")
+    for machine in others:  # every other machine with a valve: a subsection of its own
+        sub = Section(f"control-{machine}", f"Machine {machine}")
+        _control(ctx, sub, machine, f".{machine}")
+        sec.subsections.append(sub)
+    return sec
+
+
+def _control(ctx: Context, sec: Section, machine: str, tag: str) -> None:
+    """The loop of :data:`CONTROL_RAMP` on ``machine``, into ``sec`` (``tag`` keys the result
+    and tables of a machine after the first)."""
     from shakerctl.analyses.control import stroke_control
     from shakerctl.analyses.control_plot import control_figure
 
-    sec = Section("control", "Closed-loop stroke control")
-    sec.sources.append("shakerctl.analyses.control.stroke_control -> StrokeControl")
     start, end, seconds = CONTROL_RAMP
-    machine, who = valved(ctx)
-    res = ctx.get("control", lambda: stroke_control(CONTROL_RAMP, freq_cpm=CONTROL_FREQ_CPM,
-                                                    scenario=ctx.scenario, machine=machine))
+    who = machine_phrase(machine)
+    res = ctx.get(f"control{tag}", lambda: stroke_control(
+        CONTROL_RAMP, freq_cpm=CONTROL_FREQ_CPM, scenario=ctx.scenario, machine=machine))
     sm = res.summary()
     ramp_txt = f"{_g(start)}:{_g(end)}:{_g(seconds)}"
-    cmd = f"shakerctl control --ramp {ramp_txt} --freq {_g(CONTROL_FREQ_CPM)} --json"
+    flag = f" --machine {machine}" if tag else ""
+    cmd = f"shakerctl control --ramp {ramp_txt} --freq {_g(CONTROL_FREQ_CPM)}{flag} --json"
     off = mismatch_percent(res)
     sec.add(Para(
         f"A feedback loop on the measured stroke for the ramp from {_g(start)} to {_g(end)} in "
@@ -77,13 +90,13 @@ def control_section(ctx: Context) -> Section:
         ("dead_time_s", sm["controller"]["dead_time_s"]),
         ("detector_tau_s", sm["controller"]["detector_tau_s"]),
     ], f"margins: the smallest over the operating points; tracking errors: the worst of the "
-       f"two mismatched valves; same numbers: {cmd}", "control.summary"))
+       f"two mismatched valves; same numbers: {cmd}", f"control{tag}.summary"))
     cols = ("stroke_pp_in", "valve_deg", "kp_deg_per_in", "ki_deg_per_in_s", "gain_margin_db",
             "phase_margin_deg", "crossover_hz", "stable")
     sec.add(table("Margins per operating point", ["point_stroke_pp_in", *cols[1:]],
                   [[p[c] for c in cols] for p in sm["operating_points"]],
                   "gain and phase margins of the loop designed at each operating point "
-                  "(python-control), ordered along the ramp", "control.points"))
+                  "(python-control), ordered along the ramp", f"control{tag}.points"))
     between = sm["between_points"]
     if between:
         gm = min(b["gain_margin_db"] for b in between)
@@ -101,26 +114,39 @@ def control_section(ctx: Context) -> Section:
                           "max_rate_deg_s_open", "max_rate_deg_s_closed", "rate_limit_deg_s"],
                   rows, "rms of the stroke's error per revolution against the target, after "
                   "the first two revolutions, over the end stroke; valve rates against the "
-                  "actuator's slew limit", "control.mismatch"))
+                  "actuator's slew limit", f"control{tag}.mismatch"))
     sec.add(figure(control_figure(res),
                    "Left: loop gain at each operating point, magnitude and phase against "
                    "frequency (the margins above).  Right: the stroke against time, open "
                    "(dotted) and closed loop (solid), on each machine, and the valve angle."))
-    return sec
 
 
 def runup_section(ctx: Context) -> Section:
-    from shakerctl.analyses.schedule.runup import runup
-
     sec = Section("runup", "Run-up through resonance")
     sec.sources.append("shakerctl.analyses.schedule.runup.runup -> RunupProgram")
-    machine, who = valved(ctx)
-    res = ctx.get("runup", lambda: runup(RUNUP, RUNUP_LIMIT_IN, scenario=ctx.scenario,
-                                         machine=machine))
+    first, *others = valved_machines(ctx)
+    _runup(ctx, sec, first, "")
+    for machine in others:  # every other machine with a valve: a subsection of its own
+        sub = Section(f"runup-{machine}", f"Machine {machine}")
+        _runup(ctx, sub, machine, f".{machine}")
+        sec.subsections.append(sub)
+    return sec
+
+
+def _runup(ctx: Context, sec: Section, machine: str, tag: str) -> None:
+    """The run-up of :data:`RUNUP` under :data:`RUNUP_LIMIT_IN` on ``machine``, into ``sec``
+    (``tag`` keys the result and tables of a machine after the first)."""
+    from shakerctl.analyses.schedule.runup import runup
+
+    who = machine_phrase(machine)
+    res = ctx.get(f"runup{tag}", lambda: runup(RUNUP, RUNUP_LIMIT_IN, scenario=ctx.scenario,
+                                               machine=machine))
     sm = res.summary()
     ru = sm["runup"]
     speeds = f"{_g(ru['from_cpm'])}:{_g(ru['to_cpm'])}:{_g(ru['seconds'])}"
-    cmd = (f"shakerctl schedule --runup {speeds} --stroke-limit {_g(RUNUP_LIMIT_IN)} --json")
+    flag = f" --machine {machine}" if tag else ""
+    cmd = (f"shakerctl schedule --runup {speeds} --stroke-limit {_g(RUNUP_LIMIT_IN)}{flag} "
+           "--json")
     valve = ctx.scenario.machine(machine).valve
     closed = valve is not None and abs(sm["operating_valve_deg"] - valve.closed_deg) < 1e-9
     sec.add(Para(
@@ -146,9 +172,8 @@ def runup_section(ctx: Context) -> Section:
         ("max_rate_deg_s", sm["max_rate_deg_s"]), ("rate_limit_deg_s", sm["rate_limit_deg_s"]),
         ("spring_lb_in", sm["spring_lb_in"]), ("added_weight_lb", sm["added_weight_lb"]),
     ], f"stroke: the gauge's max - min of the beam over each crank revolution "
-       f"({sm['model']} model); same numbers: {cmd}", "runup.summary"))
+       f"({sm['model']} model); same numbers: {cmd}", f"runup{tag}.summary"))
     sec.add(figure(figures.legends_off_data(res.plot()),
                    "The stroke per revolution against time and against crank speed, with the "
                    "valve held and with the program; the valve program; the constant machine's "
                    f"run-up beside that of {who} where the scenario has a constant machine."))
-    return sec

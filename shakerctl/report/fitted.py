@@ -25,7 +25,7 @@ from shakerctl.report.sections import (
     label,
     table,
 )
-from shakerctl.report.summary import fitted_machine, machine_words
+from shakerctl.report.summary import fitted_machine, machine_words, valved_machines
 
 if TYPE_CHECKING:
     from shakerctl.report.context import Context
@@ -161,23 +161,38 @@ def _timing(what: str, seconds: dict[str, Any]) -> Para:
 def schedule_section(ctx: Context) -> Section:
     sec = Section("schedule", "Valve schedule")
     sec.sources.append("shakerctl.analyses.schedule.schedule -> ValveSchedule")
-    freq = DEFAULT_FREQ_CPM
     sec.add(Para("A valve program for a target stroke ramp (Kramer (1967), recommendation 5): "
                  "a convex program (cvxpy, sequential convex programming) on an envelope model "
                  "of the shared state-space model, played into a time-domain simulation; "
                  "compared with the naive program (invert the steady-state stroke-valve map "
                  "point by point, clip to the slew limit)."))
+    first, *others = valved_machines(ctx)
+    _schedules(ctx, sec, first, "")
+    for machine in others:  # every other machine with a valve: its ramps after the first's
+        _schedules(ctx, sec, machine, f"{machine}.")
+    return sec
+
+
+def _schedules(ctx: Context, sec: Section, machine: str, tag: str) -> None:
+    """The ramps of :data:`SCHEDULE_RAMPS` scheduled on ``machine``, into ``sec`` (``tag``
+    keys the results and tables of a machine after the first)."""
+    freq = DEFAULT_FREQ_CPM
     compare_rows = []
+    flag = "" if not tag else f" --machine {machine}"
     for n, ramp in enumerate(SCHEDULE_RAMPS):
-        res = schedule(ramp, freq_cpm=freq, added_weight_lb=0.0, scenario=ctx.scenario)
-        ctx.results[f"schedule.{n}"] = res
+        res = schedule(ramp, freq_cpm=freq, added_weight_lb=0.0, scenario=ctx.scenario,
+                       machine=machine)
+        ctx.results[f"schedule.{tag}{n}"] = res
         sm = res.summary()
         tgt = sm["target"]
         ramp_txt = f"{_g(ramp[0])}:{_g(ramp[1])}:{_g(ramp[2])}"
-        cmd = (f"shakerctl schedule --ramp {ramp_txt} --freq {_g(freq)} --weight 0 --json")
-        sub = Section(f"schedule-{n + 1}", f"Ramp from {_g(tgt['start'])} to {_g(tgt['end'])} "
+        cmd = (f"shakerctl schedule --ramp {ramp_txt} --freq {_g(freq)} --weight 0{flag} "
+               "--json")
+        sub = Section(f"schedule-{tag.replace('.', '-')}{n + 1}",
+                      f"Ramp from {_g(tgt['start'])} to {_g(tgt['end'])} "
                       f"in p-p over {_g(tgt['seconds'])} s at {_g(sm['freq_cpm'])} cpm, "
-                      f"{_g(sm['added_weight_lb'])} lb added")
+                      f"{_g(sm['added_weight_lb'])} lb added"
+                      + (f", machine {machine}" if tag else ""))
         rows = [
             ("freq_cpm", sm["freq_cpm"]), ("added_weight_lb", sm["added_weight_lb"]),
             ("spring_lb_in", sm["spring_lb_in"]), ("model", sm["model"]),
@@ -195,7 +210,7 @@ def schedule_section(ctx: Context) -> Section:
         ]
         sub.add(kv_table("Schedule summary (simulated against target, after the first two "
                          "shaking cycles)", rows, f"same numbers: {cmd}",
-                         f"schedule.{n}.summary"))
+                         f"schedule.{tag}{n}.summary"))
         naive = sm.get("naive") or {}
         if naive:
             sub.add(table("Convex schedule vs the naive program (both simulated)",
@@ -205,7 +220,7 @@ def schedule_section(ctx: Context) -> Section:
                             sm.get("max_error_in"), sm["max_rate_deg_s"]],
                            ["naive", naive.get("rms_error_in"), naive.get("rms_error_rel"),
                             naive.get("max_error_in"), naive.get("max_rate_deg_s")]],
-                          key=f"schedule.{n}.naive"))
+                          key=f"schedule.{tag}{n}.naive"))
             compare_rows.append([ramp_txt, sm["rms_error_in"], naive.get("rms_error_in"),
                                  sm["max_rate_deg_s"], sm["status"]])
         for u in sm.get("unreachable") or []:
@@ -217,14 +232,15 @@ def schedule_section(ctx: Context) -> Section:
         samples = sm.get("samples") or []
         if samples:
             cols = tuple(samples[0].keys())
-            sub.add(records_table(samples, "Per shaking cycle", f"schedule.{n}.samples", cols))
+            sub.add(records_table(samples, "Per shaking cycle", f"schedule.{tag}{n}.samples",
+                                  cols))
         for note in sm.get("notes") or []:
             sub.add(Para(str(note), "note"))
         sub.add(_timing("Timings", {"solve": sm.get("solve_s"),
                                     "simulation": sm.get("simulate_s")}))
         sec.subsections.append(sub)
     if compare_rows:
-        sec.add(table("Ramps scheduled", ["ramp start:end:seconds", "RMS error convex (in)",
+        sec.add(table("Ramps scheduled" + (f", machine {machine}" if tag else ""),
+                      ["ramp start:end:seconds", "RMS error convex (in)",
                                           "RMS error naive (in)", "largest rate (deg/s)",
-                                          "status"], compare_rows, key="schedule.ramps"))
-    return sec
+                                          "status"], compare_rows, key=f"schedule.{tag}ramps"))

@@ -141,12 +141,18 @@ def machine_phrase(machine: str) -> str:
     return f"the {words.lower()}" if words != f"Machine {machine}" else f"machine {machine}"
 
 
-def valved(ctx: Context) -> tuple[str, str]:
-    """The machine the report's valve programs run on (the one ``schedule`` and ``control``
-    pick, :func:`shakerctl.analyses.schedule.realisation.valved_machine`) and its words."""
-    from shakerctl.analyses.schedule.realisation import valved_machine
+def valved_machines(ctx: Context) -> list[str]:
+    """Every machine of the scenario with a valve dashpot: the thesis's first (the one
+    ``schedule`` and ``control`` pick by default), then the others in the scenario's order."""
+    scn = ctx.scenario
+    names = [n for n in scn.machine_names if scn.machine(n).has_valve]
+    return sorted(names, key=lambda n: n not in scn.thesis)
 
-    name = valved_machine(ctx.scenario, None)
+
+def valved(ctx: Context) -> tuple[str, str]:
+    """The machine the report's valve programs run on first (:func:`valved_machines`; the
+    designer's summary reads its results) and its words."""
+    name = valved_machines(ctx)[0]
     return name, machine_phrase(name)
 
 
