@@ -8,6 +8,7 @@ object in the build context and renders only its ``summary()``, fields and figur
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from shakerctl.report import figures
@@ -42,16 +43,24 @@ def mismatch_percent(res: Any) -> str:
     return f"{max(abs(c.damping_scale - 1.0) for c in res.mismatched) * 100:.0f} %"
 
 
+def each_valved(ctx: Context, sec: Section,
+                build: Callable[[Context, Section, str, str], None]) -> Section:
+    """``sec`` built by ``build(ctx, section, machine, tag)`` for every machine with a valve
+    (:func:`.summary.valved_machines`): the first into ``sec`` itself, each other into a
+    subsection under its name, ``tag`` (``.NAME``) keying its result and tables."""
+    first, *others = valved_machines(ctx)
+    build(ctx, sec, first, "")
+    for machine in others:
+        sub = Section(f"{sec.id}-{machine}", f"Machine {machine}")
+        build(ctx, sub, machine, f".{machine}")
+        sec.subsections.append(sub)
+    return sec
+
+
 def control_section(ctx: Context) -> Section:
     sec = Section("control", "Closed-loop stroke control")
     sec.sources.append("shakerctl.analyses.control.stroke_control -> StrokeControl")
-    first, *others = valved_machines(ctx)
-    _control(ctx, sec, first, "")
-    for machine in others:  # every other machine with a valve: a subsection of its own
-        sub = Section(f"control-{machine}", f"Machine {machine}")
-        _control(ctx, sub, machine, f".{machine}")
-        sec.subsections.append(sub)
-    return sec
+    return each_valved(ctx, sec, _control)
 
 
 def _control(ctx: Context, sec: Section, machine: str, tag: str) -> None:
@@ -124,13 +133,7 @@ def _control(ctx: Context, sec: Section, machine: str, tag: str) -> None:
 def runup_section(ctx: Context) -> Section:
     sec = Section("runup", "Run-up through resonance")
     sec.sources.append("shakerctl.analyses.schedule.runup.runup -> RunupProgram")
-    first, *others = valved_machines(ctx)
-    _runup(ctx, sec, first, "")
-    for machine in others:  # every other machine with a valve: a subsection of its own
-        sub = Section(f"runup-{machine}", f"Machine {machine}")
-        _runup(ctx, sub, machine, f".{machine}")
-        sec.subsections.append(sub)
-    return sec
+    return each_valved(ctx, sec, _runup)
 
 
 def _runup(ctx: Context, sec: Section, machine: str, tag: str) -> None:
