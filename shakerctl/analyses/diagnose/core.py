@@ -303,7 +303,7 @@ def _diagnose_machine(prob: Problem, scenario: Scenario, beam_damping_ratio: flo
                   scenario.measurement)
     # a gain candidate fits at most up to the readings' own bound (:mod:`.checks`)
     ratio = checks.accel_ratio(prob)
-    left_out = skipped(machine.network, prob)
+    left_out = skipped(machine.network, prob, ratio["gain_upper_bound"])
     cands = catalogue(prob.machine, prob.has_valve, ratio["gain_upper_bound"], left_out)
     if physical_only:
         cands = tuple(c for c in cands if c.base is None and c.name != "sensor_gain")

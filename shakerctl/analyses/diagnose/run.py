@@ -167,9 +167,8 @@ def _joint_gain(out: dict[str, MachineDiagnosis],
     """Every machine diagnosed again with the one gain of the shared accelerometer chain
     (:mod:`.joint`): the physical candidates at the joint gain, or at 1 where the gain does not
     earn its place."""
-    phys = {m: [fd.coarse for fd in fitted.values() if fd.cand.base is None
-                and fd.cand.name != "sensor_gain"] for m, ps in passes.items()
-            for fitted in (ps.fitted,)}
+    phys = {m: [fd.coarse for fd in ps.fitted.values() if fd.cand.base is None
+                and fd.cand.name != "sensor_gain"] for m, ps in passes.items()}
 
     def objective_at(gains: Sequence[float]) -> list[float]:
         jobs = [(phys[m], passes[m].prob, list(gains)) for m in passes]
@@ -201,19 +200,26 @@ def _joint_gain(out: dict[str, MachineDiagnosis],
     for (m, ps), job, (md2, fitted2) in zip(passes.items(), jobs, _machine_passes(jobs),
                                             strict=True):
         new[m] = _with_gain(md2, out[m], ps.prob, gain, kept, shared)
-        new_passes[m] = (MachinePass(job[0], ps.beam_damping_ratio, fitted2, gain) if kept
-                         else MachinePass(job[0], ps.beam_damping_ratio, fitted2))
+        new_passes[m] = MachinePass(job[0], ps.beam_damping_ratio, fitted2,
+                                    gain if kept else None)
     return new, new_passes
 
 
 def _alone(md: MachineDiagnosis, shared: joint.SharedGain) -> MachineDiagnosis:
     """A machine's own diagnosis, with the joint fit that the machines' readings contradict
     recorded beside it."""
-    _, _, bounds = checks.gain_bounds(md.problem)
-    info = {**shared.summary(), "separate_best_effect": md.best_effect,
-            "separate_params": dict(md.chosen.params),
-            "points_above_bound": int(np.sum(bounds < shared.value))}
+    info = _joint_info(shared, md, md.problem, shared.value)
     return dataclasses.replace(md, checks={**md.checks, "joint": info})
+
+
+def _joint_info(shared: joint.SharedGain, separate: MachineDiagnosis, prob: Problem,
+                gain: float) -> dict[str, object]:
+    """The joint gain's summary beside what the machine names alone, with its readings no
+    periodic motion can give at ``gain`` (the model-free bound, :func:`.checks.gain_bounds`)."""
+    _, _, bounds = checks.gain_bounds(prob)
+    return {**shared.summary(), "separate_best_effect": separate.best_effect,
+            "separate_params": dict(separate.chosen.params),
+            "points_above_bound": int(np.sum(bounds < gain))}
 
 
 def _with_gain(md: MachineDiagnosis, separate: MachineDiagnosis, prob: Problem, gain: float,
@@ -238,11 +244,7 @@ def _with_gain(md: MachineDiagnosis, separate: MachineDiagnosis, prob: Problem, 
                    tuple(name_of(e) for e in md.decision.tied), md.decision.robust)
     chosen = next((c for c in cands if c.effect == dec.best_effect), separate.baseline)
     verdict = checks.verdict(prob, chosen.stroke_model, chosen.accel_model, groups(prob))
-    _, _, bounds = checks.gain_bounds(prob)
-    joint_info = {**shared.summary(), "separate_best_effect": separate.best_effect,
-                  "separate_params": dict(separate.chosen.params),
-                  # readings no periodic motion can give at this gain (model-free bound)
-                  "points_above_bound": int(np.sum(bounds < gain))}
+    joint_info = _joint_info(shared, separate, prob, gain)
     return dataclasses.replace(
         md, problem=prob, baseline=separate.baseline, candidates=tuple(cands),
         best_effect=dec.best_effect, decision=dec,
