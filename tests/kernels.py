@@ -12,17 +12,19 @@ from pathlib import Path
 
 def warm_kernels() -> None:
     """Every compiled kernel, each signature the solvers use: a steady state with a clearance
-    of each machine and one with seal friction, and the surrogate's basis."""
+    of each machine and one with seal friction, the surrogate's basis and the march under a
+    valve program."""
     import numpy as np
 
     from shakerctl.analyses.diagnose import surrogate
     from shakerctl.effects import Clearance, CoulombFriction
     from shakerctl.model.scenario import load_scenario
-    from shakerctl.solvers import dynamics, march_jit
+    from shakerctl.solvers import dynamics, march_jit, program_march
     from shakerctl.solvers.steady import steady_states
 
     march_jit.warm()
     dynamics.warm()
+    program_march.warm()
     surrogate.warm()
     sc = load_scenario()
     steady_states(sc.constant.plant(52.0, 0.0), np.array([408.0]), None,

@@ -183,8 +183,8 @@ def test_schedule_on_the_thesis_fit_tracks_within_3_percent(
     envelope, verified in its equations of motion; the better verified program of the SCP's
     and the naive one is the schedule.  The fit's variable machine has an impacting crank
     link, read as medians over cycles: its steady map is levelled within their tolerance.
-    Measured rms error 0.25 % of the end stroke (naive program 3.4 %) at 325 cpm, 0.45 %
-    (3.7 %) at 408, 0.13 % (0.23 %) at 535."""
+    Measured rms error 0.24 % of the end stroke (naive program 3.4 %) at 325 cpm, 0.46 %
+    (3.7 %) at 408, 0.14 % (0.23 %) at 535."""
     from shakerctl import analyses
     from tests.shared import sharing
 

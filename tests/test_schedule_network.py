@@ -132,7 +132,7 @@ def test_constant_valve_simulation_is_forced_response(sc, name: str) -> None:  #
     om = float(cpm_to_rad_s(408.0))
     t = np.arange(0, 9) * (np.pi / om)
     theta = np.full(t.size, 55.0)
-    sim = simulate_linear(real, valve, om, t, theta, rtol=1e-10)
+    sim = simulate_linear(real, valve, om, t, theta)
     c = float(damping_lb_s_in(55.0, valve))
     r = real.crank_throw_in
     x0 = np.imag(LpvEnvelope(real, om).steady(np.asarray(c)))

@@ -71,18 +71,23 @@ def grid_margins(resp: NDArray[np.complex128], omega: NDArray[np.float64]
     The gain margin is ``inf`` without a phase crossover of -180 deg (mod 360), the phase
     margin ``inf`` without a gain crossover.
     """
-    mag = np.abs(resp)
-    ph = np.unwrap(np.angle(resp))
+    return log_grid_margins(np.log(np.abs(resp)), np.unwrap(np.angle(resp)), omega)
+
+
+def log_grid_margins(log_mag: NDArray[np.float64], phase_rad: NDArray[np.float64],
+                     omega: NDArray[np.float64]) -> tuple[float, float, float]:
+    """:func:`grid_margins` of a loop gain given as its log magnitude and unwrapped phase
+    (rad) at ``omega``: a gain ``k > 0`` times the loop is ``log_mag + log k`` with the same
+    phase, so a search over ``k`` unwraps the phase once."""
+    ph, lm = phase_rad, log_mag
     gm = np.inf
     k = (ph + np.pi) / (2.0 * np.pi)  # integer at a phase crossover
     cross = np.flatnonzero(np.floor(k[:-1]) != np.floor(k[1:]))
     for i in cross:
         target = np.floor(max(k[i], k[i + 1]))
         f = (target - k[i]) / (k[i + 1] - k[i])
-        m = np.exp(np.log(mag[i]) + f * (np.log(mag[i + 1]) - np.log(mag[i])))
-        gm = min(gm, float(-20.0 * np.log10(m)))
+        gm = min(gm, float(-20.0 * (lm[i] + f * (lm[i + 1] - lm[i])) / np.log(10.0)))
     pm, wc = np.inf, np.nan
-    lm = np.log(mag)
     cross = np.flatnonzero(np.sign(lm[:-1]) != np.sign(lm[1:]))
     for i in cross:
         f = -lm[i] / (lm[i + 1] - lm[i])
@@ -155,9 +160,10 @@ def design_point(plant: LinearPlant) -> PointDesign:
     best: tuple[float, float] | None = None
     for ti in TI_GRID_S:
         f = (1.0 + 1.0 / (1j * omega * ti)) * p
+        lm, ph = np.log(np.abs(f)), np.unwrap(np.angle(f))
 
-        def ok(kp: float, f: NDArray[np.complex128] = f) -> bool:
-            gm, pm, _ = grid_margins(kp * f, omega)
+        def ok(kp: float, lm: NDArray[np.float64] = lm, ph: NDArray[np.float64] = ph) -> bool:
+            gm, pm, _ = log_grid_margins(lm + np.log(kp), ph, omega)
             return gm >= GM_DESIGN_DB and pm >= PM_DESIGN_DEG
 
         lo, hi = 0.0, 100.0 * k0

@@ -1,14 +1,17 @@
 """Time-domain verification of the loop: the machine, the stroke measurement, the valve.
 
 The machine is integrated one controller interval ``h`` (half a revolution) at a time by the
-time-domain simulator :func:`shakerctl.solvers.timedomain.simulate`, from the state the
-interval before left: the network's realisation (:mod:`shakerctl.analyses.schedule.realisation`,
-RK45), or the extended equations of motion of :mod:`shakerctl.solvers.dynamics` (LSODA) with the
-fitted effect, the same python-control systems the schedule verifies on
-(:mod:`.schedule.simulate`, :mod:`.schedule.extended`).  The controller is sampled, so it is not
-a python-control system of its own: between its instants the valve program is known, and each
-interval is one simulator call with that program.  Several loops on the same machine (the open
-and the closed loop) advance interval by interval together as one batch system.
+time-domain simulator, from the state the interval before left: the network's realisation
+(:mod:`shakerctl.analyses.schedule.realisation`,
+:func:`shakerctl.solvers.timedomain.lpv_integrator`), or the extended equations of motion of
+:mod:`shakerctl.solvers.dynamics` with the fitted effect
+(:func:`shakerctl.solvers.timedomain.model_integrator`: the compiled march of a model linear
+within each contact mode, else python-control's LSODA), the same integrations the schedule
+verifies on (:mod:`.schedule.simulate`, :mod:`.schedule.extended`).  The controller is
+sampled, so it is not a python-control system of its own: between its instants the valve
+program is known, and each interval is one simulator call with that program.  Several loops
+on the same machine (the open and the closed loop) advance interval by interval together as
+one batch.
 Within an interval the valve moves linearly from its angle to the new command; the command is
 first limited to ``[0, closed_deg]`` and then to the slew limit (``|d theta| <= rate h``), so
 the valve's rate never exceeds it.
@@ -42,7 +45,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -53,8 +55,14 @@ from shakerctl.analyses.schedule.realisation import Realisation
 from shakerctl.analyses.schedule.simulate import equations, steady_start
 from shakerctl.model.machine import Configuration
 from shakerctl.model.params import ValveParams
-from shakerctl.solvers.timedomain import Drive, SpeedRamp, ValveTable, lpv_system
-from shakerctl.solvers.timedomain import simulate as integrate
+from shakerctl.solvers.timedomain import (
+    Drive,
+    Integrator,
+    SpeedRamp,
+    ValveTable,
+    lpv_integrator,
+    model_integrator,
+)
 
 Arr = NDArray[np.float64]
 SAMPLES_PER_INTERVAL = 32  #: beam samples per controller interval (64 a revolution)
@@ -63,18 +71,14 @@ D_DEG = 0.005  #: the valve tables' angle step
 
 @dataclass(frozen=True, eq=False)
 class Machine:
-    """A machine to integrate: a batch python-control system (one member a loop, outputs the
-    members' beams), the members' common state at ``t = 0``, and the integrator."""
+    """A machine to integrate: a batch integrator (one member a loop, outputs the members'
+    beams: ``run(drive, x0, t_eval_s, t_span_s)``, :data:`~shakerctl.solvers.timedomain.
+    Integrator`), the members' common state at ``t = 0``, the crank speed and the members."""
 
-    system: control.NonlinearIOSystem
+    run: Integrator
     omega_rad_s: float
     x0: Arr
-    method: str
-    rtol: float
-
-    @property
-    def members(self) -> int:
-        return int(self.system.noutputs)
+    members: int
 
 
 def _grid(valve: ValveParams) -> Arr:
@@ -88,8 +92,8 @@ def linear_machine(real: Realisation, valve: ValveParams, omega_rad_s: float,
     grid = _grid(valve)
     table = ValveTable.of(grid, np.asarray(real.parameter(damping_and_slope(grid, valve)[0])))
     x0 = steady_start(real, float(damping_and_slope(theta0_deg, valve)[0]), omega_rad_s)
-    return Machine(lpv_system(equations(real), table, members), omega_rad_s,
-                   np.repeat(x0[:, None], members, axis=1).reshape(-1), "RK45", 1e-8)
+    return Machine(lpv_integrator(equations(real), table, members), omega_rad_s,
+                   np.repeat(x0[:, None], members, axis=1).reshape(-1), members)
 
 
 def extended_machine(plant: Configuration, valve: ValveParams, omega_rad_s: float,
@@ -99,12 +103,12 @@ def extended_machine(plant: Configuration, valve: ValveParams, omega_rad_s: floa
     does; ``members`` copies, one a loop)."""
     crank = SpeedRamp.constant(omega_rad_s)
     n_angles = int(round(valve.max_deg / D_DEG)) + 1
-    system, t_pre, start = extended_run(plant, valve, crank, [theta0_deg] * members, effect,
-                                        np.array([omega_rad_s]), n_angles)
+    model, table, t_pre, start = extended_run(plant, valve, crank, [theta0_deg] * members,
+                                              effect, np.array([omega_rad_s]), n_angles)
     drive = Drive(crank, np.array([0.0, 1.0]), np.full((members, 2), theta0_deg))
-    x0 = integrate(system, drive, start, np.array([0.0]), (-t_pre, 0.0),
-                   method="LSODA", rtol=1e-7, atol=1e-9).x_end
-    return Machine(system, omega_rad_s, x0, "LSODA", 1e-7)
+    run = model_integrator(model, table, crank, rtol=1e-7, atol=1e-10)
+    x0 = run(drive, start, np.array([0.0]), (-t_pre, 0.0)).x_end
+    return Machine(run, omega_rad_s, x0, members)
 
 
 @dataclass(frozen=True)
@@ -167,10 +171,8 @@ def simulate(machine: Machine, loops: Sequence[Loop], t_end_s: float) -> list[Ru
     crank = SpeedRamp.constant(w)
 
     def step(x: Arr, t0: float, th0: Arr, th1: Arr) -> tuple[Arr, Arr]:
-        res = integrate(machine.system, Drive(crank, np.array([t0, t0 + h]),
-                                              np.stack([th0, th1], axis=1)),
-                        x, t0 + np.arange(1, m + 1, dtype=float) * (h / m), (t0, t0 + h),
-                        method=machine.method, rtol=machine.rtol, atol=1e-10)
+        res = machine.run(Drive(crank, np.array([t0, t0 + h]), np.stack([th0, th1], axis=1)),
+                          x, t0 + np.arange(1, m + 1, dtype=float) * (h / m), (t0, t0 + h))
         return res.x_end, res.outputs
 
     # one revolution at the first angle before t = 0 fills the gauge's window

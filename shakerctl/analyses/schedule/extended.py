@@ -17,7 +17,8 @@ that angle (:mod:`.realisation`).  The machine is settled at the first angle bef
 (a pre-roll from the linear steady state at that angle over the time its slowest mode takes to
 decay by 1e-3, at most :data:`MAX_PREROLL_S`; the network of any machine, a
 :class:`~shakerctl.model.machine.Configuration`).  The integration is the time-domain simulator's
-(:mod:`shakerctl.solvers.timedomain`, LSODA); a batch of programs is one system (a copy of the
+(:func:`shakerctl.solvers.timedomain.simulate_model`: the compiled march of a model linear
+within each contact mode, else LSODA); a batch of programs is one system (a copy of the
 machine each, :func:`shakerctl.solvers.build.build_model`).
 
 References
@@ -32,7 +33,6 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -49,9 +49,8 @@ from shakerctl.solvers.timedomain import (
     Drive,
     SpeedRamp,
     ValveTable,
-    extended_system,
     revolution_pp,
-    simulate,
+    simulate_model,
 )
 
 MAX_PREROLL_S = 6.0
@@ -71,7 +70,7 @@ def simulate_extended(plant: Configuration, valve: ValveParams, omega_rad_s: flo
     t_knots, theta
         the schedule: valve angles (deg) at the knots (equally spaced, s).
     rtol
-        LSODA's relative tolerance.
+        LSODA's relative tolerance (a model the compiled march does not take).
 
     Returns
     -------
@@ -115,9 +114,10 @@ def quadratic_coefficients(real: Realisation, damping_lb_s_in: NDArray[np.float6
 
 def extended_run(plant: Configuration, valve: ValveParams, crank: SpeedRamp,
                  theta0_deg: Sequence[float], effect: Any, speeds_rad_s: NDArray[np.float64],
-                 n_angles: int) -> tuple[control.NonlinearIOSystem, float, NDArray[np.float64]]:
-    """The extended model of a copy of the machine per first angle ``theta0_deg`` as one
-    system (:func:`shakerctl.solvers.timedomain.extended_system`), its pre-roll (s): the
+                 n_angles: int) -> tuple[Model, ValveTable, float, NDArray[np.float64]]:
+    """The extended model of a copy of the machine per first angle ``theta0_deg`` (a batch,
+    :func:`shakerctl.solvers.build.build_model`), its valve table
+    (:func:`coefficient_table`), its pre-roll (s): the
     time the slowest mode at the first angles takes to decay by 1e-3, at most
     :data:`MAX_PREROLL_S`, in whole revolutions of the first speed (none from rest), and the
     state the pre-roll starts from: each copy's linear steady state at the first speed and
@@ -129,15 +129,14 @@ def extended_run(plant: Configuration, valve: ValveParams, crank: SpeedRamp,
     model = build_model([plant] * len(c0), c0, effect)
     table = coefficient_table(model, real, valve, speeds_rad_s, n_angles)
     t_pre = 0.0
-    system = extended_system(model, table)
-    x0 = np.zeros(system.nstates)
+    x0 = np.zeros(model.n_states * len(c0))
     if crank.from_rad_s > 0:
         period = 2.0 * math.pi / crank.from_rad_s
         t_pre = max(min(decay_s(real, max(float(c), 1e-3), 1e-3), MAX_PREROLL_S) for c in c0)
         t_pre = math.ceil(t_pre / period) * period
         guess = linear_guess(model, np.full(len(c0), crank.from_rad_s), MeasurementModel())
         x0 = np.asarray(guess["state0"], dtype=float).ravel()
-    return system, t_pre, x0
+    return model, table, t_pre, x0
 
 
 def simulate_extended_batch(plant: Configuration, valve: ValveParams, omega_rad_s: float,
@@ -148,13 +147,13 @@ def simulate_extended_batch(plant: Configuration, valve: ValveParams, omega_rad_
     as one system (its ``seconds`` the batch's)."""
     m = len(thetas)
     crank = SpeedRamp.constant(omega_rad_s)
-    system, t_pre, x0 = extended_run(plant, valve, crank, [float(th[0]) for th in thetas],
-                                     effect, np.array([omega_rad_s]), 9001)
+    model, table, t_pre, x0 = extended_run(plant, valve, crank, [float(th[0]) for th in thetas],
+                                           effect, np.array([omega_rad_s]), 9001)
     period = 2.0 * math.pi / omega_rad_s
     n_cyc = int(np.floor(float(t_knots[-1]) / period + 1e-9))
     t_eval = np.linspace(0.0, n_cyc * period, n_cyc * SAMPLES_PER_CYCLE + 1)
-    res = simulate(system, Drive(crank, t_knots, np.stack(thetas)), x0,
-                   t_eval, method="LSODA", rtol=rtol, atol=1e-9, pre_roll_s=t_pre)
+    res = simulate_model(model, table, Drive(crank, t_knots, np.stack(thetas)), x0, t_eval,
+                         rtol=rtol, pre_roll_s=t_pre)
     mids: NDArray[np.float64] = (np.arange(n_cyc, dtype=float) + 0.5) * period
     return [Simulation(mids, revolution_pp(res.outputs[i], SAMPLES_PER_CYCLE), res.t_s,
                        res.outputs[i], res.seconds) for i in range(m)]

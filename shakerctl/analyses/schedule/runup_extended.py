@@ -11,7 +11,8 @@ viscous ``C`` is converted with the describing-function inverse at the valve's s
 velocity at that angle and speed (a table over speeds, interpolated).  From a standing start
 the machine is at rest; else it is settled at the first speed and angle before ``t = 0``.  The
 programmed and the held valve are integrated together as one system by the time-domain
-simulator (:mod:`shakerctl.solvers.timedomain`, LSODA).
+simulator (:func:`shakerctl.solvers.timedomain.simulate_model`: the compiled march of a model
+linear within each contact mode, else LSODA).
 
 References
 ----------
@@ -33,7 +34,7 @@ from shakerctl.analyses.schedule.extended import extended_run
 from shakerctl.analyses.schedule.simulate import SpeedRamp, gauge, revolution_times
 from shakerctl.model.machine import Configuration
 from shakerctl.model.params import ValveParams
-from shakerctl.solvers.timedomain import Drive, simulate
+from shakerctl.solvers.timedomain import Drive, simulate_model
 
 FArray = NDArray[np.float64]
 N_SPEEDS = 25  #: speeds of the quadratic damper's coefficient table
@@ -56,11 +57,11 @@ def simulate_extended_sweep_batch(plant: Configuration, valve: ValveParams, cran
     together as one system."""
     w_lo, w_hi = sorted((crank.from_rad_s, crank.to_rad_s))
     speeds = np.linspace(max(w_lo, 1e-3), w_hi, N_SPEEDS)
-    system, t_pre, x0 = extended_run(plant, valve, crank, [float(th[0]) for th in thetas],
-                                     effect, speeds, 1801)
+    model, table, t_pre, x0 = extended_run(plant, valve, crank, [float(th[0]) for th in thetas],
+                                           effect, speeds, 1801)
     t_eval = revolution_times(crank)
-    res = simulate(system, Drive(crank, t_knots, np.stack(thetas)), x0,
-                   t_eval, (0.0, float(t_eval[-1])), method="LSODA", rtol=rtol, atol=1e-9,
-                   max_step_s=0.05, pre_roll_s=t_pre)
+    res = simulate_model(model, table, Drive(crank, t_knots, np.stack(thetas)), x0, t_eval,
+                         (0.0, float(t_eval[-1])), rtol=rtol, max_step_s=0.05,
+                         pre_roll_s=t_pre)
     return ([gauge(crank, res.t_s, res.outputs[i], res.seconds).pp_in
              for i in range(len(thetas))], res.seconds)

@@ -8,8 +8,10 @@ The crank is ``u = R sin(wt)``; the machine starts in the periodic steady state 
 valve angle.  The achieved stroke is the peak-to-peak beam displacement ``max - min`` over each
 crank revolution, as the thesis's bolt-head gauge read it.  The valve law is evaluated through
 :func:`shakerctl.model.valve.damping_lb_s_in`, tabulated every 0.005 deg.  The integration is the
-time-domain simulator's (:mod:`shakerctl.solvers.timedomain`: the realisation as a python-control
-system, RK45); the ``*_batch`` functions integrate several valve programs as one system.
+time-domain simulator's (:func:`shakerctl.solvers.timedomain.lpv_integrator`: the realisation
+marched in compiled code, RK4 on a grid through every sample and knot, tested against the same
+realisation as a python-control system); the ``*_batch`` functions integrate several valve
+programs as one system.
 
 References
 ----------
@@ -33,9 +35,8 @@ from shakerctl.solvers.timedomain import (
     LpvEquations,
     SpeedRamp,
     ValveTable,
-    lpv_system,
+    lpv_integrator,
     revolution_pp,
-    simulate,
 )
 
 __all__ = ["SAMPLES_PER_CYCLE", "Simulation", "SpeedRamp", "SweepSimulation", "angle_path",
@@ -87,8 +88,7 @@ def angle_path(t_knots: NDArray[np.float64], theta: NDArray[np.float64]
 
 
 def simulate_linear(real: Realisation, valve: ValveParams, omega_rad_s: float,
-                    t_knots: NDArray[np.float64], theta: NDArray[np.float64],
-                    rtol: float = 1e-8) -> Simulation:
+                    t_knots: NDArray[np.float64], theta: NDArray[np.float64]) -> Simulation:
     """Simulate ``real`` with ``C(t)`` from the piecewise-linear schedule.
 
     Parameters
@@ -99,8 +99,6 @@ def simulate_linear(real: Realisation, valve: ValveParams, omega_rad_s: float,
         the valve law and the crank speed (rad/s).
     t_knots, theta
         the schedule: valve angles (deg) at the knots (equally spaced, s).
-    rtol
-        the integrator's relative tolerance.
 
     Returns
     -------
@@ -111,18 +109,18 @@ def simulate_linear(real: Realisation, valve: ValveParams, omega_rad_s: float,
     ----------
     Kramer (1967), Theoretical Analysis, Eq. 14-15.
     """
-    return simulate_linear_batch(real, valve, omega_rad_s, t_knots, [theta], rtol)[0]
+    return simulate_linear_batch(real, valve, omega_rad_s, t_knots, [theta])[0]
 
 
 def simulate_linear_batch(real: Realisation, valve: ValveParams, omega_rad_s: float,
-                          t_knots: NDArray[np.float64], thetas: Sequence[NDArray[np.float64]],
-                          rtol: float = 1e-8) -> list[Simulation]:
+                          t_knots: NDArray[np.float64], thetas: Sequence[NDArray[np.float64]]
+                          ) -> list[Simulation]:
     """:func:`simulate_linear` of several schedules on the same knots, integrated together as
     one system.
 
     Parameters
     ----------
-    real, valve, omega_rad_s, t_knots, rtol
+    real, valve, omega_rad_s, t_knots
         as :func:`simulate_linear`.
     thetas
         the schedules, each the valve angles (deg) at ``t_knots``.
@@ -143,8 +141,7 @@ def simulate_linear_batch(real: Realisation, valve: ValveParams, omega_rad_s: fl
     n_cyc = int(np.floor(float(t_knots[-1]) / period + 1e-9))
     t_eval = np.linspace(0.0, n_cyc * period, n_cyc * SAMPLES_PER_CYCLE + 1)
     drive = Drive(SpeedRamp.constant(omega_rad_s), t_knots, np.stack(thetas))
-    res = simulate(lpv_system(equations(real), valve_table(real, valve), m), drive, x0, t_eval,
-                   rtol=rtol, atol=1e-10)
+    res = lpv_integrator(equations(real), valve_table(real, valve), m)(drive, x0, t_eval)
     mids: NDArray[np.float64] = (np.arange(n_cyc, dtype=float) + 0.5) * period
     return [Simulation(mids, revolution_pp(res.outputs[i], SAMPLES_PER_CYCLE), res.t_s,
                        res.outputs[i], res.seconds) for i in range(m)]
@@ -191,8 +188,8 @@ def steady_start(real: Realisation, damping_lb_s_in: float, omega_rad_s: float
 
 
 def simulate_sweep(real: Realisation, valve: ValveParams | None, crank: SpeedRamp,
-                   t_knots: NDArray[np.float64], theta: NDArray[np.float64],
-                   rtol: float = 1e-8) -> SweepSimulation:
+                   t_knots: NDArray[np.float64], theta: NDArray[np.float64]
+                   ) -> SweepSimulation:
     """Simulate ``real`` with the crank ``crank`` and ``C(t)`` from the piecewise-linear
     schedule (exact equations: ``u = R sin(phi(t))``, ``u' = R w(t) cos(phi(t))``).
 
@@ -207,8 +204,6 @@ def simulate_sweep(real: Realisation, valve: ValveParams | None, crank: SpeedRam
         the crank's speed program.
     t_knots, theta
         the valve program: angles (deg) at the knots (s).
-    rtol
-        the integrator's relative tolerance.
 
     Returns
     -------
@@ -218,18 +213,18 @@ def simulate_sweep(real: Realisation, valve: ValveParams | None, crank: SpeedRam
     ----------
     Kramer (1967), Theoretical Analysis, Eq. 14-15; Test Apparatus (the stroke gauge).
     """
-    return simulate_sweep_batch(real, valve, crank, t_knots, [theta], rtol)[0]
+    return simulate_sweep_batch(real, valve, crank, t_knots, [theta])[0]
 
 
 def simulate_sweep_batch(real: Realisation, valve: ValveParams | None, crank: SpeedRamp,
-                         t_knots: NDArray[np.float64], thetas: Sequence[NDArray[np.float64]],
-                         rtol: float = 1e-8) -> list[SweepSimulation]:
+                         t_knots: NDArray[np.float64], thetas: Sequence[NDArray[np.float64]]
+                         ) -> list[SweepSimulation]:
     """:func:`simulate_sweep` of several valve programs on the same knots, integrated together
     as one system.
 
     Parameters
     ----------
-    real, valve, crank, t_knots, rtol
+    real, valve, crank, t_knots
         as :func:`simulate_sweep`.
     thetas
         the valve programs, each the angles (deg) at ``t_knots``.
@@ -248,7 +243,6 @@ def simulate_sweep_batch(real: Realisation, valve: ValveParams | None, crank: Sp
     p0 = [0.0 if valve is None else float(damping_and_slope(th[0], valve)[0]) for th in thetas]
     x0 = np.stack([steady_start(real, p, crank.from_rad_s) for p in p0], axis=1).reshape(-1)
     t_eval = revolution_times(crank)
-    res = simulate(lpv_system(equations(real), valve_table(real, valve), m),
-                   Drive(crank, t_knots, np.stack(thetas)), x0, t_eval,
-                   (0.0, float(t_eval[-1])), rtol=rtol, atol=1e-10, max_step_s=0.05)
+    res = lpv_integrator(equations(real), valve_table(real, valve), m)(
+        Drive(crank, t_knots, np.stack(thetas)), x0, t_eval, (0.0, float(t_eval[-1])))
     return [gauge(crank, res.t_s, res.outputs[i], res.seconds) for i in range(m)]

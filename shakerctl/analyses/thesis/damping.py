@@ -160,11 +160,17 @@ def _scaled(plant: Configuration, name: str, v: float) -> Configuration:
 
 
 def _factor(plant: Configuration, f: float, c: float, target: float, name: str) -> float:
-    """Scale of one plant parameter that makes the printed C reproduce the measured stroke."""
-    def fun(x: F) -> F:
-        return np.asarray([float(stroke_vs_damping(_scaled(plant, name, float(v)), f, c)[()])
-                           - target for v in np.atleast_1d(x)])
-    return float(bisect(fun, np.array([0.5]), np.array([2.0]), iters=50)[0])
+    """Scale of one plant parameter in ``[0.5, 2]`` that makes the printed C reproduce the
+    measured stroke (Brent's method to 1e-15; NaN without a sign change there)."""
+    from scipy.optimize import brentq
+
+    def fun(v: float) -> float:
+        return float(stroke_vs_damping(_scaled(plant, name, v), f, c)[()]) - target
+
+    lo, hi = fun(0.5), fun(2.0)
+    if np.sign(lo) * np.sign(hi) > 0 or not (np.isfinite(lo) and np.isfinite(hi)):
+        return float("nan")
+    return float(brentq(fun, 0.5, 2.0, xtol=1e-15, rtol=1e-15))
 
 
 def check_damping(sc: Scenario) -> DampingCheck:
