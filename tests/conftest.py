@@ -5,10 +5,11 @@ Figures (a tally, a measured scatter) are attached to a test's report as a user 
 order of the tests, also when the tests run in ``pytest-xdist`` workers (a worker's own
 output is not shown).
 
-The fixture :func:`thesis_diagnosis` runs the thesis's diagnosis once per test
-run, in a fresh process of its own (``shakerctl diagnose --save FILE --json``, no table
-of another test reused): every test that reads the default diagnosis's JSON or its saved fit
-shares that run.
+The fixture :func:`thesis_diagnosis` reads the thesis's diagnosis run once per test run in
+a fresh process of its own (``shakerctl diagnose --save FILE --json``, no table of another
+test reused; started at the start of the run, :mod:`tests.thesis_run`): every test that reads
+the default diagnosis's JSON or its saved fit shares that run (started when the first test
+process has collected a test that reads it).
 
 With ``pytest-xdist`` (``-n auto --dist loadgroup``, the default options) the tests that use
 a module-scoped fixture of their module are put in one group (``xdist_group``: the module's
@@ -17,7 +18,6 @@ name), so that the fixture (a report, a control design, a sweep) is built once.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
@@ -25,56 +25,36 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from tests.fresh import ROOT, ThesisDiagnosis, run_cli
-
-
-@contextlib.contextmanager
-def _locked(path: Path) -> Iterator[None]:
-    """An exclusive lock on ``path`` among the processes of this run (POSIX ``flock``; where
-    there is none, each process computes its own)."""
-    try:
-        import fcntl
-    except ImportError:
-        yield
-        return
-    with open(path, "a") as f:
-        fcntl.flock(f, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(f, fcntl.LOCK_UN)
+from tests.fresh import ROOT, ThesisDiagnosis
 
 
 @pytest.fixture(scope="session")
-def thesis_diagnosis(tmp_path_factory: pytest.TempPathFactory) -> ThesisDiagnosis:
-    """The default diagnosis, its fit saved into a folder that ``--save`` makes: run once
-    for the whole run, the ``pytest-xdist`` workers of one run sharing it (in the folder all
-    their temporary folders are in, under a lock)."""
-    base = tmp_path_factory.getbasetemp()
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        base = base.parent
-    folder = base / "thesis-diagnosis"
+def thesis_diagnosis() -> ThesisDiagnosis:
+    """The default diagnosis, its fit saved into a folder that ``--save`` makes: run once for
+    the whole run in a fresh process (:mod:`tests.thesis_run`, started with the run beside
+    the test processes, which share it), waited for here (at most 30 minutes)."""
+    folder = Path(os.environ[THESIS_RUN])
+    status = folder / "status.txt"
+    deadline = time.monotonic() + 1800.0
+    while not status.is_file() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert status.is_file(), "the thesis's diagnosis did not finish within 30 minutes"
+    stderr = (folder / "stderr.txt").read_text(encoding="utf-8")
+    assert status.read_text(encoding="utf-8").strip() == "0", stderr[-3000:]
     fit = folder / "sub" / "fitted.toml"
-    with _locked(base / "thesis-diagnosis.lock"):
-        if not (folder / "stdout.json").is_file():
-            folder.mkdir(exist_ok=True)
-            proc = run_cli(["diagnose", "--save", str(fit), "--json"])
-            assert proc.returncode == 0, proc.stderr[-3000:]
-            (folder / "stderr.txt").write_text(proc.stderr, encoding="utf-8")
-            (folder / "stdout.json").write_text(proc.stdout, encoding="utf-8")
     assert fit.is_file()
-    return ThesisDiagnosis((folder / "stdout.json").read_text(encoding="utf-8"),
-                           (folder / "stderr.txt").read_text(encoding="utf-8"), fit)
+    return ThesisDiagnosis((folder / "stdout.json").read_text(encoding="utf-8"), stderr, fit)
 
 
 #: the file that tells the test processes the kernels are compiled (set for them here)
 KERNELS_READY = "SHAKERCTL_TEST_KERNELS_READY"
+#: the folder of the run's thesis diagnosis (:mod:`tests.thesis_run`; set for them here)
+THESIS_RUN = "SHAKERCTL_TEST_THESIS_RUN"
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -90,13 +70,18 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ[KERNELS_READY] = str(marker)
     config.stash[_KERNELS] = subprocess.Popen([sys.executable, "-m", "tests.kernels",
                                                str(marker)], cwd=ROOT)
+    os.environ[THESIS_RUN] = tempfile.mkdtemp(prefix="shakerctl-thesis-")
 
 
 _KERNELS = pytest.StashKey[subprocess.Popen]()  # type: ignore[type-arg]
+_THESIS = pytest.StashKey[subprocess.Popen]()  # type: ignore[type-arg]
 
 
-def pytest_collection_finish() -> None:
-    """A test process waits for the kernels (at most 10 minutes: then it compiles its own)."""
+def pytest_collection_finish(session: pytest.Session) -> None:
+    """A test process starts the thesis's diagnosis when its tests read it
+    (:func:`_start_thesis_run`) and waits for the kernels (at most 10 minutes: then it
+    compiles its own)."""
+    _start_thesis_run(session.config, session.items)
     marker = os.environ.get(KERNELS_READY)
     if not marker:
         return
@@ -110,10 +95,20 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     if proc is not None:
         proc.wait()
         shutil.rmtree(Path(os.environ.pop(KERNELS_READY)).parent, ignore_errors=True)
+    thesis = config.stash.get(_THESIS, None)
+    if thesis is not None:
+        thesis.wait()
+    if not os.environ.get("PYTEST_XDIST_WORKER") and THESIS_RUN in os.environ:
+        shutil.rmtree(os.environ.pop(THESIS_RUN), ignore_errors=True)
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """A test that uses a module-scoped fixture of its module joins the module's group."""
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """A test that uses a module-scoped fixture of its module joins the module's group.  In
+    the test processes of ``pytest-xdist`` the ``slow`` tests come first (a stable sort: the
+    scheduler hands out the groups, largest first, then the single tests in this order), so
+    that the run does not end with one process on a long test while the other waits."""
+    if hasattr(config, "workerinput"):
+        items.sort(key=lambda it: it.get_closest_marker("slow") is None)
     for item in items:
         info = getattr(item, "_fixtureinfo", None)
         module = getattr(item, "module", None)
@@ -123,6 +118,23 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             if any(d.scope == "module" for d in defs):
                 item.add_marker(pytest.mark.xdist_group(module.__name__))
                 break
+
+
+def _start_thesis_run(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Start the run's thesis diagnosis (:mod:`tests.thesis_run`) when a collected test reads
+    it: in the first process to collect (the folder's ``started`` made atomically), so that
+    it runs while the first tests do."""
+    folder = os.environ.get(THESIS_RUN)
+    if not folder or not any("thesis_diagnosis" in getattr(it, "fixturenames", ())
+                             for it in items):
+        return
+    try:
+        (Path(folder) / "started").mkdir()
+    except FileExistsError:
+        return
+    config.stash[_THESIS] = subprocess.Popen(
+        [sys.executable, "-m", "tests.thesis_run", folder, os.environ.get(KERNELS_READY, "")],
+        cwd=ROOT)
 
 
 @pytest.fixture

@@ -448,6 +448,9 @@ class Example:
     effect: str
     params: dict[str, float]
     seed: int
+    #: how close the diagnosis recovers the parameters (relative): 30 % for a support
+    #: spring, 1 % for the throw's scale (its standard error is 0.15 %)
+    param_rel_tol: float = 0.3
 
     def readings(self) -> tuple[np.ndarray, np.ndarray]:
         """The noise-free readings at every point of the machine's test grid in its scenario
@@ -469,13 +472,16 @@ class Example:
 
 
 _EXAMPLES_DIR = default_scenario_path().parent / "examples"
-#: the worked examples: the hitch mount (a support spring under its beam) and the cylinder at
-#: the housing (another topology, another spring)
+#: the worked examples: the hitch mount (a support spring under its beam), the cylinder at
+#: the housing (another topology, another spring) and a constant-stroke trunk shaker of other
+#: masses and another crank throw (its crank worn to 94 % of the nominal throw)
 EXAMPLES = (
     Example(_EXAMPLES_DIR / "hitch_mount.toml", _EXAMPLES_DIR / "hitch_measured.csv", "hitch",
             "support_stiffness", {"support_stiffness_lb_in": 40.0}, 0),
     Example(_EXAMPLES_DIR / "cylinder_at_housing.toml", _EXAMPLES_DIR / "cylinder_measured.csv",
             "cylinder_at_housing", "support_stiffness", {"support_stiffness_lb_in": 25.0}, 0),
+    Example(_EXAMPLES_DIR / "trunk_shaker.toml", _EXAMPLES_DIR / "trunk_measured.csv", "trunk",
+            "crank_throw", {"throw_scale": 0.94}, 0, 0.01),
 )
 
 

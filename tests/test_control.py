@@ -20,6 +20,7 @@ from shakerctl.analyses.schedule.envelope import predict
 from shakerctl.analyses.schedule.maxwell import planning_model
 from shakerctl.analyses.schedule.realisation import configuration
 from shakerctl.cli.app import app
+from shakerctl.errors import InputError
 from shakerctl.model.scenario import load_scenario
 from shakerctl.model.units import cpm_to_rad_s
 
@@ -182,7 +183,13 @@ def test_extended_model_with_a_saved_fit(tmp_path: Path) -> None:
     path = tmp_path / "fitted.toml"
     path.write_text(saved_text(SC.text, SC.source, path, {"variable": fm}), encoding="utf-8")
     res = stroke_control((0.3, 1.2, 6.0), freq_cpm=408.0, scenario=load_scenario(path))
-    assert res.model == "extended"
+    assert res.model == "extended"  # the default: the scenario's fitted model
+    # told the linear model, the loop ignores the fit; told extended without one, it refuses
+    lin = stroke_control((0.3, 1.2, 6.0), freq_cpm=408.0, scenario=load_scenario(path),
+                         model="linear")
+    assert lin.model == "linear" and lin.model_detail == {}
+    with pytest.raises(InputError, match="holds no fitted model of 'variable'"):
+        stroke_control((0.3, 1.2, 6.0), scenario=SC, model="extended")
     k = [c.params["fluid_compliance"]["hydraulic_stiffness_lb_in"] for c in res.mismatched]
     assert k == pytest.approx([420.5 - 40.0, 420.5 + 40.0])
     assert res.gain_margin_db >= 6.0 and res.phase_margin_deg >= 45.0

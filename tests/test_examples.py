@@ -27,6 +27,7 @@ from tests.closed_forms import frf_constant
 EXAMPLES = default_scenario_path().parent / "examples"
 HITCH = EXAMPLES / "hitch_mount.toml"
 CYLINDER = EXAMPLES / "cylinder_at_housing.toml"
+TRUNK = EXAMPLES / "trunk_shaker.toml"
 OMEGA = np.linspace(20.0, 70.0, 26)
 
 
@@ -108,6 +109,22 @@ def test_disconnected_body_is_refused(tmp_path: Path) -> None:
         load_scenario(bad)
 
 
+def test_trunk_shaker_is_the_constant_machine_s_closed_form() -> None:
+    """The trunk shaker (no valve, other masses, a 1.5 in throw) is a constant-stroke machine:
+    its response is the closed form of Kramer (1967) Eq. 3 with its own masses, and far above
+    the limb's resonance the stroke tends to ``2 R M1 / (M1 + M2)``."""
+    sc = load_scenario(TRUNK)
+    m = sc.machine("trunk")
+    assert not m.has_valve and m.network.crank_throw_in == 1.5
+    bodies = {b.name: b.mass_lb_s2_in for b in m.network.bodies}
+    for k in sc.grid("trunk").spring_lb_in:
+        cb = 2 * 0.03 * np.sqrt(k * sum(bodies.values()))
+        ref = frf_constant(OMEGA, bodies["housing"], bodies["boom"], k, cb)
+        np.testing.assert_allclose(m.response(float(k))(OMEGA, 0.0), ref, rtol=1e-6)
+    far = np.abs(m.response(70.0)(np.array([1e4]), 0.0))[0] * 2 * 1.5
+    assert far == pytest.approx(2 * 1.5 * 0.40 / 1.00, rel=1e-6)
+
+
 # --- the worked examples' measured files -----------------------------------------------------
 
 def _example_ids() -> list[str]:
@@ -150,7 +167,10 @@ def test_example_file_is_the_generators(machine: str) -> None:
     rows = _example_rows(machine)
     sc = load_scenario(ex.scenario)
     assert sc.data["measured"] == ex.data.resolve()
-    assert len(rows) == len(gen.network_points(sc, machine)) == 80
+    g = sc.grid(machine)
+    n_valves = len(g.valve_deg) if sc.machine(machine).has_valve else 1
+    assert len(rows) == len(gen.network_points(sc, machine)) == (
+        len(g.spring_lb_in) * len(g.added_weight_lb) * len(g.freq_cpm) * n_valves)
     assert all(r["machine"] == machine and f"hidden {ex.effect}" in r["source"] for r in rows)
 
 
@@ -158,8 +178,11 @@ def test_example_file_is_the_generators(machine: str) -> None:
 @pytest.mark.parametrize("machine", _example_ids())
 def test_diagnose_names_the_example_s_hidden_cause(machine: str) -> None:
     """``diagnose --scenario EXAMPLE.toml`` reads the example's measured file (its ``[data]``),
-    names the hidden cause and recovers its parameter within 30 %: the hitch mount, and the
-    cylinder at the housing (another topology)."""
+    names the hidden cause and recovers its parameters: the hitch mount and the cylinder at
+    the housing (another topology) within 30 % (measured 36.25 for 40 lb/in, 23.8 for 25),
+    and a constant-stroke trunk shaker of other masses (0.40 / 0.60 lb-s^2/in) and another
+    crank throw (1.5 in) whose crank is worn to 94 % of its throw, within 1 % (measured
+    0.9401 +/- 0.0014)."""
     ex = _example(machine)
     res = CliRunner().invoke(app, ["diagnose", "--scenario", str(ex.scenario), "--json"])
     assert res.exit_code == 0, res.output
@@ -167,7 +190,7 @@ def test_diagnose_names_the_example_s_hidden_cause(machine: str) -> None:
     assert doc["best_effect"] == ex.effect
     fitted = next(c for c in doc["candidates"] if c["effect"] == ex.effect)["params"]
     for k, v in ex.params.items():
-        assert fitted[k] == pytest.approx(v, rel=0.3), (k, fitted[k])
+        assert fitted[k] == pytest.approx(v, rel=ex.param_rel_tol), (k, fitted[k])
 
 
 def test_a_measured_file_names_the_scenario_s_machines(tmp_path: Path) -> None:

@@ -160,7 +160,7 @@ def test_diagnose_save_then_every_command(tmp_path: Path, thesis_diagnosis: Thes
     for args in (["sweep", "--freq", "300:600:7"],
                  ["sweep", "--machine", "constant", "--freq", "400"],
                  ["compare"],
-                 ["schedule", "--ramp", "0.3:1.4:8", "--model", "extended"],
+                 ["schedule", "--ramp", "0.3:1.4:8"],
                  ["report", "--section", "models", "--out", str(tmp_path / "r.html")],
                  ["diagnose", "--json"]):
         res = run(app, [*args, "--scenario", str(out)])
@@ -179,10 +179,11 @@ def thesis_fit(thesis_diagnosis: ThesisDiagnosis) -> Path:
 @pytest.mark.parametrize("freq_cpm", [325.0, 408.0, 535.0])
 def test_schedule_on_the_thesis_fit_tracks_within_3_percent(
         thesis_fit: Path, freq_cpm: float, monkeypatch: pytest.MonkeyPatch) -> None:
-    """8 s ramps on the model fitted to the thesis's data: planned on its steady map and
-    envelope, verified in its equations of motion; the better verified program of the SCP's
-    and the naive one is the schedule.  The fit's variable machine has an impacting crank
-    link, read as medians over cycles: its steady map is levelled within their tolerance.
+    """8 s ramps on the model fitted to the thesis's data (the default model of a scenario
+    with a fit): planned on its steady map and envelope, verified in its equations of motion;
+    the better verified program of the SCP's and the naive one is the schedule.  The fit's
+    variable machine has an impacting crank link, read as medians over cycles: its steady map
+    is levelled within their tolerance.
     Measured rms error 0.24 % of the end stroke (naive program 3.4 %) at 325 cpm, 0.46 %
     (3.7 %) at 408, 0.14 % (0.23 %) at 535."""
     from shakerctl import analyses
@@ -192,8 +193,8 @@ def test_schedule_on_the_thesis_fit_tracks_within_3_percent(
     sc = load_scenario(thesis_fit)
     fm = sc.fitted("variable")
     assert fm is not None
-    res = analyses.schedule.schedule((0.3, 1.4, 8.0), freq_cpm=freq_cpm, scenario=sc,
-                                     model="extended")
+    res = analyses.schedule.schedule((0.3, 1.4, 8.0), freq_cpm=freq_cpm, scenario=sc)
+    assert res.model == "extended"  # the default: the scenario's fitted model
     assert res.model_detail["effect"] == fm.model
     assert set(res.model_detail["params"]) == {e.name for e in fm.effects}
     assert "valve_law" in res.model_detail  # refitted to the fit's per-angle coefficients

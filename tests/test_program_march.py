@@ -24,6 +24,7 @@ from shakerctl.model.units import cpm_to_rad_s
 from shakerctl.solvers import program_march
 from shakerctl.solvers.build import build_model
 from shakerctl.solvers.dynamics import rhs
+from shakerctl.solvers.integrators import simulate_model
 from shakerctl.solvers.steady import linear_guess
 from shakerctl.solvers.timedomain import (
     Drive,
@@ -32,7 +33,6 @@ from shakerctl.solvers.timedomain import (
     lpv_system,
     revolution_pp,
     simulate,
-    simulate_model,
 )
 from tests.references import stored
 
@@ -180,7 +180,7 @@ def test_lpv_integrator_equals_the_python_control_realisation(maxwell: bool) -> 
     6.8e-10 in (viscous), 6.9e-11 in (oil spring)."""
     from shakerctl.analyses.schedule.maxwell import maxwell_realisation
     from shakerctl.analyses.schedule.simulate import equations, steady_start, valve_table
-    from shakerctl.solvers.timedomain import lpv_integrator
+    from shakerctl.solvers.integrators import lpv_integrator
 
     net, asm = PLANT.network, PLANT.assembly()
     real = maxwell_realisation(net, asm, 800.0) if maxwell else lpv_realisation(net, asm)

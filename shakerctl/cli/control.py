@@ -74,6 +74,10 @@ def control(
         "--machine", help="The scenario's machine whose valve is controlled (default: the "
                           "thesis's variable machine, else the only machine with a valve "
                           "dashpot).")] = None,
+    model: Annotated[str, typer.Option(
+        "--model", help="Model: auto (the scenario's fitted model, \\[fitted.MACHINE] as "
+                        "`shakerctl diagnose --save` writes it, else linear), linear (the "
+                        "network's model) or extended (the fitted model).")] = "auto",
     out: Annotated[Path | None, typer.Option(
         "--out", parser=path_value, metavar="DIR",
         help="Directory for control.csv, control.json and control.svg (written as one "
@@ -98,7 +102,7 @@ def control(
         sc = load_scenario(scenario)
         step("Designing the loop and simulating it on the mismatched plants")
         res = stroke_control(r, freq_cpm=freq, rate_limit_deg_s=rate_limit, hold_s=hold,
-                             scenario=sc, machine=machine)
+                             model=model, scenario=sc, machine=machine)
     written: list[Path] = []
     if out is not None:
         import io

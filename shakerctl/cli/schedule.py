@@ -115,8 +115,7 @@ def _run_runup(text: str, limit: float | None, valve: float | None, weight: floa
         step("Planning the valve program and simulating the run-up")
         res = runup(speeds, limit, valve_deg=valve, added_weight_lb=weight,
                     spring_lb_in=spring, hold_s=hold, max_rate_deg_s=max_rate,
-                    model="auto" if model == "linear" else model, scenario=sc,
-                    machine=machine)
+                    model=model, scenario=sc, machine=machine)
     written: list[Path] = []
     if out is not None:
         import io
@@ -196,9 +195,11 @@ def schedule(
         "--max-rate", help="Valve slew limit, deg/s (default: a small electric quarter-turn "
                            "actuator, 90 deg in 3 s).")] = DEFAULT_RATE_DEG_S,
     model: Annotated[str, typer.Option(
-        "--model", help="Verification model: linear (the network's model) or extended (the "
-                        "model `shakerctl diagnose` chooses for the scenario's measured data; "
-                        "runs the diagnosis, which takes about half a minute).")] = "linear",
+        "--model", help="Model: auto (the scenario's fitted model, \\[fitted.MACHINE] as "
+                        "`shakerctl diagnose --save` writes it, else linear), linear (the "
+                        "network's model) or extended (the fitted model, or the one `shakerctl "
+                        "diagnose` chooses for the scenario's measured data: runs the "
+                        "diagnosis, which takes about half a minute).")] = "auto",
     out: Annotated[Path | None, typer.Option(
         "--out", parser=path_value, metavar="DIR",
         help="Directory for schedule.csv, schedule.json and schedule.svg (written as one "
@@ -242,8 +243,8 @@ def schedule(
     r = parse_ramp(ramp)
     if profile not in ("linear", "smoothstep"):
         raise InputError(f"--profile: expected linear or smoothstep, got {profile!r}")
-    if model not in ("linear", "extended"):
-        raise InputError(f"--model: expected linear or extended, got {model!r}")
+    if model not in ("auto", "linear", "extended"):
+        raise InputError(f"--model: expected auto, linear or extended, got {model!r}")
     from shakerctl.io import output_set
     from shakerctl.model.ranges import RANGES
 

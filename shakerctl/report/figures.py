@@ -33,11 +33,11 @@ _RC: dict[str, Any] = {
 
 
 def figure_svg(fig: Figure) -> str:
-    """The figure as SVG text, deterministic (fixed hash salt, no date, no version stamp)."""
+    """The figure as SVG text, deterministic (fixed hash salt, no date, no version stamp);
+    the figure's own size (its constrained layout fills it: no second drawing to crop it)."""
     buf = io.StringIO()
     with matplotlib.rc_context(_RC):  # type: ignore[arg-type]
-        fig.savefig(buf, format="svg", bbox_inches="tight",
-                    metadata={"Date": None, "Creator": None})
+        fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": None})
     plt.close(fig)
     return buf.getvalue()
 

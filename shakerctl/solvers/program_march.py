@@ -23,8 +23,8 @@ continued in the new mode, up to four switches a step.
 
 The network's LPV realisation ``x' = (A0 + p A1) x + (B0 + p B1) [u, u']`` (no contact; ``p``
 the coefficient or its inverse) has the same form (:func:`lpv_marcher`).  This is the
-time-domain simulator's path for both (:func:`shakerctl.solvers.timedomain.model_integrator`,
-:func:`~shakerctl.solvers.timedomain.lpv_integrator`); python-control's
+time-domain simulator's path for both (:func:`shakerctl.solvers.integrators.model_integrator`,
+:func:`~shakerctl.solvers.integrators.lpv_integrator`); python-control's
 ``input_output_response`` integrates every other model and is the reference the march is
 tested against (``tests/test_program_march.py``).
 

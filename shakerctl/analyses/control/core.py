@@ -113,7 +113,7 @@ def _validate(ramp: tuple[float, float, float], freq_cpm: float, rate: float,
 def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ_CPM,
                    rate_limit_deg_s: float = DEFAULT_RATE_DEG_S,
                    hold_s: float = DEFAULT_HOLD_S, scenario: Scenario | None = None,
-                   machine: str | None = None) -> StrokeControl:
+                   machine: str | None = None, model: str = "auto") -> StrokeControl:
     """Design and verify the closed-loop stroke control for ``(start_pp_in, end_pp_in, s)``.
 
     Parameters
@@ -128,6 +128,10 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
         time held at the end stroke after the ramp.
     scenario, machine
         the scenario (default: the thesis's) and its machine with a valve.
+    model
+        ``auto``: the scenario's fitted model of the machine (``[fitted.MACHINE]``) when it
+        holds one, else the network's linear model; ``linear``: the linear model;
+        ``extended``: the fitted model (an error without one).
 
     References
     ----------
@@ -139,7 +143,13 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
     which = valved_machine(sc, machine)
     mach = sc.machine(which)
     assert mach.valve is not None
-    fm = sc.fitted(which)
+    if model not in ("auto", "linear", "extended"):
+        raise InputError(f"--model: must be auto, linear or extended, got {model!r}")
+    fm = None if model == "linear" else sc.fitted(which)
+    if model == "extended" and fm is None:
+        raise InputError(f"--model extended: the scenario holds no fitted model of {which!r} "
+                         "(write one with `shakerctl diagnose --save FILE.toml`)",
+                         path=str(sc.source))
     extended = fm is not None
     chosen = from_fitted(fm, mach.valve) if extended and fm is not None else None
     # the fitted model's valve law (refitted to its per-angle coefficients), as the schedule's

@@ -3,9 +3,9 @@
 The machine is integrated one controller interval ``h`` (half a revolution) at a time by the
 time-domain simulator, from the state the interval before left: the network's realisation
 (:mod:`shakerctl.analyses.schedule.realisation`,
-:func:`shakerctl.solvers.timedomain.lpv_integrator`), or the extended equations of motion of
+:func:`shakerctl.solvers.integrators.lpv_integrator`), or the extended equations of motion of
 :mod:`shakerctl.solvers.dynamics` with the fitted effect
-(:func:`shakerctl.solvers.timedomain.model_integrator`: the compiled march of a model linear
+(:func:`shakerctl.solvers.integrators.model_integrator`: the compiled march of a model linear
 within each contact mode, else python-control's LSODA), the same integrations the schedule
 verifies on (:mod:`.schedule.simulate`, :mod:`.schedule.extended`).  The controller is
 sampled, so it is not a python-control system of its own: between its instants the valve
@@ -55,14 +55,8 @@ from shakerctl.analyses.schedule.realisation import Realisation
 from shakerctl.analyses.schedule.simulate import equations, steady_start
 from shakerctl.model.machine import Configuration
 from shakerctl.model.params import ValveParams
-from shakerctl.solvers.timedomain import (
-    Drive,
-    Integrator,
-    SpeedRamp,
-    ValveTable,
-    lpv_integrator,
-    model_integrator,
-)
+from shakerctl.solvers.integrators import Integrator, lpv_integrator, model_integrator
+from shakerctl.solvers.timedomain import Drive, SpeedRamp, ValveTable
 
 Arr = NDArray[np.float64]
 SAMPLES_PER_INTERVAL = 32  #: beam samples per controller interval (64 a revolution)

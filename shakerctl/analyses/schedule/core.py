@@ -129,14 +129,14 @@ def _validate(ramp: tuple[float, float, float], freq_cpm: float, added_weight_lb
         raise InputError(f"--max-rate: must be positive, got {max_rate_deg_s!r} deg/s")
     if profile not in ("linear", "smoothstep"):
         raise InputError(f"--profile: must be linear or smoothstep, got {profile!r}")
-    if model not in ("linear", "extended"):
-        raise InputError(f"--model: must be linear or extended, got {model!r}")
+    if model not in ("auto", "linear", "extended"):
+        raise InputError(f"--model: must be auto, linear or extended, got {model!r}")
 
 
 def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ_CPM,
              added_weight_lb: float = 0.0, spring_lb_in: float | None = None,
              hold_s: float = DEFAULT_HOLD_S, profile: str = "linear",
-             max_rate_deg_s: float = DEFAULT_RATE_DEG_S, model: str = "linear",
+             max_rate_deg_s: float = DEFAULT_RATE_DEG_S, model: str = "auto",
              scenario: Scenario | None = None, solver: str = "CLARABEL",
              max_iter: int = 15, effect: Any = "diagnose",
              machine: str | None = None) -> ValveSchedule:
@@ -156,11 +156,12 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     max_rate_deg_s
         Valve slew limit; see the module docstring for the default.
     model
-        Verification model: ``linear`` (the network's realisation) or ``extended`` (the
-        equations of motion of :mod:`shakerctl.solvers.dynamics` with ``effect``; the thesis's
-        machines).  The schedule is planned on the extended model (Maxwell envelope,
-        :mod:`.maxwell`, with the diagnosed beam damping) when ``effect`` is a fluid
-        compliance, else on the network's envelope model.
+        Verification model: ``auto`` (``extended`` when the scenario holds a fitted model of
+        the machine, ``[fitted.MACHINE]`` as ``diagnose --save`` writes it, else ``linear``),
+        ``linear`` (the network's realisation) or ``extended`` (the equations of motion of
+        :mod:`shakerctl.solvers.dynamics` with ``effect``).  The schedule is planned on the
+        extended model (Maxwell envelope, :mod:`.maxwell`, with the diagnosed beam damping)
+        when ``effect`` is a fluid compliance, else on the network's envelope model.
     effect
         With ``model="extended"``: an effect of the catalogue (or a tuple of them, or None for
         the baseline), or ``"diagnose"`` for the one ``diagnose`` chooses for the scenario's
@@ -173,6 +174,8 @@ def schedule(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAULT_FREQ
     sc = scenario if scenario is not None else load_scenario()
     which = valved_machine(sc, machine)
     mach = sc.machine(which)
+    if model == "auto":
+        model = "extended" if sc.fitted(which) is not None else "linear"
     chosen: ChosenModel | None = None
     if model == "extended":
         if isinstance(effect, str):

@@ -17,7 +17,7 @@ that angle (:mod:`.realisation`).  The machine is settled at the first angle bef
 (a pre-roll from the linear steady state at that angle over the time its slowest mode takes to
 decay by 1e-3, at most :data:`MAX_PREROLL_S`; the network of any machine, a
 :class:`~shakerctl.model.machine.Configuration`).  The integration is the time-domain simulator's
-(:func:`shakerctl.solvers.timedomain.simulate_model`: the compiled march of a model linear
+(:func:`shakerctl.solvers.integrators.simulate_model`: the compiled march of a model linear
 within each contact mode, else LSODA); a batch of programs is one system (a copy of the
 machine each, :func:`shakerctl.solvers.build.build_model`).
 
@@ -44,14 +44,9 @@ from shakerctl.model.params import ValveParams
 from shakerctl.model.scenario import MeasurementModel
 from shakerctl.solvers.build import build_model
 from shakerctl.solvers.dynamics import Model
+from shakerctl.solvers.integrators import simulate_model
 from shakerctl.solvers.steady import linear_guess
-from shakerctl.solvers.timedomain import (
-    Drive,
-    SpeedRamp,
-    ValveTable,
-    revolution_pp,
-    simulate_model,
-)
+from shakerctl.solvers.timedomain import Drive, SpeedRamp, ValveTable, revolution_pp
 
 MAX_PREROLL_S = 6.0
 

@@ -316,7 +316,7 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
     """
     _validate(speeds, stroke_limit_in, hold_s, max_rate_deg_s, added_weight_lb)
     if model not in ("auto", "linear", "extended"):
-        raise InputError(f"--model: must be linear or extended, got {model!r}")
+        raise InputError(f"--model: must be auto, linear or extended, got {model!r}")
     sc = scenario if scenario is not None else load_scenario()
     which = valved_machine(sc, machine)
     mach = sc.machine(which)

@@ -11,7 +11,7 @@ viscous ``C`` is converted with the describing-function inverse at the valve's s
 velocity at that angle and speed (a table over speeds, interpolated).  From a standing start
 the machine is at rest; else it is settled at the first speed and angle before ``t = 0``.  The
 programmed and the held valve are integrated together as one system by the time-domain
-simulator (:func:`shakerctl.solvers.timedomain.simulate_model`: the compiled march of a model
+simulator (:func:`shakerctl.solvers.integrators.simulate_model`: the compiled march of a model
 linear within each contact mode, else LSODA).
 
 References
@@ -34,7 +34,8 @@ from shakerctl.analyses.schedule.extended import extended_run
 from shakerctl.analyses.schedule.simulate import SpeedRamp, gauge, revolution_times
 from shakerctl.model.machine import Configuration
 from shakerctl.model.params import ValveParams
-from shakerctl.solvers.timedomain import Drive, simulate_model
+from shakerctl.solvers.integrators import simulate_model
+from shakerctl.solvers.timedomain import Drive
 
 FArray = NDArray[np.float64]
 N_SPEEDS = 25  #: speeds of the quadratic damper's coefficient table

@@ -8,7 +8,7 @@ The crank is ``u = R sin(wt)``; the machine starts in the periodic steady state 
 valve angle.  The achieved stroke is the peak-to-peak beam displacement ``max - min`` over each
 crank revolution, as the thesis's bolt-head gauge read it.  The valve law is evaluated through
 :func:`shakerctl.model.valve.damping_lb_s_in`, tabulated every 0.005 deg.  The integration is the
-time-domain simulator's (:func:`shakerctl.solvers.timedomain.lpv_integrator`: the realisation
+time-domain simulator's (:func:`shakerctl.solvers.integrators.lpv_integrator`: the realisation
 marched in compiled code, RK4 on a grid through every sample and knot, tested against the same
 realisation as a python-control system); the ``*_batch`` functions integrate several valve
 programs as one system.
@@ -30,14 +30,8 @@ from numpy.typing import NDArray
 from shakerctl.analyses.schedule.envelope import damping_and_slope
 from shakerctl.analyses.schedule.realisation import Realisation
 from shakerctl.model.params import ValveParams
-from shakerctl.solvers.timedomain import (
-    Drive,
-    LpvEquations,
-    SpeedRamp,
-    ValveTable,
-    lpv_integrator,
-    revolution_pp,
-)
+from shakerctl.solvers.integrators import lpv_integrator
+from shakerctl.solvers.timedomain import Drive, LpvEquations, SpeedRamp, ValveTable, revolution_pp
 
 __all__ = ["SAMPLES_PER_CYCLE", "Simulation", "SpeedRamp", "SweepSimulation", "angle_path",
            "equations",
