@@ -61,7 +61,9 @@ def pytest_configure(config: pytest.Config) -> None:
     """Compile the numba kernels once, in a process of their own started before the test
     processes: on a fresh clone numba's cache is empty, and every process that reached a
     kernel before the cache was written would compile it again (about 20 s each).  The test
-    processes collect meanwhile and wait for it before their first test."""
+    processes collect meanwhile and wait for it before their first test.  Every process
+    registers the starter of the thesis's diagnosis (:class:`_ThesisStarter`)."""
+    config.pluginmanager.register(_ThesisStarter(), "shakerctl-thesis-starter")
     if os.environ.get("PYTEST_XDIST_WORKER") or config.option.collectonly:
         return
     if config.option.help or config.option.version:
@@ -77,11 +79,8 @@ _KERNELS = pytest.StashKey[subprocess.Popen]()  # type: ignore[type-arg]
 _THESIS = pytest.StashKey[subprocess.Popen]()  # type: ignore[type-arg]
 
 
-def pytest_collection_finish(session: pytest.Session) -> None:
-    """A test process starts the thesis's diagnosis when its tests read it
-    (:func:`_start_thesis_run`) and waits for the kernels (at most 10 minutes: then it
-    compiles its own)."""
-    _start_thesis_run(session.config, session.items)
+def pytest_collection_finish() -> None:
+    """A test process waits for the kernels (at most 10 minutes: then it compiles its own)."""
     marker = os.environ.get(KERNELS_READY)
     if not marker:
         return
@@ -102,13 +101,8 @@ def pytest_unconfigure(config: pytest.Config) -> None:
         shutil.rmtree(os.environ.pop(THESIS_RUN), ignore_errors=True)
 
 
-def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """A test that uses a module-scoped fixture of its module joins the module's group.  In
-    the test processes of ``pytest-xdist`` the ``slow`` tests come first (a stable sort: the
-    scheduler hands out the groups, largest first, then the single tests in this order), so
-    that the run does not end with one process on a long test while the other waits."""
-    if hasattr(config, "workerinput"):
-        items.sort(key=lambda it: it.get_closest_marker("slow") is None)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """A test that uses a module-scoped fixture of its module joins the module's group."""
     for item in items:
         info = getattr(item, "_fixtureinfo", None)
         module = getattr(item, "module", None)
@@ -120,21 +114,25 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
                 break
 
 
-def _start_thesis_run(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Start the run's thesis diagnosis (:mod:`tests.thesis_run`) when a collected test reads
-    it: in the first process to collect (the folder's ``started`` made atomically), so that
-    it runs while the first tests do."""
-    folder = os.environ.get(THESIS_RUN)
-    if not folder or not any("thesis_diagnosis" in getattr(it, "fixturenames", ())
-                             for it in items):
-        return
-    try:
-        (Path(folder) / "started").mkdir()
-    except FileExistsError:
-        return
-    config.stash[_THESIS] = subprocess.Popen(
-        [sys.executable, "-m", "tests.thesis_run", folder, os.environ.get(KERNELS_READY, "")],
-        cwd=ROOT)
+class _ThesisStarter:
+    """Starts the run's thesis diagnosis (:mod:`tests.thesis_run`) when a collected test reads
+    it, after the deselection (``-m``, ``-k``): in the first process to collect (the folder's
+    ``started`` made atomically), so that it runs while the first tests do."""
+
+    @pytest.hookimpl(trylast=True)
+    def pytest_collection_modifyitems(self, config: pytest.Config,
+                                      items: list[pytest.Item]) -> None:
+        folder = os.environ.get(THESIS_RUN)
+        if not folder or not any("thesis_diagnosis" in getattr(it, "fixturenames", ())
+                                 for it in items):
+            return
+        try:
+            (Path(folder) / "started").mkdir()
+        except FileExistsError:
+            return
+        config.stash[_THESIS] = subprocess.Popen(
+            [sys.executable, "-m", "tests.thesis_run", folder,
+             os.environ.get(KERNELS_READY, "")], cwd=ROOT)
 
 
 @pytest.fixture

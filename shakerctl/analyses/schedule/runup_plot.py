@@ -37,7 +37,7 @@ def runup_figure(res: Any) -> Any:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
     ax_t.set_title(f"Machine {res.machine}: {what} {res.from_cpm:g} -> {res.to_cpm:g} cpm in "
-                   f"{res.ramp_s:g} s ({chk.model} model; peak {chk.peak_pp_in:.2f} vs "
+                   f"{res.ramp_s:g} s\n({chk.model} model; peak {chk.peak_pp_in:.2f} vs "
                    f"{chk.peak_pp_in_uncontrolled:.2f} in)", fontsize=9)
     ax_w.set_title(f"steady peak with the valve held: {res.steady_peak_pp_in_uncontrolled:.2f} in "
                    f"at {res.steady_peak_cpm_uncontrolled:.0f} cpm", fontsize=9)
