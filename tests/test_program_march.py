@@ -91,15 +91,14 @@ def test_march_equals_lsoda_through_impacts_under_a_valve_program() -> None:
     ref = _lsoda_reference("program-march-valve", eff, crank, drive, t_eval, 0.5, False)
     model, table, x0 = _batch(eff, [20.0, 30.0], om)
     assert program_march.supported(model, table, drive.crank)
-    got = simulate_model(model, table, drive, x0, t_eval, pre_roll_s=0.5).outputs
+    res = simulate_model(model, table, drive, x0, t_eval, pre_roll_s=0.5)
+    got = res.outputs
     assert np.max(np.abs(got - ref)) <= 2e-7
     for i in range(2):
         pp, pp_ref = revolution_pp(got[i], SAMPLES), revolution_pp(ref[i], SAMPLES)
         np.testing.assert_allclose(pp, pp_ref, rtol=1e-6)
     # the contacts are real: the link closes on both sides
-    lay = model.layout
-    res = simulate_model(model, table, drive, x0, t_eval, pre_roll_s=0.5)
-    d = res.states[lay.link * 2] - PLANT.network.crank_throw_in * np.sin(om * t_eval)
+    d = res.states[model.layout.link * 2] - PLANT.network.crank_throw_in * np.sin(om * t_eval)
     assert d.max() > 0.005 and d.min() < -0.005
 
 
