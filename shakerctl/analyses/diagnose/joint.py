@@ -10,8 +10,8 @@ scored exactly as the gain candidate scores them)::
 
     J(g) = sum_m min_c S_{m,c}(a / g)
 
-minimised over ``g`` in the gain's range (a log-spaced grid, then golden-section search in
-``ln g`` around the best node).  The gain is kept only when it earns its place like any other
+minimised over ``g`` in the gain's range (a log-spaced grid, then Brent's method in ``ln g``
+between the best node's neighbours).  The gain is kept only when it earns its place like any other
 parameter: ``J(g*) + ln N + prior < J(1) - margin`` (``N`` the file's readings, the prior the
 sensor-gain candidate's; :mod:`.candidates`), and only when no machine's readings rule it out:
 a joint gain above a machine's model-free bound (:func:`.checks.gain_bounds`) means the
@@ -29,10 +29,11 @@ from typing import Any
 import numpy as np
 
 GRID_NODES = 13
-GOLDEN_STEPS = 14
-#: how well the search places the joint gain, in ln g (the golden-section bracket after
-#: GOLDEN_STEPS steps from two grid intervals, 4.5e-4, with room): a bound closer than this
-#: to the gain leaves the contradiction undecided
+#: Brent's absolute tolerance in ln g (the bracket is two grid intervals, 0.35 in ln g)
+BRENT_XTOL_LN = 1e-4
+#: how well the search places the joint gain, in ln g (Brent's tolerance with room for an
+#: objective that is only piecewise smooth): a bound closer than this to the gain leaves the
+#: contradiction undecided
 GAIN_TOL_LN = 1e-3
 
 
@@ -92,13 +93,23 @@ class SharedGain:
 
 
 def minimise_log(f: Callable[[float], float], lo: float, hi: float,
-                 nodes: int = GRID_NODES, steps: int = GOLDEN_STEPS, also: float | None = None,
+                 nodes: int = GRID_NODES, xtol_ln: float = BRENT_XTOL_LN,
+                 also: float | None = None,
                  f_many: Callable[[list[float]], list[float]] | None = None
                  ) -> tuple[float, float, list[tuple[float, float]], float | None]:
-    """Minimum of ``f`` on ``[lo, hi]``: a log-spaced grid, then golden-section search in
-    ``ln x`` between the best node's neighbours.  Returns ``(x*, f(x*), grid, f(also))``
-    (``also`` evaluated with the grid; None without it).  ``f_many`` evaluates ``f`` at a
-    list of points at once (in parallel, say; default one after the other)."""
+    """Minimum of ``f`` on ``[lo, hi]``: a log-spaced grid, then Brent's method (parabolic
+    interpolation safeguarded by golden sections) in ``ln x`` between the best node's
+    neighbours, to ``xtol_ln``.  Returns ``(x*, f(x*), grid, f(also))`` (``also`` evaluated
+    with the grid; None without it).  ``f_many`` evaluates ``f`` at a list of points at once
+    (in parallel, say; default one after the other).
+
+    References
+    ----------
+    Brent, R. P. (1973), *Algorithms for Minimization without Derivatives*, ch. 5
+    (``scipy.optimize.minimize_scalar(method="bounded")``).
+    """
+    from scipy.optimize import minimize_scalar
+
     xs = np.geomspace(lo, hi, nodes)
     many = f_many if f_many is not None else (lambda pts: [f(p) for p in pts])
     extra = [] if also is None else [float(also)]
@@ -107,19 +118,8 @@ def minimise_log(f: Callable[[float], float], lo: float, hi: float,
     i = int(np.argmin(vals))
     a, b = math.log(xs[max(i - 1, 0)]), math.log(xs[min(i + 1, nodes - 1)])
     best_x, best_v = float(xs[i]), float(vals[i])
-    r = (math.sqrt(5.0) - 1.0) / 2.0
-    c, d = b - r * (b - a), a + r * (b - a)
-    fc, fd = f(math.exp(c)), f(math.exp(d))
-    for _ in range(steps):
-        if fc < fd:
-            b, d, fd = d, c, fc
-            c = b - r * (b - a)
-            fc = f(math.exp(c))
-        else:
-            a, c, fc = c, d, fd
-            d = a + r * (b - a)
-            fd = f(math.exp(d))
-    for x, v in ((math.exp(c), fc), (math.exp(d), fd)):
-        if v < best_v:
-            best_x, best_v = x, v
+    res = minimize_scalar(lambda u: f(math.exp(float(u))), bounds=(a, b), method="bounded",
+                          options={"xatol": xtol_ln})
+    if float(res.fun) < best_v:
+        best_x, best_v = math.exp(float(res.x)), float(res.fun)
     return best_x, best_v, [(float(x), float(v)) for x, v in zip(xs, vals, strict=True)], f_also
