@@ -37,10 +37,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import make_interp_spline
-from scipy.optimize import least_squares
 
 from shakerctl.analyses.diagnose.candidates import Candidate
 from shakerctl.analyses.diagnose.context import Context
+from shakerctl.analyses.diagnose.lsq import box_least_squares
 from shakerctl.analyses.diagnose.surrogate import TensorSpline
 from shakerctl.analyses.measured import MachineData
 from shakerctl.model.scenario import MeasurementModel
@@ -278,20 +278,72 @@ def _residual_jacobian(tab: Table, prob: Problem, idx: NDArray[np.int64], phi: A
                        lnlocal: Arr, present: NDArray[np.bool_]) -> Arr:
     """d(residuals of :func:`_residuals`)/d(phi, ln local of the present angles), from the
     surrogate's analytic derivatives (inside the table, where the fit's bounds keep it)."""
-    assert tab.spline is not None
-    ds, da, dsl, dal = tab.spline.jacobian(*_spline_args(tab, prob, idx, phi, lnlocal))
-    hs, ha = prob.has_s[idx], prob.has_a[idx]
-    cols_s = [ds]
-    cols_a = [da]
-    if tab.cand.local is not None:
-        grp = prob.group[idx]
-        which = np.flatnonzero(present)  # the present angles, in the order of x
-        onehot = (grp[:, None] == which[None, :]).astype(float)
-        cols_s.append(onehot * dsl[:, None])
-        cols_a.append(onehot * dal[:, None])
-    js = -np.hstack(cols_s)[hs] / prob.sig_s
-    ja = -np.hstack(cols_a)[ha] / prob.sig_a[idx][ha][:, None]
-    return np.asarray(np.vstack([js, ja]))
+    res = _Residuals.of(tab, prob, idx, present, lnlocal)
+    return res(np.concatenate([phi, lnlocal[present]]))[1]
+
+
+@dataclass(frozen=True)
+class _Residuals:
+    """The normalised residuals of :func:`_residuals` and their Jacobian (:func:`_residual_
+    jacobian`) as functions of ``x = (phi, ln local of the present angles)``, one pass of the
+    surrogate for both (what the fit's least squares calls)."""
+
+    tab: Table
+    prob: Problem
+    idx: NDArray[np.int64]
+    lnl0: Arr  # ln local per angle (NaN: no training point), the present ones replaced by x
+    present: NDArray[np.bool_]
+    #: per point: the column of its angle's ln local in the Jacobian (-1 without that axis)
+    col: NDArray[np.int64]
+    rows_s: NDArray[np.int64]  # the points with a stroke reading
+    rows_a: NDArray[np.int64]  # with an acceleration reading
+    target_s: Arr  # stroke readings / sigma_s
+    target_a: Arr  # ln a readings / sigma_a
+    inv_s: float
+    inv_a: Arr
+
+    @classmethod
+    def of(cls, tab: Table, prob: Problem, idx: NDArray[np.int64],
+           present: NDArray[np.bool_], lnl0: Arr) -> _Residuals:
+        hs, ha = prob.has_s[idx], prob.has_a[idx]
+        inv_a = 1.0 / prob.sig_a[idx][ha]
+        n_glob = tab.cand.n_global
+        if tab.cand.local is not None:
+            pos = np.full(prob.n_groups, -1, dtype=np.int64)
+            pos[np.flatnonzero(present)] = n_glob + np.arange(int(present.sum()))
+            col = pos[prob.group[idx]]
+        else:
+            col = np.full(len(idx), -1, dtype=np.int64)
+        return cls(tab, prob, np.asarray(idx), np.asarray(lnl0, dtype=float), present, col,
+                   np.flatnonzero(hs), np.flatnonzero(ha),
+                   prob.stroke[idx][hs] / prob.sig_s, np.log(prob.accel[idx][ha]) * inv_a,
+                   1.0 / prob.sig_s, inv_a)
+
+    def unpack(self, x: Arr) -> tuple[Arr, Arr]:
+        """``(phi, ln local per angle)`` of ``x``."""
+        n_glob = self.tab.cand.n_global
+        lnl = self.lnl0.copy()
+        if self.tab.cand.local is not None:
+            lnl[self.present] = x[n_glob:]
+        return x[:n_glob], lnl
+
+    def __call__(self, x: Arr) -> tuple[Arr, Arr]:
+        """Residuals ``(m,)`` and Jacobian ``(m, len(x))`` at ``x``."""
+        assert self.tab.spline is not None
+        phi, lnl = self.unpack(x)
+        cfg, grp, lnl_c, ph = _spline_args(self.tab, self.prob, self.idx, phi, lnl)
+        val, dg, dl = self.tab.spline.values_and_jacobian(cfg, grp, lnl_c, ph)
+        rs, ra = self.rows_s, self.rows_a
+        r = np.concatenate([self.target_s - val[0, rs] * self.inv_s,
+                            self.target_a - val[1, ra] * self.inv_a])
+        jac = np.zeros((len(r), len(x)))
+        n_glob = len(phi)
+        jac[:len(rs), :n_glob] = -dg[:, 0, rs].T * self.inv_s
+        jac[len(rs):, :n_glob] = -dg[:, 1, ra].T * self.inv_a[:, None]
+        if self.tab.cand.local is not None:
+            jac[np.arange(len(rs)), self.col[rs]] = -dl[0, rs] * self.inv_s
+            jac[len(rs) + np.arange(len(ra)), self.col[ra]] = -dl[1, ra] * self.inv_a
+        return r, jac
 
 
 def fit_at(tab: Table, prob: Problem, phi: Arr, cost: float) -> Fit:
@@ -369,28 +421,13 @@ def fit_candidate(tab: Table, prob: Problem, train: NDArray[np.int64] | None = N
         lo = np.concatenate([glo, np.full(int(present.sum()), lo_l)])
         hi = np.concatenate([ghi, np.full(int(present.sum()), hi_l)])
 
-        def unpack(x: Arr, present: NDArray[np.bool_] = present,
-                   lnl0: Arr = lnl0) -> tuple[Arr, Arr]:
-            lnl = lnl0.copy()
-            if cand.local is not None:
-                lnl[present] = x[nglob:]
-            return x[:nglob], lnl
-
-        def fun(x: Arr, unpack=unpack) -> Arr:  # type: ignore[no-untyped-def]
-            phi, lnl = unpack(x)
-            return _residuals(prob, tr, *surrogate_predict(tab, prob, tr, phi, lnl))
-
-        def jac(x: Arr, unpack=unpack, present=present) -> Arr:  # type: ignore[no-untyped-def]
-            phi, lnl = unpack(x)
-            return _residual_jacobian(tab, prob, tr, phi, lnl, present)
-
+        res = _Residuals.of(tab, prob, tr, present, lnl0)
         x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-        sol = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale=1.0,
-                            max_nfev=200)
-        phi, lnl = unpack(sol.x)
-        cost = float(sol.fun @ sol.fun)
+        sol = box_least_squares(res, x0, lo, hi, max_nfev=200)
+        phi, lnl = res.unpack(sol.x)
+        cost = sol.cost
         if best is None or cost < best.cost:
-            best = Fit(phi, lnl, cost, np.asarray(sol.jac), len(sol.fun))
+            best = Fit(phi, lnl, cost, sol.jac, len(sol.fun))
     assert best is not None
     return best
 

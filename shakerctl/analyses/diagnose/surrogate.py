@@ -62,65 +62,50 @@ class TensorSpline:
         """Stroke and ln(acceleration) at points of configurations ``cfg`` and valve-angle
         groups ``group`` (per point), with ``lnlocal`` per group (if the table has that axis;
         finite for every group of the points) and the global coordinates ``phi``."""
-        red = self._contract_globals(phi, derivatives=False)[0]
-        if self.local_knots is None:
-            out = red[:, cfg]
-            return out[0], out[1]
-        cols, b, _ = self._local_bases(group, lnlocal)
-        out = (red[:, cfg[:, None], cols] * b).sum(axis=2)
-        return out[0], out[1]
+        val, _, _ = self._evaluate(cfg, group, lnlocal, phi, derivatives=False)
+        return val[0], val[1]
 
     def jacobian(self, cfg: NDArray[np.int64], group: NDArray[np.int64], lnlocal: Arr | None,
                  phi: Arr) -> tuple[Arr, Arr, Arr, Arr]:
         """Derivatives at the points of :meth:`__call__`: stroke and ln(acceleration) with
         respect to every global coordinate, ``(m, n_global)`` each, and to the point's own
         ``ln local``, ``(m,)`` each (zeros without that axis)."""
-        red_all = self._contract_globals(phi, derivatives=True)
-        red, red_d = red_all[0], red_all[1:]  # values; (n_global, 2, cfg, local?)
-        if self.local_knots is None:
-            d = red_d[:, :, cfg]  # (n_global, 2, m)
-            return d[:, 0].T, d[:, 1].T, np.zeros(len(cfg)), np.zeros(len(cfg))
-        cols, b, db = self._local_bases(group, lnlocal)
-        dl = (red[:, cfg[:, None], cols] * db).sum(axis=2)
-        dg = (red_d[:, :, cfg[:, None], cols] * b).sum(axis=3)  # (n_global, 2, m)
+        _, dg, dl = self._evaluate(cfg, group, lnlocal, phi, derivatives=True)
         return dg[:, 0].T, dg[:, 1].T, dl[0], dl[1]
 
-    def _contract_globals(self, phi: Arr, derivatives: bool) -> Arr:
-        """The coefficients with the global axes evaluated at ``phi``: ``(1, 2, cfg,
-        local?)``, or with ``derivatives`` also the derivative along each global axis
-        (``(1 + n_global, ...)``), in one contraction of the window of the four non-zero
-        B-splines per axis."""
-        if not self.knots:
-            return self.coef[None]
-        k = DEGREE
-        window = []
-        bases = []
-        for q, t in enumerate(self.knots):
-            i, b, db = _basis(t, float(phi[q]))
-            window.append(slice(i - k, i + 1))
-            bases.append((b, db))
-        # one weight tensor per output: values on every axis, or the derivative on axis q
-        which: list[int | None] = [None, *(range(len(bases)) if derivatives else ())]
-        weights = []
-        for axis in which:
-            w = np.ones(())
-            for r, (b, db) in enumerate(bases):
-                w = np.multiply.outer(w, db if r == axis else b)
-            weights.append(w)
-        letters = "abcdefgh"[:len(self.knots)]
-        rest = "xyz"[:self.coef.ndim - len(self.knots)]
-        return np.asarray(np.einsum(f"{letters}{rest},n{letters}->n{rest}",
-                                    self.coef[tuple(window)], np.stack(weights)))
+    def values_and_jacobian(self, cfg: NDArray[np.int64], group: NDArray[np.int64],
+                            lnlocal: Arr | None, phi: Arr
+                            ) -> tuple[Arr, Arr, Arr]:
+        """:meth:`__call__` and :meth:`jacobian` in one pass: values ``(2, m)`` (stroke, ln a),
+        global derivatives ``(n_global, 2, m)``, ``ln local`` derivatives ``(2, m)``."""
+        return self._evaluate(cfg, group, lnlocal, phi, derivatives=True)
 
-    def _local_bases(self, group: NDArray[np.int64], lnlocal: Arr | None
-                     ) -> tuple[NDArray[np.int64], Arr, Arr]:
-        """Per point: the coefficient columns of its group's ``ln local`` and the values and
-        derivatives of the four B-splines there (computed once per group)."""
-        assert self.local_knots is not None and lnlocal is not None
-        ln_g = np.where(np.isfinite(lnlocal), lnlocal, self.local_knots[0])
-        first, b, db = _bases(self.local_knots, ln_g)
-        cols = (first[:, None] - DEGREE + np.arange(DEGREE + 1))[group]  # (m, 4)
-        return cols, b[group], db[group]
+    def _evaluate(self, cfg: NDArray[np.int64], group: NDArray[np.int64],
+                  lnlocal: Arr | None, phi: Arr, derivatives: bool) -> tuple[Arr, Arr, Arr]:
+        """The spline at the points, summed over the ``4^n_global`` non-zero tensor B-splines
+        of the global coordinates and the four of each point's ``ln local`` (compiled)."""
+        n_glob = len(self.knots)
+        gshape = np.array(self.coef.shape[:n_glob], dtype=np.int64)
+        rest = self.coef.shape[n_glob:]
+        n_loc = rest[2] if self.local_knots is not None else 1
+        coef = self.coef.reshape(-1, 2, rest[1], n_loc)
+        kflat = (np.concatenate(self.knots) if self.knots else np.zeros(0))
+        koff = np.concatenate([[0], np.cumsum([len(t) for t in self.knots])]).astype(np.int64)
+        if self.local_knots is not None:
+            assert lnlocal is not None
+            ln_g = np.where(np.isfinite(lnlocal), lnlocal, self.local_knots[0])
+            lknots = np.asarray(self.local_knots, dtype=float)
+        else:
+            ln_g, lknots = np.zeros(0), np.zeros(0)
+        m = len(cfg)
+        val = np.zeros((2, m))
+        dg = np.zeros((n_glob, 2, m))
+        dl = np.zeros((2, m))
+        _evaluate_into(coef, gshape, kflat, koff, np.asarray(phi, dtype=float),
+                       lknots, np.ascontiguousarray(ln_g, dtype=float),
+                       np.asarray(cfg, dtype=np.int64), np.asarray(group, dtype=np.int64),
+                       derivatives, val, dg, dl)
+        return val, dg, dl
 
 
 def _basis(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
@@ -138,18 +123,11 @@ def _basis(knots: Arr, x: float) -> tuple[int, Arr, Arr]:
 
 
 def warm() -> None:
-    """Compile (or load from numba's cache) the basis in this process."""
-    _bases(np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]), np.array([0.5]))
-
-
-def _bases(knots: Arr, xs: Arr) -> tuple[NDArray[np.int64], Arr, Arr]:
-    """:func:`_basis` at every ``xs``: intervals ``(m,)``, values and derivatives ``(m, 4)``."""
-    xs = np.ascontiguousarray(xs, dtype=float)
-    b = np.empty((xs.size, DEGREE + 1))
-    db = np.empty((xs.size, DEGREE + 1))
-    i = np.empty(xs.size, dtype=np.int64)
-    _bases_into(np.asarray(knots, dtype=float), xs, i, b, db)
-    return i, b, db
+    """Compile (or load from numba's cache) the spline's kernels in this process."""
+    knots = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0])
+    spline = TensorSpline((knots,), knots, np.zeros((4, 2, 1, 4)))
+    spline.values_and_jacobian(np.zeros(1, np.int64), np.zeros(1, np.int64), np.array([0.5]),
+                               np.array([0.5]))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -185,6 +163,76 @@ def _basis_into(t: Arr, x: float, basis: Arr, deriv: Arr) -> int:
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _bases_into(t: Arr, xs: Arr, i: NDArray[np.int64], basis: Arr, deriv: Arr) -> None:
-    for q in range(xs.size):
-        i[q] = _basis_into(t, xs[q], basis[q], deriv[q])
+def _evaluate_into(coef: Arr, gshape: NDArray[np.int64], kflat: Arr,
+                   koff: NDArray[np.int64], phi: Arr, lknots: Arr, ln_g: Arr,
+                   cfg: NDArray[np.int64], group: NDArray[np.int64], derivatives: bool,
+                   val: Arr, dg: Arr, dl: Arr) -> None:
+    """``coef[(g...), v, cfg, local]`` (the global axes flattened) at the points into ``val``
+    ``(2, m)``, ``dg`` ``(n_global, 2, m)`` and ``dl`` ``(2, m)``."""
+    k = DEGREE
+    n_glob = gshape.size
+    first = np.empty(n_glob, dtype=np.int64)
+    b = np.empty((n_glob, k + 1))
+    db = np.empty((n_glob, k + 1))
+    for q in range(n_glob):
+        first[q] = _basis_into(kflat[koff[q]:koff[q + 1]], phi[q], b[q], db[q]) - k
+    stride = np.ones(n_glob, dtype=np.int64)
+    for q in range(n_glob - 2, -1, -1):
+        stride[q] = stride[q + 1] * gshape[q + 1]
+    n_combo = (k + 1) ** n_glob
+    offs = np.empty(n_combo, dtype=np.int64)
+    w = np.empty(n_combo)
+    wd = np.zeros((n_glob, n_combo))
+    for c in range(n_combo):
+        rem = c
+        off = 0
+        wc = 1.0
+        for q in range(n_glob - 1, -1, -1):
+            d = rem % (k + 1)
+            rem //= k + 1
+            off += (first[q] + d) * stride[q]
+            wc *= b[q, d]
+        offs[c] = off
+        w[c] = wc
+        if derivatives:
+            for q in range(n_glob):
+                rem = c
+                wq = 1.0
+                for r in range(n_glob - 1, -1, -1):
+                    d = rem % (k + 1)
+                    rem //= k + 1
+                    wq *= db[r, d] if r == q else b[r, d]
+                wd[q, c] = wq
+    has_local = lknots.size > 0
+    n_groups = ln_g.size
+    lfirst = np.zeros(max(n_groups, 1), dtype=np.int64)
+    lb = np.zeros((max(n_groups, 1), k + 1))
+    ldb = np.zeros((max(n_groups, 1), k + 1))
+    if has_local:
+        for gi in range(n_groups):
+            lfirst[gi] = _basis_into(lknots, ln_g[gi], lb[gi], ldb[gi]) - k
+    for i in range(cfg.size):
+        ci = cfg[i]
+        for v in range(2):
+            s_val = 0.0
+            s_loc = 0.0
+            for c in range(n_combo):
+                if has_local:
+                    gi = group[i]
+                    x = 0.0
+                    xd = 0.0
+                    for r in range(k + 1):
+                        cr = coef[offs[c], v, ci, lfirst[gi] + r]
+                        x += lb[gi, r] * cr
+                        xd += ldb[gi, r] * cr
+                else:
+                    x = coef[offs[c], v, ci, 0]
+                    xd = 0.0
+                s_val += w[c] * x
+                if derivatives:
+                    s_loc += w[c] * xd
+                    for q in range(n_glob):
+                        dg[q, v, i] += wd[q, c] * x
+            val[v, i] = s_val
+            dl[v, i] = s_loc
+
