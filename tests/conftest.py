@@ -11,6 +11,12 @@ test reused; started at the start of the run, :mod:`tests.thesis_run`): every te
 the default diagnosis's JSON or its saved fit shares that run (started when the first test
 process has collected a test that reads it).
 
+The test processes take every CPU (``-n auto``), so the analyses inside them run in their own
+process: ``SHAKERCTL_WORKERS=1`` and one BLAS thread (:data:`tests.fresh.SERIAL_ENV`, where
+the user has not set them), which saves the forks, the tables sent back and the threads of a
+nested pool; the tests of the worker processes ask for them (``LocalProcesses(2)``, or a
+command run in :func:`tests.fresh.user_env`, as the thesis's shared diagnosis is).
+
 With ``pytest-xdist`` (``-n auto --dist loadgroup``, the default options) the tests that use
 a module-scoped fixture of their module are put in one group (``xdist_group``: the module's
 name), so that the fixture (a report, a control design, a sweep) is built once.
@@ -30,7 +36,7 @@ from typing import Any
 
 import pytest
 
-from tests.fresh import ROOT, ThesisDiagnosis
+from tests.fresh import ROOT, ThesisDiagnosis, serial_env_apply, user_env
 
 
 @pytest.fixture(scope="session")
@@ -62,8 +68,10 @@ def pytest_configure(config: pytest.Config) -> None:
     processes: on a fresh clone numba's cache is empty, and every process that reached a
     kernel before the cache was written would compile it again (about 20 s each).  The test
     processes collect meanwhile and wait for it before their first test.  Every process
-    registers the starter of the thesis's diagnosis (:class:`_ThesisStarter`)."""
+    registers the starter of the thesis's diagnosis (:class:`_ThesisStarter`); the serial
+    settings are made here, before the test processes start (they inherit them)."""
     config.pluginmanager.register(_ThesisStarter(), "shakerctl-thesis-starter")
+    serial_env_apply()
     if os.environ.get("PYTEST_XDIST_WORKER") or config.option.collectonly:
         return
     if config.option.help or config.option.version:
@@ -130,9 +138,10 @@ class _ThesisStarter:
             (Path(folder) / "started").mkdir()
         except FileExistsError:
             return
+        # as a user runs it: the default worker processes and BLAS threads
         config.stash[_THESIS] = subprocess.Popen(
             [sys.executable, "-m", "tests.thesis_run", folder,
-             os.environ.get(KERNELS_READY, "")], cwd=ROOT)
+             os.environ.get(KERNELS_READY, "")], cwd=ROOT, env=user_env())
 
 
 @pytest.fixture

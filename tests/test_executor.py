@@ -173,7 +173,7 @@ def test_cluster_diagnosis_is_the_local_one_bit_for_bit(cluster: Any) -> None:
         clear_table_cache()  # every table built again, on this executor
         return diagnose(md, ds.scenario, effects=["clearance"], executor=ex)
 
-    local = Counting(LocalProcesses())
+    local = Counting(LocalProcesses(2))  # two forked workers, as a user's default
     ref = run(local)
     with DaskCluster(cluster.scheduler_address) as dc:
         assert dc.workers == 2

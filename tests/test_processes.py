@@ -21,11 +21,12 @@ from pathlib import Path
 import pytest
 
 from tests.child import default_sigint
-from tests.fresh import ThesisDiagnosis
+from tests.fresh import ThesisDiagnosis, user_env
 
 ROOT = Path(__file__).resolve().parents[1]
 SHAKERCTL = (sys.executable, "-c", "from shakerctl.cli.app import main; main()")
-ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
+#: as a user runs the commands: the default worker processes (their interrupt is tested)
+ENV = {**user_env(), "PYTHONPATH": str(ROOT)}
 
 
 def _run_by(leader: int) -> list[int]:

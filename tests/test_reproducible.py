@@ -2,14 +2,15 @@
 
 Each diagnosis runs in a fresh process (no table built by another test is reused):
 
-* ``reference``: as a user runs it;
+* ``reference``: as a user runs it (the default worker processes and BLAS threads);
 * ``machine``: numpy without its AVX-512 code paths (``NPY_DISABLE_CPU_FEATURES=X86_V4``,
   where this CPU has them: other vector code computes ``sin``, ``exp`` and reductions with
   other rounding), OpenBLAS's kernels for an SSE3 CPU (``OPENBLAS_CORETYPE=Prescott`` on
   x86-64: other kernels, without fused multiply-add, in every solve and product), one BLAS
   thread and one worker process instead of two;
 * ``data``: every reading scaled by ``1 + 1e-9`` (``1 - 1e-9`` for the variable machine's
-  dataset) and the rows in reverse order.
+  dataset) and the rows in reverse order (in the test processes' serial settings,
+  ``tests.fresh.SERIAL_ENV``).
 
 Asserted: the same named cause per machine (or, where either run reports its choice as not
 robust, a common member of the tied sets), every candidate's score within its stated
@@ -38,6 +39,7 @@ from shakerctl.analyses.diagnose.fit import cached_keys
 from shakerctl.analyses.measured import COLUMNS, load_measured, parse_measured
 from shakerctl.model.scenario import default_scenario_path
 from tests import diagnose_generator as gen
+from tests.fresh import user_env
 from tests.report_content import IMPACT_REL
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,10 +98,13 @@ def _with_tied(doc: Any) -> Any:
 
 
 def _run(path: Path, case: tuple[str, str, int] | None, env: dict[str, str],
-         effects: list[str] | None = None) -> Any:
+         effects: list[str] | None = None, as_user: bool = False) -> Any:
+    """The diagnosis in a fresh process: in the test processes' serial settings, or
+    ``as_user`` (the default worker processes and BLAS threads), with ``env`` on top."""
     code = _DIAGNOSE.format(root=str(ROOT), path=str(path), case=case, effects=effects)
+    base = user_env() if as_user else dict(os.environ)
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**os.environ, **env}, cwd=ROOT, timeout=1800, check=False)
+                         env={**base, **env}, cwd=ROOT, timeout=1800, check=False)
     assert res.returncode == 0, res.stderr[-3000:]
     return json.loads(res.stdout.strip().splitlines()[-1])
 
@@ -176,10 +181,10 @@ def test_same_answers_under_perturbations(name: str, case: tuple[str, str, int] 
     assert set(COLUMNS) <= set(text.splitlines()[0].split(","))
     # the thesis's reference run is the fresh process of ``shakerctl diagnose --json`` that
     # every test reading that diagnosis shares (tests/conftest.py)
-    ref = _run(src, case, {}) if case is not None else _with_tied(
+    ref = _run(src, case, {}, as_user=True) if case is not None else _with_tied(
         request.getfixturevalue("thesis_diagnosis").json)
     lines = [f"{name}:"]
-    lines += _compare(ref, _run(src, case, MACHINE_ENV), "machine")
+    lines += _compare(ref, _run(src, case, MACHINE_ENV, as_user=True), "machine")
     lines += _compare(ref, _run(_perturbed_csv(text, factor, tmp_path / "p.csv"), case, {}),
                       "data")
     figures(*lines)
