@@ -7,9 +7,10 @@ output is not shown).
 
 The fixture :func:`thesis_diagnosis` reads the thesis's diagnosis run once per test run in
 a fresh process of its own (``shakerctl diagnose --save FILE --json``, no table of another
-test reused; started at the start of the run, :mod:`tests.thesis_run`): every test that reads
+test reused; started at the start of the run, :data:`BACKGROUND`): every test that reads
 the default diagnosis's JSON or its saved fit shares that run (started when the first test
-process has collected a test that reads it).
+process has collected a test that reads it).  ``mypy shakerctl`` runs the same way
+(:func:`mypy_run`), on the core the kernels' compilation leaves free at the start.
 
 The test processes take every CPU (``-n auto``), so the analyses inside them run in their own
 process: ``SHAKERCTL_WORKERS=1`` and one BLAS thread (:data:`tests.fresh.SERIAL_ENV`, where
@@ -31,6 +32,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,28 +41,68 @@ import pytest
 from tests.fresh import ROOT, ThesisDiagnosis, serial_env_apply, user_env
 
 
-@pytest.fixture(scope="session")
-def thesis_diagnosis() -> ThesisDiagnosis:
-    """The default diagnosis, its fit saved into a folder that ``--save`` makes: run once for
-    the whole run in a fresh process (:mod:`tests.thesis_run`, started with the run beside
-    the test processes, which share it), waited for here (at most 30 minutes)."""
-    folder = Path(os.environ[THESIS_RUN])
+@dataclass(frozen=True)
+class Background:
+    """A command the run starts in a process of its own (:mod:`tests.background`) once a
+    collected test reads its fixture, so that it runs beside the first tests instead of inside
+    one; the fixture waits for it."""
+
+    fixture: str
+    argv: tuple[str, ...]
+    #: after the numba kernels are compiled (it runs them)
+    kernels: bool
+    #: in the user's environment (the default worker processes and BLAS threads)
+    as_user: bool
+
+
+_CLI = (sys.executable, "-c", "from shakerctl.cli.app import main; main()")
+#: the run's background commands, by the variable that names their folder
+BACKGROUND = {
+    # the thesis's diagnosis, shared by every test that reads it or its saved fit
+    "SHAKERCTL_TEST_THESIS_RUN": Background(
+        "thesis_diagnosis", (*_CLI, "diagnose", "--save", "{folder}/sub/fitted.toml", "--json"),
+        kernels=True, as_user=True),
+    # mypy on the package (about 20 s of one core, while the kernels compile on the other)
+    "SHAKERCTL_TEST_MYPY_RUN": Background(
+        "mypy_run", (sys.executable, "-m", "mypy", "shakerctl"), kernels=False, as_user=False),
+}
+
+
+def _background_result(var: str) -> subprocess.CompletedProcess[str]:
+    """The finished background command of ``var`` (waited for, at most 30 minutes)."""
+    folder = Path(os.environ[var])
     status = folder / "status.txt"
     deadline = time.monotonic() + 1800.0
     while not status.is_file() and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert status.is_file(), "the thesis's diagnosis did not finish within 30 minutes"
-    stderr = (folder / "stderr.txt").read_text(encoding="utf-8")
-    assert status.read_text(encoding="utf-8").strip() == "0", stderr[-3000:]
-    fit = folder / "sub" / "fitted.toml"
+    assert status.is_file(), f"{BACKGROUND[var].fixture} did not finish within 30 minutes"
+    return subprocess.CompletedProcess(
+        list(BACKGROUND[var].argv), int(status.read_text(encoding="utf-8")),
+        (folder / "stdout.txt").read_text(encoding="utf-8"),
+        (folder / "stderr.txt").read_text(encoding="utf-8"))
+
+
+@pytest.fixture(scope="session")
+def thesis_diagnosis() -> ThesisDiagnosis:
+    """The default diagnosis, its fit saved into a folder that ``--save`` makes: run once for
+    the whole run in a fresh process (:data:`BACKGROUND`, started with the run beside the
+    test processes, which share it), waited for here."""
+    var = "SHAKERCTL_TEST_THESIS_RUN"
+    res = _background_result(var)
+    assert res.returncode == 0, res.stderr[-3000:]
+    fit = Path(os.environ[var]) / "sub" / "fitted.toml"
     assert fit.is_file()
-    return ThesisDiagnosis((folder / "stdout.json").read_text(encoding="utf-8"), stderr, fit)
+    return ThesisDiagnosis(res.stdout, res.stderr, fit)
+
+
+@pytest.fixture(scope="session")
+def mypy_run() -> subprocess.CompletedProcess[str]:
+    """``mypy shakerctl``, run once beside the first tests (:data:`BACKGROUND`)."""
+    return _background_result("SHAKERCTL_TEST_MYPY_RUN")
 
 
 #: the file that tells the test processes the kernels are compiled (set for them here)
 KERNELS_READY = "SHAKERCTL_TEST_KERNELS_READY"
-#: the folder of the run's thesis diagnosis (:mod:`tests.thesis_run`; set for them here)
-THESIS_RUN = "SHAKERCTL_TEST_THESIS_RUN"
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -68,9 +110,9 @@ def pytest_configure(config: pytest.Config) -> None:
     processes: on a fresh clone numba's cache is empty, and every process that reached a
     kernel before the cache was written would compile it again (about 20 s each).  The test
     processes collect meanwhile and wait for it before their first test.  Every process
-    registers the starter of the thesis's diagnosis (:class:`_ThesisStarter`); the serial
+    registers the starter of the background commands (:class:`_BackgroundStarter`); the serial
     settings are made here, before the test processes start (they inherit them)."""
-    config.pluginmanager.register(_ThesisStarter(), "shakerctl-thesis-starter")
+    config.pluginmanager.register(_BackgroundStarter(), "shakerctl-background-starter")
     serial_env_apply()
     if os.environ.get("PYTEST_XDIST_WORKER") or config.option.collectonly:
         return
@@ -80,11 +122,12 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ[KERNELS_READY] = str(marker)
     config.stash[_KERNELS] = subprocess.Popen([sys.executable, "-m", "tests.kernels",
                                                str(marker)], cwd=ROOT)
-    os.environ[THESIS_RUN] = tempfile.mkdtemp(prefix="shakerctl-thesis-")
+    for var in BACKGROUND:
+        os.environ[var] = tempfile.mkdtemp(prefix="shakerctl-background-")
 
 
 _KERNELS = pytest.StashKey[subprocess.Popen]()  # type: ignore[type-arg]
-_THESIS = pytest.StashKey[subprocess.Popen]()  # type: ignore[type-arg]
+_STARTED = pytest.StashKey[list]()  # type: ignore[type-arg]
 
 
 def pytest_collection_finish() -> None:
@@ -102,11 +145,12 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     if proc is not None:
         proc.wait()
         shutil.rmtree(Path(os.environ.pop(KERNELS_READY)).parent, ignore_errors=True)
-    thesis = config.stash.get(_THESIS, None)
-    if thesis is not None:
-        thesis.wait()
-    if not os.environ.get("PYTEST_XDIST_WORKER") and THESIS_RUN in os.environ:
-        shutil.rmtree(os.environ.pop(THESIS_RUN), ignore_errors=True)
+    for proc in config.stash.get(_STARTED, []):
+        proc.wait()
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        for var in BACKGROUND:
+            if var in os.environ:
+                shutil.rmtree(os.environ.pop(var), ignore_errors=True)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -122,26 +166,27 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
                 break
 
 
-class _ThesisStarter:
-    """Starts the run's thesis diagnosis (:mod:`tests.thesis_run`) when a collected test reads
-    it, after the deselection (``-m``, ``-k``): in the first process to collect (the folder's
-    ``started`` made atomically), so that it runs while the first tests do."""
+class _BackgroundStarter:
+    """Starts each of the run's background commands (:data:`BACKGROUND`) when a collected test
+    reads its fixture, after the deselection (``-m``, ``-k``): in the first process to collect
+    (the folder's ``started`` made atomically), so that it runs while the first tests do."""
 
     @pytest.hookimpl(trylast=True)
     def pytest_collection_modifyitems(self, config: pytest.Config,
                                       items: list[pytest.Item]) -> None:
-        folder = os.environ.get(THESIS_RUN)
-        if not folder or not any("thesis_diagnosis" in getattr(it, "fixturenames", ())
-                                 for it in items):
-            return
-        try:
-            (Path(folder) / "started").mkdir()
-        except FileExistsError:
-            return
-        # as a user runs it: the default worker processes and BLAS threads
-        config.stash[_THESIS] = subprocess.Popen(
-            [sys.executable, "-m", "tests.thesis_run", folder,
-             os.environ.get(KERNELS_READY, "")], cwd=ROOT, env=user_env())
+        for var, bg in BACKGROUND.items():
+            folder = os.environ.get(var)
+            if not folder or not any(bg.fixture in getattr(it, "fixturenames", ())
+                                     for it in items):
+                continue
+            try:
+                (Path(folder) / "started").mkdir()
+            except FileExistsError:
+                continue
+            kernels = os.environ.get(KERNELS_READY, "") if bg.kernels else ""
+            config.stash.setdefault(_STARTED, []).append(subprocess.Popen(
+                [sys.executable, "-m", "tests.background", folder, kernels, *bg.argv],
+                cwd=ROOT, env=user_env() if bg.as_user else None))
 
 
 @pytest.fixture

@@ -22,9 +22,9 @@ def test_ruff_clean() -> None:
 
 
 @pytest.mark.slow
-def test_mypy_clean() -> None:
-    res = _run("mypy", "shakerctl")
-    assert res.returncode == 0, res.stdout + res.stderr
+def test_mypy_clean(mypy_run: subprocess.CompletedProcess[str]) -> None:
+    """``mypy shakerctl`` (run beside the first tests: ``tests/conftest.py``)."""
+    assert mypy_run.returncode == 0, mypy_run.stdout + mypy_run.stderr
 
 
 @pytest.mark.parametrize("bench", sorted((ROOT / "tests" / "benchmarks").glob("test_bench_*.py")),
