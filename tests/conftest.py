@@ -16,7 +16,8 @@ The test processes take every CPU (``-n auto``), so the analyses inside them run
 process: ``SHAKERCTL_WORKERS=1`` and one BLAS thread (:data:`tests.fresh.SERIAL_ENV`, where
 the user has not set them), which saves the forks, the tables sent back and the threads of a
 nested pool; the tests of the worker processes ask for them (``LocalProcesses(2)``, or a
-command run in :func:`tests.fresh.user_env`, as the thesis's shared diagnosis is).
+command run in :func:`tests.fresh.user_env`, as the thesis's shared diagnosis is).  With
+``-n 0`` (one test process) the analyses keep the user's defaults.
 
 With ``pytest-xdist`` (``-n auto --dist loadgroup``, the default options) the tests that use
 a module-scoped fixture of their module are put in one group (``xdist_group``: the module's
@@ -113,7 +114,8 @@ def pytest_configure(config: pytest.Config) -> None:
     registers the starter of the background commands (:class:`_BackgroundStarter`); the serial
     settings are made here, before the test processes start (they inherit them)."""
     config.pluginmanager.register(_BackgroundStarter(), "shakerctl-background-starter")
-    serial_env_apply()
+    if config.getoption("numprocesses", None) not in (None, 0, "0"):
+        serial_env_apply()  # test processes on every CPU (in one process, the user's defaults)
     if os.environ.get("PYTEST_XDIST_WORKER") or config.option.collectonly:
         return
     if config.option.help or config.option.version:

@@ -60,3 +60,14 @@ def test_a_start_outside_the_box_is_moved_in_and_a_flat_problem_stops() -> None:
                              np.zeros(2), np.ones(2))
     np.testing.assert_array_equal(flat.x, [0.3, 0.4])
     assert flat.nfev == 1
+
+
+def test_a_start_next_to_a_bound_moves_to_the_inner_optimum() -> None:
+    """A one-parameter fit started 1e-9 inside a bound (a table's edge node, clipped in) with
+    its optimum inside the box reaches the optimum (a step scaled by the distance to the bound
+    would stall at the start)."""
+    got = box_least_squares(lambda x: (np.array([3.0 * (x[0] - 0.37), 1.0]),
+                                       np.array([[3.0], [0.0]])),
+                            np.array([1e-9]), np.zeros(1), np.ones(1))
+    assert got.x[0] == pytest.approx(0.37, abs=1e-9)
+    assert got.cost == pytest.approx(1.0, abs=1e-12)
