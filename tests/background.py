@@ -1,28 +1,26 @@
 """A command of the test run in a process of its own: ``python -m tests.background FOLDER
-KERNELS_MARKER ARG...``.
+KERNELS_MARKERS ARG...``.
 
 Started by ``tests/conftest.py`` (:data:`tests.conftest.BACKGROUND`) as soon as a test process
 has collected a test that reads it, beside the test processes: waits for the numba kernels
-(the marker file, if one is given; at most 10 minutes), then runs ``ARG...`` (``{folder}`` in
-an argument replaced by ``FOLDER``) and writes its stdout, stderr and exit status into
-``FOLDER``, the status file last (the sign that the others are complete).
+(the marker files, ``os.pathsep``-separated, if given; at most 10 minutes), then runs
+``ARG...`` (``{folder}`` in an argument replaced by ``FOLDER``) and writes its stdout, stderr
+and exit status into ``FOLDER``, the status file last (the sign that the others are
+complete).
 """
 
 from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
-from tests.fresh import ROOT
+from tests.fresh import ROOT, kernels_ready
 
 
 def main(folder: str, kernels: str, argv: list[str]) -> None:
     out = Path(folder)
-    deadline = time.monotonic() + 600.0
-    while kernels and not Path(kernels).exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
+    kernels_ready(kernels, 600.0)
     try:
         proc = subprocess.run([a.replace("{folder}", folder) for a in argv], cwd=ROOT,
                               capture_output=True, text=True, timeout=1800, check=False)

@@ -10,7 +10,7 @@ a fresh process of its own (``shakerctl diagnose --save FILE --json``, no table 
 test reused; started at the start of the run, :data:`BACKGROUND`): every test that reads
 the default diagnosis's JSON or its saved fit shares that run (started when the first test
 process has collected a test that reads it).  ``mypy shakerctl`` runs the same way
-(:func:`mypy_run`), on the core the kernels' compilation leaves free at the start.
+(:func:`mypy_run`) while the kernels compile.
 
 The test processes take every CPU (``-n auto``), so the analyses inside them run in their own
 process: ``SHAKERCTL_WORKERS=1`` and one BLAS thread (:data:`tests.fresh.SERIAL_ENV`, where
@@ -39,7 +39,7 @@ from typing import Any
 
 import pytest
 
-from tests.fresh import ROOT, ThesisDiagnosis, serial_env_apply, user_env
+from tests.fresh import ROOT, ThesisDiagnosis, kernels_ready, serial_env_apply, user_env
 
 
 @dataclass(frozen=True)
@@ -107,10 +107,11 @@ KERNELS_READY = "SHAKERCTL_TEST_KERNELS_READY"
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Compile the numba kernels once, in a process of their own started before the test
-    processes: on a fresh clone numba's cache is empty, and every process that reached a
-    kernel before the cache was written would compile it again (about 20 s each).  The test
-    processes collect meanwhile and wait for it before their first test.  Every process
+    """Compile the numba kernels once, in two processes of their own (:data:`tests.kernels.
+    PARTS`) started before the test processes: on a fresh clone numba's cache is empty, and
+    every process that reached a kernel before the cache was written would compile it again
+    (about 20 s each).  The test processes collect meanwhile and wait for both before their
+    first test.  Every process
     registers the starter of the background commands (:class:`_BackgroundStarter`); the serial
     settings are made here, before the test processes start (they inherit them)."""
     config.pluginmanager.register(_BackgroundStarter(), "shakerctl-background-starter")
@@ -120,33 +121,33 @@ def pytest_configure(config: pytest.Config) -> None:
         return
     if config.option.help or config.option.version:
         return
-    marker = Path(tempfile.mkdtemp(prefix="shakerctl-kernels-")) / "compiled"
-    os.environ[KERNELS_READY] = str(marker)
-    config.stash[_KERNELS] = subprocess.Popen([sys.executable, "-m", "tests.kernels",
-                                               str(marker)], cwd=ROOT)
+    from tests.kernels import PARTS
+
+    folder = Path(tempfile.mkdtemp(prefix="shakerctl-kernels-"))
+    os.environ[KERNELS_READY] = os.pathsep.join(str(folder / part) for part in PARTS)
+    config.stash[_KERNELS] = [subprocess.Popen([sys.executable, "-m", "tests.kernels", part,
+                                                str(folder / part)], cwd=ROOT)
+                              for part in PARTS]
     for var in BACKGROUND:
         os.environ[var] = tempfile.mkdtemp(prefix="shakerctl-background-")
 
 
-_KERNELS = pytest.StashKey[subprocess.Popen]()  # type: ignore[type-arg]
+_KERNELS = pytest.StashKey[list]()  # type: ignore[type-arg]
 _STARTED = pytest.StashKey[list]()  # type: ignore[type-arg]
 
 
 def pytest_collection_finish() -> None:
     """A test process waits for the kernels (at most 10 minutes: then it compiles its own)."""
-    marker = os.environ.get(KERNELS_READY)
-    if not marker:
-        return
-    deadline = time.monotonic() + 600.0
-    while not Path(marker).exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
+    kernels_ready(os.environ.get(KERNELS_READY, ""), 600.0)
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
-    proc = config.stash.get(_KERNELS, None)
-    if proc is not None:
-        proc.wait()
-        shutil.rmtree(Path(os.environ.pop(KERNELS_READY)).parent, ignore_errors=True)
+    procs = config.stash.get(_KERNELS, None)
+    if procs is not None:
+        for proc in procs:
+            proc.wait()
+        markers = os.environ.pop(KERNELS_READY).split(os.pathsep)
+        shutil.rmtree(Path(markers[0]).parent, ignore_errors=True)
     for proc in config.stash.get(_STARTED, []):
         proc.wait()
     if not os.environ.get("PYTEST_XDIST_WORKER"):

@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +37,15 @@ def user_env() -> dict[str, str]:
     added (a command run with it uses the default worker processes and BLAS threads)."""
     added = set(filter(None, os.environ.get(_ADDED, "").split(",")))
     return {k: v for k, v in os.environ.items() if k not in added and k != _ADDED}
+
+
+def kernels_ready(markers: str, timeout_s: float) -> None:
+    """Wait until every marker file of ``markers`` (paths joined by ``os.pathsep``; none: no
+    wait) exists, at most ``timeout_s``: the numba kernels are compiled (``tests/kernels.py``)."""
+    deadline = time.monotonic() + timeout_s
+    for marker in filter(None, markers.split(os.pathsep)):
+        while not Path(marker).exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
 
 
 def run_cli(args: list[str], timeout_s: float = 1800.0, **kw: Any

@@ -100,3 +100,27 @@ def test_readme_example_runs(ex: Example, tmp_path: Path, monkeypatch: pytest.Mo
         if a == "--out":  # the output the example names is written
             target = Path(ex.args[i + 1])
             assert target.exists() and (target.is_file() or any(target.iterdir()))
+    if not set(ex.args) & {"--json", "--out", "--save"}:  # text, and nothing written again
+        narrow = CliRunner().invoke(app, list(ex.args), env={"COLUMNS": "80"})
+        wide = CliRunner().invoke(app, list(ex.args), env={"COLUMNS": "400"})
+        assert narrow.exit_code == wide.exit_code == 0
+        _reads_at_80_columns(narrow.stdout, wide.stdout)
+
+
+#: the lines of rich's tables (box drawing), not words
+_RULES = re.compile("[\u2500-\u257f]+")
+
+
+def _words(text: str) -> set[str]:
+    return set(_RULES.sub(" ", text).split())
+
+
+def _reads_at_80_columns(narrow: str, wide: str) -> None:
+    """The output at 80 columns (piped): every line within 80 but one whose single word is
+    longer (a path), and no word or number broken across lines or cut short: each word of it
+    is a word of the same output at 400 columns."""
+    for line in narrow.splitlines():
+        assert len(line.rstrip()) <= 80 or len(line.split()) == 1, f"over 80: {line!r}"
+    assert "\u2026" not in narrow, "a cell cut short"
+    broken = _words(narrow) - _words(wide)
+    assert not broken, f"broken across lines at 80 columns: {sorted(broken)[:10]}"

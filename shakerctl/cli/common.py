@@ -110,3 +110,21 @@ def check_ranges(out: Path | None = None, **values: float | None) -> None:
             RANGES[ranges[name]].check(value, what="--" + name.replace("_", "-"))
     if out is not None:
         check_out_dir(out)
+
+
+def wrap_text(text: str, width: int) -> str:
+    """``text`` with every line longer than ``width`` wrapped at its spaces, the continuation
+    lines indented four more than the line's own indent: a name, number or path is never
+    broken (one longer than the line stays whole, on a line of its own)."""
+    import textwrap
+
+    out = []
+    for line in text.splitlines():
+        if len(line) <= width:
+            out.append(line)
+            continue
+        indent = line[:len(line) - len(line.lstrip(" "))]
+        out.extend(textwrap.wrap(line.strip(), width=max(width, 20),
+                                 initial_indent=indent, subsequent_indent=indent + "    ",
+                                 break_long_words=False, break_on_hyphens=False))
+    return "\n".join(out) + ("\n" if text.endswith("\n") else "")

@@ -4,6 +4,7 @@ name what the model gets wrong; ``--save`` writes the scenario with the fitted m
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -11,7 +12,14 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from shakerctl.cli.common import JsonOpt, ScenarioOpt, echo_json, handle_input_errors, path_value
+from shakerctl.cli.common import (
+    JsonOpt,
+    ScenarioOpt,
+    echo_json,
+    handle_input_errors,
+    path_value,
+    wrap_text,
+)
 from shakerctl.errors import InputError
 
 if TYPE_CHECKING:
@@ -144,9 +152,10 @@ def diagnose(
         return
     console = Console(highlight=False)
     for md in result.machines.values():
-        console.print(_machine_table(md), crop=False)
+        console.print(_machine_table(md, console.width), crop=False)
     console.print()
-    console.print(render(result), markup=False, crop=False, overflow="ignore", soft_wrap=True)
+    console.print(wrap_text(render(result), console.width), markup=False, crop=False,
+                  overflow="ignore", soft_wrap=True)
 
 
 def _connect(address: str) -> DaskCluster:
@@ -183,25 +192,42 @@ def _save(result: Diagnosis, sc: Scenario, data: Path, out: Path) -> None:
     write_atomic(out, saved_text(sc.text, sc.source, out, models))
 
 
-def _machine_table(md: MachineDiagnosis) -> Table:
-    """One machine's candidates as a table; at 80 columns or more no cell is cut.
+def _machine_table(md: MachineDiagnosis, width: int) -> Table:
+    """One machine's candidates as a table of at most ``width`` columns where it can be.
 
-    The parameters stand one per line, ``name = value``, and wrap at the ``=`` when the
-    terminal is too narrow for the whole line.
+    The parameters stand one per line, ``name = value``: in a column of their own where the
+    whole table fits ``width``, else under their candidate's row (indented, in the model
+    column), so that no name or number is broken across lines.
     """
+    wide = _candidates_table(md, params_below=False)
+    probe = Console(width=10_000, file=io.StringIO(), highlight=False)
+    if probe.measure(wide).maximum <= width:
+        return wide
+    return _candidates_table(md, params_below=True)
+
+
+def _candidates_table(md: MachineDiagnosis, params_below: bool) -> Table:
     from rich import box
 
     rows = [md.baseline, *md.candidates]
     t = Table(title=f"{md.machine} machine: best effect = {md.best_effect}",
-              title_justify="left", box=box.SIMPLE_HEAD, padding=0, show_edge=False)
+              title_justify="left", box=box.SIMPLE_HEAD, padding=(0, 1, 0, 0),
+              show_edge=False)
     t.add_column("model", no_wrap=True)
     for col in ("score", "stroke\nrms (in)", "accel\nln-rms", "cv stroke\nrms (in)"):
-        t.add_column(col, justify="right", overflow="fold")
-    t.add_column("parameters", overflow="fold")
+        t.add_column(col, justify="right", no_wrap=True)
+    if not params_below:
+        t.add_column("parameters", no_wrap=True)
     for c in rows:
-        par = "\n".join(f"{k} = {v:.4g}" for k, v in c.params.items())
+        pars = [f"{k} = {v:.4g}" for k, v in c.params.items()]
         arms = "-" if c.accel_log_rms is None else f"{c.accel_log_rms:.3f}"
         style = "bold green" if c.effect == md.best_effect else None
-        t.add_row(c.effect, f"{c.score:.1f}", f"{c.stroke_rms_in:.3f}", arms,
-                  f"{c.cv_stroke_rms_in:.3f}", par, style=style)
+        cells = [c.effect, f"{c.score:.1f}", f"{c.stroke_rms_in:.3f}", arms,
+                 f"{c.cv_stroke_rms_in:.3f}"]
+        if params_below:
+            t.add_row(*cells, style=style)
+            for line in pars:
+                t.add_row(f"  {line}", "", "", "", "", style=style)
+        else:
+            t.add_row(*cells, "\n".join(pars), style=style)
     return t
