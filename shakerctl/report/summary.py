@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from shakerctl.analyses.diagnose.estimates import rounded
 from shakerctl.report.numbers import fmt, label
 from shakerctl.report.sections import Para, Section, Table, table
 
@@ -47,11 +48,13 @@ def cause_words(effect: str) -> str:
 
 
 def quantity_text(name: str, value: Any, stderr: Any = None) -> str:
-    """``oil stiffness 800 lb/in`` (``+/- stderr`` when given): the label, the value, the unit."""
+    """``oil stiffness 800 lb/in``: the label, the value, the unit; with a standard error the
+    value rounded to it (``support stiffness 58.7 +/- 7.5 lb/in``, :func:`.estimates.rounded`)."""
     m = re.fullmatch(r"(.*) \((.*)\)", label(name))
     words, unit = (m.group(1), " " + m.group(2)) if m else (label(name), "")
-    err = f" +/- {fmt(stderr, name)}" if stderr is not None else ""
-    return f"{words} {fmt(value, name)}{err}{unit}"
+    if stderr is None:
+        return f"{words} {fmt(value, name)}{unit}"
+    return f"{words} {rounded(float(value), float(stderr))}{unit}"
 
 
 def _thesis_machines(ctx: Context) -> bool:

@@ -105,3 +105,34 @@ def bound_note(estimates: Sequence[Parameter]) -> str | None:
     return ("The chosen model has parameters at a bound of their fitting range ("
             + ", ".join(pinned) + "): the data want more than the range allows, and a fit "
             "pinned at a physical limit does not explain them.")
+
+
+def rounded(value: float, stderr: float | None, err_digits: int = 2) -> str:
+    """A fitted value rounded to its standard error: ``58.7 +/- 7.5``.
+
+    The error to ``err_digits`` significant digits and the value to the same decimal place;
+    ``not determined (60 +/- 100)`` where the error is as large as the value (the data do not
+    separate it from zero); without an error, the value to 4 significant digits and
+    ``(stderr n/a)``.
+
+    References
+    ----------
+    JCGM 100:2008, *Evaluation of measurement data -- Guide to the expression of uncertainty
+    in measurement* (GUM), 7.2.6: an uncertainty to at most two significant digits, the
+    estimate rounded to be consistent with it.
+    """
+    import math
+
+    if stderr is None or not math.isfinite(stderr):
+        return f"{value:.4g} (stderr n/a)"
+    if stderr <= 0.0:
+        return f"{value:.6g} +/- 0"
+    place = math.floor(math.log10(stderr)) - (err_digits - 1)
+
+    def at(x: float) -> str:
+        if place >= 0:
+            return f"{round(x / 10.0**place) * 10**place:.0f}"
+        return f"{x:.{-place}f}"
+
+    text = f"{at(value)} +/- {at(stderr)}"
+    return f"not determined ({text})" if stderr >= abs(value) else text

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from shakerctl.analyses.diagnose.estimates import bound_note
+from shakerctl.analyses.diagnose.estimates import bound_note, rounded
 from shakerctl.analyses.diagnose.fit import Problem
 from shakerctl.analyses.diagnose.result import groups, valve_readings
 
@@ -124,12 +124,11 @@ def fit_report(c: CandidateResult) -> list[str]:
              f"score = {c.score:.1f}", "[[Variables]]"]
 
     def line(e: Parameter) -> str:
-        name = e.label
-        err = "(stderr n/a)" if e.stderr is None else (
-            f"+/- {e.stderr:.3g} ({100 * e.stderr / abs(e.value):.1f}%)" if e.value else
-            f"+/- {e.stderr:.3g}")
+        value = rounded(e.value, e.stderr)
+        if e.stderr is not None and e.value and e.stderr < abs(e.value):
+            value += f" ({100 * e.stderr / abs(e.value):.1f}%)"
         bound = " (at bound)" if e.at_bound else ""
-        return f"    {name:<30} {e.value:11.5g} {err:<24} bounds [{e.min:g}, {e.max:g}]{bound}"
+        return f"    {e.label:<30} {value:<30} bounds [{e.min:g}, {e.max:g}]{bound}"
 
     lines += [line(e) for e in c.estimates] or ["    (no free parameters)"]
     pairs = sorted({tuple(sorted((e.label, k))): v for e in c.estimates

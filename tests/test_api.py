@@ -1,0 +1,34 @@
+"""The Python API: one import, the entry points listed, their examples run."""
+
+from __future__ import annotations
+
+import doctest
+import subprocess
+import sys
+
+import shakerctl as sk
+
+
+def test_every_public_name_resolves_and_is_listed() -> None:
+    assert sk.__all__ == sorted(sk.__all__)
+    for name in sk.__all__:
+        obj = getattr(sk, name)
+        assert obj.__doc__, name  # documented
+        assert name in dir(sk)
+    for entry in ("load_scenario", "run_sweep", "diagnose", "schedule", "runup",
+                  "stroke_control", "compare_thesis", "load_measured", "Network"):
+        assert entry in sk.__all__
+
+
+def test_the_package_docstring_examples_run() -> None:
+    res = doctest.testmod(sk, optionflags=doctest.ELLIPSIS)
+    assert res.attempted >= 8 and res.failed == 0
+
+
+def test_import_reads_no_numerics() -> None:
+    """``import shakerctl`` imports no numerical library (the entry points load on use)."""
+    code = ("import sys, shakerctl; print(sorted(m for m in ('numpy', 'scipy', 'control', "
+            "'cvxpy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]"
