@@ -16,8 +16,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from shakerctl.analyses.diagnose.estimates import rounded
+from shakerctl.report import figures
 from shakerctl.report.numbers import fmt, label
-from shakerctl.report.sections import Para, Section, Table, table
+from shakerctl.report.sections import Para, Section, Table, figure, table
 
 if TYPE_CHECKING:
     from shakerctl.report.context import Context
@@ -85,6 +86,29 @@ REACH_COLS = ("freq_cpm", "added_weight_lb", "reachable_low_pp_in", "valve_low_d
               "reachable_high_pp_in", "valve_high_deg")
 
 
+def reach_figure(rows: list[list[Any]], title: str) -> Any:
+    """Bars of the stroke range over the valve's travel (:func:`reach_rows`) against crank
+    speed, one colour per added weight (offset a little so that they do not overlap)."""
+    fig, axes = figures.new_figure(width=6.0, height=3.2)
+    ax = axes[0][0]
+    weights = sorted({float(r[1]) for r in rows})
+    freqs = sorted({float(r[0]) for r in rows})
+    step = min(np.diff(freqs)) if len(freqs) > 1 else 50.0
+    for k, w in enumerate(weights):
+        mine = [r for r in rows if float(r[1]) == w]
+        off = (k - (len(weights) - 1) / 2.0) * 0.12 * step
+        x = [float(r[0]) + off for r in mine]
+        ax.vlines(x, [r[2] for r in mine], [r[4] for r in mine], lw=5, color=f"C{k}",
+                  label=f"{w:g} lb added")
+    ax.set_xlabel("crank speed (cpm)")
+    ax.set_ylabel("stroke, peak-to-peak (in)")
+    ax.set_title(title, fontsize=9)
+    ax.set_ylim(bottom=0.0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, frameon=False)
+    return fig
+
+
 def predictions(ctx: Context) -> Section:
     sec = Section("summary-predictions", "What the model predicts")
     maps: dict[str, tuple[Any, float]] = ctx.results.get("sweep.valve_map") or {}
@@ -95,6 +119,10 @@ def predictions(ctx: Context) -> Section:
         lo = min(rows, key=lambda r: r[2])
         hi = max(rows, key=lambda r: r[4])
         who = machine_phrase(name)
+        sec.add(figure(reach_figure(rows, f"Stroke the valve reaches, {who}"),
+                       f"The stroke range the valve controls, {who}: at each test crank speed "
+                       "and added weight, from the open-valve stroke (bottom of the bar) to the "
+                       "closed-valve stroke (top); the table below gives the numbers."))
         sec.add(Para(
             f"With {who} on a beam spring of {fmt(res.spring_lb_in[0], 'spring_lb_in')} lb/in, "
             f"the valve sets the stroke anywhere between its open-valve and closed-valve "
