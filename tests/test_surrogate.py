@@ -100,3 +100,32 @@ def test_surrogate_jacobian_is_the_derivative(has_local: bool, dims: tuple[int, 
     (s1, a1), (s0, a0) = spline(cfg, group, lnl + h, phi), spline(cfg, group, lnl - h, phi)
     np.testing.assert_allclose(ds_l, (s1 - s0) / (2 * h), atol=1e-7)
     np.testing.assert_allclose(da_l, (a1 - a0) / (2 * h), atol=1e-7)
+
+
+def test_fit_jacobian_columns_are_the_present_angles() -> None:
+    """The fit's residual Jacobian (:func:`shakerctl.analyses.diagnose.fit.
+    _residual_jacobian`): the global columns, then one column per angle present in the
+    parameters; a reading of an angle not among them has no local column (built here from
+    the spline's derivatives and one-hot columns of the present angles)."""
+    from types import SimpleNamespace
+
+    from shakerctl.analyses.diagnose import fit
+
+    rng = np.random.default_rng(11)
+    axes, s, lna = _table(rng, True, (9, 5), n_cfg=6)
+    spline = TensorSpline.interpolate(axes, s, lna, True)
+    tab = fit.Table(SimpleNamespace(n_global=1, local=object()), tuple(axes), s, lna,
+                    spline)  # type: ignore[arg-type]
+    n = 20
+    has_a = np.r_[np.ones(n - 3, bool), np.zeros(3, bool)]
+    prob = SimpleNamespace(has_s=np.ones(n, bool), has_a=has_a, sig_a=np.full(n, 0.07),
+                           sig_s=0.02, stroke=rng.normal(size=n),
+                           accel=np.exp(rng.normal(size=n)), group=rng.integers(0, 3, n),
+                           cfg=rng.integers(0, 6, n), n_groups=3, n=n)
+    present, lnl, phi = np.array([True, False, True]), np.array([1.0, 2.0, 3.0]), np.array([0.4])
+    got = fit._residual_jacobian(tab, prob, np.arange(n), phi, lnl, present)  # type: ignore[arg-type]
+    ds, da, ds_l, da_l = spline.jacobian(prob.cfg, prob.group, lnl, phi)
+    onehot = (prob.group[:, None] == np.flatnonzero(present)[None, :]).astype(float)
+    want = np.vstack([-np.hstack([ds, onehot * ds_l[:, None]]) / prob.sig_s,
+                      -np.hstack([da, onehot * da_l[:, None]])[has_a] / 0.07])
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

@@ -340,9 +340,11 @@ class _Residuals:
         n_glob = len(phi)
         jac[:len(rs), :n_glob] = -dg[:, 0, rs].T * self.inv_s
         jac[len(rs):, :n_glob] = -dg[:, 1, ra].T * self.inv_a[:, None]
-        if self.tab.cand.local is not None:
-            jac[np.arange(len(rs)), self.col[rs]] = -dl[0, rs] * self.inv_s
-            jac[len(rs) + np.arange(len(ra)), self.col[ra]] = -dl[1, ra] * self.inv_a
+        if self.tab.cand.local is not None:  # a point of an angle not in x has no column
+            ks, ka = self.col[rs] >= 0, self.col[ra] >= 0
+            jac[np.flatnonzero(ks), self.col[rs][ks]] = -dl[0, rs][ks] * self.inv_s
+            jac[len(rs) + np.flatnonzero(ka), self.col[ra][ka]] = (-dl[1, ra][ka]
+                                                                    * self.inv_a[ka])
         return r, jac
 
 
