@@ -5,8 +5,13 @@ from __future__ import annotations
 import doctest
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
 
 import shakerctl as sk
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_every_public_name_resolves_and_is_listed() -> None:
@@ -23,6 +28,17 @@ def test_every_public_name_resolves_and_is_listed() -> None:
 def test_the_package_docstring_examples_run() -> None:
     res = doctest.testmod(sk, optionflags=doctest.ELLIPSIS)
     assert res.attempted >= 8 and res.failed == 0
+
+
+@pytest.mark.slow
+def test_entry_point_examples_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The Examples sections of the entry points, from the repository's root (their paths)."""
+    import importlib
+
+    monkeypatch.chdir(ROOT)
+    for module in ("shakerctl.analyses.diagnose.run",):
+        res = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
+        assert res.attempted >= 5 and res.failed == 0, module
 
 
 def test_import_reads_no_numerics() -> None:

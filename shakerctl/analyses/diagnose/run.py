@@ -63,6 +63,34 @@ def diagnose(data: MeasuredData | str | Path, scenario: Scenario | str | Path | 
         run leave-one-frequency-out cross-validation (otherwise ``cv_*`` are in-sample).
     executor
         where the nonlinear tables run (:mod:`.executor`; None: local processes); same result.
+
+    Returns
+    -------
+    Diagnosis
+        per machine: the candidates' fits and scores, the named cause, its fitted model and
+        the checks (``summary()``, ``plot()``, ``machines[name].chosen``).
+
+    Examples
+    --------
+    The worked example of a constant-stroke trunk shaker whose crank is worn to 94 % of its
+    throw (paths from the repository's root):
+
+    >>> import shakerctl as sk
+    >>> from shakerctl.analyses.diagnose.estimates import rounded
+    >>> d = sk.diagnose("scenarios/examples/trunk_measured.csv",
+    ...                 "scenarios/examples/trunk_shaker.toml")
+    >>> md = d.machines["trunk"]
+    >>> md.best_effect, md.checks["verdict"]["verdict"]
+    ('crank_throw', 'explained')
+    >>> e = md.chosen.estimates[0]
+    >>> f"{e.name} = {rounded(e.value, e.stderr)}"
+    'throw_scale = 0.9401 +/- 0.0014'
+
+    References
+    ----------
+    Kramer (1967), Test Apparatus and Results (the measured file's readings); Schwarz, G.
+    (1978), Estimating the dimension of a model, *Ann. Statist.* 6, 461-464 (the score's
+    penalty).
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     md = (data if isinstance(data, MeasuredData)
