@@ -36,9 +36,11 @@ def test_entry_point_examples_run(monkeypatch: pytest.MonkeyPatch) -> None:
     import importlib
 
     monkeypatch.chdir(ROOT)
-    for module in ("shakerctl.analyses.diagnose.run",):
+    for module, n in (("shakerctl.analyses.diagnose.run", 5),
+                      ("shakerctl.analyses.control.core", 3),
+                      ("shakerctl.analyses.schedule.runup", 2)):
         res = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
-        assert res.attempted >= 5 and res.failed == 0, module
+        assert res.attempted >= n and res.failed == 0, module
 
 
 def test_import_reads_no_numerics() -> None:

@@ -133,6 +133,24 @@ def stroke_control(ramp: tuple[float, float, float], *, freq_cpm: float = DEFAUL
         holds one, else the network's linear model; ``linear``: the linear model;
         ``extended``: the fitted model (an error without one).
 
+    Returns
+    -------
+    StrokeControl
+        the gain schedule, its margins and the verified closed-loop and open-loop runs.
+
+    Examples
+    --------
+    The thesis's variable machine at 408 cpm, a stroke ramp of 0.3 to 1.4 in over 8 s on the
+    linear model: the loop meets its margins and follows the ramp ten times closer than the
+    open-loop program:
+
+    >>> import shakerctl as sk
+    >>> s = sk.stroke_control((0.3, 1.4, 8.0), model="linear").summary()
+    >>> round(s["gain_margin_db"], 1), round(s["phase_margin_deg"], 1)
+    (7.0, 48.0)
+    >>> s["rms_error_rel_closed"] < 0.02 < 0.05 < s["rms_error_rel_open"]
+    True
+
     References
     ----------
     Kramer (1967), recommendation 5; python-control ``stability_margins``.

@@ -309,6 +309,18 @@ def runup(speeds: tuple[float, float, float], stroke_limit_in: float, *,
     Returns
     -------
     RunupProgram
+        the valve program, the simulated peak stroke with it and with the valve held.
+
+    Examples
+    --------
+    A 5 s run-up of the thesis's variable machine to 408 cpm under a 2.5 in stroke limit,
+    on the linear model: the valve held closed passes the beam's resonance at 5.2 in, the
+    program keeps it under the limit:
+
+    >>> import shakerctl as sk
+    >>> s = sk.runup((0.0, 408.0, 5.0), 2.5, model="linear").summary()
+    >>> round(s["peak_stroke_pp_in_uncontrolled"], 1), s["peak_stroke_pp_in"] < 2.5
+    (5.2, True)
 
     References
     ----------
