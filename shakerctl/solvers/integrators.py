@@ -75,8 +75,8 @@ def model_integrator(model: Model, table: ValveTable | None,
         def run_march(drive: Drive, x0: FArray, t_eval_s: FArray,
                       t_span_s: tuple[float, float] | None = None,
                       pre_roll_s: float = 0.0) -> Response:
-            start = float(t_eval_s[0]) if t_span_s is None else float(t_span_s[0])
-            states, x_end, seconds = prepared.march(drive, x0, t_eval_s, start - pre_roll_s)
+            states, x_end, seconds = _march(prepared, drive, x0, t_eval_s, t_span_s,
+                                            pre_roll_s)
             return Response(np.asarray(t_eval_s, float), states,
                             states[bx * m:(bx + 1) * m], x_end, seconds)
         return run_march
@@ -87,6 +87,15 @@ def model_integrator(model: Model, table: ValveTable | None,
         return simulate(system, drive, x0, t_eval_s, t_span_s, method=method, rtol=rtol,
                         atol=atol, max_step_s=max_step_s, pre_roll_s=pre_roll_s)
     return run
+
+
+def _march(marcher: program_march.Marcher, drive: Drive, x0: FArray, t_eval_s: FArray,
+           t_span_s: tuple[float, float] | None, pre_roll_s: float
+           ) -> tuple[FArray, FArray, float]:
+    """``marcher.march`` over the span of :func:`simulate` (from ``t_span_s[0]``, else the first
+    evaluation time, less the pre-roll): states at ``t_eval_s``, the end state, seconds."""
+    start = float(t_eval_s[0]) if t_span_s is None else float(t_span_s[0])
+    return marcher.march(drive, x0, t_eval_s, start - pre_roll_s)
 
 
 def lpv_integrator(real: LpvEquations, table: ValveTable | None,
@@ -115,8 +124,7 @@ def lpv_integrator(real: LpvEquations, table: ValveTable | None,
 
     def run(drive: Drive, x0: FArray, t_eval_s: FArray,
             t_span_s: tuple[float, float] | None = None, pre_roll_s: float = 0.0) -> Response:
-        start = float(t_eval_s[0]) if t_span_s is None else float(t_span_s[0])
-        states, x_end, seconds = marcher.march(drive, x0, t_eval_s, start - pre_roll_s)
+        states, x_end, seconds = _march(marcher, drive, x0, t_eval_s, t_span_s, pre_roll_s)
         crank = drive.crank
         assert isinstance(crank, SpeedRamp)
         sin_phi = np.sin([crank.at(float(t))[0] for t in t_eval_s])
